@@ -1,0 +1,182 @@
+"""The compiled closed loop: sensor, controller blocks, ZOH torque, RK4 sub-steps; batches over runs.
+
+Everything here is numba-compiled with ``cache=True``; :mod:`furutalab.simulate` is the public
+front end. Rules (architecture note): the plant is continuous and integrated by classical RK4 with
+an integer number of sub-steps per control period; the torque is held (ZOH) over the period; the
+disturbance torque is constant over each sub-step at its exact sub-step average; the state is never
+wrapped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .controllers import N_REG, controller_step
+from .model import PLANT_SIZE, LinearModel, plant_vector, rhs
+from .params import PendulumParams
+
+__all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
+
+# Plant vector: nonlinear parameters (model.PLANT_SIZE), then the plant kind and a linear model.
+PK_KIND = PLANT_SIZE
+PK_A = PK_KIND + 1
+PK_BD = PK_A + 16
+PK_XEQ = PK_BD + 8
+PV_SIZE = PK_XEQ + 4
+KIND_NONLINEAR, KIND_LINEAR = 0, 1
+
+SENSOR_FULL, SENSOR_ENCODERS = 0, 1
+STATUS_OK, STATUS_FELL, STATUS_DIVERGED = 0, 1, 2
+STATUS_NAMES = ("ok", "fell", "diverged")
+DIVERGE_LIMIT = 1e6
+
+
+def plant_array(plant: PendulumParams | LinearModel) -> np.ndarray:
+    """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant."""
+    pv = np.zeros(PV_SIZE)
+    if isinstance(plant, PendulumParams):
+        pv[:PLANT_SIZE] = plant_vector(plant)
+        pv[PK_KIND] = KIND_NONLINEAR
+    elif isinstance(plant, LinearModel):
+        if plant.A.shape != (4, 4):
+            raise ValueError(f"a linear plant must have 4 states, got A of shape {plant.A.shape}")
+        pv[PK_KIND] = KIND_LINEAR
+        pv[PK_A:PK_BD] = plant.A.ravel()
+        pv[PK_BD:PK_XEQ] = plant.Bd.ravel()
+        pv[PK_XEQ:PV_SIZE] = plant.x_eq
+    else:
+        raise TypeError(f"plant must be PendulumParams or LinearModel, got {type(plant).__name__}")
+    return pv
+
+
+@njit(cache=True)
+def _plant_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
+    if pv[PK_KIND] == KIND_LINEAR:
+        for i in range(4):
+            acc = pv[PK_BD + 2 * i] * ta + pv[PK_BD + 2 * i + 1] * tp
+            for j in range(4):
+                acc += pv[PK_A + 4 * i + j] * (x[j] - pv[PK_XEQ + j])
+            out[i] = acc
+    else:
+        rhs(x, ta, tp, pv, out)
+
+
+@njit(cache=True)
+def _rk4(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    _plant_rhs(x, ta, tp, pv, k1)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k1[i]
+    _plant_rhs(xt, ta, tp, pv, k2)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k2[i]
+    _plant_rhs(xt, ta, tp, pv, k3)
+    for i in range(4):
+        xt[i] = x[i] + h * k3[i]
+    _plant_rhs(xt, ta, tp, pv, k4)
+    for i in range(4):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
+    """Integrate one control period in place with torque ``u`` held; returns False if diverged."""
+    h = dt / nsub
+    k1 = np.empty(4)
+    k2 = np.empty(4)
+    k3 = np.empty(4)
+    k4 = np.empty(4)
+    xt = np.empty(4)
+    for j in range(nsub):
+        row = k * nsub + j
+        _rk4(x, h, u + dist[row, 0], dist[row, 1], pv, k1, k2, k3, k4, xt)
+    for i in range(4):
+        if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _measure(x, sensor, y):  # pragma: no cover - compiled
+    if sensor == SENSOR_FULL:
+        for i in range(4):
+            y[i] = x[i]
+    else:
+        y[0] = x[0]
+        y[1] = x[1]
+
+
+@njit(cache=True)
+def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
+    if fall_angle <= 0.0:
+        return False
+    d = x[1] - pv[PK_XEQ + 1] if pv[PK_KIND] == KIND_LINEAR else x[1]
+    d = d - 2.0 * np.pi * np.floor((d + np.pi) / (2.0 * np.pi))
+    return abs(d) > fall_angle
+
+
+@njit(cache=True)
+def run_one(x0, pv, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
+            codes, par, poff, st, soff, goff, reg, sig, rec, X, Y, U, S):  # pragma: no cover - compiled
+    """One closed-loop run; fills the records ``X, Y, U, S`` every ``rec`` samples; returns the status."""
+    x = x0.copy()
+    ny = 4 if sensor == SENSOR_FULL else 2
+    y = np.empty(ny)
+    h = dt / nsub
+    k1 = np.empty(4)
+    k2 = np.empty(4)
+    k3 = np.empty(4)
+    k4 = np.empty(4)
+    xt = np.empty(4)
+    status = STATUS_OK
+    nsig = S.shape[1]
+    for k in range(n_steps + 1):
+        _measure(x, sensor, y)
+        u = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
+        ua = min(max(u, -tlim), tlim)
+        if k % rec == 0:
+            i = k // rec
+            for j in range(4):
+                X[i, j] = x[j]
+            for j in range(ny):
+                Y[i, j] = y[j]
+            U[i] = ua
+            for j in range(nsig):
+                S[i, j] = sig[j]
+        if status == STATUS_OK and _fallen(x, pv, fall_angle):
+            status = STATUS_FELL
+        if k == n_steps:
+            break
+        for j in range(nsub):
+            row = k * nsub + j
+            _rk4(x, h, ua + dist[row, 0], dist[row, 1], pv, k1, k2, k3, k4, xt)
+        bad = False
+        for j in range(4):
+            if not np.isfinite(x[j]) or abs(x[j]) > DIVERGE_LIMIT:
+                bad = True
+        if bad:
+            first = (k + 1 + rec - 1) // rec
+            for i in range(first, X.shape[0]):
+                for j in range(4):
+                    X[i, j] = np.nan
+                for j in range(ny):
+                    Y[i, j] = np.nan
+                U[i] = np.nan
+                for j in range(nsig):
+                    S[i, j] = np.nan
+            return STATUS_DIVERGED
+    return status
+
+
+@njit(parallel=True, cache=True)
+def run_batch(X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
+              codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, status):  # pragma: no cover - compiled
+    """Many independent runs in parallel (one plant vector, controller parameters and x0 per run)."""
+    R = X0.shape[0]
+    nsig = max(S.shape[2], 1)
+    for r in prange(R):
+        st = ST0[r].copy()
+        reg = np.zeros(N_REG)
+        sig = np.zeros(nsig)
+        status[r] = run_one(X0[r], PV[r], n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
+                            codes, PAR[r], poff, st, soff, goff, reg, sig, rec, X[r], Y[r], U[r], S[r])

@@ -1,0 +1,133 @@
+"""Performance metrics of a run: overshoot, settling time, IAE, torque peak and total variation.
+
+Conventions (design note ofsmc.md Section 10):
+
+* **overshoot** of a signal that starts at ``x0 != ref``: its largest excursion past ``ref`` on the
+  other side, in % of ``|x0 - ref|``;
+* **settling time**: the first time after which the signal stays inside a band of
+  ``band * scale`` around ``ref`` for the rest of the record, where ``scale`` is the largest
+  deviation ``max |x - ref|`` (for phi from 0.37 rad: 2 % of 0.37 = 0.0074 rad). ``inf`` if the
+  signal is outside the band at the end;
+* **IAE**: integral of ``|x - ref|`` (trapezoid rule) [unit s].
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validate import real_scalar
+from .errors import DimensionError
+from .model import PHI, THETA
+
+if TYPE_CHECKING:
+    from .simulate import SimResult
+
+__all__ = [
+    "overshoot_pct",
+    "settling_time",
+    "iae",
+    "peak_abs",
+    "total_variation",
+    "peak_to_peak",
+    "wrap_angle",
+    "fell",
+    "summarize",
+]
+
+
+def _signal(name: str, x: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 1 or a.size == 0:
+        raise DimensionError(f"{name} must be a non-empty 1-D array, got shape {a.shape}")
+    return a
+
+
+def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
+    """Wrap angles to (-pi, pi] [rad]."""
+    x = np.asarray(a, dtype=np.float64)
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+def overshoot_pct(x: ArrayLike, ref: float = 0.0) -> float:
+    """Largest excursion past ``ref`` opposite to the start, in % of ``|x[0] - ref|`` (0 if none)."""
+    s = _signal("x", x)
+    e0 = s[0] - ref
+    if e0 == 0.0:
+        raise DimensionError("overshoot is undefined for a signal that starts at its reference")
+    past = -(s - ref) * np.sign(e0)
+    return float(max(0.0, np.max(past)) / abs(e0) * 100.0)
+
+
+def settling_time(t: ArrayLike, x: ArrayLike, *, band: float = 0.02, ref: float = 0.0,
+                  scale: float | None = None) -> float:
+    """Settling time [s] into ``|x - ref| <= band * scale`` (see module notes); ``inf`` if never."""
+    ts, s = _signal("t", t), _signal("x", x)
+    if ts.shape != s.shape:
+        raise DimensionError(f"t and x must have the same shape, got {ts.shape} and {s.shape}")
+    real_scalar("band", band, positive=True)
+    e = np.abs(s - ref)
+    sc = float(np.max(e)) if scale is None else real_scalar("scale", scale, positive=True)
+    if sc == 0.0:
+        return float(ts[0])
+    outside = np.nonzero(e > band * sc)[0]
+    if outside.size == 0:
+        return float(ts[0])
+    last = outside[-1]
+    return float("inf") if last == s.size - 1 else float(ts[last + 1])
+
+
+def iae(t: ArrayLike, x: ArrayLike, ref: float = 0.0) -> float:
+    """Integral of absolute error ``int |x - ref| dt`` (trapezoid rule)."""
+    ts, s = _signal("t", t), _signal("x", x)
+    return float(np.trapezoid(np.abs(s - ref), ts))
+
+
+def peak_abs(u: ArrayLike) -> float:
+    """``max |u|``."""
+    return float(np.max(np.abs(_signal("u", u))))
+
+
+def total_variation(u: ArrayLike) -> float:
+    """``sum |u_k+1 - u_k|`` (a chattering measure) [unit of u]."""
+    return float(np.sum(np.abs(np.diff(_signal("u", u)))))
+
+
+def peak_to_peak(x: ArrayLike) -> float:
+    """``max x - min x``."""
+    s = _signal("x", x)
+    return float(np.max(s) - np.min(s))
+
+
+def fell(phi: ArrayLike, angle: float = np.pi / 2) -> bool:
+    """True if the wrapped pendulum angle ever exceeds ``angle`` [rad] in magnitude."""
+    return bool(np.any(np.abs(wrap_angle(_signal("phi", phi))) > angle))
+
+
+def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[str, Any]:
+    """Named metrics of a run; names end in their unit.
+
+    ``theta_p2p_rad`` and ``phi_p2p_rad`` are taken over the steady part ``t >= steady_from``
+    (default: the last half of the run).
+    """
+    t, x, u = result.t, result.x, result.u[:-1]
+    phi, theta = wrap_angle(x[:, PHI]), x[:, THETA]
+    t_ss = t[-1] / 2 if steady_from is None else steady_from
+    ss = t >= t_ss
+    out: dict[str, Any] = {
+        "phi_settling_s": settling_time(t, phi),
+        "theta_settling_s": settling_time(t, theta) if np.any(theta != theta[0]) else 0.0,
+        "theta_max_abs_rad": float(np.max(np.abs(theta))),
+        "theta_p2p_rad": peak_to_peak(theta[ss]),
+        "phi_p2p_rad": peak_to_peak(phi[ss]),
+        "theta_final_rad": float(theta[-1]),
+        "phi_iae_rad_s": iae(t, phi),
+        "theta_iae_rad_s": iae(t, theta),
+        "u_peak_nm": peak_abs(u),
+        "u_tv_nm": total_variation(u),
+        "fell": float(result.status == "fell"),
+    }
+    out["phi_overshoot_pct"] = overshoot_pct(phi) if phi[0] != 0.0 else float("nan")
+    return out

@@ -1,0 +1,256 @@
+"""The nonlinear Lagrangian model of Eq. (1), its linearisation (Eq. 2) and transfer functions.
+
+State ``x = [theta, phi, theta_dot, phi_dot]`` (arm angle, pendulum angle from upright, rates) [rad, rad/s];
+input ``u`` = arm torque [N m]. External torques may act on both axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from ._validate import array
+from .errors import ParameterError
+from .params import PendulumParams
+
+__all__ = [
+    "THETA",
+    "PHI",
+    "THETA_DOT",
+    "PHI_DOT",
+    "N_STATES",
+    "LinearModel",
+    "mass_matrix",
+    "coriolis_matrix",
+    "gravity_vector",
+    "state_derivative",
+    "energy",
+    "linearize",
+    "transfer_functions",
+    "plant_vector",
+]
+
+THETA, PHI, THETA_DOT, PHI_DOT = 0, 1, 2, 3
+N_STATES = 4
+
+# Layout of the plant parameter vector used by the compiled kernels.
+P_JARM, P_JPEN, P_M, P_R, P_L, P_C, P_G, P_BP = range(8)
+P_FRIC_KIND, P_TC, P_TS, P_VEPS, P_VSTICK = range(8, 13)
+PLANT_SIZE = 13
+FRIC_NONE, FRIC_TANH, FRIC_KARNOPP = 0, 1, 2
+
+
+def plant_vector(params: PendulumParams) -> NDArray[np.float64]:
+    """Pack ``params`` into the float64 vector the compiled kernels read (no Coulomb friction)."""
+    p = np.zeros(PLANT_SIZE)
+    p[:8] = params.to_array()
+    return p
+
+
+@njit(cache=True, fastmath=False)
+def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """Eq. (1) solved for the accelerations: writes ``dx/dt`` into ``out`` (compiled kernel)."""
+    J_arm = p[P_JARM]
+    m = p[P_M]
+    R = p[P_R]
+    l = p[P_L]
+    sphi = np.sin(x[1])
+    cphi = np.cos(x[1])
+    thd = x[2]
+    phd = x[3]
+    ml2 = m * l * l
+    mlR = m * l * R
+    M11 = J_arm + m * R * R + ml2 * sphi * sphi
+    M12 = mlR * cphi
+    M22 = p[P_JPEN] + ml2
+    friction = p[P_C] * thd
+    kind = p[P_FRIC_KIND]
+    if kind == FRIC_TANH:
+        friction += p[P_TC] * np.tanh(thd / p[P_VEPS])
+    r1 = tau_arm - friction - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
+    r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
+    det = M11 * M22 - M12 * M12
+    out[0] = thd
+    out[1] = phd
+    out[2] = (M22 * r1 - M12 * r2) / det
+    out[3] = (M11 * r2 - M12 * r1) / det
+
+
+def _state(x: ArrayLike, name: str = "x") -> NDArray[np.float64]:
+    return array(name, x, (N_STATES,))
+
+
+def mass_matrix(params: PendulumParams, phi: float) -> NDArray[np.float64]:
+    """Mass matrix of Eq. (1) [kg m^2] at pendulum angle ``phi`` [rad]."""
+    p = params
+    s, c = np.sin(phi), np.cos(phi)
+    return np.array(
+        [[p.J_arm + p.m * (p.R**2 + p.l**2 * s**2), p.F * c], [p.F * c, p.G]],
+        dtype=np.float64,
+    )
+
+
+def coriolis_matrix(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64]:
+    """Velocity matrix of Eq. (1), viscous friction ``c`` and ``b_p`` included [N m s/rad]."""
+    p = params
+    xs = _state(x)
+    s, c = np.sin(xs[PHI]), np.cos(xs[PHI])
+    thd, phd = xs[THETA_DOT], xs[PHI_DOT]
+    return np.array(
+        [
+            [p.c + p.m * p.l**2 * np.sin(2 * xs[PHI]) * phd, -p.F * s * phd],
+            [-p.m * p.l**2 * s * c * thd, p.b_p],
+        ],
+        dtype=np.float64,
+    )
+
+
+def gravity_vector(params: PendulumParams, phi: float) -> NDArray[np.float64]:
+    """Gravity term of Eq. (1), ``[0, -m g l sin(phi)]`` [N m]."""
+    return np.array([0.0, -params.m * params.g * params.l * np.sin(phi)])
+
+
+def state_derivative(
+    params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0
+) -> NDArray[np.float64]:
+    """``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen`` [N m].
+
+    This calls the same compiled kernel that the simulator integrates.
+    """
+    xs = _state(x)
+    out = np.empty(N_STATES)
+    rhs(xs, float(u), float(tau_pen), plant_vector(params), out)
+    return out
+
+
+def energy(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64] | float:
+    """Total mechanical energy [J]: kinetic energy of Eq. (1) plus ``m g l cos(phi)``.
+
+    ``x`` may be one state ``(4,)`` or a trajectory ``(N, 4)``.
+    """
+    xs = np.asarray(x, dtype=np.float64)
+    if xs.shape[-1] != N_STATES or xs.ndim not in (1, 2):
+        raise ParameterError(f"x must have shape (4,) or (N, 4), got {xs.shape}")
+    p = params
+    phi, thd, phd = xs[..., PHI], xs[..., THETA_DOT], xs[..., PHI_DOT]
+    M11 = p.J_arm + p.m * (p.R**2 + p.l**2 * np.sin(phi) ** 2)
+    T = 0.5 * (M11 * thd**2 + 2.0 * p.F * np.cos(phi) * thd * phd + p.G * phd**2)
+    V = p.m * p.g * p.l * np.cos(phi)
+    e = T + V
+    return float(e) if xs.ndim == 1 else e
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """A linearisation ``dx = A dx + B du (+ Bd d)``, ``y = C dx + D du`` about ``x_eq``.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        State-space matrices; ``C = [I_2 0]`` (the encoders measure both angles).
+    Bd : ndarray, shape (4, 2)
+        Input matrix of external torques on [arm, pendulum] [N m].
+    x_eq : ndarray, shape (4,)
+        The equilibrium (``[0, 0, 0, 0]`` upright, ``[0, pi, 0, 0]`` hanging).
+    about : str
+        ``"upright"`` or ``"hanging"``.
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    D: NDArray[np.float64]
+    Bd: NDArray[np.float64]
+    x_eq: NDArray[np.float64]
+    about: str
+
+    def to_control(self) -> Any:
+        """The model as a python-control ``StateSpace`` (inputs u; outputs theta, phi)."""
+        import control
+
+        return control.ss(
+            self.A, self.B, self.C, self.D, inputs=["u"], outputs=["theta", "phi"],
+            states=["theta", "phi", "theta_dot", "phi_dot"],
+        )
+
+    @property
+    def poles(self) -> NDArray[np.complex128]:
+        """Open-loop eigenvalues [rad/s]."""
+        return np.linalg.eigvals(self.A)
+
+    def is_controllable(self) -> bool:
+        """Rank test of ``[B, AB, A^2 B, A^3 B]``."""
+        n = self.A.shape[0]
+        ctrb = np.hstack([np.linalg.matrix_power(self.A, k) @ self.B for k in range(n)])
+        return bool(np.linalg.matrix_rank(ctrb) == n)
+
+
+def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "upright") -> LinearModel:
+    """Linearise Eq. (1) about the upright or the hanging equilibrium (Eq. 2).
+
+    With ``E = J_arm + m R^2``, ``F = m l R``, ``G = J_pen + m l^2``, ``H = -m g l`` and
+    ``Delta = E G - F^2``, upright::
+
+        A = [[0, 0, 1, 0], [0, 0, 0, 1],
+             [0,  F H/Delta, -c G/Delta,  F b_p/Delta],
+             [0, -E H/Delta,  c F/Delta, -E b_p/Delta]]
+        B = [0, 0, G/Delta, -F/Delta]^T
+
+    Notes
+    -----
+    **Erratum in Eq. (2) of the paper:** B(3) is printed as ``G/(F^2 - E G)``, which is negative.
+    The correct entry is ``+G/(E G - F^2)`` (positive torque accelerates the arm positively);
+    B(4) = ``F/(F^2 - E G)`` and the printed A are right. A controller tuned on the printed B
+    leaves the true plant unstable (design note ofsmc.md, Section 13).
+    Hanging (``phi = pi``), the signs of F and H flip in the formulas above.
+    """
+    if about not in ("upright", "hanging"):
+        raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
+    p = params
+    sgn = 1.0 if about == "upright" else -1.0
+    E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
+    Dl = E * G - F * F
+    A = np.array(
+        [
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, F * H / Dl, -c * G / Dl, F * bp / Dl],
+            [0.0, -E * H / Dl, c * F / Dl, -E * bp / Dl],
+        ]
+    )
+    Bd = np.array([[0.0, 0.0], [0.0, 0.0], [G / Dl, -F / Dl], [-F / Dl, E / Dl]])
+    B = Bd[:, :1].copy()
+    C = np.hstack([np.eye(2), np.zeros((2, 2))])
+    x_eq = np.array([0.0, 0.0 if about == "upright" else np.pi, 0.0, 0.0])
+    return LinearModel(A=A, B=B, C=C, D=np.zeros((2, 1)), Bd=Bd, x_eq=x_eq, about=about)
+
+
+def transfer_functions(
+    params: PendulumParams, about: Literal["upright", "hanging"] = "upright"
+) -> tuple[Any, Any]:
+    """Transfer functions ``theta/u`` and ``phi/u`` [rad/(N m)] as python-control objects.
+
+    From the polynomial matrix ``[[E s^2 + c s, F s^2], [F s^2, G s^2 + b_p s + H]]`` of the
+    linearised Eq. (1)::
+
+        theta/u = (G s^2 + b_p s + H) / den,    phi/u = -F s^2 / den,
+        den = s [Delta s^3 + (c G + E b_p) s^2 + (E H + c b_p) s + c H]
+
+    Upright, ``theta/u`` has the zeros ``+-sqrt(-H/G)`` (one in the right half plane, non-minimum
+    phase) when ``b_p = 0``.
+    """
+    import control
+
+    if about not in ("upright", "hanging"):
+        raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
+    p = params
+    sgn = 1.0 if about == "upright" else -1.0
+    E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
+    den = np.polymul([1.0, 0.0], [E * G - F * F, c * G + E * bp, E * H + c * bp, c * H])
+    theta_u = control.tf([G, bp, H], den, inputs="u", outputs="theta")
+    phi_u = control.tf([-F, 0.0, 0.0], den, inputs="u", outputs="phi")
+    return theta_u, phi_u

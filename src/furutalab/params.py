@@ -1,0 +1,166 @@
+"""Physical parameters of the rotary inverted pendulum (Table 1 of Choi & Kim 2003) and presets."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ._validate import real_scalar
+from .errors import ParameterError
+
+__all__ = ["PendulumParams", "PRESETS", "as_generator"]
+
+
+def as_generator(seed: int | np.random.Generator | None, name: str = "seed") -> np.random.Generator:
+    """Return a :class:`numpy.random.Generator` from an int seed or a generator.
+
+    ``None`` is refused: every random result in furutalab is reproducible from an explicit seed.
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ParameterError(f"{name} must be an int or a numpy Generator, got {type(seed).__name__} {seed!r}")
+    if seed < 0:
+        raise ParameterError(f"{name} must be >= 0, got {seed}")
+    return np.random.default_rng(int(seed))
+
+
+@dataclass(frozen=True)
+class PendulumParams:
+    """Parameters of the nonlinear model, Eq. (1).
+
+    Parameters
+    ----------
+    J_arm : float
+        Inertia of the arm about the motor axis [kg m^2].
+    J_pen : float
+        Inertia of the pendulum about its centre of mass [kg m^2].
+    m : float
+        Mass of the pendulum [kg].
+    R : float
+        Arm length, motor axis to pendulum pivot [m].
+    l : float
+        Pivot to the pendulum's centre of mass (half the rod length 2l) [m].
+    c : float
+        Viscous friction of the arm joint [N m s/rad].
+    g : float
+        Gravitational acceleration [m/s^2].
+    b_p : float
+        Viscous friction of the pendulum bearing [N m s/rad]; 0 in the paper.
+
+    Notes
+    -----
+    The preset ``"paper"`` is Table 1 of the paper; g = 9.81 is not printed there (chosen).
+    ``J_pen`` is taken about the centre of mass, so that the pendulum's inertia about the pivot is
+    ``G = J_pen + m l^2`` as in Eq. (2).
+    """
+
+    J_arm: float
+    J_pen: float
+    m: float
+    R: float
+    l: float
+    c: float
+    g: float = 9.81
+    b_p: float = 0.0
+
+    _POSITIVE: ClassVar[tuple[str, ...]] = ("J_arm", "J_pen", "m", "R", "l", "g")
+    _NONNEGATIVE: ClassVar[tuple[str, ...]] = ("c", "b_p")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in self._POSITIVE:
+                v = real_scalar(f"PendulumParams.{f.name}", v, positive=True)
+            else:
+                v = real_scalar(f"PendulumParams.{f.name}", v, nonnegative=True)
+            object.__setattr__(self, f.name, v)
+
+    # -- presets and variants ------------------------------------------------------------------
+    @classmethod
+    def preset(cls, name: str = "paper") -> PendulumParams:
+        """Return a named parameter set (see :data:`PRESETS`)."""
+        try:
+            return PRESETS[name]
+        except KeyError:
+            raise ParameterError(f"preset must be one of {sorted(PRESETS)}, got {name!r}") from None
+
+    def replace(self, **changes: float) -> PendulumParams:
+        """Return a copy with some fields changed (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ParameterError(f"PendulumParams has no field(s) {unknown}; fields are {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+    def perturb(self, seed: int | np.random.Generator, spread: float = 0.2) -> PendulumParams:
+        """Return a randomised variant: every parameter but ``g`` scaled by ``1 + U(-spread, spread)``.
+
+        Parameters
+        ----------
+        seed : int or numpy.random.Generator
+            Source of randomness; the same seed gives the same variant.
+        spread : float
+            Relative half-width of the uniform perturbation, in [0, 1).
+        """
+        s = real_scalar("spread", spread, nonnegative=True)
+        if s >= 1.0:
+            raise ParameterError(f"spread must be < 1 (a factor 1 - spread must stay positive), got {s}")
+        rng = as_generator(seed)
+        names = [f.name for f in fields(self) if f.name != "g"]
+        factors = 1.0 + rng.uniform(-s, s, size=len(names))
+        return dataclasses.replace(
+            self, **{n: getattr(self, n) * float(k) for n, k in zip(names, factors, strict=True)}
+        )
+
+    # -- derived constants of Eq. (2) ------------------------------------------------------------
+    @property
+    def E(self) -> float:
+        """``J_arm + m R^2`` [kg m^2], the arm's inertia with the pendulum mass at the pivot."""
+        return self.J_arm + self.m * self.R**2
+
+    @property
+    def F(self) -> float:
+        """``m l R`` [kg m^2], the coupling inertia."""
+        return self.m * self.l * self.R
+
+    @property
+    def G(self) -> float:
+        """``J_pen + m l^2`` [kg m^2], the pendulum's inertia about its pivot."""
+        return self.J_pen + self.m * self.l**2
+
+    @property
+    def H(self) -> float:
+        """``-m g l`` [N m], the gravity stiffness (negative: upright is unstable)."""
+        return -self.m * self.g * self.l
+
+    @property
+    def Delta(self) -> float:
+        """``E G - F^2`` [kg^2 m^4], the determinant of the mass matrix at upright (> 0)."""
+        return self.E * self.G - self.F**2
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain dict of the fields (JSON-ready)."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PendulumParams:
+        """Inverse of :meth:`to_dict`; unknown keys are refused."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ParameterError(f"PendulumParams has no field(s) {unknown}; fields are {sorted(names)}")
+        return cls(**data)
+
+    def to_array(self) -> np.ndarray:
+        """Fields in declaration order as float64 (the fast engine's layout)."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
+
+
+#: Named parameter sets. ``"paper"``: Table 1 of Choi & Kim (2003), g = 9.81 m/s^2 [chosen].
+PRESETS: dict[str, PendulumParams] = {
+    "paper": PendulumParams(J_arm=0.083, J_pen=0.0015, m=0.12, R=0.29, l=0.16, c=0.126, g=9.81, b_p=0.0),
+}

@@ -1,0 +1,485 @@
+"""Sampled-data simulation: :class:`Scenario`, :func:`simulate`, :func:`simulate_batch` and results."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import __version__
+from ._io import atomic_write, atomic_write_text
+from ._validate import array, integer, real_scalar
+from .controllers import N_REG, BuiltinController
+from .disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
+from .engine import (
+    SENSOR_ENCODERS,
+    SENSOR_FULL,
+    STATUS_DIVERGED,
+    STATUS_NAMES,
+    advance,
+    plant_array,
+    run_batch,
+    run_one,
+)
+from .errors import DimensionError, ParameterError, SimulationError
+from .model import LinearModel
+from .params import PendulumParams
+
+__all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
+
+Plant = PendulumParams | LinearModel
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What to simulate: initial state, duration, sampling, disturbances and the actuator limit.
+
+    Parameters
+    ----------
+    x0 : sequence of 4 floats
+        Initial state ``[theta, phi, theta_dot, phi_dot]`` [rad, rad/s].
+    t_final : float
+        Duration [s]; an integer multiple of ``dt``.
+    dt : float
+        Control period [s] (the paper's 1 ms).
+    substeps : int
+        RK4 sub-steps per control period (the plant step is ``dt / substeps``).
+    disturbances : tuple
+        :class:`~furutalab.disturbances.Step`, :class:`~furutalab.disturbances.Tap` or
+        :class:`~furutalab.disturbances.Profile` torques.
+    torque_limit : float
+        The actuator's torque limit [N m]; 4 N m is the simulated rig's motor (design note C.1).
+    fall_angle : float or None
+        A run whose wrapped ``|phi|`` exceeds this [rad] gets status ``"fell"``; None disables.
+    name : str
+        Label.
+    seed : int
+        Seed of any randomness in the run (stored in the result's metadata).
+    """
+
+    x0: tuple[float, float, float, float] = (0.0, 0.37, 0.0, 0.0)
+    t_final: float = 10.0
+    dt: float = 1e-3
+    substeps: int = 4
+    disturbances: tuple[Disturbance, ...] = ()
+    torque_limit: float = 4.0
+    fall_angle: float | None = math.pi / 2
+    name: str = ""
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        x0 = array("Scenario.x0", self.x0, (4,))
+        object.__setattr__(self, "x0", tuple(float(v) for v in x0))
+        dt = real_scalar("Scenario.dt", self.dt, positive=True)
+        tf = real_scalar("Scenario.t_final", self.t_final, positive=True)
+        n = round(tf / dt)
+        if n < 1 or abs(n * dt - tf) > 1e-9 * max(tf, 1.0):
+            raise ParameterError(f"Scenario.t_final must be an integer multiple of dt = {dt}, got {tf}")
+        integer("Scenario.substeps", self.substeps, minimum=1)
+        real_scalar("Scenario.torque_limit", self.torque_limit, positive=True)
+        if self.fall_angle is not None:
+            real_scalar("Scenario.fall_angle", self.fall_angle, positive=True)
+        integer("Scenario.seed", self.seed, minimum=0)
+        dist = tuple(self.disturbances)
+        for d in dist:
+            if not isinstance(d, (Step, Tap, Profile)):
+                raise ParameterError(f"Scenario.disturbances must hold Step, Tap or Profile, got {d!r}")
+        object.__setattr__(self, "disturbances", dist)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control periods."""
+        return round(self.t_final / self.dt)
+
+    def replace(self, **changes: Any) -> Scenario:
+        """Copy with some fields changed (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ParameterError(f"Scenario has no field(s) {unknown}; fields are {sorted(names)}")
+        return Scenario(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
+
+    def disturbance_table(self) -> NDArray[np.float64]:
+        """Sub-step averages of the disturbance torques, shape ``(n_steps * substeps, 2)`` [N m]."""
+        m = self.n_steps * self.substeps
+        edges = np.arange(m + 1) * (self.dt / self.substeps)
+        return tabulate(self.disturbances, edges)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/TOML-ready dict (profiles are recorded by name only)."""
+        return {
+            "x0": list(self.x0), "t_final": self.t_final, "dt": self.dt, "substeps": self.substeps,
+            "disturbances": [d.to_dict() for d in self.disturbances], "torque_limit": self.torque_limit,
+            "fall_angle": self.fall_angle, "name": self.name, "seed": self.seed,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Build from a dict such as a TOML table. ``phi0`` [rad] may stand in for ``x0``."""
+        d = dict(data)
+        names = {f.name for f in fields(cls)}
+        if "phi0" in d:
+            if "x0" in d:
+                raise ParameterError("give either x0 or phi0 in a scenario, not both")
+            d["x0"] = (0.0, real_scalar("phi0", d.pop("phi0")), 0.0, 0.0)
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ParameterError(f"unknown scenario key(s) {unknown}; known: {sorted(names | {'phi0'})}")
+        if "disturbances" in d:
+            d["disturbances"] = tuple(
+                x if isinstance(x, (Step, Tap, Profile)) else from_dict(x) for x in d["disturbances"]
+            )
+        return cls(**d)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario file: top-level keys as in :meth:`from_dict`, ``[[disturbances]]`` tables."""
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ParameterError(f"scenario file {str(p)!r} does not exist") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
+        data = data.get("scenario", data)
+        return cls.from_dict({k: v for k, v in data.items() if k not in ("controller", "params", "preset")})
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """One simulated run, time-major.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N+1,)
+        Sample times [s].
+    x : ndarray, shape (N+1, 4)
+        Plant state at the samples.
+    y : ndarray, shape (N+1, p)
+        What the controller saw (``p = 2`` encoders, 4 for a full-state baseline).
+    u : ndarray, shape (N+1,)
+        Torque applied over ``[t_k, t_k+1)`` [N m] (the last one is computed but not applied).
+    signals : dict of str to ndarray
+        The controller's named internal signals (``s``, ``zeta``, ``d_hat``, ...).
+    status : {"ok", "fell", "diverged"}
+    controller, sensor : str
+        Labels; ``sensor == "full-state"`` marks a baseline that is not implementable on the rig.
+    metadata : dict
+        Parameters, scenario, controller description, package version, seed.
+    """
+
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    u: NDArray[np.float64]
+    signals: dict[str, NDArray[np.float64]]
+    status: str
+    controller: str
+    sensor: str
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` (arrays plus JSON metadata), atomically."""
+        arrays = {"t": self.t, "x": self.x, "y": self.y, "u": self.u}
+        arrays.update({f"signal:{k}": v for k, v in self.signals.items()})
+        meta = {"status": self.status, "controller": self.controller, "sensor": self.sensor,
+                "metadata": self.metadata}
+        arrays["metadata_json"] = np.array(json.dumps(meta, default=_jsonable))
+
+        def write(f: Any) -> None:
+            buf = io.BytesIO()
+            np.savez_compressed(buf, **arrays)
+            f.write(buf.getvalue())
+
+        return atomic_write(path, write)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimResult:
+        """Read a file written by :meth:`save`."""
+        try:
+            with np.load(Path(path), allow_pickle=False) as z:
+                meta = json.loads(str(z["metadata_json"]))
+                sig = {k.split(":", 1)[1]: z[k] for k in z.files if k.startswith("signal:")}
+                return cls(t=z["t"], x=z["x"], y=z["y"], u=z["u"], signals=sig, status=meta["status"],
+                           controller=meta["controller"], sensor=meta["sensor"], metadata=meta["metadata"])
+        except FileNotFoundError:
+            raise ParameterError(f"result file {str(path)!r} does not exist") from None
+        except (KeyError, ValueError, OSError) as exc:
+            raise ParameterError(f"{str(path)!r} is not a furutalab result file: {exc}") from None
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
+        cols = [self.t[:, None], self.x, self.u[:, None]] + [v.reshape(len(self.t), -1) for v in self.signals.values()]
+        header = ["t_s", "theta_rad", "phi_rad", "theta_dot_rad_s", "phi_dot_rad_s", "u_nm", *self.signals]
+        buf = io.StringIO()
+        np.savetxt(buf, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+        return atomic_write_text(path, buf.getvalue())
+
+    def metrics(self) -> dict[str, float]:
+        """Standard metrics (:func:`furutalab.metrics.summarize`)."""
+        from .metrics import summarize
+
+        return summarize(self)
+
+    def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
+        """Figure with pendulum angle, arm angle and torque; saved to ``path`` if given."""
+        from .plots import plot_results
+
+        return plot_results([self], path=path, title=title)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Many runs of one controller structure; arrays are ``(runs, N_rec, ...)``.
+
+    ``record_every`` > 1 keeps every k-th sample only (to bound memory in large Monte Carlo runs).
+    """
+
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    u: NDArray[np.float64]
+    signals: dict[str, NDArray[np.float64]]
+    status: tuple[str, ...]
+    controller: str
+    sensor: str
+    params: tuple[PendulumParams | LinearModel, ...]
+    x0: NDArray[np.float64]
+    record_every: int
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def runs(self) -> int:
+        """Number of runs."""
+        return self.x.shape[0]
+
+    @property
+    def fell_rate(self) -> float:
+        """Fraction of runs with status ``"fell"`` or ``"diverged"``."""
+        return float(np.mean([s != "ok" for s in self.status]))
+
+    def run(self, i: int) -> SimResult:
+        """Run ``i`` as a :class:`SimResult`."""
+        return SimResult(t=self.t, x=self.x[i], y=self.y[i], u=self.u[i],
+                         signals={k: v[i] for k, v in self.signals.items()}, status=self.status[i],
+                         controller=self.controller, sensor=self.sensor,
+                         metadata={**self.metadata, "run": i})
+
+    def metrics(self) -> list[dict[str, float]]:
+        """:func:`furutalab.metrics.summarize` of every run."""
+        return [self.run(i).metrics() for i in range(self.runs)]
+
+
+# ---------------------------------------------------------------------------------- simulation
+def _sensor_code(sensor: str) -> int:
+    if sensor == "full-state":
+        return SENSOR_FULL
+    if sensor == "encoders":
+        return SENSOR_ENCODERS
+    raise ParameterError(f"controller.sensor must be 'encoders' or 'full-state', got {sensor!r}")
+
+
+def _check_dt(controller: Any, scenario: Scenario) -> None:
+    cdt = getattr(controller, "dt", None)
+    if cdt is not None and not math.isclose(float(cdt), scenario.dt, rel_tol=1e-9):
+        raise ParameterError(f"controller.dt = {cdt} s must equal Scenario.dt = {scenario.dt} s")
+
+
+def _metadata(plant: Plant, scenario: Scenario, controller: Any) -> dict[str, Any]:
+    pl = plant.to_dict() if isinstance(plant, PendulumParams) else {"linear": True, "about": plant.about}
+    return {"params": pl, "scenario": scenario.to_dict(), "version": __version__, "seed": scenario.seed,
+            "controller": getattr(controller, "description", {"type": type(controller).__name__})}
+
+
+def _fall(scenario: Scenario) -> float:
+    return -1.0 if scenario.fall_angle is None else float(scenario.fall_angle)
+
+
+def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) -> SimResult:
+    """Simulate the sampled-data closed loop.
+
+    Parameters
+    ----------
+    plant : PendulumParams or LinearModel
+        The nonlinear plant of Eq. (1), or a linear model (integrated in the same way).
+    controller : BuiltinController or object with ``reset()`` and ``step(t, y) -> u``
+        Built-in controllers run in the compiled engine; any other object runs on a Python loop
+        that integrates the plant with the same compiled RK4 step.
+    scenario : Scenario, optional
+        Default: ``Scenario()`` (phi(0) = 0.37 rad, 10 s, 1 ms, 4 RK4 sub-steps, 4 N m).
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    SimulationError
+        If the state becomes non-finite (or exceeds 1e6): the message gives the time.
+    """
+    sc = Scenario() if scenario is None else scenario
+    if not isinstance(sc, Scenario):
+        raise ParameterError(f"scenario must be a Scenario, got {type(sc).__name__}")
+    pv = plant_array(plant)
+    _check_dt(controller, sc)
+    sensor = getattr(controller, "sensor", "encoders")
+    scode = _sensor_code(sensor)
+    ny = 4 if scode == SENSOR_FULL else 2
+    n = sc.n_steps
+    dist = sc.disturbance_table()
+    x0 = np.array(sc.x0)
+    X = np.empty((n + 1, 4))
+    Y = np.empty((n + 1, ny))
+    U = np.empty(n + 1)
+    if not hasattr(controller, "reset") or not hasattr(controller, "step"):
+        raise ParameterError(f"controller must have reset() and step(t, y), got {type(controller).__name__}")
+    controller.reset()
+    if isinstance(controller, BuiltinController):
+        names = controller.signal_names
+        S = np.empty((n + 1, len(names)))
+        sig = np.zeros(max(len(names), 1))
+        code = run_one(x0, pv, n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc),
+                       controller.codes, controller.par, controller.poff, controller.state, controller.soff,
+                       controller.goff, np.zeros(N_REG), sig, 1, X, Y, U, S)
+        status = STATUS_NAMES[code]
+        signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
+    else:
+        status, signals = _simulate_python(pv, controller, sc, dist, scode, X, Y, U)
+    if status == "diverged":
+        k = int(np.argmax(~np.isfinite(X[:, 0])))
+        raise SimulationError(f"the state diverged (non-finite or > 1e6) near t = {k * sc.dt:.4f} s")
+    return SimResult(t=np.arange(n + 1) * sc.dt, x=X, y=Y, u=U, signals=signals, status=status,
+                     controller=getattr(controller, "name", type(controller).__name__), sensor=sensor,
+                     metadata=_metadata(plant, sc, controller))
+
+
+def _simulate_python(pv: NDArray[np.float64], controller: Any, sc: Scenario, dist: NDArray[np.float64],
+                     scode: int, X: NDArray[np.float64], Y: NDArray[np.float64], U: NDArray[np.float64],
+                     ) -> tuple[str, dict[str, NDArray[np.float64]]]:
+    """The slow path for user controllers: Python loop, same compiled plant step."""
+    from .engine import _fallen
+
+    n = sc.n_steps
+    x = np.array(sc.x0)
+    lim = float(sc.torque_limit)
+    status = "ok"
+    logged: dict[str, list[float]] = {}
+    has_signals = callable(getattr(controller, "signals", None))
+    for k in range(n + 1):
+        y = x.copy() if scode == SENSOR_FULL else x[:2].copy()
+        u = controller.step(k * sc.dt, y)
+        try:
+            u = float(np.asarray(u, dtype=np.float64).reshape(()))
+        except (TypeError, ValueError):
+            raise SimulationError(f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}") from None
+        if not math.isfinite(u):
+            raise SimulationError(f"controller.step returned a non-finite torque {u} at t = {k * sc.dt}")
+        ua = min(max(u, -lim), lim)
+        X[k], Y[k], U[k] = x, y, ua
+        if has_signals:
+            for name, v in controller.signals().items():
+                logged.setdefault(name, []).append(float(v))
+        if status == "ok" and _fallen(x, pv, _fall(sc)):
+            status = "fell"
+        if k == n:
+            break
+        if not advance(x, ua, dist, k, sc.dt, sc.substeps, pv):
+            X[k + 1:] = np.nan
+            return "diverged", {}
+    return status, {k: np.asarray(v) for k, v in logged.items()}
+
+
+def simulate_batch(
+    plants: Plant | Sequence[Plant],
+    controller: BuiltinController | Sequence[BuiltinController],
+    scenario: Scenario | None = None,
+    *,
+    x0: ArrayLike | None = None,
+    record_every: int = 1,
+) -> BatchResult:
+    """Run many closed loops in parallel in the compiled engine (both cores).
+
+    Parameters
+    ----------
+    plants : plant or sequence of plants
+        One plant per run (or one plant for all runs).
+    controller : BuiltinController or sequence of them
+        One controller for every run (designed once, e.g. on the nominal model), or one per run;
+        several controllers must have the same block structure (the same builder and sizes).
+    scenario : Scenario, optional
+        Shared duration, sampling, disturbances and limits; its ``x0`` is the default start.
+    x0 : array_like, shape (4,) or (runs, 4), optional
+        Initial states per run.
+    record_every : int
+        Keep every k-th sample (memory: runs x N / k x 4 floats).
+
+    Returns
+    -------
+    BatchResult
+        ``status`` per run; diverged runs are a status here, not an exception.
+    """
+    sc = Scenario() if scenario is None else scenario
+    rec = integer("record_every", record_every, minimum=1)
+    plist = [plants] if isinstance(plants, (PendulumParams, LinearModel)) else list(plants)
+    clist = [controller] if isinstance(controller, BuiltinController) else list(controller)
+    for c in clist:
+        if not isinstance(c, BuiltinController):
+            raise ParameterError(f"simulate_batch needs built-in controllers, got {type(c).__name__}")
+        _check_dt(c, sc)
+    if x0 is None:
+        X0 = np.array(sc.x0)[None, :]
+    else:
+        X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
+        if X0.ndim != 2 or X0.shape[1] != 4:
+            raise DimensionError(f"x0 must have shape (4,) or (runs, 4), got {np.shape(x0)}")
+    runs = max(len(plist), len(clist), X0.shape[0])
+    for name, count in (("plants", len(plist)), ("controllers", len(clist)), ("x0", X0.shape[0])):
+        if count not in (1, runs):
+            raise DimensionError(f"{name} must have 1 or {runs} entries (the number of runs), got {count}")
+    ref = clist[0]
+    for c in clist[1:]:
+        if not (np.array_equal(c.codes, ref.codes) and c.par.size == ref.par.size
+                and c.state0.size == ref.state0.size and c.sensor == ref.sensor):
+            raise ParameterError("all controllers of a batch must have the same block structure and sensor")
+    pv = np.array([plant_array(p) for p in plist])
+    PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
+    PAR = np.broadcast_to(np.array([c.par for c in clist]), (runs, ref.par.size)).copy()
+    ST0 = np.broadcast_to(np.array([c.state0 for c in clist]), (runs, ref.state0.size)).copy()
+    X0b = np.broadcast_to(X0, (runs, 4)).copy()
+    scode = _sensor_code(ref.sensor)
+    ny = 4 if scode == SENSOR_FULL else 2
+    n = sc.n_steps
+    nrec = n // rec + 1
+    X = np.empty((runs, nrec, 4))
+    Y = np.empty((runs, nrec, ny))
+    U = np.empty((runs, nrec))
+    names = ref.signal_names
+    S = np.empty((runs, nrec, len(names)))
+    status = np.zeros(runs, dtype=np.int64)
+    run_batch(X0b, PV, n, sc.dt, sc.substeps, sc.disturbance_table(), float(sc.torque_limit), scode, _fall(sc),
+              ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff, rec, X, Y, U, S, status)
+    plist_full = tuple(plist * runs if len(plist) == 1 else plist)
+    return BatchResult(
+        t=np.arange(nrec) * sc.dt * rec, x=X, y=Y, u=U,
+        signals={nm: S[:, :, i] for i, nm in enumerate(names)},
+        status=tuple(STATUS_NAMES[int(s)] for s in status), controller=ref.name, sensor=ref.sensor,
+        params=plist_full, x0=X0b, record_every=rec,
+        metadata={"scenario": sc.to_dict(), "version": __version__, "seed": sc.seed,
+                  "controller": ref.description, "diverged": int(np.sum(status == STATUS_DIVERGED))},
+    )
