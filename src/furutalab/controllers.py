@@ -166,8 +166,18 @@ class BuiltinController:
         if ys.shape != (self.n_measurements,):
             raise DimensionError(f"y must have shape ({self.n_measurements},), got {ys.shape}")
         return float(
-            controller_step(float(t), ys, self.codes, self.par, self.poff, self.state, self.soff,
-                            self._sig, self.goff, self._reg)
+            controller_step(
+                float(t),
+                ys,
+                self.codes,
+                self.par,
+                self.poff,
+                self.state,
+                self.soff,
+                self._sig,
+                self.goff,
+                self._reg,
+            )
         )
 
     def signals(self) -> dict[str, float]:
@@ -209,6 +219,35 @@ def build_lq(
     ref = np.zeros(4) if x_ref is None else array("x_ref", x_ref, (4,))
     fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, ref]), np.zeros(0), ("u_fb",))
     sat = Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",))
-    desc = {"law": "LQ state feedback", "kind": lq_design.kind, "K": K.tolist(),
-            "poles": [[z.real, z.imag] for z in lq_design.poles], "torque_limit": lim}
+    desc = {
+        "law": "LQ state feedback",
+        "kind": lq_design.kind,
+        "K": K.tolist(),
+        "poles": [[z.real, z.imag] for z in lq_design.poles],
+        "torque_limit": lim,
+    }
     return BuiltinController("lq", (fb, sat), dt=dt, sensor="full-state", description=desc)
+
+
+CONTROLLER_NAMES = ("lq",)
+
+
+def build(name: str, params: Any, *, dt: float = 1e-3, torque_limit: float = 4.0) -> BuiltinController:
+    """Design and build a named controller with its default tuning for ``params``.
+
+    Parameters
+    ----------
+    name : {"lq"}
+        ``"lq"``: continuous full-state LQ with :data:`furutalab.lq.DEFAULT_Q`/``DEFAULT_R``.
+    params : PendulumParams
+        The plant the controller is designed for (the nominal model).
+    dt, torque_limit : float
+        Sample time [s] and software torque limit [N m].
+    """
+    from .lq import design as lq_design
+    from .model import linearize
+
+    if name not in CONTROLLER_NAMES:
+        raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")
+    model = linearize(params)
+    return build_lq(lq_design(model), torque_limit=torque_limit, dt=dt)

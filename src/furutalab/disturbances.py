@@ -51,8 +51,13 @@ class Step:
         return self.amplitude * (np.clip(t, self.t_start, end) - self.t_start)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"type": "step", "axis": self.axis, "t_start": self.t_start, "amplitude": self.amplitude,
-                "t_end": self.t_end}
+        return {
+            "type": "step",
+            "axis": self.axis,
+            "t_start": self.t_start,
+            "amplitude": self.amplitude,
+            "t_end": self.t_end,
+        }
 
 
 @dataclass(frozen=True)
@@ -92,8 +97,13 @@ class Tap:
         return self.amplitude * self.width / np.pi * (1.0 - np.cos(np.pi * tau / self.width))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"type": "tap", "axis": self.axis, "t_start": self.t_start, "impulse": self.impulse,
-                "width": self.width}
+        return {
+            "type": "tap",
+            "axis": self.axis,
+            "t_start": self.t_start,
+            "impulse": self.impulse,
+            "width": self.width,
+        }
 
 
 @dataclass(frozen=True)
@@ -122,7 +132,7 @@ class Profile:
         for xi, wi in zip(nodes, weights, strict=True):
             ts = mid + half * xi
             try:
-                vals = np.asarray(self.func(ts), dtype=np.float64)  # type: ignore[arg-type]
+                vals = np.asarray(self.func(ts), dtype=np.float64)
                 if vals.shape != ts.shape:
                     raise ValueError
             except (TypeError, ValueError):

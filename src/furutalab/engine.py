@@ -50,7 +50,7 @@ def plant_array(plant: PendulumParams | LinearModel) -> np.ndarray:
     return pv
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _plant_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
     if pv[PK_KIND] == KIND_LINEAR:
         for i in range(4):
@@ -62,7 +62,7 @@ def _plant_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
         rhs(x, ta, tp, pv, out)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _rk4(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     _plant_rhs(x, ta, tp, pv, k1)
     for i in range(4):
@@ -116,8 +116,30 @@ def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run_one(x0, pv, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
-            codes, par, poff, st, soff, goff, reg, sig, rec, X, Y, U, S):  # pragma: no cover - compiled
+def run_one(
+    x0,
+    pv,
+    n_steps,
+    dt,
+    nsub,
+    dist,
+    tlim,
+    sensor,
+    fall_angle,
+    codes,
+    par,
+    poff,
+    st,
+    soff,
+    goff,
+    reg,
+    sig,
+    rec,
+    X,
+    Y,
+    U,
+    S,
+):  # pragma: no cover - compiled
     """One closed-loop run; fills the records ``X, Y, U, S`` every ``rec`` samples; returns the status."""
     x = x0.copy()
     ny = 4 if sensor == SENSOR_FULL else 2
@@ -169,8 +191,29 @@ def run_one(x0, pv, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
 
 
 @njit(parallel=True, cache=True)
-def run_batch(X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
-              codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, status):  # pragma: no cover - compiled
+def run_batch(
+    X0,
+    PV,
+    n_steps,
+    dt,
+    nsub,
+    dist,
+    tlim,
+    sensor,
+    fall_angle,
+    codes,
+    PAR,
+    poff,
+    ST0,
+    soff,
+    goff,
+    rec,
+    X,
+    Y,
+    U,
+    S,
+    status,
+):  # pragma: no cover - compiled
     """Many independent runs in parallel (one plant vector, controller parameters and x0 per run)."""
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
@@ -178,5 +221,27 @@ def run_batch(X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
         st = ST0[r].copy()
         reg = np.zeros(N_REG)
         sig = np.zeros(nsig)
-        status[r] = run_one(X0[r], PV[r], n_steps, dt, nsub, dist, tlim, sensor, fall_angle,
-                            codes, PAR[r], poff, st, soff, goff, reg, sig, rec, X[r], Y[r], U[r], S[r])
+        status[r] = run_one(
+            X0[r],
+            PV[r],
+            n_steps,
+            dt,
+            nsub,
+            dist,
+            tlim,
+            sensor,
+            fall_angle,
+            codes,
+            PAR[r],
+            poff,
+            st,
+            soff,
+            goff,
+            reg,
+            sig,
+            rec,
+            X[r],
+            Y[r],
+            U[r],
+            S[r],
+        )

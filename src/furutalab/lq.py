@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -50,7 +51,7 @@ class LQDesign:
     P: NDArray[np.float64]
     Q: NDArray[np.float64]
     R: NDArray[np.float64]
-    poles: NDArray[np.complex128]
+    poles: NDArray[Any]
     dt: float | None
     delay: bool
 
@@ -103,7 +104,9 @@ def design(
     Qm = square("Q", Qm, n_aug)
     Rm = square("R", Rm, 1)
     if not np.allclose(Qm, Qm.T) or np.min(np.linalg.eigvalsh(0.5 * (Qm + Qm.T))) < -1e-12:
-        raise DesignError(f"Q must be symmetric positive semi-definite, got eigenvalues {np.linalg.eigvalsh(Qm)}")
+        raise DesignError(
+            f"Q must be symmetric positive semi-definite, got eigenvalues {np.linalg.eigvalsh(Qm)}"
+        )
     if Rm[0, 0] <= 0:
         raise DesignError(f"R must be positive definite, got {Rm[0, 0]}")
     try:

@@ -61,8 +61,9 @@ def overshoot_pct(x: ArrayLike, ref: float = 0.0) -> float:
     return float(max(0.0, np.max(past)) / abs(e0) * 100.0)
 
 
-def settling_time(t: ArrayLike, x: ArrayLike, *, band: float = 0.02, ref: float = 0.0,
-                  scale: float | None = None) -> float:
+def settling_time(
+    t: ArrayLike, x: ArrayLike, *, band: float = 0.02, ref: float = 0.0, scale: float | None = None
+) -> float:
     """Settling time [s] into ``|x - ref| <= band * scale`` (see module notes); ``inf`` if never."""
     ts, s = _signal("t", t), _signal("x", x)
     if ts.shape != s.shape:

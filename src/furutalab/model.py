@@ -51,8 +51,10 @@ def plant_vector(params: PendulumParams) -> NDArray[np.float64]:
     return p
 
 
-@njit(cache=True, fastmath=False)
-def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+@njit(cache=True, fastmath=True)
+def rhs(
+    x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover
     """Eq. (1) solved for the accelerations: writes ``dx/dt`` into ``out`` (compiled kernel)."""
     J_arm = p[P_JARM]
     m = p[P_M]
@@ -73,11 +75,11 @@ def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.nd
         friction += p[P_TC] * np.tanh(thd / p[P_VEPS])
     r1 = tau_arm - friction - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
     r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
-    det = M11 * M22 - M12 * M12
+    inv_det = 1.0 / (M11 * M22 - M12 * M12)
     out[0] = thd
     out[1] = phd
-    out[2] = (M22 * r1 - M12 * r2) / det
-    out[3] = (M11 * r2 - M12 * r1) / det
+    out[2] = (M22 * r1 - M12 * r2) * inv_det
+    out[3] = (M11 * r2 - M12 * r1) * inv_det
 
 
 def _state(x: ArrayLike, name: str = "x") -> NDArray[np.float64]:
@@ -173,12 +175,17 @@ class LinearModel:
         import control
 
         return control.ss(
-            self.A, self.B, self.C, self.D, inputs=["u"], outputs=["theta", "phi"],
+            self.A,
+            self.B,
+            self.C,
+            self.D,
+            inputs=["u"],
+            outputs=["theta", "phi"],
             states=["theta", "phi", "theta_dot", "phi_dot"],
         )
 
     @property
-    def poles(self) -> NDArray[np.complex128]:
+    def poles(self) -> NDArray[Any]:
         """Open-loop eigenvalues [rad/s]."""
         return np.linalg.eigvals(self.A)
 

@@ -35,8 +35,13 @@ def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
     return atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
 
 
-def plot_results(results: Sequence[SimResult], *, path: str | Path | None = None, title: str | None = None,
-                 labels: Sequence[str] | None = None) -> Any:
+def plot_results(
+    results: Sequence[SimResult],
+    *,
+    path: str | Path | None = None,
+    title: str | None = None,
+    labels: Sequence[str] | None = None,
+) -> Any:
     """Pendulum angle, arm angle and torque of one or more runs, on shared time axes."""
     plt = _mpl()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)

@@ -111,14 +111,20 @@ class Scenario:
         """Sub-step averages of the disturbance torques, shape ``(n_steps * substeps, 2)`` [N m]."""
         m = self.n_steps * self.substeps
         edges = np.arange(m + 1) * (self.dt / self.substeps)
-        return tabulate(self.disturbances, edges)
+        return tabulate(self.disturbances, edges.astype(np.float64))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/TOML-ready dict (profiles are recorded by name only)."""
         return {
-            "x0": list(self.x0), "t_final": self.t_final, "dt": self.dt, "substeps": self.substeps,
-            "disturbances": [d.to_dict() for d in self.disturbances], "torque_limit": self.torque_limit,
-            "fall_angle": self.fall_angle, "name": self.name, "seed": self.seed,
+            "x0": list(self.x0),
+            "t_final": self.t_final,
+            "dt": self.dt,
+            "substeps": self.substeps,
+            "disturbances": [d.to_dict() for d in self.disturbances],
+            "torque_limit": self.torque_limit,
+            "fall_angle": self.fall_angle,
+            "name": self.name,
+            "seed": self.seed,
         }
 
     @classmethod
@@ -184,11 +190,11 @@ class SimResult:
         Parameters, scenario, controller description, package version, seed.
     """
 
-    t: NDArray[np.float64]
-    x: NDArray[np.float64]
-    y: NDArray[np.float64]
-    u: NDArray[np.float64]
-    signals: dict[str, NDArray[np.float64]]
+    t: NDArray[Any]
+    x: NDArray[Any]
+    y: NDArray[Any]
+    u: NDArray[Any]
+    signals: dict[str, NDArray[Any]]
     status: str
     controller: str
     sensor: str
@@ -196,10 +202,14 @@ class SimResult:
 
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` (arrays plus JSON metadata), atomically."""
-        arrays = {"t": self.t, "x": self.x, "y": self.y, "u": self.u}
+        arrays: dict[str, Any] = {"t": self.t, "x": self.x, "y": self.y, "u": self.u}
         arrays.update({f"signal:{k}": v for k, v in self.signals.items()})
-        meta = {"status": self.status, "controller": self.controller, "sensor": self.sensor,
-                "metadata": self.metadata}
+        meta = {
+            "status": self.status,
+            "controller": self.controller,
+            "sensor": self.sensor,
+            "metadata": self.metadata,
+        }
         arrays["metadata_json"] = np.array(json.dumps(meta, default=_jsonable))
 
         def write(f: Any) -> None:
@@ -216,8 +226,17 @@ class SimResult:
             with np.load(Path(path), allow_pickle=False) as z:
                 meta = json.loads(str(z["metadata_json"]))
                 sig = {k.split(":", 1)[1]: z[k] for k in z.files if k.startswith("signal:")}
-                return cls(t=z["t"], x=z["x"], y=z["y"], u=z["u"], signals=sig, status=meta["status"],
-                           controller=meta["controller"], sensor=meta["sensor"], metadata=meta["metadata"])
+                return cls(
+                    t=z["t"],
+                    x=z["x"],
+                    y=z["y"],
+                    u=z["u"],
+                    signals=sig,
+                    status=meta["status"],
+                    controller=meta["controller"],
+                    sensor=meta["sensor"],
+                    metadata=meta["metadata"],
+                )
         except FileNotFoundError:
             raise ParameterError(f"result file {str(path)!r} does not exist") from None
         except (KeyError, ValueError, OSError) as exc:
@@ -225,7 +244,9 @@ class SimResult:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
-        cols = [self.t[:, None], self.x, self.u[:, None]] + [v.reshape(len(self.t), -1) for v in self.signals.values()]
+        cols = [self.t[:, None], self.x, self.u[:, None]] + [
+            v.reshape(len(self.t), -1) for v in self.signals.values()
+        ]
         header = ["t_s", "theta_rad", "phi_rad", "theta_dot_rad_s", "phi_dot_rad_s", "u_nm", *self.signals]
         buf = io.StringIO()
         np.savetxt(buf, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
@@ -251,16 +272,16 @@ class BatchResult:
     ``record_every`` > 1 keeps every k-th sample only (to bound memory in large Monte Carlo runs).
     """
 
-    t: NDArray[np.float64]
-    x: NDArray[np.float64]
-    y: NDArray[np.float64]
-    u: NDArray[np.float64]
-    signals: dict[str, NDArray[np.float64]]
+    t: NDArray[Any]
+    x: NDArray[Any]
+    y: NDArray[Any]
+    u: NDArray[Any]
+    signals: dict[str, NDArray[Any]]
     status: tuple[str, ...]
     controller: str
     sensor: str
     params: tuple[PendulumParams | LinearModel, ...]
-    x0: NDArray[np.float64]
+    x0: NDArray[Any]
     record_every: int
     metadata: dict[str, Any] = field(default_factory=dict)
 
@@ -276,10 +297,17 @@ class BatchResult:
 
     def run(self, i: int) -> SimResult:
         """Run ``i`` as a :class:`SimResult`."""
-        return SimResult(t=self.t, x=self.x[i], y=self.y[i], u=self.u[i],
-                         signals={k: v[i] for k, v in self.signals.items()}, status=self.status[i],
-                         controller=self.controller, sensor=self.sensor,
-                         metadata={**self.metadata, "run": i})
+        return SimResult(
+            t=self.t,
+            x=self.x[i],
+            y=self.y[i],
+            u=self.u[i],
+            signals={k: v[i] for k, v in self.signals.items()},
+            status=self.status[i],
+            controller=self.controller,
+            sensor=self.sensor,
+            metadata={**self.metadata, "run": i},
+        )
 
     def metrics(self) -> list[dict[str, float]]:
         """:func:`furutalab.metrics.summarize` of every run."""
@@ -303,8 +331,13 @@ def _check_dt(controller: Any, scenario: Scenario) -> None:
 
 def _metadata(plant: Plant, scenario: Scenario, controller: Any) -> dict[str, Any]:
     pl = plant.to_dict() if isinstance(plant, PendulumParams) else {"linear": True, "about": plant.about}
-    return {"params": pl, "scenario": scenario.to_dict(), "version": __version__, "seed": scenario.seed,
-            "controller": getattr(controller, "description", {"type": type(controller).__name__})}
+    return {
+        "params": pl,
+        "scenario": scenario.to_dict(),
+        "version": __version__,
+        "seed": scenario.seed,
+        "controller": getattr(controller, "description", {"type": type(controller).__name__}),
+    }
 
 
 def _fall(scenario: Scenario) -> float:
@@ -354,9 +387,30 @@ def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) ->
         names = controller.signal_names
         S = np.empty((n + 1, len(names)))
         sig = np.zeros(max(len(names), 1))
-        code = run_one(x0, pv, n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc),
-                       controller.codes, controller.par, controller.poff, controller.state, controller.soff,
-                       controller.goff, np.zeros(N_REG), sig, 1, X, Y, U, S)
+        code = run_one(
+            x0,
+            pv,
+            n,
+            sc.dt,
+            sc.substeps,
+            dist,
+            float(sc.torque_limit),
+            scode,
+            _fall(sc),
+            controller.codes,
+            controller.par,
+            controller.poff,
+            controller.state,
+            controller.soff,
+            controller.goff,
+            np.zeros(N_REG),
+            sig,
+            1,
+            X,
+            Y,
+            U,
+            S,
+        )
         status = STATUS_NAMES[code]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
@@ -364,14 +418,29 @@ def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) ->
     if status == "diverged":
         k = int(np.argmax(~np.isfinite(X[:, 0])))
         raise SimulationError(f"the state diverged (non-finite or > 1e6) near t = {k * sc.dt:.4f} s")
-    return SimResult(t=np.arange(n + 1) * sc.dt, x=X, y=Y, u=U, signals=signals, status=status,
-                     controller=getattr(controller, "name", type(controller).__name__), sensor=sensor,
-                     metadata=_metadata(plant, sc, controller))
+    return SimResult(
+        t=np.arange(n + 1) * sc.dt,
+        x=X,
+        y=Y,
+        u=U,
+        signals=signals,
+        status=status,
+        controller=getattr(controller, "name", type(controller).__name__),
+        sensor=sensor,
+        metadata=_metadata(plant, sc, controller),
+    )
 
 
-def _simulate_python(pv: NDArray[np.float64], controller: Any, sc: Scenario, dist: NDArray[np.float64],
-                     scode: int, X: NDArray[np.float64], Y: NDArray[np.float64], U: NDArray[np.float64],
-                     ) -> tuple[str, dict[str, NDArray[np.float64]]]:
+def _simulate_python(
+    pv: NDArray[np.float64],
+    controller: Any,
+    sc: Scenario,
+    dist: NDArray[np.float64],
+    scode: int,
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    U: NDArray[np.float64],
+) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path for user controllers: Python loop, same compiled plant step."""
     from .engine import _fallen
 
@@ -387,7 +456,9 @@ def _simulate_python(pv: NDArray[np.float64], controller: Any, sc: Scenario, dis
         try:
             u = float(np.asarray(u, dtype=np.float64).reshape(()))
         except (TypeError, ValueError):
-            raise SimulationError(f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}") from None
+            raise SimulationError(
+                f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}"
+            ) from None
         if not math.isfinite(u):
             raise SimulationError(f"controller.step returned a non-finite torque {u} at t = {k * sc.dt}")
         ua = min(max(u, -lim), lim)
@@ -400,7 +471,7 @@ def _simulate_python(pv: NDArray[np.float64], controller: Any, sc: Scenario, dis
         if k == n:
             break
         if not advance(x, ua, dist, k, sc.dt, sc.substeps, pv):
-            X[k + 1:] = np.nan
+            X[k + 1 :] = np.nan
             return "diverged", {}
     return status, {k: np.asarray(v) for k, v in logged.items()}
 
@@ -437,7 +508,12 @@ def simulate_batch(
     sc = Scenario() if scenario is None else scenario
     rec = integer("record_every", record_every, minimum=1)
     plist = [plants] if isinstance(plants, (PendulumParams, LinearModel)) else list(plants)
-    clist = [controller] if isinstance(controller, BuiltinController) else list(controller)
+    if isinstance(controller, BuiltinController):
+        clist = [controller]
+    elif isinstance(controller, (list, tuple)):
+        clist = list(controller)
+    else:
+        raise ParameterError(f"simulate_batch needs built-in controllers, got {type(controller).__name__}")
     for c in clist:
         if not isinstance(c, BuiltinController):
             raise ParameterError(f"simulate_batch needs built-in controllers, got {type(c).__name__}")
@@ -454,8 +530,12 @@ def simulate_batch(
             raise DimensionError(f"{name} must have 1 or {runs} entries (the number of runs), got {count}")
     ref = clist[0]
     for c in clist[1:]:
-        if not (np.array_equal(c.codes, ref.codes) and c.par.size == ref.par.size
-                and c.state0.size == ref.state0.size and c.sensor == ref.sensor):
+        if not (
+            np.array_equal(c.codes, ref.codes)
+            and c.par.size == ref.par.size
+            and c.state0.size == ref.state0.size
+            and c.sensor == ref.sensor
+        ):
             raise ParameterError("all controllers of a batch must have the same block structure and sensor")
     pv = np.array([plant_array(p) for p in plist])
     PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
@@ -472,14 +552,47 @@ def simulate_batch(
     names = ref.signal_names
     S = np.empty((runs, nrec, len(names)))
     status = np.zeros(runs, dtype=np.int64)
-    run_batch(X0b, PV, n, sc.dt, sc.substeps, sc.disturbance_table(), float(sc.torque_limit), scode, _fall(sc),
-              ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff, rec, X, Y, U, S, status)
+    run_batch(
+        X0b,
+        PV,
+        n,
+        sc.dt,
+        sc.substeps,
+        sc.disturbance_table(),
+        float(sc.torque_limit),
+        scode,
+        _fall(sc),
+        ref.codes,
+        PAR,
+        ref.poff,
+        ST0,
+        ref.soff,
+        ref.goff,
+        rec,
+        X,
+        Y,
+        U,
+        S,
+        status,
+    )
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
-        t=np.arange(nrec) * sc.dt * rec, x=X, y=Y, u=U,
+        t=np.arange(nrec) * sc.dt * rec,
+        x=X,
+        y=Y,
+        u=U,
         signals={nm: S[:, :, i] for i, nm in enumerate(names)},
-        status=tuple(STATUS_NAMES[int(s)] for s in status), controller=ref.name, sensor=ref.sensor,
-        params=plist_full, x0=X0b, record_every=rec,
-        metadata={"scenario": sc.to_dict(), "version": __version__, "seed": sc.seed,
-                  "controller": ref.description, "diverged": int(np.sum(status == STATUS_DIVERGED))},
+        status=tuple(STATUS_NAMES[int(s)] for s in status),
+        controller=ref.name,
+        sensor=ref.sensor,
+        params=plist_full,
+        x0=X0b,
+        record_every=rec,
+        metadata={
+            "scenario": sc.to_dict(),
+            "version": __version__,
+            "seed": sc.seed,
+            "controller": ref.description,
+            "diverged": int(np.sum(status == STATUS_DIVERGED)),
+        },
     )

@@ -1,0 +1,205 @@
+"""Command line: ``furutalab info | simulate``. Every command is a thin shell over the API.
+
+Errors print as one line; the exit code is 2 for usage errors and 1 for runtime errors. ``--debug``
+shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from . import __version__
+from .errors import FurutalabError
+
+__all__ = ["main", "entry"]
+
+
+class UsageError(Exception):
+    """Bad command-line usage (exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _params(args: argparse.Namespace) -> Any:
+    from .params import PendulumParams
+
+    return PendulumParams.preset(args.preset)
+
+
+def _fmt_matrix(a: np.ndarray) -> str:
+    return "\n".join("  [" + ", ".join(f"{v: .6g}" for v in row) + "]" for row in np.atleast_2d(a))
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from .model import linearize
+
+    p = _params(args)
+    lin = linearize(p)
+    poles = lin.poles
+    data = {
+        "version": __version__,
+        "preset": args.preset,
+        "params": p.to_dict(),
+        "derived": {"E": p.E, "F": p.F, "G": p.G, "H": p.H, "Delta": p.Delta},
+        "A": lin.A.tolist(),
+        "B": lin.B.ravel().tolist(),
+        "open_loop_poles": [[z.real, z.imag] for z in poles],
+        "controllable": lin.is_controllable(),
+        "CB": (lin.C @ lin.B).ravel().tolist(),
+    }
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    print(f"furutalab {__version__} - preset {args.preset!r} (Table 1 of Choi & Kim 2003)")
+    for k, v in p.to_dict().items():
+        print(f"  {k:6s} = {v:.6g}")
+    print(f"  E = {p.E:.6g}  F = {p.F:.6g}  G = {p.G:.6g}  H = {p.H:.6g}  Delta = {p.Delta:.6g}")
+    print("A (upright) =\n" + _fmt_matrix(lin.A))
+    print("B (upright) =\n" + _fmt_matrix(lin.B.T) + "   (B(3) > 0: the paper's printed sign is wrong)")
+    print(
+        "open-loop poles [rad/s]: "
+        + ", ".join(
+            f"{z.real:.4f}" + (f"{z.imag:+.4f}j" if z.imag else "")
+            for z in sorted(poles, key=lambda z: z.real)
+        )
+    )
+    print(f"controllable: {data['controllable']}   CB = {data['CB']} (relative degree 2: CB = 0)")
+    return 0
+
+
+def _scenario(args: argparse.Namespace) -> Any:
+    from .simulate import Scenario
+
+    base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
+    changes: dict[str, Any] = {}
+    if args.phi0 is not None or args.theta0 is not None:
+        x0 = list(base.x0)
+        if args.phi0 is not None:
+            x0[1] = args.phi0
+        if args.theta0 is not None:
+            x0[0] = args.theta0
+        changes["x0"] = tuple(x0)
+    for flag, key in (
+        ("t_final", "t_final"),
+        ("dt", "dt"),
+        ("substeps", "substeps"),
+        ("torque_limit", "torque_limit"),
+    ):
+        v = getattr(args, flag)
+        if v is not None:
+            changes[key] = v
+    return base.replace(**changes) if changes else base
+
+
+def _print_table(rows: dict[str, dict[str, float]]) -> None:
+    keys = list(next(iter(rows.values())).keys())
+    print("controller  " + "  ".join(f"{k:>18s}" for k in keys))
+    for name, m in rows.items():
+        print(f"{name:10s}  " + "  ".join(f"{m[k]:18.4g}" for k in keys))
+
+
+def write_metrics_csv(path: str | Path, rows: dict[str, dict[str, float]]) -> Path:
+    """Write a metrics table (one row per controller) as CSV, atomically."""
+    from ._io import atomic_write_text
+
+    keys = list(next(iter(rows.values())).keys())
+    lines = ["controller," + ",".join(keys)]
+    lines += [name + "," + ",".join(f"{m[k]:.6g}" for k in keys) for name, m in rows.items()]
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .controllers import build
+    from .simulate import simulate
+
+    p = _params(args)
+    sc = _scenario(args)
+    ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
+    res = simulate(p, ctrl, sc)
+    m = res.metrics()
+    print(
+        f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, "
+        f"x0 = {list(sc.x0)}"
+    )
+    _print_table({args.controller: m})
+    if args.out:
+        print(f"wrote {res.save(args.out)}")
+    if args.csv:
+        print(f"wrote {res.to_csv(args.csv)}")
+    if args.metrics:
+        print(f"wrote {write_metrics_csv(args.metrics, {args.controller: m})}")
+    if args.plot:
+        res.plot(args.plot, title=f"{args.controller}, φ(0) = {sc.x0[1]:g} rad")
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .controllers import CONTROLLER_NAMES
+    from .params import PRESETS
+
+    ap = _Parser(
+        prog="furutalab", description="Robust control of rotary inverted pendulums (Choi & Kim 2003)."
+    )
+    ap.add_argument("--version", action="version", version=f"furutalab {__version__}")
+    ap.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    pi = sub.add_parser("info", help="parameters, A, B, open-loop poles, controllability")
+    pi.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    pi.add_argument("--json", action="store_true", help="machine-readable output")
+    pi.set_defaults(func=cmd_info)
+
+    ps = sub.add_parser("simulate", help="simulate one closed loop and write results")
+    ps.add_argument("--controller", default="lq", choices=CONTROLLER_NAMES)
+    ps.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    ps.add_argument("--scenario", help="TOML scenario file; flags override it")
+    ps.add_argument("--phi0", type=float, help="initial pendulum angle [rad]")
+    ps.add_argument("--theta0", type=float, help="initial arm angle [rad]")
+    ps.add_argument("--t-final", type=float, help="duration [s]")
+    ps.add_argument("--dt", type=float, help="control period [s]")
+    ps.add_argument("--substeps", type=int, help="RK4 sub-steps per control period")
+    ps.add_argument("--torque-limit", type=float, help="actuator limit [N m]")
+    ps.add_argument("--out", help="result file (.npz)")
+    ps.add_argument("--csv", help="trajectory as CSV")
+    ps.add_argument("--plot", help="figure (.png, .pdf, .svg)")
+    ps.add_argument("--metrics", help="metrics table (.csv)")
+    ps.set_defaults(func=cmd_simulate)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 runtime error, 2 usage error)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_list
+    try:
+        args = build_parser().parse_args(args_list)
+        return int(args.func(args))
+    except UsageError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"{exc}", file=sys.stderr)
+        return 2
+    except (FurutalabError, OSError) as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"furutalab: error: {exc}", file=sys.stderr)
+        return 1
+    except SystemExit as exc:  # --help / --version
+        return int(exc.code or 0)
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

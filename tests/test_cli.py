@@ -1,0 +1,71 @@
+import json
+
+import numpy as np
+
+from furutalab import SimResult
+from furutalab.cli import main
+
+
+def test_info_json(capsys):
+    assert main(["info", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["controllable"] is True
+    assert data["B"][2] > 0  # corrected sign of B(3)
+    assert max(z[0] for z in data["open_loop_poles"]) > 6.6
+
+
+def test_info_text(capsys):
+    assert main(["info"]) == 0
+    assert "open-loop poles" in capsys.readouterr().out
+
+
+def test_simulate_writes_outputs(tmp_path, capsys):
+    out, png, met = tmp_path / "r.npz", tmp_path / "r.png", tmp_path / "m.csv"
+    rc = main(
+        [
+            "simulate",
+            "--controller",
+            "lq",
+            "--phi0",
+            "0.37",
+            "--t-final",
+            "3",
+            "--out",
+            str(out),
+            "--plot",
+            str(png),
+            "--metrics",
+            str(met),
+        ]
+    )
+    assert rc == 0
+    r = SimResult.load(out)
+    assert r.x[0, 1] == 0.37 and r.t[-1] == 3.0
+    assert png.stat().st_size > 10_000
+    header, row = met.read_text().splitlines()
+    assert header.startswith("controller,") and row.startswith("lq,")
+
+
+def test_scenario_file_and_override(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("phi0 = 0.2\nt_final = 2.0\n")
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--scenario", str(f), "--t-final", "1", "--out", str(out)]) == 0
+    r = SimResult.load(out)
+    assert r.t[-1] == 1.0 and np.isclose(r.x[0, 1], 0.2)
+
+
+def test_usage_error_exit_2(capsys):
+    assert main(["simulate", "--controller", "nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "invalid choice" in err[0]
+    assert main([]) == 2
+
+
+def test_runtime_error_exit_1_and_debug(capsys, tmp_path):
+    assert main(["simulate", "--dt", "0.0015", "--t-final", "1"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["furutalab: error: Scenario.t_final must be an integer multiple of dt = 0.0015, got 1.0"]
+    assert main(["--debug", "simulate", "--dt", "0.0015", "--t-final", "1"]) == 1
+    assert "Traceback" in capsys.readouterr().err
+    assert main(["simulate", "--scenario", str(tmp_path / "none.toml")]) == 1
