@@ -62,10 +62,17 @@ def python_control_loops(p: PendulumParams, K: np.ndarray, x0: np.ndarray, t_fin
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
 
-    dplant = ct.nlsys(rk4_map, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, dt=dt,
-                      name="dplant")
-    ctrl = ct.nlsys(None, lambda t, x, u, params: np.clip(-K @ u, -4, 4), inputs=["th", "ph", "thd", "phd"],
-                    outputs=["u"], dt=dt, name="ctrl")
+    dplant = ct.nlsys(
+        rk4_map, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, dt=dt, name="dplant"
+    )
+    ctrl = ct.nlsys(
+        None,
+        lambda t, x, u, params: np.clip(-K @ u, -4, 4),
+        inputs=["th", "ph", "thd", "phd"],
+        outputs=["u"],
+        dt=dt,
+        name="ctrl",
+    )
     loop = ct.interconnect([dplant, ctrl], inplist=[], outlist=["th", "ph", "thd", "phd"], dt=dt)
 
     def discrete_interconnect():
@@ -86,8 +93,10 @@ def main() -> None:
     d = lq.design(linearize(p))
     ctrl = build_lq(d)
     sc = Scenario(x0=(0, 0.2, 0, 0), t_final=10.0, dt=1e-3, substeps=4)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
-          f"numpy {np.__version__}")
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
+        f"numpy {np.__version__}"
+    )
     print("workload: 10 s at 1 ms, RK4 x4 sub-steps, full-state LQ, phi(0) = 0.2 rad\n")
 
     t_fast, r_fast = timed(lambda: simulate(p, ctrl, sc), 30)
@@ -106,16 +115,22 @@ def main() -> None:
     err_pc = np.max(np.abs(x_pc - r_fast.x[:n_pc]))
     err_ic = np.max(np.abs(x_ic - r_fast.x[:n_pc]))
     note = " (1 s run x10)" if args.quick else ""
-    print(f"python-control per-sample loop : {t_pc * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_pc:.1e}")
-    print(f"python-control interconnect    : {t_ic * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_ic:.1e}")
+    print(
+        f"python-control per-sample loop : {t_pc * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_pc:.1e}"
+    )
+    print(
+        f"python-control interconnect    : {t_ic * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_ic:.1e}"
+    )
     print(f"ratio per-sample loop / furutalab : {t_pc / t_fast:9.0f}x")
     print(f"ratio interconnect / furutalab    : {t_ic / t_fast:9.0f}x\n")
 
     plants = [p.perturb(s, 0.2) for s in range(args.runs)]
     simulate_batch(plants[:4], ctrl, sc, record_every=10)  # compile / warm
     t_b, b = timed(lambda: simulate_batch(plants, ctrl, sc, record_every=10), 3)
-    print(f"Monte Carlo, {args.runs} runs, every parameter +-20 %: {t_b:.2f} s = {args.runs / t_b:.0f} runs/s "
-          f"({b.fell_rate * 100:.1f} % fell)")
+    print(
+        f"Monte Carlo, {args.runs} runs, every parameter +-20 %: {t_b:.2f} s = {args.runs / t_b:.0f} runs/s "
+        f"({b.fell_rate * 100:.1f} % fell)"
+    )
 
 
 if __name__ == "__main__":

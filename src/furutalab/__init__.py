@@ -9,6 +9,33 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+
+def _configure_numba_cache() -> None:
+    """Key numba's on-disk cache by a hash of this package's sources.
+
+    numba's ``cache=True`` does not notice when a compiled function calls a function of *another*
+    module that has changed, so a stale cache could silently run old code after an update. A cache
+    directory per source hash makes every change compile afresh. ``NUMBA_CACHE_DIR`` set by the user
+    wins.
+    """
+    import hashlib
+    import os
+    from pathlib import Path
+
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    import numba
+
+    h = hashlib.sha1(numba.__version__.encode())
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "furutalab"
+    numba.config.CACHE_DIR = str(base / f"numba-{h.hexdigest()[:16]}")
+
+
+_configure_numba_cache()
+
 from . import lq  # noqa: E402
 from .controllers import BuiltinController, Controller, build_lq  # noqa: E402
 from .disturbances import Profile, Step, Tap  # noqa: E402
