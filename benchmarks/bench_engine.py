@@ -62,9 +62,7 @@ def python_control_loops(p: PendulumParams, K: np.ndarray, x0: np.ndarray, t_fin
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
 
-    dplant = ct.nlsys(
-        rk4_map, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, dt=dt, name="dplant"
-    )
+    dplant = ct.nlsys(rk4_map, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, dt=dt, name="dplant")
     ctrl = ct.nlsys(
         None,
         lambda t, x, u, params: np.clip(-K @ u, -4, 4),
@@ -93,10 +91,7 @@ def main() -> None:
     d = lq.design(linearize(p))
     ctrl = build_lq(d)
     sc = Scenario(x0=(0, 0.2, 0, 0), t_final=10.0, dt=1e-3, substeps=4)
-    print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
-        f"numpy {np.__version__}"
-    )
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, numpy {np.__version__}")
     print("workload: 10 s at 1 ms, RK4 x4 sub-steps, full-state LQ, phi(0) = 0.2 rad\n")
 
     t_fast, r_fast = timed(lambda: simulate(p, ctrl, sc), 30)
@@ -115,12 +110,8 @@ def main() -> None:
     err_pc = np.max(np.abs(x_pc - r_fast.x[:n_pc]))
     err_ic = np.max(np.abs(x_ic - r_fast.x[:n_pc]))
     note = " (1 s run x10)" if args.quick else ""
-    print(
-        f"python-control per-sample loop : {t_pc * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_pc:.1e}"
-    )
-    print(
-        f"python-control interconnect    : {t_ic * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_ic:.1e}"
-    )
+    print(f"python-control per-sample loop : {t_pc * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_pc:.1e}")
+    print(f"python-control interconnect    : {t_ic * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_ic:.1e}")
     print(f"ratio per-sample loop / furutalab : {t_pc / t_fast:9.0f}x")
     print(f"ratio interconnect / furutalab    : {t_ic / t_fast:9.0f}x\n")
 

@@ -49,9 +49,7 @@ def test_measured_cost_matches_riccati(paper, plant_kind):
     # and the continuous-time cost is the minimum: a perturbed gain costs more on the linear plant
     if plant_kind == "linear":
         worse = build_lq(lq.design(lin, lq.DEFAULT_Q * 3, lq.DEFAULT_R), torque_limit=100.0)
-        J_worse = _cost(
-            simulate(lin, worse, Scenario(x0=x0, t_final=15.0, torque_limit=100.0)), d.Q, d.R[0, 0]
-        )
+        J_worse = _cost(simulate(lin, worse, Scenario(x0=x0, t_final=15.0, torque_limit=100.0)), d.Q, d.R[0, 0])
         assert J_worse > J
 
 

@@ -112,9 +112,7 @@ def test_kernel_satisfies_eq1_in_matrix_form(paper, phi, thd, phd, u, tp):
 def test_odd_symmetry(paper, phi, thd, phd):
     """Eq. (1) is odd: f(-x, -u) = -f(x, u)."""
     x = np.array([0.4, phi, thd, phd])
-    np.testing.assert_allclose(
-        state_derivative(paper, -x, -0.7), -state_derivative(paper, x, 0.7), atol=1e-12
-    )
+    np.testing.assert_allclose(state_derivative(paper, -x, -0.7), -state_derivative(paper, x, 0.7), atol=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -145,8 +143,7 @@ def test_rk4_fourth_order_convergence(paper):
     ref = simulate(paper, zero, Scenario(x0=x0, t_final=2.0, dt=1e-2, substeps=64, fall_angle=None)).x[-1]
     errs = [
         np.linalg.norm(
-            simulate(paper, zero, Scenario(x0=x0, t_final=2.0, dt=1e-2, substeps=n, fall_angle=None)).x[-1]
-            - ref
+            simulate(paper, zero, Scenario(x0=x0, t_final=2.0, dt=1e-2, substeps=n, fall_angle=None)).x[-1] - ref
         )
         for n in (1, 2, 4)
     ]

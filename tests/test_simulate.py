@@ -109,9 +109,7 @@ def test_profile_disturbance_matches_equivalent_step(paper, lq_ctrl):
     b = simulate(
         paper,
         lq_ctrl,
-        Scenario(
-            t_final=2.0, disturbances=(Profile("arm", lambda t: np.where(np.asarray(t) >= 0.5, 0.2, 0.0)),)
-        ),
+        Scenario(t_final=2.0, disturbances=(Profile("arm", lambda t: np.where(np.asarray(t) >= 0.5, 0.2, 0.0)),)),
     )
     np.testing.assert_allclose(a.x, b.x, atol=1e-12)
 

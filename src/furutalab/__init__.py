@@ -31,7 +31,7 @@ def _configure_numba_cache() -> None:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "furutalab"
-    numba.config.CACHE_DIR = str(base / f"numba-{h.hexdigest()[:16]}")
+    numba.config.CACHE_DIR = str(base / f"numba-{h.hexdigest()[:16]}")  # type: ignore[attr-defined]
 
 
 _configure_numba_cache()

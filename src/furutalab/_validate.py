@@ -41,9 +41,7 @@ def array(name: str, value: ArrayLike, shape: Sequence[int | None]) -> NDArray[n
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"{name} must be an array of real numbers, got {value!r}") from exc
-    want = (
-        "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
-    )
+    want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
     if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape, strict=False)):
         raise DimensionError(f"{name} must have shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):

@@ -70,8 +70,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     print(
         "open-loop poles [rad/s]: "
         + ", ".join(
-            f"{z.real:.4f}" + (f"{z.imag:+.4f}j" if z.imag else "")
-            for z in sorted(poles, key=lambda z: z.real)
+            f"{z.real:.4f}" + (f"{z.imag:+.4f}j" if z.imag else "") for z in sorted(poles, key=lambda z: z.real)
         )
     )
     print(f"controllable: {data['controllable']}   CB = {data['CB']} (relative degree 2: CB = 0)")
@@ -128,10 +127,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
     m = res.metrics()
-    print(
-        f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, "
-        f"x0 = {list(sc.x0)}"
-    )
+    print(f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, x0 = {list(sc.x0)}")
     _print_table({args.controller: m})
     if args.out:
         print(f"wrote {res.save(args.out)}")
@@ -149,9 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
 
-    ap = _Parser(
-        prog="furutalab", description="Robust control of rotary inverted pendulums (Choi & Kim 2003)."
-    )
+    ap = _Parser(prog="furutalab", description="Robust control of rotary inverted pendulums (Choi & Kim 2003).")
     ap.add_argument("--version", action="version", version=f"furutalab {__version__}")
     ap.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -104,9 +104,7 @@ def design(
     Qm = square("Q", Qm, n_aug)
     Rm = square("R", Rm, 1)
     if not np.allclose(Qm, Qm.T) or np.min(np.linalg.eigvalsh(0.5 * (Qm + Qm.T))) < -1e-12:
-        raise DesignError(
-            f"Q must be symmetric positive semi-definite, got eigenvalues {np.linalg.eigvalsh(Qm)}"
-        )
+        raise DesignError(f"Q must be symmetric positive semi-definite, got eigenvalues {np.linalg.eigvalsh(Qm)}")
     if Rm[0, 0] <= 0:
         raise DesignError(f"R must be positive definite, got {Rm[0, 0]}")
     try:

@@ -52,9 +52,7 @@ def plant_vector(params: PendulumParams) -> NDArray[np.float64]:
 
 
 @njit(cache=True, fastmath=True)
-def rhs(
-    x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray
-) -> None:  # pragma: no cover
+def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """Eq. (1) solved for the accelerations: writes ``dx/dt`` into ``out`` (compiled kernel)."""
     J_arm = p[P_JARM]
     m = p[P_M]
@@ -116,9 +114,7 @@ def gravity_vector(params: PendulumParams, phi: float) -> NDArray[np.float64]:
     return np.array([0.0, -params.m * params.g * params.l * np.sin(phi)])
 
 
-def state_derivative(
-    params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0
-) -> NDArray[np.float64]:
+def state_derivative(params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0) -> NDArray[np.float64]:
     """``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen`` [N m].
 
     This calls the same compiled kernel that the simulator integrates.
@@ -236,9 +232,7 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     return LinearModel(A=A, B=B, C=C, D=np.zeros((2, 1)), Bd=Bd, x_eq=x_eq, about=about)
 
 
-def transfer_functions(
-    params: PendulumParams, about: Literal["upright", "hanging"] = "upright"
-) -> tuple[Any, Any]:
+def transfer_functions(params: PendulumParams, about: Literal["upright", "hanging"] = "upright") -> tuple[Any, Any]:
     """Transfer functions ``theta/u`` and ``phi/u`` [rad/(N m)] as python-control objects.
 
     From the polynomial matrix ``[[E s^2 + c s, F s^2], [F s^2, G s^2 + b_p s + H]]`` of the

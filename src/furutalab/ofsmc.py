@@ -484,9 +484,7 @@ def design(
     ctrb = np.hstack([np.linalg.matrix_power(A_, k) @ B_ for k in range(n)])
     rc = _rank(ctrb)
     if rc != n:
-        raise DesignError(
-            f"assumption A3 fails: (A, B) is not controllable, rank of [B AB ...] = {rc} < n = {n}"
-        )
+        raise DesignError(f"assumption A3 fails: (A, B) is not controllable, rank of [B AB ...] = {rc} < n = {n}")
     ct = canonical_form(A_, B_, C_)
     r, q = ct.r, n - p - ct.r
     An = ct.A
@@ -644,9 +642,7 @@ def design(
     )
 
 
-def extend_with_integrator(
-    A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float = 0.0
-) -> tuple[Mat, Mat, Mat]:
+def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float = 0.0) -> tuple[Mat, Mat, Mat]:
     """Dynamic extension (design note Section 12a): ``zeta' = -a zeta + v``, input ``zeta``, ``y_a = [y; zeta]``.
 
     Returns ``(A_a, B_a, C_a)`` with ``A_a = [[A, B], [0, -a I]]``, ``B_a = [0; I]``, ``C_a = [[C, 0], [0, I]]``.

@@ -22,9 +22,7 @@ def as_generator(seed: int | np.random.Generator | None, name: str = "seed") -> 
     if isinstance(seed, np.random.Generator):
         return seed
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ParameterError(
-            f"{name} must be an int or a numpy Generator, got {type(seed).__name__} {seed!r}"
-        )
+        raise ParameterError(f"{name} must be an int or a numpy Generator, got {type(seed).__name__} {seed!r}")
     if seed < 0:
         raise ParameterError(f"{name} must be >= 0, got {seed}")
     return np.random.default_rng(int(seed))

@@ -244,9 +244,7 @@ class SimResult:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
-        cols = [self.t[:, None], self.x, self.u[:, None]] + [
-            v.reshape(len(self.t), -1) for v in self.signals.values()
-        ]
+        cols = [self.t[:, None], self.x, self.u[:, None]] + [v.reshape(len(self.t), -1) for v in self.signals.values()]
         header = ["t_s", "theta_rad", "phi_rad", "theta_dot_rad_s", "phi_dot_rad_s", "u_nm", *self.signals]
         buf = io.StringIO()
         np.savetxt(buf, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
@@ -456,9 +454,7 @@ def _simulate_python(
         try:
             u = float(np.asarray(u, dtype=np.float64).reshape(()))
         except (TypeError, ValueError):
-            raise SimulationError(
-                f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}"
-            ) from None
+            raise SimulationError(f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}") from None
         if not math.isfinite(u):
             raise SimulationError(f"controller.step returned a non-finite torque {u} at t = {k * sc.dt}")
         ua = min(max(u, -lim), lim)
