@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/furutalab simulate --controller lq --phi0 0.37 --t-final 10 --out out/fig07_lq.npz --plot out/fig07_lq.png --metrics out/fig07_lq_metrics.csv
+	$(VENV)/bin/furutalab experiment fig07_initial --out out
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from furutalab import PendulumParams, Scenario, build_lq, linearize, lq, simulate, simulate_batch
+from furutalab.controllers import build
 
 
 def timed(fn, repeat: int) -> tuple[float, object]:
@@ -95,7 +96,10 @@ def main() -> None:
     print("workload: 10 s at 1 ms, RK4 x4 sub-steps, full-state LQ, phi(0) = 0.2 rad\n")
 
     t_fast, r_fast = timed(lambda: simulate(p, ctrl, sc), 30)
-    print(f"furutalab simulate()           : {t_fast * 1e3:9.2f} ms/run")
+    print(f"furutalab simulate(), LQ       : {t_fast * 1e3:9.2f} ms/run")
+    of_ctrl = build("ofsmc", p)
+    t_of, _ = timed(lambda: simulate(p, of_ctrl, sc), 30)
+    print(f"furutalab simulate(), OFSMC    : {t_of * 1e3:9.2f} ms/run   (OFSMC / LQ = {t_of / t_fast:.2f})")
 
     pc_T = 1.0 if args.quick else 10.0
     scale = 10.0 / pc_T

@@ -69,3 +69,19 @@ def test_runtime_error_exit_1_and_debug(capsys, tmp_path):
     assert main(["--debug", "simulate", "--dt", "0.0015", "--t-final", "1"]) == 1
     assert "Traceback" in capsys.readouterr().err
     assert main(["simulate", "--scenario", str(tmp_path / "none.toml")]) == 1
+
+
+def test_experiment_fig07(tmp_path, capsys):
+    assert main(["experiment", "fig07_initial", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Fig. 7" in out and "ofsmc" in out
+    assert (tmp_path / "fig07_initial.png").stat().st_size > 10_000
+    rows = (tmp_path / "fig07_initial_metrics.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows] == ["controller", "lq", "ofsmc"]
+    assert SimResult.load(tmp_path / "fig07_initial_ofsmc.npz").sensor == "encoders"
+    assert main(["experiment", "fig07_initial", "--controllers", "lq,bogus", "--out", str(tmp_path)]) == 1
+
+
+def test_simulate_ofsmc(capsys):
+    assert main(["simulate", "--controller", "ofsmc", "--t-final", "2"]) == 0
+    assert "ofsmc: status ok" in capsys.readouterr().out

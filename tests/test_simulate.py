@@ -20,29 +20,12 @@ from furutalab import (
     simulate,
     simulate_batch,
 )
+from helpers import PythonWrapper
 
 
 @pytest.fixture(scope="module")
 def lq_ctrl(paper):
     return build_lq(lq.design(linearize(paper)))
-
-
-class PythonWrapper:
-    """A user-side controller that calls a built-in one: forces the slow Python path."""
-
-    def __init__(self, inner):
-        self.inner = inner
-        self.dt = inner.dt
-        self.sensor = inner.sensor
-
-    def reset(self):
-        self.inner.reset()
-
-    def step(self, t, y):
-        return self.inner.step(t, y)
-
-    def signals(self):
-        return self.inner.signals()
 
 
 def test_fast_and_python_paths_agree(paper, lq_ctrl):

@@ -1,4 +1,4 @@
-"""Command line: ``furutalab info | simulate``. Every command is a thin shell over the API.
+"""Command line: ``furutalab info | simulate | experiment``. Every command is a thin shell over the API.
 
 Errors print as one line; the exit code is 2 for usage errors and 1 for runtime errors. ``--debug``
 shows the traceback.
@@ -141,6 +141,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from .scenarios import EXPERIMENTS, metrics_table, run_experiment
+
+    ctrls = args.controllers.split(",") if args.controllers else None
+    res = run_experiment(args.name, _params(args), controllers=ctrls, out_dir=args.out)
+    exp = EXPERIMENTS[args.name]
+    print(f"{exp.figure}: {exp.title}")
+    print(metrics_table(res.metrics, exp.metrics))
+    for what, path in res.files.items():
+        print(f"wrote {what}: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
@@ -170,6 +183,15 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--plot", help="figure (.png, .pdf, .svg)")
     ps.add_argument("--metrics", help="metrics table (.csv)")
     ps.set_defaults(func=cmd_simulate)
+
+    from .scenarios import EXPERIMENTS
+
+    pe = sub.add_parser("experiment", help="run one of the paper's comparisons (figure + metrics table)")
+    pe.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment id, e.g. fig07_initial (Fig. 7)")
+    pe.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    pe.add_argument("--controllers", help="comma-separated controller list (default: the experiment's own)")
+    pe.add_argument("--out", default="out", help="output directory (default: out)")
+    pe.set_defaults(func=cmd_experiment)
     return ap
 
 

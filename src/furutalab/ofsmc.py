@@ -37,7 +37,7 @@ __all__ = [
     "spectrum_residuals",
 ]
 
-Mat = NDArray[np.float64]
+Mat = NDArray[Any]
 
 
 # --------------------------------------------------------------------------- invariant zeros
@@ -227,7 +227,9 @@ def _poles(name: str, value: ArrayLike, count: int) -> NDArray[np.complex128]:
         raise DesignError(f"{name} must be finite, got {z}")
     if np.any(z.real >= 0):
         raise DesignError(f"{name} must lie in the open left half plane, got {z}")
-    if not np.allclose(np.sort_complex(z), np.sort_complex(z.conj()), atol=1e-12 * max(1, np.abs(z).max())):
+    if not np.allclose(
+        np.sort_complex(z), np.sort_complex(z.conj()), atol=1e-12 * max(1.0, float(np.abs(z).max(initial=0.0)))
+    ):
         raise DesignError(f"{name} must be closed under complex conjugation, got {z}")
     return z
 
@@ -436,7 +438,8 @@ def design(
         ``q = n - p - r`` poles of the compensator (reduced-order observer), ``eig(A22o + L A21o)``.
         May be omitted when q = 0.
     Phi : array_like (m, m) or float, optional
-        Hurwitz matrix of the reaching dynamics ``s' = Phi s`` (default ``-2 max|Re sliding_poles| I``).
+        Hurwitz matrix of the reaching dynamics ``s' = Phi s`` (default ``-2 max|Re sliding_poles| I``; for a
+        square system without sliding poles, twice the fastest invariant zero).
     rho : float, optional
         Constant unit-vector gain [units of u]. Give either ``rho`` or ``uncertainty``; neither means 0.
     delta : float
@@ -545,9 +548,10 @@ def design(
     B_hat = np.vstack([np.zeros((n - m, m)), ct.B2])
     Lam = S @ B_hat
     if Phi is None:
-        Phim = -2.0 * float(np.max(np.abs(lam_s.real))) * np.eye(m)
+        fastest = np.abs(np.concatenate([lam_s, zeros]).real)
+        Phim = -2.0 * float(fastest.max(initial=0.5)) * np.eye(m)
     elif np.ndim(Phi) == 0:
-        Phim = real_scalar("Phi", Phi) * np.eye(m)  # type: ignore[arg-type]
+        Phim = real_scalar("Phi", Phi) * np.eye(m)
     else:
         Phim = _mat("Phi", Phi)
     if Phim.shape != (m, m):
@@ -700,14 +704,13 @@ def design_pendulum(
     from .model import linearize
 
     lin = linearize(params)
-    if sliding_poles is None:
-        sliding_poles = lq_design(lin).poles
+    poles = lq_design(lin).poles if sliding_poles is None else np.asarray(sliding_poles, dtype=complex)
     Aa, Ba, Ca = extend_with_integrator(lin.A, lin.B, lin.C)
     return design(
         Aa,
         Ba,
         Ca,
-        sliding_poles=sliding_poles,
+        sliding_poles=poles,
         compensator_poles=compensator_poles,
         Phi=Phi,
         rho=rho,
