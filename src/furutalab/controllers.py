@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._jit import kernel
 from ._validate import array, real_scalar
 from .errors import DimensionError, ParameterError
 from .lq import LQDesign
@@ -59,7 +59,7 @@ class Controller(Protocol):
 
 
 # --------------------------------------------------------------------------------------------- blocks
-@njit(cache=True)
+@kernel
 def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """``u += -K (y - y_ref)``; par = [ny, K(ny), y_ref(ny)]; signal: u_fb."""
     ny = int(par[p0])
@@ -70,7 +70,7 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
     reg[REG_U] += acc
 
 
-@njit(cache=True)
+@kernel
 def _blk_sat(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Software torque limit: ``u = clip(u, -lim, lim)``; par = [lim]; signal: u_sat."""
     lim = par[p0]
@@ -80,14 +80,15 @@ def _blk_sat(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     sig[g0] = u
 
 
-@njit(cache=True)
+@kernel
 def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Compensator-based OFSMC in measured coordinates (ofsmc.md Sections 6-7).
 
     Per sample: read y_k; advance the compensator w from t_k-1 to t_k (first-order hold on measured
     channels, zero-order hold on the integrator channel); compute v = u_L + u_n; with dynamic extension
     output the held torque zeta_k and set zeta_k+1 = sat(zeta_k + dt v). Signals: s, zeta, u_L, u_n
-    (m each). State: [w (nw), y_prev (pa), zeta (m), started (1)].
+    (m each). State: [w (nw), y_prev (pa), zeta (m), started (1)], then scratch space
+    [y_a (pa), w_new (nw), s (m), u_L (m), P s (m)] so that no array is allocated per sample.
     """
     m = int(par[p0 + OF_M])
     p = int(par[p0 + OF_P])
@@ -115,7 +116,12 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     s_yp = s_w + nw
     s_z = s_yp + pa
     s_flag = s_z + m
-    ya = np.empty(pa)
+    scr = s_flag + 1
+    ya = st[scr : scr + pa]
+    wn = st[scr + pa : scr + pa + nw]
+    sv = st[scr + pa + nw : scr + pa + nw + m]
+    uL = st[scr + pa + nw + m : scr + pa + nw + 2 * m]
+    ps = st[scr + pa + nw + 2 * m : scr + pa + nw + 3 * m]
     for i in range(p):
         ya[i] = y[i]
     if st[s_flag] < 0.5:
@@ -138,7 +144,6 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     else:
         for i in range(m if ext else 0):
             ya[p + i] = st[s_z + i]
-        wn = np.empty(nw)
         for i in range(nw):
             acc = 0.0
             for j in range(nw):
@@ -151,8 +156,6 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     for j in range(pa):
         st[s_yp + j] = ya[j]
     # sliding variable, linear part, unit vector
-    sv = np.empty(m)
-    uL = np.empty(m)
     nuL = 0.0
     for i in range(m):
         a = 0.0
@@ -166,7 +169,6 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         sv[i] = a
         uL[i] = b
         nuL += b * b
-    ps = np.empty(m)
     nps = 0.0
     for i in range(m):
         acc = 0.0
@@ -198,7 +200,7 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
             reg[REG_U] += out
 
 
-@njit(cache=True)
+@kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m]."""
     reg[REG_U] = 0.0
@@ -440,7 +442,7 @@ def build_ofsmc(
             for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0)
         ]
     )
-    st0 = np.zeros(nw + pa + m + 1)
+    st0 = np.zeros(nw + pa + m + 1 + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
     sfx = [""] if m == 1 else [f"[{i}]" for i in range(m)]
     sigs = tuple(f"{nm}{x}" for nm in ("s", "zeta", "u_L", "u_n") for x in sfx)
     blocks = [Block(BLK_OFSMC, par, st0, sigs), Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",))]

@@ -10,10 +10,11 @@ wrapped.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ._jit import inline_kernel, kernel, parallel_kernel
 from .controllers import N_REG, controller_step
-from .model import PLANT_SIZE, LinearModel, plant_vector, rhs
+from .model import PLANT_SIZE, LinearModel, accel, plant_vector
 from .params import PendulumParams
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
@@ -50,35 +51,78 @@ def plant_array(plant: PendulumParams | LinearModel) -> np.ndarray:
     return pv
 
 
-@njit(cache=True, fastmath=True)
-def _plant_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
-    if pv[PK_KIND] == KIND_LINEAR:
-        for i in range(4):
-            acc = pv[PK_BD + 2 * i] * ta + pv[PK_BD + 2 * i + 1] * tp
-            for j in range(4):
-                acc += pv[PK_A + 4 * i + j] * (x[j] - pv[PK_XEQ + j])
-            out[i] = acc
-    else:
-        rhs(x, ta, tp, pv, out)
+@inline_kernel
+def _linear_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
+    for i in range(4):
+        acc = pv[PK_BD + 2 * i] * ta + pv[PK_BD + 2 * i + 1] * tp
+        for j in range(4):
+            acc += pv[PK_A + 4 * i + j] * (x[j] - pv[PK_XEQ + j])
+        out[i] = acc
 
 
-@njit(cache=True, fastmath=True)
+#: Largest angle increment [rad] for which a stage's sin/cos come from the angle-addition formulas.
+SHIFT_MAX = 0.05
+
+
+@inline_kernel
+def _sincos_shift(s0, c0, d):  # pragma: no cover - compiled
+    """``sin(phi + d), cos(phi + d)`` from ``s0 = sin(phi), c0 = cos(phi)`` by angle addition with
+    Taylor series of ``sin d, cos d`` to d^7 / d^6: truncation < d^8/8! = 1e-15 for |d| <= 0.05."""
+    d2 = d * d
+    cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)))
+    sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0))))
+    return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+
+
+@inline_kernel
+def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
+    d = phi - phi0
+    if abs(d) <= SHIFT_MAX:
+        return _sincos_shift(s0, c0, d)
+    return np.sin(phi), np.cos(phi)
+
+
+@inline_kernel
 def _rk4(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
-    _plant_rhs(x, ta, tp, pv, k1)
-    for i in range(4):
-        xt[i] = x[i] + 0.5 * h * k1[i]
-    _plant_rhs(xt, ta, tp, pv, k2)
-    for i in range(4):
-        xt[i] = x[i] + 0.5 * h * k2[i]
-    _plant_rhs(xt, ta, tp, pv, k3)
-    for i in range(4):
-        xt[i] = x[i] + h * k3[i]
-    _plant_rhs(xt, ta, tp, pv, k4)
+    """One classical RK4 step of the plant with constant torques (in place).
+
+    For Eq. (1) the stage values of sin/cos(phi) are shifted from the step's start by angle addition
+    (exact to round-off for the small stage increments; direct evaluation otherwise): the sine and
+    cosine are the longest link of the step's dependency chain.
+    """
+    if pv[PK_KIND] == KIND_LINEAR:
+        _linear_rhs(x, ta, tp, pv, k1)
+        for i in range(4):
+            xt[i] = x[i] + 0.5 * h * k1[i]
+        _linear_rhs(xt, ta, tp, pv, k2)
+        for i in range(4):
+            xt[i] = x[i] + 0.5 * h * k2[i]
+        _linear_rhs(xt, ta, tp, pv, k3)
+        for i in range(4):
+            xt[i] = x[i] + h * k3[i]
+        _linear_rhs(xt, ta, tp, pv, k4)
+    else:
+        phi0 = x[1]
+        s0 = np.sin(phi0)
+        c0 = np.cos(phi0)
+        accel(x, s0, c0, ta, tp, pv, k1)
+        for i in range(4):
+            xt[i] = x[i] + 0.5 * h * k1[i]
+        s, c = _stage_sincos(s0, c0, phi0, xt[1])
+        accel(xt, s, c, ta, tp, pv, k2)
+        for i in range(4):
+            xt[i] = x[i] + 0.5 * h * k2[i]
+        s, c = _stage_sincos(s0, c0, phi0, xt[1])
+        accel(xt, s, c, ta, tp, pv, k3)
+        for i in range(4):
+            xt[i] = x[i] + h * k3[i]
+        s, c = _stage_sincos(s0, c0, phi0, xt[1])
+        accel(xt, s, c, ta, tp, pv, k4)
     for i in range(4):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
+@kernel
 def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
     """Integrate one control period in place with torque ``u`` held; returns False if diverged."""
     h = dt / nsub
@@ -96,7 +140,7 @@ def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True)
+@inline_kernel
 def _measure(x, sensor, y):  # pragma: no cover - compiled
     if sensor == SENSOR_FULL:
         for i in range(4):
@@ -106,7 +150,7 @@ def _measure(x, sensor, y):  # pragma: no cover - compiled
         y[1] = x[1]
 
 
-@njit(cache=True)
+@inline_kernel
 def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
     if fall_angle <= 0.0:
         return False
@@ -115,7 +159,7 @@ def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
     return abs(d) > fall_angle
 
 
-@njit(cache=True)
+@kernel
 def run_one(
     x0,
     pv,
@@ -190,7 +234,7 @@ def run_one(
     return status
 
 
-@njit(parallel=True, cache=True)
+@parallel_kernel
 def run_batch(
     X0,
     PV,

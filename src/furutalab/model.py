@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._jit import inline_kernel, kernel
 from ._validate import array
 from .errors import ParameterError
 from .params import PendulumParams
@@ -32,6 +32,8 @@ __all__ = [
     "linearize",
     "transfer_functions",
     "plant_vector",
+    "accel",
+    "rhs",
 ]
 
 THETA, PHI, THETA_DOT, PHI_DOT = 0, 1, 2, 3
@@ -51,15 +53,13 @@ def plant_vector(params: PendulumParams) -> NDArray[np.float64]:
     return p
 
 
-@njit(cache=True, fastmath=True)
-def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """Eq. (1) solved for the accelerations: writes ``dx/dt`` into ``out`` (compiled kernel)."""
+@inline_kernel
+def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
+    """Eq. (1) solved for the accelerations, given ``sin(phi)`` and ``cos(phi)``: writes ``dx/dt``."""
     J_arm = p[P_JARM]
     m = p[P_M]
     R = p[P_R]
     l = p[P_L]
-    sphi = np.sin(x[1])
-    cphi = np.cos(x[1])
     thd = x[2]
     phd = x[3]
     ml2 = m * l * l
@@ -68,8 +68,7 @@ def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.nd
     M12 = mlR * cphi
     M22 = p[P_JPEN] + ml2
     friction = p[P_C] * thd
-    kind = p[P_FRIC_KIND]
-    if kind == FRIC_TANH:
+    if p[P_FRIC_KIND] == FRIC_TANH:
         friction += p[P_TC] * np.tanh(thd / p[P_VEPS])
     r1 = tau_arm - friction - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
     r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
@@ -78,6 +77,12 @@ def rhs(x: np.ndarray, tau_arm: float, tau_pen: float, p: np.ndarray, out: np.nd
     out[1] = phd
     out[2] = (M22 * r1 - M12 * r2) * inv_det
     out[3] = (M11 * r2 - M12 * r1) * inv_det
+
+
+@kernel
+def rhs(x, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
+    """Eq. (1): writes ``dx/dt`` into ``out`` (compiled kernel)."""
+    accel(x, np.sin(x[1]), np.cos(x[1]), tau_arm, tau_pen, p, out)
 
 
 def _state(x: ArrayLike, name: str = "x") -> NDArray[np.float64]:
