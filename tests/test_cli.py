@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from furutalab import SimResult
 from furutalab.cli import main
@@ -77,7 +78,7 @@ def test_experiment_fig07(tmp_path, capsys):
     assert "Fig. 7" in out and "ofsmc" in out
     assert (tmp_path / "fig07_initial.png").stat().st_size > 10_000
     rows = (tmp_path / "fig07_initial_metrics.csv").read_text().splitlines()
-    assert [r.split(",")[0] for r in rows] == ["controller", "lq", "ofsmc"]
+    assert [r.split(",")[0] for r in rows] == ["controller", "lq", "ofsmc", "ofsmc_do"]
     assert SimResult.load(tmp_path / "fig07_initial_ofsmc.npz").sensor == "encoders"
     assert main(["experiment", "fig07_initial", "--controllers", "lq,bogus", "--out", str(tmp_path)]) == 1
 
@@ -85,3 +86,23 @@ def test_experiment_fig07(tmp_path, capsys):
 def test_simulate_ofsmc(capsys):
     assert main(["simulate", "--controller", "ofsmc", "--t-final", "2"]) == 0
     assert "ofsmc: status ok" in capsys.readouterr().out
+
+
+def test_experiment_fig08_and_friction(tmp_path, capsys):
+    assert main(["experiment", "fig08_taps", "--out", str(tmp_path)]) == 0
+    rows = (tmp_path / "fig08_taps_metrics.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    lq = dict(zip(header, rows[1].split(","), strict=True))
+    assert lq["controller"] == "lq"
+    assert float(lq["tap1_phi_peak_rad"]) == pytest.approx(0.05, rel=0.01)  # the calibration's definition
+    assert main(["experiment", "friction", "--out", str(tmp_path), "--controllers", "ofsmc,ofsmc_do"]) == 0
+
+
+def test_dob_analysis_command(tmp_path, capsys):
+    assert main(["dob-analysis", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "peak |Q| = 2.265" in out
+    data = json.loads((tmp_path / "dob_margins.json").read_text())
+    assert set(data) == {"lq", "lq_do", "ofsmc", "ofsmc_do"}
+    assert all(v["spectral_radius"] < 1 for v in data.values())
+    assert (tmp_path / "dob_analysis.png").stat().st_size > 20_000

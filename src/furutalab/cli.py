@@ -1,4 +1,4 @@
-"""Command line: ``furutalab info | simulate | experiment``. Every command is a thin shell over the API.
+"""Command line: ``furutalab info | simulate | experiment | dob-analysis``. Every command is a thin shell over the API.
 
 Errors print as one line; the exit code is 2 for usage errors and 1 for runtime errors. ``--debug``
 shows the traceback.
@@ -154,6 +154,57 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dob_analysis(args: argparse.Namespace) -> int:
+    from . import dob
+    from ._io import atomic_write_text
+    from .analysis import margins
+    from .controllers import build
+    from .plots import plot_dob_analysis
+
+    p = _params(args)
+    q = dob.q_filter_modified(args.alpha, args.beta)
+    d = dob.design(p, q=q, inverse=args.inverse)
+    w = np.logspace(-1, 3, 400)
+    actual = p.replace(m=p.m * (1 + args.mass_error))
+    sens = dob.sensitivities(d, actual, w)
+    from .model import linearize
+
+    lin = linearize(actual)
+    P_theta = np.array([(lin.C @ np.linalg.solve(1j * wi * np.eye(4) - lin.A, lin.B))[0, 0] for wi in w])
+    curves = {
+        "w": w,
+        "Q": {q.name: q(1j * w), "binomial alpha=1": dob.q_filter_modified(1.0, args.beta)(1j * w)},
+        "G_dy": sens["G_dy"],
+        "G_xiy": sens["G_xiy"],
+        "P_theta": P_theta,
+        "false": dob.false_estimate(d, p, w),
+    }
+    opts = {"q": q, "inverse": args.inverse}
+    rows = {n: margins(p, build(n, p, dob_options=opts)).to_dict() for n in ("lq", "lq_do", "ofsmc", "ofsmc_do")}
+    peak, wpk = q.peak()
+    print(f"Q = {q.name}: poles {np.round(q.poles, 3).tolist()}, peak |Q| = {peak:.3f} at {wpk:.1f} rad/s")
+    print(
+        f"max false estimate |d_hat/u| of the discrete DOB up to 100 rad/s: "
+        f"{dob.false_estimate(d, p, np.logspace(-1, 2, 200)).max():.2e}"
+    )
+    print("controller   gain_low  gain_high  delay[samples]  max|z|")
+    for n, m in rows.items():
+        lo, hi, dly, rad = m["gain_low"], m["gain_high"], m["delay_samples"], m["spectral_radius"]
+        print(f"{n:10s}  {lo:8.3f}  {hi:9.3f}  {dly:14d}  {rad:.5f}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_dob_analysis(
+        curves,
+        rows,
+        path=out / "dob_analysis.png",
+        title=f"DOB analysis: {q.name}, inverse '{args.inverse}', plant mass error {args.mass_error:+.0%}",
+    )
+    atomic_write_text(out / "dob_margins.json", json.dumps(rows, indent=2))
+    print(f"wrote {out / 'dob_analysis.png'}")
+    print(f"wrote {out / 'dob_margins.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
@@ -192,6 +243,15 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--controllers", help="comma-separated controller list (default: the experiment's own)")
     pe.add_argument("--out", default="out", help="output directory (default: out)")
     pe.set_defaults(func=cmd_experiment)
+
+    pd = sub.add_parser("dob-analysis", help="Bode figure of the DOB (Eq. 30-32) and sampled-loop margins")
+    pd.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    pd.add_argument("--alpha", type=float, default=0.3, help="Eq. (32) alpha (paper: 0.3)")
+    pd.add_argument("--beta", type=float, default=46.0, help="Eq. (32) beta [rad/s] (paper: 46)")
+    pd.add_argument("--inverse", default="simo", choices=["simo", "rigid"])
+    pd.add_argument("--mass-error", type=float, default=0.0, help="relative error of the actual pendulum mass")
+    pd.add_argument("--out", default="out", help="output directory (default: out)")
+    pd.set_defaults(func=cmd_dob_analysis)
     return ap
 
 

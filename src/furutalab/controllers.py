@@ -37,10 +37,12 @@ __all__ = [
 SENSORS = ("encoders", "full-state", "outputs")
 
 # Register file shared by the blocks of one controller.
-REG_U, REG_T, REG_UAPP, REG_LIM = 0, 1, 2, 3
-N_REG = 4
+# REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
+# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation).
+REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT = 0, 1, 2, 3, 4
+N_REG = 6
 
-BLK_STATE_FB, BLK_SAT, BLK_OFSMC = 1, 2, 3
+BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC = 1, 2, 3, 4, 5
 
 # Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
 OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START = range(10)
@@ -68,6 +70,8 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
         acc -= par[p0 + 1 + i] * (y[i] - par[p0 + 1 + ny + i])
     sig[g0] = acc
     reg[REG_U] += acc
+    if ny >= 3:
+        reg[REG_VEL] = y[2]
 
 
 @kernel
@@ -112,6 +116,8 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     o_p = o_sy + m * pa
     o_li = o_p + m * m
     o_z0 = o_li + m * m
+    o_vw = o_z0 + m * p
+    o_vy = o_vw + nw
     s_w = s0
     s_yp = s_w + nw
     s_z = s_yp + pa
@@ -177,6 +183,12 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         ps[i] = acc
         nps += acc * acc
     nps = np.sqrt(nps)
+    vel = 0.0
+    for j in range(nw):
+        vel += par[o_vw + j] * st[s_w + j]
+    for j in range(pa):
+        vel += par[o_vy + j] * ya[j]
+    reg[REG_VEL] = vel
     rho = rho0 + rhok1 * np.sqrt(nuL)
     den = nps + delta
     for i in range(m):
@@ -201,6 +213,79 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 
 @kernel
+def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """Disturbance observer (dob.py): d_hat = Q P_n^-1 [theta, phi] - Q u_app; u -= gain * d_hat.
+
+    par = [ny, nu, delay, b_theta (ny+1), b_phi (ny+1), a_y (ny+1), b_u (nu+1), a_u (nu+1)]
+    state = [z_y (ny), z_u (nu), started, u_mem, gain]; signal: d_hat.
+    The torque path is fed the torque on the plant during the last period (the final command of the
+    previous sample, or of the one before with a one-sample delay), then read: it is strictly proper.
+    """
+    ny = int(par[p0])
+    nu = int(par[p0 + 1])
+    delay = int(par[p0 + 2])
+    o_bt = p0 + 3
+    o_bp = o_bt + ny + 1
+    o_ay = o_bp + ny + 1
+    o_bu = o_ay + ny + 1
+    o_au = o_bu + nu + 1
+    zy = st[s0 : s0 + ny]
+    zu = st[s0 + ny : s0 + ny + nu]
+    i_flag = s0 + ny + nu
+    i_mem = i_flag + 1
+    i_gain = i_mem + 1
+    th = y[0]
+    ph = y[1]
+    if st[i_flag] < 0.5:
+        # angle paths at their DC steady state for the first measurement (their DC gain is 0)
+        sb = 0.0
+        sa = 0.0
+        for j in range(ny + 1):
+            sb += par[o_bt + j] * th + par[o_bp + j] * ph
+            sa += par[o_ay + j]
+        yss = sb / sa
+        for i in range(ny):
+            acc = 0.0
+            for j in range(i + 1, ny + 1):
+                acc += par[o_bt + j] * th + par[o_bp + j] * ph - par[o_ay + j] * yss
+            zy[i] = acc
+        for i in range(nu):
+            zu[i] = 0.0
+        st[i_flag] = 1.0
+        st[i_mem] = 0.0
+    else:
+        u_prev = reg[REG_UAPP]
+        u_plant = st[i_mem] if delay == 1 else u_prev
+        st[i_mem] = u_prev
+        # feed the torque of the last period into the torque path (output discarded: it was due then)
+        xk = u_plant
+        yk = par[o_bu] * xk + zu[0]
+        for i in range(nu - 1):
+            zu[i] = par[o_bu + i + 1] * xk - par[o_au + i + 1] * yk + zu[i + 1]
+        zu[nu - 1] = par[o_bu + nu] * xk - par[o_au + nu] * yk
+    qu = zu[0]
+    # angle paths (common denominator), fed with y_k
+    yy = par[o_bt] * th + par[o_bp] * ph + zy[0]
+    for i in range(ny - 1):
+        zy[i] = par[o_bt + i + 1] * th + par[o_bp + i + 1] * ph - par[o_ay + i + 1] * yy + zy[i + 1]
+    zy[ny - 1] = par[o_bt + ny] * th + par[o_bp + ny] * ph - par[o_ay + ny] * yy
+    dh = yy - qu
+    sig[g0] = dh
+    reg[REG_DHAT] = dh
+    reg[REG_U] -= st[i_gain] * dh
+
+
+@kernel
+def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """Coulomb friction compensation ``u += T_c_hat sat(v_hat / v_c)`` (design note B.3); par = [T_c_hat, v_c]."""
+    r = reg[REG_VEL] / par[p0 + 1]
+    r = min(max(r, -1.0), 1.0)
+    u = par[p0] * r
+    sig[g0] = u
+    reg[REG_U] += u
+
+
+@kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m]."""
     reg[REG_U] = 0.0
@@ -213,6 +298,10 @@ def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma
             _blk_sat(par, poff[b], st, soff[b], sig, goff[b], y, reg)
         elif c == BLK_OFSMC:
             _blk_ofsmc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_DOB:
+            _blk_dob(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_FC:
+            _blk_fc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
     return reg[REG_U]
 
 
@@ -315,14 +404,60 @@ class BuiltinController:
         return f"BuiltinController(name={self.name!r}, sensor={self.sensor!r}, dt={self.dt})"
 
 
+def _dob_block(dob: Any) -> Block:
+    """Compiled block of a :class:`furutalab.dob.DOBDesign`."""
+    ny, nu = dob.y_den.size - 1, dob.u_den.size - 1
+    par = np.concatenate([[ny, nu, dob.delay], dob.y_num_theta, dob.y_num_phi, dob.y_den, dob.u_num, dob.u_den])
+    st0 = np.zeros(ny + nu + 3)
+    st0[-1] = 1.0  # gain (a supervisor may fade it in)
+    return Block(BLK_DOB, par.astype(np.float64), st0, ("d_hat",))
+
+
+def _fc_block(fc: Any) -> Block:
+    return Block(BLK_FC, np.array([fc.T_c_hat, fc.v_c], dtype=np.float64), np.zeros(0), ("u_fc",))
+
+
+def assemble(
+    name: str,
+    balance: Sequence[Block],
+    *,
+    dt: float,
+    sensor: str,
+    torque_limit: float,
+    dob: Any = None,
+    friction_comp: Any = None,
+    description: dict[str, Any] | None = None,
+    n_measurements: int | None = None,
+) -> BuiltinController:
+    """Compose a controller: balance law, then the DOB (``u -= d_hat``), then friction compensation, then
+    the software torque limit (Fig. 4)."""
+    lim = real_scalar("torque_limit", torque_limit, positive=True)
+    blocks = list(balance)
+    desc = dict(description or {})
+    if dob is not None:
+        if not np.isclose(dob.dt, dt):
+            raise ParameterError(f"the DOB was discretised for dt = {dob.dt}, but the controller runs at {dt}")
+        blocks.append(_dob_block(dob))
+        desc["dob"] = dob.summary()
+    if friction_comp is not None:
+        blocks.append(_fc_block(friction_comp))
+        desc["friction_comp"] = friction_comp.to_dict()
+    blocks.append(Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",)))
+    desc["torque_limit"] = lim
+    return BuiltinController(name, blocks, dt=dt, sensor=sensor, description=desc, n_measurements=n_measurements)
+
+
 def build_lq(
     lq_design: LQDesign,
     *,
     torque_limit: float = 4.0,
     dt: float = 1e-3,
     x_ref: ArrayLike | None = None,
+    dob: Any = None,
+    friction_comp: Any = None,
+    name: str | None = None,
 ) -> BuiltinController:
-    """Full-state LQ controller ``u = sat(-K (x - x_ref))`` (the paper's baseline).
+    """Full-state LQ controller ``u = sat(-K (x - x_ref) [- d_hat] [+ u_fc])`` (the paper's baseline).
 
     Parameters
     ----------
@@ -334,26 +469,37 @@ def build_lq(
         Sample time [s]; must equal the design's ``dt`` for a discrete design.
     x_ref : array_like, shape (4,), optional
         Set point (default upright at rest).
+    dob : DOBDesign, optional
+        Add the disturbance observer (LQ/DO).
+    friction_comp : FrictionCompensator, optional
+        Add Coulomb friction compensation driven by the (true) arm rate.
     """
     if lq_design.delay:
         raise ParameterError("build_lq takes a design without delay; use the rig's delay-aware builder")
     if lq_design.dt is not None and not np.isclose(lq_design.dt, dt):
         raise ParameterError(f"dt must equal the discrete design's dt = {lq_design.dt}, got {dt}")
-    lim = real_scalar("torque_limit", torque_limit, positive=True)
     K = lq_design.K.ravel()
     if K.size != 4:
         raise DimensionError(f"lq_design.K must have 4 entries for the pendulum, got {K.size}")
     ref = np.zeros(4) if x_ref is None else array("x_ref", x_ref, (4,))
     fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, ref]), np.zeros(0), ("u_fb",))
-    sat = Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",))
     desc = {
         "law": "LQ state feedback",
         "kind": lq_design.kind,
         "K": K.tolist(),
         "poles": [[z.real, z.imag] for z in lq_design.poles],
-        "torque_limit": lim,
     }
-    return BuiltinController("lq", (fb, sat), dt=dt, sensor="full-state", description=desc)
+    label = name or "lq" + ("_do" if dob is not None else "") + ("_fc" if friction_comp is not None else "")
+    return assemble(
+        label,
+        [fb],
+        dt=dt,
+        sensor="full-state",
+        torque_limit=torque_limit,
+        dob=dob,
+        friction_comp=friction_comp,
+        description=desc,
+    )
 
 
 def _fo_hold_discretise(Aw: np.ndarray, Bw: np.ndarray, dt: float, foh: np.ndarray):
@@ -382,7 +528,10 @@ def build_ofsmc(
     extension: bool = True,
     hold: str = "foh",
     start: str = "zero",
-    name: str = "ofsmc",
+    name: str | None = None,
+    dob: Any = None,
+    friction_comp: Any = None,
+    velocity_index: int | None = 2,
 ) -> BuiltinController:
     """Runtime OFSMC from an :class:`furutalab.ofsmc.OFSMCDesign` (design note Sections 6-7).
 
@@ -404,6 +553,13 @@ def build_ofsmc(
     start : {"zero", "on-surface"}
         Initial ``zeta``: 0, or the value that puts ``s(0) = 0``. The compensator is always warm-started
         from the first measurement (``w_0 = W0 y_0``, the state guess ``pinv(C) y_0`` at rest).
+    dob : DOBDesign, optional
+        Add the disturbance observer: torque ``= zeta - d_hat`` (OFSMC/DO, Fig. 4).
+    friction_comp : FrictionCompensator, optional
+        Add Coulomb friction compensation driven by the compensator's arm-rate estimate.
+    velocity_index : int or None
+        Which state of the design's model is the arm rate (2 for the extended pendulum); its estimate
+        from the compensator drives friction compensation. None: no estimate.
     """
     if hold not in ("foh", "zoh"):
         raise ParameterError(f"hold must be 'foh' or 'zoh', got {hold!r}")
@@ -422,6 +578,9 @@ def build_ofsmc(
         Ms = design.Sw @ design.W0 + design.Sy  # s(0) = Ms [y; zeta]
         Z0 = -np.linalg.solve(Ms[:, p:], Ms[:, :p])
     Linv = np.linalg.inv(design.Lambda)
+    Ew, Ey = design.state_estimate()
+    vw = Ew[velocity_index] if velocity_index is not None else np.zeros(nw)
+    vy = Ey[velocity_index] if velocity_index is not None else np.zeros(pa)
     header = np.zeros(OF_HEADER)
     header[[OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START]] = [
         m,
@@ -439,49 +598,79 @@ def build_ofsmc(
         [header]
         + [
             np.asarray(a, dtype=np.float64).ravel()
-            for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0)
+            for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy)
         ]
     )
     st0 = np.zeros(nw + pa + m + 1 + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
     sfx = [""] if m == 1 else [f"[{i}]" for i in range(m)]
     sigs = tuple(f"{nm}{x}" for nm in ("s", "zeta", "u_L", "u_n") for x in sfx)
-    blocks = [Block(BLK_OFSMC, par, st0, sigs), Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",))]
-    desc = {
-        **design.summary(),
-        "dt": Ts,
-        "hold": hold,
-        "start": start,
-        "extension": extension,
-        "torque_limit": lim,
-    }
+    desc = {**design.summary(), "dt": Ts, "hold": hold, "start": start, "extension": extension}
     sensor = "encoders" if p == 2 else "outputs"
-    return BuiltinController(name, blocks, dt=Ts, sensor=sensor, description=desc, n_measurements=p)
+    label = name or "ofsmc" + ("_do" if dob is not None else "") + ("_fc" if friction_comp is not None else "")
+    return assemble(
+        label,
+        [Block(BLK_OFSMC, par, st0, sigs)],
+        dt=Ts,
+        sensor=sensor,
+        torque_limit=lim,
+        dob=dob,
+        friction_comp=friction_comp,
+        description=desc,
+        n_measurements=p,
+    )
 
 
-CONTROLLER_NAMES = ("lq", "ofsmc")
+CONTROLLER_NAMES = ("lq", "lq_do", "lq_fc", "ofsmc", "ofsmc_do", "ofsmc_fc", "ofsmc_do_fc")
 
 
-def build(name: str, params: Any, *, dt: float = 1e-3, torque_limit: float = 4.0) -> BuiltinController:
-    """Design and build a named controller with its default tuning for ``params``.
+def build(
+    name: str,
+    params: Any,
+    *,
+    dt: float = 1e-3,
+    torque_limit: float = 4.0,
+    T_c_hat: float = 0.10,
+    dob_options: dict[str, Any] | None = None,
+) -> BuiltinController:
+    """Design and build a named controller with its default tuning for the nominal ``params``.
 
     Parameters
     ----------
-    name : {"lq", "ofsmc"}
-        ``"lq"``: continuous full-state LQ with :data:`furutalab.lq.DEFAULT_Q`/``DEFAULT_R``.
-        ``"ofsmc"``: the encoder-only OFSMC by dynamic extension, :func:`furutalab.ofsmc.design_pendulum`
-        with its default poles, FOH compensator, warm start, ``zeta(0) = 0``.
+    name : str
+        One of :data:`CONTROLLER_NAMES`:
+
+        * ``"lq"``: continuous full-state LQ with :data:`furutalab.lq.DEFAULT_Q`/``DEFAULT_R`` (sees the true
+          state: a baseline, not implementable with encoders);
+        * ``"ofsmc"``: the encoder-only OFSMC by dynamic extension (:func:`furutalab.ofsmc.design_pendulum`,
+          default poles, FOH compensator, warm start, ``zeta(0) = 0``);
+        * suffix ``_do``: plus the disturbance observer (:func:`furutalab.dob.design`, defaults: Eq. 32 with
+          alpha = 0.3, beta = 46, 'simo' inverse, raw angles);
+        * suffix ``_fc``: plus Coulomb friction compensation with estimate ``T_c_hat``.
     params : PendulumParams
-        The plant the controller is designed for (the nominal model).
+        The nominal model the controller is designed for.
     dt, torque_limit : float
         Sample time [s] and software torque limit [N m].
+    T_c_hat : float
+        Coulomb friction estimate [N m] for the ``_fc`` variants (the staircase identification, design
+        note E.1, finds 0.100 on the simulated rig).
+    dob_options : dict, optional
+        Keyword arguments for :func:`furutalab.dob.design` (``q``, ``inverse``, ``angles``, ``delay``).
     """
+    from .dob import design as dob_design
+    from .friction import FrictionCompensator
     from .lq import design as lq_design
     from .model import linearize
     from .ofsmc import design_pendulum
 
     if name not in CONTROLLER_NAMES:
         raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")
-    if name == "ofsmc":
-        return build_ofsmc(design_pendulum(params), dt=dt, torque_limit=torque_limit)
-    model = linearize(params)
-    return build_lq(lq_design(model), torque_limit=torque_limit, dt=dt)
+    base, *mods = name.split("_")
+    dob = dob_design(params, dt=dt, **(dob_options or {})) if "do" in mods else None
+    fc = FrictionCompensator(T_c_hat) if "fc" in mods else None
+    if base == "ofsmc":
+        return build_ofsmc(
+            design_pendulum(params), dt=dt, torque_limit=torque_limit, dob=dob, friction_comp=fc, name=name
+        )
+    return build_lq(
+        lq_design(linearize(params)), torque_limit=torque_limit, dt=dt, dob=dob, friction_comp=fc, name=name
+    )

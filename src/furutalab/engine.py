@@ -33,13 +33,18 @@ STATUS_NAMES = ("ok", "fell", "diverged")
 DIVERGE_LIMIT = 1e6
 
 
-def plant_array(plant: PendulumParams | LinearModel) -> np.ndarray:
-    """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant."""
+def plant_array(plant: PendulumParams | LinearModel, friction: object = None) -> np.ndarray:
+    """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant.
+
+    ``friction`` (an :class:`~furutalab.friction.ArmFriction`) applies to the nonlinear plant only.
+    """
     pv = np.zeros(PV_SIZE)
     if isinstance(plant, PendulumParams):
-        pv[:PLANT_SIZE] = plant_vector(plant)
+        pv[:PLANT_SIZE] = plant_vector(plant, friction)
         pv[PK_KIND] = KIND_NONLINEAR
     elif isinstance(plant, LinearModel):
+        if friction is not None:
+            raise ValueError("Coulomb friction needs the nonlinear plant (PendulumParams), not a LinearModel")
         if plant.A.shape != (4, 4):
             raise ValueError(f"a linear plant must have 4 states, got A of shape {plant.A.shape}")
         pv[PK_KIND] = KIND_LINEAR

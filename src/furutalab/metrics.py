@@ -124,6 +124,7 @@ def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[st
         "theta_p2p_rad": peak_to_peak(theta[ss]),
         "phi_p2p_rad": peak_to_peak(phi[ss]),
         "theta_final_rad": float(theta[-1]),
+        "theta_offset_rad": float(np.mean(theta[ss])),
         "phi_iae_rad_s": iae(t, phi),
         "theta_iae_rad_s": iae(t, theta),
         "u_peak_nm": peak_abs(u),

@@ -41,15 +41,17 @@ N_STATES = 4
 
 # Layout of the plant parameter vector used by the compiled kernels.
 P_JARM, P_JPEN, P_M, P_R, P_L, P_C, P_G, P_BP = range(8)
-P_FRIC_KIND, P_TC, P_TS, P_VEPS, P_VSTICK = range(8, 13)
-PLANT_SIZE = 13
+P_FRIC_KIND, P_TC, P_TS, P_VEPS, P_VSTICK, P_TAUSTICK = range(8, 14)
+PLANT_SIZE = 14
 FRIC_NONE, FRIC_TANH, FRIC_KARNOPP = 0, 1, 2
 
 
-def plant_vector(params: PendulumParams) -> NDArray[np.float64]:
-    """Pack ``params`` into the float64 vector the compiled kernels read (no Coulomb friction)."""
+def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.float64]:
+    """Pack ``params`` (and an optional :class:`~furutalab.friction.ArmFriction`) for the compiled kernels."""
     p = np.zeros(PLANT_SIZE)
     p[:8] = params.to_array()
+    if friction is not None:
+        friction.write(p)
     return p
 
 
@@ -67,11 +69,26 @@ def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compil
     M11 = J_arm + m * R * R + ml2 * sphi * sphi
     M12 = mlR * cphi
     M22 = p[P_JPEN] + ml2
-    friction = p[P_C] * thd
-    if p[P_FRIC_KIND] == FRIC_TANH:
-        friction += p[P_TC] * np.tanh(thd / p[P_VEPS])
-    r1 = tau_arm - friction - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
+    r1 = tau_arm - p[P_C] * thd - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
     r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
+    kind = p[P_FRIC_KIND]
+    if kind == FRIC_TANH:
+        r1 -= p[P_TC] * np.tanh(thd / p[P_VEPS])
+    elif kind == FRIC_KARNOPP:
+        if abs(thd) < p[P_VSTICK]:
+            # stuck? the friction that gives theta'' = -theta'/tau_stick (pendulum free) must be <= T_s
+            a = -thd / p[P_TAUSTICK]
+            phdd = (r2 - M12 * a) / M22
+            f = r1 - M11 * a - M12 * phdd
+            if abs(f) <= p[P_TS]:
+                out[0] = thd
+                out[1] = phd
+                out[2] = a
+                out[3] = phdd
+                return
+            r1 -= p[P_TC] * (1.0 if f > 0.0 else -1.0)
+        else:
+            r1 -= p[P_TC] * (1.0 if thd > 0.0 else -1.0)
     inv_det = 1.0 / (M11 * M22 - M12 * M12)
     out[0] = thd
     out[1] = phd
@@ -119,14 +136,17 @@ def gravity_vector(params: PendulumParams, phi: float) -> NDArray[np.float64]:
     return np.array([0.0, -params.m * params.g * params.l * np.sin(phi)])
 
 
-def state_derivative(params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0) -> NDArray[np.float64]:
+def state_derivative(
+    params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0, *, friction: Any = None
+) -> NDArray[np.float64]:
     """``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen`` [N m].
 
-    This calls the same compiled kernel that the simulator integrates.
+    This calls the same compiled kernel that the simulator integrates; ``friction`` is an optional
+    :class:`~furutalab.friction.ArmFriction` of the arm joint.
     """
     xs = _state(x)
     out = np.empty(N_STATES)
-    rhs(xs, float(u), float(tau_pen), plant_vector(params), out)
+    rhs(xs, float(u), float(tau_pen), plant_vector(params, friction), out)
     return out
 
 

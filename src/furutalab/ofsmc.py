@@ -371,6 +371,21 @@ class OFSMCDesign:
         M = Wt @ ct.T_t  # w = M x when the compensator is exact
         return np.asarray(self.Sw @ M + self.Sy @ self.C)
 
+    def state_estimate(self) -> tuple[Mat, Mat]:
+        """``(Ew, Ey)`` with the state estimate ``x_hat = Ew w + Ey y`` in the original coordinates.
+
+        In canonical coordinates ``x_hat = [z_r; x_c - L x_12; x_12; x_2]`` with ``[x_12; x_2] = T^T y``.
+        """
+        ct = self.canonical
+        n, p, m, r, q = ct.n, ct.p, ct.m, ct.r, self.q
+        Mw = np.zeros((n, n - p))
+        Mw[: n - p, : n - p] = np.eye(n - p)
+        My = np.zeros((n, p))
+        My[r : r + q, : p - m] = -self.L
+        My[n - p :, :] = np.eye(p)
+        Ti = np.linalg.inv(ct.T_t)
+        return Ti @ Mw, Ti @ My @ ct.T.T
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (dimensions, poles, certificates, runtime matrices)."""
 

@@ -44,17 +44,23 @@ def plot_results(
 ) -> Any:
     """Pendulum angle, arm angle and torque of one or more runs, on shared time axes."""
     plt = _mpl()
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)
+    has_dhat = any("d_hat" in r.signals for r in results)
+    n = 4 if has_dhat else 3
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.5 * n), sharex=True, constrained_layout=True)
     for i, r in enumerate(results):
         lab = labels[i] if labels else (r.controller + (" (full state)" if r.sensor == "full-state" else ""))
         col = COLORS.get(r.controller)
         axes[0].plot(r.t, wrap_angle(r.x[:, PHI]), color=col, label=lab, lw=1.2)
         axes[1].plot(r.t, r.x[:, THETA], color=col, label=lab, lw=1.2)
         axes[2].plot(r.t, r.u, color=col, label=lab, lw=0.9)
+        if has_dhat and "d_hat" in r.signals:
+            axes[3].plot(r.t, r.signals["d_hat"], color=col, label=lab, lw=0.9)
+    if has_dhat:
+        axes[3].set_ylabel("DOB estimate d̂ [N m]")
     axes[0].set_ylabel("pendulum φ [rad]")
     axes[1].set_ylabel("arm θ [rad]")
     axes[2].set_ylabel("torque u [N m]")
-    axes[2].set_xlabel("time [s]")
+    axes[-1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.axhline(0.0, color="k", lw=0.5)
@@ -68,4 +74,57 @@ def plot_results(
     if path is not None:
         save_figure(fig, path)
     _ = np  # keep numpy imported for type checkers
+    return fig
+
+
+def plot_dob_analysis(
+    curves: dict[str, Any],
+    margins_rows: dict[str, dict[str, float]],
+    *,
+    path: str | Path | None = None,
+    title: str | None = None,
+) -> Any:
+    """Bode magnitudes of Q, 1 - Q and the Eq. (30) maps, plus a table of sampled-loop margins."""
+    plt = _mpl()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
+    w = curves["w"]
+    ax = axes[0, 0]
+    for name, q in curves["Q"].items():
+        ax.semilogx(w, 20 * np.log10(np.abs(q)), label=f"Q: {name}")
+        ax.semilogx(w, 20 * np.log10(np.abs(1 - q)), ls="--", label=f"1 - Q: {name}")
+    ax.set_ylabel("magnitude [dB]")
+    ax.set_title("Q filters (Eq. 31/32) and the sensitivity 1 - Q")
+    ax.set_ylim(-60, 15)
+    ax = axes[0, 1]
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["P_theta"])), "k:", label="plant θ/d (no DOB)")
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["G_dy"][:, 0])), label="G_dy θ (with DOB)")
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["G_dy"][:, 1])), label="G_dy φ (with DOB)")
+    ax.set_title("disturbance to output (Eq. 30), open loop")
+    ax.set_ylabel("magnitude [dB]")
+    ax = axes[1, 0]
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["G_xiy"][:, 0, 0])), label="ξθ → θ")
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["G_xiy"][:, 1, 1])), label="ξφ → φ")
+    ax.semilogx(w, 20 * np.log10(np.abs(curves["false"]) + 1e-300), label="discrete false d̂/u")
+    ax.set_title("sensor noise to output (Eq. 30) and the discrete DOB's false estimate")
+    ax.set_ylabel("magnitude [dB]")
+    for a in axes.flat[:3]:
+        a.grid(True, which="both", alpha=0.3)
+        a.set_xlabel("frequency [rad/s]")
+        a.legend(fontsize=8)
+    ax = axes[1, 1]
+    ax.axis("off")
+    keys = ["gain_low", "gain_high", "delay_samples", "spectral_radius"]
+    cell = [[f"{m[k]:.3g}" if isinstance(m[k], float) else str(m[k]) for k in keys] for m in margins_rows.values()]
+    tbl = ax.table(
+        cellText=cell,
+        rowLabels=list(margins_rows),
+        colLabels=["gain low", "gain high", "extra delay", "max |z|"],
+        loc="center",
+    )
+    tbl.scale(1, 1.5)
+    ax.set_title("sampled 1 ms loop margins at the plant input")
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        save_figure(fig, path)
     return fig

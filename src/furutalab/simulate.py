@@ -30,6 +30,7 @@ from .engine import (
     run_one,
 )
 from .errors import DimensionError, ParameterError, SimulationError
+from .friction import ArmFriction
 from .model import LinearModel
 from .params import PendulumParams
 
@@ -327,9 +328,10 @@ def _check_dt(controller: Any, scenario: Scenario) -> None:
         raise ParameterError(f"controller.dt = {cdt} s must equal Scenario.dt = {scenario.dt} s")
 
 
-def _metadata(plant: Plant, scenario: Scenario, controller: Any) -> dict[str, Any]:
+def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFriction | None) -> dict[str, Any]:
     pl = plant.to_dict() if isinstance(plant, PendulumParams) else {"linear": True, "about": plant.about}
     return {
+        "friction": None if friction is None else friction.to_dict(),
         "params": pl,
         "scenario": scenario.to_dict(),
         "version": __version__,
@@ -342,7 +344,9 @@ def _fall(scenario: Scenario) -> float:
     return -1.0 if scenario.fall_angle is None else float(scenario.fall_angle)
 
 
-def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) -> SimResult:
+def simulate(
+    plant: Plant, controller: Any, scenario: Scenario | None = None, *, friction: ArmFriction | None = None
+) -> SimResult:
     """Simulate the sampled-data closed loop.
 
     Parameters
@@ -354,6 +358,8 @@ def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) ->
         that integrates the plant with the same compiled RK4 step.
     scenario : Scenario, optional
         Default: ``Scenario()`` (phi(0) = 0.37 rad, 10 s, 1 ms, 4 RK4 sub-steps, 4 N m).
+    friction : ArmFriction, optional
+        Coulomb friction of the arm joint (tanh or Karnopp stick-slip); the viscous part is ``params.c``.
 
     Returns
     -------
@@ -367,7 +373,7 @@ def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) ->
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(sc).__name__}")
-    pv = plant_array(plant)
+    pv = plant_array(plant, friction)
     _check_dt(controller, sc)
     sensor = getattr(controller, "sensor", "encoders")
     scode = _sensor_code(sensor)
@@ -425,7 +431,7 @@ def simulate(plant: Plant, controller: Any, scenario: Scenario | None = None) ->
         status=status,
         controller=getattr(controller, "name", type(controller).__name__),
         sensor=sensor,
-        metadata=_metadata(plant, sc, controller),
+        metadata=_metadata(plant, sc, controller, friction),
     )
 
 
@@ -479,6 +485,7 @@ def simulate_batch(
     *,
     x0: ArrayLike | None = None,
     record_every: int = 1,
+    friction: ArmFriction | None = None,
 ) -> BatchResult:
     """Run many closed loops in parallel in the compiled engine (both cores).
 
@@ -495,6 +502,8 @@ def simulate_batch(
         Initial states per run.
     record_every : int
         Keep every k-th sample (memory: runs x N / k x 4 floats).
+    friction : ArmFriction, optional
+        Coulomb friction of the arm joint, for every run.
 
     Returns
     -------
@@ -533,7 +542,7 @@ def simulate_batch(
             and c.sensor == ref.sensor
         ):
             raise ParameterError("all controllers of a batch must have the same block structure and sensor")
-    pv = np.array([plant_array(p) for p in plist])
+    pv = np.array([plant_array(p, friction) for p in plist])
     PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
     PAR = np.broadcast_to(np.array([c.par for c in clist]), (runs, ref.par.size)).copy()
     ST0 = np.broadcast_to(np.array([c.state0 for c in clist]), (runs, ref.state0.size)).copy()
