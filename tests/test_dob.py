@@ -61,7 +61,7 @@ def test_zoh_torque_path_is_step_invariant(paper):
     """The defining property of ZOH: the discrete step response equals the continuous one at the samples."""
     d = db.design(paper)
     n = 200
-    _, yd = dlsim((d.u_num, d.u_den, d.dt), np.ones(n))
+    _, yd = dlsim((np.trim_zeros(d.u_num, "f"), d.u_den, d.dt), np.ones(n))  # z-polynomials: same filter
     _, yc, _ = lsim((np.trim_zeros(d.q.num, "f"), d.q.den), np.ones(n), np.arange(n) * d.dt)
     np.testing.assert_allclose(yd[:, 0], yc, atol=1e-10)
 
