@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from ._validate import array, real_scalar
 from .errors import DimensionError, ParameterError
 from .lq import LQDesign
@@ -285,7 +285,7 @@ def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_U] += u
 
 
-@kernel
+@inline_kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m]."""
     reg[REG_U] = 0.0

@@ -14,7 +14,7 @@ from numba import prange
 
 from ._jit import inline_kernel, kernel, parallel_kernel
 from .controllers import N_REG, controller_step
-from .model import PLANT_SIZE, LinearModel, accel, plant_vector
+from .model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
 from .params import PendulumParams
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
@@ -88,61 +88,74 @@ def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def _rk4(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
-    """One classical RK4 step of the plant with constant torques (in place).
-
-    For Eq. (1) the stage values of sin/cos(phi) are shifted from the step's start by angle addition
-    (exact to round-off for the small stage increments; direct evaluation otherwise): the sine and
-    cosine are the longest link of the step's dependency chain.
-    """
-    if pv[PK_KIND] == KIND_LINEAR:
-        _linear_rhs(x, ta, tp, pv, k1)
-        for i in range(4):
-            xt[i] = x[i] + 0.5 * h * k1[i]
-        _linear_rhs(xt, ta, tp, pv, k2)
-        for i in range(4):
-            xt[i] = x[i] + 0.5 * h * k2[i]
-        _linear_rhs(xt, ta, tp, pv, k3)
-        for i in range(4):
-            xt[i] = x[i] + h * k3[i]
-        _linear_rhs(xt, ta, tp, pv, k4)
-    else:
-        phi0 = x[1]
-        s0 = np.sin(phi0)
-        c0 = np.cos(phi0)
-        accel(x, s0, c0, ta, tp, pv, k1)
-        for i in range(4):
-            xt[i] = x[i] + 0.5 * h * k1[i]
-        s, c = _stage_sincos(s0, c0, phi0, xt[1])
-        accel(xt, s, c, ta, tp, pv, k2)
-        for i in range(4):
-            xt[i] = x[i] + 0.5 * h * k2[i]
-        s, c = _stage_sincos(s0, c0, phi0, xt[1])
-        accel(xt, s, c, ta, tp, pv, k3)
-        for i in range(4):
-            xt[i] = x[i] + h * k3[i]
-        s, c = _stage_sincos(s0, c0, phi0, xt[1])
-        accel(xt, s, c, ta, tp, pv, k4)
+def _rk4_linear(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """One classical RK4 step of the linear plant (in place)."""
+    _linear_rhs(x, ta, tp, pv, k1)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k1[i]
+    _linear_rhs(xt, ta, tp, pv, k2)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k2[i]
+    _linear_rhs(xt, ta, tp, pv, k3)
+    for i in range(4):
+        xt[i] = x[i] + h * k3[i]
+    _linear_rhs(xt, ta, tp, pv, k4)
     for i in range(4):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@inline_kernel
+def _rk4(acc, x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """One classical RK4 step of Eq. (1) with constant torques (in place); ``acc`` is the acceleration kernel.
+
+    The stage values of sin/cos(phi) are shifted from the step's start by angle addition (exact to
+    round-off for the small stage increments; direct evaluation otherwise): the sine and cosine are
+    the longest link of the step's dependency chain.
+    """
+    phi0 = x[1]
+    s0 = np.sin(phi0)
+    c0 = np.cos(phi0)
+    acc(x, s0, c0, ta, tp, pv, k1)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k1[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    acc(xt, s, c, ta, tp, pv, k2)
+    for i in range(4):
+        xt[i] = x[i] + 0.5 * h * k2[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    acc(xt, s, c, ta, tp, pv, k3)
+    for i in range(4):
+        xt[i] = x[i] + h * k3[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    acc(xt, s, c, ta, tp, pv, k4)
+    for i in range(4):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@inline_kernel
+def _period(x, u, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """Integrate control period ``k`` in place (torque ``u`` held, disturbances per sub-step);
+    returns False if the state left the finite range (diverged)."""
+    row = k * nsub
+    if pv[PK_KIND] == KIND_LINEAR:
+        for j in range(nsub):
+            _rk4_linear(x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
+    elif pv[P_FRIC_KIND] == FRIC_NONE:  # the common case, without the friction branches
+        for j in range(nsub):
+            _rk4(accel_viscous, x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
+    else:
+        for j in range(nsub):
+            _rk4(accel, x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
+    for i in range(4):
+        if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
+            return False
+    return True
 
 
 @kernel
 def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
     """Integrate one control period in place with torque ``u`` held; returns False if diverged."""
-    h = dt / nsub
-    k1 = np.empty(4)
-    k2 = np.empty(4)
-    k3 = np.empty(4)
-    k4 = np.empty(4)
-    xt = np.empty(4)
-    for j in range(nsub):
-        row = k * nsub + j
-        _rk4(x, h, u + dist[row, 0], dist[row, 1], pv, k1, k2, k3, k4, xt)
-    for i in range(4):
-        if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
-            return False
-    return True
+    return _period(x, u, dist, k, dt / nsub, nsub, pv, np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4))
 
 
 @inline_kernel
@@ -218,14 +231,7 @@ def run_one(
             status = STATUS_FELL
         if k == n_steps:
             break
-        for j in range(nsub):
-            row = k * nsub + j
-            _rk4(x, h, ua + dist[row, 0], dist[row, 1], pv, k1, k2, k3, k4, xt)
-        bad = False
-        for j in range(4):
-            if not np.isfinite(x[j]) or abs(x[j]) > DIVERGE_LIMIT:
-                bad = True
-        if bad:
+        if not _period(x, ua, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):
             first = (k + 1 + rec - 1) // rec
             for i in range(first, X.shape[0]):
                 for j in range(4):

@@ -33,6 +33,7 @@ __all__ = [
     "transfer_functions",
     "plant_vector",
     "accel",
+    "accel_viscous",
     "rhs",
 ]
 
@@ -56,9 +57,8 @@ def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.flo
 
 
 @inline_kernel
-def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
-    """Eq. (1) solved for the accelerations, given ``sin(phi)`` and ``cos(phi)``: writes ``dx/dt``."""
-    J_arm = p[P_JARM]
+def _terms(x, sphi, cphi, tau_arm, tau_pen, p):  # pragma: no cover - compiled
+    """Eq. (1) as ``M(phi) [theta'', phi''] = [r1, r2]`` with viscous friction only: returns M11, M12, M22, r1, r2."""
     m = p[P_M]
     R = p[P_R]
     l = p[P_L]
@@ -66,11 +66,35 @@ def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compil
     phd = x[3]
     ml2 = m * l * l
     mlR = m * l * R
-    M11 = J_arm + m * R * R + ml2 * sphi * sphi
+    M11 = p[P_JARM] + m * R * R + ml2 * sphi * sphi
     M12 = mlR * cphi
     M22 = p[P_JPEN] + ml2
     r1 = tau_arm - p[P_C] * thd - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
     r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
+    return M11, M12, M22, r1, r2
+
+
+@inline_kernel
+def _solve(x, M11, M12, M22, r1, r2, out):  # pragma: no cover - compiled
+    inv_det = 1.0 / (M11 * M22 - M12 * M12)
+    out[0] = x[2]
+    out[1] = x[3]
+    out[2] = (M22 * r1 - M12 * r2) * inv_det
+    out[3] = (M11 * r2 - M12 * r1) * inv_det
+
+
+@inline_kernel
+def accel_viscous(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
+    """Eq. (1) solved for the accelerations, viscous friction only, given ``sin(phi)``, ``cos(phi)``."""
+    M11, M12, M22, r1, r2 = _terms(x, sphi, cphi, tau_arm, tau_pen, p)
+    _solve(x, M11, M12, M22, r1, r2, out)
+
+
+@inline_kernel
+def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
+    """Eq. (1) solved for the accelerations with the arm's Coulomb friction model of ``p`` (see friction.py)."""
+    M11, M12, M22, r1, r2 = _terms(x, sphi, cphi, tau_arm, tau_pen, p)
+    thd = x[2]
     kind = p[P_FRIC_KIND]
     if kind == FRIC_TANH:
         r1 -= p[P_TC] * np.tanh(thd / p[P_VEPS])
@@ -82,18 +106,14 @@ def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compil
             f = r1 - M11 * a - M12 * phdd
             if abs(f) <= p[P_TS]:
                 out[0] = thd
-                out[1] = phd
+                out[1] = x[3]
                 out[2] = a
                 out[3] = phdd
                 return
             r1 -= p[P_TC] * (1.0 if f > 0.0 else -1.0)
         else:
             r1 -= p[P_TC] * (1.0 if thd > 0.0 else -1.0)
-    inv_det = 1.0 / (M11 * M22 - M12 * M12)
-    out[0] = thd
-    out[1] = phd
-    out[2] = (M22 * r1 - M12 * r2) * inv_det
-    out[3] = (M11 * r2 - M12 * r1) * inv_det
+    _solve(x, M11, M12, M22, r1, r2, out)
 
 
 @kernel
