@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from numba import njit
 
-#: Fast-math flags without the no-NaN / no-Inf assumptions, so divergence checks stay valid.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+#: Fast-math flags without the no-NaN / no-Inf assumptions (divergence checks stay valid) and without
+#: re-association (the DOB's nearly cancelling coefficients keep their float64 accuracy, and a kernel gives
+#: the same result wherever it is inlined).
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 #: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
 kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH)

@@ -38,11 +38,13 @@ SENSORS = ("encoders", "full-state", "outputs")
 
 # Register file shared by the blocks of one controller.
 # REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
-# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation).
-REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT = 0, 1, 2, 3, 4
-N_REG = 6
+# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation); REG_Y0..+3:
+# the working measurement [theta, phi, theta_dot, phi_dot] the blocks read (a front-end filter may
+# overwrite it with filtered angles and velocity estimates).
+REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT, REG_Y0 = 0, 1, 2, 3, 4, 6
+N_REG = 10
 
-BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC = 1, 2, 3, 4, 5
+BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF = 1, 2, 3, 4, 5, 6
 
 # Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
 OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START = range(10)
@@ -63,11 +65,16 @@ class Controller(Protocol):
 # --------------------------------------------------------------------------------------------- blocks
 @kernel
 def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """``u += -K (y - y_ref)``; par = [ny, K(ny), y_ref(ny)]; signal: u_fb."""
+    """``u += -K (y - y_ref) - k_prev u_prev``; par = [ny, K(ny), y_ref(ny), k_prev]; state = [u_prev].
+
+    ``u_prev`` is this block's own previous output (the outer-loop command), the extra state of a
+    delay-augmented design; ``k_prev = 0`` without delay. Signal: u_fb.
+    """
     ny = int(par[p0])
-    acc = 0.0
+    acc = -par[p0 + 1 + 2 * ny] * st[s0]
     for i in range(ny):
         acc -= par[p0 + 1 + i] * (y[i] - par[p0 + 1 + ny + i])
+    st[s0] = acc
     sig[g0] = acc
     reg[REG_U] += acc
     if ny >= 3:
@@ -285,11 +292,52 @@ def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_U] += u
 
 
+@kernel
+def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """The paper's sensor filter as a discrete state-variable filter on both angles (Section 4).
+
+    Per axis ``[angle_f, rate_f] = C z + D u``, ``z+ = A z + B u`` (Tustin of ``x1' = x2``,
+    ``x2' = wn^2 (u - x1) - 2 zeta wn x2``); started at the DC steady state of the first measurement.
+    par = [A (4), B (2), C (4), D (2), (I - A)^-1 B (2)]; state = [z_theta (2), z_phi (2), started].
+    Overwrites the working measurement with [theta_f, phi_f, theta_dot_f, phi_dot_f], also its signals.
+    """
+    o_a = p0
+    o_b = p0 + 4
+    o_c = p0 + 6
+    o_d = p0 + 10
+    o_ss = p0 + 12
+    if st[s0 + 4] < 0.5:
+        for ax in range(2):
+            st[s0 + 2 * ax] = par[o_ss] * y[ax]
+            st[s0 + 2 * ax + 1] = par[o_ss + 1] * y[ax]
+        st[s0 + 4] = 1.0
+    for ax in range(2):
+        u = y[ax]
+        z0 = st[s0 + 2 * ax]
+        z1 = st[s0 + 2 * ax + 1]
+        yf = par[o_c] * z0 + par[o_c + 1] * z1 + par[o_d] * u
+        vf = par[o_c + 2] * z0 + par[o_c + 3] * z1 + par[o_d + 1] * u
+        st[s0 + 2 * ax] = par[o_a] * z0 + par[o_a + 1] * z1 + par[o_b] * u
+        st[s0 + 2 * ax + 1] = par[o_a + 2] * z0 + par[o_a + 3] * z1 + par[o_b + 1] * u
+        y[ax] = yf
+        y[2 + ax] = vf
+        sig[g0 + ax] = yf
+        sig[g0 + 2 + ax] = vf
+
+
 @inline_kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
-    """Run every block of one controller for one sample; returns the torque command [N m]."""
+    """Run every block of one controller for one sample; returns the torque command [N m].
+
+    The blocks read (and a front-end filter rewrites) the working measurement ``reg[REG_Y0:REG_Y0 + 4]``,
+    a copy of ``y``.
+    """
     reg[REG_U] = 0.0
     reg[REG_T] = t
+    yw = reg[REG_Y0 : REG_Y0 + 4]
+    for i in range(4):
+        yw[i] = y[i] if i < y.size else 0.0
+    y = yw
     for b in range(codes.size):
         c = codes[b]
         if c == BLK_STATE_FB:
@@ -302,6 +350,8 @@ def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma
             _blk_dob(par, poff[b], st, soff[b], sig, goff[b], y, reg)
         elif c == BLK_FC:
             _blk_fc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_LPF:
+            _blk_lpf(par, poff[b], st, soff[b], sig, goff[b], y, reg)
     return reg[REG_U]
 
 
@@ -404,6 +454,27 @@ class BuiltinController:
         return f"BuiltinController(name={self.name!r}, sensor={self.sensor!r}, dt={self.dt})"
 
 
+def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3) -> Block:
+    """The paper's sensor low-pass filter (Section 4: 100 rad/s, zeta = 0.7) as a front-end block.
+
+    A state-variable filter per angle, ``x1' = x2``, ``x2' = wn^2 (u - x1) - 2 zeta wn x2``, discretised by
+    Tustin (scipy ``cont2discrete``, bilinear); ``x1`` is the filtered angle and ``x2`` the filtered rate,
+    the velocity estimate of the LQ baseline and the friction compensator on the rig. The transfer function
+    to ``x1`` is ``F(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)``.
+    """
+    from scipy.signal import cont2discrete
+
+    wn = real_scalar("omega_n", omega_n, positive=True)
+    z = real_scalar("zeta", zeta, positive=True)
+    Ts = real_scalar("dt", dt, positive=True)
+    A = np.array([[0.0, 1.0], [-(wn**2), -2 * z * wn]])
+    B = np.array([[0.0], [wn**2]])
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), Ts, method="bilinear")
+    zss = np.linalg.solve(np.eye(2) - Ad, Bd)[:, 0]
+    par = np.concatenate([Ad.ravel(), Bd.ravel(), Cd.ravel(), Dd.ravel(), zss])
+    return Block(BLK_LPF, par.astype(np.float64), np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
+
+
 def _dob_block(dob: Any) -> Block:
     """Compiled block of a :class:`furutalab.dob.DOBDesign`."""
     ny, nu = dob.y_den.size - 1, dob.u_den.size - 1
@@ -482,7 +553,7 @@ def build_lq(
     if K.size != 4:
         raise DimensionError(f"lq_design.K must have 4 entries for the pendulum, got {K.size}")
     ref = np.zeros(4) if x_ref is None else array("x_ref", x_ref, (4,))
-    fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, ref]), np.zeros(0), ("u_fb",))
+    fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, ref, [0.0]]), np.zeros(1), ("u_fb",))
     desc = {
         "law": "LQ state feedback",
         "kind": lq_design.kind,

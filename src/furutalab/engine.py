@@ -16,6 +16,7 @@ from ._jit import inline_kernel, kernel, parallel_kernel
 from .controllers import N_REG, controller_step
 from .model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
 from .params import PendulumParams
+from .rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_rate, dac, sense
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
@@ -299,4 +300,169 @@ def run_batch(
             Y[r],
             U[r],
             S[r],
+        )
+
+
+# ------------------------------------------------------------------------------- the rig loop
+@inline_kernel
+def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
+    acc(x, s, c, x[4] + d_arm, d_pen, pv, out)
+    out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], rv)
+
+
+@inline_kernel
+def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """RK4 of the mechanical states and the motor-torque state ``x[4]`` (angle-addition sin/cos)."""
+    phi0 = x[1]
+    s0 = np.sin(phi0)
+    c0 = np.cos(phi0)
+    _rig_derivative(acc, x, s0, c0, u_cmd, d_arm, d_pen, pv, rv, k1)
+    for i in range(5):
+        xt[i] = x[i] + 0.5 * h * k1[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k2)
+    for i in range(5):
+        xt[i] = x[i] + 0.5 * h * k2[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k3)
+    for i in range(5):
+        xt[i] = x[i] + h * k3[i]
+    s, c = _stage_sincos(s0, c0, phi0, xt[1])
+    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k4)
+    for i in range(5):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@kernel
+def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - compiled
+    """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor]`` with the amplifier
+    command ``u_cmd`` held; returns False if diverged."""
+    h = dt / nsub
+    k1 = np.empty(5)
+    k2 = np.empty(5)
+    k3 = np.empty(5)
+    k4 = np.empty(5)
+    xt = np.empty(5)
+    if rv[R_MODE] == ACT_IDEAL:
+        x[4] = u_cmd
+    row = k * nsub
+    if pv[P_FRIC_KIND] == FRIC_NONE:
+        for j in range(nsub):
+            _rk4_rig(accel_viscous, x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
+    else:
+        for j in range(nsub):
+            _rk4_rig(accel, x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
+    for i in range(5):
+        if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
+            return False
+    return True
+
+
+@kernel
+def run_rig_one(
+    x0,
+    pv,
+    rv,
+    run,
+    n_steps,
+    dt,
+    nsub,
+    dist,
+    fall_angle,
+    codes,
+    par,
+    poff,
+    st,
+    soff,
+    goff,
+    reg,
+    sig,
+    rec,
+    X,
+    Y,
+    U,
+    S,
+    TA,
+):  # pragma: no cover - compiled
+    """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant."""
+    x = np.zeros(5)
+    for i in range(4):
+        x[i] = x0[i]
+    y = np.empty(2)
+    pending = 0.0
+    status = STATUS_OK
+    nsig = S.shape[1]
+    for k in range(n_steps + 1):
+        sense(x, rv, run, k, y)
+        c = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
+        q = dac(c, rv)
+        if rv[R_DELAY] > 0.5:
+            u_cmd = pending
+            pending = q
+        else:
+            u_cmd = q
+        if k % rec == 0:
+            i = k // rec
+            for j in range(4):
+                X[i, j] = x[j]
+            Y[i, 0] = y[0]
+            Y[i, 1] = y[1]
+            U[i] = u_cmd
+            TA[i] = u_cmd if rv[R_MODE] == ACT_IDEAL else x[4]
+            for j in range(nsig):
+                S[i, j] = sig[j]
+        if status == STATUS_OK and _fallen(x, pv, fall_angle):
+            status = STATUS_FELL
+        if k == n_steps:
+            break
+        if not advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):
+            first = (k + 1 + rec - 1) // rec
+            for i in range(first, X.shape[0]):
+                for j in range(4):
+                    X[i, j] = np.nan
+                Y[i, 0] = np.nan
+                Y[i, 1] = np.nan
+                U[i] = np.nan
+                TA[i] = np.nan
+                for j in range(nsig):
+                    S[i, j] = np.nan
+            return STATUS_DIVERGED
+    return status
+
+
+@parallel_kernel
+def run_rig_batch(
+    X0, PV, rv, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA, status
+):  # pragma: no cover - compiled
+    """Many rig runs in parallel; run ``r`` draws its own noise (counter-based generator keyed by r)."""
+    R = X0.shape[0]
+    nsig = max(S.shape[2], 1)
+    for r in prange(R):
+        st = ST0[r].copy()
+        reg = np.zeros(N_REG)
+        sig = np.zeros(nsig)
+        status[r] = run_rig_one(
+            X0[r],
+            PV[r],
+            rv,
+            r,
+            n_steps,
+            dt,
+            nsub,
+            dist,
+            fall_angle,
+            codes,
+            PAR[r],
+            poff,
+            st,
+            soff,
+            goff,
+            reg,
+            sig,
+            rec,
+            X[r],
+            Y[r],
+            U[r],
+            S[r],
+            TA[r],
         )

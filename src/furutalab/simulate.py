@@ -33,10 +33,11 @@ from .errors import DimensionError, ParameterError, SimulationError
 from .friction import ArmFriction
 from .model import LinearModel
 from .params import PendulumParams
+from .rig import Rig, rig_vector
 
 __all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
 
-Plant = PendulumParams | LinearModel
+Plant = PendulumParams | LinearModel | Rig
 
 
 @dataclass(frozen=True)
@@ -329,7 +330,10 @@ def _check_dt(controller: Any, scenario: Scenario) -> None:
 
 
 def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFriction | None) -> dict[str, Any]:
-    pl = plant.to_dict() if isinstance(plant, PendulumParams) else {"linear": True, "about": plant.about}
+    if isinstance(plant, LinearModel):
+        pl: dict[str, Any] = {"linear": True, "about": plant.about}
+    else:
+        pl = plant.to_dict()
     return {
         "friction": None if friction is None else friction.to_dict(),
         "params": pl,
@@ -373,6 +377,8 @@ def simulate(
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(sc).__name__}")
+    if isinstance(plant, Rig):
+        return _simulate_rig(plant, controller, sc, friction)
     pv = plant_array(plant, friction)
     _check_dt(controller, sc)
     sensor = getattr(controller, "sensor", "encoders")
@@ -432,6 +438,104 @@ def simulate(
         controller=getattr(controller, "name", type(controller).__name__),
         sensor=sensor,
         metadata=_metadata(plant, sc, controller, friction),
+    )
+
+
+def _rig_inputs(rig: Rig, controller: Any, friction: ArmFriction | None) -> NDArray[np.float64]:
+    if friction is not None:
+        raise ParameterError("a Rig carries its own friction (RigParams.friction); do not pass friction= as well")
+    sensor = getattr(controller, "sensor", "encoders")
+    if sensor != "encoders":
+        raise ParameterError(
+            f"a controller with sensor={sensor!r} cannot run on the rig, which measures the two encoder angles "
+            "only; build it for the rig (furutalab.controllers.build(..., rig=...): velocities from the sensor filter)"
+        )
+    return plant_array(rig.params, rig.rig.friction)
+
+
+def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
+    """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
+    from .engine import _fallen, advance_rig, run_rig_one
+    from .rig import dac, sense
+
+    pv = _rig_inputs(rig, controller, friction)
+    _check_dt(controller, sc)
+    rv = rig_vector(rig.rig, sc.seed)
+    n = sc.n_steps
+    dist = sc.disturbance_table()
+    X, Y, U, TA = np.empty((n + 1, 4)), np.empty((n + 1, 2)), np.empty(n + 1), np.empty(n + 1)
+    controller.reset()
+    if isinstance(controller, BuiltinController):
+        names = controller.signal_names
+        S = np.empty((n + 1, len(names)))
+        code = run_rig_one(
+            np.array(sc.x0),
+            pv,
+            rv,
+            0,
+            n,
+            sc.dt,
+            sc.substeps,
+            dist,
+            _fall(sc),
+            controller.codes,
+            controller.par,
+            controller.poff,
+            controller.state,
+            controller.soff,
+            controller.goff,
+            np.zeros(N_REG),
+            np.zeros(max(len(names), 1)),
+            1,
+            X,
+            Y,
+            U,
+            S,
+            TA,
+        )
+        status = STATUS_NAMES[code]
+        signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
+    else:
+        x = np.zeros(5)
+        x[:4] = sc.x0
+        y = np.empty(2)
+        pending = 0.0
+        status = "ok"
+        logged: dict[str, list[float]] = {}
+        has_signals = callable(getattr(controller, "signals", None))
+        for k in range(n + 1):
+            sense(x, rv, 0, k, y)
+            c = float(np.asarray(controller.step(k * sc.dt, y.copy()), dtype=np.float64).reshape(()))
+            q = dac(c, rv)
+            u_cmd, pending = (pending, q) if rig.rig.delay_samples else (q, pending)
+            X[k], Y[k], U[k] = x[:4], y, u_cmd
+            TA[k] = u_cmd if rig.rig.actuator == "ideal" else x[4]
+            if has_signals:
+                for name, v in controller.signals().items():
+                    logged.setdefault(name, []).append(float(v))
+            if status == "ok" and _fallen(x, pv, _fall(sc)):
+                status = "fell"
+            if k == n:
+                break
+            if not advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv):
+                status = "diverged"
+                break
+        signals = {k: np.asarray(v) for k, v in logged.items()}
+    if status == "diverged":
+        raise SimulationError("the rig state diverged (non-finite or > 1e6)")
+    signals["tau_motor"] = TA
+    meta = _metadata(rig.params, sc, controller, rig.rig.friction)
+    meta["rig"] = rig.rig.to_dict()
+    return SimResult(
+        t=np.arange(n + 1) * sc.dt,
+        x=X,
+        y=Y,
+        u=U,
+        signals=signals,
+        status=status,
+        controller=getattr(controller, "name", type(controller).__name__),
+        sensor="encoders",
+        metadata=meta,
     )
 
 
@@ -512,7 +616,12 @@ def simulate_batch(
     """
     sc = Scenario() if scenario is None else scenario
     rec = integer("record_every", record_every, minimum=1)
-    plist = [plants] if isinstance(plants, (PendulumParams, LinearModel)) else list(plants)
+    plist: list[Plant] = [plants] if isinstance(plants, (PendulumParams, LinearModel, Rig)) else list(plants)
+    rigs = [p for p in plist if isinstance(p, Rig)]
+    if rigs and len(rigs) != len(plist):
+        raise ParameterError("simulate_batch plants must be all Rig objects or none")
+    if rigs and any(r.rig != rigs[0].rig for r in rigs):
+        raise ParameterError("the Rig plants of one batch must share their RigParams (vary the PendulumParams)")
     if isinstance(controller, BuiltinController):
         clist = [controller]
     elif isinstance(controller, (list, tuple)):
@@ -542,7 +651,10 @@ def simulate_batch(
             and c.sensor == ref.sensor
         ):
             raise ParameterError("all controllers of a batch must have the same block structure and sensor")
-    pv = np.array([plant_array(p, friction) for p in plist])
+    if rigs:
+        pv = np.array([_rig_inputs(r, ref, friction) for r in rigs])
+    else:
+        pv = np.array([plant_array(p, friction) for p in plist])  # type: ignore[arg-type]
     PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
     PAR = np.broadcast_to(np.array([c.par for c in clist]), (runs, ref.par.size)).copy()
     ST0 = np.broadcast_to(np.array([c.state0 for c in clist]), (runs, ref.state0.size)).copy()
@@ -557,36 +669,67 @@ def simulate_batch(
     names = ref.signal_names
     S = np.empty((runs, nrec, len(names)))
     status = np.zeros(runs, dtype=np.int64)
-    run_batch(
-        X0b,
-        PV,
-        n,
-        sc.dt,
-        sc.substeps,
-        sc.disturbance_table(),
-        float(sc.torque_limit),
-        scode,
-        _fall(sc),
-        ref.codes,
-        PAR,
-        ref.poff,
-        ST0,
-        ref.soff,
-        ref.goff,
-        rec,
-        X,
-        Y,
-        U,
-        S,
-        status,
-    )
+    signals: dict[str, NDArray[Any]] = {}
+    if rigs:
+        from .engine import run_rig_batch
+
+        TA = np.empty((runs, nrec))
+        rv = rig_vector(rigs[0].rig, sc.seed)
+        run_rig_batch(
+            X0b,
+            PV,
+            rv,
+            n,
+            sc.dt,
+            sc.substeps,
+            sc.disturbance_table(),
+            _fall(sc),
+            ref.codes,
+            PAR,
+            ref.poff,
+            ST0,
+            ref.soff,
+            ref.goff,
+            rec,
+            X,
+            Y,
+            U,
+            S,
+            TA,
+            status,
+        )
+        signals["tau_motor"] = TA
+    else:
+        run_batch(
+            X0b,
+            PV,
+            n,
+            sc.dt,
+            sc.substeps,
+            sc.disturbance_table(),
+            float(sc.torque_limit),
+            scode,
+            _fall(sc),
+            ref.codes,
+            PAR,
+            ref.poff,
+            ST0,
+            ref.soff,
+            ref.goff,
+            rec,
+            X,
+            Y,
+            U,
+            S,
+            status,
+        )
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
         t=np.arange(nrec) * sc.dt * rec,
         x=X,
         y=Y,
         u=U,
-        signals={nm: S[:, :, i] for i, nm in enumerate(names)},
+        signals={**{nm: S[:, :, i] for i, nm in enumerate(names)}, **signals},
         status=tuple(STATUS_NAMES[int(s)] for s in status),
         controller=ref.name,
         sensor=ref.sensor,

@@ -1,0 +1,252 @@
+"""The simulated rig: actuator, DAC, encoders, sensor noise and timing around the plant of Eq. (1).
+
+What the controller sees on the rig is what it would see on hardware: quantised, noisy encoder angles
+once per period, and its torque command reaches the arm through a DAC, an optional one-sample
+computation delay and a current-controlled (or voltage-driven) motor. Defaults are the design note's
+section C [chosen unless marked]:
+
+======================  ======================================  ===============================
+effect                  default                                  source
+======================  ======================================  ===============================
+actuator                current mode, 0.3 ms current-loop lag    chosen (note C.1)
+motor                   K_t = K_b = 0.5 N m/A, R_a = 2 Ohm,      chosen (note C.1): a direct-drive
+                        L_a = 2 mH, I_max = 8 A, V_s = 48 V      torque motor, 4 N m peak
+DAC                     12 bit over +-K_t I_max (2 mN m)         chosen (note C.1)
+encoders                4096 counts/rev, both axes               lit. (US Digital S1, SRV02-E)
+sensor noise            2e-4 rad (white, per sample)             chosen (note C.2)
+computation delay       1 sample                                 chosen (note C.2)
+arm friction            Karnopp, T_c = 0.10, T_s = 0.12 N m      chosen (note B.2)
+pendulum bearing        b_p = 5e-4 N m s/rad                     chosen (note B.1; QUBE-Servo 2
+                                                                 D_p [lit])
+======================  ======================================  ===============================
+
+Rig scenarios use 5 RK4 sub-steps per period (0.2 ms, note C.2); the rig's actuator limit ``K_t I_max``
+(with the back-EMF-dependent current limit) replaces ``Scenario.torque_limit``.
+
+The paper's 100 rad/s, zeta = 0.7 sensor filter runs in the controller (a front-end block, see
+:func:`furutalab.controllers.lpf_block`), so the same controller object runs on hardware.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+import numpy as np
+
+from ._jit import inline_kernel, kernel
+from ._validate import integer, real_scalar
+from .errors import ParameterError
+from .friction import ArmFriction
+from .params import PendulumParams
+
+__all__ = ["RigParams", "Rig", "RIG_PRESETS", "rig_vector", "normal_noise"]
+
+ACTUATORS = ("ideal", "current", "voltage")
+ACT_IDEAL, ACT_CURRENT, ACT_VOLTAGE = 0, 1, 2
+
+# rig parameter vector layout
+R_MODE, R_KT, R_RA, R_LA, R_IMAX, R_VS, R_TAUI, R_DAC, R_ENC_TH, R_ENC_PH, R_NOISE, R_DELAY, R_KB, R_SEED = range(14)
+RIG_SIZE = 14
+
+
+@dataclass(frozen=True)
+class RigParams:
+    """The non-ideal effects of the simulated rig (see the module table for defaults and sources).
+
+    Parameters
+    ----------
+    actuator : {"current", "voltage", "ideal"}
+        ``"current"``: a current-controlled amplifier, first-order lag ``tau_current`` on the torque, and a
+        current limit reduced by back-EMF headroom ``(V_s - K_b |theta'|) / R_a``. ``"voltage"``: the
+        amplifier applies ``V = R_a u / K_t`` (clipped to ``+-V_s``) to the full R-L-back-EMF motor, which
+        adds ``K_t K_b / R_a`` of damping. ``"ideal"``: torque = command (clipped to ``K_t I_max``).
+    K_t, K_b : float
+        Torque constant [N m/A] and back-EMF constant [V s/rad].
+    R_a, L_a : float
+        Armature resistance [Ohm] and inductance [H].
+    I_max : float
+        Amplifier current limit [A]; the torque limit is ``K_t I_max``.
+    V_s : float
+        Supply voltage [V].
+    tau_current : float
+        Current-loop time constant [s] (current mode).
+    dac_bits : int or None
+        DAC resolution over ``+-K_t I_max``; None: no quantisation.
+    encoder_counts : int or (int, int) or None
+        Counts per revolution (arm, pendulum); None: no quantisation.
+    noise_std : float
+        Standard deviation of white noise added to each angle sample [rad].
+    delay_samples : {0, 1}
+        Computation delay: the torque computed from y_k acts during [t_k+1, t_k+2).
+    friction : ArmFriction or None
+        Coulomb friction of the arm joint.
+    """
+
+    actuator: Literal["current", "voltage", "ideal"] = "current"
+    K_t: float = 0.5
+    K_b: float = 0.5
+    R_a: float = 2.0
+    L_a: float = 2e-3
+    I_max: float = 8.0
+    V_s: float = 48.0
+    tau_current: float = 3e-4
+    dac_bits: int | None = 12
+    encoder_counts: int | tuple[int, int] | None = 4096
+    noise_std: float = 2e-4
+    delay_samples: int = 1
+    friction: ArmFriction | None = field(default_factory=lambda: ArmFriction("karnopp", T_c=0.10, T_s=0.12))
+
+    def __post_init__(self) -> None:
+        if self.actuator not in ACTUATORS:
+            raise ParameterError(f"RigParams.actuator must be one of {ACTUATORS}, got {self.actuator!r}")
+        for name in ("K_t", "K_b", "R_a", "L_a", "I_max", "V_s", "tau_current"):
+            real_scalar(f"RigParams.{name}", getattr(self, name), positive=True)
+        real_scalar("RigParams.noise_std", self.noise_std, nonnegative=True)
+        if self.dac_bits is not None:
+            integer("RigParams.dac_bits", self.dac_bits, minimum=2)
+        enc = self.encoder_counts
+        if enc is not None:
+            pair = enc if isinstance(enc, tuple) else (enc, enc)
+            if len(pair) != 2:
+                raise ParameterError(f"RigParams.encoder_counts must be an int or (arm, pendulum), got {enc!r}")
+            for c in pair:
+                integer("RigParams.encoder_counts", c, minimum=4)
+            object.__setattr__(self, "encoder_counts", (int(pair[0]), int(pair[1])))
+        d = integer("RigParams.delay_samples", self.delay_samples, minimum=0)
+        if d > 1:
+            raise ParameterError(f"RigParams.delay_samples must be 0 or 1, got {d}")
+        if self.friction is not None and not isinstance(self.friction, ArmFriction):
+            raise ParameterError(f"RigParams.friction must be an ArmFriction or None, got {self.friction!r}")
+
+    @property
+    def torque_limit(self) -> float:
+        """``K_t I_max`` [N m]."""
+        return self.K_t * self.I_max
+
+    @classmethod
+    def ideal(cls) -> RigParams:
+        """Every non-ideal effect switched off (the rig then reproduces the nominal simulator)."""
+        return cls(
+            actuator="ideal",
+            dac_bits=None,
+            encoder_counts=None,
+            noise_std=0.0,
+            delay_samples=0,
+            friction=None,
+            I_max=2e9,
+        )
+
+    def replace(self, **changes: Any) -> RigParams:
+        """Copy with some fields changed (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ParameterError(f"RigParams has no field(s) {unknown}; fields are {sorted(names)}")
+        return RigParams(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["friction"] = None if self.friction is None else self.friction.to_dict()
+        d["encoder_counts"] = None if self.encoder_counts is None else list(self.encoder_counts)  # type: ignore[arg-type]
+        return d
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A simulated rig: the mechanical parameters of Eq. (1) and the hardware effects around them."""
+
+    params: PendulumParams
+    rig: RigParams = field(default_factory=RigParams)
+
+    @classmethod
+    def preset(cls, name: str = "paper-rig") -> Rig:
+        """A named rig (see :data:`RIG_PRESETS`)."""
+        try:
+            return RIG_PRESETS[name]
+        except KeyError:
+            raise ParameterError(f"rig preset must be one of {sorted(RIG_PRESETS)}, got {name!r}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"params": self.params.to_dict(), "rig": self.rig.to_dict()}
+
+
+#: Named rigs. ``"paper-rig"``: Table 1 with the pendulum bearing damping b_p = 5e-4 N m s/rad [chosen]
+#: and the design note's direct-drive motor defaults.
+RIG_PRESETS: dict[str, Rig] = {
+    "paper-rig": Rig(PendulumParams.preset("paper").replace(b_p=5e-4), RigParams()),
+}
+
+
+def rig_vector(rig: RigParams, seed: int) -> np.ndarray:
+    """Pack the rig effects for the compiled loop."""
+    v = np.zeros(RIG_SIZE)
+    v[R_MODE] = ACTUATORS.index(rig.actuator)
+    v[R_KT], v[R_KB], v[R_RA], v[R_LA] = rig.K_t, rig.K_b, rig.R_a, rig.L_a
+    v[R_IMAX], v[R_VS], v[R_TAUI] = rig.I_max, rig.V_s, rig.tau_current
+    v[R_DAC] = 0.0 if rig.dac_bits is None else 2.0 * rig.torque_limit / 2**rig.dac_bits
+    if rig.encoder_counts is not None:
+        v[R_ENC_TH] = 2 * np.pi / rig.encoder_counts[0]  # type: ignore[index]
+        v[R_ENC_PH] = 2 * np.pi / rig.encoder_counts[1]  # type: ignore[index]
+    v[R_NOISE] = rig.noise_std
+    v[R_DELAY] = rig.delay_samples
+    v[R_SEED] = float(seed)
+    return v
+
+
+# ----------------------------------------------------------------------------- compiled pieces
+@inline_kernel
+def _splitmix(z):  # pragma: no cover - compiled
+    z = (z + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    z = ((z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    z = ((z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    return z ^ (z >> np.uint64(31))
+
+
+@kernel
+def normal_noise(seed, run, k, channel):  # pragma: no cover - compiled
+    """A standard normal sample that depends only on (seed, run, sample, channel): counter-based
+    (splitmix64 hashing + Box-Muller), so runs are reproducible in any order and in parallel."""
+    key = _splitmix(np.uint64(seed) * np.uint64(0x100000001B3) + np.uint64(run))
+    key = _splitmix(key ^ (np.uint64(k) * np.uint64(4) + np.uint64(channel)))
+    k2 = _splitmix(key)
+    u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+    u2 = float(k2 >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+@inline_kernel
+def sense(x, rv, run, k, y):  # pragma: no cover - compiled
+    """Encoder quantisation ``round(angle / step) step`` and additive white noise on both angles."""
+    for ax in range(2):
+        a = x[ax]
+        step = rv[R_ENC_TH + ax]
+        if step > 0.0:
+            a = np.floor(a / step + 0.5) * step
+        if rv[R_NOISE] > 0.0:
+            a += rv[R_NOISE] * normal_noise(int(rv[R_SEED]), run, k, ax)
+        y[ax] = a
+
+
+@inline_kernel
+def dac(u, rv):  # pragma: no cover - compiled
+    """The DAC: quantise the command to its step and clip it to ``+-K_t I_max``."""
+    lim = rv[R_KT] * rv[R_IMAX]
+    q = rv[R_DAC]
+    if q > 0.0:
+        u = np.floor(u / q + 0.5) * q
+    return min(max(u, -lim), lim)
+
+
+@inline_kernel
+def actuator_rate(tau, u_cmd, thd, rv):  # pragma: no cover - compiled
+    """``d tau / dt`` of the motor torque state for the held command ``u_cmd`` (current/voltage modes)."""
+    kt = rv[R_KT]
+    if rv[R_MODE] == ACT_VOLTAGE:
+        v = min(max(rv[R_RA] * u_cmd / kt, -rv[R_VS]), rv[R_VS])
+        i = tau / kt
+        return kt * (v - rv[R_RA] * i - rv[R_KB] * thd) / rv[R_LA]
+    headroom = (rv[R_VS] - rv[R_KB] * abs(thd)) / rv[R_RA]
+    ilim = max(min(rv[R_IMAX], headroom), 0.0)
+    target = min(max(u_cmd, -kt * ilim), kt * ilim)
+    return (target - tau) / rv[R_TAUI]
