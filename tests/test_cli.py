@@ -94,7 +94,7 @@ def test_experiment_fig08_and_friction(tmp_path, capsys):
     header = rows[0].split(",")
     lq = dict(zip(header, rows[1].split(","), strict=True))
     assert lq["controller"] == "lq"
-    assert float(lq["tap1_phi_peak_rad"]) == pytest.approx(0.05, rel=0.01)  # the calibration's definition
+    assert float(lq["tap1_phi_peak_rad_mean"]) == pytest.approx(0.05, rel=0.01)  # the calibration's definition
     assert main(["experiment", "friction", "--out", str(tmp_path), "--controllers", "ofsmc,ofsmc_do"]) == 0
 
 

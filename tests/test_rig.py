@@ -170,3 +170,67 @@ def test_rig_batch_is_reproducible_and_matches_single_run(paper):
     np.testing.assert_allclose(a.signals["tau_motor"][0], single.signals["tau_motor"], atol=1e-12)
     with pytest.raises(ParameterError, match="share their RigParams"):
         simulate_batch([rig, Rig(rig.params, RigParams.ideal())], ctrl, sc)
+
+
+def _free_run(rig, x0, t_final, substeps=8):
+    """Integrate the rig plant with zero command (ideal actuator) and return the full 7-state trajectory."""
+    from furutalab.engine import advance_rig, plant_array
+
+    pv = plant_array(rig.params, rig.rig.friction)
+    rv = rig_vector(rig.rig, 0, rig.payload, rig.params)
+    n = round(t_final / 1e-3)
+    dist = np.zeros((n * substeps, 2))
+    x = np.array(x0, dtype=float)
+    xs = [x.copy()]
+    for k in range(n):
+        assert advance_rig(x, 0.0, dist, k, 1e-3, substeps, pv, rv)
+        xs.append(x.copy())
+    return np.array(xs)
+
+
+def test_water_tip_equivalent_model_numbers():
+    from furutalab.rig import WaterTip
+
+    tip = WaterTip()
+    # design note C.3: omega_s = 29.9 rad/s (4.8 Hz), L_s = g / omega_s^2 = 10.95 mm, sloshing mass 30.1 % = 18.0 g
+    assert tip.omega() == pytest.approx(29.9, abs=0.05)
+    assert 9.81 / tip.omega() ** 2 == pytest.approx(10.95e-3, abs=0.01e-3)
+    assert tip.slosh_mass() == pytest.approx(18.0e-3, abs=0.1e-3)
+
+
+def test_slosh_model_conserves_energy_without_damping(paper):
+    from furutalab.rig import WaterTip, payload_energy
+
+    p = paper.replace(c=0.0, b_p=0.0)
+    tip = WaterTip(zeta=0.0)
+    rig = Rig(p, RigParams.ideal(), payload=tip)
+    for x0 in ([0, 2.5, 1.0, 0.0, 0, 0.3, 0.0], [0, np.pi - 0.3, 0.0, 2.0, 0, -0.5, 3.0]):
+        xs = _free_run(rig, x0, 3.0)
+        E = payload_energy(p, tip, xs)
+        # RK4 at 0.125 ms on a 30 rad/s slosh mode: energy error far below 1e-7 of m g l
+        assert np.max(np.abs(E - E[0])) < 1e-7 * p.m * p.g * p.l, np.max(np.abs(E - E[0]))
+    # with damping the energy only decreases
+    rig_d = Rig(p, RigParams.ideal(), payload=WaterTip(zeta=0.05))
+    Ed = payload_energy(p, WaterTip(zeta=0.05), _free_run(rig_d, [0, 2.5, 1.0, 0.0, 0, 0.3, 0.0], 2.0))
+    assert np.all(np.diff(Ed) < 1e-10) and Ed[-1] < Ed[0]
+
+
+def test_negligible_payload_reduces_to_eq1(paper):
+    from furutalab.rig import WaterTip
+
+    tiny = Rig(paper, RigParams.ideal(), payload=WaterTip(mass=1e-9))
+    plain = Rig(paper, RigParams.ideal())
+    x0 = [0, 0.4, 0.5, -1.0, 0, 0.0, 0.0]
+    np.testing.assert_allclose(_free_run(tiny, x0, 1.0)[:, :4], _free_run(plain, x0, 1.0)[:, :4], atol=1e-7)
+
+
+def test_water_tip_balances_with_ofsmc_do():
+    from furutalab.rig import WaterTip
+
+    r = Rig.preset("paper-rig")
+    rig = Rig(r.params, r.rig.replace(friction=None), payload=WaterTip())
+    res = simulate(
+        rig, build("ofsmc_do", rig.params, rig=rig.rig), Scenario(x0=(0, 0.1, 0, 0), t_final=3.0, substeps=5)
+    )
+    assert res.status == "ok" and np.max(np.abs(res.x[-500:, 1])) < 0.05
+    assert "psi" in res.signals and np.max(np.abs(res.signals["psi"])) > 1e-4  # the liquid moves

@@ -145,10 +145,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from .scenarios import EXPERIMENTS, metrics_table, run_experiment
 
     ctrls = args.controllers.split(",") if args.controllers else None
-    res = run_experiment(args.name, _params(args), controllers=ctrls, out_dir=args.out)
     exp = EXPERIMENTS[args.name]
-    print(f"{exp.figure}: {exp.title}")
-    print(metrics_table(res.metrics, exp.metrics))
+    params = None if (exp.rig is not None and args.preset == "paper") else _params(args)
+    res = run_experiment(args.name, params, controllers=ctrls, out_dir=args.out, seeds=args.seeds)
+    print(f"{exp.figure}: {exp.title}" + (f"  [{res.runs} seeds: mean ± std]" if res.runs > 1 else ""))
+    print(metrics_table(res.metrics, (*exp.metrics, "fell_rate"), res.spread if res.runs > 1 else None))
     for what, path in res.files.items():
         print(f"wrote {what}: {path}")
     return 0
@@ -242,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--preset", default="paper", choices=sorted(PRESETS))
     pe.add_argument("--controllers", help="comma-separated controller list (default: the experiment's own)")
     pe.add_argument("--out", default="out", help="output directory (default: out)")
+    pe.add_argument("--seeds", type=int, default=None, help="noise realisations on the rig (default 20)")
     pe.set_defaults(func=cmd_experiment)
 
     pd = sub.add_parser("dob-analysis", help="Bode figure of the DOB (Eq. 30-32) and sampled-loop margins")

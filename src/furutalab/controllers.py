@@ -47,8 +47,8 @@ N_REG = 10
 BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF = 1, 2, 3, 4, 5, 6
 
 # Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
-OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START = range(10)
-OF_HEADER = 10
+OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = range(12)
+OF_HEADER = 12
 
 
 @runtime_checkable
@@ -98,7 +98,7 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     Per sample: read y_k; advance the compensator w from t_k-1 to t_k (first-order hold on measured
     channels, zero-order hold on the integrator channel); compute v = u_L + u_n; with dynamic extension
     output the held torque zeta_k and set zeta_k+1 = sat(zeta_k + dt v). Signals: s, zeta, u_L, u_n
-    (m each). State: [w (nw), y_prev (pa), zeta (m), started (1)], then scratch space
+    (m each). State: [w (nw), y_prev (pa), zeta (m), started (1), zeta_prev (m)], then scratch space
     [y_a (pa), w_new (nw), s (m), u_L (m), P s (m)] so that no array is allocated per sample.
     """
     m = int(par[p0 + OF_M])
@@ -129,7 +129,9 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     s_yp = s_w + nw
     s_z = s_yp + pa
     s_flag = s_z + m
-    scr = s_flag + 1
+    s_zp = s_flag + 1
+    zdelay = par[p0 + OF_ZDELAY] > 0.5
+    scr = s_zp + m
     ya = st[scr : scr + pa]
     wn = st[scr + pa : scr + pa + nw]
     sv = st[scr + pa + nw : scr + pa + nw + m]
@@ -146,8 +148,9 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
                     for i in range(p):
                         z += par[o_z0 + j * p + i] * y[i]
                 st[s_z + j] = min(max(z, -zlim), zlim)
+                st[s_zp + j] = 0.0
         for i in range(m if ext else 0):
-            ya[p + i] = st[s_z + i]
+            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
         for i in range(nw):
             acc = 0.0
             for j in range(pa):
@@ -156,7 +159,7 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         st[s_flag] = 1.0
     else:
         for i in range(m if ext else 0):
-            ya[p + i] = st[s_z + i]
+            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
         for i in range(nw):
             acc = 0.0
             for j in range(nw):
@@ -195,7 +198,8 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         vel += par[o_vw + j] * st[s_w + j]
     for j in range(pa):
         vel += par[o_vy + j] * ya[j]
-    reg[REG_VEL] = vel
+    if par[p0 + OF_VEL] > 0.5:
+        reg[REG_VEL] = vel
     rho = rho0 + rhok1 * np.sqrt(nuL)
     den = nps + delta
     for i in range(m):
@@ -211,6 +215,7 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         if ext:
             out = st[s_z + i]
             sig[g0 + m + i] = out
+            st[s_zp + i] = out
             st[s_z + i] = min(max(out + dt * v, -zlim), zlim)
         else:
             out = v
@@ -298,8 +303,9 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
     Per axis ``[angle_f, rate_f] = C z + D u``, ``z+ = A z + B u`` (Tustin of ``x1' = x2``,
     ``x2' = wn^2 (u - x1) - 2 zeta wn x2``); started at the DC steady state of the first measurement.
-    par = [A (4), B (2), C (4), D (2), (I - A)^-1 B (2)]; state = [z_theta (2), z_phi (2), started].
-    Overwrites the working measurement with [theta_f, phi_f, theta_dot_f, phi_dot_f], also its signals.
+    par = [A (4), B (2), C (4), D (2), (I - A)^-1 B (2), replace_angles]; state = [z_theta, z_phi, started].
+    Writes the rate estimates into the working measurement [.., .., theta_dot_f, phi_dot_f] (and the arm rate
+    into REG_VEL), and with replace_angles also the filtered angles. Signals: filtered angles and rates.
     """
     o_a = p0
     o_b = p0 + 4
@@ -319,10 +325,12 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         vf = par[o_c + 2] * z0 + par[o_c + 3] * z1 + par[o_d + 1] * u
         st[s0 + 2 * ax] = par[o_a] * z0 + par[o_a + 1] * z1 + par[o_b] * u
         st[s0 + 2 * ax + 1] = par[o_a + 2] * z0 + par[o_a + 3] * z1 + par[o_b + 1] * u
-        y[ax] = yf
+        if par[p0 + 14] > 0.5:
+            y[ax] = yf
         y[2 + ax] = vf
         sig[g0 + ax] = yf
         sig[g0 + 2 + ax] = vf
+    reg[REG_VEL] = y[2]
 
 
 @inline_kernel
@@ -454,13 +462,14 @@ class BuiltinController:
         return f"BuiltinController(name={self.name!r}, sensor={self.sensor!r}, dt={self.dt})"
 
 
-def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3) -> Block:
+def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3, *, replace_angles: bool = True) -> Block:
     """The paper's sensor low-pass filter (Section 4: 100 rad/s, zeta = 0.7) as a front-end block.
 
     A state-variable filter per angle, ``x1' = x2``, ``x2' = wn^2 (u - x1) - 2 zeta wn x2``, discretised by
     Tustin (scipy ``cont2discrete``, bilinear); ``x1`` is the filtered angle and ``x2`` the filtered rate,
     the velocity estimate of the LQ baseline and the friction compensator on the rig. The transfer function
-    to ``x1`` is ``F(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)``.
+    to ``x1`` is ``F(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)``. With ``replace_angles=False`` the blocks after
+    it keep the raw angles and only the rate estimates are added.
     """
     from scipy.signal import cont2discrete
 
@@ -471,7 +480,7 @@ def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3) -> Bl
     B = np.array([[0.0], [wn**2]])
     Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), Ts, method="bilinear")
     zss = np.linalg.solve(np.eye(2) - Ad, Bd)[:, 0]
-    par = np.concatenate([Ad.ravel(), Bd.ravel(), Cd.ravel(), Dd.ravel(), zss])
+    par = np.concatenate([Ad.ravel(), Bd.ravel(), Cd.ravel(), Dd.ravel(), zss, [float(replace_angles)]])
     return Block(BLK_LPF, par.astype(np.float64), np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
 
 
@@ -603,6 +612,8 @@ def build_ofsmc(
     dob: Any = None,
     friction_comp: Any = None,
     velocity_index: int | None = 2,
+    delay: int = 0,
+    front_end: Block | None = None,
 ) -> BuiltinController:
     """Runtime OFSMC from an :class:`furutalab.ofsmc.OFSMCDesign` (design note Sections 6-7).
 
@@ -630,7 +641,12 @@ def build_ofsmc(
         Add Coulomb friction compensation driven by the compensator's arm-rate estimate.
     velocity_index : int or None
         Which state of the design's model is the arm rate (2 for the extended pendulum); its estimate
-        from the compensator drives friction compensation. None: no estimate.
+        from the compensator drives friction compensation. None: keep the front end's estimate.
+    delay : {0, 1}
+        Samples of computation delay between the controller and the plant. With 1, the compensator's
+        integrator channel is fed the torque actually on the plant (the previous ``zeta``).
+    front_end : Block, optional
+        A measurement front end run first (the rig's sensor filter, :func:`lpf_block`).
     """
     if hold not in ("foh", "zoh"):
         raise ParameterError(f"hold must be 'foh' or 'zoh', got {hold!r}")
@@ -653,7 +669,7 @@ def build_ofsmc(
     vw = Ew[velocity_index] if velocity_index is not None else np.zeros(nw)
     vy = Ey[velocity_index] if velocity_index is not None else np.zeros(pa)
     header = np.zeros(OF_HEADER)
-    header[[OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START]] = [
+    header[[OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL]] = [
         m,
         p,
         nw,
@@ -664,6 +680,8 @@ def build_ofsmc(
         design.delta,
         lim,
         float(start == "on-surface"),
+        float(delay),
+        float(velocity_index is not None),
     ]
     par = np.concatenate(
         [header]
@@ -672,7 +690,7 @@ def build_ofsmc(
             for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy)
         ]
     )
-    st0 = np.zeros(nw + pa + m + 1 + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
+    st0 = np.zeros(nw + pa + m + 1 + m + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
     sfx = [""] if m == 1 else [f"[{i}]" for i in range(m)]
     sigs = tuple(f"{nm}{x}" for nm in ("s", "zeta", "u_L", "u_n") for x in sfx)
     desc = {**design.summary(), "dt": Ts, "hold": hold, "start": start, "extension": extension}
@@ -680,7 +698,7 @@ def build_ofsmc(
     label = name or "ofsmc" + ("_do" if dob is not None else "") + ("_fc" if friction_comp is not None else "")
     return assemble(
         label,
-        [Block(BLK_OFSMC, par, st0, sigs)],
+        ([] if front_end is None else [front_end]) + [Block(BLK_OFSMC, par, st0, sigs)],
         dt=Ts,
         sensor=sensor,
         torque_limit=lim,
@@ -699,9 +717,11 @@ def build(
     params: Any,
     *,
     dt: float = 1e-3,
-    torque_limit: float = 4.0,
+    torque_limit: float | None = None,
     T_c_hat: float = 0.10,
     dob_options: dict[str, Any] | None = None,
+    rig: Any = None,
+    rig_angles: str = "filtered",
 ) -> BuiltinController:
     """Design and build a named controller with its default tuning for the nominal ``params``.
 
@@ -710,38 +730,86 @@ def build(
     name : str
         One of :data:`CONTROLLER_NAMES`:
 
-        * ``"lq"``: continuous full-state LQ with :data:`furutalab.lq.DEFAULT_Q`/``DEFAULT_R`` (sees the true
-          state: a baseline, not implementable with encoders);
+        * ``"lq"``: LQ with :func:`furutalab.lq.default_weights` for the torque limit. On the nominal plant it is the
+          continuous design fed the true state (a baseline, not implementable with encoders); for a rig
+          it is the discrete design on the ZOH model, augmented with the rig's computation delay, fed the
+          sensor filter's angles and rates;
         * ``"ofsmc"``: the encoder-only OFSMC by dynamic extension (:func:`furutalab.ofsmc.design_pendulum`,
           default poles, FOH compensator, warm start, ``zeta(0) = 0``);
         * suffix ``_do``: plus the disturbance observer (:func:`furutalab.dob.design`, defaults: Eq. 32 with
-          alpha = 0.3, beta = 46, 'simo' inverse, raw angles);
+          alpha = 0.3, beta = 46, 'simo' inverse; on a rig fed the applied torque through the delay, and
+          'lpf-matched' when it sees filtered angles);
         * suffix ``_fc``: plus Coulomb friction compensation with estimate ``T_c_hat``.
     params : PendulumParams
         The nominal model the controller is designed for.
-    dt, torque_limit : float
-        Sample time [s] and software torque limit [N m].
+    dt : float
+        Sample time [s].
+    torque_limit : float, optional
+        Software torque limit [N m]; default 4 N m, or the rig's ``K_t I_max``.
     T_c_hat : float
         Coulomb friction estimate [N m] for the ``_fc`` variants (the staircase identification, design
         note E.1, finds 0.100 on the simulated rig).
     dob_options : dict, optional
-        Keyword arguments for :func:`furutalab.dob.design` (``q``, ``inverse``, ``angles``, ``delay``).
+        Keyword arguments for :func:`furutalab.dob.design` (``q``, ``inverse``, ...).
+    rig : RigParams, optional
+        Build for this rig: a sensor-filter front end (:func:`lpf_block`, 100 rad/s, zeta 0.7) and designs
+        that account for its computation delay.
+    rig_angles : {"filtered", "raw"}
+        On a rig, whether the OFSMC (and its DOB) see the filtered or the raw encoder angles (the rates
+        always come from the filter).
     """
     from .dob import design as dob_design
     from .friction import FrictionCompensator
+    from .lq import default_weights
     from .lq import design as lq_design
     from .model import linearize
     from .ofsmc import design_pendulum
 
     if name not in CONTROLLER_NAMES:
         raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")
+    if rig_angles not in ("filtered", "raw"):
+        raise ParameterError(f"rig_angles must be 'filtered' or 'raw', got {rig_angles!r}")
     base, *mods = name.split("_")
-    dob = dob_design(params, dt=dt, **(dob_options or {})) if "do" in mods else None
     fc = FrictionCompensator(T_c_hat) if "fc" in mods else None
+    delay = 0 if rig is None else int(rig.delay_samples)
+    lim = float(torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit))
+    filtered = rig is not None and (base == "lq" or rig_angles == "filtered")
+    dob = None
+    if "do" in mods:
+        opts = {"angles": "lpf-matched" if filtered else "raw", "delay": delay, **(dob_options or {})}
+        dob = dob_design(params, dt=dt, **opts)
+    lin = linearize(params)
+    Q, R = default_weights(lim)
+    if rig is None:
+        if base == "ofsmc":
+            return build_ofsmc(
+                design_pendulum(params, torque_limit=lim), dt=dt, torque_limit=lim, dob=dob, friction_comp=fc, name=name
+            )
+        return build_lq(lq_design(lin, Q, R), torque_limit=lim, dt=dt, dob=dob, friction_comp=fc, name=name)
+    front = lpf_block(100.0, 0.7, dt, replace_angles=filtered)
     if base == "ofsmc":
         return build_ofsmc(
-            design_pendulum(params), dt=dt, torque_limit=torque_limit, dob=dob, friction_comp=fc, name=name
+            design_pendulum(params, torque_limit=lim),
+            dt=dt,
+            torque_limit=lim,
+            dob=dob,
+            friction_comp=fc,
+            name=name,
+            velocity_index=None,
+            delay=delay,
+            front_end=front,
         )
-    return build_lq(
-        lq_design(linearize(params)), torque_limit=torque_limit, dt=dt, dob=dob, friction_comp=fc, name=name
+    d = lq_design(lin, Q, R, dt=dt, delay=bool(delay))
+    K = d.K.ravel()
+    fb = Block(
+        BLK_STATE_FB, np.concatenate([[4.0], K[:4], np.zeros(4), [K[4] if delay else 0.0]]), np.zeros(1), ("u_fb",)
+    )
+    desc = {
+        "law": "LQ on the sensor filter's angles and rates",
+        "kind": d.kind,
+        "K": K.tolist(),
+        "poles": [[z.real, z.imag] for z in d.poles],
+    }
+    return assemble(
+        name, [front, fb], dt=dt, sensor="encoders", torque_limit=lim, dob=dob, friction_comp=fc, description=desc
     )

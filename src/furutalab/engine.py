@@ -16,7 +16,7 @@ from ._jit import inline_kernel, kernel, parallel_kernel
 from .controllers import N_REG, controller_step
 from .model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
 from .params import PendulumParams
-from .rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_rate, dac, sense
+from .rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
@@ -306,43 +306,48 @@ def run_batch(
 # ------------------------------------------------------------------------------- the rig loop
 @inline_kernel
 def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
-    acc(x, s, c, x[4] + d_arm, d_pen, pv, out)
+    if rv[R_PAY] > 0.5:
+        accel_payload(x, x[4] + d_arm, d_pen, pv, rv, out)
+    else:
+        acc(x, s, c, x[4] + d_arm, d_pen, pv, out)
+        out[5] = 0.0
+        out[6] = 0.0
     out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], rv)
 
 
 @inline_kernel
 def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
-    """RK4 of the mechanical states and the motor-torque state ``x[4]`` (angle-addition sin/cos)."""
+    """RK4 of the rig state ``[theta, phi, theta', phi', tau_motor, psi, psi']`` (angle-addition sin/cos)."""
     phi0 = x[1]
     s0 = np.sin(phi0)
     c0 = np.cos(phi0)
     _rig_derivative(acc, x, s0, c0, u_cmd, d_arm, d_pen, pv, rv, k1)
-    for i in range(5):
+    for i in range(NX_RIG):
         xt[i] = x[i] + 0.5 * h * k1[i]
     s, c = _stage_sincos(s0, c0, phi0, xt[1])
     _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k2)
-    for i in range(5):
+    for i in range(NX_RIG):
         xt[i] = x[i] + 0.5 * h * k2[i]
     s, c = _stage_sincos(s0, c0, phi0, xt[1])
     _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k3)
-    for i in range(5):
+    for i in range(NX_RIG):
         xt[i] = x[i] + h * k3[i]
     s, c = _stage_sincos(s0, c0, phi0, xt[1])
     _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k4)
-    for i in range(5):
+    for i in range(NX_RIG):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
 @kernel
 def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - compiled
-    """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor]`` with the amplifier
-    command ``u_cmd`` held; returns False if diverged."""
+    """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor, psi, psi']`` with the
+    amplifier command ``u_cmd`` held; returns False if diverged."""
     h = dt / nsub
-    k1 = np.empty(5)
-    k2 = np.empty(5)
-    k3 = np.empty(5)
-    k4 = np.empty(5)
-    xt = np.empty(5)
+    k1 = np.empty(NX_RIG)
+    k2 = np.empty(NX_RIG)
+    k3 = np.empty(NX_RIG)
+    k4 = np.empty(NX_RIG)
+    xt = np.empty(NX_RIG)
     if rv[R_MODE] == ACT_IDEAL:
         x[4] = u_cmd
     row = k * nsub
@@ -352,7 +357,7 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
     else:
         for j in range(nsub):
             _rk4_rig(accel, x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
-    for i in range(5):
+    for i in range(NX_RIG):
         if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
             return False
     return True
@@ -383,11 +388,19 @@ def run_rig_one(
     U,
     S,
     TA,
+    PSI,
 ):  # pragma: no cover - compiled
-    """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant."""
-    x = np.zeros(5)
+    """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant.
+
+    ``x0`` holds ``[theta, phi, theta', phi']`` and optionally ``psi, psi'`` of a payload (entries 4, 5).
+    Records the motor torque in ``TA`` and the slosh angle in ``PSI``.
+    """
+    x = np.zeros(NX_RIG)
     for i in range(4):
         x[i] = x0[i]
+    if x0.size >= 6:
+        x[5] = x0[4]
+        x[6] = x0[5]
     y = np.empty(2)
     pending = 0.0
     status = STATUS_OK
@@ -409,6 +422,7 @@ def run_rig_one(
             Y[i, 1] = y[1]
             U[i] = u_cmd
             TA[i] = u_cmd if rv[R_MODE] == ACT_IDEAL else x[4]
+            PSI[i] = x[5]
             for j in range(nsig):
                 S[i, j] = sig[j]
         if status == STATUS_OK and _fallen(x, pv, fall_angle):
@@ -424,6 +438,7 @@ def run_rig_one(
                 Y[i, 1] = np.nan
                 U[i] = np.nan
                 TA[i] = np.nan
+                PSI[i] = np.nan
                 for j in range(nsig):
                     S[i, j] = np.nan
             return STATUS_DIVERGED
@@ -432,7 +447,7 @@ def run_rig_one(
 
 @parallel_kernel
 def run_rig_batch(
-    X0, PV, rv, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA, status
+    X0, PV, rv, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA, PSI, status
 ):  # pragma: no cover - compiled
     """Many rig runs in parallel; run ``r`` draws its own noise (counter-based generator keyed by r)."""
     R = X0.shape[0]
@@ -465,4 +480,5 @@ def run_rig_batch(
             U[r],
             S[r],
             TA[r],
+            PSI[r],
         )

@@ -14,7 +14,7 @@ from ._validate import real_scalar, square
 from .errors import DesignError
 from .model import LinearModel
 
-__all__ = ["LQDesign", "design", "DEFAULT_Q", "DEFAULT_R"]
+__all__ = ["LQDesign", "design", "default_weights", "DEFAULT_Q", "DEFAULT_R"]
 
 #: Default state weight on ``[theta, phi, theta_dot, phi_dot]`` [chosen].
 #: Chosen so that the full-state LQ regulates from phi(0) = 0.37 rad on the paper's plant with a
@@ -25,6 +25,16 @@ __all__ = ["LQDesign", "design", "DEFAULT_Q", "DEFAULT_R"]
 DEFAULT_Q: NDArray[np.float64] = np.diag([1.0, 1.0, 0.01, 0.01])
 #: Default input weight [chosen], see :data:`DEFAULT_Q`.
 DEFAULT_R: float = 5.0
+
+
+def default_weights(torque_limit: float = 4.0) -> tuple[NDArray[np.float64], float]:
+    """Default LQ weights for a torque limit [N m]: :data:`DEFAULT_Q` and ``DEFAULT_R (4 / limit)^2``.
+
+    Scaling R with the square of the limit keeps the torque the design asks for in the same proportion to
+    what the actuator can give, so the same rule serves the paper's 4 N m motor and a QUBE-Servo's 0.05 N m.
+    """
+    lim = real_scalar("torque_limit", torque_limit, positive=True)
+    return DEFAULT_Q.copy(), DEFAULT_R * (4.0 / lim) ** 2
 
 
 @dataclass(frozen=True)

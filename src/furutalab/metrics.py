@@ -129,6 +129,7 @@ def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[st
         "theta_iae_rad_s": iae(t, theta),
         "u_peak_nm": peak_abs(u),
         "u_tv_nm": total_variation(u),
+        "du_rms_nm": float(np.sqrt(np.mean(np.diff(u) ** 2))) if u.size > 1 else 0.0,
         "fell": float(result.status == "fell"),
     }
     out["phi_overshoot_pct"] = overshoot_pct(phi) if phi[0] != 0.0 else float("nan")

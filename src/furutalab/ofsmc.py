@@ -674,27 +674,29 @@ def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float
     return Aa, Ba, Ca
 
 
-#: Default compensator poles of the pendulum's OFSMC [rad/s] [chosen]: about 3x faster than the fastest
-#: sliding pole (|6.7| rad/s) so that the velocity estimate converges well within the sliding
-#: transient, yet |pole| x Ts = 0.024 <= 0.05 at 1 ms (design note Section 7) and the compensator
-#: gains (|D| ~ 540) keep encoder-count noise moderate.
-PENDULUM_COMPENSATOR_POLES = (-20.0, -24.0)
-#: Default reaching dynamics Phi [1/s] [chosen]: 6x faster than the fastest sliding pole (the reference
-#: design of the note); with rho = 5 and delta = 1e-3, (|Phi| + rho lambda_max(P)/delta) Ts = 0.10 <= 0.2.
-PENDULUM_PHI = -40.0
-#: Default unit-vector gain [N m/s] and smoothing [chosen; design note Section 10].
-PENDULUM_RHO = 5.0
-PENDULUM_DELTA = 1e-3
+#: Compensator poles of the pendulum's OFSMC, as multiples of the fastest sliding pole's modulus w
+#: [chosen]: (-3.0 w, -3.6 w). The velocity estimate then converges well within the sliding transient,
+#: yet for the paper's plant (w = 6.76 rad/s: poles -20.3, -24.3 rad/s) |pole| x Ts = 0.024 <= 0.05 at
+#: 1 ms (design note Section 7) and the compensator gains (|D| ~ 540) keep encoder noise moderate.
+PENDULUM_COMPENSATOR_FACTORS = (3.0, 3.6)
+#: Reaching dynamics Phi = -6 w [chosen]: six times the fastest sliding pole (the note's reference design,
+#: -40 1/s for the paper's plant).
+PENDULUM_PHI_FACTOR = 6.0
+#: Unit-vector gain [N m/s] and smoothing [N m] per N m of torque limit [chosen; the note's reference
+#: rho = 5 N m/s and delta = 1e-3 for 4 N m]: with them, (|Phi| + rho lambda_max(P)/delta) Ts = 0.10 <= 0.2.
+PENDULUM_RHO_PER_NM = 5.0 / 4.0
+PENDULUM_DELTA_PER_NM = 1e-3 / 4.0
 
 
 def design_pendulum(
     params: Any,
     *,
     sliding_poles: Sequence[complex] | None = None,
-    compensator_poles: Sequence[complex] = PENDULUM_COMPENSATOR_POLES,
-    Phi: float = PENDULUM_PHI,
-    rho: float = PENDULUM_RHO,
-    delta: float = PENDULUM_DELTA,
+    compensator_poles: Sequence[complex] | None = None,
+    Phi: float | None = None,
+    rho: float | None = None,
+    delta: float | None = None,
+    torque_limit: float = 4.0,
 ) -> OFSMCDesign:
     """The pendulum's OFSMC by dynamic extension (design note Section 10).
 
@@ -707,27 +709,40 @@ def design_pendulum(
     params : PendulumParams
         The nominal plant.
     sliding_poles : 4 poles, optional
-        Default: the closed-loop poles of the default full-state LQ design
-        (:data:`furutalab.lq.DEFAULT_Q`, ``DEFAULT_R``). Then, on ``s = 0``, the torque equals that LQ
-        law applied to the estimated state (:meth:`OFSMCDesign.equivalent_state_feedback`), which
-        regulates from phi(0) = 0.37 rad within the 4 N m limit.
-    compensator_poles, Phi, rho, delta
-        See :data:`PENDULUM_COMPENSATOR_POLES`, :data:`PENDULUM_PHI`, :data:`PENDULUM_RHO`. ``rho`` is in
-        N m/s: the extension's input is the torque rate.
+        Default: the closed-loop poles of the default LQ design for this torque limit
+        (:func:`furutalab.lq.default_weights`). Then, on ``s = 0``, the torque equals that LQ law applied to
+        the estimated state (:meth:`OFSMCDesign.equivalent_state_feedback`), which regulates from
+        phi(0) = 0.37 rad within the 4 N m limit on the paper's plant.
+    compensator_poles, Phi : optional
+        Defaults scale with the fastest sliding pole w: :data:`PENDULUM_COMPENSATOR_FACTORS`,
+        :data:`PENDULUM_PHI_FACTOR`.
+    rho, delta : float, optional
+        Unit-vector gain [N m/s: the extension's input is the torque rate] and smoothing [N m]; defaults
+        scale with ``torque_limit`` (:data:`PENDULUM_RHO_PER_NM`, :data:`PENDULUM_DELTA_PER_NM`).
+    torque_limit : float
+        The torque limit [N m] the defaults are scaled for.
     """
+    from .lq import default_weights
     from .lq import design as lq_design
     from .model import linearize
 
     lin = linearize(params)
-    poles = lq_design(lin).poles if sliding_poles is None else np.asarray(sliding_poles, dtype=complex)
+    lim = real_scalar("torque_limit", torque_limit, positive=True)
+    if sliding_poles is None:
+        Q, R = default_weights(lim)
+        poles = lq_design(lin, Q, R).poles
+    else:
+        poles = np.asarray(sliding_poles, dtype=complex)
+    w = float(np.max(np.abs(poles)))
+    comp = (-PENDULUM_COMPENSATOR_FACTORS[0] * w, -PENDULUM_COMPENSATOR_FACTORS[1] * w)
     Aa, Ba, Ca = extend_with_integrator(lin.A, lin.B, lin.C)
     return design(
         Aa,
         Ba,
         Ca,
         sliding_poles=poles,
-        compensator_poles=compensator_poles,
-        Phi=Phi,
-        rho=rho,
-        delta=delta,
+        compensator_poles=comp if compensator_poles is None else compensator_poles,
+        Phi=-PENDULUM_PHI_FACTOR * w if Phi is None else Phi,
+        rho=PENDULUM_RHO_PER_NM * lim if rho is None else rho,
+        delta=PENDULUM_DELTA_PER_NM * lim if delta is None else delta,
     )

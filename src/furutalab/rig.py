@@ -38,16 +38,20 @@ from ._jit import inline_kernel, kernel
 from ._validate import integer, real_scalar
 from .errors import ParameterError
 from .friction import ArmFriction
+from .model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
 from .params import PendulumParams
 
-__all__ = ["RigParams", "Rig", "RIG_PRESETS", "rig_vector", "normal_noise"]
+__all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
 
 ACTUATORS = ("ideal", "current", "voltage")
 ACT_IDEAL, ACT_CURRENT, ACT_VOLTAGE = 0, 1, 2
 
 # rig parameter vector layout
 R_MODE, R_KT, R_RA, R_LA, R_IMAX, R_VS, R_TAUI, R_DAC, R_ENC_TH, R_ENC_PH, R_NOISE, R_DELAY, R_KB, R_SEED = range(14)
-RIG_SIZE = 14
+R_PAY, R_MF, R_LF, R_MS, R_LS, R_BS = range(14, 20)
+RIG_SIZE = 20
+#: rig state layout: [theta, phi, theta', phi', tau_motor, psi, psi']
+NX_RIG = 7
 
 
 @dataclass(frozen=True)
@@ -153,11 +157,62 @@ class RigParams:
 
 
 @dataclass(frozen=True)
+class WaterTip:
+    """The paper's 60 g water tip (Fig. 11): a fixed tip mass plus an equivalent slosh pendulum.
+
+    The liquid in a cylindrical container of radius ``a`` filled to depth ``h`` is replaced by its
+    first-mode equivalent (Abramson, NASA SP-106; Ibrahim 2005): a sloshing mass ``m_s`` on a pendulum of
+    length ``L_s = g / omega_s^2`` with ``omega_s^2 = (g xi / a) tanh(xi h / a)``, ``xi = 1.841``, and
+    ``m_s / m = 2 a tanh(xi h / a) / (xi (xi^2 - 1) h)``; the rest is fixed at the tip (distance ``2 l``).
+    The slosh pendulum hangs from a hinge ``L_s`` above the tip; its angle ``psi`` is measured from the rod,
+    so the liquid surface is level when ``phi + psi = 0``. Defaults [chosen, design note C.3]: a = 20 mm,
+    h = 30 mm, damping ratio 0.01, so omega_s = 29.9 rad/s, L_s = 10.95 mm, m_s = 18.0 g, fixed 42.0 g.
+    """
+
+    mass: float = 0.060
+    radius: float = 0.020
+    depth: float = 0.030
+    zeta: float = 0.01
+    xi: float = 1.841
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "radius", "depth", "xi"):
+            real_scalar(f"WaterTip.{name}", getattr(self, name), positive=True)
+        real_scalar("WaterTip.zeta", self.zeta, nonnegative=True)
+
+    def omega(self, g: float = 9.81) -> float:
+        """First slosh-mode frequency [rad/s]."""
+        return float(np.sqrt(g * self.xi / self.radius * np.tanh(self.xi * self.depth / self.radius)))
+
+    def slosh_mass(self) -> float:
+        """The sloshing mass [kg]."""
+        x, a, h = self.xi, self.radius, self.depth
+        return float(self.mass * 2 * a * np.tanh(x * h / a) / (x * (x * x - 1) * h))
+
+    def write(self, v: np.ndarray, params: PendulumParams) -> None:
+        """Fill the payload slots of a rig vector."""
+        w = self.omega(params.g)
+        ms = self.slosh_mass()
+        Ls = params.g / w**2
+        v[R_PAY] = 1.0
+        v[R_MF] = self.mass - ms
+        v[R_LF] = 2 * params.l
+        v[R_MS] = ms
+        v[R_LS] = Ls
+        v[R_BS] = 2 * self.zeta * w * ms * Ls**2
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mass": self.mass, "radius": self.radius, "depth": self.depth, "zeta": self.zeta, "xi": self.xi}
+
+
+@dataclass(frozen=True)
 class Rig:
-    """A simulated rig: the mechanical parameters of Eq. (1) and the hardware effects around them."""
+    """A simulated rig: the mechanical parameters of Eq. (1), the hardware effects around them, and an
+    optional payload on the pendulum tip (then the plant has a third degree of freedom, the slosh angle)."""
 
     params: PendulumParams
     rig: RigParams = field(default_factory=RigParams)
+    payload: WaterTip | None = None
 
     @classmethod
     def preset(cls, name: str = "paper-rig") -> Rig:
@@ -168,7 +223,11 @@ class Rig:
             raise ParameterError(f"rig preset must be one of {sorted(RIG_PRESETS)}, got {name!r}") from None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"params": self.params.to_dict(), "rig": self.rig.to_dict()}
+        return {
+            "params": self.params.to_dict(),
+            "rig": self.rig.to_dict(),
+            "payload": None if self.payload is None else self.payload.to_dict(),
+        }
 
 
 #: Named rigs. ``"paper-rig"``: Table 1 with the pendulum bearing damping b_p = 5e-4 N m s/rad [chosen]
@@ -178,9 +237,15 @@ RIG_PRESETS: dict[str, Rig] = {
 }
 
 
-def rig_vector(rig: RigParams, seed: int) -> np.ndarray:
-    """Pack the rig effects for the compiled loop."""
+def rig_vector(
+    rig: RigParams, seed: int, payload: WaterTip | None = None, params: PendulumParams | None = None
+) -> np.ndarray:
+    """Pack the rig effects (and a payload, which needs the pendulum's ``params``) for the compiled loop."""
     v = np.zeros(RIG_SIZE)
+    if payload is not None:
+        if params is None:
+            raise ParameterError("a payload needs the pendulum parameters")
+        payload.write(v, params)
     v[R_MODE] = ACTUATORS.index(rig.actuator)
     v[R_KT], v[R_KB], v[R_RA], v[R_LA] = rig.K_t, rig.K_b, rig.R_a, rig.L_a
     v[R_IMAX], v[R_VS], v[R_TAUI] = rig.I_max, rig.V_s, rig.tau_current
@@ -250,3 +315,123 @@ def actuator_rate(tau, u_cmd, thd, rv):  # pragma: no cover - compiled
     ilim = max(min(rv[R_IMAX], headroom), 0.0)
     target = min(max(u_cmd, -kt * ilim), kt * ilim)
     return (target - tau) / rv[R_TAUI]
+
+
+@inline_kernel
+def _point_mass(m, R, a, a_p, a_s, a_pp, a_ps, a_ss, b_p, b_s, b_pp, b_ps, b_ss, g, thd, phd, psd, M, f):
+    """Add a point mass at ``R e_arm + a e_tan + b e_z`` (a, b functions of phi, psi) to ``M q'' = f``.
+
+    Jacobian rows (radial, tangential, vertical) over (theta, phi, psi): [-a, 0, 0], [R, a_phi, a_psi],
+    [0, b_phi, b_psi]; the velocity terms of the acceleration are h_r = -2 a' theta' - R theta'^2,
+    h_t = a_qq - a theta'^2, h_z = b_qq; gravity is -m g e_z.
+    """  # pragma: no cover - compiled
+    ad = a_p * phd + a_s * psd
+    hr = -2.0 * ad * thd - R * thd * thd
+    ht = a_pp * phd * phd + 2.0 * a_ps * phd * psd + a_ss * psd * psd - a * thd * thd
+    hz = b_pp * phd * phd + 2.0 * b_ps * phd * psd + b_ss * psd * psd
+    J = ((-a, 0.0, 0.0), (R, a_p, a_s), (0.0, b_p, b_s))
+    h = (hr, ht, hz)
+    for i in range(3):
+        for j in range(3):
+            M[i, j] += m * (J[0][i] * J[0][j] + J[1][i] * J[1][j] + J[2][i] * J[2][j])
+        f[i] -= m * (J[0][i] * h[0] + J[1][i] * h[1] + J[2][i] * h[2])
+    f[1] -= m * g * b_p
+    f[2] -= m * g * b_s
+
+
+@inline_kernel
+def payload_geometry(phi, psi, Lf, Ls):  # pragma: no cover - compiled
+    """Tangential offset and height of the slosh bob and their first/second derivatives in (phi, psi)."""
+    sp, cp = np.sin(phi), np.cos(phi)
+    sq, cq = np.sin(phi + psi), np.cos(phi + psi)
+    L = Lf + Ls
+    a = L * sp - Ls * sq
+    b = L * cp - Ls * cq
+    a_p, a_s = L * cp - Ls * cq, -Ls * cq
+    b_p, b_s = -L * sp + Ls * sq, Ls * sq
+    a_pp, a_ps, a_ss = -L * sp + Ls * sq, Ls * sq, Ls * sq
+    b_pp, b_ps, b_ss = -L * cp + Ls * cq, Ls * cq, Ls * cq
+    return a, b, a_p, a_s, a_pp, a_ps, a_ss, b_p, b_s, b_pp, b_ps, b_ss
+
+
+@kernel
+def accel_payload(x, tau_arm, tau_pen, pv, rv, out):  # pragma: no cover - compiled
+    """The 3-DOF rig plant (theta, phi, psi): Eq. (1) for the rod plus the fixed tip mass and the slosh bob.
+
+    ``x = [theta, phi, theta', phi', tau, psi, psi']``; writes the rates of x (the tau entry untouched).
+    Arm friction: viscous and smooth Coulomb (tanh) only.
+    """
+    phi, thd, phd, psi, psd = x[1], x[2], x[3], x[5], x[6]
+    m, R, l, g = pv[P_M], pv[P_R], pv[P_L], pv[P_G]
+    sp, cp = np.sin(phi), np.cos(phi)
+    M = np.zeros((3, 3))
+    f = np.zeros(3)
+    ml2, mlR = m * l * l, m * l * R
+    M[0, 0] = pv[P_JARM] + m * R * R + ml2 * sp * sp
+    M[0, 1] = M[1, 0] = mlR * cp
+    M[1, 1] = pv[P_JPEN] + ml2
+    f[0] = tau_arm - pv[P_C] * thd - 2.0 * ml2 * sp * cp * phd * thd + mlR * sp * phd * phd
+    if pv[P_FRIC_KIND] != 0.0:
+        f[0] -= pv[P_TC] * np.tanh(thd / pv[P_VEPS])
+    f[1] = tau_pen + ml2 * sp * cp * thd * thd + m * g * l * sp - pv[P_BP] * phd
+    f[2] = -rv[R_BS] * psd
+    Lf, Ls = rv[R_LF], rv[R_LS]
+    # fixed water mass at the tip
+    _point_mass(
+        rv[R_MF],
+        R,
+        Lf * sp,
+        Lf * cp,
+        0.0,
+        -Lf * sp,
+        0.0,
+        0.0,
+        -Lf * sp,
+        0.0,
+        -Lf * cp,
+        0.0,
+        0.0,
+        g,
+        thd,
+        phd,
+        psd,
+        M,
+        f,
+    )
+    a, b, a_p, a_s, a_pp, a_ps, a_ss, b_p, b_s, b_pp, b_ps, b_ss = payload_geometry(phi, psi, Lf, Ls)
+    _point_mass(rv[R_MS], R, a, a_p, a_s, a_pp, a_ps, a_ss, b_p, b_s, b_pp, b_ps, b_ss, g, thd, phd, psd, M, f)
+    q = np.linalg.solve(M, f)
+    out[0] = thd
+    out[1] = phd
+    out[2] = q[0]
+    out[3] = q[1]
+    out[5] = psd
+    out[6] = q[2]
+
+
+def payload_energy(params: PendulumParams, tip: WaterTip, x: np.ndarray) -> np.ndarray:
+    """Total mechanical energy [J] of the 3-DOF rig plant for states ``x`` (N, 7), from the point positions.
+
+    Independent of the equations of motion: kinetic energy of Eq. (1)'s rod plus ``m v^2 / 2`` of each
+    point mass from its velocity in the rotating frame, potential energy from the heights.
+    """
+    from .model import energy
+
+    v = np.zeros(RIG_SIZE)
+    tip.write(v, params)
+    th_d, ph, ph_d, ps, ps_d = x[:, 2], x[:, 1], x[:, 3], x[:, 5], x[:, 6]
+    E = np.asarray(energy(params, x[:, :4]))
+    Lf, Ls, R = v[R_LF], v[R_LS], params.R
+    pts = [
+        (v[R_MF], Lf * np.sin(ph), Lf * np.cos(ph), Lf * np.cos(ph) * ph_d, -Lf * np.sin(ph) * ph_d),
+    ]
+    L = Lf + Ls
+    a = L * np.sin(ph) - Ls * np.sin(ph + ps)
+    b = L * np.cos(ph) - Ls * np.cos(ph + ps)
+    ad = L * np.cos(ph) * ph_d - Ls * np.cos(ph + ps) * (ph_d + ps_d)
+    bd = -L * np.sin(ph) * ph_d + Ls * np.sin(ph + ps) * (ph_d + ps_d)
+    pts.append((v[R_MS], a, b, ad, bd))
+    for m, a_, b_, ad_, bd_ in pts:
+        vr, vt, vz = -a_ * th_d, R * th_d + ad_, bd_
+        E = E + 0.5 * m * (vr**2 + vt**2 + vz**2) + m * params.g * b_
+    return E

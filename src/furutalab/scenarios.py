@@ -20,6 +20,7 @@ from .disturbances import Tap
 from .errors import ParameterError
 from .friction import ArmFriction
 from .params import PendulumParams
+from .rig import WaterTip
 from .simulate import Scenario, SimResult, simulate
 
 __all__ = ["Experiment", "ExperimentResult", "EXPERIMENTS", "run_experiment", "metrics_table"]
@@ -47,6 +48,11 @@ class Experiment:
     make_scenario : callable, optional
         ``params -> Scenario`` for experiments whose scenario depends on the plant (the tap impulses are
         calibrated on the LQ baseline of the given parameters); then ``scenario`` is ignored.
+    rig : str, optional
+        A rig preset (:data:`furutalab.rig.RIG_PRESETS`): the experiment runs on the simulated hardware,
+        over several noise realisations (seeds), with controllers built for that rig.
+    payload : optional
+        A payload on the pendulum tip (the water tip of Fig. 11).
     """
 
     id: str
@@ -58,6 +64,8 @@ class Experiment:
     steady_from: float | None = None
     friction: ArmFriction | None = None
     make_scenario: Callable[[PendulumParams], Scenario] | None = None
+    rig: str | None = None
+    payload: Any = None
 
     def scenario_for(self, params: PendulumParams) -> Scenario:
         """The scenario to run with ``params``."""
@@ -69,11 +77,24 @@ class Experiment:
 
 @dataclass(frozen=True)
 class ExperimentResult:
-    """Results of :func:`run_experiment`: one :class:`SimResult` and one metrics dict per controller."""
+    """Results of :func:`run_experiment`.
+
+    Attributes
+    ----------
+    results : dict
+        One representative :class:`SimResult` per controller (the first seed).
+    metrics, spread : dict
+        Per controller, the mean and the standard deviation of each metric over the runs (spread 0 for a
+        deterministic nominal experiment).
+    runs : int
+        Number of runs (noise realisations) per controller.
+    """
 
     experiment: Experiment
     results: dict[str, SimResult]
     metrics: dict[str, dict[str, float]]
+    spread: dict[str, dict[str, float]] = field(default_factory=dict)
+    runs: int = 1
     files: dict[str, Path] = field(default_factory=dict)
 
 
@@ -114,6 +135,15 @@ def tap_scenario(params: PendulumParams, *, t_final: float = 8.0) -> Scenario:
     return Scenario(x0=(0.0, 0.0, 0.0, 0.0), t_final=t_final, disturbances=taps, name="fig08_taps")
 
 
+def rig_tap_scenario(params: PendulumParams) -> Scenario:
+    """Fig. 12: the two Fig. 8 impulses, 2 s apart (t = 2 s and 4 s), on the rig (5 sub-steps)."""
+    k = tap_deflection_per_impulse(params)
+    taps = tuple(
+        Tap("pendulum", t0, defl / k, TAP_WIDTH) for t0, (_, defl) in zip((2.0, 4.0), TAP_DEFLECTIONS, strict=True)
+    )
+    return Scenario(x0=(0.0, 0.0, 0.0, 0.0), t_final=7.0, substeps=5, disturbances=taps, name="fig12_rig_taps")
+
+
 EXPERIMENTS: dict[str, Experiment] = {
     "fig07_initial": Experiment(
         id="fig07_initial",
@@ -142,6 +172,54 @@ EXPERIMENTS: dict[str, Experiment] = {
         ),
         steady_from=6.0,
     ),
+    "fig10_rig_initial": Experiment(
+        id="fig10_rig_initial",
+        title="phi(0) = 0.37 rad on the simulated rig (encoders, noise, delay, friction, current-mode motor)",
+        figure="Fig. 10",
+        scenario=Scenario(x0=(0.0, 0.37, 0.0, 0.0), t_final=8.0, substeps=5, name="fig10_rig_initial"),
+        rig="paper-rig",
+        controllers=("lq", "ofsmc", "ofsmc_do"),
+        metrics=(
+            "phi_overshoot_pct",
+            "phi_settling_s",
+            "theta_max_abs_rad",
+            "theta_p2p_rad",
+            "phi_p2p_rad",
+            "u_peak_nm",
+            "du_rms_nm",
+        ),
+        steady_from=4.0,
+    ),
+    "fig11_rig_water_tip": Experiment(
+        id="fig11_rig_water_tip",
+        title="60 g water tip (fixed mass + slosh pendulum) on the simulated rig, phi(0) = 0.1 rad",
+        figure="Fig. 11",
+        scenario=Scenario(x0=(0.0, 0.1, 0.0, 0.0), t_final=6.0, substeps=5, name="fig11_rig_water_tip"),
+        rig="paper-rig",
+        payload=WaterTip(),
+        controllers=("lq", "ofsmc", "ofsmc_do"),
+        metrics=("theta_p2p_rad", "phi_p2p_rad", "psi_p2p_rad", "theta_max_abs_rad", "du_rms_nm"),
+        steady_from=2.0,
+    ),
+    "fig12_rig_taps": Experiment(
+        id="fig12_rig_taps",
+        title="Taps every 2 s, twice, on the simulated rig (the impulses of Fig. 8)",
+        figure="Fig. 12",
+        scenario=None,
+        make_scenario=lambda p: rig_tap_scenario(p),
+        rig="paper-rig",
+        controllers=("lq", "ofsmc", "ofsmc_do"),
+        metrics=(
+            "tap1_phi_peak_rad",
+            "tap2_phi_peak_rad",
+            "tap2_phi_settling_s",
+            "theta_max_abs_rad",
+            "theta_p2p_rad",
+            "phi_p2p_rad",
+            "du_rms_nm",
+        ),
+        steady_from=5.0,
+    ),
     "friction": Experiment(
         id="friction",
         title="Coulomb friction T_c = 0.1 N m (Karnopp, T_s = 0.12 N m) on the arm, phi(0) = 0.05 rad",
@@ -161,6 +239,10 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
     from .metrics import settling_time, summarize, wrap_angle
 
     m: dict[str, Any] = summarize(result, steady_from=steady_from)
+    if "psi" in result.signals:
+        t_ss = result.t[-1] / 2 if steady_from is None else steady_from
+        psi = result.signals["psi"][result.t >= t_ss]
+        m["psi_p2p_rad"] = float(np.ptp(psi))
     taps = [d for d in scenario.disturbances if isinstance(d, Tap)]
     phi = wrap_angle(result.x[:, 1])
     for i, tap in enumerate(taps, start=1):
@@ -172,16 +254,33 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
     return m
 
 
-def metrics_table(rows: dict[str, dict[str, float]], keys: Sequence[str]) -> str:
-    """A fixed-width text table, one row per controller."""
-    head = "controller  " + "  ".join(f"{k:>18s}" for k in keys)
-    lines = [head] + [f"{name:10s}  " + "  ".join(f"{m[k]:18.4g}" for k in keys) for name, m in rows.items()]
+def _std(values: list[float]) -> float:
+    """Spread over runs; 0 where a metric is infinite in every run (e.g. never settled)."""
+    v = np.asarray(values, dtype=np.float64)
+    if np.all(np.isinf(v)) and np.all(v == v[0]):
+        return 0.0
+    return float(np.std(v))
+
+
+def metrics_table(
+    rows: dict[str, dict[str, float]], keys: Sequence[str], spread: dict[str, dict[str, float]] | None = None
+) -> str:
+    """A fixed-width text table, one row per controller (``mean +- std`` when a spread is given)."""
+    w = 22 if spread else 18
+    head = "controller   " + "  ".join(f"{k:>{w}s}" for k in keys)
+    lines = [head]
+    for name, m in rows.items():
+        if spread:
+            cells = [f"{m[k]:.4g} ± {spread[name][k]:.2g}" for k in keys]
+        else:
+            cells = [f"{m[k]:.4g}" for k in keys]
+        lines.append(f"{name:11s}  " + "  ".join(f"{c:>{w}s}" for c in cells))
     return "\n".join(lines)
 
 
-def _csv(rows: dict[str, dict[str, float]], keys: Sequence[str]) -> str:
-    out = ["controller," + ",".join(keys)]
-    out += [name + "," + ",".join(f"{m[k]:.6g}" for k in keys) for name, m in rows.items()]
+def _csv(rows: dict[str, dict[str, float]], keys: Sequence[str], spread: dict[str, dict[str, float]]) -> str:
+    out = ["controller," + ",".join(f"{k}_mean,{k}_std" for k in keys)]
+    out += [name + "," + ",".join(f"{m[k]:.6g},{spread[name][k]:.6g}" for k in keys) for name, m in rows.items()]
     return "\n".join(out) + "\n"
 
 
@@ -191,6 +290,7 @@ def run_experiment(
     *,
     controllers: Sequence[str] | None = None,
     out_dir: str | Path | None = None,
+    seeds: int | None = None,
 ) -> ExperimentResult:
     """Run one registered experiment: design each controller for ``params``, simulate, tabulate, plot.
 
@@ -199,32 +299,63 @@ def run_experiment(
     experiment : str or Experiment
         An id of :data:`EXPERIMENTS` or an :class:`Experiment`.
     params : PendulumParams, optional
-        Plant and design model (default: the ``"paper"`` preset).
+        Plant and design model (default: the ``"paper"`` preset, or the rig preset's parameters).
     controllers : sequence of str, optional
         Override the experiment's controller list.
     out_dir : path, optional
-        If given, writes ``<id>.png``, ``<id>_metrics.csv`` and one ``<id>_<controller>.npz`` per run.
+        If given, writes ``<id>.png``, ``<id>_metrics.csv`` and one ``<id>_<controller>.npz`` per controller
+        (its first run).
+    seeds : int, optional
+        Noise realisations per controller on a rig (default 20; the same seeds for every controller).
+        Nominal experiments are deterministic and run once.
     """
+    from ._validate import integer
+    from .rig import Rig
+    from .simulate import simulate_batch
+
     if isinstance(experiment, str):
         if experiment not in EXPERIMENTS:
             raise ParameterError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
         exp = EXPERIMENTS[experiment]
     else:
         exp = experiment
-    p = PendulumParams.preset("paper") if params is None else params
     names = tuple(exp.controllers if controllers is None else controllers)
     for n in names:
         if n not in CONTROLLER_NAMES:
             raise ParameterError(f"controllers must be among {CONTROLLER_NAMES}, got {n!r}")
+    rig = None
+    if exp.rig is not None:
+        preset = Rig.preset(exp.rig)
+        rig = preset if params is None else Rig(params, preset.rig)
+        if exp.payload is not None:
+            # the 3-DOF payload model takes the smooth (tanh) Coulomb friction (design note C.3)
+            fr = rig.rig.friction
+            tanh = None if fr is None else ArmFriction("tanh", T_c=fr.T_c)
+            rig = Rig(rig.params, rig.rig.replace(friction=tanh), payload=exp.payload)
+        p = rig.params
+    else:
+        p = PendulumParams.preset("paper") if params is None else params
+    runs = 1 if rig is None else integer("seeds", 20 if seeds is None else seeds, minimum=1)
     sc = exp.scenario_for(p)
     results: dict[str, SimResult] = {}
     rows: dict[str, dict[str, float]] = {}
+    spread: dict[str, dict[str, float]] = {}
     for n in names:
-        ctrl = build(n, p, dt=sc.dt, torque_limit=sc.torque_limit)
-        r = simulate(p, ctrl, sc, friction=exp.friction)
-        results[n] = r
-        m = experiment_metrics(r, sc, steady_from=exp.steady_from)
-        rows[n] = {k: float(m[k]) for k in exp.metrics}
+        if rig is None:
+            ctrl = build(n, p, dt=sc.dt, torque_limit=sc.torque_limit)
+            r = simulate(p, ctrl, sc, friction=exp.friction)
+            results[n] = r
+            per_run = [experiment_metrics(r, sc, steady_from=exp.steady_from)]
+        else:
+            ctrl = build(n, p, dt=sc.dt, rig=rig.rig)
+            b = simulate_batch([rig] * runs, ctrl, sc)
+            per_run = [experiment_metrics(b.run(i), sc, steady_from=exp.steady_from) for i in range(runs)]
+            results[n] = b.run(0)
+        keys = (*exp.metrics, "fell_rate")
+        for m in per_run:
+            m["fell_rate"] = m["fell"]
+        rows[n] = {k: float(np.mean([m[k] for m in per_run])) for k in keys}
+        spread[n] = {k: _std([m[k] for m in per_run]) for k in keys}
     files: dict[str, Path] = {}
     if out_dir is not None:
         from .plots import plot_results
@@ -233,10 +364,13 @@ def run_experiment(
         d.mkdir(parents=True, exist_ok=True)
         for n, r in results.items():
             files[f"run_{n}"] = r.save(d / f"{exp.id}_{n}.npz")
-        files["metrics"] = atomic_write_text(d / f"{exp.id}_metrics.csv", _csv(rows, exp.metrics))
-        fig = plot_results(list(results.values()), path=d / f"{exp.id}.png", title=f"{exp.figure}: {exp.title}")
+        files["metrics"] = atomic_write_text(
+            d / f"{exp.id}_metrics.csv", _csv(rows, (*exp.metrics, "fell_rate"), spread)
+        )
+        title = f"{exp.figure}: {exp.title}" + (f" (first of {runs} seeds)" if runs > 1 else "")
+        fig = plot_results(list(results.values()), path=d / f"{exp.id}.png", title=title)
         files["figure"] = d / f"{exp.id}.png"
         import matplotlib.pyplot as plt
 
         plt.close(fig)
-    return ExperimentResult(experiment=exp, results=results, metrics=rows, files=files)
+    return ExperimentResult(experiment=exp, results=results, metrics=rows, spread=spread, runs=runs, files=files)

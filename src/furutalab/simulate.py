@@ -460,10 +460,11 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
-    rv = rig_vector(rig.rig, sc.seed)
+    rv = rig_vector(rig.rig, sc.seed, rig.payload, rig.params)
     n = sc.n_steps
     dist = sc.disturbance_table()
     X, Y, U, TA = np.empty((n + 1, 4)), np.empty((n + 1, 2)), np.empty(n + 1), np.empty(n + 1)
+    PSI = np.empty(n + 1)
     controller.reset()
     if isinstance(controller, BuiltinController):
         names = controller.signal_names
@@ -492,11 +493,14 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
             U,
             S,
             TA,
+            PSI,
         )
         status = STATUS_NAMES[code]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
-        x = np.zeros(5)
+        from .rig import NX_RIG
+
+        x = np.zeros(NX_RIG)
         x[:4] = sc.x0
         y = np.empty(2)
         pending = 0.0
@@ -510,6 +514,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
             u_cmd, pending = (pending, q) if rig.rig.delay_samples else (q, pending)
             X[k], Y[k], U[k] = x[:4], y, u_cmd
             TA[k] = u_cmd if rig.rig.actuator == "ideal" else x[4]
+            PSI[k] = x[5]
             if has_signals:
                 for name, v in controller.signals().items():
                     logged.setdefault(name, []).append(float(v))
@@ -524,6 +529,8 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     if status == "diverged":
         raise SimulationError("the rig state diverged (non-finite or > 1e6)")
     signals["tau_motor"] = TA
+    if rig.payload is not None:
+        signals["psi"] = PSI
     meta = _metadata(rig.params, sc, controller, rig.rig.friction)
     meta["rig"] = rig.rig.to_dict()
     return SimResult(
@@ -620,7 +627,7 @@ def simulate_batch(
     rigs = [p for p in plist if isinstance(p, Rig)]
     if rigs and len(rigs) != len(plist):
         raise ParameterError("simulate_batch plants must be all Rig objects or none")
-    if rigs and any(r.rig != rigs[0].rig for r in rigs):
+    if rigs and any(r.rig != rigs[0].rig or r.payload != rigs[0].payload for r in rigs):
         raise ParameterError("the Rig plants of one batch must share their RigParams (vary the PendulumParams)")
     if isinstance(controller, BuiltinController):
         clist = [controller]
@@ -674,7 +681,8 @@ def simulate_batch(
         from .engine import run_rig_batch
 
         TA = np.empty((runs, nrec))
-        rv = rig_vector(rigs[0].rig, sc.seed)
+        PSI = np.empty((runs, nrec))
+        rv = rig_vector(rigs[0].rig, sc.seed, rigs[0].payload, rigs[0].params)
         run_rig_batch(
             X0b,
             PV,
@@ -696,9 +704,12 @@ def simulate_batch(
             U,
             S,
             TA,
+            PSI,
             status,
         )
         signals["tau_motor"] = TA
+        if rigs[0].payload is not None:
+            signals["psi"] = PSI
     else:
         run_batch(
             X0b,
