@@ -106,3 +106,11 @@ def test_dob_analysis_command(tmp_path, capsys):
     assert set(data) == {"lq", "lq_do", "ofsmc", "ofsmc_do"}
     assert all(v["spectral_radius"] < 1 for v in data.values())
     assert (tmp_path / "dob_analysis.png").stat().st_size > 20_000
+
+
+def test_rig_experiment_with_seeds(tmp_path, capsys):
+    assert main(["experiment", "fig10_rig_initial", "--seeds", "2", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "[2 seeds: mean ± std]" in out
+    header = (tmp_path / "fig10_rig_initial_metrics.csv").read_text().splitlines()[0]
+    assert "theta_p2p_rad_mean,theta_p2p_rad_std" in header and "fell_rate_mean" in header

@@ -234,3 +234,21 @@ def test_water_tip_balances_with_ofsmc_do():
     )
     assert res.status == "ok" and np.max(np.abs(res.x[-500:, 1])) < 0.05
     assert "psi" in res.signals and np.max(np.abs(res.signals["psi"])) > 1e-4  # the liquid moves
+
+
+@pytest.mark.parametrize("preset", ["paper-rig", "qube-servo-2", "qube-servo-3"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc_do"])
+def test_every_preset_balances_with_controllers_designed_from_it(preset, name):
+    rig = Rig.preset(preset)
+    ctrl = build(name, rig.params, rig=rig.rig)  # designs itself from the preset (torque limit, delay, filter)
+    r = simulate(rig, ctrl, Scenario(x0=(0, 0.1, 0, 0), t_final=5.0, substeps=10, seed=1))
+    assert r.status == "ok"
+    late = r.t >= 3.0
+    assert np.max(np.abs(r.x[late, 1])) < 0.03  # balanced: a few encoder counts of limit cycle at most
+    assert np.max(np.abs(r.u)) <= rig.rig.torque_limit + 1e-12
+
+
+def test_stiff_actuator_needs_enough_substeps():
+    rig = Rig.preset("qube-servo-2")  # L/R = 0.14 ms
+    with pytest.raises(ParameterError, match="substeps must be >= 8"):
+        simulate(rig, build("lq", rig.params, rig=rig.rig), Scenario(t_final=0.1, substeps=5))

@@ -230,11 +230,62 @@ class Rig:
         }
 
 
-#: Named rigs. ``"paper-rig"``: Table 1 with the pendulum bearing damping b_p = 5e-4 N m s/rad [chosen]
-#: and the design note's direct-drive motor defaults.
+def _qube(Rm: float, km: float, Lm: float, Jm: float) -> Rig:
+    """A Quanser QUBE-Servo with its rotary-pendulum module (published parameters, see RIG_PRESETS)."""
+    mr, Lr, mp, Lp = 0.095, 0.085, 0.024, 0.129  # arm and pendulum link [lit, Quanser]
+    mh, rh = 0.0106, 0.0111  # module attachment hub [lit]
+    params = PendulumParams(
+        J_arm=mr * Lr**2 / 3 + Jm + 0.5 * mh * rh**2,  # arm rod about its end, rotor, hub
+        J_pen=mp * Lp**2 / 12,  # link about its centre of mass
+        m=mp,
+        R=Lr,
+        l=Lp / 2,
+        c=0.0015,
+        b_p=0.0005,  # equivalent viscous damping Dr, Dp [lit, QUBE-Servo 2 parameter file]
+        g=9.81,
+    )
+    rig = RigParams(
+        actuator="voltage",
+        K_t=km,
+        K_b=km,
+        R_a=Rm,
+        L_a=Lm,
+        I_max=1.8,
+        V_s=10.0,
+        dac_bits=12,
+        encoder_counts=2048,
+        noise_std=0.0,
+        delay_samples=1,
+        friction=None,
+    )
+    return Rig(params, rig)
+
+
+#: Named rigs.
+#:
+#: * ``"paper-rig"``: Table 1 with the pendulum bearing damping b_p = 5e-4 N m s/rad [chosen] and the design
+#:   note's direct-drive current-mode motor (the module table above).
+#: * ``"qube-servo-2"``: Quanser QUBE-Servo 2: R_m = 8.4 Ohm, k_t = k_m = 0.042, L_m = 1.16 mH, J_m = 4e-6 kg m^2,
+#:   arm 0.095 kg / 0.085 m, link 0.024 kg / 0.129 m, D_r = 0.0015, D_p = 0.0005 N m s/rad [lit, Quanser
+#:   parameter files]; 2048 counts/rev encoders [lit]; voltage drive, +-10 V [lit], peak current 1.8 A [assumed
+#:   equal to the QUBE-Servo 3]; no Coulomb friction (none published) and no analog noise (digital
+#:   encoders) [chosen]; one-sample delay [chosen].
+#: * ``"qube-servo-3"``: as the QUBE-Servo 2 with R_m = 7.5 Ohm, k_t = k_m = 0.0422, L_m = 1.15 mH,
+#:   J_m = 1.4e-6 kg m^2, peak stall current 1.8 A [lit, QUBE-Servo 3 user manual, Table 2.2]; damping assumed
+#:   equal to the QUBE-Servo 2's.
+#:
+#: The QUBE motors' electrical time constant (L/R = 0.14 ms) needs >= 8 RK4 sub-steps per 1 ms period.
 RIG_PRESETS: dict[str, Rig] = {
     "paper-rig": Rig(PendulumParams.preset("paper").replace(b_p=5e-4), RigParams()),
+    "qube-servo-2": _qube(8.4, 0.042, 1.16e-3, 4.0e-6),
+    "qube-servo-3": _qube(7.5, 0.0422, 1.15e-3, 1.4e-6),
 }
+
+
+def min_substeps(rig: RigParams, dt: float) -> int:
+    """Fewest RK4 sub-steps per period that resolve the actuator's time constant (h <= tau)."""
+    tau = rig.L_a / rig.R_a if rig.actuator == "voltage" else rig.tau_current
+    return 1 if rig.actuator == "ideal" else int(np.ceil(dt / tau - 1e-9))
 
 
 def rig_vector(

@@ -453,6 +453,17 @@ def _rig_inputs(rig: Rig, controller: Any, friction: ArmFriction | None) -> NDAr
     return plant_array(rig.params, rig.rig.friction)
 
 
+def _check_substeps(rig: Rig, sc: Scenario) -> None:
+    from .rig import min_substeps
+
+    need = min_substeps(rig.rig, sc.dt)
+    if sc.substeps < need:
+        raise ParameterError(
+            f"Scenario.substeps must be >= {need} for this rig's actuator time constant "
+            f"(RK4 step <= tau), got {sc.substeps}"
+        )
+
+
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
     from .engine import _fallen, advance_rig, run_rig_one
@@ -460,6 +471,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
+    _check_substeps(rig, sc)
     rv = rig_vector(rig.rig, sc.seed, rig.payload, rig.params)
     n = sc.n_steps
     dist = sc.disturbance_table()
@@ -682,6 +694,7 @@ def simulate_batch(
 
         TA = np.empty((runs, nrec))
         PSI = np.empty((runs, nrec))
+        _check_substeps(rigs[0], sc)
         rv = rig_vector(rigs[0].rig, sc.seed, rigs[0].payload, rigs[0].params)
         run_rig_batch(
             X0b,
