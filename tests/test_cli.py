@@ -114,3 +114,11 @@ def test_rig_experiment_with_seeds(tmp_path, capsys):
     assert "[2 seeds: mean ± std]" in out
     header = (tmp_path / "fig10_rig_initial_metrics.csv").read_text().splitlines()[0]
     assert "theta_p2p_rad_mean,theta_p2p_rad_std" in header and "fell_rate_mean" in header
+
+
+def test_swingup_experiment_and_animation(tmp_path, capsys):
+    assert main(["experiment", "fig09_swingup", "--controllers", "ofsmc_do", "--out", str(tmp_path)]) == 0
+    assert "catch_time_s" in capsys.readouterr().out
+    npz = tmp_path / "fig09_swingup_ofsmc_do.npz"
+    assert main(["animate", str(npz), "--out", str(tmp_path / "s.gif"), "--fps", "5"]) == 0
+    assert (tmp_path / "s.gif").stat().st_size > 10_000

@@ -9,6 +9,16 @@ from pathlib import Path
 from typing import IO, Any
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+#: permissions of written files: rw-r--r-- less the process umask (mkstemp would leave them private)
+_FILE_MODE = 0o666 & ~_umask()
+
+
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], object]) -> Path:
     """Call ``write(f)`` on a temporary binary file beside ``path``, then rename it over ``path``."""
     target = Path(path)
@@ -19,6 +29,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], object
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -1,4 +1,6 @@
-"""Command line: ``furutalab info | simulate | experiment | dob-analysis``. Every command is a thin shell over the API.
+"""Command line: ``furutalab info | simulate | experiment | dob-analysis | animate``.
+
+Every command is a thin shell over the API.
 
 Errors print as one line; the exit code is 2 for usage errors and 1 for runtime errors. ``--debug``
 shows the traceback.
@@ -206,6 +208,15 @@ def cmd_dob_analysis(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate
+    from .simulate import SimResult
+
+    res = SimResult.load(args.result)
+    print(f"wrote {animate(res, args.out, fps=args.fps, speed=args.speed)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
@@ -254,6 +265,13 @@ def build_parser() -> argparse.ArgumentParser:
     pd.add_argument("--mass-error", type=float, default=0.0, help="relative error of the actual pendulum mass")
     pd.add_argument("--out", default="out", help="output directory (default: out)")
     pd.set_defaults(func=cmd_dob_analysis)
+
+    pa = sub.add_parser("animate", help="GIF of a saved run (e.g. out/fig09_swingup_ofsmc_do.npz)")
+    pa.add_argument("result", help="a .npz written by simulate/experiment")
+    pa.add_argument("--out", required=True, help="output .gif")
+    pa.add_argument("--fps", type=float, default=15.0)
+    pa.add_argument("--speed", type=float, default=1.0, help="playback speed relative to real time")
+    pa.set_defaults(func=cmd_animate)
     return ap
 
 

@@ -42,9 +42,12 @@ SENSORS = ("encoders", "full-state", "outputs")
 # the working measurement [theta, phi, theta_dot, phi_dot] the blocks read (a front-end filter may
 # overwrite it with filtered angles and velocity estimates).
 REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT, REG_Y0 = 0, 1, 2, 3, 4, 6
-N_REG = 10
+# swing-up supervisor: mode (0 swing-up, 1 balance), the swing-up torque, a one-sample request to re-seed
+# the balance law at the catch, and the DOB suppression (1 = off, faded to 0 after the catch)
+REG_MODE, REG_USW, REG_RESEED, REG_DOB_OFF = 10, 11, 12, 13
+N_REG = 14
 
-BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF = 1, 2, 3, 4, 5, 6
+BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF, BLK_SWING, BLK_SELECT = 1, 2, 3, 4, 5, 6, 7, 8
 
 # Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
 OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = range(12)
@@ -71,6 +74,8 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
     delay-augmented design; ``k_prev = 0`` without delay. Signal: u_fb.
     """
     ny = int(par[p0])
+    if reg[REG_RESEED] > 0.5:
+        st[s0] = reg[REG_UAPP]  # bumpless hand-over: the delayed command is the torque now on its way
     acc = -par[p0 + 1 + 2 * ny] * st[s0]
     for i in range(ny):
         acc -= par[p0 + 1 + i] * (y[i] - par[p0 + 1 + ny + i])
@@ -139,7 +144,27 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     ps = st[scr + pa + nw + 2 * m : scr + pa + nw + 3 * m]
     for i in range(p):
         ya[i] = y[i]
-    if st[s_flag] < 0.5:
+    if reg[REG_RESEED] > 0.5 and ext:
+        # hand-over from swing-up: zeta = the torque now commanded, w from the front end's state estimate
+        o_wx = o_vy + pa
+        for j in range(m):
+            st[s_z + j] = min(max(reg[REG_UAPP], -zlim), zlim)
+            st[s_zp + j] = st[s_z + j]
+        for i in range(nw):
+            acc = par[o_wx + i * (4 + m) + 4] * st[s_z]
+            for j in range(4):
+                acc += par[o_wx + i * (4 + m) + j] * y[j]
+            st[s_w + i] = acc
+        for i in range(p):
+            st[s_yp + i] = y[i]
+        for i in range(m):
+            st[s_yp + p + i] = st[s_z + i]
+        st[s_flag] = 2.0  # seeded: skip the warm start and this sample's compensator update
+    if st[s_flag] > 1.5:
+        for i in range(m if ext else 0):
+            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
+        st[s_flag] = 1.0
+    elif st[s_flag] < 0.5:
         # warm start: zeta_0 (0, or on the surface s(0) = 0), then w_0 = W0 y_a,0
         if ext:
             for j in range(m):
@@ -284,7 +309,7 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     dh = yy - qu
     sig[g0] = dh
     reg[REG_DHAT] = dh
-    reg[REG_U] -= st[i_gain] * dh
+    reg[REG_U] -= st[i_gain] * (1.0 - reg[REG_DOB_OFF]) * dh
 
 
 @kernel
@@ -333,6 +358,84 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_VEL] = y[2]
 
 
+@kernel
+def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (design note D).
+
+    Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration
+    a_ref = sat(k_E (E - E_ref) sgn(phi' cos phi)) - k_th theta - k_thd theta', realised by collocated partial
+    feedback linearisation of Eq. (1), saturated. Catches when |wrap(phi)| < catch_angle and
+    |E| / (2 m g l) < catch_energy, falls back when |wrap(phi)| > fall_angle. In balance mode it rewrites the
+    working phi to its wrapped value for the balance law behind it and shifts theta by an offset that holds
+    the arm error within +-theta_clip at the catch and then returns to zero at theta_rate (so the balance law
+    sees a continuous, consistent arm angle); it requests a re-seed at the catch and fades the DOB in.
+    Signals: mode, energy, u_swing.
+    par = [m, g, l, R, J_arm, J_pen, c, b_p, k_E, a_max, E_ref, k_th, k_thd, eps, catch_angle, catch_energy,
+           fall_angle, theta_clip, fade_time, dt, torque_limit, theta_rate];
+    state = [mode, phi_offset, fade_t, theta_offset].
+    """
+    m, g, l, R = par[p0], par[p0 + 1], par[p0 + 2], par[p0 + 3]
+    J_arm, J_pen, c, bp = par[p0 + 4], par[p0 + 5], par[p0 + 6], par[p0 + 7]
+    kE, amax, Eref, kth, kthd, eps = par[p0 + 8], par[p0 + 9], par[p0 + 10], par[p0 + 11], par[p0 + 12], par[p0 + 13]
+    c_ang, c_en, f_ang, th_clip, fade, dt, lim = (
+        par[p0 + 14],
+        par[p0 + 15],
+        par[p0 + 16],
+        par[p0 + 17],
+        par[p0 + 18],
+        par[p0 + 19],
+        par[p0 + 20],
+    )
+    th_rate = par[p0 + 21]
+    th, ph, thd, phd = y[0], y[1], y[2], y[3]
+    G = J_pen + m * l * l
+    sp, cp = np.sin(ph), np.cos(ph)
+    E = 0.5 * G * phd * phd + m * g * l * (cp - 1.0)
+    a = kE * (E - Eref) * np.tanh(phd * cp / eps)
+    a = min(max(a, -amax), amax) - kth * th - kthd * thd
+    ml2, mlR = m * l * l, m * l * R
+    phdd = (m * g * l * sp + ml2 * sp * cp * thd * thd - mlR * cp * a - bp * phd) / G
+    tau = (J_arm + m * (R * R + l * l * sp * sp)) * a + mlR * cp * phdd
+    tau += (c + ml2 * 2.0 * sp * cp * phd) * thd - mlR * sp * phd * phd
+    tau = min(max(tau, -lim), lim)
+    wrapped = ph - 2.0 * np.pi * np.floor((ph + np.pi) / (2.0 * np.pi))
+    reg[REG_RESEED] = 0.0
+    mode = st[s0]
+    if mode < 0.5:
+        if abs(wrapped) < c_ang and abs(E) / (2.0 * m * g * l) < c_en:
+            mode = 1.0
+            st[s0 + 1] = ph - wrapped
+            st[s0 + 2] = 0.0
+            st[s0 + 3] = th - min(max(th, -th_clip), th_clip)
+            reg[REG_RESEED] = 1.0
+    elif abs(wrapped) > f_ang:
+        mode = 0.0
+    st[s0] = mode
+    reg[REG_MODE] = mode
+    reg[REG_USW] = tau
+    if mode > 0.5:
+        st[s0 + 2] += dt
+        reg[REG_DOB_OFF] = max(0.0, 1.0 - st[s0 + 2] / fade) if fade > 0.0 else 0.0
+        y[1] = ph - st[s0 + 1]
+        off = st[s0 + 3]
+        step = th_rate * dt
+        off = off - step if off > step else (off + step if off < -step else 0.0)
+        st[s0 + 3] = off
+        y[0] = th - off
+    else:
+        reg[REG_DOB_OFF] = 1.0
+    sig[g0] = mode
+    sig[g0 + 1] = E
+    sig[g0 + 2] = tau
+
+
+@kernel
+def _blk_select(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """In swing-up mode the swing-up torque replaces the balance law's output (placed before the limit)."""
+    if reg[REG_MODE] < 0.5:
+        reg[REG_U] = reg[REG_USW]
+
+
 @inline_kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m].
@@ -360,6 +463,10 @@ def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma
             _blk_fc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
         elif c == BLK_LPF:
             _blk_lpf(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_SWING:
+            _blk_swing(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_SELECT:
+            _blk_select(par, poff[b], st, soff[b], sig, goff[b], y, reg)
     return reg[REG_U]
 
 
@@ -665,6 +772,7 @@ def build_ofsmc(
         Ms = design.Sw @ design.W0 + design.Sy  # s(0) = Ms [y; zeta]
         Z0 = -np.linalg.solve(Ms[:, p:], Ms[:, :p])
     Linv = np.linalg.inv(design.Lambda)
+    Wx = design.compensator_from_state() if (extension and design.n == 4 + m) else np.zeros((nw, 4 + m))
     Ew, Ey = design.state_estimate()
     vw = Ew[velocity_index] if velocity_index is not None else np.zeros(nw)
     vy = Ey[velocity_index] if velocity_index is not None else np.zeros(pa)
@@ -687,7 +795,7 @@ def build_ofsmc(
         [header]
         + [
             np.asarray(a, dtype=np.float64).ravel()
-            for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy)
+            for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy, Wx)
         ]
     )
     st0 = np.zeros(nw + pa + m + 1 + m + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)

@@ -371,6 +371,19 @@ class OFSMCDesign:
         M = Wt @ ct.T_t  # w = M x when the compensator is exact
         return np.asarray(self.Sw @ M + self.Sy @ self.C)
 
+    def compensator_from_state(self) -> Mat:
+        """``Wx`` with ``w = Wx x`` for a known state x (original coordinates): ``[x_r; x_11 + L x_12]``.
+
+        Used to seed the compensator from another estimate (the sensor filter's rates at a swing-up catch).
+        """
+        ct = self.canonical
+        n, p, r, q = ct.n, ct.p, ct.r, self.q
+        Wt = np.zeros((n - p, n))
+        Wt[:r, :r] = np.eye(r)
+        Wt[r:, r : r + q] = np.eye(q)
+        Wt[r:, n - p : n - p + (p - ct.m)] = self.L
+        return np.asarray(Wt @ ct.T_t)
+
     def state_estimate(self) -> tuple[Mat, Mat]:
         """``(Ew, Ey)`` with the state estimate ``x_hat = Ew w + Ey y`` in the original coordinates.
 

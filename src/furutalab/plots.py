@@ -44,19 +44,26 @@ def plot_results(
 ) -> Any:
     """Pendulum angle, arm angle and torque of one or more runs, on shared time axes."""
     plt = _mpl()
-    has_dhat = any("d_hat" in r.signals for r in results)
-    n = 4 if has_dhat else 3
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.5 * n), sharex=True, constrained_layout=True)
+    extra = [k for k in ("d_hat", "psi", "energy", "mode") if any(k in r.signals for r in results)]
+    labels_extra = {
+        "d_hat": "DOB estimate d̂ [N m]",
+        "psi": "slosh angle ψ [rad]",
+        "energy": "pendulum energy E [J]",
+        "mode": "mode (0 swing-up, 1 balance)",
+    }
+    n = 3 + len(extra)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.3 * n), sharex=True, constrained_layout=True)
     for i, r in enumerate(results):
         lab = labels[i] if labels else (r.controller + (" (full state)" if r.sensor == "full-state" else ""))
-        col = COLORS.get(r.controller)
+        col = COLORS.get(r.controller.removeprefix("swingup_"))
         axes[0].plot(r.t, wrap_angle(r.x[:, PHI]), color=col, label=lab, lw=1.2)
         axes[1].plot(r.t, r.x[:, THETA], color=col, label=lab, lw=1.2)
         axes[2].plot(r.t, r.u, color=col, label=lab, lw=0.9)
-        if has_dhat and "d_hat" in r.signals:
-            axes[3].plot(r.t, r.signals["d_hat"], color=col, label=lab, lw=0.9)
-    if has_dhat:
-        axes[3].set_ylabel("DOB estimate d̂ [N m]")
+        for j, k in enumerate(extra):
+            if k in r.signals:
+                axes[3 + j].plot(r.t, r.signals[k], color=col, label=lab, lw=0.9)
+    for j, k in enumerate(extra):
+        axes[3 + j].set_ylabel(labels_extra[k])
     axes[0].set_ylabel("pendulum φ [rad]")
     axes[1].set_ylabel("arm θ [rad]")
     axes[2].set_ylabel("torque u [N m]")

@@ -53,6 +53,9 @@ class Experiment:
         over several noise realisations (seeds), with controllers built for that rig.
     payload : optional
         A payload on the pendulum tip (the water tip of Fig. 11).
+    swingup : bool
+        The controllers start with the energy swing-up and catch into the named balance law; on a rig each
+        seed also draws the start angle phi(0) = pi +- U(0.01, 0.05) rad.
     """
 
     id: str
@@ -66,6 +69,7 @@ class Experiment:
     make_scenario: Callable[[PendulumParams], Scenario] | None = None
     rig: str | None = None
     payload: Any = None
+    swingup: bool = False
 
     def scenario_for(self, params: PendulumParams) -> Scenario:
         """The scenario to run with ``params``."""
@@ -220,6 +224,45 @@ EXPERIMENTS: dict[str, Experiment] = {
         ),
         steady_from=5.0,
     ),
+    "fig09_swingup": Experiment(
+        id="fig09_swingup",
+        title="Swing-up from the hanging position and catch, nominal plant",
+        figure="Fig. 9",
+        scenario=Scenario(x0=(0.0, np.pi - 0.05, 0.0, 0.0), t_final=8.0, fall_angle=None, name="fig09_swingup"),
+        swingup=True,
+        controllers=("lq", "ofsmc", "ofsmc_do"),
+        metrics=(
+            "catch_time_s",
+            "swingup_settle_s",
+            "success_rate",
+            "theta_excursion_rad",
+            "theta_final_rad",
+            "u_peak_nm",
+            "mode_switches",
+        ),
+        steady_from=6.0,
+    ),
+    "fig13_rig_swingup": Experiment(
+        id="fig13_rig_swingup",
+        title="Swing-up and catch on the simulated rig, phi(0) = pi +- 0.05 rad",
+        figure="Fig. 13",
+        scenario=Scenario(
+            x0=(0.0, np.pi - 0.05, 0.0, 0.0), t_final=8.0, substeps=5, fall_angle=None, name="fig13_rig_swingup"
+        ),
+        rig="paper-rig",
+        swingup=True,
+        controllers=("lq", "ofsmc", "ofsmc_do"),
+        metrics=(
+            "catch_time_s",
+            "swingup_settle_s",
+            "success_rate",
+            "theta_excursion_rad",
+            "theta_final_rad",
+            "u_peak_nm",
+            "mode_switches",
+        ),
+        steady_from=6.0,
+    ),
     "friction": Experiment(
         id="friction",
         title="Coulomb friction T_c = 0.1 N m (Karnopp, T_s = 0.12 N m) on the arm, phi(0) = 0.05 rad",
@@ -239,6 +282,8 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
     from .metrics import settling_time, summarize, wrap_angle
 
     m: dict[str, Any] = summarize(result, steady_from=steady_from)
+    if "mode" in result.signals:
+        m.update(swingup_metrics(result))
     if "psi" in result.signals:
         t_ss = result.t[-1] / 2 if steady_from is None else steady_from
         psi = result.signals["psi"][result.t >= t_ss]
@@ -260,6 +305,28 @@ def _std(values: list[float]) -> float:
     if np.all(np.isinf(v)) and np.all(v == v[0]):
         return 0.0
     return float(np.std(v))
+
+
+def swingup_metrics(result: SimResult, *, band: float = 0.05) -> dict[str, float]:
+    """Catch time (first switch to balance) [s], settle time (|wrap(phi)| < band for the rest of the run) [s],
+    success (balancing at the end: balance mode and |wrap(phi)| < band over the last second), mode switches,
+    and the arm excursion [rad]."""
+    from .metrics import wrap_angle
+
+    t, mode = result.t, result.signals["mode"]
+    phi = np.abs(wrap_angle(result.x[:, 1]))
+    caught = np.nonzero(mode > 0.5)[0]
+    out = np.nonzero(phi >= band)[0]
+    settle = float(t[out[-1] + 1]) if out.size and out[-1] + 1 < t.size else (float(t[0]) if not out.size else np.inf)
+    last = t >= t[-1] - 1.0
+    ok = bool(np.all(mode[last] > 0.5) and np.all(phi[last] < band))
+    return {
+        "catch_time_s": float(t[caught[0]]) if caught.size else float("inf"),
+        "swingup_settle_s": settle,
+        "success_rate": float(ok),
+        "mode_switches": float(np.sum(np.abs(np.diff(mode)) > 0.5)),
+        "theta_excursion_rad": float(np.max(np.abs(result.x[:, 0]))),
+    }
 
 
 def metrics_table(
@@ -341,14 +408,26 @@ def run_experiment(
     rows: dict[str, dict[str, float]] = {}
     spread: dict[str, dict[str, float]] = {}
     for n in names:
-        if rig is None:
+        if exp.swingup:
+            from .swingup import build_swingup
+
+            ctrl = build_swingup(n, p, rig=None if rig is None else rig.rig, dt=sc.dt)
+        elif rig is None:
             ctrl = build(n, p, dt=sc.dt, torque_limit=sc.torque_limit)
+        else:
+            ctrl = build(n, p, dt=sc.dt, rig=rig.rig)
+        if rig is None:
             r = simulate(p, ctrl, sc, friction=exp.friction)
             results[n] = r
             per_run = [experiment_metrics(r, sc, steady_from=exp.steady_from)]
         else:
-            ctrl = build(n, p, dt=sc.dt, rig=rig.rig)
-            b = simulate_batch([rig] * runs, ctrl, sc)
+            x0 = None
+            if exp.swingup:
+                rng = np.random.default_rng(sc.seed)
+                sgn = np.where(np.arange(runs) % 2 == 0, -1.0, 1.0)
+                x0 = np.tile(np.array(sc.x0), (runs, 1))
+                x0[:, 1] = np.pi + sgn * rng.uniform(0.01, 0.05, runs)
+            b = simulate_batch([rig] * runs, ctrl, sc, x0=x0)
             per_run = [experiment_metrics(b.run(i), sc, steady_from=exp.steady_from) for i in range(runs)]
             results[n] = b.run(0)
         keys = (*exp.metrics, "fell_rate")
