@@ -1,4 +1,4 @@
-"""Command line: ``furutalab info | simulate | experiment | dob-analysis | animate``.
+"""Command line: ``furutalab info | simulate | experiment | dob-analysis | animate | identify | excite``.
 
 Every command is a thin shell over the API.
 
@@ -217,6 +217,69 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from . import ident
+    from .plots import plot_identification
+    from .rig import Rig
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from ._io import atomic_write_text
+
+    if args.data:
+        rec = ident.read_recording(args.data)
+        for key, flag in (("actuator_lag_s", args.actuator_lag), ("delay_samples", args.delay_samples)):
+            if flag is not None:
+                rec.meta[key] = float(flag)
+        J, c, frf = ident.identify_frf(rec)
+        print(f"identified from {args.data} ({rec.t.size} samples):")
+        print(ident.estimates_summary([J, c]))
+        data = {"J_arm": J.to_dict(), "c": c.to_dict()}
+        atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
+        print(f"wrote {out / 'identification.json'}")
+        return 0
+    rig = Rig.preset(args.rig)
+    res = ident.identify_rig(rig, seed=args.seed, kind=args.kind)
+    print(f"identification on the simulated rig {args.rig!r} (seed {args.seed}):")
+    print(res.table())
+    for name, rec in res.recordings.items():
+        print(f"wrote {ident.write_recording(out / f'ident_{name}.csv', rec)}")
+    data = {k: e.to_dict() for k, e in res.estimates.items()}
+    data["params"] = res.params.to_dict()
+    atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
+    plot_identification(
+        res, path=out / "identification.png", title=f"Signal-compression identification on {args.rig!r}"
+    )
+    print(f"wrote {out / 'identification.json'}")
+    print(f"wrote {out / 'identification.png'}")
+    return 0
+
+
+def cmd_excite(args: argparse.Namespace) -> int:
+    from . import ident
+
+    exc = ident.tsp(
+        args.samples, args.dt, band=(args.f_lo, args.f_hi), peak=args.peak, kind=args.kind, periods=args.periods
+    )
+    u = exc.signal(args.bias)
+    t = np.arange(u.size) * args.dt
+    meta = {
+        "dt": args.dt,
+        "period_samples": float(exc.n),
+        "periods": float(exc.periods),
+        "band_lo_hz": args.f_lo,
+        "band_hi_hz": args.f_hi,
+        "bias_nm": args.bias,
+    }
+    rec = ident.Recording(t=t, u=u, theta=np.zeros_like(t), phi=np.zeros_like(t), meta=meta)
+    print(
+        f"wrote {ident.write_recording(args.out, rec)}: {exc.periods} periods of {exc.n} samples, "
+        f"{args.f_lo:g}-{args.f_hi:g} Hz, peak {args.peak:g} N m + bias {args.bias:g} N m "
+        "(replace the theta, phi columns with your measurements)"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
@@ -272,6 +335,30 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--fps", type=float, default=15.0)
     pa.add_argument("--speed", type=float, default=1.0, help="playback speed relative to real time")
     pa.set_defaults(func=cmd_animate)
+
+    from .rig import RIG_PRESETS
+
+    pid = sub.add_parser("identify", help="signal-compression identification (simulated rig, or --data log.csv)")
+    pid.add_argument("--data", help="CSV of a TSP experiment: t,u,theta,phi in s, N m, rad, rad")
+    pid.add_argument("--rig", default="paper-rig", choices=sorted(RIG_PRESETS), help="simulated rig to identify")
+    pid.add_argument("--seed", type=int, default=0)
+    pid.add_argument("--kind", default="log", choices=["lin", "log"], help="TSP group delay")
+    pid.add_argument("--actuator-lag", type=float, help="known actuator lag [s] (overrides the file)")
+    pid.add_argument("--delay-samples", type=int, help="known computation delay [samples] (overrides the file)")
+    pid.add_argument("--out", default="out", help="output directory")
+    pid.set_defaults(func=cmd_identify)
+
+    pex = sub.add_parser("excite", help="write a TSP excitation as CSV, to run on real hardware")
+    pex.add_argument("--out", required=True, help="output .csv")
+    pex.add_argument("--samples", type=int, default=8192, help="samples per period")
+    pex.add_argument("--periods", type=int, default=5)
+    pex.add_argument("--dt", type=float, default=1e-3, help="sample time [s]")
+    pex.add_argument("--f-lo", type=float, default=0.2, help="band start [Hz]")
+    pex.add_argument("--f-hi", type=float, default=10.0, help="band end [Hz]")
+    pex.add_argument("--peak", type=float, default=1.0, help="peak torque of the sweep [N m]")
+    pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
+    pex.add_argument("--kind", default="log", choices=["lin", "log"])
+    pex.set_defaults(func=cmd_excite)
     return ap
 
 

@@ -48,6 +48,7 @@ REG_MODE, REG_USW, REG_RESEED, REG_DOB_OFF = 10, 11, 12, 13
 N_REG = 14
 
 BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF, BLK_SWING, BLK_SELECT = 1, 2, 3, 4, 5, 6, 7, 8
+BLK_TABLE, BLK_VEL_PI = 9, 10
 
 # Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
 OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = range(12)
@@ -430,6 +431,37 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 
 @kernel
+def _blk_table(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """Play back a torque table, one entry per sample (an excitation); par = [n, u_0 .. u_n-1]; state = [k]."""
+    n = int(par[p0])
+    k = int(st[s0])
+    u = par[p0 + 1 + min(k, n - 1)]
+    st[s0] = k + 1
+    sig[g0] = u
+    reg[REG_U] += u
+
+
+@kernel
+def _blk_vel_pi(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """PI loop on the arm-rate estimate y[2] through a staircase of set points (friction identification).
+
+    par = [k_p, T_i, dt, hold, n_levels, levels...]; state = [integral, k]. Signals: v_ref, v_hat.
+    """
+    kp, ti, dt, hold = par[p0], par[p0 + 1], par[p0 + 2], par[p0 + 3]
+    nl = int(par[p0 + 4])
+    k = st[s0 + 1]
+    j = min(int(k * dt / hold + 1e-9), nl - 1)
+    v_ref = par[p0 + 5 + j]
+    e = v_ref - y[2]
+    st[s0] += e * dt
+    st[s0 + 1] = k + 1.0
+    u = kp * (e + st[s0] / ti)
+    sig[g0] = v_ref
+    sig[g0 + 1] = y[2]
+    reg[REG_U] += u
+
+
+@kernel
 def _blk_select(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """In swing-up mode the swing-up torque replaces the balance law's output (placed before the limit)."""
     if reg[REG_MODE] < 0.5:
@@ -467,6 +499,10 @@ def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma
             _blk_swing(par, poff[b], st, soff[b], sig, goff[b], y, reg)
         elif c == BLK_SELECT:
             _blk_select(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_TABLE:
+            _blk_table(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+        elif c == BLK_VEL_PI:
+            _blk_vel_pi(par, poff[b], st, soff[b], sig, goff[b], y, reg)
     return reg[REG_U]
 
 
@@ -589,6 +625,27 @@ def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3, *, re
     zss = np.linalg.solve(np.eye(2) - Ad, Bd)[:, 0]
     par = np.concatenate([Ad.ravel(), Bd.ravel(), Cd.ravel(), Dd.ravel(), zss, [float(replace_angles)]])
     return Block(BLK_LPF, par.astype(np.float64), np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
+
+
+def playback(u: ArrayLike, *, dt: float = 1e-3, name: str = "playback") -> BuiltinController:
+    """A controller that plays back a torque sequence ``u`` [N m], one entry per sample (an excitation to run
+    open loop on the rig or on hardware); the last entry is held."""
+    a = np.asarray(u, dtype=np.float64).ravel()
+    if a.size == 0 or not np.all(np.isfinite(a)):
+        raise ParameterError(f"u must be a non-empty finite sequence, got {a.size} values")
+    blk = Block(BLK_TABLE, np.concatenate([[a.size], a]), np.zeros(1), ("u_table",))
+    return BuiltinController(name, [blk], dt=dt, sensor="encoders")
+
+
+def velocity_staircase(
+    levels: ArrayLike, *, hold: float = 2.0, kp: float = 1.0, ti: float = 0.2, dt: float = 1e-3
+) -> BuiltinController:
+    """PI velocity control on the sensor filter's arm rate through a staircase of set points [rad/s], each
+    held ``hold`` s (design note E.1: K_p = 1 N m s/rad, T_i = 0.2 s)."""
+    lv = np.asarray(levels, dtype=np.float64).ravel()
+    par = np.concatenate([[kp, ti, dt, hold, lv.size], lv])
+    blocks = [lpf_block(100.0, 0.7, dt), Block(BLK_VEL_PI, par, np.zeros(2), ("v_ref", "v_hat"))]
+    return BuiltinController("velocity_staircase", blocks, dt=dt, sensor="encoders")
 
 
 def _dob_block(dob: Any) -> Block:

@@ -135,3 +135,40 @@ def plot_dob_analysis(
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def plot_identification(ident: Any, *, path: str | Path | None = None, title: str | None = None) -> Any:
+    """FRF magnitude and phase with the fitted model overlaid, and the friction curve of Fig. 3."""
+    from .ident import arm_model
+
+    plt = _mpl()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    frf = ident.frf
+    e = ident.estimates
+    G_fit = arm_model(e["J_arm"].value, e["c"].value, frf.f, frf.dt, lag=ident.lag, delay=ident.delay)
+    axes[0].loglog(frf.f, np.abs(frf.G), ".", ms=3, label="compressed FRF (mean of periods)")
+    axes[0].loglog(frf.f, np.abs(G_fit), "-", lw=1.2, label="fitted ZOH model")
+    axes[0].set_xlabel("frequency [Hz]")
+    axes[0].set_ylabel("|θ/u| [rad/(N m)]")
+    axes[0].legend(fontsize=8)
+    axes[1].semilogx(frf.f, np.degrees(np.unwrap(np.angle(frf.G))), ".", ms=3)
+    axes[1].semilogx(frf.f, np.degrees(np.unwrap(np.angle(G_fit))), "-", lw=1.2)
+    axes[1].set_xlabel("frequency [Hz]")
+    axes[1].set_ylabel("phase [deg]")
+    v, tau = ident.staircase
+    vv = np.linspace(min(v.min(), -0.5), max(v.max(), 0.5), 400)
+    Tc, cs = e["T_c"].value, e["c_staircase"].value
+    axes[2].plot(v, tau, "o", label="staircase levels")
+    axes[2].plot(vv[vv < 0], -Tc + cs * vv[vv < 0], "-", color="tab:red", label=f"T_c = {Tc:.4f} N m, c = {cs:.4f}")
+    axes[2].plot(vv[vv > 0], Tc + cs * vv[vv > 0], "-", color="tab:red")
+    axes[2].set_xlabel("arm speed [rad/s]")
+    axes[2].set_ylabel("friction torque [N m]")
+    axes[2].set_title("Fig. 3: Coulomb and viscous friction")
+    axes[2].legend(fontsize=8)
+    for a in axes:
+        a.grid(True, which="both", alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
