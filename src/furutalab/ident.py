@@ -456,9 +456,9 @@ def read_recording(path: str | Path) -> Recording:
             vals = [float(cells[i]) for i in idx]
         except (ValueError, IndexError):
             raise ParameterError(f"{str(p)!r} line {j}: cannot read numbers from {line!r}") from None
-        for col, v in zip(COLUMNS, vals, strict=True):
-            if not np.isfinite(v):
-                raise ParameterError(f"{str(p)!r} line {j}, column {col!r}: value is {v} (NaN or infinite)")
+        for col, val in zip(COLUMNS, vals, strict=True):
+            if not np.isfinite(val):
+                raise ParameterError(f"{str(p)!r} line {j}, column {col!r}: value is {val} (NaN or infinite)")
         rows.append(vals)
     if len(rows) < 16:
         raise ParameterError(f"{str(p)!r}: only {len(rows)} data rows")
