@@ -14,8 +14,8 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/furutalab simulate --controller lq --phi0 0.37 --t-final 10 --out out/fig07_lq.npz --plot out/fig07_lq.png --metrics out/fig07_lq_metrics.csv
-	$(VENV)/bin/furutalab experiment fig07_initial --out out
+	$(VENV)/bin/furutalab reproduce --out out/report
+	@echo "open out/report/index.html in a browser"
 
 test: $(STAMP)
 	$(PY) -m pytest

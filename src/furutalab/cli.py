@@ -1,4 +1,4 @@
-"""Command line: ``furutalab info | simulate | experiment | dob-analysis | animate | identify | excite``.
+"""Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite``.
 
 Every command is a thin shell over the API.
 
@@ -280,6 +280,21 @@ def cmd_excite(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .report import reproduce
+
+    res = reproduce(args.out, seeds=args.seeds, quick=args.quick, progress=not args.no_progress)
+    counts = {v: sum(c["verdict"] == v for c in res["claims"]) for v in ("holds", "partly", "does not hold")}
+    print(
+        f"reproduced {len(res['scenarios'])} scenarios with {res['seeds']} seed(s) in {res['run_time_s']:.1f} s; "
+        f"claims: {counts['holds']} hold, {counts['partly']} partly, {counts['does not hold']} do not hold"
+    )
+    out = Path(args.out)
+    for f in ("index.html", "results.json", "claims.csv"):
+        print(f"wrote {out / f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .controllers import CONTROLLER_NAMES
     from .params import PRESETS
@@ -359,6 +374,13 @@ def build_parser() -> argparse.ArgumentParser:
     pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
     pex.add_argument("--kind", default="log", choices=["lin", "log"])
     pex.set_defaults(func=cmd_excite)
+
+    prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
+    prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")
+    prp.add_argument("--seeds", type=int, default=20, help="noise seeds per rig experiment (default 20)")
+    prp.add_argument("--quick", action="store_true", help="at most 4 seeds, lighter animation")
+    prp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    prp.set_defaults(func=cmd_reproduce)
     return ap
 
 

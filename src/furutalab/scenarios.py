@@ -300,11 +300,11 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
 
 
 def _std(values: list[float]) -> float:
-    """Spread over runs; 0 where a metric is infinite in every run (e.g. never settled)."""
+    """Spread over runs of the finite values (a metric that is infinite in some run, e.g. never settled,
+    has an infinite mean; its spread is that of the other runs, or 0)."""
     v = np.asarray(values, dtype=np.float64)
-    if np.all(np.isinf(v)) and np.all(v == v[0]):
-        return 0.0
-    return float(np.std(v))
+    fin = v[np.isfinite(v)]
+    return float(np.std(fin)) if fin.size > 1 else 0.0
 
 
 def swingup_metrics(result: SimResult, *, band: float = 0.05) -> dict[str, float]:

@@ -1,0 +1,117 @@
+"""The reproduction report: results.json shape, claims, a self-contained page, and a real browser."""
+
+import csv
+import json
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from furutalab.claims import CLAIMS
+from furutalab.report import SCENARIO_ORDER, reproduce
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    res = reproduce(out, seeds=2, quick=True, progress=False)
+    return out, res
+
+
+def test_results_json_shape(report):
+    out, res = report
+    data = json.loads((out / "results.json").read_text())
+    assert data == json.loads(json.dumps(res))
+    assert {"version", "git", "seeds", "scenarios", "identification", "claims"} <= set(data)
+    assert set(data["scenarios"]) == set(SCENARIO_ORDER)
+    for sid, sc in data["scenarios"].items():
+        assert set(sc["controllers"]) >= {"lq", "ofsmc", "ofsmc_do"}, sid
+        for metrics in sc["controllers"].values():
+            for name, v in metrics.items():
+                assert re.fullmatch(r"[a-z0-9_]+", name) and set(v) == {"mean", "std"}
+    assert data["scenarios"]["fig10_rig_initial"]["runs"] == 2
+    for p in ("J_arm", "J_pen", "c", "b_p", "T_c"):
+        e = data["identification"][p]
+        assert e["ci95"][0] < e["estimate"] < e["ci95"][1] and abs(e["estimate"] / e["true"] - 1) < 0.02
+    verdicts = {c["verdict"] for c in data["claims"]}
+    assert verdicts <= {"holds", "partly", "does not hold"}
+
+
+def test_claims_cover_every_figure_and_csv(report):
+    out, res = report
+    figures = {c["figure"] for c in res["claims"]}
+    assert figures >= {"Fig. 7", "Fig. 8", "Fig. 9", "Fig. 10", "Fig. 11", "Fig. 12", "Fig. 13"}
+    assert len(res["claims"]) == len(CLAIMS)
+    with open(out / "claims.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(CLAIMS) and set(rows[0]) == {"id", "figure", "claim", "measured", "verdict", "reason"}
+    for r in rows:  # a disagreement always comes with its likely reason
+        assert r["verdict"] == "holds" or r["reason"]
+
+
+def test_page_is_self_contained(report):
+    out, _ = report
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert not re.search(r"""(src|href)=["']https?://""", page)
+    imgs = re.findall(r'<img src="([^"]{0,30})', page)
+    assert len(imgs) >= 10 and all(s.startswith("data:image/") for s in imgs)
+    assert "image/gif" in page  # the swing-up animation
+    for needle in ('id="claims"', 'id="errata"', 'id="certificates"', "<footer>"):
+        assert needle in page
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="Chromium is not installed (Debian package 'chromium'); .ci/run installs it when apt can"
+)
+def test_report_renders_in_a_real_browser(report, tmp_path):
+    out, _ = report
+    url = (out / "index.html").resolve().as_uri()
+    dom = subprocess.run(
+        [
+            CHROMIUM,
+            *FLAGS,
+            f"--user-data-dir={tmp_path / 'u1'}",
+            "--virtual-time-budget=10000",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--dump-dom",
+            url,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    m = re.search(r'data-images="(\d+)/(\d+)"', dom.stdout)
+    assert m, dom.stderr[-2000:]
+    ok, total = int(m.group(1)), int(m.group(2))
+    assert total >= 10 and ok == total  # every figure decoded with a non-zero size
+    console_errors = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln and ("Uncaught" in ln or "Error" in ln)]
+    assert not console_errors, console_errors
+    shot = tmp_path / "report.png"
+    subprocess.run(
+        [
+            CHROMIUM,
+            *FLAGS,
+            f"--user-data-dir={tmp_path / 'u2'}",
+            "--window-size=1280,2400",
+            f"--screenshot={shot}",
+            url,
+        ],
+        capture_output=True,
+        timeout=120,
+    )
+    assert shot.stat().st_size > 50_000
