@@ -362,13 +362,7 @@ class OFSMCDesign:
         extended plant (last state = the torque integrator); in general returns ``S_orig`` with
         ``s = S_orig x`` on the exact-estimate manifold.
         """
-        ct = self.canonical
-        n, p, r, q = ct.n, ct.p, ct.r, self.q
-        Wt = np.zeros((n - p, n))
-        Wt[:r, :r] = np.eye(r)
-        Wt[r:, r : r + q] = np.eye(q)
-        Wt[r:, n - p : n - p + (p - ct.m)] = self.L
-        M = Wt @ ct.T_t  # w = M x when the compensator is exact
+        M = self.compensator_from_state()  # w = M x when the compensator is exact
         return np.asarray(self.Sw @ M + self.Sy @ self.C)
 
     def compensator_from_state(self) -> Mat:
@@ -376,13 +370,7 @@ class OFSMCDesign:
 
         Used to seed the compensator from another estimate (the sensor filter's rates at a swing-up catch).
         """
-        ct = self.canonical
-        n, p, r, q = ct.n, ct.p, ct.r, self.q
-        Wt = np.zeros((n - p, n))
-        Wt[:r, :r] = np.eye(r)
-        Wt[r:, r : r + q] = np.eye(q)
-        Wt[r:, n - p : n - p + (p - ct.m)] = self.L
-        return np.asarray(Wt @ ct.T_t)
+        return _compensator_map(self.canonical, self.L) @ self.canonical.T_t
 
     def state_estimate(self) -> tuple[Mat, Mat]:
         """``(Ew, Ey)`` with the state estimate ``x_hat = Ew w + Ey y`` in the original coordinates.
@@ -430,6 +418,16 @@ class OFSMCDesign:
             "F": self.F.tolist(),
             "Fc": self.Fc.tolist(),
         }
+
+
+def _compensator_map(ct: CanonicalForm, L: Mat) -> Mat:
+    """``Wt`` with ``w = Wt x_new = [x_r; x_11 + L x_12]`` in canonical coordinates (the exact compensator)."""
+    n, p, r, q = ct.n, ct.p, ct.r, ct.q
+    Wt = np.zeros((n - p, n))
+    Wt[:r, :r] = np.eye(r)
+    Wt[r:, r : r + q] = np.eye(q)
+    Wt[r:, n - p : n - ct.m] = L
+    return Wt
 
 
 def _mat(name: str, value: ArrayLike) -> Mat:
@@ -615,11 +613,7 @@ def design(
         rho0 = 0.0 if rho is None else real_scalar("rho", rho, nonnegative=True)
         rho_k1 = 0.0
     # warm start: w0 = [x_r; x_11 + L x_12] of the state guess pinv(C) y
-    Wt = np.zeros((nw, n))
-    Wt[:r, :r] = np.eye(r)
-    Wt[r:, r : r + q] = np.eye(q)
-    Wt[r:, n - p : n - m] = L
-    W0 = Wt @ ct.T_t @ np.linalg.pinv(C_)
+    W0 = _compensator_map(ct, L) @ ct.T_t @ np.linalg.pinv(C_)
     # certificates, from the original-coordinate matrices
     A_aug = np.block([[A_, np.zeros((n, q))], [Dm @ C_, H]])
     B_aug = np.vstack([B_, np.zeros((q, m))])
