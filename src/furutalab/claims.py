@@ -42,12 +42,27 @@ def _list(res: Any, key: str, ctrls: tuple[str, ...] = ("lq", "ofsmc", "ofsmc_do
     return ", ".join(f"{c} {_fmt(res, c, key)}" for c in ctrls if c in res.metrics)
 
 
+#: Relative difference below which two controllers count as equal (a tie is not a win).
+TIE = 0.05
+
+
 def _order(res: Any, key: str, best: str, others: tuple[str, ...], *, smaller: bool = True) -> tuple[str, str]:
-    """'holds' if ``best`` beats every other controller on ``key``, 'partly' if it beats some."""
+    """'holds' if ``best`` beats every other controller on ``key`` by more than :data:`TIE`, 'partly' if it beats
+    some of them, 'does not hold' if it beats none (ties and losses only)."""
     b = _m(res, best, key)
-    wins = [(b < _m(res, o, key)) if smaller else (b > _m(res, o, key)) for o in others]
-    verdict = "holds" if all(wins) else ("partly" if any(wins) else "does not hold")
-    return verdict, f"{key}: " + _list(res, key, (best, *others))
+    outcomes = []
+    for o in others:
+        v = _m(res, o, key)
+        scale = max(abs(b), abs(v), 1e-300)
+        d = (v - b) / scale if smaller else (b - v) / scale
+        outcomes.append("win" if d > TIE else ("loss" if d < -TIE else "tie"))
+    if all(x == "win" for x in outcomes):
+        verdict = "holds"
+    elif any(x == "win" for x in outcomes):
+        verdict = "partly"
+    else:
+        verdict = "does not hold"
+    return verdict, f"{key}: " + _list(res, key, (best, *others)) + f" (differences under {TIE:.0%} count as ties)"
 
 
 def _c_fig07_lq_overshoot(r: Any) -> tuple[str, str]:
@@ -62,8 +77,7 @@ def _c_fig07_lq_arm(r: Any) -> tuple[str, str]:
 
 
 def _c_fig07_ofsmc_overshoot(r: Any) -> tuple[str, str]:
-    v = "holds" if _m(r, "ofsmc", "phi_overshoot_pct") > _m(r, "lq", "phi_overshoot_pct") else "does not hold"
-    return v, "phi_overshoot_pct: " + _list(r, "phi_overshoot_pct", ("ofsmc", "lq"))
+    return _order(r, "phi_overshoot_pct", "ofsmc", ("lq",), smaller=False)
 
 
 def _c_fig07_do_overshoot(r: Any) -> tuple[str, str]:
@@ -94,9 +108,7 @@ def _c_fig08_ofsmc_transient(r: Any) -> tuple[str, str]:
 
 
 def _c_fig08_do_arm(r: Any) -> tuple[str, str]:
-    a, b = _m(r, "ofsmc_do", "theta_max_abs_rad"), _m(r, "ofsmc", "theta_max_abs_rad")
-    v = "holds" if a < 0.95 * b else ("partly" if a < b else "does not hold")
-    return v, "theta_max_abs_rad: " + _list(r, "theta_max_abs_rad", ("ofsmc_do", "ofsmc"))
+    return _order(r, "theta_max_abs_rad", "ofsmc_do", ("ofsmc",))
 
 
 def _c_swingup(r: Any) -> tuple[str, str]:
