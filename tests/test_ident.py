@@ -129,3 +129,32 @@ def test_cli_identify_and_excite(tmp_path, capsys):
     rec = idn.read_recording(tmp_path / "e.csv")
     assert rec.u.size == 3072 and rec.meta["periods"] == 3
     assert main(["identify", "--data", str(tmp_path / "missing.csv")]) == 1
+
+
+def test_cli_identifies_from_all_three_recordings(tmp_path, ten_seeds):
+    import json
+
+    from furutalab.cli import main
+
+    _, runs = ten_seeds
+    paths = {k: idn.write_recording(tmp_path / f"{k}.csv", rec) for k, rec in runs[0].recordings.items()}
+    assert (
+        main(
+            [
+                "identify",
+                "--data",
+                str(paths["tsp"]),
+                "--staircase-data",
+                str(paths["staircase"]),
+                "--free-data",
+                str(paths["free_oscillation"]),
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    data = json.loads((tmp_path / "identification.json").read_text())
+    for k in ("J_arm", "c", "T_c", "c_staircase", "J_pen", "b_p"):
+        # the recordings carry everything: the same estimates as the in-memory run
+        assert data[k]["estimate"] == pytest.approx(runs[0].estimates[k].value, rel=1e-4), k

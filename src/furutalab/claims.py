@@ -25,8 +25,9 @@ class Claim:
     scenario: str
     claim: str
     test: str
-    check: Callable[[Any], tuple[str, str]]
+    check: Callable[..., tuple[str, str]]
     reason: str = ""
+    also: tuple[str, ...] = ()  # further scenarios the check compares with
 
 
 def _m(res: Any, ctrl: str, key: str) -> float:
@@ -78,6 +79,22 @@ def _c_fig07_lq_arm(r: Any) -> tuple[str, str]:
 
 def _c_fig07_ofsmc_overshoot(r: Any) -> tuple[str, str]:
     return _order(r, "phi_overshoot_pct", "ofsmc", ("lq",), smaller=False)
+
+
+def _c_fig07_ofsmc_poor(r: Any) -> tuple[str, str]:
+    v, m = _order(r, "theta_max_abs_rad", "ofsmc", ("lq",), smaller=False)
+    return v, m + "; theta_settling_s: " + _list(r, "theta_settling_s", ("ofsmc", "lq"))
+
+
+def _c_fig10_vs_simulation(rig: Any, nominal: Any) -> tuple[str, str]:
+    ratios = [
+        _m(rig, c, "phi_p2p_rad") / max(_m(nominal, c, "phi_p2p_rad"), 1e-12) for c in ("lq", "ofsmc", "ofsmc_do")
+    ]
+    v = "holds" if min(ratios) > 2 else ("partly" if max(ratios) > 2 else "does not hold")
+    return v, (
+        "steady phi_p2p_rad on the rig / in the nominal simulation: "
+        + ", ".join(f"{c} {x:.3g}x" for c, x in zip(("lq", "ofsmc", "ofsmc_do"), ratios, strict=True))
+    )
 
 
 def _c_fig07_do_overshoot(r: Any) -> tuple[str, str]:
@@ -200,6 +217,14 @@ CLAIMS: tuple[Claim, ...] = (
         _c_fig07_ofsmc_overshoot,
     ),
     Claim(
+        "fig07_ofsmc_poor",
+        "Fig. 7",
+        "fig07_initial",
+        "The OFSMC system has also ... poor regulation",
+        "OFSMC's arm moves more than LQ's (arm excursion)",
+        _c_fig07_ofsmc_poor,
+    ),
+    Claim(
         "fig07_do_overshoot",
         "Fig. 7",
         "fig07_initial",
@@ -270,6 +295,16 @@ CLAIMS: tuple[Claim, ...] = (
         "the swing-up motion is performed and the OFSMC/DO system is used for swing-up",
         "energy swing-up catches into OFSMC/DO and balances",
         _c_swingup,
+    ),
+    Claim(
+        "fig10_vs_simulation",
+        "Fig. 10",
+        "fig10_rig_initial",
+        "Experimental results are some difference with simulation results, because there is an uncertainty in "
+        "real system that is not considered during designing control systems",
+        "the rig's steady pendulum peak-to-peak is more than twice the nominal simulation's, for every controller",
+        _c_fig10_vs_simulation,
+        also=("fig07_initial",),
     ),
     Claim(
         "fig10_lq_worst",
@@ -352,9 +387,9 @@ def evaluate(results: Results) -> list[dict[str, str]]:
     """Evaluate every claim whose scenario was run; returns rows for the report, claims.csv and results.json."""
     rows = []
     for c in CLAIMS:
-        if c.scenario not in results:
+        if c.scenario not in results or any(a not in results for a in c.also):
             continue
-        verdict, measured = c.check(results[c.scenario])
+        verdict, measured = c.check(results[c.scenario], *(results[a] for a in c.also))
         rows.append(
             {
                 "id": c.id,

@@ -226,6 +226,28 @@ def cmd_identify(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     from ._io import atomic_write_text
 
+    if args.staircase_data or args.free_data:
+        from .params import PendulumParams
+
+        known = Rig.preset(args.rig).params if args.rig else PendulumParams.preset("paper")
+        found = []
+        if args.staircase_data:
+            v, tau = ident.staircase_from_recording(ident.read_recording(args.staircase_data))
+            import dataclasses
+
+            tc, cs, _ = ident.fit_staircase(v, tau)
+            found += [tc, dataclasses.replace(cs, name="c_staircase")]
+        if args.free_data:
+            rf = ident.read_recording(args.free_data)
+            delta = rf.phi - np.pi * np.round(np.median(rf.phi) / np.pi)
+            found += list(ident.fit_free_oscillation(rf.t, delta, m=known.m, l=known.l, g=known.g)[:2])
+        if not args.data:
+            print(ident.estimates_summary(found))
+            atomic_write_text(out / "identification.json", json.dumps({e.name: e.to_dict() for e in found}, indent=2))
+            print(f"wrote {out / 'identification.json'}")
+            return 0
+    else:
+        found = []
     if args.data:
         rec = ident.read_recording(args.data)
         for key, flag in (("actuator_lag_s", args.actuator_lag), ("delay_samples", args.delay_samples)):
@@ -233,8 +255,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
                 rec.meta[key] = float(flag)
         J, c, frf = ident.identify_frf(rec)
         print(f"identified from {args.data} ({rec.t.size} samples):")
-        print(ident.estimates_summary([J, c]))
-        data = {"J_arm": J.to_dict(), "c": c.to_dict()}
+        print(ident.estimates_summary([J, c, *found]))
+        data = {"J_arm": J.to_dict(), "c": c.to_dict(), **{e.name: e.to_dict() for e in found}}
         atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
         print(f"wrote {out / 'identification.json'}")
         return 0
@@ -355,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     pid = sub.add_parser("identify", help="signal-compression identification (simulated rig, or --data log.csv)")
     pid.add_argument("--data", help="CSV of a TSP experiment: t,u,theta,phi in s, N m, rad, rad")
+    pid.add_argument("--staircase-data", help="CSV of a velocity staircase (# hold_s, # levels): T_c and c")
+    pid.add_argument("--free-data", help="CSV of a free oscillation, arm locked: J_pen and b_p (m, l from --rig)")
     pid.add_argument("--rig", default="paper-rig", choices=sorted(RIG_PRESETS), help="simulated rig to identify")
     pid.add_argument("--seed", type=int, default=0)
     pid.add_argument("--kind", default="log", choices=["lin", "log"], help="TSP group delay")

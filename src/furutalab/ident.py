@@ -539,8 +539,29 @@ def run_staircase(
         w = (r.t >= k * hold + hold / 2) & (r.t < (k + 1) * hold)
         vs.append(float(np.mean(v_hat[w])))
         taus.append(float(np.mean(cmd[w])))
-    rec = Recording(t=r.t, u=cmd, theta=r.y[:, 0], phi=r.y[:, 1], meta={"dt": dt, "experiment": 1.0})
+    rec = Recording(
+        t=r.t, u=cmd, theta=r.y[:, 0], phi=r.y[:, 1], meta={"dt": dt, "hold_s": hold, "levels": float(len(levels))}
+    )
     return np.array(vs), np.array(taus), rec
+
+
+def staircase_from_recording(rec: Recording) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per-level mean speed (slope of theta over the second half of each level) and mean torque from a
+    staircase recording (metadata ``hold_s`` and ``levels``)."""
+    try:
+        hold, n = float(rec.meta["hold_s"]), int(rec.meta["levels"])
+    except KeyError as exc:
+        raise ParameterError(
+            f"the staircase recording lacks {exc.args[0]!r} (a '# {exc.args[0]} = value' line)"
+        ) from None
+    vs, taus = [], []
+    for k in range(n):
+        w = (rec.t >= rec.t[0] + k * hold + hold / 2) & (rec.t < rec.t[0] + (k + 1) * hold)
+        if np.count_nonzero(w) < 3:
+            raise ParameterError(f"the staircase recording is too short for {n} levels of {hold} s")
+        vs.append(float(np.polyfit(rec.t[w], rec.theta[w], 1)[0]))
+        taus.append(float(np.mean(rec.u[w])))
+    return np.array(vs), np.array(taus)
 
 
 def _substeps(rig: Any) -> int:

@@ -109,6 +109,8 @@ _FIG07_METRICS = (
     "u_peak_nm",
     "theta_max_abs_rad",
     "u_tv_nm",
+    "phi_p2p_rad",
+    "theta_p2p_rad",
 )
 
 #: Peak pendulum deflections the paper's taps produce (Section 4.1: "0.05 rad near 2 sec and 0.1 rad near
