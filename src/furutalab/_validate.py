@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -57,3 +59,15 @@ def square(name: str, value: ArrayLike, n: int | None = None) -> NDArray[np.floa
         want = f"({n}, {n})" if n is not None else "(n, n)"
         raise DimensionError(f"{name} must have shape {want}, got {got}")
     return array(name, a, (a.shape[0], a.shape[0]))
+
+
+_D = TypeVar("_D")
+
+
+def replace_fields(obj: _D, changes: dict[str, Any]) -> _D:
+    """``dataclasses.replace`` that names unknown fields; the copy is validated again by ``__post_init__``."""
+    names = {f.name for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
+    unknown = sorted(set(changes) - names)
+    if unknown:
+        raise ParameterError(f"{type(obj).__name__} has no field(s) {unknown}; fields are {sorted(names)}")
+    return dataclasses.replace(obj, **changes)  # type: ignore[type-var]

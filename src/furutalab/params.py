@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._validate import real_scalar
+from ._validate import real_scalar, replace_fields
 from .errors import ParameterError
 
 __all__ = ["PendulumParams", "PRESETS", "as_generator"]
@@ -90,11 +90,7 @@ class PendulumParams:
 
     def replace(self, **changes: float) -> PendulumParams:
         """Return a copy with some fields changed (validated again)."""
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - names)
-        if unknown:
-            raise ParameterError(f"PendulumParams has no field(s) {unknown}; fields are {sorted(names)}")
-        return dataclasses.replace(self, **changes)
+        return replace_fields(self, changes)
 
     def perturb(self, seed: int | np.random.Generator, spread: float = 0.2) -> PendulumParams:
         """Return a randomised variant: every parameter but ``g`` scaled by ``1 + U(-spread, spread)``.

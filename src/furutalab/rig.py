@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ._jit import inline_kernel, kernel
-from ._validate import integer, real_scalar
+from ._validate import integer, real_scalar, replace_fields
 from .errors import ParameterError
 from .friction import ArmFriction
 from .model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
@@ -143,11 +143,7 @@ class RigParams:
 
     def replace(self, **changes: Any) -> RigParams:
         """Copy with some fields changed (validated again)."""
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - names)
-        if unknown:
-            raise ParameterError(f"RigParams has no field(s) {unknown}; fields are {sorted(names)}")
-        return RigParams(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
+        return replace_fields(self, changes)
 
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in fields(self)}

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import __version__
 from ._io import atomic_write, atomic_write_text
-from ._validate import array, integer, real_scalar
+from ._validate import array, integer, real_scalar, replace_fields
 from .controllers import N_REG, BuiltinController
 from .disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
 from .engine import (
@@ -103,11 +103,7 @@ class Scenario:
 
     def replace(self, **changes: Any) -> Scenario:
         """Copy with some fields changed (validated again)."""
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - names)
-        if unknown:
-            raise ParameterError(f"Scenario has no field(s) {unknown}; fields are {sorted(names)}")
-        return Scenario(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
+        return replace_fields(self, changes)
 
     def disturbance_table(self) -> NDArray[np.float64]:
         """Sub-step averages of the disturbance torques, shape ``(n_steps * substeps, 2)`` [N m]."""
