@@ -330,3 +330,28 @@ def test_build_ofsmc_options(paper):
     c.reset()
     c.step(0.0, np.array([0.0, 0.37]))
     assert abs(c.signals()["s"]) < 1e-12
+
+
+def test_multi_input_runtime_regulates_a_general_system():
+    """The runtime controller for any (A, B, C): a random (6, 2, 3) system, exact ZOH plant, stepped by hand."""
+    rng = np.random.default_rng(42)
+    A, B, C = system_with_zeros(rng, 6, 2, 3, np.zeros(0, dtype=complex))
+    d = of.design(
+        A, B, C, sliding_poles=[-1, -1.5, -2, -2.5], compensator_poles=[-8, -9, -10], Phi=-10.0, rho=0.5, delta=1e-2
+    )
+    dt = 1e-3
+    ctrl = build_ofsmc(d, dt=dt, torque_limit=1e6, extension=False)
+    assert ctrl.sensor == "outputs" and ctrl.n_measurements == 3
+    Ad, Bd, *_ = cont2discrete((A, B, np.eye(6), np.zeros((6, 2))), dt, method="zoh")
+    x = rng.standard_normal(6) * 0.5
+    ctrl.reset()
+    norms = []
+    for k in range(12000):
+        u = ctrl.step(k * dt, C @ x)
+        assert u.shape == (2,)
+        x = Ad @ x + Bd @ u
+        norms.append(np.linalg.norm(x))
+    # after the transient the state decays at the slowest designed closed-loop pole, -1 rad/s
+    rate = np.log(norms[11999] / norms[8000]) / 4.0
+    assert rate == pytest.approx(-1.0, rel=0.1)
+    assert norms[-1] < 1e-3 * norms[0]

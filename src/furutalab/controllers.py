@@ -248,6 +248,8 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
             sig[g0 + m + i] = 0.0
         if i == 0:
             reg[REG_U] += out
+        if m > 1:
+            sig[g0 + 4 * m + i] = out
 
 
 @kernel
@@ -563,6 +565,7 @@ class BuiltinController:
             names.extend(b.signals)
         self.signal_names = tuple(names)
         self.goff = np.cumsum([0] + [len(b.signals) for b in self.blocks])[:-1].astype(np.int64)
+        self._u_index = np.array([i for i, nm in enumerate(names) if nm.startswith("u[")], dtype=np.int64)
         default_ny = {"encoders": 2, "full-state": 4}.get(sensor)
         if n_measurements is None and default_ny is None:
             raise ParameterError("sensor='outputs' needs n_measurements")
@@ -577,12 +580,13 @@ class BuiltinController:
         self._sig[:] = 0.0
         self._reg[:] = 0.0
 
-    def step(self, t: float, y: ArrayLike) -> float:
-        """Torque command [N m] for measurement ``y`` at time ``t`` [s] (one sample)."""
+    def step(self, t: float, y: ArrayLike) -> Any:
+        """Command for measurement ``y`` at time ``t`` [s] (one sample): the torque [N m] as a float, or, for a
+        multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...)."""
         ys = np.asarray(y, dtype=np.float64)
         if ys.shape != (self.n_measurements,):
             raise DimensionError(f"y must have shape ({self.n_measurements},), got {ys.shape}")
-        return float(
+        u = float(
             controller_step(
                 float(t),
                 ys,
@@ -596,6 +600,9 @@ class BuiltinController:
                 self._reg,
             )
         )
+        if self._u_index.size:
+            return self._sig[self._u_index].copy()
+        return u
 
     def signals(self) -> dict[str, float]:
         """The named internal signals of the last :meth:`step`."""
@@ -857,7 +864,8 @@ def build_ofsmc(
     )
     st0 = np.zeros(nw + pa + m + 1 + m + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
     sfx = [""] if m == 1 else [f"[{i}]" for i in range(m)]
-    sigs = tuple(f"{nm}{x}" for nm in ("s", "zeta", "u_L", "u_n") for x in sfx)
+    names = ("s", "zeta", "u_L", "u_n") + (("u",) if m > 1 else ())
+    sigs = tuple(f"{nm}{x}" for nm in names for x in sfx)
     desc = {**design.summary(), "dt": Ts, "hold": hold, "start": start, "extension": extension}
     sensor = "encoders" if p == 2 else "outputs"
     label = name or "ofsmc" + ("_do" if dob is not None else "") + ("_fc" if friction_comp is not None else "")
