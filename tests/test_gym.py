@@ -11,9 +11,9 @@ from furutalab.gym_env import make_env
 
 def test_env_passes_gymnasium_checker_and_is_seeded():
     pytest.importorskip("gymnasium")
-    from gymnasium.utils.env_checker import check_env
-
     import warnings
+
+    from gymnasium.utils.env_checker import check_env
 
     env = make_env(task="balance")
     with warnings.catch_warnings():  # the checker recommends a [-1, 1] action space; ours is the torque [N m]
