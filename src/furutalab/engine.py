@@ -13,7 +13,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import inline_kernel, kernel, parallel_kernel
-from .controllers import N_REG, controller_step
+from .blocks import N_REG, controller_step
 from .model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
 from .params import PendulumParams
 from .rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense

@@ -17,7 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 from . import __version__
 from ._io import atomic_write, atomic_write_text
 from ._validate import array, integer, real_scalar, replace_fields
-from .controllers import N_REG, BuiltinController
+from .blocks import N_REG
+from .controllers import BuiltinController
 from .disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
 from .engine import (
     SENSOR_ENCODERS,

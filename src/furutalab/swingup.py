@@ -20,18 +20,8 @@ from typing import Any
 import numpy as np
 
 from ._validate import real_scalar
-from .controllers import (
-    BLK_DOB,
-    BLK_FC,
-    BLK_LPF,
-    BLK_SAT,
-    BLK_SELECT,
-    BLK_SWING,
-    Block,
-    BuiltinController,
-    build,
-    lpf_block,
-)
+from .blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING
+from .controllers import Block, BuiltinController, build, lpf_block
 from .errors import ParameterError
 from .params import PendulumParams
 
