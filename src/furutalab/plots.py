@@ -56,7 +56,9 @@ def plot_results(
     for i, r in enumerate(results):
         lab = labels[i] if labels else (r.controller + (" (full state)" if r.sensor == "full-state" else ""))
         col = COLORS.get(r.controller.removeprefix("swingup_"))
-        axes[0].plot(r.t, wrap_angle(r.x[:, PHI]), color=col, label=lab, lw=1.2)
+        phi = wrap_angle(r.x[:, PHI])
+        phi[1:][np.abs(np.diff(phi)) > np.pi] = np.nan  # no vertical line where the wrapped angle jumps by 2 pi
+        axes[0].plot(r.t, phi, color=col, label=lab, lw=1.2)
         axes[1].plot(r.t, r.x[:, THETA], color=col, label=lab, lw=1.2)
         axes[2].plot(r.t, r.u, color=col, label=lab, lw=0.9)
         for j, k in enumerate(extra):
@@ -80,7 +82,6 @@ def plot_results(
         fig.suptitle(title)
     if path is not None:
         save_figure(fig, path)
-    _ = np  # keep numpy imported for type checkers
     return fig
 
 
