@@ -122,3 +122,9 @@ def test_swingup_experiment_and_animation(tmp_path, capsys):
     npz = tmp_path / "fig09_swingup_ofsmc_do.npz"
     assert main(["animate", str(npz), "--out", str(tmp_path / "s.gif"), "--fps", "5"]) == 0
     assert (tmp_path / "s.gif").stat().st_size > 10_000
+
+
+def test_info_of_a_rig_preset(capsys):
+    assert main(["info", "--preset", "qube-servo-2", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["params"]["m"] == 0.024 and data["controllable"] is True

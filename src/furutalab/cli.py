@@ -34,8 +34,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _params(args: argparse.Namespace) -> Any:
+    """The mechanical parameters of a parameter preset or of a rig preset (``paper-rig``, ``qube-servo-2``...)."""
     from .params import PendulumParams
+    from .rig import RIG_PRESETS
 
+    if args.preset in RIG_PRESETS:
+        return RIG_PRESETS[args.preset].params
     return PendulumParams.preset(args.preset)
 
 
@@ -63,7 +67,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data, indent=2))
         return 0
-    print(f"furutalab {__version__} - preset {args.preset!r} (Table 1 of Choi & Kim 2003)")
+    origin = " (Table 1 of Choi & Kim 2003)" if args.preset == "paper" else " (rig preset)"
+    print(f"furutalab {__version__} - preset {args.preset!r}{origin}")
     for k, v in p.to_dict().items():
         print(f"  {k:6s} = {v:.6g}")
     print(f"  E = {p.E:.6g}  F = {p.F:.6g}  G = {p.G:.6g}  H = {p.H:.6g}  Delta = {p.Delta:.6g}")
@@ -327,7 +332,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     pi = sub.add_parser("info", help="parameters, A, B, open-loop poles, controllability")
-    pi.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    from .rig import RIG_PRESETS
+
+    pi.add_argument(
+        "--preset",
+        default="paper",
+        choices=sorted({*PRESETS, *RIG_PRESETS}),
+        help="parameter set: Table 1 ('paper') or a rig preset's mechanics",
+    )
     pi.add_argument("--json", action="store_true", help="machine-readable output")
     pi.set_defaults(func=cmd_info)
 
