@@ -178,6 +178,15 @@ def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
     return abs(d) > fall_angle
 
 
+@inline_kernel
+def _fill_diverged(first, X, Y, U, S):  # pragma: no cover - compiled
+    """Mark the records from sample ``first`` on as NaN (the run diverged before them)."""
+    X[first:] = np.nan
+    Y[first:] = np.nan
+    U[first:] = np.nan
+    S[first:] = np.nan
+
+
 @kernel
 def run_one(
     x0,
@@ -233,15 +242,7 @@ def run_one(
         if k == n_steps:
             break
         if not _period(x, ua, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):
-            first = (k + 1 + rec - 1) // rec
-            for i in range(first, X.shape[0]):
-                for j in range(4):
-                    X[i, j] = np.nan
-                for j in range(ny):
-                    Y[i, j] = np.nan
-                U[i] = np.nan
-                for j in range(nsig):
-                    S[i, j] = np.nan
+            _fill_diverged((k + rec) // rec, X, Y, U, S)
             return STATUS_DIVERGED
     return status
 
@@ -430,17 +431,10 @@ def run_rig_one(
         if k == n_steps:
             break
         if not advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):
-            first = (k + 1 + rec - 1) // rec
-            for i in range(first, X.shape[0]):
-                for j in range(4):
-                    X[i, j] = np.nan
-                Y[i, 0] = np.nan
-                Y[i, 1] = np.nan
-                U[i] = np.nan
-                TA[i] = np.nan
-                PSI[i] = np.nan
-                for j in range(nsig):
-                    S[i, j] = np.nan
+            first = (k + rec) // rec
+            _fill_diverged(first, X, Y, U, S)
+            TA[first:] = np.nan
+            PSI[first:] = np.nan
             return STATUS_DIVERGED
     return status
 
