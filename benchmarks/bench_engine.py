@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from furutalab import PendulumParams, Scenario, build_lq, linearize, lq, simulate, simulate_batch
-from furutalab.controllers import build
+from furutalab.control.controllers import build
 
 
 def timed(fn, repeat: int) -> tuple[float, object]:
@@ -35,7 +35,7 @@ def python_control_loops(p: PendulumParams, K: np.ndarray, x0: np.ndarray, t_fin
     """The two ways a python-control user would write this closed loop."""
     import control as ct
 
-    from furutalab.model import state_derivative
+    from furutalab.plant.model import state_derivative
 
     def f(t, x, u, params):
         return state_derivative(p, x, float(u[0]))

@@ -16,8 +16,8 @@ import statistics
 import time
 
 from furutalab import Scenario, simulate, simulate_batch
-from furutalab.controllers import build
-from furutalab.rig import Rig
+from furutalab.control.controllers import build
+from furutalab.plant.rig import Rig
 
 
 def timed(fn, repeat: int) -> float:
@@ -37,7 +37,7 @@ def main() -> None:
     rig = Rig.preset("paper-rig")
     sc = Scenario(x0=(0, 0.2, 0, 0), t_final=10.0, substeps=5)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    ctrl_rig = build("ofsmc_do", rig.params, rig=rig.rig)
+    ctrl_rig = build("ofsmc_do", rig.params, rig=rig.hardware)
     ctrl_nom = build("ofsmc_do", rig.params)
     t_rig = timed(lambda: simulate(rig, ctrl_rig, sc), 20)
     t_nom = timed(lambda: simulate(rig.params, ctrl_nom, sc), 20)

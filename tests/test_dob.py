@@ -8,8 +8,8 @@ from scipy.signal import dlsim, lsim
 
 from furutalab import DesignError, ParameterError, Scenario, Step, linearize, simulate
 from furutalab import dob as db
-from furutalab.analysis import margins
-from furutalab.controllers import build
+from furutalab.control.analysis import margins
+from furutalab.control.controllers import build
 
 
 @settings(max_examples=30, deadline=None)
@@ -122,7 +122,7 @@ def test_constant_arm_disturbance_offset_removed(paper):
 
 
 def test_coulomb_friction_limit_cycle_removed(paper):
-    from furutalab.friction import ArmFriction
+    from furutalab.plant.friction import ArmFriction
 
     fr = ArmFriction("karnopp", T_c=0.1, T_s=0.12)
     sc = Scenario(x0=(0, 0.05, 0, 0), t_final=12.0)
@@ -169,8 +169,8 @@ def test_margins(paper):
 
 
 def test_refusals(paper):
-    from furutalab.controllers import build_lq
-    from furutalab.lq import design
+    from furutalab.control.controllers import build_lq
+    from furutalab.control.lq import design
 
     with pytest.raises(DesignError, match="non-minimum-phase"):
         db.design(paper, inverse="theta")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from furutalab import BuiltinController, ParameterError, Scenario, Step, energy, simulate, state_derivative
-from furutalab.friction import ArmFriction, FrictionCompensator
+from furutalab.plant.friction import ArmFriction, FrictionCompensator
 
 HANG = (0.0, np.pi, 0.0, 0.0)
 

@@ -6,8 +6,8 @@ from scipy.signal import cont2discrete, dlsim
 
 from furutalab import ParameterError, Scenario, simulate
 from furutalab import ident as idn
-from furutalab.controllers import build
-from furutalab.rig import Rig
+from furutalab.control.controllers import build
+from furutalab.plant.rig import Rig
 
 
 def test_tsp_is_flat_on_band_and_zero_outside():
@@ -58,7 +58,7 @@ def test_estimates_within_2_percent_over_10_seeds(ten_seeds, name):
 def test_identified_params_design_a_controller_that_balances_the_true_rig(ten_seeds):
     rig, runs = ten_seeds
     p_id = runs[0].params
-    ctrl = build("ofsmc_do", p_id, rig=rig.rig)
+    ctrl = build("ofsmc_do", p_id, rig=rig.hardware)
     r = simulate(rig, ctrl, Scenario(x0=(0, 0.37, 0, 0), t_final=8.0, substeps=5))
     assert r.status == "ok" and np.max(np.abs(r.x[r.t >= 5, 1])) < 0.05
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from furutalab import DimensionError
-from furutalab.metrics import (
+from furutalab.sim.metrics import (
     fell,
     iae,
     overshoot_pct,

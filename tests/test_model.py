@@ -12,7 +12,7 @@ from furutalab import (
     state_derivative,
     transfer_functions,
 )
-from furutalab.model import coriolis_matrix, gravity_vector, mass_matrix
+from furutalab.plant.model import coriolis_matrix, gravity_vector, mass_matrix
 
 
 def _fd_jacobian(params, x_eq, eps=1e-6):

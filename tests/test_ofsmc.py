@@ -7,7 +7,7 @@ from scipy.signal import cont2discrete
 
 from furutalab import DesignError, DimensionError, Scenario, linearize, lq, simulate
 from furutalab import ofsmc as of
-from furutalab.controllers import build_ofsmc
+from furutalab.control.controllers import build_ofsmc
 from ofsmc_systems import random_stable, system_with_zeros
 
 RESIDUAL = 1e-8  # issue 3: spectra within residual 1e-8 (sigma_min(M - lambda I)/||M||, a backward error)
@@ -193,7 +193,7 @@ def test_sampled_poles_of_section_7(paper, hold, expected):
 
 
 def test_ofsmc_regulates_from_037(paper):
-    from furutalab.controllers import build
+    from furutalab.control.controllers import build
 
     r = simulate(paper, build("ofsmc", paper), Scenario(x0=(0, 0.37, 0, 0), t_final=8.0))
     assert r.status == "ok" and r.sensor == "encoders" and r.y.shape[1] == 2
@@ -219,7 +219,7 @@ def test_reference_run_of_section_10(paper, ref_design):
 
 
 def test_fast_and_python_paths_agree_for_ofsmc(paper):
-    from furutalab.controllers import build
+    from furutalab.control.controllers import build
     from helpers import PythonWrapper
 
     c = build("ofsmc", paper)

@@ -8,8 +8,8 @@ import subprocess
 
 import pytest
 
-from furutalab.claims import CLAIMS
-from furutalab.report import SCENARIO_ORDER, reproduce
+from furutalab.paper.claims import CLAIMS
+from furutalab.paper.report import SCENARIO_ORDER, reproduce
 
 
 @pytest.fixture(scope="module")

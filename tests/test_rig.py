@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from furutalab import BuiltinController, ParameterError, Scenario, Tap, simulate
-from furutalab.controllers import build, lpf_block
-from furutalab.rig import Rig, RigParams, actuator_rate, normal_noise, rig_vector
+from furutalab.control.controllers import build, lpf_block
+from furutalab.plant.rig import Rig, RigParams, actuator_rate, normal_noise, rig_vector
 
 
 @pytest.mark.parametrize("name", ["ofsmc", "ofsmc_do"])
@@ -174,10 +174,10 @@ def test_rig_batch_is_reproducible_and_matches_single_run(paper):
 
 def _free_run(rig, x0, t_final, substeps=8):
     """Integrate the rig plant with zero command (ideal actuator) and return the full 7-state trajectory."""
-    from furutalab.engine import advance_rig, plant_array
+    from furutalab.sim.engine import advance_rig, plant_array
 
-    pv = plant_array(rig.params, rig.rig.friction)
-    rv = rig_vector(rig.rig, 0, rig.payload, rig.params)
+    pv = plant_array(rig.params, rig.hardware.friction)
+    rv = rig_vector(rig.hardware, 0, rig.payload, rig.params)
     n = round(t_final / 1e-3)
     dist = np.zeros((n * substeps, 2))
     x = np.array(x0, dtype=float)
@@ -189,7 +189,7 @@ def _free_run(rig, x0, t_final, substeps=8):
 
 
 def test_water_tip_equivalent_model_numbers():
-    from furutalab.rig import WaterTip
+    from furutalab.plant.rig import WaterTip
 
     tip = WaterTip()
     # design note C.3: omega_s = 29.9 rad/s (4.8 Hz), L_s = g / omega_s^2 = 10.95 mm, sloshing mass 30.1 % = 18.0 g
@@ -199,7 +199,7 @@ def test_water_tip_equivalent_model_numbers():
 
 
 def test_slosh_model_conserves_energy_without_damping(paper):
-    from furutalab.rig import WaterTip, payload_energy
+    from furutalab.plant.rig import WaterTip, payload_energy
 
     p = paper.replace(c=0.0, b_p=0.0)
     tip = WaterTip(zeta=0.0)
@@ -216,7 +216,7 @@ def test_slosh_model_conserves_energy_without_damping(paper):
 
 
 def test_negligible_payload_reduces_to_eq1(paper):
-    from furutalab.rig import WaterTip
+    from furutalab.plant.rig import WaterTip
 
     tiny = Rig(paper, RigParams.ideal(), payload=WaterTip(mass=1e-9))
     plain = Rig(paper, RigParams.ideal())
@@ -225,12 +225,12 @@ def test_negligible_payload_reduces_to_eq1(paper):
 
 
 def test_water_tip_balances_with_ofsmc_do():
-    from furutalab.rig import WaterTip
+    from furutalab.plant.rig import WaterTip
 
     r = Rig.preset("paper-rig")
-    rig = Rig(r.params, r.rig.replace(friction=None), payload=WaterTip())
+    rig = Rig(r.params, r.hardware.replace(friction=None), payload=WaterTip())
     res = simulate(
-        rig, build("ofsmc_do", rig.params, rig=rig.rig), Scenario(x0=(0, 0.1, 0, 0), t_final=3.0, substeps=5)
+        rig, build("ofsmc_do", rig.params, rig=rig.hardware), Scenario(x0=(0, 0.1, 0, 0), t_final=3.0, substeps=5)
     )
     assert res.status == "ok" and np.max(np.abs(res.x[-500:, 1])) < 0.05
     assert "psi" in res.signals and np.max(np.abs(res.signals["psi"])) > 1e-4  # the liquid moves
@@ -240,15 +240,15 @@ def test_water_tip_balances_with_ofsmc_do():
 @pytest.mark.parametrize("name", ["lq", "ofsmc_do"])
 def test_every_preset_balances_with_controllers_designed_from_it(preset, name):
     rig = Rig.preset(preset)
-    ctrl = build(name, rig.params, rig=rig.rig)  # designs itself from the preset (torque limit, delay, filter)
+    ctrl = build(name, rig.params, rig=rig.hardware)  # designs itself from the preset (torque limit, delay, filter)
     r = simulate(rig, ctrl, Scenario(x0=(0, 0.1, 0, 0), t_final=5.0, substeps=10, seed=1))
     assert r.status == "ok"
     late = r.t >= 3.0
     assert np.max(np.abs(r.x[late, 1])) < 0.03  # balanced: a few encoder counts of limit cycle at most
-    assert np.max(np.abs(r.u)) <= rig.rig.torque_limit + 1e-12
+    assert np.max(np.abs(r.u)) <= rig.hardware.torque_limit + 1e-12
 
 
 def test_stiff_actuator_needs_enough_substeps():
     rig = Rig.preset("qube-servo-2")  # L/R = 0.14 ms
     with pytest.raises(ParameterError, match="substeps must be >= 8"):
-        simulate(rig, build("lq", rig.params, rig=rig.rig), Scenario(t_final=0.1, substeps=5))
+        simulate(rig, build("lq", rig.params, rig=rig.hardware), Scenario(t_final=0.1, substeps=5))

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from furutalab import ParameterError, Scenario, Tap, simulate
-from furutalab.rig import Rig
-from furutalab.scenarios import run_experiment, swingup_metrics
-from furutalab.swingup import SwingUpDesign, build_swingup, design, pendulum_energy
+from furutalab.control.swingup import SwingUpDesign, build_swingup, design, pendulum_energy
+from furutalab.paper.experiments import run_experiment, swingup_metrics
+from furutalab.plant.rig import Rig
 
 
 def test_default_gains_are_design_note_d1(paper):
@@ -55,7 +55,7 @@ def test_rig_20_seeds_catch_and_balance_within_6s():
 
 def test_failed_catch_returns_to_swingup_and_catches_again():
     rig = Rig.preset("paper-rig")
-    ctrl = build_swingup("ofsmc_do", rig.params, rig=rig.rig)
+    ctrl = build_swingup("ofsmc_do", rig.params, rig=rig.hardware)
     knock = Tap("pendulum", 5.0, 0.03, 0.02)  # ~7 rad/s kick: the pendulum falls over
     r = simulate(
         rig,
@@ -79,7 +79,7 @@ def test_swingup_validation():
 def test_animation_gif(tmp_path, paper):
     from PIL import Image
 
-    from furutalab.animate import animate
+    from furutalab.viz.animate import animate
 
     r = simulate(paper, build_swingup("lq", paper), Scenario(x0=(0, np.pi - 0.05, 0, 0), t_final=1.0, fall_angle=None))
     out = animate(r, tmp_path / "a.gif", fps=10)

@@ -1,45 +1,32 @@
 """furutalab: robust control of rotary (Furuta) inverted pendulums.
 
 Implements Choi & Kim (2003), "Robust Control for Rotational Inverted Pendulums Using Output
-Feedback Sliding Mode Controller and Disturbance Observer": the model of Eq. (1), the full-state LQ
-baseline, a fast sampled-data simulator and the tools around them.
+Feedback Sliding Mode Controller and Disturbance Observer": the model of Eq. (1), the LQ and
+output-feedback sliding-mode controllers, the disturbance observer, a simulated rig, identification
+and the paper's experiments.
+
+Layers, each importing only the ones above it:
+
+* :mod:`furutalab.plant`: parameters (Table 1), the Eq. (1) model, friction, disturbances, the rig;
+* :mod:`furutalab.control`: LQ, OFSMC, DOB, swing-up designs and the compiled controller blocks;
+* :mod:`furutalab.sim`: the compiled engine, :func:`simulate`, :func:`simulate_batch`, metrics;
+* :mod:`furutalab.ident`: signal-compression identification and recordings;
+* :mod:`furutalab.paper`: the paper's experiments, claims and report; :mod:`furutalab.viz`: figures.
 """
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
-
-def _configure_numba_cache() -> None:
-    """Key numba's on-disk cache by a hash of this package's sources.
-
-    numba's ``cache=True`` does not notice when a compiled function calls a function of *another*
-    module that has changed, so a stale cache could silently run old code after an update. A cache
-    directory per source hash makes every change compile afresh. ``NUMBA_CACHE_DIR`` set by the user
-    wins.
-    """
-    import hashlib
-    import os
-    from pathlib import Path
-
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    import numba
-
-    h = hashlib.sha1(numba.__version__.encode())
-    for f in sorted(Path(__file__).parent.glob("*.py")):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "furutalab"
-    numba.config.CACHE_DIR = str(base / f"numba-{h.hexdigest()[:16]}")  # type: ignore[attr-defined]
-
-
-_configure_numba_cache()
-
-from . import lq  # noqa: E402
-from .controllers import BuiltinController, Controller, build_lq  # noqa: E402
-from .disturbances import Profile, Step, Tap  # noqa: E402
-from .errors import (  # noqa: E402
+from furutalab._version import __version__
+from furutalab.control import dob, lq, ofsmc
+from furutalab.control.controllers import (
+    CONTROLLER_NAMES,
+    BuiltinController,
+    Controller,
+    build,
+    build_lq,
+    build_ofsmc,
+)
+from furutalab.errors import (
     DesignError,
     DimensionError,
     FurutalabError,
@@ -47,16 +34,23 @@ from .errors import (  # noqa: E402
     ParameterError,
     SimulationError,
 )
-from .model import LinearModel, energy, linearize, state_derivative, transfer_functions  # noqa: E402
-from .params import PRESETS, PendulumParams  # noqa: E402
-from .simulate import BatchResult, Scenario, SimResult, simulate, simulate_batch  # noqa: E402
+from furutalab.plant.disturbances import Profile, Step, Tap
+from furutalab.plant.model import LinearModel, energy, linearize, state_derivative, transfer_functions
+from furutalab.plant.params import PRESETS, PendulumParams
+from furutalab.plant.rig import RIG_PRESETS, Rig, RigParams
+from furutalab.sim.simulate import BatchResult, Scenario, SimResult, simulate, simulate_batch
 
 __all__ = [
     "__version__",
+    "dob",
     "lq",
+    "ofsmc",
+    "CONTROLLER_NAMES",
     "BuiltinController",
     "Controller",
+    "build",
     "build_lq",
+    "build_ofsmc",
     "Profile",
     "Step",
     "Tap",
@@ -73,6 +67,9 @@ __all__ = [
     "transfer_functions",
     "PRESETS",
     "PendulumParams",
+    "RIG_PRESETS",
+    "Rig",
+    "RigParams",
     "BatchResult",
     "Scenario",
     "SimResult",

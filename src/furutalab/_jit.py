@@ -1,13 +1,116 @@
-"""Compilation settings shared by every compiled kernel (numba, cached on disk)."""
+"""Compilation settings shared by every compiled kernel (numba, cached on disk), and where that cache lives.
+
+The cache of furutalab's kernels is keyed by a hash of the *kernel sources* only: the compiled functions'
+code with docstrings removed, the module-level constants they read, and these settings. Editing a docstring
+or a comment recompiles nothing; changing a kernel, or a kernel that it calls in another module, compiles
+afresh (numba's own stamp, the file's time and size, misses the second case). The cache goes to
+``$NUMBA_CACHE_DIR/furutalab`` when the user has set ``NUMBA_CACHE_DIR``, else to
+``$XDG_CACHE_HOME/furutalab`` (``~/.cache/furutalab``). No numba setting of the process is changed: the
+locator below answers only for functions defined in this package's files.
+"""
 
 from __future__ import annotations
 
+import ast
+import functools
+import hashlib
+import os
+import sys
+from pathlib import Path
+
+import numba
 from numba import njit
+from numba.core import caching
 
 #: Fast-math flags without the no-NaN / no-Inf assumptions (divergence checks stay valid) and without
 #: re-association (the DOB's nearly cancelling coefficients keep their float64 accuracy, and a kernel gives
 #: the same result wherever it is inlined).
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
+
+_PACKAGE = Path(__file__).resolve().parent
+_DECORATORS = ("kernel", "inline_kernel", "parallel_kernel", "njit")
+
+
+def _strip_docstrings(node: ast.AST) -> ast.AST:
+    for n in ast.walk(node):
+        body = getattr(n, "body", None)
+        if not isinstance(body, list) or not body:
+            continue
+        first = body[0]
+        if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+            n.body = body[1:] or [ast.Pass()]  # type: ignore[attr-defined]
+    return node
+
+
+def _decorated(fn: ast.FunctionDef) -> bool:
+    for d in fn.decorator_list:
+        target = d.func if isinstance(d, ast.Call) else d
+        name = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
+        if name in _DECORATORS:
+            return True
+    return False
+
+
+def _kernel_nodes(path: Path) -> list[str]:
+    """The AST dumps of a module's compiled functions (no docstrings) and of its module-level constants."""
+    tree = ast.parse(path.read_bytes())
+    out = []
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and _decorated(node):
+            out.append(ast.dump(_strip_docstrings(node)))
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.Import, ast.ImportFrom)):
+            out.append(ast.dump(node))
+    return out
+
+
+@functools.cache
+def kernel_hash() -> str:
+    """Hash of every kernel source of the package, numba's version and the Python version (16 hex digits)."""
+    h = hashlib.sha256(f"{numba.__version__} {sys.version_info[:2]}".encode())
+    for f in sorted(_PACKAGE.rglob("*.py")):
+        text = f.read_text(encoding="utf-8")
+        if f.name == "_jit.py" or any(f"@{d}" in text for d in _DECORATORS):
+            h.update(str(f.relative_to(_PACKAGE)).encode())
+            for dump in _kernel_nodes(f):
+                h.update(dump.encode())
+    return h.hexdigest()[:16]
+
+
+def cache_root() -> Path:
+    """The directory that holds this version's compiled kernels."""
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    base = Path(user) / "furutalab" if user else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return (base if user else base / "furutalab") / f"numba-{kernel_hash()}"
+
+
+class KernelCacheLocator(caching._CacheLocator):
+    """numba cache locator for furutalab's own kernels: keyed by :func:`kernel_hash`, not file times."""
+
+    def __init__(self, py_func: object, py_file: str) -> None:
+        rel = Path(py_file).resolve().parent.relative_to(_PACKAGE)
+        self._cache_path = str(cache_root() / rel)
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+    def get_source_stamp(self) -> str:
+        return kernel_hash()
+
+    def get_disambiguator(self) -> str:
+        return "k"  # the qualname already names the function; line numbers must not matter
+
+    @classmethod
+    def from_function(cls, py_func: object, py_file: str) -> KernelCacheLocator | None:
+        try:
+            Path(py_file).resolve().relative_to(_PACKAGE)
+        except (ValueError, OSError):
+            return None
+        return cls(py_func, py_file)
+
+
+_impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")  # noqa: B009 (renamed in numba 0.61)
+if KernelCacheLocator not in _impl._locator_classes:
+    _impl._locator_classes.insert(0, KernelCacheLocator)
 
 #: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
 kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH)

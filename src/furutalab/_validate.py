@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import DimensionError, ParameterError
+from furutalab.errors import DimensionError, ParameterError
 
 
 def real_scalar(name: str, value: object, *, positive: bool = False, nonnegative: bool = False) -> float:

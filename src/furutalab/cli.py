@@ -18,8 +18,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from . import __version__
-from .errors import FurutalabError
+from furutalab._version import __version__
+from furutalab.errors import FurutalabError
 
 __all__ = ["main", "entry"]
 
@@ -35,8 +35,8 @@ class _Parser(argparse.ArgumentParser):
 
 def _params(args: argparse.Namespace) -> Any:
     """The mechanical parameters of a parameter preset or of a rig preset (``paper-rig``, ``qube-servo-2``...)."""
-    from .params import PendulumParams
-    from .rig import RIG_PRESETS
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import RIG_PRESETS
 
     if args.preset in RIG_PRESETS:
         return RIG_PRESETS[args.preset].params
@@ -48,7 +48,7 @@ def _fmt_matrix(a: np.ndarray) -> str:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from .model import linearize
+    from furutalab.plant.model import linearize
 
     p = _params(args)
     lin = linearize(p)
@@ -85,7 +85,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def _scenario(args: argparse.Namespace) -> Any:
-    from .simulate import Scenario
+    from furutalab.sim.simulate import Scenario
 
     base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
     changes: dict[str, Any] = {}
@@ -117,7 +117,7 @@ def _print_table(rows: dict[str, dict[str, float]]) -> None:
 
 def write_metrics_csv(path: str | Path, rows: dict[str, dict[str, float]]) -> Path:
     """Write a metrics table (one row per controller) as CSV, atomically."""
-    from ._io import atomic_write_text
+    from furutalab._io import atomic_write_text
 
     keys = list(next(iter(rows.values())).keys())
     lines = ["controller," + ",".join(keys)]
@@ -126,8 +126,8 @@ def write_metrics_csv(path: str | Path, rows: dict[str, dict[str, float]]) -> Pa
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .controllers import build
-    from .simulate import simulate
+    from furutalab.control.controllers import build
+    from furutalab.sim.simulate import simulate
 
     p = _params(args)
     sc = _scenario(args)
@@ -149,7 +149,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from .scenarios import EXPERIMENTS, metrics_table, run_experiment
+    from furutalab.paper.experiments import EXPERIMENTS, metrics_table, run_experiment
 
     ctrls = args.controllers.split(",") if args.controllers else None
     exp = EXPERIMENTS[args.name]
@@ -163,11 +163,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def cmd_dob_analysis(args: argparse.Namespace) -> int:
-    from . import dob
-    from ._io import atomic_write_text
-    from .analysis import margins
-    from .controllers import build
-    from .plots import plot_dob_analysis
+    from furutalab._io import atomic_write_text
+    from furutalab.control import dob
+    from furutalab.control.analysis import margins
+    from furutalab.control.controllers import build
+    from furutalab.viz.plots import plot_dob_analysis
 
     p = _params(args)
     q = dob.q_filter_modified(args.alpha, args.beta)
@@ -175,7 +175,7 @@ def cmd_dob_analysis(args: argparse.Namespace) -> int:
     w = np.logspace(-1, 3, 400)
     actual = p.replace(m=p.m * (1 + args.mass_error))
     sens = dob.sensitivities(d, actual, w)
-    from .model import linearize
+    from furutalab.plant.model import linearize
 
     lin = linearize(actual)
     P_theta = np.array([(lin.C @ np.linalg.solve(1j * wi * np.eye(4) - lin.A, lin.B))[0, 0] for wi in w])
@@ -214,8 +214,8 @@ def cmd_dob_analysis(args: argparse.Namespace) -> int:
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import animate
-    from .simulate import SimResult
+    from furutalab.sim.simulate import SimResult
+    from furutalab.viz.animate import animate
 
     res = SimResult.load(args.result)
     print(f"wrote {animate(res, args.out, fps=args.fps, speed=args.speed)}")
@@ -223,16 +223,16 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
-    from . import ident
-    from .plots import plot_identification
-    from .rig import Rig
+    from furutalab import ident
+    from furutalab.plant.rig import Rig
+    from furutalab.viz.plots import plot_identification
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from ._io import atomic_write_text
+    from furutalab._io import atomic_write_text
 
     if args.staircase_data or args.free_data:
-        from .params import PendulumParams
+        from furutalab.plant.params import PendulumParams
 
         known = Rig.preset(args.rig).params if args.rig else PendulumParams.preset("paper")
         found = []
@@ -283,7 +283,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def cmd_excite(args: argparse.Namespace) -> int:
-    from . import ident
+    from furutalab import ident
 
     exc = ident.tsp(
         args.samples, args.dt, band=(args.f_lo, args.f_hi), peak=args.peak, kind=args.kind, periods=args.periods
@@ -308,7 +308,7 @@ def cmd_excite(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .report import reproduce
+    from furutalab.paper.report import reproduce
 
     res = reproduce(args.out, seeds=args.seeds, quick=args.quick, progress=not args.no_progress)
     counts = {v: sum(c["verdict"] == v for c in res["claims"]) for v in ("holds", "partly", "does not hold")}
@@ -323,8 +323,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .controllers import CONTROLLER_NAMES
-    from .params import PRESETS
+    from furutalab.control.controllers import CONTROLLER_NAMES
+    from furutalab.plant.params import PRESETS
 
     ap = _Parser(prog="furutalab", description="Robust control of rotary inverted pendulums (Choi & Kim 2003).")
     ap.add_argument("--version", action="version", version=f"furutalab {__version__}")
@@ -332,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     pi = sub.add_parser("info", help="parameters, A, B, open-loop poles, controllability")
-    from .rig import RIG_PRESETS
+    from furutalab.plant.rig import RIG_PRESETS
 
     pi.add_argument(
         "--preset",
@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--metrics", help="metrics table (.csv)")
     ps.set_defaults(func=cmd_simulate)
 
-    from .scenarios import EXPERIMENTS
+    from furutalab.paper.experiments import EXPERIMENTS
 
     pe = sub.add_parser("experiment", help="run one of the paper's comparisons (figure + metrics table)")
     pe.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment id, e.g. fig07_initial (Fig. 7)")
@@ -385,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--speed", type=float, default=1.0, help="playback speed relative to real time")
     pa.set_defaults(func=cmd_animate)
 
-    from .rig import RIG_PRESETS
+    from furutalab.plant.rig import RIG_PRESETS
 
     pid = sub.add_parser("identify", help="signal-compression identification (simulated rig, or --data log.csv)")
     pid.add_argument("--data", help="CSV of a TSP experiment: t,u,theta,phi in s, N m, rad, rad")

@@ -2,7 +2,7 @@
 
 Observation ``[cos theta, sin theta, cos phi, sin phi, theta', phi']`` (``phi = 0`` upright), action the arm
 torque [N m] in ``[-limit, limit]``, one control period per step (RK4 sub-steps with the torque held, the
-same compiled plant step as :func:`furutalab.simulate`). Reward ``-(phi^2 + 0.1 theta^2 + 0.01 theta'^2 +
+same compiled plant step as :func:`furutalab.sim.simulate`). Reward ``-(phi^2 + 0.1 theta^2 + 0.01 theta'^2 +
 0.01 phi'^2 + 0.001 u^2)`` with ``phi`` wrapped. ``task="balance"`` starts near upright and terminates when
 ``|phi| > pi/2``; ``task="swingup"`` starts hanging and only truncates.
 """
@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MissingDependencyError, ParameterError
-from .params import PendulumParams
+from furutalab.errors import MissingDependencyError, ParameterError
+from furutalab.plant.params import PendulumParams
 
 __all__ = ["make_env"]
 
@@ -42,8 +42,8 @@ def make_env(
     gymnasium = _gym()
     from gymnasium import spaces
 
-    from .engine import advance, plant_array
-    from .metrics import wrap_angle
+    from furutalab.sim.engine import advance, plant_array
+    from furutalab.sim.metrics import wrap_angle
 
     if task not in ("balance", "swingup"):
         raise ParameterError(f"task must be 'balance' or 'swingup', got {task!r}")

@@ -1,4 +1,4 @@
-"""Runtime controllers built from designs: a small program of compiled blocks (:mod:`furutalab.blocks`).
+"""Runtime controllers built from designs: a small program of compiled blocks (:mod:`furutalab.control.blocks`).
 
 A built-in controller is a sequence of *blocks* (state feedback, OFSMC, saturation, ...). Each block
 has a parameter vector, a state vector and named signals. The same compiled function,
@@ -20,8 +20,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import array, real_scalar
-from .blocks import (
+from furutalab._validate import array, real_scalar
+from furutalab.control.blocks import (
     BLK_DOB,
     BLK_FC,
     BLK_LPF,
@@ -46,8 +46,8 @@ from .blocks import (
     OF_ZLIM,
     controller_step,
 )
-from .errors import DimensionError, ParameterError
-from .lq import LQDesign
+from furutalab.control.lq import LQDesign
+from furutalab.errors import DimensionError, ParameterError
 
 __all__ = [
     "Controller",
@@ -63,7 +63,7 @@ SENSORS = ("encoders", "full-state", "outputs")
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`furutalab.simulate` needs from a controller."""
+    """What :func:`furutalab.sim.simulate` needs from a controller."""
 
     def reset(self) -> None:
         """Return to the initial state."""
@@ -220,7 +220,7 @@ def velocity_staircase(
 
 
 def _dob_block(dob: Any) -> Block:
-    """Compiled block of a :class:`furutalab.dob.DOBDesign`."""
+    """Compiled block of a :class:`furutalab.control.dob.DOBDesign`."""
     ny, nu = dob.y_den.size - 1, dob.u_den.size - 1
     par = np.concatenate([[ny, nu, dob.delay], dob.y_num_theta, dob.y_num_phi, dob.y_den, dob.u_num, dob.u_den])
     st0 = np.zeros(ny + nu + 3)
@@ -277,7 +277,7 @@ def build_lq(
     Parameters
     ----------
     lq_design : LQDesign
-        From :func:`furutalab.lq.design` (continuous or discrete, without delay).
+        From :func:`furutalab.control.lq.design` (continuous or discrete, without delay).
     torque_limit : float
         Software torque limit [N m].
     dt : float
@@ -350,12 +350,12 @@ def build_ofsmc(
     delay: int = 0,
     front_end: Block | None = None,
 ) -> BuiltinController:
-    """Runtime OFSMC from an :class:`furutalab.ofsmc.OFSMCDesign` (design note Sections 6-7).
+    """Runtime OFSMC from an :class:`furutalab.control.ofsmc.OFSMCDesign` (design note Sections 6-7).
 
     Parameters
     ----------
     design : OFSMCDesign
-        For the pendulum, the dynamically extended design (:func:`furutalab.ofsmc.design_pendulum`): its
+        For the pendulum, the dynamically extended design (:func:`furutalab.control.ofsmc.design_pendulum`): its
         last measured output is the torque integrator ``zeta``.
     dt : float
         Sample time [s].
@@ -467,13 +467,13 @@ def build(
     name : str
         One of :data:`CONTROLLER_NAMES`:
 
-        * ``"lq"``: LQ with :func:`furutalab.lq.default_weights` for the torque limit. On the nominal plant it is the
-          continuous design fed the true state (a baseline, not implementable with encoders); for a rig
+        * ``"lq"``: LQ with :func:`furutalab.control.lq.default_weights` for the torque limit. On the nominal plant
+          it is the continuous design fed the true state (a baseline, not implementable with encoders); for a rig
           it is the discrete design on the ZOH model, augmented with the rig's computation delay, fed the
           sensor filter's angles and rates;
-        * ``"ofsmc"``: the encoder-only OFSMC by dynamic extension (:func:`furutalab.ofsmc.design_pendulum`,
+        * ``"ofsmc"``: the encoder-only OFSMC by dynamic extension (:func:`furutalab.control.ofsmc.design_pendulum`,
           default poles, FOH compensator, warm start, ``zeta(0) = 0``);
-        * suffix ``_do``: plus the disturbance observer (:func:`furutalab.dob.design`, defaults: Eq. 32 with
+        * suffix ``_do``: plus the disturbance observer (:func:`furutalab.control.dob.design`, defaults: Eq. 32 with
           alpha = 0.3, beta = 46, 'simo' inverse; on a rig fed the applied torque through the delay, and
           'lpf-matched' when it sees filtered angles);
         * suffix ``_fc``: plus Coulomb friction compensation with estimate ``T_c_hat``.
@@ -487,7 +487,7 @@ def build(
         Coulomb friction estimate [N m] for the ``_fc`` variants (the staircase identification, design
         note E.1, finds 0.100 on the simulated rig).
     dob_options : dict, optional
-        Keyword arguments for :func:`furutalab.dob.design` (``q``, ``inverse``, ...).
+        Keyword arguments for :func:`furutalab.control.dob.design` (``q``, ``inverse``, ...).
     rig : RigParams, optional
         Build for this rig: a sensor-filter front end (:func:`lpf_block`, 100 rad/s, zeta 0.7) and designs
         that account for its computation delay.
@@ -495,12 +495,12 @@ def build(
         On a rig, whether the OFSMC (and its DOB) see the filtered or the raw encoder angles (the rates
         always come from the filter).
     """
-    from .dob import design as dob_design
-    from .friction import FrictionCompensator
-    from .lq import default_weights
-    from .lq import design as lq_design
-    from .model import linearize
-    from .ofsmc import design_pendulum
+    from furutalab.control.dob import design as dob_design
+    from furutalab.control.lq import default_weights
+    from furutalab.control.lq import design as lq_design
+    from furutalab.control.ofsmc import design_pendulum
+    from furutalab.plant.friction import FrictionCompensator
+    from furutalab.plant.model import linearize
 
     if name not in CONTROLLER_NAMES:
         raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")

@@ -16,11 +16,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from ._validate import integer, real_scalar
-from .controllers import BuiltinController
-from .errors import ParameterError
-from .model import linearize
-from .params import PendulumParams
+from furutalab._validate import integer, real_scalar
+from furutalab.control.controllers import BuiltinController
+from furutalab.errors import ParameterError
+from furutalab.plant.model import linearize
+from furutalab.plant.params import PendulumParams
 
 __all__ = ["sampled_loop_matrix", "spectral_radius", "Margins", "margins"]
 

@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import real_scalar
-from .blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING
-from .controllers import Block, BuiltinController, build, lpf_block
-from .errors import ParameterError
-from .params import PendulumParams
+from furutalab._validate import real_scalar
+from furutalab.control.blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING
+from furutalab.control.controllers import Block, BuiltinController, build, lpf_block
+from furutalab.errors import ParameterError
+from furutalab.plant.params import PendulumParams
 
 __all__ = ["SwingUpDesign", "design", "build_swingup", "pendulum_energy"]
 

@@ -14,13 +14,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import __version__
-from ._io import atomic_write, atomic_write_text
-from ._validate import array, integer, real_scalar, replace_fields
-from .blocks import N_REG
-from .controllers import BuiltinController
-from .disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
-from .engine import (
+from furutalab._io import atomic_write, atomic_write_text
+from furutalab._validate import array, integer, real_scalar, replace_fields
+from furutalab._version import __version__
+from furutalab.control.blocks import N_REG
+from furutalab.control.controllers import BuiltinController
+from furutalab.errors import DimensionError, ParameterError, SimulationError
+from furutalab.plant.disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
+from furutalab.plant.friction import ArmFriction
+from furutalab.plant.model import LinearModel
+from furutalab.plant.params import PendulumParams
+from furutalab.plant.rig import Rig, rig_vector
+from furutalab.sim.engine import (
     SENSOR_ENCODERS,
     SENSOR_FULL,
     STATUS_DIVERGED,
@@ -30,11 +35,6 @@ from .engine import (
     run_batch,
     run_one,
 )
-from .errors import DimensionError, ParameterError, SimulationError
-from .friction import ArmFriction
-from .model import LinearModel
-from .params import PendulumParams
-from .rig import Rig, rig_vector
 
 __all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
 
@@ -56,8 +56,8 @@ class Scenario:
     substeps : int
         RK4 sub-steps per control period (the plant step is ``dt / substeps``).
     disturbances : tuple
-        :class:`~furutalab.disturbances.Step`, :class:`~furutalab.disturbances.Tap` or
-        :class:`~furutalab.disturbances.Profile` torques.
+        :class:`~furutalab.plant.disturbances.Step`, :class:`~furutalab.plant.disturbances.Tap` or
+        :class:`~furutalab.plant.disturbances.Profile` torques.
     torque_limit : float
         The actuator's torque limit [N m]; 4 N m is the simulated rig's motor (design note C.1).
     fall_angle : float or None
@@ -250,14 +250,14 @@ class SimResult:
         return atomic_write_text(path, buf.getvalue())
 
     def metrics(self) -> dict[str, float]:
-        """Standard metrics (:func:`furutalab.metrics.summarize`)."""
-        from .metrics import summarize
+        """Standard metrics (:func:`furutalab.sim.metrics.summarize`)."""
+        from furutalab.sim.metrics import summarize
 
         return summarize(self)
 
     def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
         """Figure with pendulum angle, arm angle and torque; saved to ``path`` if given."""
-        from .plots import plot_results
+        from furutalab.viz.plots import plot_results
 
         return plot_results([self], path=path, title=title)
 
@@ -307,7 +307,7 @@ class BatchResult:
         )
 
     def metrics(self) -> list[dict[str, float]]:
-        """:func:`furutalab.metrics.summarize` of every run."""
+        """:func:`furutalab.sim.metrics.summarize` of every run."""
         return [self.run(i).metrics() for i in range(self.runs)]
 
 
@@ -445,15 +445,15 @@ def _rig_inputs(rig: Rig, controller: Any, friction: ArmFriction | None) -> NDAr
     if sensor != "encoders":
         raise ParameterError(
             f"a controller with sensor={sensor!r} cannot run on the rig, which measures the two encoder angles "
-            "only; build it for the rig (furutalab.controllers.build(..., rig=...): velocities from the sensor filter)"
+            "only; build it for the rig (furutalab.build(..., rig=...): velocities from the sensor filter)"
         )
-    return plant_array(rig.params, rig.rig.friction)
+    return plant_array(rig.params, rig.hardware.friction)
 
 
 def _check_substeps(rig: Rig, sc: Scenario) -> None:
-    from .rig import min_substeps
+    from furutalab.plant.rig import min_substeps
 
-    need = min_substeps(rig.rig, sc.dt)
+    need = min_substeps(rig.hardware, sc.dt)
     if sc.substeps < need:
         raise ParameterError(
             f"Scenario.substeps must be >= {need} for this rig's actuator time constant "
@@ -463,13 +463,13 @@ def _check_substeps(rig: Rig, sc: Scenario) -> None:
 
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
-    from .engine import _fallen, advance_rig, run_rig_one
-    from .rig import dac, sense
+    from furutalab.plant.rig import dac, sense
+    from furutalab.sim.engine import _fallen, advance_rig, run_rig_one
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
     _check_substeps(rig, sc)
-    rv = rig_vector(rig.rig, sc.seed, rig.payload, rig.params)
+    rv = rig_vector(rig.hardware, sc.seed, rig.payload, rig.params)
     n = sc.n_steps
     dist = sc.disturbance_table()
     X, Y, U, TA = np.empty((n + 1, 4)), np.empty((n + 1, 2)), np.empty(n + 1), np.empty(n + 1)
@@ -507,7 +507,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         status = STATUS_NAMES[code]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
-        from .rig import NX_RIG
+        from furutalab.plant.rig import NX_RIG
 
         x = np.zeros(NX_RIG)
         x[:4] = sc.x0
@@ -520,9 +520,9 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
             sense(x, rv, 0, k, y)
             c = float(np.asarray(controller.step(k * sc.dt, y.copy()), dtype=np.float64).reshape(()))
             q = dac(c, rv)
-            u_cmd, pending = (pending, q) if rig.rig.delay_samples else (q, pending)
+            u_cmd, pending = (pending, q) if rig.hardware.delay_samples else (q, pending)
             X[k], Y[k], U[k] = x[:4], y, u_cmd
-            TA[k] = u_cmd if rig.rig.actuator == "ideal" else x[4]
+            TA[k] = u_cmd if rig.hardware.actuator == "ideal" else x[4]
             PSI[k] = x[5]
             if has_signals:
                 for name, v in controller.signals().items():
@@ -540,8 +540,8 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     signals["tau_motor"] = TA
     if rig.payload is not None:
         signals["psi"] = PSI
-    meta = _metadata(rig.params, sc, controller, rig.rig.friction)
-    meta["rig"] = rig.rig.to_dict()
+    meta = _metadata(rig.params, sc, controller, rig.hardware.friction)
+    meta["rig"] = rig.hardware.to_dict()
     return SimResult(
         t=np.arange(n + 1) * sc.dt,
         x=X,
@@ -566,7 +566,7 @@ def _simulate_python(
     U: NDArray[np.float64],
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path for user controllers: Python loop, same compiled plant step."""
-    from .engine import _fallen
+    from furutalab.sim.engine import _fallen
 
     n = sc.n_steps
     x = np.array(sc.x0)
@@ -636,7 +636,7 @@ def simulate_batch(
     rigs = [p for p in plist if isinstance(p, Rig)]
     if rigs and len(rigs) != len(plist):
         raise ParameterError("simulate_batch plants must be all Rig objects or none")
-    if rigs and any(r.rig != rigs[0].rig or r.payload != rigs[0].payload for r in rigs):
+    if rigs and any(r.hardware != rigs[0].hardware or r.payload != rigs[0].payload for r in rigs):
         raise ParameterError("the Rig plants of one batch must share their RigParams (vary the PendulumParams)")
     if isinstance(controller, BuiltinController):
         clist = [controller]
@@ -687,12 +687,12 @@ def simulate_batch(
     status = np.zeros(runs, dtype=np.int64)
     signals: dict[str, NDArray[Any]] = {}
     if rigs:
-        from .engine import run_rig_batch
+        from furutalab.sim.engine import run_rig_batch
 
         TA = np.empty((runs, nrec))
         PSI = np.empty((runs, nrec))
         _check_substeps(rigs[0], sc)
-        rv = rig_vector(rigs[0].rig, sc.seed, rigs[0].payload, rigs[0].params)
+        rv = rig_vector(rigs[0].hardware, sc.seed, rigs[0].payload, rigs[0].params)
         run_rig_batch(
             X0b,
             PV,

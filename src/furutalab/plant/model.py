@@ -12,10 +12,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import inline_kernel, kernel
-from ._validate import array
-from .errors import ParameterError
-from .params import PendulumParams
+from furutalab._jit import inline_kernel, kernel
+from furutalab._validate import array
+from furutalab.errors import ParameterError
+from furutalab.plant.params import PendulumParams
 
 __all__ = [
     "THETA",
@@ -48,7 +48,7 @@ FRIC_NONE, FRIC_TANH, FRIC_KARNOPP = 0, 1, 2
 
 
 def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.float64]:
-    """Pack ``params`` (and an optional :class:`~furutalab.friction.ArmFriction`) for the compiled kernels."""
+    """Pack ``params`` (and an optional :class:`~furutalab.plant.friction.ArmFriction`) for the compiled kernels."""
     p = np.zeros(PLANT_SIZE)
     p[:8] = params.to_array()
     if friction is not None:
@@ -162,7 +162,7 @@ def state_derivative(
     """``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen`` [N m].
 
     This calls the same compiled kernel that the simulator integrates; ``friction`` is an optional
-    :class:`~furutalab.friction.ArmFriction` of the arm joint.
+    :class:`~furutalab.plant.friction.ArmFriction` of the arm joint.
     """
     xs = _state(x)
     out = np.empty(N_STATES)

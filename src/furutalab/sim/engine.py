@@ -1,6 +1,6 @@
 """The compiled closed loop: sensor, controller blocks, ZOH torque, RK4 sub-steps; batches over runs.
 
-Everything here is numba-compiled with ``cache=True``; :mod:`furutalab.simulate` is the public
+Everything here is numba-compiled with ``cache=True``; :mod:`furutalab.sim.simulate` is the public
 front end. Rules (architecture note): the plant is continuous and integrated by classical RK4 with
 an integer number of sub-steps per control period; the torque is held (ZOH) over the period; the
 disturbance torque is constant over each sub-step at its exact sub-step average; the state is never
@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from ._jit import inline_kernel, kernel, parallel_kernel
-from .blocks import N_REG, controller_step
-from .model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
-from .params import PendulumParams
-from .rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
+from furutalab._jit import inline_kernel, kernel, parallel_kernel
+from furutalab.control.blocks import N_REG, controller_step
+from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
+from furutalab.plant.params import PendulumParams
+from furutalab.plant.rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
@@ -37,7 +37,7 @@ DIVERGE_LIMIT = 1e6
 def plant_array(plant: PendulumParams | LinearModel, friction: object = None) -> np.ndarray:
     """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant.
 
-    ``friction`` (an :class:`~furutalab.friction.ArmFriction`) applies to the nonlinear plant only.
+    ``friction`` (an :class:`~furutalab.plant.friction.ArmFriction`) applies to the nonlinear plant only.
     """
     pv = np.zeros(PV_SIZE)
     if isinstance(plant, PendulumParams):

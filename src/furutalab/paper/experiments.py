@@ -14,14 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_write_text
-from .controllers import CONTROLLER_NAMES, build
-from .disturbances import Tap
-from .errors import ParameterError
-from .friction import ArmFriction
-from .params import PendulumParams
-from .rig import WaterTip
-from .simulate import Scenario, SimResult, simulate
+from furutalab._io import atomic_write_text
+from furutalab.control.controllers import CONTROLLER_NAMES, build
+from furutalab.errors import ParameterError
+from furutalab.plant.disturbances import Tap
+from furutalab.plant.friction import ArmFriction
+from furutalab.plant.params import PendulumParams
+from furutalab.plant.rig import WaterTip
+from furutalab.sim.simulate import Scenario, SimResult, simulate
 
 __all__ = ["Experiment", "ExperimentResult", "EXPERIMENTS", "run_experiment", "metrics_table"]
 
@@ -38,9 +38,9 @@ class Experiment:
         Human title and the paper's figure it reproduces.
     scenario : Scenario
     controllers : tuple of str
-        Controller names (:data:`furutalab.controllers.CONTROLLER_NAMES`), compared on the same plant.
+        Controller names (:data:`furutalab.control.controllers.CONTROLLER_NAMES`), compared on the same plant.
     metrics : tuple of str
-        Metric names (from :func:`furutalab.metrics.summarize`) shown in the table.
+        Metric names (from :func:`furutalab.sim.metrics.summarize`) shown in the table.
     steady_from : float, optional
         Start of the "steady" window for peak-to-peak and offset metrics [s].
     friction : ArmFriction, optional
@@ -49,7 +49,7 @@ class Experiment:
         ``params -> Scenario`` for experiments whose scenario depends on the plant (the tap impulses are
         calibrated on the LQ baseline of the given parameters); then ``scenario`` is ignored.
     rig : str, optional
-        A rig preset (:data:`furutalab.rig.RIG_PRESETS`): the experiment runs on the simulated hardware,
+        A rig preset (:data:`furutalab.plant.rig.RIG_PRESETS`): the experiment runs on the simulated hardware,
         over several noise realisations (seeds), with controllers built for that rig.
     payload : optional
         A payload on the pendulum tip (the water tip of Fig. 11).
@@ -123,7 +123,7 @@ def tap_deflection_per_impulse(params: PendulumParams, *, width: float = TAP_WID
     """Peak |phi| [rad] per N m s of a half-sine pendulum tap under the default LQ, from upright rest.
 
     The loop is linear for small taps, so one small probe tap gives the ratio. Calibrated once for the
-    paper's plant with :data:`furutalab.lq.DEFAULT_Q`: 14.96 rad/(N m s), so the Fig. 8 taps are
+    paper's plant with :data:`furutalab.control.lq.DEFAULT_Q`: 14.96 rad/(N m s), so the Fig. 8 taps are
     3.342e-3 and 6.683e-3 N m s (the design note's heavier LQ gives 18.60 and 2.687e-3/5.375e-3; a test
     keeps this note in step with the code). Each impulse is calibrated on its own; the second tap
     arrives while the first has not quite died out, so its measured peak differs slightly.
@@ -279,9 +279,9 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 
 def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: float | None = None) -> dict[str, Any]:
-    """:func:`furutalab.metrics.summarize` plus the tap metrics: peak |phi| within 1 s after each tap
+    """:func:`furutalab.sim.metrics.summarize` plus the tap metrics: peak |phi| within 1 s after each tap
     (``tap<i>_phi_peak_rad``) and the settling time after it (``tap<i>_phi_settling_s``, 2 % of the peak)."""
-    from .metrics import settling_time, summarize, wrap_angle
+    from furutalab.sim.metrics import settling_time, summarize, wrap_angle
 
     m: dict[str, Any] = summarize(result, steady_from=steady_from)
     if "mode" in result.signals:
@@ -313,7 +313,7 @@ def swingup_metrics(result: SimResult, *, band: float = 0.05) -> dict[str, float
     """Catch time (first switch to balance) [s], settle time (|wrap(phi)| < band for the rest of the run) [s],
     success (balancing at the end: balance mode and |wrap(phi)| < band over the last second), mode switches,
     and the arm excursion [rad]."""
-    from .metrics import wrap_angle
+    from furutalab.sim.metrics import wrap_angle
 
     t, mode = result.t, result.signals["mode"]
     phi = np.abs(wrap_angle(result.x[:, 1]))
@@ -378,9 +378,9 @@ def run_experiment(
         Noise realisations per controller on a rig (default 20; the same seeds for every controller).
         Nominal experiments are deterministic and run once.
     """
-    from ._validate import integer
-    from .rig import Rig
-    from .simulate import simulate_batch
+    from furutalab._validate import integer
+    from furutalab.plant.rig import Rig
+    from furutalab.sim.simulate import simulate_batch
 
     if isinstance(experiment, str):
         if experiment not in EXPERIMENTS:
@@ -395,12 +395,12 @@ def run_experiment(
     rig = None
     if exp.rig is not None:
         preset = Rig.preset(exp.rig)
-        rig = preset if params is None else Rig(params, preset.rig)
+        rig = preset if params is None else Rig(params, preset.hardware)
         if exp.payload is not None:
             # the 3-DOF payload model takes the smooth (tanh) Coulomb friction (design note C.3)
-            fr = rig.rig.friction
+            fr = rig.hardware.friction
             tanh = None if fr is None else ArmFriction("tanh", T_c=fr.T_c)
-            rig = Rig(rig.params, rig.rig.replace(friction=tanh), payload=exp.payload)
+            rig = Rig(rig.params, rig.hardware.replace(friction=tanh), payload=exp.payload)
         p = rig.params
     else:
         p = PendulumParams.preset("paper") if params is None else params
@@ -411,13 +411,13 @@ def run_experiment(
     spread: dict[str, dict[str, float]] = {}
     for n in names:
         if exp.swingup:
-            from .swingup import build_swingup
+            from furutalab.control.swingup import build_swingup
 
-            ctrl = build_swingup(n, p, rig=None if rig is None else rig.rig, dt=sc.dt)
+            ctrl = build_swingup(n, p, rig=None if rig is None else rig.hardware, dt=sc.dt)
         elif rig is None:
             ctrl = build(n, p, dt=sc.dt, torque_limit=sc.torque_limit)
         else:
-            ctrl = build(n, p, dt=sc.dt, rig=rig.rig)
+            ctrl = build(n, p, dt=sc.dt, rig=rig.hardware)
         if rig is None:
             r = simulate(p, ctrl, sc, friction=exp.friction)
             results[n] = r
@@ -439,7 +439,7 @@ def run_experiment(
         spread[n] = {k: _std([m[k] for m in per_run]) for k in keys}
     files: dict[str, Path] = {}
     if out_dir is not None:
-        from .plots import plot_results
+        from furutalab.viz.plots import plot_results
 
         d = Path(out_dir)
         d.mkdir(parents=True, exist_ok=True)

@@ -8,8 +8,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._validate import real_scalar, replace_fields
-from .errors import ParameterError
+from furutalab._validate import real_scalar, replace_fields
+from furutalab.errors import ParameterError
 
 __all__ = ["PendulumParams", "PRESETS", "as_generator"]
 

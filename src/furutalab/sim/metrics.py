@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import real_scalar
-from .errors import DimensionError
-from .model import PHI, THETA
+from furutalab._validate import real_scalar
+from furutalab.errors import DimensionError
+from furutalab.plant.model import PHI, THETA
 
 if TYPE_CHECKING:
-    from .simulate import SimResult
+    from furutalab.sim.simulate import SimResult
 
 __all__ = [
     "overshoot_pct",

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from ._io import atomic_write, atomic_write_text
+from furutalab._io import atomic_write, atomic_write_text
+from furutalab._version import __version__
 
 __all__ = ["reproduce", "SCENARIO_ORDER"]
 
@@ -107,19 +107,19 @@ def reproduce(
     quick : bool
         At most 4 seeds and a lighter animation (a smoke run of the whole pipeline).
     """
-    from . import dob, ofsmc
-    from .analysis import margins
-    from .animate import animate
-    from .claims import evaluate
-    from .controllers import build
-    from .ident import identify_rig
-    from .lq import default_weights
-    from .lq import design as lq_design
-    from .model import linearize
-    from .params import PendulumParams
-    from .plots import plot_identification
-    from .rig import Rig
-    from .scenarios import EXPERIMENTS, run_experiment
+    from furutalab.control import dob, ofsmc
+    from furutalab.control.analysis import margins
+    from furutalab.control.controllers import build
+    from furutalab.control.lq import default_weights
+    from furutalab.control.lq import design as lq_design
+    from furutalab.ident import identify_rig
+    from furutalab.paper.claims import evaluate
+    from furutalab.paper.experiments import EXPERIMENTS, run_experiment
+    from furutalab.plant.model import linearize
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig
+    from furutalab.viz.animate import animate
+    from furutalab.viz.plots import plot_identification
 
     t_start = time.perf_counter()
     d = Path(out)

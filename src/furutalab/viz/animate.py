@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._validate import real_scalar
-from .errors import ParameterError
-from .params import PendulumParams
+from furutalab._validate import real_scalar
+from furutalab.errors import ParameterError
+from furutalab.plant.params import PendulumParams
 
 if TYPE_CHECKING:
-    from .simulate import SimResult
+    from furutalab.sim.simulate import SimResult
 
 __all__ = ["animate"]
 
@@ -99,7 +99,7 @@ def animate(
         tmp_path = Path(tmp.name)
     try:
         anim.save(tmp_path, writer=PillowWriter(fps=max(1, round(f))), dpi=dpi)
-        from ._io import _FILE_MODE
+        from furutalab._io import _FILE_MODE
 
         tmp_path.chmod(_FILE_MODE)
         tmp_path.replace(target)

@@ -14,8 +14,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import real_scalar
-from .errors import ParameterError
+from furutalab._validate import real_scalar
+from furutalab.errors import ParameterError
 
 __all__ = ["Step", "Tap", "Profile", "Disturbance", "tabulate", "AXES"]
 

@@ -4,7 +4,8 @@ import re
 
 import pytest
 
-from furutalab import ParameterError, scenarios
+from furutalab import ParameterError
+from furutalab.paper import experiments as scenarios
 
 
 def test_tap_calibration_matches_its_documentation(paper):

@@ -10,9 +10,9 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import cont2discrete
 
-from ._validate import real_scalar, square
-from .errors import DesignError
-from .model import LinearModel
+from furutalab._validate import real_scalar, square
+from furutalab.errors import DesignError
+from furutalab.plant.model import LinearModel
 
 __all__ = ["LQDesign", "design", "default_weights", "DEFAULT_Q", "DEFAULT_R"]
 
@@ -86,7 +86,7 @@ def design(
     Parameters
     ----------
     model : LinearModel
-        Plant linearisation (:func:`furutalab.model.linearize`).
+        Plant linearisation (:func:`furutalab.plant.model.linearize`).
     Q : array_like, shape (n, n), optional
         State weight (default :data:`DEFAULT_Q`). With ``delay=True`` an (n+1)-square Q may be given;
         an n-square Q is padded with a tiny 1e-6 weight on ``u_{k-1}`` (design note D.0).

@@ -26,10 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import cont2discrete
 
-from ._validate import integer, real_scalar
-from .errors import DesignError, ParameterError
-from .model import LinearModel, linearize
-from .params import PendulumParams
+from furutalab._validate import integer, real_scalar
+from furutalab.errors import DesignError, ParameterError
+from furutalab.plant.model import LinearModel, linearize
+from furutalab.plant.params import PendulumParams
 
 __all__ = [
     "QFilter",

@@ -1,7 +1,7 @@
 """Friction of the arm joint in the plant, and the controller's Coulomb-friction compensator (Fig. 3).
 
 Arm joint: ``tau_f = c theta_dot + T_c sgn(theta_dot)`` ("Coulomb + viscous", Fig. 3), with the viscous
-part ``c`` in :class:`~furutalab.params.PendulumParams` and the Coulomb part here, as
+part ``c`` in :class:`~furutalab.plant.params.PendulumParams` and the Coulomb part here, as
 
 * ``"tanh"``: ``T_c tanh(theta_dot / v_eps)`` (smooth; no true stiction, creeps under any torque);
 * ``"karnopp"``: stick-slip (Karnopp 1985). Inside ``|theta_dot| < v_stick`` the joint sticks while the
@@ -20,8 +20,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._validate import real_scalar
-from .errors import ParameterError
+from furutalab._validate import real_scalar
+from furutalab.errors import ParameterError
 
 __all__ = ["ArmFriction", "FrictionCompensator"]
 
@@ -67,8 +67,8 @@ class ArmFriction:
         real_scalar("ArmFriction.tau_stick", self.tau_stick, positive=True)
 
     def write(self, pv: np.ndarray) -> None:
-        """Write the friction slots of a plant vector (see :mod:`furutalab.model`)."""
-        from .model import P_FRIC_KIND, P_TAUSTICK, P_TC, P_TS, P_VEPS, P_VSTICK
+        """Write the friction slots of a plant vector (see :mod:`furutalab.plant.model`)."""
+        from furutalab.plant.model import P_FRIC_KIND, P_TAUSTICK, P_TC, P_TS, P_VEPS, P_VSTICK
 
         pv[P_FRIC_KIND] = KINDS.index(self.kind)
         pv[P_TC] = self.T_c

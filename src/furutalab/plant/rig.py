@@ -24,7 +24,7 @@ Rig scenarios use 5 RK4 sub-steps per period (0.2 ms, note C.2); the rig's actua
 (with the back-EMF-dependent current limit) replaces ``Scenario.torque_limit``.
 
 The paper's 100 rad/s, zeta = 0.7 sensor filter runs in the controller (a front-end block, see
-:func:`furutalab.controllers.lpf_block`), so the same controller object runs on hardware.
+:func:`furutalab.control.controllers.lpf_block`), so the same controller object runs on hardware.
 """
 
 from __future__ import annotations
@@ -34,12 +34,12 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._jit import inline_kernel, kernel
-from ._validate import integer, real_scalar, replace_fields
-from .errors import ParameterError
-from .friction import ArmFriction
-from .model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
-from .params import PendulumParams
+from furutalab._jit import inline_kernel, kernel
+from furutalab._validate import integer, real_scalar, replace_fields
+from furutalab.errors import ParameterError
+from furutalab.plant.friction import ArmFriction
+from furutalab.plant.model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
+from furutalab.plant.params import PendulumParams
 
 __all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
 
@@ -207,7 +207,7 @@ class Rig:
     optional payload on the pendulum tip (then the plant has a third degree of freedom, the slosh angle)."""
 
     params: PendulumParams
-    rig: RigParams = field(default_factory=RigParams)
+    hardware: RigParams = field(default_factory=RigParams)
     payload: WaterTip | None = None
 
     @classmethod
@@ -221,7 +221,7 @@ class Rig:
     def to_dict(self) -> dict[str, Any]:
         return {
             "params": self.params.to_dict(),
-            "rig": self.rig.to_dict(),
+            "hardware": self.hardware.to_dict(),
             "payload": None if self.payload is None else self.payload.to_dict(),
         }
 
@@ -462,7 +462,7 @@ def payload_energy(params: PendulumParams, tip: WaterTip, x: np.ndarray) -> np.n
     Independent of the equations of motion: kinetic energy of Eq. (1)'s rod plus ``m v^2 / 2`` of each
     point mass from its velocity in the rotating frame, potential energy from the heights.
     """
-    from .model import energy
+    from furutalab.plant.model import energy
 
     v = np.zeros(RIG_SIZE)
     tip.write(v, params)

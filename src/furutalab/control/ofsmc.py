@@ -23,8 +23,8 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import place_poles
 
-from ._validate import array, real_scalar
-from .errors import DesignError, DimensionError
+from furutalab._validate import array, real_scalar
+from furutalab.errors import DesignError, DimensionError
 
 __all__ = [
     "OFSMCDesign",
@@ -717,7 +717,7 @@ def design_pendulum(
         The nominal plant.
     sliding_poles : 4 poles, optional
         Default: the closed-loop poles of the default LQ design for this torque limit
-        (:func:`furutalab.lq.default_weights`). Then, on ``s = 0``, the torque equals that LQ law applied to
+        (:func:`furutalab.control.lq.default_weights`). Then, on ``s = 0``, the torque equals that LQ law applied to
         the estimated state (:meth:`OFSMCDesign.equivalent_state_feedback`), which regulates from
         phi(0) = 0.37 rad within the 4 N m limit on the paper's plant.
     compensator_poles, Phi : optional
@@ -729,9 +729,9 @@ def design_pendulum(
     torque_limit : float
         The torque limit [N m] the defaults are scaled for.
     """
-    from .lq import default_weights
-    from .lq import design as lq_design
-    from .model import linearize
+    from furutalab.control.lq import default_weights
+    from furutalab.control.lq import design as lq_design
+    from furutalab.plant.model import linearize
 
     lin = linearize(params)
     lim = real_scalar("torque_limit", torque_limit, positive=True)

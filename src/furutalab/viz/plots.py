@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._io import atomic_write
-from .metrics import wrap_angle
-from .model import PHI, THETA
+from furutalab._io import atomic_write
+from furutalab.plant.model import PHI, THETA
+from furutalab.sim.metrics import wrap_angle
 
 if TYPE_CHECKING:
-    from .simulate import SimResult
+    from furutalab.sim.simulate import SimResult
 
 __all__ = ["plot_results", "save_figure"]
 
@@ -140,7 +140,7 @@ def plot_dob_analysis(
 
 def plot_identification(ident: Any, *, path: str | Path | None = None, title: str | None = None) -> Any:
     """FRF magnitude and phase with the fitted model overlaid, and the friction curve of Fig. 3."""
-    from .ident import arm_model
+    from furutalab.ident import arm_model
 
     plt = _mpl()
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)

@@ -2,14 +2,14 @@
 
 A controller program is a sequence of blocks; each has a parameter vector, a state vector, named signals and
 access to a small register file shared by the blocks of one controller. :func:`controller_step` runs them in
-order for one sample. The Python side (:mod:`furutalab.controllers`) builds the programs from designs.
+order for one sample. The Python side (:mod:`furutalab.control.controllers`) builds the programs from designs.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._jit import inline_kernel, kernel
+from furutalab._jit import inline_kernel, kernel
 
 # Register file shared by the blocks of one controller.
 # REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last

@@ -1,0 +1,1 @@
+"""Controller and observer designs (LQ, OFSMC, DOB, swing-up) and the compiled blocks that run them."""

@@ -1,0 +1,190 @@
+"""Fits of the identification: arm FRF, friction staircase, free oscillation; estimates with intervals."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+from scipy.signal import cont2discrete
+
+from furutalab.errors import ParameterError
+from furutalab.ident.compression import FRF
+from furutalab.plant.params import PendulumParams
+
+
+# ------------------------------------------------------------------------------------ fits
+@dataclass(frozen=True)
+class Estimate:
+    """A fitted parameter: ``value``, its 95 % confidence interval, and the fit it came from."""
+
+    name: str
+    value: float
+    ci95: tuple[float, float]
+    method: str
+    residual_rms: float
+    true: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "estimate": self.value,
+            "ci95": list(self.ci95),
+            "method": self.method,
+            "residual_rms": self.residual_rms,
+            "true": self.true,
+        }
+
+
+def _ci(res: Any, dof: int) -> NDArray[np.float64]:
+    """Standard deviations of a least_squares solution from ``(J^T J)^-1 s^2``."""
+    J = res.jac
+    s2 = 2 * res.cost / max(dof, 1)
+    cov = np.linalg.pinv(J.T @ J) * s2
+    return np.sqrt(np.maximum(np.diag(cov), 0.0))
+
+
+def arm_model(
+    J: float, c: float, f: NDArray[np.float64], dt: float, *, lag: float = 0.0, delay: int = 0
+) -> NDArray[np.complex128]:
+    """Frequency response of the ZOH-sampled ``1/(J s^2 + c s)`` times ``1/(lag s + 1)`` and ``z^-delay``."""
+    num = np.array([1.0])
+    den = np.polymul([J, c, 0.0], [lag, 1.0]) if lag > 0 else np.array([J, c, 0.0])
+    nz, dz, _ = cont2discrete((num, den), dt, method="zoh")
+    nz = np.atleast_1d(np.squeeze(nz))
+    z = np.exp(2j * np.pi * f * dt)
+    return np.polyval(nz, z) / np.polyval(dz, z) * z ** (-delay)
+
+
+def fit_arm_frf(
+    frf: FRF,
+    *,
+    lag: float = 0.0,
+    delay: int = 0,
+    start: tuple[float, float] | None = None,
+    true: tuple[float, float] | None = None,
+) -> tuple[Estimate, Estimate, NDArray[np.float64]]:
+    """Output-error fit of ``J_arm`` and ``c`` to an arm FRF (pendulum removed); returns both estimates and the
+    normalised residuals ``(G_model - G) / se``."""
+    G, se = frf.G, np.maximum(frf.se, 1e-12 * np.abs(frf.G))
+    if start is None:  # Levy-type linear start: 1/G = J s^2 + c s (biased by noise, only a start)
+        s = 2j * np.pi * frf.f
+        A = np.column_stack([s**2, s])
+        sol = np.linalg.lstsq(np.vstack([A.real, A.imag]), np.concatenate([(1 / G).real, (1 / G).imag]), rcond=None)[0]
+        start = (abs(sol[0]), abs(sol[1]) + 1e-3)
+
+    def resid(th: NDArray[np.float64]) -> NDArray[np.float64]:
+        r = (arm_model(th[0], th[1], frf.f, frf.dt, lag=lag, delay=delay) - G) / se
+        return np.concatenate([r.real, r.imag])
+
+    res = least_squares(resid, np.array(start, dtype=float), x_scale="jac", bounds=([1e-9, 0.0], [np.inf, np.inf]))
+    sd = _ci(res, 2 * G.size - 2)
+    rms = float(np.sqrt(np.mean(res.fun**2)))
+    est = []
+    for i, name in enumerate(("J_arm", "c")):
+        v = float(res.x[i])
+        est.append(
+            Estimate(
+                name,
+                v,
+                (v - 1.96 * sd[i], v + 1.96 * sd[i]),
+                "FRF output-error",
+                rms,
+                None if true is None else true[i],
+            )
+        )
+    return est[0], est[1], res.fun
+
+
+def fit_staircase(
+    v: NDArray[np.float64], tau: NDArray[np.float64], *, true: tuple[float, float] | None = None
+) -> tuple[Estimate, Estimate, NDArray[np.float64]]:
+    """Least squares ``tau = T_c sgn(v) + c v`` over the staircase levels (Fig. 3)."""
+    vv, tt = np.asarray(v, float), np.asarray(tau, float)
+    A = np.column_stack([np.sign(vv), vv])
+    x, *_ = np.linalg.lstsq(A, tt, rcond=None)
+    r = tt - A @ x
+    dof = max(vv.size - 2, 1)
+    s2 = float(r @ r) / dof
+    sd = np.sqrt(np.diag(np.linalg.inv(A.T @ A)) * s2)
+    rms = float(np.sqrt(np.mean(r**2)))
+    out = []
+    for i, name in enumerate(("T_c", "c")):
+        out.append(
+            Estimate(
+                name,
+                float(x[i]),
+                (float(x[i] - 1.96 * sd[i]), float(x[i] + 1.96 * sd[i])),
+                "friction staircase",
+                rms,
+                None if true is None else true[i],
+            )
+        )
+    return out[0], out[1], r
+
+
+def fit_free_oscillation(
+    t: NDArray[np.float64],
+    delta: NDArray[np.float64],
+    *,
+    m: float,
+    l: float,
+    g: float = 9.81,
+    true: tuple[float, float] | None = None,
+) -> tuple[Estimate, Estimate, NDArray[np.float64]]:
+    """Fit ``delta = A exp(-sigma t) cos(w_d t + psi) + delta0`` to the hanging pendulum (arm locked).
+
+    Then ``w_n^2 = w_d^2 + sigma^2``, ``G = m g l / w_n^2``, ``J_pen = G - m l^2``, ``b_p = 2 sigma G`` (m, l from scale
+    and ruler). Confidence intervals by the delta method.
+    """
+    tt, d = np.asarray(t, float), np.asarray(delta, float)
+    # start: frequency from zero crossings, amplitude from the first peak
+    dd = d - np.mean(d)
+    zc = np.nonzero(np.diff(np.signbit(dd)))[0]
+    wd0 = np.pi / np.mean(np.diff(tt[zc])) if zc.size > 2 else 5.0
+    p0 = np.array([np.max(np.abs(dd[: max(10, tt.size // 20)])), 0.05, wd0, 0.0, np.mean(d)])
+
+    def model(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        return p[0] * np.exp(-p[1] * tt) * np.cos(p[2] * tt + p[3]) + p[4]
+
+    res = least_squares(lambda p: model(p) - d, p0, x_scale="jac")
+    sd = _ci(res, tt.size - 5)
+    A_, sig, wd = res.x[0], res.x[1], res.x[2]
+    J = res.jac
+    cov = np.linalg.pinv(J.T @ J) * (2 * res.cost / max(tt.size - 5, 1))
+
+    def derived(sg: float, w: float) -> NDArray[np.float64]:
+        wn2 = w * w + sg * sg
+        G = m * g * l / wn2
+        return np.array([G - m * l * l, 2 * sg * G])
+
+    base = derived(sig, wd)
+    eps = 1e-7
+    Jd = np.column_stack([(derived(sig + eps, wd) - base) / eps, (derived(sig, wd + eps) - base) / eps])
+    cd = Jd @ cov[np.ix_([1, 2], [1, 2])] @ Jd.T
+    sdd = np.sqrt(np.maximum(np.diag(cd), 0.0))
+    rms = float(np.sqrt(np.mean(res.fun**2)))
+    _ = (A_, sd)
+    out = []
+    for i, name in enumerate(("J_pen", "b_p")):
+        out.append(
+            Estimate(
+                name,
+                float(base[i]),
+                (float(base[i] - 1.96 * sdd[i]), float(base[i] + 1.96 * sdd[i])),
+                "free oscillation",
+                rms,
+                None if true is None else true[i],
+            )
+        )
+    return out[0], out[1], res.fun
+
+
+def identify_params(estimates: dict[str, Estimate], known: PendulumParams) -> PendulumParams:
+    """Assemble a :class:`PendulumParams` from the fitted J_arm, c, J_pen, b_p and the measured m, R, l, g."""
+    need = ("J_arm", "c", "J_pen", "b_p")
+    missing = [k for k in need if k not in estimates]
+    if missing:
+        raise ParameterError(f"estimates lack {missing}")
+    return known.replace(**{k: estimates[k].value for k in need})

@@ -1,0 +1,1 @@
+"""The compiled closed-loop engine, :func:`~furutalab.sim.simulate.simulate` and the metrics of a run."""

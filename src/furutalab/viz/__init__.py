@@ -1,0 +1,1 @@
+"""Figures and animations (matplotlib ``Figure`` objects: no backend is switched)."""
