@@ -26,6 +26,6 @@ def test_unknown_experiment():
 
 def test_run_experiment_returns_every_metric(paper):
     res = scenarios.run_experiment("fig07_initial", paper, controllers=["lq"])
-    assert set(res.metrics["lq"]) == {*scenarios.EXPERIMENTS["fig07_initial"].metrics, "fell_rate"}
+    assert set(res.metrics["lq"]) == {*scenarios.EXPERIMENTS["fig07_initial"].metrics, "fell_rate", "diverged_runs"}
     assert res.runs == 1 and all(v == 0.0 for v in res.spread["lq"].values())  # deterministic: one run
     assert res.files == {}

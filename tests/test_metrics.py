@@ -1,14 +1,16 @@
 import numpy as np
 import pytest
 
-from furutalab import DimensionError
+from furutalab import DimensionError, PendulumParams, Scenario, build, simulate, simulate_batch
 from furutalab.sim.metrics import (
+    aggregate,
     fell,
     iae,
     overshoot_pct,
     peak_abs,
     peak_to_peak,
     settling_time,
+    summarize,
     total_variation,
     wrap_angle,
 )
@@ -57,3 +59,51 @@ def test_shape_errors():
         peak_abs(np.zeros((2, 2)))
     with pytest.raises(DimensionError, match="same shape"):
         settling_time(np.arange(3.0), np.arange(4.0))
+
+
+class _Zero:
+    """A user controller that commands nothing (the pendulum falls)."""
+
+    dt = 1.0
+    sensor = "encoders"
+
+    def reset(self):
+        pass
+
+    def step(self, t, y):
+        return 0.0
+
+
+class _Push:
+    """Commands a huge torque so that the state leaves the finite range (a diverged run)."""
+
+    dt = 1e-3
+    sensor = "encoders"
+
+    def reset(self):
+        pass
+
+    def step(self, t, y):
+        return 1e300
+
+
+def test_a_fall_between_samples_is_seen():
+    """Issue 17: with a 1 s period the pendulum passes the fall angle between samples; the sub-step check sees it."""
+    p = PendulumParams.preset("paper")
+    sc = Scenario(x0=(0, 0.37, 0, 0), t_final=2.0, dt=1.0, substeps=200)
+    assert simulate(p, _Zero(), sc).status == "fell"  # the Python path
+    assert simulate_batch([p], build("lq", p, dt=1.0), sc).status[0] == "fell"  # the compiled path
+
+
+def test_a_diverged_run_is_a_failure_with_no_metrics():
+    """Issue 17, bug 3: one rule, a run that did not succeed counts as a failure, its metrics are NaN."""
+    p = PendulumParams.preset("paper")
+    big = p.replace(J_arm=1e-12, J_pen=1e-12)  # a plant the LQ of the nominal one drives off to infinity
+    b = simulate_batch([p, big], build("lq", p, torque_limit=1e6), Scenario(x0=(0, 0.3, 0, 0), t_final=2.0))
+    assert list(b.status) == ["ok", "diverged"]
+    ms = [summarize(b.run(i)) for i in range(2)]
+    assert [m["fell"] for m in ms] == [0.0, 1.0] and b.fell_rate == 0.5
+    assert np.mean([m["fell"] for m in ms]) == b.fell_rate
+    assert ms[1]["diverged"] == 1.0 and np.isnan(ms[1]["phi_settling_s"]) and np.isnan(ms[1]["u_peak_nm"])
+    mean, _, excluded = aggregate([m["phi_settling_s"] for m in ms])
+    assert excluded == 1 and mean == ms[0]["phi_settling_s"]

@@ -355,3 +355,62 @@ def test_multi_input_runtime_regulates_a_general_system():
     rate = np.log(norms[11999] / norms[8000]) / 4.0
     assert rate == pytest.approx(-1.0, rel=0.1)
     assert norms[-1] < 1e-3 * norms[0]
+
+
+@pytest.mark.parametrize(("n", "m", "p"), [(7, 1, 5), (8, 2, 6)], ids=["p5", "p6"])
+def test_runtime_reads_every_output(n, m, p):
+    """Any number of outputs (issue 17, bug 1: the runtime used to read at most 4).
+
+    With rho = 0 the law is linear: the first sample is u_0 = Gw W0 y_0 + Gy y_0 exactly, and the sampled
+    closed loop decays at the slowest designed pole (-1 rad/s).
+    """
+    rng = np.random.default_rng(7 * n + p)
+    A, B, C = system_with_zeros(rng, n, m, p, np.zeros(0, dtype=complex))
+    d = of.design(
+        A,
+        B,
+        C,
+        sliding_poles=-np.linspace(1.0, 3.0, n - m),
+        compensator_poles=-np.linspace(8.0, 10.0, n - p),
+        Phi=-10.0,
+        rho=0.0,
+    )
+    dt = 1e-3
+    ctrl = build_ofsmc(d, dt=dt, torque_limit=1e9, extension=False)
+    assert ctrl.n_measurements == p
+    x = rng.standard_normal(n)
+    y0 = C @ x
+    u0_ref = d.Gw @ (d.W0 @ y0) + d.Gy @ y0
+    u0 = np.atleast_1d(ctrl.step(0.0, y0))
+    np.testing.assert_allclose(u0, u0_ref, rtol=1e-9, atol=1e-9 * np.abs(u0_ref).max())
+    # the last output alone moves the command (it would be ignored if only 4 were read)
+    ctrl.reset()
+    e = np.zeros(p)
+    e[-1] = 1.0
+    ref_last = d.Gw @ (d.W0 @ e) + d.Gy @ e
+    np.testing.assert_allclose(np.atleast_1d(ctrl.step(0.0, e)), ref_last, rtol=1e-9, atol=1e-12)
+    Ad, Bd, *_ = cont2discrete((A, B, np.eye(n), np.zeros((n, m))), dt, method="zoh")
+    ctrl.reset()
+    norms = []
+    for k in range(10000):
+        u = np.atleast_1d(ctrl.step(k * dt, C @ x))
+        x = Ad @ x + Bd @ u
+        norms.append(np.linalg.norm(x))
+    rate = np.log(norms[9999] / norms[7000]) / 3.0
+    assert rate == pytest.approx(-1.0, rel=0.1)
+
+
+def test_multi_input_commands_respect_the_torque_limit():
+    """Every channel of a multi-input design is saturated (issue 17, bug 2: only channel 0 was)."""
+    rng = np.random.default_rng(42)
+    A, B, C = system_with_zeros(rng, 6, 2, 3, np.zeros(0, dtype=complex))
+    d = of.design(
+        A, B, C, sliding_poles=[-1, -1.5, -2, -2.5], compensator_poles=[-8, -9, -10], Phi=-10.0, rho=0.5, delta=1e-2
+    )
+    free = build_ofsmc(d, dt=1e-3, torque_limit=1e6, extension=False)
+    ctrl = build_ofsmc(d, dt=1e-3, torque_limit=0.1, extension=False)
+    y = C @ (rng.standard_normal(6) * 5.0)
+    u_free = free.step(0.0, y)
+    assert np.all(np.abs(u_free) > 0.1)  # the unlimited law asks for more than the limit on both channels
+    u = ctrl.step(0.0, y)
+    np.testing.assert_allclose(u, np.clip(u_free, -0.1, 0.1), rtol=0, atol=1e-15)

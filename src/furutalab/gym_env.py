@@ -77,7 +77,7 @@ def make_env(
 
         def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
             u = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -torque_limit, torque_limit))
-            ok = advance(self.x, u, self._dist, 0, dt, substeps, pv)
+            ok, _ = advance(self.x, u, self._dist, 0, dt, substeps, pv)
             self.k += 1
             th, ph, thd, phd = self.x
             phw = float(wrap_angle(ph))

@@ -13,14 +13,23 @@ from furutalab._jit import inline_kernel, kernel
 
 # Register file shared by the blocks of one controller.
 # REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
-# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation); REG_Y0..+3:
-# the working measurement [theta, phi, theta_dot, phi_dot] the blocks read (a front-end filter may
-# overwrite it with filtered angles and velocity estimates).
-REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT, REG_Y0 = 0, 1, 2, 3, 4, 6
+# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation); REG_Y0..: the
+# working measurement the blocks read, the last slots of the register file: [theta, phi, theta_dot, phi_dot]
+# for the pendulum (a front-end filter may overwrite it with filtered angles and velocity estimates), or all
+# p outputs of a general system (the register file then has REG_Y0 + p slots, see n_registers).
+REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT = 0, 1, 2, 3, 4
 # swing-up supervisor: mode (0 swing-up, 1 balance), the swing-up torque, a one-sample request to re-seed
 # the balance law at the catch, and the DOB suppression (1 = off, faded to 0 after the catch)
 REG_MODE, REG_USW, REG_RESEED, REG_DOB_OFF = 10, 11, 12, 13
-N_REG = 14
+REG_Y0 = 14
+#: size of the register file of a pendulum controller (four working-measurement slots)
+N_REG = REG_Y0 + 4
+
+
+def n_registers(n_measurements: int) -> int:
+    """Size of the register file of a controller that reads ``n_measurements`` outputs."""
+    return REG_Y0 + max(4, int(n_measurements))
+
 
 BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF, BLK_SWING, BLK_SELECT = 1, 2, 3, 4, 5, 6, 7, 8
 BLK_TABLE, BLK_VEL_PI = 9, 10
@@ -213,7 +222,8 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         if i == 0:
             reg[REG_U] += out
         if m > 1:
-            sig[g0 + 4 * m + i] = out
+            # every channel of a multi-input design is limited here (channel 0 also by the limit block)
+            sig[g0 + 4 * m + i] = min(max(out, -zlim), zlim)
 
 
 @kernel
@@ -438,13 +448,13 @@ def _blk_select(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compile
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m].
 
-    The blocks read (and a front-end filter rewrites) the working measurement ``reg[REG_Y0:REG_Y0 + 4]``,
-    a copy of ``y``.
+    The blocks read (and a front-end filter rewrites) the working measurement ``reg[REG_Y0:]``, a copy of
+    ``y`` padded with zeros to four entries; ``reg`` holds ``n_registers(y.size)`` slots.
     """
     reg[REG_U] = 0.0
     reg[REG_T] = t
-    yw = reg[REG_Y0 : REG_Y0 + 4]
-    for i in range(4):
+    yw = reg[REG_Y0:]
+    for i in range(yw.size):
         yw[i] = y[i] if i < y.size else 0.0
     y = yw
     for b in range(codes.size):

@@ -30,7 +30,6 @@ from furutalab.control.blocks import (
     BLK_STATE_FB,
     BLK_TABLE,
     BLK_VEL_PI,
-    N_REG,
     OF_DELTA,
     OF_DT,
     OF_EXT,
@@ -45,6 +44,7 @@ from furutalab.control.blocks import (
     OF_ZDELAY,
     OF_ZLIM,
     controller_step,
+    n_registers,
 )
 from furutalab.control.lq import LQDesign
 from furutalab.errors import DimensionError, ParameterError
@@ -136,7 +136,7 @@ class BuiltinController:
         self.n_measurements = int(n_measurements if n_measurements is not None else default_ny)  # type: ignore[arg-type]
         self.state = self.state0.copy()
         self._sig = np.zeros(max(len(names), 1))
-        self._reg = np.zeros(N_REG)
+        self._reg = np.zeros(n_registers(self.n_measurements))
 
     def reset(self) -> None:
         """Return every block to its initial state."""

@@ -21,6 +21,7 @@ from furutalab.plant.disturbances import Tap
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import WaterTip
+from furutalab.sim.metrics import aggregate
 from furutalab.sim.simulate import Scenario, SimResult, simulate
 
 __all__ = ["Experiment", "ExperimentResult", "EXPERIMENTS", "run_experiment", "metrics_table"]
@@ -284,13 +285,20 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
     from furutalab.sim.metrics import settling_time, summarize, wrap_angle
 
     m: dict[str, Any] = summarize(result, steady_from=steady_from)
+    taps = [d for d in scenario.disturbances if isinstance(d, Tap)]
+    if result.status == "diverged":  # no trajectory to measure: NaN, excluded from means and counted
+        nan = float("nan")
+        m.update({f"tap{i}_{k}": nan for i in range(1, len(taps) + 1) for k in ("phi_peak_rad", "phi_settling_s")})
+        if "mode" in result.signals:
+            m.update({k: nan for k in ("catch_time_s", "swingup_settle_s", "mode_switches", "theta_excursion_rad")})
+            m["success_rate"] = 0.0
+        return m
     if "mode" in result.signals:
         m.update(swingup_metrics(result))
     if "psi" in result.signals:
         t_ss = result.t[-1] / 2 if steady_from is None else steady_from
         psi = result.signals["psi"][result.t >= t_ss]
         m["psi_p2p_rad"] = float(np.ptp(psi))
-    taps = [d for d in scenario.disturbances if isinstance(d, Tap)]
     phi = wrap_angle(result.x[:, 1])
     for i, tap in enumerate(taps, start=1):
         end = taps[i].t_start if i < len(taps) else result.t[-1] + 1.0
@@ -299,14 +307,6 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
         m[f"tap{i}_phi_peak_rad"] = float(np.max(np.abs(phi[w])))
         m[f"tap{i}_phi_settling_s"] = settling_time(result.t[seg], phi[seg]) - tap.t_start
     return m
-
-
-def _std(values: list[float]) -> float:
-    """Spread over runs of the finite values (a metric that is infinite in some run, e.g. never settled,
-    has an infinite mean; its spread is that of the other runs, or 0)."""
-    v = np.asarray(values, dtype=np.float64)
-    fin = v[np.isfinite(v)]
-    return float(np.std(fin)) if fin.size > 1 else 0.0
 
 
 def swingup_metrics(result: SimResult, *, band: float = 0.05) -> dict[str, float]:
@@ -435,8 +435,11 @@ def run_experiment(
         keys = (*exp.metrics, "fell_rate")
         for m in per_run:
             m["fell_rate"] = m["fell"]
-        rows[n] = {k: float(np.mean([m[k] for m in per_run])) for k in keys}
-        spread[n] = {k: _std([m[k] for m in per_run]) for k in keys}
+        agg = {k: aggregate([m.get(k, float("nan")) for m in per_run]) for k in keys}
+        rows[n] = {k: a[0] for k, a in agg.items()}
+        rows[n]["diverged_runs"] = float(sum(m["diverged"] for m in per_run))
+        spread[n] = {k: a[1] for k, a in agg.items()}
+        spread[n]["diverged_runs"] = 0.0
     files: dict[str, Path] = {}
     if out_dir is not None:
         from furutalab.viz.plots import plot_results

@@ -131,31 +131,40 @@ def _rk4(acc, x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compi
     acc(xt, s, c, ta, tp, pv, k4)
     for i in range(4):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return c0
 
 
 @inline_kernel
 def _period(x, u, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
-    """Integrate control period ``k`` in place (torque ``u`` held, disturbances per sub-step);
-    returns False if the state left the finite range (diverged)."""
+    """Integrate control period ``k`` in place (torque ``u`` held, disturbances per sub-step).
+
+    Returns ``(ok, c_min)``: ok is False if the state left the finite range (diverged); ``c_min`` is the
+    smallest cos(phi - phi_eq) at the sub-step boundaries inside the period, so that a fall between two
+    samples is seen (``|wrap(phi)| > a`` exactly when ``cos(phi) < cos(a)``, for ``a <= pi``).
+    """
     row = k * nsub
+    c_min = 1.0
     if pv[PK_KIND] == KIND_LINEAR:
         for j in range(nsub):
+            c_min = min(c_min, np.cos(x[1] - pv[PK_XEQ + 1]))
             _rk4_linear(x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
     elif pv[P_FRIC_KIND] == FRIC_NONE:  # the common case, without the friction branches
         for j in range(nsub):
-            _rk4(accel_viscous, x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
+            ta, tp = u + dist[row + j, 0], dist[row + j, 1]
+            c_min = min(c_min, _rk4(accel_viscous, x, h, ta, tp, pv, k1, k2, k3, k4, xt))
     else:
         for j in range(nsub):
-            _rk4(accel, x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
+            ta, tp = u + dist[row + j, 0], dist[row + j, 1]
+            c_min = min(c_min, _rk4(accel, x, h, ta, tp, pv, k1, k2, k3, k4, xt))
     for i in range(4):
         if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
-            return False
-    return True
+            return False, c_min
+    return True, c_min
 
 
 @kernel
 def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
-    """Integrate one control period in place with torque ``u`` held; returns False if diverged."""
+    """Integrate one control period in place with torque ``u`` held; returns ``(ok, c_min)`` (see ``_period``)."""
     return _period(x, u, dist, k, dt / nsub, nsub, pv, np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4))
 
 
@@ -176,6 +185,12 @@ def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
     d = x[1] - pv[PK_XEQ + 1] if pv[PK_KIND] == KIND_LINEAR else x[1]
     d = d - 2.0 * np.pi * np.floor((d + np.pi) / (2.0 * np.pi))
     return abs(d) > fall_angle
+
+
+@inline_kernel
+def _fell_inside(c_min, fall_angle):  # pragma: no cover - compiled
+    """Whether a sub-step boundary of the last period was past the fall angle (from ``_period``'s c_min)."""
+    return fall_angle > 0.0 and c_min < np.cos(min(fall_angle, np.pi))
 
 
 @inline_kernel
@@ -241,9 +256,12 @@ def run_one(
             status = STATUS_FELL
         if k == n_steps:
             break
-        if not _period(x, ua, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):
+        ok, c_min = _period(x, ua, dist, k, h, nsub, pv, k1, k2, k3, k4, xt)
+        if not ok:
             _fill_diverged((k + rec) // rec, X, Y, U, S)
             return STATUS_DIVERGED
+        if status == STATUS_OK and _fell_inside(c_min, fall_angle):
+            status = STATUS_FELL
     return status
 
 
@@ -337,12 +355,13 @@ def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pra
     _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k4)
     for i in range(NX_RIG):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return c0
 
 
 @kernel
 def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - compiled
     """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor, psi, psi']`` with the
-    amplifier command ``u_cmd`` held; returns False if diverged."""
+    amplifier command ``u_cmd`` held; returns ``(ok, c_min)`` as ``_period`` does."""
     h = dt / nsub
     k1 = np.empty(NX_RIG)
     k2 = np.empty(NX_RIG)
@@ -352,16 +371,19 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
     if rv[R_MODE] == ACT_IDEAL:
         x[4] = u_cmd
     row = k * nsub
+    c_min = 1.0
     if pv[P_FRIC_KIND] == FRIC_NONE:
         for j in range(nsub):
-            _rk4_rig(accel_viscous, x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
+            d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
+            c_min = min(c_min, _rk4_rig(accel_viscous, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt))
     else:
         for j in range(nsub):
-            _rk4_rig(accel, x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
+            d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
+            c_min = min(c_min, _rk4_rig(accel, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt))
     for i in range(NX_RIG):
         if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
-            return False
-    return True
+            return False, c_min
+    return True, c_min
 
 
 @kernel
@@ -430,7 +452,10 @@ def run_rig_one(
             status = STATUS_FELL
         if k == n_steps:
             break
-        if not advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):
+        ok, c_min = advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv)
+        if status == STATUS_OK and ok and _fell_inside(c_min, fall_angle):
+            status = STATUS_FELL
+        if not ok:
             first = (k + rec) // rec
             _fill_diverged(first, X, Y, U, S)
             TA[first:] = np.nan

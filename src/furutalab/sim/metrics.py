@@ -13,6 +13,7 @@ Conventions (design note ofsmc.md Section 10):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -107,12 +108,57 @@ def fell(phi: ArrayLike, angle: float = np.pi / 2) -> bool:
     return bool(np.any(np.abs(wrap_angle(_signal("phi", phi))) > angle))
 
 
+#: the trajectory metrics of :func:`summarize` (NaN for a diverged run)
+METRIC_NAMES = (
+    "phi_settling_s",
+    "theta_settling_s",
+    "theta_max_abs_rad",
+    "theta_p2p_rad",
+    "phi_p2p_rad",
+    "theta_final_rad",
+    "theta_offset_rad",
+    "phi_iae_rad_s",
+    "theta_iae_rad_s",
+    "u_peak_nm",
+    "u_tv_nm",
+    "du_rms_nm",
+)
+
+
+def aggregate(values: Sequence[float]) -> tuple[float, float, int]:
+    """Mean and standard deviation over runs of one metric, and how many runs were excluded (NaN).
+
+    NaN marks a metric a run does not have (a diverged run); it is excluded and counted. An infinite value
+    (never settled) is kept: the mean is then infinite, and the spread is that of the finite values.
+
+    Examples
+    --------
+    >>> aggregate([1.0, 3.0, float("nan")])
+    (2.0, 1.0, 1)
+    """
+    v = np.asarray(values, dtype=np.float64)
+    have = v[~np.isnan(v)]
+    fin = have[np.isfinite(have)]
+    mean = float(np.mean(have)) if have.size else float("nan")
+    std = float(np.std(fin)) if fin.size > 1 else 0.0
+    return mean, std, int(v.size - have.size)
+
+
 def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[str, Any]:
     """Named metrics of a run; names end in their unit.
 
     ``theta_p2p_rad`` and ``phi_p2p_rad`` are taken over the steady part ``t >= steady_from``
     (default: the last half of the run).
+
+    One rule for failures: ``fell`` is 1.0 for every run that did not succeed, whether the pendulum fell
+    or the state diverged (``diverged`` tells the two apart). A diverged run has no trajectory after the
+    divergence, so every other metric of it is NaN: an aggregate must exclude it (and count it), never
+    read it as a perfect run.
     """
+    if result.status == "diverged":
+        keys = (*METRIC_NAMES, "phi_overshoot_pct")
+        nan = {k: float("nan") for k in keys}
+        return {**nan, "fell": 1.0, "diverged": 1.0}
     t, x, u = result.t, result.x, result.u[:-1]
     phi, theta = wrap_angle(x[:, PHI]), x[:, THETA]
     t_ss = t[-1] / 2 if steady_from is None else steady_from
@@ -130,7 +176,8 @@ def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[st
         "u_peak_nm": peak_abs(u),
         "u_tv_nm": total_variation(u),
         "du_rms_nm": float(np.sqrt(np.mean(np.diff(u) ** 2))) if u.size > 1 else 0.0,
-        "fell": float(result.status == "fell"),
+        "fell": float(result.status != "ok"),
+        "diverged": 0.0,
     }
     out["phi_overshoot_pct"] = overshoot_pct(phi) if phi[0] != 0.0 else float("nan")
     return out

@@ -464,7 +464,7 @@ def _check_substeps(rig: Rig, sc: Scenario) -> None:
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
     from furutalab.plant.rig import dac, sense
-    from furutalab.sim.engine import _fallen, advance_rig, run_rig_one
+    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, run_rig_one
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
@@ -531,9 +531,12 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
                 status = "fell"
             if k == n:
                 break
-            if not advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv):
+            ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv)
+            if not ok:
                 status = "diverged"
                 break
+            if status == "ok" and _fell_inside(c_min, _fall(sc)):
+                status = "fell"
         signals = {k: np.asarray(v) for k, v in logged.items()}
     if status == "diverged":
         raise SimulationError("the rig state diverged (non-finite or > 1e6)")
@@ -566,7 +569,7 @@ def _simulate_python(
     U: NDArray[np.float64],
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path for user controllers: Python loop, same compiled plant step."""
-    from furutalab.sim.engine import _fallen
+    from furutalab.sim.engine import _fallen, _fell_inside
 
     n = sc.n_steps
     x = np.array(sc.x0)
@@ -592,9 +595,12 @@ def _simulate_python(
             status = "fell"
         if k == n:
             break
-        if not advance(x, ua, dist, k, sc.dt, sc.substeps, pv):
+        ok, c_min = advance(x, ua, dist, k, sc.dt, sc.substeps, pv)
+        if not ok:
             X[k + 1 :] = np.nan
             return "diverged", {}
+        if status == "ok" and _fell_inside(c_min, _fall(sc)):
+            status = "fell"
     return status, {k: np.asarray(v) for k, v in logged.items()}
 
 
