@@ -452,9 +452,6 @@ def run_experiment(
             d / f"{exp.id}_metrics.csv", _csv(rows, (*exp.metrics, "fell_rate"), spread)
         )
         title = f"{exp.figure}: {exp.title}" + (f" (first of {runs} seeds)" if runs > 1 else "")
-        fig = plot_results(list(results.values()), path=d / f"{exp.id}.png", title=title)
+        plot_results(list(results.values()), path=d / f"{exp.id}.png", title=title)
         files["figure"] = d / f"{exp.id}.png"
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
     return ExperimentResult(experiment=exp, results=results, metrics=rows, spread=spread, runs=runs, files=files)

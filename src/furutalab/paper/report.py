@@ -132,14 +132,10 @@ def reproduce(
 
     # identification (Table 1 and Fig. 3)
     ident = identify_rig(rig, seed=0)
-    import matplotlib.pyplot as plt
-
-    plt.close(
-        plot_identification(
-            ident,
-            path=figs / "identification.png",
-            title="Table 1 and Fig. 3: signal-compression identification on the simulated rig",
-        )
+    plot_identification(
+        ident,
+        path=figs / "identification.png",
+        title="Table 1 and Fig. 3: signal-compression identification on the simulated rig",
     )
     prog.step("identification")
 

@@ -204,8 +204,11 @@ def _fill_diverged(first, X, Y, U, S):  # pragma: no cover - compiled
 
 @kernel
 def run_one(
-    x0,
+    x,
     pv,
+    k_from,
+    k_to,
+    status,
     n_steps,
     dt,
     nsub,
@@ -227,8 +230,12 @@ def run_one(
     U,
     S,
 ):  # pragma: no cover - compiled
-    """One closed-loop run; fills the records ``X, Y, U, S`` every ``rec`` samples; returns the status."""
-    x = x0.copy()
+    """Samples ``k_from .. k_to - 1`` of one closed-loop run of ``n_steps`` periods; returns the status.
+
+    ``x`` is the state at sample ``k_from`` and is advanced in place; ``status`` is the run's status so far.
+    Fills the records ``X, Y, U, S`` every ``rec`` samples. A caller runs a long simulation in spans (so
+    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``.
+    """
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
@@ -237,9 +244,8 @@ def run_one(
     k3 = np.empty(4)
     k4 = np.empty(4)
     xt = np.empty(4)
-    status = STATUS_OK
     nsig = S.shape[1]
-    for k in range(n_steps + 1):
+    for k in range(k_from, k_to):
         _measure(x, sensor, y)
         u = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
         ua = min(max(u, -tlim), tlim)
@@ -297,8 +303,11 @@ def run_batch(
         reg = np.zeros(N_REG)
         sig = np.zeros(nsig)
         status[r] = run_one(
-            X0[r],
+            X0[r].copy(),
             PV[r],
+            0,
+            n_steps + 1,
+            STATUS_OK,
             n_steps,
             dt,
             nsub,
@@ -387,11 +396,28 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
 
 
 @kernel
+def rig_state(x0):  # pragma: no cover - compiled
+    """The rig's integration state ``[theta, phi, theta', phi', tau_motor, psi, psi']`` for a start ``x0``
+    (``[theta, phi, theta', phi']``, optionally followed by the payload's ``psi, psi'``)."""
+    x = np.zeros(NX_RIG)
+    for i in range(4):
+        x[i] = x0[i]
+    if x0.size >= 6:
+        x[5] = x0[4]
+        x[6] = x0[5]
+    return x
+
+
+@kernel
 def run_rig_one(
-    x0,
+    x,
+    pending,
     pv,
     rv,
     run,
+    k_from,
+    k_to,
+    status,
     n_steps,
     dt,
     nsub,
@@ -415,26 +441,19 @@ def run_rig_one(
 ):  # pragma: no cover - compiled
     """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant.
 
-    ``x0`` holds ``[theta, phi, theta', phi']`` and optionally ``psi, psi'`` of a payload (entries 4, 5).
-    Records the motor torque in ``TA`` and the slosh angle in ``PSI``.
+    Samples ``k_from .. k_to - 1``, as :func:`run_one`: ``x`` is the rig state (:func:`rig_state`) at ``k_from``;
+    ``pending[0]`` the command on its way through a one-sample delay; both are advanced in place. Records the
+    motor torque in ``TA`` and the slosh angle in ``PSI``.
     """
-    x = np.zeros(NX_RIG)
-    for i in range(4):
-        x[i] = x0[i]
-    if x0.size >= 6:
-        x[5] = x0[4]
-        x[6] = x0[5]
     y = np.empty(2)
-    pending = 0.0
-    status = STATUS_OK
     nsig = S.shape[1]
-    for k in range(n_steps + 1):
+    for k in range(k_from, k_to):
         sense(x, rv, run, k, y)
         c = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
         q = dac(c, rv)
         if rv[R_DELAY] > 0.5:
-            u_cmd = pending
-            pending = q
+            u_cmd = pending[0]
+            pending[0] = q
         else:
             u_cmd = q
         if k % rec == 0:
@@ -476,10 +495,14 @@ def run_rig_batch(
         reg = np.zeros(N_REG)
         sig = np.zeros(nsig)
         status[r] = run_rig_one(
-            X0[r],
+            rig_state(X0[r]),
+            np.zeros(1),
             PV[r],
             rv,
             r,
+            0,
+            n_steps + 1,
+            STATUS_OK,
             n_steps,
             dt,
             nsub,

@@ -30,6 +30,7 @@ from furutalab.sim.engine import (
     SENSOR_FULL,
     STATUS_DIVERGED,
     STATUS_NAMES,
+    STATUS_OK,
     advance,
     plant_array,
     run_batch,
@@ -341,6 +342,15 @@ def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFr
     }
 
 
+#: samples per call into the compiled loop: Ctrl-C is honoured between calls (well under a second apart)
+SPAN = 50_000
+
+
+def _spans(n_steps: int) -> list[tuple[int, int]]:
+    """The sample ranges ``[k0, k1)`` that cover samples 0 .. n_steps in calls of at most :data:`SPAN`."""
+    return [(k, min(k + SPAN, n_steps + 1)) for k in range(0, n_steps + 1, SPAN)]
+
+
 def _fall(scenario: Scenario) -> float:
     return -1.0 if scenario.fall_angle is None else float(scenario.fall_angle)
 
@@ -394,30 +404,39 @@ def simulate(
         names = controller.signal_names
         S = np.empty((n + 1, len(names)))
         sig = np.zeros(max(len(names), 1))
-        code = run_one(
-            x0,
-            pv,
-            n,
-            sc.dt,
-            sc.substeps,
-            dist,
-            float(sc.torque_limit),
-            scode,
-            _fall(sc),
-            controller.codes,
-            controller.par,
-            controller.poff,
-            controller.state,
-            controller.soff,
-            controller.goff,
-            np.zeros(N_REG),
-            sig,
-            1,
-            X,
-            Y,
-            U,
-            S,
-        )
+        reg = np.zeros(N_REG)
+        x = x0.copy()
+        code = STATUS_OK
+        for k0, k1 in _spans(n):
+            code = run_one(
+                x,
+                pv,
+                k0,
+                k1,
+                code,
+                n,
+                sc.dt,
+                sc.substeps,
+                dist,
+                float(sc.torque_limit),
+                scode,
+                _fall(sc),
+                controller.codes,
+                controller.par,
+                controller.poff,
+                controller.state,
+                controller.soff,
+                controller.goff,
+                reg,
+                sig,
+                1,
+                X,
+                Y,
+                U,
+                S,
+            )
+            if code == STATUS_DIVERGED:
+                break
         status = STATUS_NAMES[code]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
@@ -464,7 +483,7 @@ def _check_substeps(rig: Rig, sc: Scenario) -> None:
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
     from furutalab.plant.rig import dac, sense
-    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, run_rig_one
+    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, rig_state, run_rig_one
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
@@ -478,32 +497,42 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     if isinstance(controller, BuiltinController):
         names = controller.signal_names
         S = np.empty((n + 1, len(names)))
-        code = run_rig_one(
-            np.array(sc.x0),
-            pv,
-            rv,
-            0,
-            n,
-            sc.dt,
-            sc.substeps,
-            dist,
-            _fall(sc),
-            controller.codes,
-            controller.par,
-            controller.poff,
-            controller.state,
-            controller.soff,
-            controller.goff,
-            np.zeros(N_REG),
-            np.zeros(max(len(names), 1)),
-            1,
-            X,
-            Y,
-            U,
-            S,
-            TA,
-            PSI,
-        )
+        x, pending = rig_state(np.array(sc.x0)), np.zeros(1)
+        reg, sig = np.zeros(N_REG), np.zeros(max(len(names), 1))
+        code = STATUS_OK
+        for k0, k1 in _spans(n):
+            code = run_rig_one(
+                x,
+                pending,
+                pv,
+                rv,
+                0,
+                k0,
+                k1,
+                code,
+                n,
+                sc.dt,
+                sc.substeps,
+                dist,
+                _fall(sc),
+                controller.codes,
+                controller.par,
+                controller.poff,
+                controller.state,
+                controller.soff,
+                controller.goff,
+                reg,
+                sig,
+                1,
+                X,
+                Y,
+                U,
+                S,
+                TA,
+                PSI,
+            )
+            if code == STATUS_DIVERGED:
+                break
         status = STATUS_NAMES[code]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:

@@ -50,11 +50,9 @@ def animate(
     speed : float
         Playback speed relative to real time.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     if Path(path).suffix.lower() != ".gif":
         raise ParameterError(f"path must end in .gif, got {str(path)!r}")
@@ -65,7 +63,8 @@ def animate(
     step = max(1, round(sp / (f * dt)))
     frames = np.arange(0, result.t.size, step)
     span = 1.1 * (p.R + 2 * p.l)
-    fig = plt.figure(figsize=(4.2, 4.2))
+    fig = Figure(figsize=(4.2, 4.2))
+    FigureCanvasAgg(fig)  # a canvas of its own: the user's pyplot backend is left alone
     ax = fig.add_subplot(projection="3d")
     ax.set_xlim(-span, span)
     ax.set_ylim(-span, span)
@@ -105,5 +104,4 @@ def animate(
         tmp_path.replace(target)
     finally:
         tmp_path.unlink(missing_ok=True)
-        plt.close(fig)
     return target

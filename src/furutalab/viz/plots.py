@@ -1,4 +1,4 @@
-"""Figures (matplotlib with the Agg back end; nothing opens a window)."""
+"""Figures as :class:`matplotlib.figure.Figure` objects: no pyplot state, no backend switch, no window."""
 
 from __future__ import annotations
 
@@ -20,13 +20,12 @@ __all__ = ["plot_results", "save_figure"]
 COLORS = {"lq": "tab:blue", "ofsmc": "tab:orange", "ofsmc_do": "tab:green", "lq_do": "tab:purple"}
 
 
-def _mpl() -> Any:
-    import matplotlib
+def _figure(nrows: int, ncols: int, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
+    """A stand-alone Figure and its axes (drawn by the Agg canvas on saving, whatever the user's backend)."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=figsize, constrained_layout=True)
+    return fig, fig.subplots(nrows, ncols, **kw)
 
 
 def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
@@ -43,7 +42,6 @@ def plot_results(
     labels: Sequence[str] | None = None,
 ) -> Any:
     """Pendulum angle, arm angle and torque of one or more runs, on shared time axes."""
-    plt = _mpl()
     extra = [k for k in ("d_hat", "psi", "energy", "mode") if any(k in r.signals for r in results)]
     labels_extra = {
         "d_hat": "DOB estimate d̂ [N m]",
@@ -52,7 +50,7 @@ def plot_results(
         "mode": "mode (0 swing-up, 1 balance)",
     }
     n = 3 + len(extra)
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.3 * n), sharex=True, constrained_layout=True)
+    fig, axes = _figure(n, 1, (8, 2.3 * n), sharex=True)
     for i, r in enumerate(results):
         lab = labels[i] if labels else (r.controller + (" (full state)" if r.sensor == "full-state" else ""))
         col = COLORS.get(r.controller.removeprefix("swingup_"))
@@ -93,8 +91,7 @@ def plot_dob_analysis(
     title: str | None = None,
 ) -> Any:
     """Bode magnitudes of Q, 1 - Q and the Eq. (30) maps, plus a table of sampled-loop margins."""
-    plt = _mpl()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
+    fig, axes = _figure(2, 2, (11, 7.5))
     w = curves["w"]
     ax = axes[0, 0]
     for name, q in curves["Q"].items():
@@ -142,8 +139,7 @@ def plot_identification(ident: Any, *, path: str | Path | None = None, title: st
     """FRF magnitude and phase with the fitted model overlaid, and the friction curve of Fig. 3."""
     from furutalab.ident import arm_model
 
-    plt = _mpl()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    fig, axes = _figure(1, 3, (13, 4))
     frf = ident.frf
     e = ident.estimates
     G_fit = arm_model(e["J_arm"].value, e["c"].value, frf.f, frf.dt, lag=ident.lag, delay=ident.delay)
