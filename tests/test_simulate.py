@@ -227,7 +227,7 @@ def test_controller_dt_must_match(paper, lq_ctrl):
 def test_bad_controller_and_plant(paper):
     with pytest.raises(ParameterError, match="must have reset"):
         simulate(paper, object(), Scenario(t_final=0.1))
-    with pytest.raises(TypeError, match="plant must be PendulumParams or LinearModel"):
+    with pytest.raises(ParameterError, match="plant must be a PendulumParams, LinearModel or Rig"):
         simulate("paper", Blowup(), Scenario(t_final=0.1))  # type: ignore[arg-type]
 
     class Vector:
@@ -253,7 +253,7 @@ def test_batch_shape_errors(paper, lq_ctrl):
 def test_scenario_toml(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(
-        'name = "taps"\nphi0 = 0.2\nt_final = 4.0\nsubsteps = 5\ncontroller = "lq"\n'
+        'name = "taps"\nphi0 = 0.2\nt_final = 4.0\nsubsteps = 5\n'
         '[[disturbances]]\ntype = "tap"\naxis = "pendulum"\nt_start = 2.0\nimpulse = 2.687e-3\n'
     )
     sc = Scenario.from_toml(f)

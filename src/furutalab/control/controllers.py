@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,6 +48,10 @@ from furutalab.control.blocks import (
 )
 from furutalab.control.lq import LQDesign
 from furutalab.errors import DimensionError, ParameterError
+
+if TYPE_CHECKING:
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig, RigParams
 
 __all__ = [
     "Controller",
@@ -451,13 +455,13 @@ CONTROLLER_NAMES = ("lq", "lq_do", "lq_fc", "ofsmc", "ofsmc_do", "ofsmc_fc", "of
 
 def build(
     name: str,
-    params: Any,
+    params: PendulumParams,
     *,
     dt: float = 1e-3,
     torque_limit: float | None = None,
     T_c_hat: float = 0.10,
     dob_options: dict[str, Any] | None = None,
-    rig: Any = None,
+    rig: RigParams | Rig | None = None,
     rig_angles: str = "filtered",
 ) -> BuiltinController:
     """Design and build a named controller with its default tuning for the nominal ``params``.
@@ -495,6 +499,48 @@ def build(
         On a rig, whether the OFSMC (and its DOB) see the filtered or the raw encoder angles (the rates
         always come from the filter).
     """
+    from furutalab.errors import DesignError
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig, RigParams
+
+    if name not in CONTROLLER_NAMES:
+        raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")
+    if not isinstance(params, PendulumParams):
+        raise ParameterError(
+            "params must be a PendulumParams (e.g. PendulumParams.preset('paper') or Rig.preset(...).params), "
+            f"got {type(params).__name__} {params!r}"
+        )
+    if isinstance(rig, Rig):
+        rig = rig.hardware
+    if rig is not None and not isinstance(rig, RigParams):
+        raise ParameterError(f"rig must be a RigParams or a Rig, got {type(rig).__name__}")
+    if rig_angles not in ("filtered", "raw"):
+        raise ParameterError(f"rig_angles must be 'filtered' or 'raw', got {rig_angles!r}")
+    real_scalar("dt", dt, positive=True)
+    if torque_limit is not None:
+        real_scalar("torque_limit", torque_limit, positive=True)
+    real_scalar("T_c_hat", T_c_hat, nonnegative=True)
+    try:
+        return _build(name, params, dt, torque_limit, T_c_hat, dob_options, rig, rig_angles)
+    except DesignError as exc:
+        lim = torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit)
+        raise DesignError(
+            f"cannot design {name!r} for torque_limit = {lim:g} N m and dt = {dt:g} s: {exc} "
+            "(the default weights scale with the torque limit; give one near the actuator's)"
+        ) from exc
+
+
+def _build(
+    name: str,
+    params: Any,
+    dt: float,
+    torque_limit: float | None,
+    T_c_hat: float,
+    dob_options: dict[str, Any] | None,
+    rig: Any,
+    rig_angles: str,
+) -> BuiltinController:
+    """:func:`build` after its arguments are checked."""
     from furutalab.control.dob import design as dob_design
     from furutalab.control.lq import default_weights
     from furutalab.control.lq import design as lq_design
@@ -502,10 +548,6 @@ def build(
     from furutalab.plant.friction import FrictionCompensator
     from furutalab.plant.model import linearize
 
-    if name not in CONTROLLER_NAMES:
-        raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {name!r}")
-    if rig_angles not in ("filtered", "raw"):
-        raise ParameterError(f"rig_angles must be 'filtered' or 'raw', got {rig_angles!r}")
     base, *mods = name.split("_")
     fc = FrictionCompensator(T_c_hat) if "fc" in mods else None
     delay = 0 if rig is None else int(rig.delay_samples)

@@ -169,6 +169,10 @@ def tabulate(disturbances: Sequence[Disturbance], edges: NDArray[np.float64]) ->
 
 def from_dict(data: dict[str, Any]) -> Disturbance:
     """Build a :class:`Step` or :class:`Tap` from a scenario-file table."""
+    if not isinstance(data, dict):
+        raise ParameterError(
+            f"each disturbance must be a table (TOML [[disturbances]]) with a type, got {type(data).__name__} {data!r}"
+        )
     kind = data.get("type")
     rest = {k: v for k, v in data.items() if k != "type"}
     try:

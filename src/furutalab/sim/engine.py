@@ -14,6 +14,7 @@ from numba import prange
 
 from furutalab._jit import inline_kernel, kernel, parallel_kernel
 from furutalab.control.blocks import N_REG, controller_step
+from furutalab.errors import DimensionError, ParameterError
 from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
@@ -45,15 +46,15 @@ def plant_array(plant: PendulumParams | LinearModel, friction: object = None) ->
         pv[PK_KIND] = KIND_NONLINEAR
     elif isinstance(plant, LinearModel):
         if friction is not None:
-            raise ValueError("Coulomb friction needs the nonlinear plant (PendulumParams), not a LinearModel")
+            raise ParameterError("Coulomb friction needs the nonlinear plant (PendulumParams), not a LinearModel")
         if plant.A.shape != (4, 4):
-            raise ValueError(f"a linear plant must have 4 states, got A of shape {plant.A.shape}")
+            raise DimensionError(f"a linear plant must have 4 states, got A of shape {plant.A.shape}")
         pv[PK_KIND] = KIND_LINEAR
         pv[PK_A:PK_BD] = plant.A.ravel()
         pv[PK_BD:PK_XEQ] = plant.Bd.ravel()
         pv[PK_XEQ:PV_SIZE] = plant.x_eq
     else:
-        raise TypeError(f"plant must be PendulumParams or LinearModel, got {type(plant).__name__}")
+        raise ParameterError(f"plant must be PendulumParams or LinearModel, got {type(plant).__name__}")
     return pv
 
 
@@ -485,9 +486,31 @@ def run_rig_one(
 
 @parallel_kernel
 def run_rig_batch(
-    X0, PV, rv, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA, PSI, status
+    X0,
+    PV,
+    rv,
+    run0,
+    n_steps,
+    dt,
+    nsub,
+    dist,
+    fall_angle,
+    codes,
+    PAR,
+    poff,
+    ST0,
+    soff,
+    goff,
+    rec,
+    X,
+    Y,
+    U,
+    S,
+    TA,
+    PSI,
+    status,
 ):  # pragma: no cover - compiled
-    """Many rig runs in parallel; run ``r`` draws its own noise (counter-based generator keyed by r)."""
+    """Many rig runs in parallel; run ``run0 + r`` draws its own noise (counter-based generator keyed by it)."""
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
     for r in prange(R):
@@ -499,7 +522,7 @@ def run_rig_batch(
             np.zeros(1),
             PV[r],
             rv,
-            r,
+            run0 + r,
             0,
             n_steps + 1,
             STATUS_OK,

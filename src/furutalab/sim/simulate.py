@@ -5,7 +5,9 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import tomllib
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -92,10 +94,20 @@ class Scenario:
         if self.fall_angle is not None:
             real_scalar("Scenario.fall_angle", self.fall_angle, positive=True)
         integer("Scenario.seed", self.seed, minimum=0)
+        if isinstance(self.disturbances, (str, bytes, dict)) or not isinstance(self.disturbances, Sequence):
+            raise ParameterError(
+                "Scenario.disturbances must be a sequence of Step, Tap or Profile (empty for none), "
+                f"got {type(self.disturbances).__name__} {self.disturbances!r}"
+            )
         dist = tuple(self.disturbances)
         for d in dist:
             if not isinstance(d, (Step, Tap, Profile)):
                 raise ParameterError(f"Scenario.disturbances must hold Step, Tap or Profile, got {d!r}")
+            start = getattr(d, "t_start", 0.0)
+            if start >= tf:
+                raise ParameterError(
+                    f"a disturbance starting at t_start = {start} s is never applied in a run of t_final = {tf} s"
+                )
         object.__setattr__(self, "disturbances", dist)
 
     @property
@@ -140,9 +152,13 @@ class Scenario:
         if unknown:
             raise ParameterError(f"unknown scenario key(s) {unknown}; known: {sorted(names | {'phi0'})}")
         if "disturbances" in d:
-            d["disturbances"] = tuple(
-                x if isinstance(x, (Step, Tap, Profile)) else from_dict(x) for x in d["disturbances"]
-            )
+            items = d["disturbances"]
+            if not isinstance(items, (list, tuple)):
+                raise ParameterError(
+                    "disturbances must be a list of tables ([[disturbances]] in TOML, one per disturbance), "
+                    f"got {type(items).__name__} {items!r}"
+                )
+            d["disturbances"] = tuple(x if isinstance(x, (Step, Tap, Profile)) else from_dict(x) for x in items)
         return cls(**d)
 
     @classmethod
@@ -153,10 +169,27 @@ class Scenario:
             data = tomllib.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ParameterError(f"scenario file {str(p)!r} does not exist") from None
+        except IsADirectoryError:
+            raise ParameterError(f"scenario file {str(p)!r} is a directory") from None
+        except UnicodeDecodeError:
+            raise ParameterError(f"scenario file {str(p)!r} is not UTF-8 text (a TOML file is)") from None
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
-        data = data.get("scenario", data)
-        return cls.from_dict({k: v for k, v in data.items() if k not in ("controller", "params", "preset")})
+        if "scenario" in data:
+            if set(data) != {"scenario"} or not isinstance(data["scenario"], dict):
+                raise ParameterError(
+                    f"scenario file {str(p)!r}: with a [scenario] table, nothing may stand beside it, "
+                    f"got {sorted(set(data) - {'scenario'})}"
+                )
+            data = data["scenario"]
+        return cls.from_dict(data)
+
+    def memory_bytes(self, *, n_signals: int = 0, runs: int = 1, record_every: int = 1) -> int:
+        """Memory a simulation of this scenario allocates [bytes]: the disturbance table (two torques per
+        sub-step) and the records (state, measurements, torque and signals per recorded sample and run)."""
+        table = self.n_steps * self.substeps * 2 * 8
+        records = runs * (self.n_steps // record_every + 1) * (4 + 4 + 3 + n_signals) * 8
+        return int(table + records)
 
 
 def _jsonable(o: Any) -> Any:
@@ -239,8 +272,11 @@ class SimResult:
                 )
         except FileNotFoundError:
             raise ParameterError(f"result file {str(path)!r} does not exist") from None
-        except (KeyError, ValueError, OSError) as exc:
-            raise ParameterError(f"{str(path)!r} is not a furutalab result file: {exc}") from None
+        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, TypeError) as exc:
+            why = str(exc) or type(exc).__name__
+            raise ParameterError(
+                f"{str(path)!r} is not a furutalab result file (empty, truncated or other): {why}"
+            ) from None
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
@@ -304,7 +340,7 @@ class BatchResult:
             status=self.status[i],
             controller=self.controller,
             sensor=self.sensor,
-            metadata={**self.metadata, "run": i},
+            metadata={**self.metadata, "run": i, "params": _plant_dict(self.params[i])},
         )
 
     def metrics(self) -> list[dict[str, float]]:
@@ -321,25 +357,72 @@ def _sensor_code(sensor: str) -> int:
     raise ParameterError(f"controller.sensor must be 'encoders' or 'full-state', got {sensor!r}")
 
 
+def _check_plant(plant: Any) -> None:
+    if not isinstance(plant, (PendulumParams, LinearModel, Rig)):
+        raise ParameterError(
+            "plant must be a PendulumParams, LinearModel or Rig (e.g. PendulumParams.preset('paper')), "
+            f"got {type(plant).__name__} {plant!r}"
+        )
+
+
+def _check_controller(controller: Any) -> None:
+    if not callable(getattr(controller, "reset", None)) or not callable(getattr(controller, "step", None)):
+        raise ParameterError(f"controller must have reset() and step(t, y), got {type(controller).__name__}")
+
+
 def _check_dt(controller: Any, scenario: Scenario) -> None:
     cdt = getattr(controller, "dt", None)
     if cdt is not None and not math.isclose(float(cdt), scenario.dt, rel_tol=1e-9):
         raise ParameterError(f"controller.dt = {cdt} s must equal Scenario.dt = {scenario.dt} s")
 
 
-def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFriction | None) -> dict[str, Any]:
+def _plant_dict(plant: Plant) -> dict[str, Any]:
+    """The mechanical parameters of a plant as stored in results (``linear`` for a LinearModel)."""
     if isinstance(plant, LinearModel):
-        pl: dict[str, Any] = {"linear": True, "about": plant.about}
-    else:
-        pl = plant.to_dict()
+        return {"linear": True, "about": plant.about}
+    return (plant.params if isinstance(plant, Rig) else plant).to_dict()
+
+
+def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFriction | None) -> dict[str, Any]:
     return {
         "friction": None if friction is None else friction.to_dict(),
-        "params": pl,
+        "params": _plant_dict(plant),
         "scenario": scenario.to_dict(),
         "version": __version__,
         "seed": scenario.seed,
         "controller": getattr(controller, "description", {"type": type(controller).__name__}),
     }
+
+
+def _torque(value: Any, t: float) -> float:
+    """A user controller's command as a float: a real number (or a one-element numeric array), finite."""
+    v = value
+    if isinstance(v, np.ndarray) and v.size == 1 and v.dtype.kind in "iuf":
+        v = v.reshape(()).item()
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise SimulationError(
+            f"controller.step must return one torque as a real number [N m], got {type(value).__name__} "
+            f"{value!r} at t = {t:g} s"
+        )
+    u = float(v)
+    if not math.isfinite(u):
+        raise SimulationError(f"controller.step returned a non-finite torque {u} at t = {t:g} s")
+    return u
+
+
+def _check_memory(sc: Scenario, *, n_signals: int, runs: int = 1, record_every: int = 1) -> None:
+    """Refuse a simulation that would allocate more than half of this machine's memory, before allocating."""
+    need = sc.memory_bytes(n_signals=n_signals, runs=runs, record_every=record_every)
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        total = 16 * 2**30
+    if need > total // 2:
+        raise ParameterError(
+            f"this simulation needs {need / 2**30:.3g} GiB ({runs} run(s) of {sc.n_steps} samples, "
+            f"{sc.substeps} sub-steps, {n_signals} signals), more than half of this machine's "
+            f"{total / 2**30:.3g} GiB; shorten t_final, lower substeps, or record less (record_every)"
+        )
 
 
 #: samples per call into the compiled loop: Ctrl-C is honoured between calls (well under a second apart)
@@ -384,10 +467,13 @@ def simulate(
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(sc).__name__}")
+    _check_plant(plant)
+    _check_controller(controller)
     if isinstance(plant, Rig):
         return _simulate_rig(plant, controller, sc, friction)
     pv = plant_array(plant, friction)
     _check_dt(controller, sc)
+    _check_memory(sc, n_signals=len(getattr(controller, "signal_names", ())))
     sensor = getattr(controller, "sensor", "encoders")
     scode = _sensor_code(sensor)
     ny = 4 if scode == SENSOR_FULL else 2
@@ -397,8 +483,6 @@ def simulate(
     X = np.empty((n + 1, 4))
     Y = np.empty((n + 1, ny))
     U = np.empty(n + 1)
-    if not hasattr(controller, "reset") or not hasattr(controller, "step"):
-        raise ParameterError(f"controller must have reset() and step(t, y), got {type(controller).__name__}")
     controller.reset()
     if isinstance(controller, BuiltinController):
         names = controller.signal_names
@@ -466,12 +550,28 @@ def _rig_inputs(rig: Rig, controller: Any, friction: ArmFriction | None) -> NDAr
             f"a controller with sensor={sensor!r} cannot run on the rig, which measures the two encoder angles "
             "only; build it for the rig (furutalab.build(..., rig=...): velocities from the sensor filter)"
         )
+    lim = getattr(controller, "description", {}).get("torque_limit")
+    have = rig.hardware.torque_limit
+    if lim is not None and lim > have * (1 + 1e-9):
+        raise ParameterError(
+            f"controller {getattr(controller, 'name', '')!r} was built for a {lim:g} N m torque limit, but this rig's "
+            f"actuator gives at most {have:.4g} N m; build it for the rig: build(name, rig.params, rig=rig.hardware)"
+        )
     return plant_array(rig.params, rig.hardware.friction)
+
+
+def _check_scenario_on_rig(sc: Scenario) -> None:
+    if sc.torque_limit != Scenario.torque_limit:
+        raise ParameterError(
+            f"Scenario.torque_limit = {sc.torque_limit:g} N m does not apply on a Rig: its actuator "
+            "(RigParams: K_t I_max, or the supply voltage) limits the torque; leave torque_limit at its default"
+        )
 
 
 def _check_substeps(rig: Rig, sc: Scenario) -> None:
     from furutalab.plant.rig import min_substeps
 
+    _check_scenario_on_rig(sc)
     need = min_substeps(rig.hardware, sc.dt)
     if sc.substeps < need:
         raise ParameterError(
@@ -488,6 +588,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
     _check_substeps(rig, sc)
+    _check_memory(sc, n_signals=len(getattr(controller, "signal_names", ())))
     rv = rig_vector(rig.hardware, sc.seed, rig.payload, rig.params)
     n = sc.n_steps
     dist = sc.disturbance_table()
@@ -547,7 +648,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         has_signals = callable(getattr(controller, "signals", None))
         for k in range(n + 1):
             sense(x, rv, 0, k, y)
-            c = float(np.asarray(controller.step(k * sc.dt, y.copy()), dtype=np.float64).reshape(()))
+            c = _torque(controller.step(k * sc.dt, y.copy()), k * sc.dt)
             q = dac(c, rv)
             u_cmd, pending = (pending, q) if rig.hardware.delay_samples else (q, pending)
             X[k], Y[k], U[k] = x[:4], y, u_cmd
@@ -573,7 +674,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     if rig.payload is not None:
         signals["psi"] = PSI
     meta = _metadata(rig.params, sc, controller, rig.hardware.friction)
-    meta["rig"] = rig.hardware.to_dict()
+    meta["hardware"] = rig.hardware.to_dict()
     return SimResult(
         t=np.arange(n + 1) * sc.dt,
         x=X,
@@ -608,13 +709,7 @@ def _simulate_python(
     has_signals = callable(getattr(controller, "signals", None))
     for k in range(n + 1):
         y = x.copy() if scode == SENSOR_FULL else x[:2].copy()
-        u = controller.step(k * sc.dt, y)
-        try:
-            u = float(np.asarray(u, dtype=np.float64).reshape(()))
-        except (TypeError, ValueError):
-            raise SimulationError(f"controller.step must return one torque, got {u!r} at t = {k * sc.dt}") from None
-        if not math.isfinite(u):
-            raise SimulationError(f"controller.step returned a non-finite torque {u} at t = {k * sc.dt}")
+        u = _torque(controller.step(k * sc.dt, y), k * sc.dt)
         ua = min(max(u, -lim), lim)
         X[k], Y[k], U[k] = x, y, ua
         if has_signals:
@@ -666,46 +761,23 @@ def simulate_batch(
         ``status`` per run; diverged runs are a status here, not an exception.
     """
     sc = Scenario() if scenario is None else scenario
+    if not isinstance(sc, Scenario):
+        raise ParameterError(f"scenario must be a Scenario, got {type(sc).__name__}")
     rec = integer("record_every", record_every, minimum=1)
-    plist: list[Plant] = [plants] if isinstance(plants, (PendulumParams, LinearModel, Rig)) else list(plants)
-    rigs = [p for p in plist if isinstance(p, Rig)]
-    if rigs and len(rigs) != len(plist):
-        raise ParameterError("simulate_batch plants must be all Rig objects or none")
-    if rigs and any(r.hardware != rigs[0].hardware or r.payload != rigs[0].payload for r in rigs):
-        raise ParameterError("the Rig plants of one batch must share their RigParams (vary the PendulumParams)")
-    if isinstance(controller, BuiltinController):
-        clist = [controller]
-    elif isinstance(controller, (list, tuple)):
-        clist = list(controller)
-    else:
-        raise ParameterError(f"simulate_batch needs built-in controllers, got {type(controller).__name__}")
-    for c in clist:
-        if not isinstance(c, BuiltinController):
-            raise ParameterError(f"simulate_batch needs built-in controllers, got {type(c).__name__}")
-        _check_dt(c, sc)
-    if x0 is None:
-        X0 = np.array(sc.x0)[None, :]
-    else:
-        X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
-        if X0.ndim != 2 or X0.shape[1] != 4:
-            raise DimensionError(f"x0 must have shape (4,) or (runs, 4), got {np.shape(x0)}")
+    plist, rigs = _batch_plants(plants)
+    clist = _batch_controllers(controller, sc)
+    X0 = np.array(sc.x0)[None, :] if x0 is None else _batch_x0(x0)
     runs = max(len(plist), len(clist), X0.shape[0])
     for name, count in (("plants", len(plist)), ("controllers", len(clist)), ("x0", X0.shape[0])):
         if count not in (1, runs):
             raise DimensionError(f"{name} must have 1 or {runs} entries (the number of runs), got {count}")
     ref = clist[0]
-    for c in clist[1:]:
-        if not (
-            np.array_equal(c.codes, ref.codes)
-            and c.par.size == ref.par.size
-            and c.state0.size == ref.state0.size
-            and c.sensor == ref.sensor
-        ):
-            raise ParameterError("all controllers of a batch must have the same block structure and sensor")
     if rigs:
+        _check_substeps(rigs[0], sc)
         pv = np.array([_rig_inputs(r, ref, friction) for r in rigs])
     else:
         pv = np.array([plant_array(p, friction) for p in plist])  # type: ignore[arg-type]
+    _check_memory(sc, n_signals=len(ref.signal_names), runs=runs, record_every=rec)
     PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
     PAR = np.broadcast_to(np.array([c.par for c in clist]), (runs, ref.par.size)).copy()
     ST0 = np.broadcast_to(np.array([c.state0 for c in clist]), (runs, ref.state0.size)).copy()
@@ -721,64 +793,42 @@ def simulate_batch(
     S = np.empty((runs, nrec, len(names)))
     status = np.zeros(runs, dtype=np.int64)
     signals: dict[str, NDArray[Any]] = {}
+    common = (n, sc.dt, sc.substeps, sc.disturbance_table())
+    blocks = (ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff, rec, X, Y, U, S)
     if rigs:
         from furutalab.sim.engine import run_rig_batch
 
         TA = np.empty((runs, nrec))
         PSI = np.empty((runs, nrec))
-        _check_substeps(rigs[0], sc)
         rv = rig_vector(rigs[0].hardware, sc.seed, rigs[0].payload, rigs[0].params)
-        run_rig_batch(
-            X0b,
-            PV,
-            rv,
-            n,
-            sc.dt,
-            sc.substeps,
-            sc.disturbance_table(),
-            _fall(sc),
-            ref.codes,
-            PAR,
-            ref.poff,
-            ST0,
-            ref.soff,
-            ref.goff,
-            rec,
-            X,
-            Y,
-            U,
-            S,
-            TA,
-            PSI,
-            status,
-        )
+        for lo, hi in _run_chunks(runs, n):
+            run_rig_batch(
+                X0b[lo:hi],
+                PV[lo:hi],
+                rv,
+                lo,
+                *common,
+                _fall(sc),
+                *_rows(blocks, lo, hi),
+                TA[lo:hi],
+                PSI[lo:hi],
+                status[lo:hi],
+            )
         signals["tau_motor"] = TA
         if rigs[0].payload is not None:
             signals["psi"] = PSI
     else:
-        run_batch(
-            X0b,
-            PV,
-            n,
-            sc.dt,
-            sc.substeps,
-            sc.disturbance_table(),
-            float(sc.torque_limit),
-            scode,
-            _fall(sc),
-            ref.codes,
-            PAR,
-            ref.poff,
-            ST0,
-            ref.soff,
-            ref.goff,
-            rec,
-            X,
-            Y,
-            U,
-            S,
-            status,
-        )
+        for lo, hi in _run_chunks(runs, n):
+            run_batch(
+                X0b[lo:hi],
+                PV[lo:hi],
+                *common,
+                float(sc.torque_limit),
+                scode,
+                _fall(sc),
+                *_rows(blocks, lo, hi),
+                status[lo:hi],
+            )
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
         t=np.arange(nrec) * sc.dt * rec,
@@ -793,10 +843,61 @@ def simulate_batch(
         x0=X0b,
         record_every=rec,
         metadata={
-            "scenario": sc.to_dict(),
-            "version": __version__,
-            "seed": sc.seed,
-            "controller": ref.description,
+            **_metadata(plist[0], sc, ref, friction),
+            "hardware": rigs[0].hardware.to_dict() if rigs else None,
             "diverged": int(np.sum(status == STATUS_DIVERGED)),
         },
     )
+
+
+def _batch_plants(plants: Any) -> tuple[list[Any], list[Rig]]:
+    plist: list[Any] = [plants] if isinstance(plants, (PendulumParams, LinearModel, Rig)) else list(plants)
+    if not plist:
+        raise ParameterError("plants must hold at least one plant, got an empty sequence")
+    for p in plist:
+        _check_plant(p)
+    rigs = [p for p in plist if isinstance(p, Rig)]
+    if rigs and len(rigs) != len(plist):
+        raise ParameterError("simulate_batch plants must be all Rig objects or none")
+    if rigs and any(r.hardware != rigs[0].hardware or r.payload != rigs[0].payload for r in rigs):
+        raise ParameterError("the Rig plants of one batch must share their RigParams (vary the PendulumParams)")
+    return plist, rigs
+
+
+def _batch_controllers(controller: Any, sc: Scenario) -> list[BuiltinController]:
+    clist = [controller] if isinstance(controller, BuiltinController) else controller
+    if not isinstance(clist, (list, tuple)) or not clist:
+        raise ParameterError(
+            f"simulate_batch needs built-in controllers (one, or a non-empty list), got {type(controller).__name__}"
+        )
+    for c in clist:
+        if not isinstance(c, BuiltinController):
+            raise ParameterError(f"simulate_batch needs built-in controllers, got {type(c).__name__}")
+        _check_dt(c, sc)
+    ref = clist[0]
+    for c in clist[1:]:
+        same = np.array_equal(c.codes, ref.codes) and c.par.size == ref.par.size and c.state0.size == ref.state0.size
+        if not same or c.sensor != ref.sensor:
+            raise ParameterError("all controllers of a batch must have the same block structure and sensor")
+    return list(clist)
+
+
+def _batch_x0(x0: ArrayLike) -> NDArray[np.float64]:
+    X0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
+    if X0.ndim != 2 or X0.shape[1] != 4:
+        raise DimensionError(f"x0 must have shape (4,) or (runs, 4), got {np.shape(x0)}")
+    if not np.all(np.isfinite(X0)):
+        raise ParameterError("x0 must contain only finite values")
+    return X0
+
+
+def _rows(arrays: tuple[Any, ...], lo: int, hi: int) -> tuple[Any, ...]:
+    """The per-run arrays of a batch call sliced to runs lo..hi-1 (shared ones passed through)."""
+    codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S = arrays
+    return codes, PAR[lo:hi], poff, ST0[lo:hi], soff, goff, rec, X[lo:hi], Y[lo:hi], U[lo:hi], S[lo:hi]
+
+
+def _run_chunks(runs: int, n_steps: int) -> list[tuple[int, int]]:
+    """Groups of runs of about SPAN * 8 samples in all, so that Ctrl-C is honoured between calls."""
+    per = max(2, (8 * SPAN) // max(n_steps, 1))
+    return [(lo, min(lo + per, runs)) for lo in range(0, runs, per)]

@@ -27,6 +27,17 @@ def _geometry(p: PendulumParams, theta: float, phi: float) -> tuple[np.ndarray, 
     return pivot, tip
 
 
+def _geometry_of(result: SimResult) -> PendulumParams:
+    """The pendulum geometry stored with a result (a LinearModel run has none)."""
+    meta = result.metadata.get("params")
+    if not isinstance(meta, dict) or meta.get("linear") or not meta:
+        raise ParameterError(
+            "this result holds no pendulum parameters (a LinearModel run, or a file from another tool); "
+            "pass the geometry: animate(result, path, params=PendulumParams.preset('paper'))"
+        )
+    return PendulumParams.from_dict(meta)
+
+
 def animate(
     result: SimResult,
     path: str | Path,
@@ -58,7 +69,9 @@ def animate(
         raise ParameterError(f"path must end in .gif, got {str(path)!r}")
     f = real_scalar("fps", fps, positive=True)
     sp = real_scalar("speed", speed, positive=True)
-    p = params or PendulumParams.from_dict(result.metadata["params"])
+    p = params or _geometry_of(result)
+    if result.t.size < 2:
+        raise ParameterError(f"the result has {result.t.size} sample(s); an animation needs at least 2")
     dt = float(result.t[1] - result.t[0])
     step = max(1, round(sp / (f * dt)))
     frames = np.arange(0, result.t.size, step)
