@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from furutalab.paper.claims import CLAIMS
+from furutalab.paper.claims import CLAIMS, VERDICTS
 from furutalab.paper.report import SCENARIO_ORDER, reproduce
 
 
@@ -35,7 +35,7 @@ def test_results_json_shape(report):
         e = data["identification"][p]
         assert e["ci95"][0] < e["estimate"] < e["ci95"][1] and abs(e["estimate"] / e["true"] - 1) < 0.02
     verdicts = {c["verdict"] for c in data["claims"]}
-    assert verdicts <= {"holds", "partly", "does not hold"}
+    assert verdicts <= set(VERDICTS)
 
 
 def test_claims_cover_every_figure_and_csv(report):

@@ -17,6 +17,8 @@ def _umask() -> int:
 
 #: permissions of written files: rw-r--r-- less the process umask (mkstemp would leave them private)
 _FILE_MODE = 0o666 & ~_umask()
+#: permissions of created directories (mkdtemp would leave them private)
+DIR_MODE = 0o777 & ~_umask()
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], object]) -> Path:

@@ -9,9 +9,12 @@ shows the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -125,26 +128,48 @@ def write_metrics_csv(path: str | Path, rows: dict[str, dict[str, float]]) -> Pa
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Output paths of ``simulate``: distinct, and of a kind that can be written, checked before the run."""
+    paths = {flag: getattr(args, flag) for flag in ("out", "csv", "plot", "metrics") if getattr(args, flag)}
+    seen: dict[Path, str] = {}
+    for flag, path in paths.items():
+        key = Path(path).resolve()
+        if key in seen:
+            raise UsageError(f"--{flag} and --{seen[key]} name the same file {path!r}; give each output its own")
+        seen[key] = flag
+    if args.plot:
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        suffix = Path(args.plot).suffix.lstrip(".").lower()
+        if suffix not in kinds:
+            raise UsageError(f"--plot must end in one of .{', .'.join(sorted(kinds))}, got {args.plot!r}")
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from furutalab.control.controllers import build
     from furutalab.sim.simulate import simulate
 
+    _check_outputs(args)
     p = _params(args)
     sc = _scenario(args)
     ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
     m = res.metrics()
-    print(f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, x0 = {list(sc.x0)}")
-    _print_table({args.controller: m})
+    written = []  # every file first, then the printing: a closed pipe (`| head`) cannot cost a file
     if args.out:
-        print(f"wrote {res.save(args.out)}")
+        written.append(res.save(args.out))
     if args.csv:
-        print(f"wrote {res.to_csv(args.csv)}")
+        written.append(res.to_csv(args.csv))
     if args.metrics:
-        print(f"wrote {write_metrics_csv(args.metrics, {args.controller: m})}")
+        written.append(write_metrics_csv(args.metrics, {args.controller: m}))
     if args.plot:
         res.plot(args.plot, title=f"{args.controller}, φ(0) = {sc.x0[1]:g} rad")
-        print(f"wrote {args.plot}")
+        written.append(Path(args.plot))
+    print(f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, x0 = {list(sc.x0)}")
+    _print_table({args.controller: m})
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 
@@ -227,6 +252,11 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from furutalab.plant.rig import Rig
     from furutalab.viz.plots import plot_identification
 
+    if args.actuator_lag is not None and not 0.0 <= args.actuator_lag < 1.0:
+        raise UsageError(f"--actuator-lag must be in [0, 1) s, got {args.actuator_lag}")
+    if args.delay_samples is not None and not 0 <= args.delay_samples <= 100:
+        raise UsageError(f"--delay-samples must be in [0, 100], got {args.delay_samples}")
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     from furutalab._io import atomic_write_text
@@ -284,6 +314,23 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 def cmd_excite(args: argparse.Namespace) -> int:
     from furutalab import ident
+    from furutalab.plant.rig import Rig
+
+    for flag in ("dt", "f_lo", "f_hi", "peak", "bias"):
+        v = getattr(args, flag)
+        if not np.isfinite(v):
+            raise UsageError(f"--{flag.replace('_', '-')} must be finite, got {v}")
+    if not 64 <= args.samples <= 2**22 or not 2 <= args.periods <= 1000 or args.samples * args.periods > 2**24:
+        raise UsageError(
+            f"--samples must be in [64, {2**22}] and --periods in [2, 1000], with samples x periods <= {2**24}; "
+            f"got {args.samples} x {args.periods}"
+        )
+    lim = Rig.preset(args.rig).hardware.torque_limit
+    if args.peak + abs(args.bias) > lim:
+        raise UsageError(
+            f"--peak + |--bias| must stay within the torque limit of the rig {args.rig!r}, {lim:.4g} N m; "
+            f"got {args.peak:g} + {abs(args.bias):g} N m"
+        )
 
     exc = ident.tsp(
         args.samples, args.dt, band=(args.f_lo, args.f_hi), peak=args.peak, kind=args.kind, periods=args.periods
@@ -310,11 +357,14 @@ def cmd_excite(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from furutalab.paper.report import reproduce
 
+    if args.seeds < 1:
+        raise UsageError(f"--seeds must be >= 1, got {args.seeds}")
     res = reproduce(args.out, seeds=args.seeds, quick=args.quick, progress=not args.no_progress)
-    counts = {v: sum(c["verdict"] == v for c in res["claims"]) for v in ("holds", "partly", "does not hold")}
+    counts = {v: sum(c["verdict"].startswith(v) for c in res["claims"]) for v in ("holds", "partly", "tie", "does not")}
     print(
         f"reproduced {len(res['scenarios'])} scenarios with {res['seeds']} seed(s) in {res['run_time_s']:.1f} s; "
-        f"claims: {counts['holds']} hold, {counts['partly']} partly, {counts['does not hold']} do not hold"
+        f"claims: {counts['holds']} hold, {counts['partly']} partly, {counts['tie']} tie, "
+        f"{counts['does not']} do not hold"
     )
     out = Path(args.out)
     for f in ("index.html", "results.json", "claims.csv"):
@@ -409,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
     pex.add_argument("--peak", type=float, default=1.0, help="peak torque of the sweep [N m]")
     pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
     pex.add_argument("--kind", default="log", choices=["lin", "log"])
+    pex.add_argument(
+        "--rig", default="paper-rig", choices=sorted(RIG_PRESETS), help="the rig it is for (its torque limit)"
+    )
     pex.set_defaults(func=cmd_excite)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
@@ -420,17 +473,32 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+    print(f"furutalab: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 1 runtime error, 2 usage error)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     try:
         args = build_parser().parse_args(args_list)
-        return int(args.func(args))
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return int(args.func(args))
+    except KeyboardInterrupt:
+        print("furutalab: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader went away (`| head`); nothing more can be printed. Files were written atomically.
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keep the interpreter from failing on exit
+        return 0
     except UsageError as exc:
         if debug:
             traceback.print_exc()
-        print(f"{exc}", file=sys.stderr)
+        msg = str(exc)
+        print(msg if msg.startswith("furutalab") else f"furutalab: error: {msg}", file=sys.stderr)
         return 2
     except (FurutalabError, OSError) as exc:
         if debug:

@@ -160,6 +160,17 @@ def frf_from_recording(rec: Recording, *, excitation: TSP | None = None) -> FRF:
         raise ParameterError(
             f"the recording lacks the excitation setting {exc.args[0]!r} (a '# {exc.args[0]} = value' line in the CSV)"
         ) from None
+    if not np.any(rec.u != rec.u[0]):
+        raise ParameterError("the recording's torque column u is constant: there is no excitation to identify from")
+    if not np.any(rec.theta != rec.theta[0]):
+        raise ParameterError(
+            "the recording's arm angle theta never changes: is the arm encoder connected, and did the motor move?"
+        )
+    if n < 16 or periods < 2 or n * periods > rec.u.size:
+        raise ParameterError(
+            f"the recording's excitation settings (period_samples = {n}, periods = {periods}) need at least two "
+            f"periods of at least 16 samples within its {rec.u.size} samples"
+        )
     excited = None if excitation is None else excitation.excited
     return compress(rec.u, rec.theta, n, periods, dt, excited=excited)
 

@@ -141,7 +141,13 @@ def fit_free_oscillation(
     tt, d = np.asarray(t, float), np.asarray(delta, float)
     # start: frequency from zero crossings, amplitude from the first peak
     dd = d - np.mean(d)
+    if not np.any(dd != 0.0):
+        raise ParameterError("the pendulum angle never changes: this is not a free oscillation (encoder connected?)")
     zc = np.nonzero(np.diff(np.signbit(dd)))[0]
+    if zc.size < 4:
+        raise ParameterError(
+            f"the pendulum angle crosses its mean {zc.size} time(s); a free oscillation needs at least two periods"
+        )
     wd0 = np.pi / np.mean(np.diff(tt[zc])) if zc.size > 2 else 5.0
     p0 = np.array([np.max(np.abs(dd[: max(10, tt.size // 20)])), 0.05, wd0, 0.0, np.mean(d)])
 
@@ -166,6 +172,11 @@ def fit_free_oscillation(
     sdd = np.sqrt(np.maximum(np.diag(cd), 0.0))
     rms = float(np.sqrt(np.mean(res.fun**2)))
     _ = (A_, sd)
+    if sig < 0 or rms > 0.5 * float(np.std(dd)):
+        raise ParameterError(
+            f"the recording does not look like a decaying free oscillation (decay rate {sig:.3g} 1/s, fit residual "
+            f"{rms:.3g} rad against a spread of {float(np.std(dd)):.3g} rad): was the arm locked and no torque applied?"
+        )
     out = []
     for i, name in enumerate(("J_pen", "b_p")):
         out.append(

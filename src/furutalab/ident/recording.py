@@ -43,14 +43,61 @@ def write_recording(path: str | Path, rec: Recording) -> Path:
     return atomic_write_text(path, buf.getvalue())
 
 
+#: angular rate [rad/s] past which an angle column is taken to be in degrees (a pendulum rig's links stay well
+#: below it: 100 rad/s is about 950 rpm)
+MAX_RATE = 100.0
+
+#: metadata keys that must be whole numbers, with their allowed range
+_INT_KEYS = {"period_samples": (16, 10**7), "periods": (1, 10**4), "delay_samples": (0, 100)}
+
+
+def _read_text(p: Path) -> str:
+    """The file as text: UTF-8 (a byte-order mark is accepted); UTF-16, other encodings and binary files refused."""
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ParameterError(f"data file {str(p)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ParameterError(f"data file {str(p)!r} is a directory") from None
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ParameterError(f"{str(p)!r} is UTF-16 text; save it as UTF-8 (plain CSV)")
+    if b"\x00" in raw[:4096]:
+        raise ParameterError(f"{str(p)!r} is a binary file, not a CSV recording")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(
+            f"{str(p)!r} is not UTF-8 text (byte {exc.start}); save the recording as UTF-8 CSV"
+        ) from None
+
+
+def _check_meta(p: Path, meta: dict[str, float], rows: int) -> None:
+    """The excitation settings of a recording's ``# key = value`` lines: finite, in range, whole where counted."""
+    for key, v in meta.items():
+        if not np.isfinite(v):
+            raise ParameterError(f"{str(p)!r}: '# {key} = {v}' must be finite")
+    if "dt" in meta and not meta["dt"] > 0:
+        raise ParameterError(f"{str(p)!r}: '# dt = {meta['dt']:g}' must be > 0 [s]")
+    lag = meta.get("actuator_lag_s")
+    if lag is not None and not 0.0 <= lag < 1.0:
+        raise ParameterError(f"{str(p)!r}: '# actuator_lag_s = {lag:g}' must be in [0, 1) s")
+    for key, (lo, hi) in _INT_KEYS.items():
+        c = meta.get(key)
+        if c is not None and (c != round(c) or not lo <= c <= hi):
+            raise ParameterError(f"{str(p)!r}: '# {key} = {c:g}' must be a whole number in [{lo}, {hi}]")
+    if "period_samples" in meta and meta["period_samples"] * meta.get("periods", 1) > rows:
+        need = int(meta["period_samples"] * meta.get("periods", 1))
+        raise ParameterError(
+            f"{str(p)!r}: {rows} data rows cannot hold {int(meta.get('periods', 1))} period(s) of "
+            f"{int(meta['period_samples'])} samples ({need} rows)"
+        )
+
+
 def read_recording(path: str | Path) -> Recording:
     """Read a recording (see :func:`write_recording`); bad files raise :class:`ParameterError` naming the row and
     column, and suspicious magnitudes warn (a time column in ms, angles in degrees, torque in mN m)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"data file {str(p)!r} does not exist") from None
+    text = _read_text(p)
     meta: dict[str, float] = {}
     lines = text.splitlines()
     body_start = 0
@@ -87,7 +134,8 @@ def read_recording(path: str | Path) -> Recording:
                 raise ParameterError(f"{str(p)!r} line {j}, column {col!r}: value is {val} (NaN or infinite)")
         rows.append(vals)
     if len(rows) < 16:
-        raise ParameterError(f"{str(p)!r}: only {len(rows)} data rows")
+        raise ParameterError(f"{str(p)!r}: only {len(rows)} data rows (a recording needs at least 16)")
+    _check_meta(p, meta, len(rows))
     a = np.array(rows)
     t = a[:, 0]
     bad = np.nonzero(np.diff(t) <= 0)[0]
@@ -97,6 +145,18 @@ def read_recording(path: str | Path) -> Recording:
             f"{str(p)!r} line {body_start + 3 + r}, column 't': time is not increasing ({t[r]} then {t[r + 1]})"
         )
     dt = np.median(np.diff(t))
+    if "dt" in meta and abs(dt - meta["dt"]) > 1e-6 * meta["dt"] + 1e-12:
+        raise ParameterError(
+            f"{str(p)!r}: the time column steps by {dt:g} s but '# dt = {meta['dt']:g}' says otherwise; "
+            "fix one of them (a time column in ms, or a wrong header line?)"
+        )
+    steps = np.diff(t)
+    if np.max(steps) > 1.5 * dt or np.min(steps) < 0.5 * dt:
+        warnings.warn(
+            f"{p.name}: the time step varies from {np.min(steps):g} s to {np.max(steps):g} s around its median "
+            f"{dt:g} s (mixed rates or dropped samples?); the compression assumes a uniform rate",
+            stacklevel=2,
+        )
     if dt >= 0.5:
         warnings.warn(
             f"{p.name}: median time step {dt:g} - is column 't' in milliseconds? (expected seconds)", stacklevel=2
@@ -105,8 +165,15 @@ def read_recording(path: str | Path) -> Recording:
         warnings.warn(
             f"{p.name}: |u| reaches {np.max(np.abs(a[:, 1])):g} - is column 'u' in mN m? (expected N m)", stacklevel=2
         )
-    if np.max(np.abs(np.diff(a[:, 3]))) > 1.0:
-        warnings.warn(f"{p.name}: column 'phi' jumps by more than 1 per sample - degrees? (expected rad)", stacklevel=2)
+    for col, j in (("theta", 2), ("phi", 3)):
+        step = np.abs(np.diff(a[:, j]))
+        rate = float(np.max(step) / dt)
+        if np.max(step) > 1.0 or rate > MAX_RATE:
+            warnings.warn(
+                f"{p.name}: column {col!r} moves by up to {np.max(step):.3g} per sample ({rate:.3g} per second, "
+                f"past {MAX_RATE:g} rad/s) - degrees? (expected rad)",
+                stacklevel=2,
+            )
     return Recording(t=t, u=a[:, 1], theta=a[:, 2], phi=a[:, 3], meta=meta)
 
 

@@ -1,17 +1,23 @@
 """The paper's comparative claims (Section 4) as checks against measured results.
 
 Each claim quotes the paper, names the figure and states how it is tested; :func:`evaluate` turns the
-measured metrics (mean and spread over seeds) into a verdict: "holds", "partly" or "does not hold", with the
-numbers and, where the reproduction disagrees, the likely reason.
+measured metrics (mean and spread over seeds) into a verdict (:data:`VERDICTS`), with the numbers and, where
+the reproduction disagrees, the likely reason.
+
+One rule decides every comparison (:func:`compare`): a difference counts only when it exceeds its uncertainty,
+the 95 % interval of each mean over seeds, and never less than the metric's physical resolution (one encoder
+count, five control periods, ...); otherwise it is a tie. A metric that no run has (NaN) gives "does not hold
+(no data)". See ``docs/claims.md``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Claim", "CLAIMS", "evaluate"]
+__all__ = ["Claim", "CLAIMS", "VERDICTS", "compare", "combine", "evaluate", "interval", "resolution", "threshold"]
 
 Results = dict[str, Any]  # scenario id -> ExperimentResult
 
@@ -30,8 +36,82 @@ class Claim:
     also: tuple[str, ...] = ()  # further scenarios the check compares with
 
 
+#: The verdicts. "tie": the compared numbers differ by less than their uncertainty.
+VERDICTS = ("holds", "partly", "tie", "does not hold", "does not hold (no data)")
+
+#: One encoder count of the simulated rig (4096 counts per revolution) [rad]: no angle difference below it is
+#: physical.
+ENCODER_COUNT_RAD = 2.0 * math.pi / 4096
+
+#: The resolution of a metric, by the unit its name ends in: the smallest difference that means something
+#: even for a deterministic run (one encoder count, five control periods, one percentage point, 1 mN m).
+RESOLUTION = {"_rad": ENCODER_COUNT_RAD, "_s": 5e-3, "_pct": 1.0, "_nm": 1e-3, "_rate": 0.0}
+
+
+def resolution(key: str) -> float:
+    """Resolution of metric ``key`` (:data:`RESOLUTION`, by the suffix of its name)."""
+    for suffix, r in RESOLUTION.items():
+        if key.endswith(suffix):
+            return r
+    return 0.0
+
+
 def _m(res: Any, ctrl: str, key: str) -> float:
     return float(res.metrics[ctrl][key])
+
+
+def interval(res: Any, ctrl: str, key: str) -> tuple[float, float]:
+    """Mean of ``key`` over seeds and its uncertainty: the 95 % half-width of the mean (1.96 s / sqrt(n)), at
+    least the metric's :func:`resolution`."""
+    mean, std, n = _m(res, ctrl, key), float(res.spread[ctrl][key]), max(int(res.runs), 1)
+    half = 1.96 * std / math.sqrt(n) if n > 1 else 0.0
+    return mean, max(half, resolution(key))
+
+
+def compare(res: Any, a: str, b: str, key: str, *, smaller: bool = True) -> str:
+    """``"win"`` if ``a`` is better than ``b`` on ``key`` (smaller, or larger with ``smaller=False``) by more than
+    the two uncertainties together (the 95 % intervals do not overlap), ``"loss"`` if worse by as much, ``"tie"``
+    otherwise, and ``"nan"`` when either has no data.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as R
+    >>> r = R(runs=20, metrics={"a": {"x_s": 1.0}, "b": {"x_s": 2.0}}, spread={"a": {"x_s": 0.1}, "b": {"x_s": 0.1}})
+    >>> compare(r, "a", "b", "x_s"), compare(r, "b", "a", "x_s"), compare(r, "a", "b", "x_s", smaller=False)
+    ('win', 'loss', 'loss')
+    """
+    (va, ha), (vb, hb) = interval(res, a, key), interval(res, b, key)
+    if math.isnan(va) or math.isnan(vb):
+        return "nan"
+    if math.isinf(va) or math.isinf(vb):
+        if va == vb:
+            return "tie"
+        d = vb - va if smaller else va - vb
+        return "win" if d > 0 else "loss"
+    d = (vb - va) if smaller else (va - vb)
+    return "win" if d > ha + hb else ("loss" if d < -(ha + hb) else "tie")
+
+
+def combine(outcomes: list[str]) -> str:
+    """A claim's verdict from its comparisons: all won: holds; some won: partly; all tied: tie; else does not
+    hold. Any comparison without data makes it "does not hold (no data)"."""
+    if "nan" in outcomes:
+        return "does not hold (no data)"
+    if outcomes and all(o == "win" for o in outcomes):
+        return "holds"
+    if any(o == "win" for o in outcomes):
+        return "partly"
+    if outcomes and all(o == "tie" for o in outcomes):
+        return "tie"
+    return "does not hold"
+
+
+def threshold(values: list[float], ok: Callable[[float], bool]) -> str:
+    """Verdict of a threshold test over several numbers: all pass, some pass, none (NaN: no data)."""
+    if any(math.isnan(v) for v in values):
+        return "does not hold (no data)"
+    passed = [ok(v) for v in values]
+    return "holds" if all(passed) else ("partly" if any(passed) else "does not hold")
 
 
 def _fmt(res: Any, ctrl: str, key: str) -> str:
@@ -43,27 +123,10 @@ def _list(res: Any, key: str, ctrls: tuple[str, ...] = ("lq", "ofsmc", "ofsmc_do
     return ", ".join(f"{c} {_fmt(res, c, key)}" for c in ctrls if c in res.metrics)
 
 
-#: Relative difference below which two controllers count as equal (a tie is not a win).
-TIE = 0.05
-
-
 def _order(res: Any, key: str, best: str, others: tuple[str, ...], *, smaller: bool = True) -> tuple[str, str]:
-    """'holds' if ``best`` beats every other controller on ``key`` by more than :data:`TIE`, 'partly' if it beats
-    some of them, 'does not hold' if it beats none (ties and losses only)."""
-    b = _m(res, best, key)
-    outcomes = []
-    for o in others:
-        v = _m(res, o, key)
-        scale = max(abs(b), abs(v), 1e-300)
-        d = (v - b) / scale if smaller else (b - v) / scale
-        outcomes.append("win" if d > TIE else ("loss" if d < -TIE else "tie"))
-    if all(x == "win" for x in outcomes):
-        verdict = "holds"
-    elif any(x == "win" for x in outcomes):
-        verdict = "partly"
-    else:
-        verdict = "does not hold"
-    return verdict, f"{key}: " + _list(res, key, (best, *others)) + f" (differences under {TIE:.0%} count as ties)"
+    """Whether ``best`` beats each of ``others`` on ``key`` beyond the uncertainties (:func:`compare`)."""
+    verdict = combine([compare(res, best, o, key, smaller=smaller) for o in others])
+    return verdict, f"{key}: " + _list(res, key, (best, *others))
 
 
 def _c_fig07_lq_overshoot(r: Any) -> tuple[str, str]:
@@ -87,13 +150,11 @@ def _c_fig07_ofsmc_poor(r: Any) -> tuple[str, str]:
 
 
 def _c_fig10_vs_simulation(rig: Any, nominal: Any) -> tuple[str, str]:
-    ratios = [
-        _m(rig, c, "phi_p2p_rad") / max(_m(nominal, c, "phi_p2p_rad"), 1e-12) for c in ("lq", "ofsmc", "ofsmc_do")
-    ]
-    v = "holds" if min(ratios) > 2 else ("partly" if max(ratios) > 2 else "does not hold")
-    return v, (
-        "steady phi_p2p_rad on the rig / in the nominal simulation: "
-        + ", ".join(f"{c} {x:.3g}x" for c, x in zip(("lq", "ofsmc", "ofsmc_do"), ratios, strict=True))
+    ctrls = ("lq", "ofsmc", "ofsmc_do")
+    ratios = [_m(rig, c, "phi_p2p_rad") / max(_m(nominal, c, "phi_p2p_rad"), ENCODER_COUNT_RAD) for c in ctrls]
+    return threshold(ratios, lambda x: x > 2), (
+        "steady phi_p2p_rad on the rig / in the nominal simulation (at least one encoder count): "
+        + ", ".join(f"{c} {x:.3g}x" for c, x in zip(ctrls, ratios, strict=True))
     )
 
 
@@ -118,10 +179,14 @@ def _c_fig08_lq_arm(r: Any) -> tuple[str, str]:
 
 
 def _c_fig08_ofsmc_transient(r: Any) -> tuple[str, str]:
-    lq = _m(r, "lq", "tap2_phi_settling_s")
-    ok = [(_m(r, c, "tap2_phi_settling_s") <= 1.2 * lq) for c in ("ofsmc", "ofsmc_do")]
-    v = "holds" if all(ok) else ("partly" if any(ok) else "does not hold")
-    return v, "tap2_phi_settling_s (within 20 % of LQ counts as good): " + _list(r, "tap2_phi_settling_s")
+    key = "tap2_phi_settling_s"
+    lq, h = interval(r, "lq", key)
+    vals = [_m(r, c, key) - interval(r, c, key)[1] for c in ("ofsmc", "ofsmc_do")]
+    if math.isnan(lq):
+        v = "does not hold (no data)"
+    else:
+        v = threshold(vals, lambda x: x <= 1.2 * lq + h)
+    return v, f"{key} (within 20 % of LQ counts as good): " + _list(r, key)
 
 
 def _c_fig08_do_arm(r: Any) -> tuple[str, str]:
@@ -130,56 +195,74 @@ def _c_fig08_do_arm(r: Any) -> tuple[str, str]:
 
 def _c_swingup(r: Any) -> tuple[str, str]:
     s = _m(r, "ofsmc_do", "success_rate")
-    v = "holds" if s == 1.0 else ("partly" if s > 0 else "does not hold")
+    v = threshold([s], lambda x: x == 1.0)
+    if v == "does not hold" and s > 0:
+        v = "partly"
     catch, settle = _fmt(r, "ofsmc_do", "catch_time_s"), _fmt(r, "ofsmc_do", "swingup_settle_s")
     return v, f"OFSMC/DO success_rate {s:.2f} over {r.runs} run(s); catch_time_s {catch}; swingup_settle_s {settle}"
 
 
 def _c_fig10_lq_worst(r: Any) -> tuple[str, str]:
-    worst = _m(r, "lq", "phi_p2p_rad") > max(_m(r, "ofsmc", "phi_p2p_rad"), _m(r, "ofsmc_do", "phi_p2p_rad"))
-    fell = _m(r, "lq", "fell_rate") > 0
-    v = "holds" if worst and fell else ("partly" if worst or fell else "does not hold")
+    worst = combine([compare(r, "lq", c, "phi_p2p_rad", smaller=False) for c in ("ofsmc", "ofsmc_do")])
+    fell = threshold([_m(r, "lq", "fell_rate")], lambda x: x > 0)
+    both = (worst, fell)
+    if "does not hold (no data)" in both:
+        v = "does not hold (no data)"
+    elif both == ("holds", "holds"):
+        v = "holds"
+    elif "holds" in both or "partly" in both:
+        v = "partly"
+    else:
+        v = "tie" if worst == "tie" else "does not hold"
     return v, "phi_p2p_rad: " + _list(r, "phi_p2p_rad") + "; fell_rate: " + _list(r, "fell_rate")
 
 
 def _c_fig10_arm_shaken(r: Any) -> tuple[str, str]:
     p2p = _m(r, "lq", "theta_p2p_rad")
-    v = "holds" if p2p > 0.1 else ("partly" if p2p > 0.02 else "does not hold")
+    v = threshold([p2p], lambda x: x > 0.1)
+    if v == "does not hold" and p2p > 0.02:
+        v = "partly"
     return v, "LQ theta_p2p_rad (steady, > 0.1 rad counts as shaken) " + _fmt(r, "lq", "theta_p2p_rad")
 
 
 def _c_fig10_smc_better(r: Any) -> tuple[str, str]:
-    ok = [_m(r, c, k) < _m(r, "lq", k) for c in ("ofsmc", "ofsmc_do") for k in ("phi_p2p_rad", "theta_p2p_rad")]
-    ok = [ok[0] and ok[1], ok[2] and ok[3]]
-    v = "holds" if all(ok) else ("partly" if any(ok) else "does not hold")
-    return v, "phi_p2p_rad: " + _list(r, "phi_p2p_rad") + "; theta_p2p_rad: " + _list(r, "theta_p2p_rad")
+    outcomes = [compare(r, c, "lq", k) for c in ("ofsmc", "ofsmc_do") for k in ("phi_p2p_rad", "theta_p2p_rad")]
+    return combine(outcomes), "phi_p2p_rad: " + _list(r, "phi_p2p_rad") + "; theta_p2p_rad: " + _list(
+        r, "theta_p2p_rad"
+    )
 
 
 def _c_fig11_do_best(r: Any) -> tuple[str, str]:
-    a = _order(r, "theta_p2p_rad", "ofsmc_do", ("lq", "ofsmc"))[0]
-    b = _order(r, "phi_p2p_rad", "ofsmc_do", ("lq", "ofsmc"))[0]
-    v = "holds" if a == b == "holds" else ("does not hold" if a == b == "does not hold" else "partly")
-    return v, "theta_p2p_rad: " + _list(r, "theta_p2p_rad") + "; phi_p2p_rad: " + _list(r, "phi_p2p_rad")
+    outcomes = [compare(r, "ofsmc_do", o, k) for k in ("theta_p2p_rad", "phi_p2p_rad") for o in ("lq", "ofsmc")]
+    return combine(outcomes), "theta_p2p_rad: " + _list(r, "theta_p2p_rad") + "; phi_p2p_rad: " + _list(
+        r, "phi_p2p_rad"
+    )
+
+
+#: "visibly shaken": a steady peak-to-peak of at least this many encoder counts
+SHAKEN_COUNTS = 3
 
 
 def _c_fig11_all_shaken(r: Any) -> tuple[str, str]:
-    ok = [_m(r, c, "psi_p2p_rad") > 1e-3 and _m(r, c, "phi_p2p_rad") > 1e-3 for c in ("lq", "ofsmc", "ofsmc_do")]
-    v = "holds" if all(ok) else ("partly" if any(ok) else "does not hold")
-    return v, "psi_p2p_rad: " + _list(r, "psi_p2p_rad") + "; phi_p2p_rad: " + _list(r, "phi_p2p_rad")
+    lim = SHAKEN_COUNTS * ENCODER_COUNT_RAD
+    vals = [min(_m(r, c, "psi_p2p_rad"), _m(r, c, "phi_p2p_rad")) for c in ("lq", "ofsmc", "ofsmc_do")]
+    return threshold(vals, lambda x: x > lim), "psi_p2p_rad: " + _list(r, "psi_p2p_rad") + "; phi_p2p_rad: " + _list(
+        r, "phi_p2p_rad"
+    ) + f" (shaken: > {SHAKEN_COUNTS} encoder counts, {lim:.2g} rad)"
 
 
 def _c_fig12_do_better(r: Any) -> tuple[str, str]:
     keys = ("tap1_phi_peak_rad", "tap2_phi_peak_rad", "theta_p2p_rad", "theta_max_abs_rad")
-    wins = [_m(r, "ofsmc_do", k) < _m(r, "ofsmc", k) for k in keys]
-    v = "holds" if all(wins) else ("partly" if any(wins) else "does not hold")
-    return v, "; ".join(f"{k}: " + _list(r, k, ("ofsmc_do", "ofsmc")) for k in keys)
+    return combine([compare(r, "ofsmc_do", "ofsmc", k) for k in keys]), "; ".join(
+        f"{k}: " + _list(r, k, ("ofsmc_do", "ofsmc")) for k in keys
+    )
 
 
 def _c_fig12_lq_bad(r: Any) -> tuple[str, str]:
     keys = ("tap2_phi_peak_rad", "theta_p2p_rad")
-    worse = [_m(r, "lq", k) > _m(r, "ofsmc_do", k) for k in keys]
-    v = "holds" if all(worse) else ("partly" if any(worse) else "does not hold")
-    return v, "; ".join(f"{k}: " + _list(r, k, ("lq", "ofsmc_do")) for k in keys)
+    return combine([compare(r, "ofsmc_do", "lq", k) for k in keys]), "; ".join(
+        f"{k}: " + _list(r, k, ("lq", "ofsmc_do")) for k in keys
+    )
 
 
 _DOB_TAPS = (
@@ -284,7 +367,7 @@ CLAIMS: tuple[Claim, ...] = (
         "fig08_taps",
         "the OFSMC system with DO is more robust regulation performance than the OFSMC system without DO "
         "[horizontal position]",
-        "OFSMC/DO's arm excursion is at least 5 % smaller than OFSMC's",
+        "OFSMC/DO's arm excursion is smaller than OFSMC's, beyond the uncertainty",
         _c_fig08_do_arm,
         _DOB_TAPS,
     ),
@@ -348,7 +431,7 @@ CLAIMS: tuple[Claim, ...] = (
         "Fig. 11",
         "fig11_rig_water_tip",
         "the position of the pendulum and horizontal arm are continuously shaken for all control systems",
-        "every controller keeps a visible pendulum and slosh oscillation (> 1 mrad)",
+        "every controller keeps a visible pendulum and slosh oscillation (> 3 encoder counts)",
         _c_fig11_all_shaken,
     ),
     Claim(

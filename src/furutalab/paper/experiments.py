@@ -7,6 +7,7 @@ simulates them on the same plant and scenario, and writes the figure and metrics
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,6 +94,9 @@ class ExperimentResult:
         deterministic nominal experiment).
     runs : int
         Number of runs (noise realisations) per controller.
+    notes : tuple of str
+        What a reader must know to read the numbers (for example a friction compensator given the plant's
+        exact Coulomb torque: perfect knowledge).
     """
 
     experiment: Experiment
@@ -101,6 +105,7 @@ class ExperimentResult:
     spread: dict[str, dict[str, float]] = field(default_factory=dict)
     runs: int = 1
     files: dict[str, Path] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
 
 _FIG07_METRICS = (
@@ -454,4 +459,22 @@ def run_experiment(
         title = f"{exp.figure}: {exp.title}" + (f" (first of {runs} seeds)" if runs > 1 else "")
         plot_results(list(results.values()), path=d / f"{exp.id}.png", title=title)
         files["figure"] = d / f"{exp.id}.png"
-    return ExperimentResult(experiment=exp, results=results, metrics=rows, spread=spread, runs=runs, files=files)
+    notes = _notes(names, exp.friction if rig is None else rig.hardware.friction)
+    return ExperimentResult(
+        experiment=exp, results=results, metrics=rows, spread=spread, runs=runs, files=files, notes=notes
+    )
+
+
+def _notes(names: Sequence[str], friction: ArmFriction | None) -> tuple[str, ...]:
+    """Label the cases of perfect knowledge: a friction compensator whose estimate is the plant's own T_c."""
+    import inspect
+
+    t_hat = inspect.signature(build).parameters["T_c_hat"].default
+    if friction is None or not any(n.endswith("_fc") for n in names):
+        return ()
+    if math.isclose(t_hat, friction.T_c, rel_tol=1e-9):
+        return (
+            f"(Friction compensation with T_c_hat = {t_hat:g} N m, the plant's own T_c: perfect knowledge; "
+            "identification estimates it within its interval, see the identification section.)",
+        )
+    return (f"(Friction compensation with T_c_hat = {t_hat:g} N m against the plant's T_c = {friction.T_c:g} N m.)",)

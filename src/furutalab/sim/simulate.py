@@ -598,13 +598,13 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     if isinstance(controller, BuiltinController):
         names = controller.signal_names
         S = np.empty((n + 1, len(names)))
-        x, pending = rig_state(np.array(sc.x0)), np.zeros(1)
+        x, pend = rig_state(np.array(sc.x0)), np.zeros(1)
         reg, sig = np.zeros(N_REG), np.zeros(max(len(names), 1))
         code = STATUS_OK
         for k0, k1 in _spans(n):
             code = run_rig_one(
                 x,
-                pending,
+                pend,
                 pv,
                 rv,
                 0,
@@ -776,7 +776,7 @@ def simulate_batch(
         _check_substeps(rigs[0], sc)
         pv = np.array([_rig_inputs(r, ref, friction) for r in rigs])
     else:
-        pv = np.array([plant_array(p, friction) for p in plist])  # type: ignore[arg-type]
+        pv = np.array([plant_array(p, friction) for p in plist])
     _check_memory(sc, n_signals=len(ref.signal_names), runs=runs, record_every=rec)
     PV = np.broadcast_to(pv, (runs, pv.shape[1])).copy()
     PAR = np.broadcast_to(np.array([c.par for c in clist]), (runs, ref.par.size)).copy()
@@ -802,7 +802,7 @@ def simulate_batch(
         PSI = np.empty((runs, nrec))
         rv = rig_vector(rigs[0].hardware, sc.seed, rigs[0].payload, rigs[0].params)
         for lo, hi in _run_chunks(runs, n):
-            run_rig_batch(
+            run_rig_batch(  # type: ignore[call-arg]
                 X0b[lo:hi],
                 PV[lo:hi],
                 rv,
@@ -819,7 +819,7 @@ def simulate_batch(
             signals["psi"] = PSI
     else:
         for lo, hi in _run_chunks(runs, n):
-            run_batch(
+            run_batch(  # type: ignore[call-arg]
                 X0b[lo:hi],
                 PV[lo:hi],
                 *common,
