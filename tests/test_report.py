@@ -115,3 +115,38 @@ def test_report_renders_in_a_real_browser(report, tmp_path):
         timeout=120,
     )
     assert shot.stat().st_size > 50_000
+
+
+def _snapshot(d):
+    return {p.relative_to(d): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_a_refused_or_interrupted_run_leaves_the_old_report_whole(report, monkeypatch):
+    """Issue 17: arguments are checked before any work; an interrupted run changes nothing; nothing is left aside."""
+    from furutalab import ParameterError
+    from furutalab.paper import report as rp
+
+    out, _ = report
+    before = _snapshot(out)
+    with pytest.raises(ParameterError, match="seeds must be >= 1"):
+        reproduce(out, seeds=0, progress=False)
+
+    def interrupted(*args, **kwargs):
+        (args[0]).mkdir(parents=True)
+        (args[0] / "fig07_initial.png").write_bytes(b"half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rp, "compute", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, seeds=2, progress=False)
+    assert _snapshot(out) == before
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.tmp")]
+
+
+def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
+    from furutalab import ParameterError
+    from furutalab.paper.report import _locked
+
+    out = tmp_path / "rep"
+    with _locked(out), pytest.raises(ParameterError, match="another furutalab run is writing"):
+        reproduce(out, seeds=1, quick=True, progress=False)
