@@ -1,4 +1,4 @@
-"""Disturbance observer: Q filters (Eq. 31/32), discretisation, observer, analysis (design note A)."""
+"""Disturbance observer: Q filters (Eq. 31/32), discretisation, observer, analysis (docs/dob.md)."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ def test_modified_q_is_unity_at_dc_with_relative_degree_2(alpha, beta):
     q = db.q_filter_modified(alpha, beta)
     assert q(0.0) == pytest.approx(1.0, rel=1e-12)
     assert q.relative_degree == 2
-    # Eq. (32) is Eq. (31) with N = 3, tau = 1/beta, a = (3/alpha, 3, 1/alpha) (design note A.1)
+    # Eq. (32) is Eq. (31) with N = 3, tau = 1/beta, a = (3/alpha, 3, 1/alpha) (docs/dob.md)
     u = db.q_filter(3, 1 / beta, [3 / alpha, 3.0, 1 / alpha])
     for w in (0.5, 10.0, beta, 5 * beta):
         assert q(1j * w) == pytest.approx(u(1j * w), rel=1e-10)
@@ -27,13 +27,13 @@ def test_modified_q_is_unity_at_dc_with_relative_degree_2(alpha, beta):
 def test_paper_filter_reference_values():
     q = db.q_filter_modified()  # alpha = 0.3, beta = 46 (paper)
     poles = np.sort_complex(q.poles)
-    np.testing.assert_allclose(poles, [-18.335 - 76.409j, -18.335 + 76.409j, -4.729], atol=1e-3)  # note A.1
+    np.testing.assert_allclose(poles, [-18.335 - 76.409j, -18.335 + 76.409j, -4.729], atol=1e-3)  # docs/dob.md
     np.testing.assert_allclose(q.zeros, [-4.6], atol=1e-12)
     peak, wpk = q.peak()
     assert peak == pytest.approx(2.265, abs=2e-3) and wpk == pytest.approx(74.3, abs=0.5)
     w = np.linspace(100, 140, 40001)
     w3 = w[np.argmin(np.abs(np.abs(q(1j * w)) - 1 / np.sqrt(2)))]
-    assert w3 == pytest.approx(118.7, abs=0.5)  # note A.1 quotes 118.7 rad/s; the exact crossing is 118.45
+    assert w3 == pytest.approx(118.7, abs=0.5)  # docs/dob.md quotes 118.7 rad/s; the exact crossing is 118.45
     assert abs(q(6.62j)) == pytest.approx(1.025, abs=1e-3)
     assert abs(1 - q(6.62j)) == pytest.approx(0.037, abs=1e-3)
 
@@ -44,7 +44,7 @@ def test_binomial_family():
     for w in (1.0, 26.5, 100.0):
         s = 1j * w
         assert q(s) == pytest.approx((3 * tau * s + 1) / (tau * s + 1) ** 3, rel=1e-12)
-    assert q.peak()[0] == pytest.approx(1.30, abs=5e-3)  # note A.1: alpha = 1 peaks at 1.30 near 26.5 rad/s
+    assert q.peak()[0] == pytest.approx(1.30, abs=5e-3)  # docs/dob.md: alpha = 1 peaks at 1.30 near 26.5 rad/s
     assert db.q_filter(4, 0.01, [4, 6, 4, 1]).relative_degree == 2
 
 
@@ -82,12 +82,12 @@ def test_tustin_angle_path_matches_at_prewarped_frequency(paper):
 def test_false_estimate_small_up_to_100_rad_s(paper, angles):
     d = db.design(paper, angles=angles)
     w = np.logspace(-1, 2, 300)
-    # issue 4: below 1e-2 per N m of input; the design note measured 5.0e-3 (raw) for ZOH/Tustin
+    # issue 4: below 1e-2 per N m of input; an independent reference implementation measured 5.0e-3 (raw) for ZOH/Tustin
     assert np.max(db.false_estimate(d, paper, w)) < 1e-2
 
 
 def test_zoh_angle_path_would_fail(paper):
-    """Why Tustin: the same observer with a ZOH angle path gives a false estimate of order 1 (note A.4)."""
+    """Why Tustin: the same observer with a ZOH angle path gives a false estimate of order 1 (docs/dob.md)."""
     d = db.design(paper)
     yth, yd = db._c2d(np.polymul(d.q.num, d.pn_inv_theta), d.q.den, d.dt, "zoh")
     yph, _ = db._c2d(np.polymul(d.q.num, d.pn_inv_phi), d.q.den, d.dt, "zoh")
@@ -131,7 +131,7 @@ def test_coulomb_friction_limit_cycle_removed(paper):
         r = simulate(paper, build(n, paper), sc, friction=fr)
         p2p[n] = np.ptp(r.x[r.t >= 6.0, 0])
     assert p2p["ofsmc_do"] * 10 <= p2p["ofsmc"]
-    # design note B.4: stacking the friction compensator on the DOB makes it worse (hence not the default)
+    # docs/dob.md: stacking the friction compensator on the DOB makes it worse (hence not the default)
     assert p2p["ofsmc_do_fc"] > p2p["ofsmc_do"]
 
 
@@ -162,7 +162,7 @@ def test_margins(paper):
     assert 0.4 < m_lq.gain_low < 0.55 and m_lq.gain_high >= 100.0
     m_do = margins(paper, build("lq_do", paper))
     assert m_do.spectral_radius < 1.0
-    # the resonant alpha = 0.3 filter is delay-sensitive (design note A.6 measured 4 extra samples)
+    # the resonant alpha = 0.3 filter is delay-sensitive (docs/dob.md measured 4 extra samples)
     assert m_do.delay_samples < 10 < m_lq.delay_samples
     m_bin = margins(paper, build("lq_do", paper, dob_options={"q": db.q_filter_modified(1.0, 46.0)}))
     assert m_bin.delay_samples > m_do.delay_samples  # alpha = 1 is the safer filter

@@ -1,4 +1,4 @@
-"""Arm-joint friction in the plant (design note B.1) and the compensator's validation."""
+"""Arm-joint friction in the plant (docs/dob.md) and the compensator's validation."""
 
 import numpy as np
 import pytest
@@ -64,7 +64,7 @@ def test_friction_only_dissipates(paper, kind):
 def test_friction_curve():
     fr = ArmFriction("tanh", T_c=0.1, v_eps=0.01)
     np.testing.assert_allclose(fr.torque([-1.0, 0.0, 1.0]), [-0.1, 0.0, 0.1], atol=1e-12)
-    assert ArmFriction("karnopp", T_c=0.1).T_s == pytest.approx(0.12)  # default T_s = 1.2 T_c (note B.2)
+    assert ArmFriction("karnopp", T_c=0.1).T_s == pytest.approx(0.12)  # default T_s = 1.2 T_c (docs/dob.md)
 
 
 @pytest.mark.parametrize(

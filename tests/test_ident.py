@@ -1,4 +1,4 @@
-"""Signal-compression identification, friction staircase and free oscillation (design note E)."""
+"""Signal-compression identification, friction staircase and free oscillation (docs/identification.md)."""
 
 import numpy as np
 import pytest

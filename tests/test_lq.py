@@ -17,7 +17,7 @@ def test_default_lq_regulates_from_037_within_torque_limit(paper):
 
 
 def test_design_note_reference_gain(paper):
-    # ofsmc.md Section 10: Q = diag(1, 10, 0.01, 0.01), R = 1 gives K_LQ = [-1, -13.4534, -0.9229, -2.0027]
+    # docs/ofsmc.md: Q = diag(1, 10, 0.01, 0.01), R = 1 gives K_LQ = [-1, -13.4534, -0.9229, -2.0027]
     d = lq.design(linearize(paper), np.diag([1, 10, 0.01, 0.01]), 1.0)
     np.testing.assert_allclose(d.K[0], [-1, -13.4534, -0.9229, -2.0027], atol=5e-4)
     np.testing.assert_allclose(
@@ -61,7 +61,7 @@ def test_discrete_and_delay_designs(paper):
     np.testing.assert_allclose(dd.K, lq.design(lin).K, rtol=2e-2)
     de = lq.design(lin, np.diag([10, 40, 1, 1]), 10.0, dt=1e-3, delay=True)
     assert de.K.shape == (1, 5) and de.kind == "discrete+delay" and np.max(np.abs(de.poles)) < 1
-    # design note D.0: Q = diag(10, 40, 1, 1, 1e-6), R = 10 gives this delay-augmented gain
+    # docs/rig.md: Q = diag(10, 40, 1, 1, 1e-6), R = 10 gives this delay-augmented gain
     np.testing.assert_allclose(de.K[0], [-0.99069, -13.99810, -0.99170, -2.14522, 0.01870], atol=2e-4)
 
 

@@ -38,7 +38,7 @@ def test_linearisation_equals_finite_difference_jacobian(paper, about, b_p):
 
 
 def test_reference_numbers_of_design_note(paper):
-    # ofsmc.md Section 10 and dob-...md Section 0
+    # docs/ofsmc.md...md Section 0
     lin = linearize(paper)
     A_ref = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, -2.65765, -1.45984, 0], [0, 44.43346, 1.77786, 0]])
     np.testing.assert_allclose(lin.A, A_ref, atol=5e-5)
@@ -59,7 +59,7 @@ def test_erratum_sign_of_B3(paper):
     assert np.isclose(lin.B[3, 0], printed_B4)
     # physical check: positive torque at rest accelerates the arm positively
     assert state_derivative(p, [0, 0, 0, 0], 1.0)[2] > 0
-    # a controller tuned on the printed B destabilises the true plant (ofsmc.md Section 0/13)
+    # a controller tuned on the printed B destabilises the true plant (docs/ofsmc.md)
     from furutalab import lq
 
     wrong = lin.__class__(
@@ -168,7 +168,7 @@ def test_theta_channel_is_non_minimum_phase(paper):
     th, ph = transfer_functions(paper)
     z = np.sort(np.real(th.zeros()))
     np.testing.assert_allclose(z, [-np.sqrt(-paper.H / paper.G), np.sqrt(-paper.H / paper.G)], rtol=1e-10)
-    np.testing.assert_allclose(z, [-6.418, 6.418], atol=1e-3)  # design note, Section 0
+    np.testing.assert_allclose(z, [-6.418, 6.418], atol=1e-3)  # docs/model.md
 
 
 def test_to_control(paper):

@@ -1,4 +1,4 @@
-"""OFSMC designer: every check from theory (design note ofsmc.md Sections 3-10)."""
+"""OFSMC designer: every check from theory (docs/ofsmc.md)."""
 
 import numpy as np
 import pytest
@@ -104,7 +104,7 @@ REF_POLES = [-7.3978 + 3.0029j, -7.3978 - 3.0029j, -2.1146 + 1.7367j, -2.1146 - 
 
 @pytest.fixture(scope="module")
 def ref_design(paper):
-    """The design note's Section 10 reference inputs."""
+    """The reference design's inputs (docs/ofsmc.md)."""
     return of.design_pendulum(paper, sliding_poles=REF_POLES, compensator_poles=(-20, -24), Phi=-40, rho=5, delta=1e-3)
 
 
@@ -119,7 +119,7 @@ def test_plain_pendulum_is_refused_with_relative_degree_message(paper):
 def test_pendulum_structure(ref_design):
     d = ref_design
     assert (d.n, d.m, d.p, d.r, d.q) == (5, 1, 3, 0, 2)
-    assert not d.kimura_davison  # 1 + 3 >= 5 - 0 + 1 fails (note Section 10)
+    assert not d.kimura_davison  # 1 + 3 >= 5 - 0 + 1 fails (docs/ofsmc.md)
 
 
 def test_pendulum_matches_design_note_section_10(paper, ref_design):
@@ -172,7 +172,7 @@ def _sampled_loop_jacobian(paper, design, dt=1e-3, hold="foh"):
 def test_sampled_loop_is_stable(paper, ref_design):
     z = np.linalg.eigvals(_sampled_loop_jacobian(paper, ref_design))
     assert np.max(np.abs(z)) < 1
-    assert np.max(np.abs(z)) == pytest.approx(0.9979, abs=1e-4)  # design note Section 10
+    assert np.max(np.abs(z)) == pytest.approx(0.9979, abs=1e-4)  # docs/ofsmc.md
     zd = np.linalg.eigvals(_sampled_loop_jacobian(paper, of.design_pendulum(paper)))
     assert np.max(np.abs(zd)) < 1  # the default design too
 

@@ -17,7 +17,7 @@ def test_paper_preset_is_table_1(paper):
         0.126,
     )
     assert paper.b_p == 0.0
-    # derived constants quoted in design note ofsmc.md Section 10
+    # derived constants quoted in docs/ofsmc.md
     assert math.isclose(paper.E, 0.093092, rel_tol=1e-12)
     assert math.isclose(paper.F, 0.005568, rel_tol=1e-12)
     assert math.isclose(paper.G, 0.004572, rel_tol=1e-12)

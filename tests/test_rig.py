@@ -1,4 +1,4 @@
-"""The simulated rig: every effect alone, and all of them off (design note C)."""
+"""The simulated rig: every effect alone, and all of them off (docs/rig.md)."""
 
 import numpy as np
 import pytest
@@ -121,7 +121,7 @@ def test_sensor_filter_dc_gain_tustin_coefficients_and_phase():
     s = ctrl.signals()
     assert s["theta_f"] == pytest.approx(0.3, abs=1e-12) and s["phi_f"] == pytest.approx(-0.2, abs=1e-12)
     assert abs(s["theta_dot_f"]) < 1e-10
-    # response to a sinusoid at the pendulum frequency, against the Tustin F(z) of design note C.2
+    # response to a sinusoid at the pendulum frequency, against the Tustin F(z) of docs/rig.md
     w, T = 6.6, 1e-3
     k = np.arange(20000)
     u = np.sin(w * k * T)
@@ -140,7 +140,7 @@ def test_sensor_filter_dc_gain_tustin_coefficients_and_phase():
     assert gain == pytest.approx(abs(F), rel=1e-3)
     assert phase == pytest.approx(np.degrees(np.angle(F)), abs=0.05)
     # theory: the continuous F lags atan(2 zeta wn w / (wn^2 - w^2)) = 5.30 deg at 6.6 rad/s (Tustin matches it
-    # to 1e-3 deg at this frequency); the design note rounds this to "5.4 deg"
+    # to 1e-3 deg at this frequency); docs/rig.md rounds this to "5.4 deg"
     assert phase == pytest.approx(-np.degrees(np.arctan2(2 * 0.7 * 100 * w, 100**2 - w**2)), abs=0.01)
 
 
@@ -192,7 +192,7 @@ def test_water_tip_equivalent_model_numbers():
     from furutalab.plant.rig import WaterTip
 
     tip = WaterTip()
-    # design note C.3: omega_s = 29.9 rad/s (4.8 Hz), L_s = g / omega_s^2 = 10.95 mm, sloshing mass 30.1 % = 18.0 g
+    # docs/rig.md: omega_s = 29.9 rad/s (4.8 Hz), L_s = g / omega_s^2 = 10.95 mm, sloshing mass 30.1 % = 18.0 g
     assert tip.omega() == pytest.approx(29.9, abs=0.05)
     assert 9.81 / tip.omega() ** 2 == pytest.approx(10.95e-3, abs=0.01e-3)
     assert tip.slosh_mass() == pytest.approx(18.0e-3, abs=0.1e-3)

@@ -1,4 +1,4 @@
-"""Energy swing-up, supervisor and catch (design note D)."""
+"""Energy swing-up, supervisor and catch (docs/swingup.md)."""
 
 import numpy as np
 import pytest

@@ -72,7 +72,7 @@ def _blk_sat(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 @kernel
 def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """Compensator-based OFSMC in measured coordinates (ofsmc.md Sections 6-7).
+    """Compensator-based OFSMC in measured coordinates (docs/ofsmc.md).
 
     Per sample: read y_k; advance the compensator w from t_k-1 to t_k (first-order hold on measured
     channels, zero-order hold on the integrator channel); compute v = u_L + u_n; with dynamic extension
@@ -291,7 +291,7 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 @kernel
 def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """Coulomb friction compensation ``u += T_c_hat sat(v_hat / v_c)`` (design note B.3); par = [T_c_hat, v_c]."""
+    """Coulomb friction compensation ``u += T_c_hat sat(v_hat / v_c)`` (docs/dob.md); par = [T_c_hat, v_c]."""
     r = reg[REG_VEL] / par[p0 + 1]
     r = min(max(r, -1.0), 1.0)
     u = par[p0] * r
@@ -337,7 +337,7 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 @kernel
 def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (design note D).
+    """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (docs/swingup.md).
 
     Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration
     a_ref = sat(k_E (E - E_ref) sgn(phi' cos phi)) - k_th theta - k_thd theta', realised by collocated partial

@@ -216,7 +216,7 @@ def velocity_staircase(
     levels: ArrayLike, *, hold: float = 2.0, kp: float = 1.0, ti: float = 0.2, dt: float = 1e-3
 ) -> BuiltinController:
     """PI velocity control on the sensor filter's arm rate through a staircase of set points [rad/s], each
-    held ``hold`` s (design note E.1: K_p = 1 N m s/rad, T_i = 0.2 s)."""
+    held ``hold`` s (docs/identification.md: K_p = 1 N m s/rad, T_i = 0.2 s)."""
     lv = np.asarray(levels, dtype=np.float64).ravel()
     par = np.concatenate([[kp, ti, dt, hold, lv.size], lv])
     blocks = [lpf_block(100.0, 0.7, dt), Block(BLK_VEL_PI, par, np.zeros(2), ("v_ref", "v_hat"))]
@@ -322,7 +322,7 @@ def build_lq(
 
 
 def _fo_hold_discretise(Aw: np.ndarray, Bw: np.ndarray, dt: float, foh: np.ndarray):
-    """Exact discretisation of w' = Aw w + Bw y (ofsmc.md Section 7): per input channel first-order
+    """Exact discretisation of w' = Aw w + Bw y (docs/ofsmc.md): per input channel first-order
     (triangle) hold where ``foh`` is True, zero-order hold elsewhere. Returns (Ad, B_prev, B_now) with
     w_k = Ad w_k-1 + B_prev y_k-1 + B_now y_k."""
     from scipy.linalg import expm
@@ -354,7 +354,7 @@ def build_ofsmc(
     delay: int = 0,
     front_end: Block | None = None,
 ) -> BuiltinController:
-    """Runtime OFSMC from an :class:`furutalab.control.ofsmc.OFSMCDesign` (design note Sections 6-7).
+    """Runtime OFSMC from an :class:`furutalab.control.ofsmc.OFSMCDesign` (docs/ofsmc.md).
 
     Parameters
     ----------
@@ -489,7 +489,7 @@ def build(
         Software torque limit [N m]; default 4 N m, or the rig's ``K_t I_max``.
     T_c_hat : float
         Coulomb friction estimate [N m] for the ``_fc`` variants (the staircase identification, design
-        note E.1, finds 0.100 on the simulated rig).
+        docs/identification.md, finds 0.100 on the simulated rig).
     dob_options : dict, optional
         Keyword arguments for :func:`furutalab.control.dob.design` (``q``, ``inverse``, ...).
     rig : RigParams, optional

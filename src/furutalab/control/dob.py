@@ -10,7 +10,7 @@ and the controller applies ``u = u_c - d_hat``. ``[E s^2 + c s, F s^2]`` is the 
 linearised Eq. (1), an exact polynomial left inverse of the model (2); inverting the full ``theta/u``
 is impossible because it is non-minimum-phase (zero at +sqrt(m g l / G) = +6.42 rad/s).
 
-Discretisation (design note A.4): the torque path is the ZOH equivalent of Q (exact for the held
+Discretisation (docs/dob.md): the torque path is the ZOH equivalent of Q (exact for the held
 torque, strictly proper); the angle paths are the Tustin equivalents of the biproper ``Q P_n^-1``
 (ZOH there would break the cancellation of its large feed-through).
 """
@@ -110,7 +110,9 @@ def _c2d(num: np.ndarray, den: np.ndarray, dt: float, method: str) -> tuple[np.n
 
 
 def q_filter(order: int, tau: float, coefficients: Sequence[float]) -> QFilter:
-    """Umeno's Q filter of Eq. (31), relative degree 2::
+    """Umeno's Q filter of Eq. (31), relative degree 2.
+
+    The filter is::
 
         Q(s) = (1 + sum_{k=1}^{N-2} a_k (s tau)^k) / (1 + sum_{k=1}^{N} a_k (s tau)^k)
 
@@ -159,7 +161,7 @@ def q_filter_modified(alpha: float = 0.3, beta: float = 46.0) -> QFilter:
         Q(s) = (3 beta^2 s + alpha beta^3) / (s^3 + 3 alpha beta s^2 + 3 beta^2 s + alpha beta^3)
 
     It is Eq. (31) with N = 3, tau = 1/beta, a = (3/alpha, 3, 1/alpha). The paper's alpha = 0.3 and
-    beta = 46 give a resonant filter: |Q| peaks at 2.27 (+7.1 dB) near 74 rad/s (design note A.1);
+    beta = 46 give a resonant filter: ``|Q|`` peaks at 2.27 (+7.1 dB) near 74 rad/s (docs/dob.md);
     alpha = 1 is the binomial filter.
     """
     a = real_scalar("alpha", alpha, positive=True)

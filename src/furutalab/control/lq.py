@@ -19,8 +19,8 @@ __all__ = ["LQDesign", "design", "default_weights", "DEFAULT_Q", "DEFAULT_R"]
 #: Default state weight on ``[theta, phi, theta_dot, phi_dot]`` [chosen].
 #: Chosen so that the full-state LQ regulates from phi(0) = 0.37 rad on the paper's plant with a
 #: peak torque below the 4 N m limit: K = [-0.447, -10.28, -0.580, -1.564], so the torque at t = 0 is
-#: |K_phi| * 0.37 = 3.80 N m (5 % headroom, no saturation); phi settles (2 % band) in 2.7 s and theta in
-#: 2.3 s, with closed-loop poles of modulus 6.7 and 2.2 rad/s. The design note's weights
+#: ``|K_phi| * 0.37`` = 3.80 N m (5 % headroom, no saturation); phi settles (2 % band) in 2.7 s and theta in
+#: 2.3 s, with closed-loop poles of modulus 6.7 and 2.2 rad/s. The heavier weights Q = diag(1, 10, 0.01, 0.01), R = 1
 #: Q = diag(1, 10, 0.01, 0.01), R = 1 ask for 4.98 N m at t = 0 and saturate.
 DEFAULT_Q: NDArray[np.float64] = np.diag([1.0, 1.0, 0.01, 0.01])
 #: Default input weight [chosen], see :data:`DEFAULT_Q`.
@@ -89,7 +89,7 @@ def design(
         Plant linearisation (:func:`furutalab.plant.model.linearize`).
     Q : array_like, shape (n, n), optional
         State weight (default :data:`DEFAULT_Q`). With ``delay=True`` an (n+1)-square Q may be given;
-        an n-square Q is padded with a tiny 1e-6 weight on ``u_{k-1}`` (design note D.0).
+        an n-square Q is padded with a tiny 1e-6 weight on ``u_{k-1}`` (docs/rig.md).
     R : float or array_like, shape (1, 1), optional
         Input weight (default :data:`DEFAULT_R`).
     dt : float, optional

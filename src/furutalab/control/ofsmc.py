@@ -1,6 +1,6 @@
 """Edwards-Spurgeon compensator-based output-feedback sliding mode control (OFSMC), Section 3.1.
 
-The design follows the design note ``ofsmc.md`` step by step (its Sections 3-7), for any
+The design follows the docs/ofsmc.md step by step (its Sections 3-7), for any
 ``(A, B, C)`` that meets the assumptions:
 
 * A1: rank B = m, rank C = p, **rank CB = m** (relative degree one);
@@ -104,7 +104,7 @@ def invariant_zeros(
 # --------------------------------------------------------------------------- canonical form
 @dataclass(frozen=True)
 class CanonicalForm:
-    """The output-feedback canonical form ``x_new = T_t x`` (design note Section 3).
+    """The output-feedback canonical form ``x_new = T_t x`` (docs/ofsmc.md).
 
     ``B_new = [0; B2]``, ``C_new = [0 T]`` with T orthogonal, and the top-left block of ``A_new`` is
     ``[[A11o, A12o, A121m], [0, A22o, A122m], [0, A21o, A22m]]`` with ``eig(A11o)`` the invariant zeros.
@@ -255,7 +255,7 @@ def _charpoly_error(M: Mat, expected: NDArray[Any]) -> float:
 # --------------------------------------------------------------------------- the design
 @dataclass(frozen=True)
 class OFSMCDesign:
-    """A compensator-based OFSMC design and its certificates (design note Sections 3-6).
+    """A compensator-based OFSMC design and its certificates (docs/ofsmc.md).
 
     Coordinates: canonical-form matrices (``K, L, H, D1, D2, S, A_hat``) and the runtime form in
     measured coordinates, which is what runs::
@@ -669,7 +669,7 @@ def design(
 
 
 def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float = 0.0) -> tuple[Mat, Mat, Mat]:
-    """Dynamic extension (design note Section 12a): ``zeta' = -a zeta + v``, input ``zeta``, ``y_a = [y; zeta]``.
+    """Dynamic extension (docs/ofsmc.md): ``zeta' = -a zeta + v``, input ``zeta``, ``y_a = [y; zeta]``.
 
     Returns ``(A_a, B_a, C_a)`` with ``A_a = [[A, B], [0, -a I]]``, ``B_a = [0; I]``, ``C_a = [[C, 0], [0, I]]``.
     """
@@ -684,7 +684,7 @@ def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float
 #: Compensator poles of the pendulum's OFSMC, as multiples of the fastest sliding pole's modulus w
 #: [chosen]: (-3.0 w, -3.6 w). The velocity estimate then converges well within the sliding transient,
 #: yet for the paper's plant (w = 6.76 rad/s: poles -20.3, -24.3 rad/s) |pole| x Ts = 0.024 <= 0.05 at
-#: 1 ms (design note Section 7) and the compensator gains (|D| ~ 540) keep encoder noise moderate.
+#: 1 ms (docs/ofsmc.md) and the compensator gains (|D| ~ 540) keep encoder noise moderate.
 PENDULUM_COMPENSATOR_FACTORS = (3.0, 3.6)
 #: Reaching dynamics Phi = -6 w [chosen]: six times the fastest sliding pole (the note's reference design,
 #: -40 1/s for the paper's plant).
@@ -705,7 +705,7 @@ def design_pendulum(
     delta: float | None = None,
     torque_limit: float = 4.0,
 ) -> OFSMCDesign:
-    """The pendulum's OFSMC by dynamic extension (design note Section 10).
+    """The pendulum's OFSMC by dynamic extension (docs/ofsmc.md).
 
     The plant measured by its encoders has CB = 0; a torque integrator ``zeta' = v`` makes
     ``y_a = [theta, phi, zeta]`` with ``rank(C_a B_a) = 1`` and no invariant zeros, so

@@ -2,7 +2,7 @@
 
 The energy law of Astrom & Furuta (2000) commands an arm acceleration, realised by collocated partial
 feedback linearisation of Eq. (1); a supervisor catches into the balance law (LQ, OFSMC or OFSMC/DO) and
-falls back to swing-up if the pendulum is knocked over (design note D):
+falls back to swing-up if the pendulum is knocked over (docs/swingup.md):
 
     E(phi, phi') = G phi'^2 / 2 + m g l (cos phi - 1)          (0 upright at rest, -2 m g l hanging)
     dE/dt        = -m l R cos(phi) phi' theta''                  (+ m l^2 sin cos theta'^2 phi', neglected)
@@ -45,9 +45,9 @@ class SwingUpDesign:
     eps : float
         Width of the tanh that replaces sgn(phi' cos phi) [rad/s].
     catch_angle, catch_energy : float
-        Catch when |wrap(phi)| < catch_angle [rad] and |E| / (2 m g l) < catch_energy.
+        Catch when ``|wrap(phi)| < catch_angle`` [rad] and ``|E| / (2 m g l) < catch_energy``.
     fall_angle : float
-        Fall back to swing-up when |wrap(phi)| > fall_angle [rad] (hysteresis against the catch angle).
+        Fall back to swing-up when ``|wrap(phi)| > fall_angle`` [rad] (hysteresis against the catch angle).
     theta_clip : float
         At the catch the balance law's arm reference is shifted so that its arm error is at most
         +-theta_clip [rad]; the shift then returns to zero at ``theta_rate``.
@@ -80,9 +80,9 @@ class SwingUpDesign:
             )
 
 
-#: Astrom & Furuta's ratio n = R a_max / g [chosen, design note D.1: 0.44 gives two pumping swings]
+#: Astrom & Furuta's ratio n = R a_max / g [chosen, docs/swingup.md: 0.44 gives two pumping swings]
 N_RATIO = 0.44
-#: Energy gain per unit of normalised energy E / (2 m g l) [rad/s^2] [chosen]: design note D.1's
+#: Energy gain per unit of normalised energy E / (2 m g l) [rad/s^2] [chosen]: docs/swingup.md
 #: k_E = 200 (rad/s^2)/J on the paper's plant (2 m g l = 0.3767 J).
 K_E_NORMALISED = 200.0 * 2 * 0.12 * 9.81 * 0.16
 
@@ -90,7 +90,7 @@ K_E_NORMALISED = 200.0 * 2 * 0.12 * 9.81 * 0.16
 def design(params: PendulumParams, *, n_ratio: float = N_RATIO, **overrides: float) -> SwingUpDesign:
     """Default swing-up gains for ``params``: ``a_max = n g / R`` and ``k_E = K_E_NORMALISED / (2 m g l)``.
 
-    For the paper's plant this is design note D.1: a_max = 14.9 rad/s^2, k_E = 200 (rad/s^2)/J. Any field of
+    For the paper's plant this is docs/swingup.md: a_max = 14.9 rad/s^2, k_E = 200 (rad/s^2)/J. Any field of
     :class:`SwingUpDesign` may be overridden.
     """
     n = real_scalar("n_ratio", n_ratio, positive=True)

@@ -1,4 +1,4 @@
-"""Parameter estimation by the signal compression method (design note E), friction staircase and free
+"""Parameter estimation by the signal compression method (docs/identification.md), friction staircase and free
 oscillation: identify a rig's Table 1 from recorded data.
 
 * **Signal compression (Aoshima 1981).** A band-limited *time-stretched pulse* (TSP): flat magnitude on the

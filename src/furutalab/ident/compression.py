@@ -56,7 +56,7 @@ def tsp(
     edge: float = 0.1,
     stretch: float = 0.9,
 ) -> TSP:
-    """Design a band-limited TSP (design note E.2).
+    """Design a band-limited TSP (docs/identification.md).
 
     Parameters
     ----------

@@ -36,7 +36,7 @@ def run_staircase(
     ti: float = 0.2,
     seed: int = 0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], Recording]:
-    """Friction staircase (design note E.1), pendulum removed: a PI velocity loop (K_p [N m s/rad], T_i [s])
+    """Friction staircase (docs/identification.md), pendulum removed: a PI velocity loop (K_p [N m s/rad], T_i [s])
     holds each level for ``hold`` s; returns the mean filtered speed and mean torque over the last half of
     each level, and the recording."""
     from furutalab.control.controllers import velocity_staircase

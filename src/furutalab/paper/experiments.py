@@ -130,7 +130,7 @@ def tap_deflection_per_impulse(params: PendulumParams, *, width: float = TAP_WID
 
     The loop is linear for small taps, so one small probe tap gives the ratio. Calibrated once for the
     paper's plant with :data:`furutalab.control.lq.DEFAULT_Q`: 14.96 rad/(N m s), so the Fig. 8 taps are
-    3.342e-3 and 6.683e-3 N m s (the design note's heavier LQ gives 18.60 and 2.687e-3/5.375e-3; a test
+    3.342e-3 and 6.683e-3 N m s (the heavier LQ of docs/ofsmc.md gives 18.60 and 2.687e-3/5.375e-3; a test
     keeps this note in step with the code). Each impulse is calibrated on its own; the second tap
     arrives while the first has not quite died out, so its measured peak differs slightly.
     """
@@ -402,7 +402,7 @@ def run_experiment(
         preset = Rig.preset(exp.rig)
         rig = preset if params is None else Rig(params, preset.hardware)
         if exp.payload is not None:
-            # the 3-DOF payload model takes the smooth (tanh) Coulomb friction (design note C.3)
+            # the 3-DOF payload model takes the smooth (tanh) Coulomb friction (docs/rig.md)
             fr = rig.hardware.friction
             tanh = None if fr is None else ArmFriction("tanh", T_c=fr.T_c)
             rig = Rig(rig.params, rig.hardware.replace(friction=tanh), payload=exp.payload)

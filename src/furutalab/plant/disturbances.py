@@ -72,7 +72,7 @@ class Tap:
     impulse : float
         The pulse's impulse ``2 A width / pi`` [N m s] (may be negative).
     width : float
-        Duration [s]; 20 ms is a finger tap (design note C.3).
+        Duration [s]; 20 ms is a finger tap (docs/rig.md).
     """
 
     axis: Axis

@@ -10,7 +10,7 @@ part ``c`` in :class:`~furutalab.plant.params.PendulumParams` and the Coulomb pa
   ``T_c sgn(.)``.
 
 The pendulum bearing has viscous damping ``b_p`` (a field of PendulumParams). Values of the design
-note B.2 [chosen]: T_c = 0.10 N m, T_s = 0.12 N m.
+docs/dob.md [chosen]: T_c = 0.10 N m, T_s = 0.12 N m.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ class ArmFriction:
     T_c : float
         Coulomb (sliding) friction torque [N m].
     T_s : float
-        Break-away (static) torque [N m], ``>= T_c``; Karnopp only. Default ``1.2 T_c`` (design note B.2).
+        Break-away (static) torque [N m], ``>= T_c``; Karnopp only. Default ``1.2 T_c`` (docs/dob.md).
     v_eps : float
         Velocity scale of the tanh model [rad/s] (0.01: stiffness T_c / v_eps, fine for RK4 at 0.25 ms).
     v_stick : float
@@ -99,7 +99,7 @@ class ArmFriction:
 
 @dataclass(frozen=True)
 class FrictionCompensator:
-    """Coulomb friction compensation in the controller, ``u_fc = T_c_hat sat(v_hat / v_c)`` (design note B.3).
+    """Coulomb friction compensation in the controller, ``u_fc = T_c_hat sat(v_hat / v_c)`` (docs/dob.md).
 
     Parameters
     ----------

@@ -253,7 +253,7 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     **Erratum in Eq. (2) of the paper:** B(3) is printed as ``G/(F^2 - E G)``, which is negative.
     The correct entry is ``+G/(E G - F^2)`` (positive torque accelerates the arm positively);
     B(4) = ``F/(F^2 - E G)`` and the printed A are right. A controller tuned on the printed B
-    leaves the true plant unstable (design note ofsmc.md, Section 13).
+    leaves the true plant unstable (docs/ofsmc.md).
     Hanging (``phi = pi``), the signs of F and H flip in the formulas above.
     """
     if about not in ("upright", "hanging"):

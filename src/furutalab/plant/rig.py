@@ -2,26 +2,26 @@
 
 What the controller sees on the rig is what it would see on hardware: quantised, noisy encoder angles
 once per period, and its torque command reaches the arm through a DAC, an optional one-sample
-computation delay and a current-controlled (or voltage-driven) motor. Defaults are the design note's
-section C [chosen unless marked]:
+computation delay and a current-controlled (or voltage-driven) motor. The defaults, and why, are in
+``docs/rig.md`` [chosen unless marked]:
 
 ======================  ======================================  ===============================
 effect                  default                                  source
 ======================  ======================================  ===============================
-actuator                current mode, 0.3 ms current-loop lag    chosen (note C.1)
-motor                   K_t = K_b = 0.5 N m/A, R_a = 2 Ohm,      chosen (note C.1): a direct-drive
+actuator                current mode, 0.3 ms current-loop lag    chosen (docs/rig.md)
+motor                   K_t = K_b = 0.5 N m/A, R_a = 2 Ohm,      chosen (docs/rig.md): a direct-drive
                         L_a = 2 mH, I_max = 8 A, V_s = 48 V      torque motor, 4 N m peak
-DAC                     12 bit over +-K_t I_max (2 mN m)         chosen (note C.1)
+DAC                     12 bit over +-K_t I_max (2 mN m)         chosen (docs/rig.md)
 encoders                4096 counts/rev, both axes               lit. (US Digital S1, SRV02-E)
-sensor noise            2e-4 rad (white, per sample)             chosen (note C.2)
-computation delay       1 sample                                 chosen (note C.2)
-arm friction            Karnopp, T_c = 0.10, T_s = 0.12 N m      chosen (note B.2)
-pendulum bearing        b_p = 5e-4 N m s/rad                     chosen (note B.1; QUBE-Servo 2
+sensor noise            2e-4 rad (white, per sample)             chosen (docs/rig.md)
+computation delay       1 sample                                 chosen (docs/rig.md)
+arm friction            Karnopp, T_c = 0.10, T_s = 0.12 N m      chosen (docs/dob.md)
+pendulum bearing        b_p = 5e-4 N m s/rad                     chosen (docs/dob.md; QUBE-Servo 2
                                                                  D_p [lit])
 ======================  ======================================  ===============================
 
-Rig scenarios use 5 RK4 sub-steps per period (0.2 ms, note C.2); the rig's actuator limit ``K_t I_max``
-(with the back-EMF-dependent current limit) replaces ``Scenario.torque_limit``.
+Rig scenarios use 5 RK4 sub-steps per period (0.2 ms, docs/rig.md); the rig's actuator limit ``K_t I_max``
+(with the back-EMF-dependent current limit) replaces ``Scenario.torque_limit``, which must stay at its default.
 
 The paper's 100 rad/s, zeta = 0.7 sensor filter runs in the controller (a front-end block, see
 :func:`furutalab.control.controllers.lpf_block`), so the same controller object runs on hardware.
@@ -161,7 +161,7 @@ class WaterTip:
     length ``L_s = g / omega_s^2`` with ``omega_s^2 = (g xi / a) tanh(xi h / a)``, ``xi = 1.841``, and
     ``m_s / m = 2 a tanh(xi h / a) / (xi (xi^2 - 1) h)``; the rest is fixed at the tip (distance ``2 l``).
     The slosh pendulum hangs from a hinge ``L_s`` above the tip; its angle ``psi`` is measured from the rod,
-    so the liquid surface is level when ``phi + psi = 0``. Defaults [chosen, design note C.3]: a = 20 mm,
+    so the liquid surface is level when ``phi + psi = 0``. Defaults [chosen, docs/rig.md]: a = 20 mm,
     h = 30 mm, damping ratio 0.01, so omega_s = 29.9 rad/s, L_s = 10.95 mm, m_s = 18.0 g, fixed 42.0 g.
     """
 

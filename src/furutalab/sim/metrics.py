@@ -1,6 +1,6 @@
 """Performance metrics of a run: overshoot, settling time, IAE, torque peak and total variation.
 
-Conventions (design note ofsmc.md Section 10):
+Conventions (docs/ofsmc.md):
 
 * **overshoot** of a signal that starts at ``x0 != ref``: its largest excursion past ``ref`` on the
   other side, in % of ``|x0 - ref|``;

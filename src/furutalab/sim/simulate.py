@@ -62,7 +62,7 @@ class Scenario:
         :class:`~furutalab.plant.disturbances.Step`, :class:`~furutalab.plant.disturbances.Tap` or
         :class:`~furutalab.plant.disturbances.Profile` torques.
     torque_limit : float
-        The actuator's torque limit [N m]; 4 N m is the simulated rig's motor (design note C.1).
+        The actuator's torque limit [N m]; 4 N m is the simulated rig's motor (docs/rig.md).
     fall_angle : float or None
         A run whose wrapped ``|phi|`` exceeds this [rad] gets status ``"fell"``; None disables.
     name : str
