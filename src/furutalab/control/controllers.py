@@ -292,6 +292,14 @@ def build_lq(
         Add the disturbance observer (LQ/DO).
     friction_comp : FrictionCompensator, optional
         Add Coulomb friction compensation driven by the (true) arm rate.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, build_lq, linearize, lq
+    >>> d = lq.design(linearize(PendulumParams.preset("paper")), *lq.default_weights(4.0))
+    >>> ctrl = build_lq(d, torque_limit=4.0)
+    >>> ctrl.name, ctrl.sensor
+    ('lq', 'full-state')
     """
     if lq_design.delay:
         raise ParameterError("build_lq takes a design without delay; use the rig's delay-aware builder")
@@ -386,6 +394,13 @@ def build_ofsmc(
         integrator channel is fed the torque actually on the plant (the previous ``zeta``).
     front_end : Block, optional
         A measurement front end run first (the rig's sensor filter, :func:`lpf_block`).
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, build_ofsmc, ofsmc
+    >>> ctrl = build_ofsmc(ofsmc.design_pendulum(PendulumParams.preset("paper")))
+    >>> ctrl.n_measurements, ctrl.signal_names[:2]
+    (2, ('s', 'zeta'))
     """
     if hold not in ("foh", "zoh"):
         raise ParameterError(f"hold must be 'foh' or 'zoh', got {hold!r}")
@@ -498,6 +513,15 @@ def build(
     rig_angles : {"filtered", "raw"}
         On a rig, whether the OFSMC (and its DOB) see the filtered or the raw encoder angles (the rates
         always come from the filter).
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, Rig, build
+    >>> build("ofsmc_do", PendulumParams.preset("paper"))
+    BuiltinController(name='ofsmc_do', sensor='encoders', dt=0.001)
+    >>> rig = Rig.preset("paper-rig")
+    >>> build("lq", rig.params, rig=rig).sensor  # on a rig: filtered encoder angles, delay-aware
+    'encoders'
     """
     from furutalab.errors import DesignError
     from furutalab.plant.params import PendulumParams

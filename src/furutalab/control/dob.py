@@ -163,6 +163,13 @@ def q_filter_modified(alpha: float = 0.3, beta: float = 46.0) -> QFilter:
     It is Eq. (31) with N = 3, tau = 1/beta, a = (3/alpha, 3, 1/alpha). The paper's alpha = 0.3 and
     beta = 46 give a resonant filter: ``|Q|`` peaks at 2.27 (+7.1 dB) near 74 rad/s (docs/dob.md);
     alpha = 1 is the binomial filter.
+
+    Examples
+    --------
+    >>> from furutalab import dob
+    >>> q = dob.q_filter_modified()  # alpha = 0.3, beta = 46
+    >>> q.relative_degree, round(q.peak()[0], 2), float(abs(q(0.0)))
+    (2, 2.27, 1.0)
     """
     a = real_scalar("alpha", alpha, positive=True)
     b = real_scalar("beta", beta, positive=True)
@@ -267,6 +274,13 @@ def design(
     delay : int
         0, or 1 with a one-sample computation delay: the torque path is fed the torque actually on
         the plant during each period.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, dob
+    >>> d = dob.design(PendulumParams.preset("paper"))
+    >>> d.inverse, d.dt
+    ('simo', 0.001)
     """
     if inverse == "theta":
         z = np.sqrt(params.m * params.g * params.l / params.G)

@@ -101,6 +101,14 @@ def design(
     Returns
     -------
     LQDesign
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, linearize, lq
+    >>> d = lq.design(linearize(PendulumParams.preset("paper")), np.diag([1, 10, 0.01, 0.01]), 1.0)
+    >>> np.round(d.K, 4)
+    array([[ -1.    , -13.4534,  -0.9229,  -2.0027]])
     """
     A, B = model.A, model.B
     n = A.shape[0]

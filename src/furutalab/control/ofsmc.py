@@ -66,6 +66,14 @@ def invariant_zeros(
     ``([[A, B], [C, D]], [[I, 0], [0, 0]])``. A tall system (p > m) is first squared down by a random
     orthonormal ``W`` (its zeros contain the invariant zeros); the candidates are then kept only where
     the *original* Rosenbrock matrix ``[[sI - A, -B], [C, D]]`` loses column rank.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import ofsmc
+    >>> A, B, C = np.array([[0, 1], [-2, -3.0]]), np.array([[0], [1.0]]), np.array([[1, 1.0]])
+    >>> np.round(ofsmc.invariant_zeros(A, B, C).real, 9)  # (s + 1) / ((s + 1)(s + 2))
+    array([-1.])
     """
     A_, B_, C_ = (
         np.atleast_2d(np.asarray(A, float)),
@@ -486,6 +494,17 @@ def design(
     DesignError
         When an assumption fails (the message names it and what was found), or the design inputs are
         of the wrong size, not stable, or not conjugate-closed.
+
+    Examples
+    --------
+    A second-order plant whose output has a zero at -1 (``r = 1``):
+
+    >>> import numpy as np
+    >>> from furutalab import ofsmc
+    >>> A, B, C = np.array([[0, 1], [-2, -3.0]]), np.array([[0], [1.0]]), np.array([[1, 1.0]])
+    >>> d = ofsmc.design(A, B, C, sliding_poles=[], rho=1.0)
+    >>> (d.n, d.m, d.p, d.r, d.q), np.round(d.invariant_zeros.real, 6)
+    ((2, 1, 1, 1, 0), array([-1.]))
     """
     A_, B_, C_ = _mat("A", A), _mat("B", B), _mat("C", C)
     n, m, p = A_.shape[0], B_.shape[1], C_.shape[0]
@@ -728,6 +747,13 @@ def design_pendulum(
         scale with ``torque_limit`` (:data:`PENDULUM_RHO_PER_NM`, :data:`PENDULUM_DELTA_PER_NM`).
     torque_limit : float
         The torque limit [N m] the defaults are scaled for.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, ofsmc
+    >>> d = ofsmc.design_pendulum(PendulumParams.preset("paper"))
+    >>> d.n, d.m, d.p, d.r, d.q  # extended by the torque integrator: y_a = [theta, phi, zeta]
+    (5, 1, 3, 0, 2)
     """
     from furutalab.control.lq import default_weights
     from furutalab.control.lq import design as lq_design

@@ -78,6 +78,13 @@ def tsp(
         Relative width of the raised-cosine band edges.
     stretch : float
         Fraction of the period over which the group delay sweeps.
+
+    Examples
+    --------
+    >>> from furutalab import ident
+    >>> exc = ident.tsp(1024, 1e-3, band=(1.0, 50.0), periods=3, peak=0.5)
+    >>> exc.n, exc.periods, exc.signal().size, round(float(abs(exc.u).max()), 3)
+    (1024, 3, 3072, 0.5)
     """
     N = integer("n", n, minimum=64)
     T = real_scalar("dt", dt, positive=True)

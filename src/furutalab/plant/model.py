@@ -174,6 +174,13 @@ def energy(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64] | float:
     """Total mechanical energy [J]: kinetic energy of Eq. (1) plus ``m g l cos(phi)``.
 
     ``x`` may be one state ``(4,)`` or a trajectory ``(N, 4)``.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, energy
+    >>> p = PendulumParams.preset("paper")
+    >>> round(float(energy(p, [0.0, 0.0, 0.0, 0.0])), 6)  # upright at rest: m g l
+    0.188352
     """
     xs = np.asarray(x, dtype=np.float64)
     if xs.shape[-1] != N_STATES or xs.ndim not in (1, 2):
@@ -255,6 +262,16 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     B(4) = ``F/(F^2 - E G)`` and the printed A are right. A controller tuned on the printed B
     leaves the true plant unstable (docs/ofsmc.md).
     Hanging (``phi = pi``), the signs of F and H flip in the formulas above.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, linearize
+    >>> lin = linearize(PendulumParams.preset("paper"))
+    >>> np.round(lin.B.ravel(), 3)  # B(3) > 0: the paper's printed sign is wrong
+    array([  0.   ,   0.   ,  11.586, -14.11 ])
+    >>> np.round(np.sort(lin.poles.real), 3)
+    array([-6.733, -1.349,  0.   ,  6.622])
     """
     if about not in ("upright", "hanging"):
         raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")

@@ -82,7 +82,15 @@ class PendulumParams:
     # -- presets and variants ------------------------------------------------------------------
     @classmethod
     def preset(cls, name: str = "paper") -> PendulumParams:
-        """Return a named parameter set (see :data:`PRESETS`)."""
+        """Return a named parameter set (see :data:`PRESETS`).
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams
+        >>> p = PendulumParams.preset("paper")
+        >>> p.m, p.R, round(p.E, 6)
+        (0.12, 0.29, 0.093092)
+        """
         try:
             return PRESETS[name]
         except KeyError:

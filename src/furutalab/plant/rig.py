@@ -212,7 +212,15 @@ class Rig:
 
     @classmethod
     def preset(cls, name: str = "paper-rig") -> Rig:
-        """A named rig (see :data:`RIG_PRESETS`)."""
+        """A named rig (see :data:`RIG_PRESETS`).
+
+        Examples
+        --------
+        >>> from furutalab import Rig
+        >>> rig = Rig.preset("qube-servo-3")
+        >>> rig.hardware.actuator, round(rig.hardware.torque_limit, 4)
+        ('voltage', 0.076)
+        """
         try:
             return RIG_PRESETS[name]
         except KeyError:

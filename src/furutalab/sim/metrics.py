@@ -47,7 +47,15 @@ def _signal(name: str, x: ArrayLike) -> NDArray[np.float64]:
 
 
 def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
-    """Wrap angles to (-pi, pi] [rad]."""
+    """Wrap angles to (-pi, pi] [rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.sim.metrics import wrap_angle
+    >>> wrap_angle(np.array([3.5, -3.5, 2 * np.pi])).round(4)
+    array([-2.7832,  2.7832,  0.    ])
+    """
     x = np.asarray(a, dtype=np.float64)
     return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
@@ -65,7 +73,15 @@ def overshoot_pct(x: ArrayLike, ref: float = 0.0) -> float:
 def settling_time(
     t: ArrayLike, x: ArrayLike, *, band: float = 0.02, ref: float = 0.0, scale: float | None = None
 ) -> float:
-    """Settling time [s] into ``|x - ref| <= band * scale`` (see module notes); ``inf`` if never."""
+    """Settling time [s] into ``|x - ref| <= band * scale`` (see module notes); ``inf`` if never.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.sim.metrics import settling_time
+    >>> settling_time(np.arange(6.0), np.array([1.0, -0.5, 0.1, 0.03, 0.01, 0.0]))  # 2 % band: 0.02
+    4.0
+    """
     ts, s = _signal("t", t), _signal("x", x)
     if ts.shape != s.shape:
         raise DimensionError(f"t and x must have the same shape, got {ts.shape} and {s.shape}")

@@ -463,6 +463,14 @@ def simulate(
     ------
     SimulationError
         If the state becomes non-finite (or exceeds 1e6): the message gives the time.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> p = fl.PendulumParams.preset("paper")
+    >>> res = fl.simulate(p, fl.build("ofsmc_do", p), fl.Scenario(x0=(0, 0.37, 0, 0), t_final=8))
+    >>> res.status, bool(abs(res.x[-1, 1]) < 1e-3)
+    ('ok', True)
     """
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):
@@ -759,6 +767,15 @@ def simulate_batch(
     -------
     BatchResult
         ``status`` per run; diverged runs are a status here, not an exception.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> p = fl.PendulumParams.preset("paper")
+    >>> plants = [p.perturb(seed, 0.2) for seed in range(8)]  # +-20 % on every parameter
+    >>> b = fl.simulate_batch(plants, fl.build("lq", p), fl.Scenario(t_final=5), record_every=10)
+    >>> b.runs, b.fell_rate, b.x.shape
+    (8, 0.0, (8, 501, 4))
     """
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):
