@@ -7,9 +7,14 @@ order for one sample. The Python side (:mod:`furutalab.control.controllers`) bui
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import NDArray
 
 from furutalab._jit import inline_kernel, kernel
+from furutalab.errors import DimensionError
+from furutalab.plant.model import P_G, P_L, P_M, PLANT_SIZE, _terms
 
 # Register file shared by the blocks of one controller.
 # REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
@@ -34,9 +39,110 @@ def n_registers(n_measurements: int) -> int:
 BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF, BLK_SWING, BLK_SELECT = 1, 2, 3, 4, 5, 6, 7, 8
 BLK_TABLE, BLK_VEL_PI = 9, 10
 
-# Header of the OFSMC block's parameter vector (then the matrices, row-major, see build_ofsmc).
+# ------------------------------------------------------------------------------------------ layouts
+# Each block's parameter vector is declared once here; the Python builders pack with `pack_*` and the kernels read
+# through the same names and sizes.
+
+#: OFSMC header (scalars), then the matrices of OFSMC_MATRICES, row-major, with the sizes of `ofsmc_sizes`
+OFSMC_HEADER = ("m", "p", "nw", "ext", "dt", "rho0", "rho_k1", "delta", "zlim", "start", "zdelay", "vel")
 OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = range(12)
-OF_HEADER = 12
+OF_HEADER = len(OFSMC_HEADER)
+OFSMC_MATRICES = ("Ad", "B0", "B1", "W0", "Gw", "Gy", "Sw", "Sy", "P", "Linv", "Z0", "vw", "vy", "Wx")
+
+
+@inline_kernel
+def ofsmc_sizes(m, p, nw, pa):  # pragma: no cover - compiled
+    """Sizes of the OFSMC matrices, in the order of :data:`OFSMC_MATRICES` (``pa = p + m`` with extension)."""
+    return (
+        nw * nw,
+        nw * pa,
+        nw * pa,
+        nw * pa,
+        m * nw,
+        m * pa,
+        m * nw,
+        m * pa,
+        m * m,
+        m * m,
+        m * p,
+        nw,
+        pa,
+        nw * (4 + m),
+    )
+
+
+#: swing-up block: the plant vector of the design model (furutalab.plant.model.plant_vector), then these
+SWING_FIELDS = (
+    "k_E",
+    "a_max",
+    "E_ref",
+    "k_theta",
+    "k_theta_dot",
+    "eps",
+    "catch_angle",
+    "catch_energy",
+    "fall_angle",
+    "theta_clip",
+    "fade_time",
+    "dt",
+    "torque_limit",
+    "theta_rate",
+)
+SW_KE, SW_AMAX, SW_EREF, SW_KTH, SW_KTHD, SW_EPS, SW_CANG, SW_CEN, SW_FANG, SW_CLIP, SW_FADE, SW_DT, SW_LIM, SW_RATE = (
+    PLANT_SIZE + i for i in range(len(SWING_FIELDS))
+)
+
+
+#: DOB: header, then the filter polynomials (in z^-1) of DOB_ARRAYS with the sizes of `dob_sizes`
+DOB_HEADER = ("ny", "nu", "delay")
+DOB_ARRAYS = ("b_theta", "b_phi", "a_y", "b_u", "a_u")
+
+
+@inline_kernel
+def dob_sizes(ny, nu):  # pragma: no cover - compiled
+    """Sizes of :data:`DOB_ARRAYS`: the angle paths share one denominator of order ny, the torque path order nu."""
+    return (ny + 1, ny + 1, ny + 1, nu + 1, nu + 1)
+
+
+#: sensor filter: per axis [angle_f, rate_f] = C z + D u, z+ = A z + B u; z_ss = (I - A)^-1 B; replace_angles
+LPF_FIELDS = ("A", "B", "C", "D", "z_ss", "replace_angles")
+LPF_SIZES = (4, 2, 4, 2, 2, 1)
+LPF_A, LPF_B, LPF_C, LPF_D, LPF_ZSS, LPF_REPLACE = (sum(LPF_SIZES[:i]) for i in range(len(LPF_SIZES)))
+
+
+def pack(names: tuple[str, ...], values: dict[str, Any], sizes: tuple[int, ...] | None = None) -> NDArray[np.float64]:
+    """Concatenate ``values`` in the declared order of ``names``; with ``sizes``, check every entry's size."""
+    missing = sorted(set(names) - set(values))
+    extra = sorted(set(values) - set(names))
+    if missing or extra:
+        raise DimensionError(f"block parameters: missing {missing}, unexpected {extra}")
+    parts = [np.asarray(values[n], dtype=np.float64).ravel() for n in names]
+    if sizes is not None:
+        for n, a, s in zip(names, parts, sizes, strict=True):
+            if a.size != s:
+                raise DimensionError(f"block parameter {n!r} must have {s} entries, got {a.size}")
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def pack_ofsmc(header: dict[str, float], matrices: dict[str, Any]) -> NDArray[np.float64]:
+    """The OFSMC parameter vector: :data:`OFSMC_HEADER` then :data:`OFSMC_MATRICES` (sizes checked)."""
+    m, p, nw = int(header["m"]), int(header["p"]), int(header["nw"])
+    pa = p + m if header["ext"] > 0.5 else p
+    sizes = ofsmc_sizes.py_func(m, p, nw, pa)
+    return np.concatenate([pack(OFSMC_HEADER, header), pack(OFSMC_MATRICES, matrices, sizes)])
+
+
+def pack_dob(header: dict[str, float], arrays: dict[str, Any]) -> NDArray[np.float64]:
+    """The DOB parameter vector: :data:`DOB_HEADER` then :data:`DOB_ARRAYS` (sizes checked)."""
+    sizes = dob_sizes.py_func(int(header["ny"]), int(header["nu"]))
+    return np.concatenate([pack(DOB_HEADER, header), pack(DOB_ARRAYS, arrays, sizes)])
+
+
+def pack_swing(plant: NDArray[np.float64], fields: dict[str, float]) -> NDArray[np.float64]:
+    """The swing-up parameter vector: the design model's plant vector, then :data:`SWING_FIELDS`."""
+    if plant.size != PLANT_SIZE:
+        raise DimensionError(f"the plant vector must have {PLANT_SIZE} entries, got {plant.size}")
+    return np.concatenate([plant, pack(SWING_FIELDS, fields)])
 
 
 # --------------------------------------------------------------------------------------------- blocks
@@ -70,143 +176,151 @@ def _blk_sat(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     sig[g0] = u
 
 
+@inline_kernel
+def _of_offsets(par, p0):  # pragma: no cover - compiled
+    """Start of each matrix of :data:`OFSMC_MATRICES` in ``par`` (from :func:`ofsmc_sizes`)."""
+    m, p, nw = int(par[p0 + OF_M]), int(par[p0 + OF_P]), int(par[p0 + OF_NW])
+    pa = p + m if par[p0 + OF_EXT] > 0.5 else p
+    sz = ofsmc_sizes(m, p, nw, pa)
+    o0 = p0 + OF_HEADER
+    o1 = o0 + sz[0]
+    o2 = o1 + sz[1]
+    o3 = o2 + sz[2]
+    o4 = o3 + sz[3]
+    o5 = o4 + sz[4]
+    o6 = o5 + sz[5]
+    o7 = o6 + sz[6]
+    o8 = o7 + sz[7]
+    o9 = o8 + sz[8]
+    o10 = o9 + sz[9]
+    o11 = o10 + sz[10]
+    o12 = o11 + sz[11]
+    o13 = o12 + sz[12]
+    return (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13)
+
+
+@inline_kernel
+def _of_matvec(par, o, rows, cols, v, i):  # pragma: no cover - compiled
+    """Row ``i`` of the row-major (rows x cols) matrix at ``par[o:]`` times ``v``."""
+    acc = 0.0
+    for j in range(cols):
+        acc += par[o + i * cols + j] * v[j]
+    return acc
+
+
+@inline_kernel
+def _of_reseed(par, p0, o, st, s_w, s_yp, s_z, s_zp, s_flag, m, p, nw, pa, zlim, y, reg):  # pragma: no cover
+    """Hand-over from swing-up: zeta = the torque now commanded, w from the front end's state estimate."""
+    o_wx = o[13]
+    for j in range(m):
+        st[s_z + j] = min(max(reg[REG_UAPP], -zlim), zlim)
+        st[s_zp + j] = st[s_z + j]
+    for i in range(nw):
+        acc = par[o_wx + i * (4 + m) + 4] * st[s_z]
+        for j in range(4):
+            acc += par[o_wx + i * (4 + m) + j] * y[j]
+        st[s_w + i] = acc
+    for i in range(p):
+        st[s_yp + i] = y[i]
+    for i in range(m):
+        st[s_yp + p + i] = st[s_z + i]
+    st[s_flag] = 2.0  # seeded: skip the warm start and this sample's compensator update
+
+
+@inline_kernel
+def _of_start_zeta(par, p0, o, st, s_z, s_zp, m, p, zlim, y):  # pragma: no cover - compiled
+    """First sample with extension: zeta_0 = 0, or the value that puts s(0) = 0."""
+    for j in range(m):
+        z = _of_matvec(par, o[10], m, p, y, j) if par[p0 + OF_START] > 0.5 else 0.0
+        st[s_z + j] = min(max(z, -zlim), zlim)
+        st[s_zp + j] = 0.0
+
+
+@inline_kernel
+def _of_advance(par, o, st, s_w, s_yp, nw, pa, ya, wn):  # pragma: no cover - compiled
+    """w_k = Ad w_k-1 + B0 y_k-1 + B1 y_k (first-order hold on the measured channels)."""
+    w = st[s_w : s_w + nw]
+    yp = st[s_yp : s_yp + pa]
+    for i in range(nw):
+        wn[i] = _of_matvec(par, o[0], nw, nw, w, i) + _of_matvec(par, o[1], nw, pa, yp, i)
+        wn[i] += _of_matvec(par, o[2], nw, pa, ya, i)
+    for i in range(nw):
+        st[s_w + i] = wn[i]
+
+
 @kernel
 def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """Compensator-based OFSMC in measured coordinates (docs/ofsmc.md).
+    """Compensator-based OFSMC in measured coordinates (docs/ofsmc.md, sections 3 and 5).
 
     Per sample: read y_k; advance the compensator w from t_k-1 to t_k (first-order hold on measured
     channels, zero-order hold on the integrator channel); compute v = u_L + u_n; with dynamic extension
     output the held torque zeta_k and set zeta_k+1 = sat(zeta_k + dt v). Signals: s, zeta, u_L, u_n
-    (m each). State: [w (nw), y_prev (pa), zeta (m), started (1), zeta_prev (m)], then scratch space
-    [y_a (pa), w_new (nw), s (m), u_L (m), P s (m)] so that no array is allocated per sample.
+    (m each), and u (m) for m > 1. State: [w (nw), y_prev (pa), zeta (m), started (1), zeta_prev (m)], then
+    scratch space [y_a (pa), w_new (nw), s (m), u_L (m), P s (m)] so that no array is allocated per sample.
     """
     m = int(par[p0 + OF_M])
     p = int(par[p0 + OF_P])
     nw = int(par[p0 + OF_NW])
     ext = par[p0 + OF_EXT] > 0.5
-    dt = par[p0 + OF_DT]
-    rho0 = par[p0 + OF_RHO0]
-    rhok1 = par[p0 + OF_RHOK1]
-    delta = par[p0 + OF_DELTA]
     zlim = par[p0 + OF_ZLIM]
+    zdelay = par[p0 + OF_ZDELAY] > 0.5
     pa = p + m if ext else p
-    o = p0 + OF_HEADER
-    o_ad = o
-    o_b0 = o_ad + nw * nw
-    o_b1 = o_b0 + nw * pa
-    o_w0 = o_b1 + nw * pa
-    o_gw = o_w0 + nw * pa
-    o_gy = o_gw + m * nw
-    o_sw = o_gy + m * pa
-    o_sy = o_sw + m * nw
-    o_p = o_sy + m * pa
-    o_li = o_p + m * m
-    o_z0 = o_li + m * m
-    o_vw = o_z0 + m * p
-    o_vy = o_vw + nw
+    o = _of_offsets(par, p0)
     s_w = s0
     s_yp = s_w + nw
     s_z = s_yp + pa
     s_flag = s_z + m
     s_zp = s_flag + 1
-    zdelay = par[p0 + OF_ZDELAY] > 0.5
     scr = s_zp + m
     ya = st[scr : scr + pa]
     wn = st[scr + pa : scr + pa + nw]
-    sv = st[scr + pa + nw : scr + pa + nw + m]
-    uL = st[scr + pa + nw + m : scr + pa + nw + 2 * m]
-    ps = st[scr + pa + nw + 2 * m : scr + pa + nw + 3 * m]
     for i in range(p):
         ya[i] = y[i]
     if reg[REG_RESEED] > 0.5 and ext:
-        # hand-over from swing-up: zeta = the torque now commanded, w from the front end's state estimate
-        o_wx = o_vy + pa
-        for j in range(m):
-            st[s_z + j] = min(max(reg[REG_UAPP], -zlim), zlim)
-            st[s_zp + j] = st[s_z + j]
-        for i in range(nw):
-            acc = par[o_wx + i * (4 + m) + 4] * st[s_z]
-            for j in range(4):
-                acc += par[o_wx + i * (4 + m) + j] * y[j]
-            st[s_w + i] = acc
-        for i in range(p):
-            st[s_yp + i] = y[i]
-        for i in range(m):
-            st[s_yp + p + i] = st[s_z + i]
-        st[s_flag] = 2.0  # seeded: skip the warm start and this sample's compensator update
+        _of_reseed(par, p0, o, st, s_w, s_yp, s_z, s_zp, s_flag, m, p, nw, pa, zlim, y, reg)
+    if st[s_flag] < 0.5 and ext:
+        _of_start_zeta(par, p0, o, st, s_z, s_zp, m, p, zlim, y)
+    for i in range(m if ext else 0):
+        ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
     if st[s_flag] > 1.5:
-        for i in range(m if ext else 0):
-            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
         st[s_flag] = 1.0
-    elif st[s_flag] < 0.5:
-        # warm start: zeta_0 (0, or on the surface s(0) = 0), then w_0 = W0 y_a,0
-        if ext:
-            for j in range(m):
-                z = 0.0
-                if par[p0 + OF_START] > 0.5:
-                    for i in range(p):
-                        z += par[o_z0 + j * p + i] * y[i]
-                st[s_z + j] = min(max(z, -zlim), zlim)
-                st[s_zp + j] = 0.0
-        for i in range(m if ext else 0):
-            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
+    elif st[s_flag] < 0.5:  # warm start: w_0 = W0 y_a,0 (the state guess pinv(C) y at rest)
         for i in range(nw):
-            acc = 0.0
-            for j in range(pa):
-                acc += par[o_w0 + i * pa + j] * ya[j]
-            st[s_w + i] = acc
+            st[s_w + i] = _of_matvec(par, o[3], nw, pa, ya, i)
         st[s_flag] = 1.0
     else:
-        for i in range(m if ext else 0):
-            ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
-        for i in range(nw):
-            acc = 0.0
-            for j in range(nw):
-                acc += par[o_ad + i * nw + j] * st[s_w + j]
-            for j in range(pa):
-                acc += par[o_b0 + i * pa + j] * st[s_yp + j] + par[o_b1 + i * pa + j] * ya[j]
-            wn[i] = acc
-        for i in range(nw):
-            st[s_w + i] = wn[i]
+        _of_advance(par, o, st, s_w, s_yp, nw, pa, ya, wn)
     for j in range(pa):
         st[s_yp + j] = ya[j]
-    # sliding variable, linear part, unit vector
+    _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, ya, sig, g0, reg)
+
+
+@inline_kernel
+def _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, ya, sig, g0, reg):  # pragma: no cover
+    """Sliding variable s, linear part u_L, unit vector u_n; the extension's integrator; the signals."""
+    w = st[s_w : s_w + nw]
+    sv = st[scr + pa + nw : scr + pa + nw + m]
+    uL = st[scr + pa + nw + m : scr + pa + nw + 2 * m]
+    ps = st[scr + pa + nw + 2 * m : scr + pa + nw + 3 * m]
     nuL = 0.0
     for i in range(m):
-        a = 0.0
-        b = 0.0
-        for j in range(nw):
-            a += par[o_sw + i * nw + j] * st[s_w + j]
-            b += par[o_gw + i * nw + j] * st[s_w + j]
-        for j in range(pa):
-            a += par[o_sy + i * pa + j] * ya[j]
-            b += par[o_gy + i * pa + j] * ya[j]
-        sv[i] = a
-        uL[i] = b
-        nuL += b * b
+        sv[i] = _of_matvec(par, o[6], m, nw, w, i) + _of_matvec(par, o[7], m, pa, ya, i)
+        uL[i] = _of_matvec(par, o[4], m, nw, w, i) + _of_matvec(par, o[5], m, pa, ya, i)
+        nuL += uL[i] * uL[i]
     nps = 0.0
     for i in range(m):
-        acc = 0.0
-        for j in range(m):
-            acc += par[o_p + i * m + j] * sv[j]
-        ps[i] = acc
-        nps += acc * acc
+        ps[i] = _of_matvec(par, o[8], m, m, sv, i)
+        nps += ps[i] * ps[i]
     nps = np.sqrt(nps)
-    vel = 0.0
-    for j in range(nw):
-        vel += par[o_vw + j] * st[s_w + j]
-    for j in range(pa):
-        vel += par[o_vy + j] * ya[j]
     if par[p0 + OF_VEL] > 0.5:
-        reg[REG_VEL] = vel
-    rho = rho0 + rhok1 * np.sqrt(nuL)
-    den = nps + delta
+        reg[REG_VEL] = _of_matvec(par, o[11], 1, nw, w, 0) + _of_matvec(par, o[12], 1, pa, ya, 0)
+    rho = par[p0 + OF_RHO0] + par[p0 + OF_RHOK1] * np.sqrt(nuL)
+    den = nps + par[p0 + OF_DELTA]
+    dt = par[p0 + OF_DT]
     for i in range(m):
         un = 0.0
         if den > 0.0 and rho > 0.0:
-            for j in range(m):
-                un -= par[o_li + i * m + j] * ps[j]
-            un *= rho / den
+            un = -_of_matvec(par, o[9], m, m, ps, i) * rho / den
         v = uL[i] + un
         sig[g0 + i] = sv[i]
         sig[g0 + 2 * m + i] = uL[i]
@@ -238,11 +352,12 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     ny = int(par[p0])
     nu = int(par[p0 + 1])
     delay = int(par[p0 + 2])
-    o_bt = p0 + 3
-    o_bp = o_bt + ny + 1
-    o_ay = o_bp + ny + 1
-    o_bu = o_ay + ny + 1
-    o_au = o_bu + nu + 1
+    sz = dob_sizes(ny, nu)
+    o_bt = p0 + len(DOB_HEADER)
+    o_bp = o_bt + sz[0]
+    o_ay = o_bp + sz[1]
+    o_bu = o_ay + sz[2]
+    o_au = o_bu + sz[3]
     zy = st[s0 : s0 + ny]
     zu = st[s0 + ny : s0 + ny + nu]
     i_flag = s0 + ny + nu
@@ -309,11 +424,11 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     Writes the rate estimates into the working measurement [.., .., theta_dot_f, phi_dot_f] (and the arm rate
     into REG_VEL), and with replace_angles also the filtered angles. Signals: filtered angles and rates.
     """
-    o_a = p0
-    o_b = p0 + 4
-    o_c = p0 + 6
-    o_d = p0 + 10
-    o_ss = p0 + 12
+    o_a = p0 + LPF_A
+    o_b = p0 + LPF_B
+    o_c = p0 + LPF_C
+    o_d = p0 + LPF_D
+    o_ss = p0 + LPF_ZSS
     if st[s0 + 4] < 0.5:
         for ax in range(2):
             st[s0 + 2 * ax] = par[o_ss] * y[ax]
@@ -327,7 +442,7 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         vf = par[o_c + 2] * z0 + par[o_c + 3] * z1 + par[o_d + 1] * u
         st[s0 + 2 * ax] = par[o_a] * z0 + par[o_a + 1] * z1 + par[o_b] * u
         st[s0 + 2 * ax + 1] = par[o_a + 2] * z0 + par[o_a + 3] * z1 + par[o_b + 1] * u
-        if par[p0 + 14] > 0.5:
+        if par[p0 + LPF_REPLACE] > 0.5:
             y[ax] = yf
         y[2 + ax] = vf
         sig[g0 + ax] = yf
@@ -341,61 +456,48 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
     Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration
     a_ref = sat(k_E (E - E_ref) sgn(phi' cos phi)) - k_th theta - k_thd theta', realised by collocated partial
-    feedback linearisation of Eq. (1), saturated. Catches when |wrap(phi)| < catch_angle and
-    |E| / (2 m g l) < catch_energy, falls back when |wrap(phi)| > fall_angle. In balance mode it rewrites the
-    working phi to its wrapped value for the balance law behind it and shifts theta by an offset that holds
-    the arm error within +-theta_clip at the catch and then returns to zero at theta_rate (so the balance law
-    sees a continuous, consistent arm angle); it requests a re-seed at the catch and fades the DOB in.
-    Signals: mode, energy, u_swing.
-    par = [m, g, l, R, J_arm, J_pen, c, b_p, k_E, a_max, E_ref, k_th, k_thd, eps, catch_angle, catch_energy,
-           fall_angle, theta_clip, fade_time, dt, torque_limit, theta_rate];
-    state = [mode, phi_offset, fade_t, theta_offset].
+    feedback linearisation of Eq. (1) (the plant's own kernel on the design model), saturated. Catches when
+    |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy, falls back when |wrap(phi)| > fall_angle. In
+    balance mode it rewrites the working phi to its wrapped value for the balance law behind it and shifts theta
+    by an offset that holds the arm error within +-theta_clip at the catch and then returns to zero at
+    theta_rate (so the balance law sees a continuous, consistent arm angle); it requests a re-seed at the catch
+    and fades the DOB in. Signals: mode, energy, u_swing.
+    par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset].
     """
-    m, g, l, R = par[p0], par[p0 + 1], par[p0 + 2], par[p0 + 3]
-    J_arm, J_pen, c, bp = par[p0 + 4], par[p0 + 5], par[p0 + 6], par[p0 + 7]
-    kE, amax, Eref, kth, kthd, eps = par[p0 + 8], par[p0 + 9], par[p0 + 10], par[p0 + 11], par[p0 + 12], par[p0 + 13]
-    c_ang, c_en, f_ang, th_clip, fade, dt, lim = (
-        par[p0 + 14],
-        par[p0 + 15],
-        par[p0 + 16],
-        par[p0 + 17],
-        par[p0 + 18],
-        par[p0 + 19],
-        par[p0 + 20],
-    )
-    th_rate = par[p0 + 21]
+    pv = par[p0 : p0 + PLANT_SIZE]
     th, ph, thd, phd = y[0], y[1], y[2], y[3]
-    G = J_pen + m * l * l
     sp, cp = np.sin(ph), np.cos(ph)
-    E = 0.5 * G * phd * phd + m * g * l * (cp - 1.0)
-    a = kE * (E - Eref) * np.tanh(phd * cp / eps)
-    a = min(max(a, -amax), amax) - kth * th - kthd * thd
-    ml2, mlR = m * l * l, m * l * R
-    phdd = (m * g * l * sp + ml2 * sp * cp * thd * thd - mlR * cp * a - bp * phd) / G
-    tau = (J_arm + m * (R * R + l * l * sp * sp)) * a + mlR * cp * phdd
-    tau += (c + ml2 * 2.0 * sp * cp * phd) * thd - mlR * sp * phd * phd
-    tau = min(max(tau, -lim), lim)
+    M11, M12, M22, r1, r2 = _terms(y, sp, cp, 0.0, 0.0, pv)
+    mgl = pv[P_M] * pv[P_G] * pv[P_L]
+    E = 0.5 * M22 * phd * phd + mgl * (cp - 1.0)
+    a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh(phd * cp / par[p0 + SW_EPS])
+    a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
+    phdd = (r2 - M12 * a) / M22  # the pendulum row of Eq. (1) with theta'' = a
+    lim = par[p0 + SW_LIM]
+    tau = min(max(M11 * a + M12 * phdd - r1, -lim), lim)  # the arm row gives the torque
     wrapped = ph - 2.0 * np.pi * np.floor((ph + np.pi) / (2.0 * np.pi))
     reg[REG_RESEED] = 0.0
     mode = st[s0]
     if mode < 0.5:
-        if abs(wrapped) < c_ang and abs(E) / (2.0 * m * g * l) < c_en:
+        if abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]:
             mode = 1.0
             st[s0 + 1] = ph - wrapped
             st[s0 + 2] = 0.0
-            st[s0 + 3] = th - min(max(th, -th_clip), th_clip)
+            clip = par[p0 + SW_CLIP]
+            st[s0 + 3] = th - min(max(th, -clip), clip)
             reg[REG_RESEED] = 1.0
-    elif abs(wrapped) > f_ang:
+    elif abs(wrapped) > par[p0 + SW_FANG]:
         mode = 0.0
     st[s0] = mode
     reg[REG_MODE] = mode
     reg[REG_USW] = tau
     if mode > 0.5:
+        dt, fade = par[p0 + SW_DT], par[p0 + SW_FADE]
         st[s0 + 2] += dt
         reg[REG_DOB_OFF] = max(0.0, 1.0 - st[s0 + 2] / fade) if fade > 0.0 else 0.0
         y[1] = ph - st[s0 + 1]
         off = st[s0 + 3]
-        step = th_rate * dt
+        step = par[p0 + SW_RATE] * dt
         off = off - step if off > step else (off + step if off < -step else 0.0)
         st[s0 + 3] = off
         y[0] = th - off

@@ -30,21 +30,14 @@ from furutalab.control.blocks import (
     BLK_STATE_FB,
     BLK_TABLE,
     BLK_VEL_PI,
-    OF_DELTA,
-    OF_DT,
-    OF_EXT,
-    OF_HEADER,
-    OF_M,
-    OF_NW,
-    OF_P,
-    OF_RHO0,
-    OF_RHOK1,
-    OF_START,
-    OF_VEL,
-    OF_ZDELAY,
-    OF_ZLIM,
+    LPF_FIELDS,
+    LPF_SIZES,
+    OFSMC_MATRICES,
     controller_step,
     n_registers,
+    pack,
+    pack_dob,
+    pack_ofsmc,
 )
 from furutalab.control.lq import LQDesign
 from furutalab.errors import DimensionError, ParameterError
@@ -198,8 +191,9 @@ def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3, *, re
     B = np.array([[0.0], [wn**2]])
     Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), Ts, method="bilinear")
     zss = np.linalg.solve(np.eye(2) - Ad, Bd)[:, 0]
-    par = np.concatenate([Ad.ravel(), Bd.ravel(), Cd.ravel(), Dd.ravel(), zss, [float(replace_angles)]])
-    return Block(BLK_LPF, par.astype(np.float64), np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
+    values = {"A": Ad, "B": Bd, "C": Cd, "D": Dd, "z_ss": zss, "replace_angles": float(replace_angles)}
+    par = pack(LPF_FIELDS, values, LPF_SIZES)
+    return Block(BLK_LPF, par, np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
 
 
 def playback(u: ArrayLike, *, dt: float = 1e-3, name: str = "playback") -> BuiltinController:
@@ -226,7 +220,8 @@ def velocity_staircase(
 def _dob_block(dob: Any) -> Block:
     """Compiled block of a :class:`furutalab.control.dob.DOBDesign`."""
     ny, nu = dob.y_den.size - 1, dob.u_den.size - 1
-    par = np.concatenate([[ny, nu, dob.delay], dob.y_num_theta, dob.y_num_phi, dob.y_den, dob.u_num, dob.u_den])
+    arrays = {"b_theta": dob.y_num_theta, "b_phi": dob.y_num_phi, "a_y": dob.y_den, "b_u": dob.u_num, "a_u": dob.u_den}
+    par = pack_dob({"ny": ny, "nu": nu, "delay": dob.delay}, arrays)
     st0 = np.zeros(ny + nu + 3)
     st0[-1] = 1.0  # gain (a supervisor may fade it in)
     return Block(BLK_DOB, par.astype(np.float64), st0, ("d_hat",))
@@ -423,28 +418,22 @@ def build_ofsmc(
     Ew, Ey = design.state_estimate()
     vw = Ew[velocity_index] if velocity_index is not None else np.zeros(nw)
     vy = Ey[velocity_index] if velocity_index is not None else np.zeros(pa)
-    header = np.zeros(OF_HEADER)
-    header[[OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL]] = [
-        m,
-        p,
-        nw,
-        float(extension),
-        Ts,
-        design.rho0,
-        design.rho_k1,
-        design.delta,
-        lim,
-        float(start == "on-surface"),
-        float(delay),
-        float(velocity_index is not None),
-    ]
-    par = np.concatenate(
-        [header]
-        + [
-            np.asarray(a, dtype=np.float64).ravel()
-            for a in (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy, Wx)
-        ]
-    )
+    header = {
+        "m": m,
+        "p": p,
+        "nw": nw,
+        "ext": float(extension),
+        "dt": Ts,
+        "rho0": design.rho0,
+        "rho_k1": design.rho_k1,
+        "delta": design.delta,
+        "zlim": lim,
+        "start": float(start == "on-surface"),
+        "zdelay": float(delay),
+        "vel": float(velocity_index is not None),
+    }
+    mats = (Ad, B0, B1, design.W0, design.Gw, design.Gy, design.Sw, design.Sy, design.P, Linv, Z0, vw, vy, Wx)
+    par = pack_ofsmc(header, dict(zip(OFSMC_MATRICES, mats, strict=True)))
     st0 = np.zeros(nw + pa + m + 1 + m + pa + nw + 3 * m)  # state, then scratch (see _blk_ofsmc)
     sfx = [""] if m == 1 else [f"[{i}]" for i in range(m)]
     names = ("s", "zeta", "u_L", "u_n") + (("u",) if m > 1 else ())

@@ -201,18 +201,8 @@ def canonical_form(A: Mat, B: Mat, C: Mat) -> CanonicalForm:
 
 
 # --------------------------------------------------------------------------- pole placement
-def _ackermann(A: Mat, b: Mat, poles: NDArray[Any]) -> Mat:
-    n = A.shape[0]
-    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ b for k in range(n)])
-    coeffs = np.real(np.poly(poles))
-    phiA = sum(c * np.linalg.matrix_power(A, n - i) for i, c in enumerate(coeffs))
-    e = np.zeros((1, n))
-    e[0, -1] = 1.0
-    return np.asarray(e @ np.linalg.solve(ctrb, phiA))
-
-
 def _place(A: Mat, B: Mat, poles: NDArray[Any], what: str) -> Mat:
-    """Gain K with eig(A - B K) = poles (scipy place_poles; Ackermann for repeated poles and m = 1)."""
+    """Gain K with eig(A - B K) = poles (scipy place_poles; python-control's Ackermann for repeated poles, m = 1)."""
     n = A.shape[0]
     if n == 0:
         return np.zeros((B.shape[1], 0))
@@ -220,7 +210,9 @@ def _place(A: Mat, B: Mat, poles: NDArray[Any], what: str) -> Mat:
         return np.asarray(place_poles(A, B, poles, method="YT").gain_matrix)
     except ValueError as exc:
         if B.shape[1] == 1:
-            return _ackermann(A, B, poles)
+            import control
+
+            return np.real(np.atleast_2d(np.asarray(control.acker(A, B, poles), dtype=complex)))
         raise DesignError(f"{what}: pole placement failed ({exc})") from exc
 
 
@@ -506,6 +498,53 @@ def design(
     >>> (d.n, d.m, d.p, d.r, d.q), np.round(d.invariant_zeros.real, 6)
     ((2, 1, 1, 1, 0), array([-1.]))
     """
+    A_, B_, C_ = _check_triple(A, B, C)
+    n, m, p = A_.shape[0], B_.shape[1], C_.shape[0]
+    ct = canonical_form(A_, B_, C_)
+    r, q = ct.r, n - p - ct.r
+    b = _partition(ct, n, m, p)
+    zeros = np.linalg.eigvals(b["A11o"]) if r else np.zeros(0, dtype=complex)
+    if r and np.max(zeros.real) >= -1e-9 * max(1.0, np.abs(zeros).max()):  # A2
+        raise DesignError(
+            f"assumption A2 fails: the invariant zeros {np.round(zeros, 6).tolist()} are not all in the open left "
+            "half plane (non-minimum-phase): no sliding surface built from y is stable"
+        )
+    lam_s = _poles("sliding_poles", sliding_poles, n - m - r)
+    lam_o = _poles("compensator_poles", [] if compensator_poles is None else compensator_poles, q)
+    surf = _surface(ct, b, lam_s, lam_o, F2, m, p, r, q)
+    Phim = _phi(Phi, m, lam_s, zeros)
+    law = _control_law(ct, b, surf, Phim, n, m, p, r, q)
+    rho0, rho_k1 = _rho(rho, uncertainty, law["Lambda"])
+    # warm start: w0 = [x_r; x_11 + L x_12] of the state guess pinv(C) y
+    W0 = _compensator_map(ct, surf["L"]) @ ct.T_t @ np.linalg.pinv(C_)
+    certs = _certificates(A_, B_, C_, surf, law, zeros, lam_s, lam_o, Phim, q)
+    return OFSMCDesign(
+        A=A_,
+        B=B_,
+        C=C_,
+        canonical=ct,
+        r=r,
+        q=q,
+        invariant_zeros=zeros,
+        kimura_davison=bool(m + p >= n - r + 1),
+        sliding_poles=lam_s,
+        compensator_poles=lam_o,
+        **{k: surf[k] for k in ("K", "L", "H", "D", "F", "Fc", "F2")},
+        **law,
+        Phi=Phim,
+        P=sla.solve_continuous_lyapunov(Phim.T, -np.eye(m)),
+        W0=W0,
+        rho0=rho0,
+        rho_k1=rho_k1,
+        delta=real_scalar("delta", delta, nonnegative=True),
+        **certs,
+    )
+
+
+def _check_triple(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> tuple[Mat, Mat, Mat]:
+    """Shapes, then assumptions A1 (ranks, relative degree one) and A3 (controllability)."""
+    import control
+
     A_, B_, C_ = _mat("A", A), _mat("B", B), _mat("C", C)
     n, m, p = A_.shape[0], B_.shape[1], C_.shape[0]
     if A_.shape != (n, n):
@@ -516,7 +555,6 @@ def design(
         raise DimensionError(f"C must have shape (p, {n}), got {C_.shape}")
     if not m <= p < n:
         raise DesignError(f"the method needs m <= p < n, got n = {n}, m = {m}, p = {p}")
-    # A1
     if _rank(B_) != m:
         raise DesignError(f"assumption A1 fails: rank B = {_rank(B_)} but must equal m = {m}")
     if _rank(C_) != p:
@@ -528,70 +566,72 @@ def design(
             "(for the pendulum measured by its encoders CB = 0). Use dynamic extension: an integrator in front "
             "of the input whose state is measured (ofsmc.extend_with_integrator / ofsmc.design_pendulum)."
         )
-    # A3
-    ctrb = np.hstack([np.linalg.matrix_power(A_, k) @ B_ for k in range(n)])
-    rc = _rank(ctrb)
+    rc = _rank(np.asarray(control.ctrb(A_, B_)))
     if rc != n:
         raise DesignError(f"assumption A3 fails: (A, B) is not controllable, rank of [B AB ...] = {rc} < n = {n}")
-    ct = canonical_form(A_, B_, C_)
-    r, q = ct.r, n - p - ct.r
-    An = ct.A
+    return A_, B_, C_
+
+
+def _partition(ct: CanonicalForm, n: int, m: int, p: int) -> dict[str, Mat]:
+    """The blocks of the canonical A (docs/ofsmc.md, section 1; the paper's notation, ``o`` for the circle)."""
+    An, r = ct.A, ct.r
     i_r, i_11, i_12 = slice(0, r), slice(r, n - p), slice(n - p, n - m)
-    A11, A12, A21, A22 = (
-        An[: n - m, : n - m],
-        An[: n - m, n - m :],
-        An[n - m :, : n - m],
-        An[n - m :, n - m :],
-    )
-    A11o, A12o, A22o, A21o = A11[i_r, i_r], A11[i_r, i_11], A11[i_11, i_11], A11[i_12, i_11]
-    A121m, A122m, A22m = A11[i_r, i_12], A11[i_11, i_12], A11[i_12, i_12]
-    A121, A122 = A12[i_r, :], A12[r:, :]
-    A1221, A1222 = A12[i_11, :], A12[i_12, :]
-    A211, A212, A213 = A21[:, i_r], A21[:, i_11], A21[:, i_12]
-    At11 = A11[r:, r:]
-    zeros = np.linalg.eigvals(A11o) if r else np.zeros(0, dtype=complex)
-    # A2
-    if r and np.max(zeros.real) >= -1e-9 * max(1.0, np.abs(zeros).max()):
-        raise DesignError(
-            f"assumption A2 fails: the invariant zeros {np.round(zeros, 6).tolist()} are not all in the open left "
-            "half plane (non-minimum-phase): no sliding surface built from y is stable"
-        )
-    kd = m + p >= n - r + 1
-    lam_s = _poles("sliding_poles", sliding_poles, n - m - r)
-    lam_o = _poles("compensator_poles", [] if compensator_poles is None else compensator_poles, q)
-    # Step 3: surface
-    K = _place(At11, A122, lam_s, "sliding poles")
+    A11, A12, A21 = An[: n - m, : n - m], An[: n - m, n - m :], An[n - m :, : n - m]
+    return {
+        "A11o": A11[i_r, i_r],
+        "A12o": A11[i_r, i_11],
+        "A22o": A11[i_11, i_11],
+        "A21o": A11[i_12, i_11],
+        "A121m": A11[i_r, i_12],
+        "A122m": A11[i_11, i_12],
+        "A22m": A11[i_12, i_12],
+        "A121": A12[i_r, :],
+        "A122": A12[r:, :],
+        "A1221": A12[i_11, :],
+        "A1222": A12[i_12, :],
+        "A211": A21[:, i_r],
+        "A212": A21[:, i_11],
+        "A213": A21[:, i_12],
+        "A22": An[n - m :, n - m :],
+        "At11": A11[r:, r:],
+    }
+
+
+def _surface(
+    ct: CanonicalForm, b: dict[str, Mat], lam_s: Any, lam_o: Any, F2: ArrayLike | None, m: int, p: int, r: int, q: int
+) -> dict[str, Any]:
+    """Sliding surface: K places the sliding poles, L the compensator (observer) poles; then H, D, F, Fc."""
+    K = _place(b["At11"], b["A122"], lam_s, "sliding poles")
     K1, K2 = K[:, :q], K[:, q:]
-    if q:
-        L = -_place(A22o.T, A21o.T, lam_o, "compensator poles").T
-    else:
-        L = np.zeros((0, p - m))
-    H = A22o + L @ A21o
-    D1 = A122m + L @ A22m - H @ L
-    D2 = A1221 + L @ A1222
-    T = ct.T
-    Dm = np.hstack([D1, D2]) @ T.T
-    Kc, Ky = K1, K2 - K1 @ L
+    L = -_place(b["A22o"].T, b["A21o"].T, lam_o, "compensator poles").T if q else np.zeros((0, p - m))
+    H = b["A22o"] + L @ b["A21o"]
+    D1 = b["A122m"] + L @ b["A22m"] - H @ L
+    D2 = b["A1221"] + L @ b["A1222"]
     if F2 is None:
         F2m = np.linalg.inv(ct.B2)
     else:
         F2m = _mat("F2", F2)
         if F2m.shape != (m, m) or _rank(F2m) != m:
             raise DesignError(f"F2 must be a nonsingular ({m}, {m}) matrix, got shape {F2m.shape}")
-    F = F2m @ np.hstack([Ky, np.eye(m)]) @ T.T
-    Fc = F2m @ Kc
-    # Step 4: control law
-    S = F2m @ np.hstack([np.zeros((m, r)), Kc, Ky, np.eye(m)])
-    A_hat = np.block(
-        [
-            [A11o, A12o, A121m - A12o @ L, A121],
-            [np.zeros((q, r)), H, D1, D2],
-            [np.zeros((p - m, r)), A21o, A22m - A21o @ L, A1222],
-            [A211, A212, A213 - A212 @ L, A22],
-        ]
-    )
-    B_hat = np.vstack([np.zeros((n - m, m)), ct.B2])
-    Lam = S @ B_hat
+    Kc, Ky = K1, K2 - K1 @ L
+    T = ct.T
+    return {
+        "K": K,
+        "L": L,
+        "H": H,
+        "D1": D1,
+        "D2": D2,
+        "D": np.hstack([D1, D2]) @ T.T,
+        "Kc": Kc,
+        "Ky": Ky,
+        "F2": F2m,
+        "F": F2m @ np.hstack([Ky, np.eye(m)]) @ T.T,
+        "Fc": F2m @ Kc,
+    }
+
+
+def _phi(Phi: ArrayLike | float | None, m: int, lam_s: Any, zeros: Any) -> Mat:
+    """The reaching dynamics ``s' = Phi s``: Hurwitz, (m, m); default ``-2 max|Re lambda| I``."""
     if Phi is None:
         fastest = np.abs(np.concatenate([lam_s, zeros]).real)
         Phim = -2.0 * float(fastest.max(initial=0.5)) * np.eye(m)
@@ -603,88 +643,85 @@ def design(
         raise DesignError(f"Phi must be ({m}, {m}), got {Phim.shape}")
     if np.max(np.linalg.eigvals(Phim).real) >= 0:
         raise DesignError(f"Phi must be Hurwitz, got eigenvalues {np.linalg.eigvals(Phim)}")
-    P = sla.solve_continuous_lyapunov(Phim.T, -np.eye(m))
-    Lam_inv = np.linalg.inv(Lam)
-    G = -Lam_inv @ (S @ A_hat - Phim @ S)
-    nw = n - p
-    Aw, Bw = A_hat[:nw, :nw], A_hat[:nw, nw:] @ T.T
-    Gw, Gy = G[:, :nw], G[:, nw:] @ T.T
-    Sw, Sy = S[:, :nw], S[:, nw:] @ T.T
-    # unit-vector gain
-    dl = real_scalar("delta", delta, nonnegative=True)
+    return Phim
+
+
+def _control_law(
+    ct: CanonicalForm, b: dict[str, Mat], s: dict[str, Mat], Phim: Mat, n: int, m: int, p: int, r: int, q: int
+) -> dict[str, Any]:
+    """The control law in canonical coordinates (S, A_hat, B_hat, Lambda) and in measured ones (Aw ... Sy)."""
+    L = s["L"]
+    S = s["F2"] @ np.hstack([np.zeros((m, r)), s["Kc"], s["Ky"], np.eye(m)])
+    A_hat = np.block(
+        [
+            [b["A11o"], b["A12o"], b["A121m"] - b["A12o"] @ L, b["A121"]],
+            [np.zeros((q, r)), s["H"], s["D1"], s["D2"]],
+            [np.zeros((p - m, r)), b["A21o"], b["A22m"] - b["A21o"] @ L, b["A1222"]],
+            [b["A211"], b["A212"], b["A213"] - b["A212"] @ L, b["A22"]],
+        ]
+    )
+    B_hat = np.vstack([np.zeros((n - m, m)), ct.B2])
+    Lam = S @ B_hat
+    G = -np.linalg.inv(Lam) @ (S @ A_hat - Phim @ S)
+    nw, T = n - p, ct.T
+    return {
+        "S": S,
+        "Lambda": Lam,
+        "A_hat": A_hat,
+        "B_hat": B_hat,
+        "Aw": A_hat[:nw, :nw],
+        "Bw": A_hat[:nw, nw:] @ T.T,
+        "Gw": G[:, :nw],
+        "Gy": G[:, nw:] @ T.T,
+        "Sw": S[:, :nw],
+        "Sy": S[:, nw:] @ T.T,
+    }
+
+
+def _rho(rho: float | None, uncertainty: tuple[float, float, float] | None, Lam: Mat) -> tuple[float, float]:
+    """The unit-vector gain ``rho = rho0 + rho_k1 |u_L|``: given, or from the bound of Eqs. (27)-(28)."""
     if rho is not None and uncertainty is not None:
         raise DesignError("give either rho or uncertainty, not both")
-    if uncertainty is not None:
-        if len(uncertainty) != 3:
-            raise DesignError(f"uncertainty must be (k1, alpha, gamma), got {uncertainty!r}")
-        k1 = real_scalar("uncertainty k1", uncertainty[0], nonnegative=True)
-        alpha = real_scalar("uncertainty alpha", uncertainty[1], nonnegative=True)
-        gamma = real_scalar("uncertainty gamma", uncertainty[2], positive=True)
-        nl, kappa = np.linalg.norm(Lam, 2), np.linalg.cond(Lam, 2)
-        if k1 * kappa >= 1.0:
-            raise DesignError(
-                f"the uncertainty bound needs k1 kappa(Lambda) < 1, got {k1} x {kappa:.4g} = "
-                f"{k1 * kappa:.4g}: the input uncertainty is too large for this F2"
-            )
-        rho0 = float((nl * alpha + gamma) / (1.0 - k1 * kappa))
-        rho_k1 = float(k1 * nl / (1.0 - k1 * kappa))
-    else:
-        rho0 = 0.0 if rho is None else real_scalar("rho", rho, nonnegative=True)
-        rho_k1 = 0.0
-    # warm start: w0 = [x_r; x_11 + L x_12] of the state guess pinv(C) y
-    W0 = _compensator_map(ct, L) @ ct.T_t @ np.linalg.pinv(C_)
-    # certificates, from the original-coordinate matrices
-    A_aug = np.block([[A_, np.zeros((n, q))], [Dm @ C_, H]])
+    if uncertainty is None:
+        return (0.0 if rho is None else real_scalar("rho", rho, nonnegative=True)), 0.0
+    if len(uncertainty) != 3:
+        raise DesignError(f"uncertainty must be (k1, alpha, gamma), got {uncertainty!r}")
+    k1 = real_scalar("uncertainty k1", uncertainty[0], nonnegative=True)
+    alpha = real_scalar("uncertainty alpha", uncertainty[1], nonnegative=True)
+    gamma = real_scalar("uncertainty gamma", uncertainty[2], positive=True)
+    nl, kappa = np.linalg.norm(Lam, 2), np.linalg.cond(Lam, 2)
+    if k1 * kappa >= 1.0:
+        raise DesignError(
+            f"the uncertainty bound needs k1 kappa(Lambda) < 1, got {k1} x {kappa:.4g} = "
+            f"{k1 * kappa:.4g}: the input uncertainty is too large for this F2"
+        )
+    return float((nl * alpha + gamma) / (1.0 - k1 * kappa)), float(k1 * nl / (1.0 - k1 * kappa))
+
+
+def _certificates(
+    A_: Mat, B_: Mat, C_: Mat, s: dict[str, Mat], law: dict[str, Mat], zeros: Any, lam_s: Any, lam_o: Any,
+    Phim: Mat, q: int,
+) -> dict[str, Any]:  # fmt: skip
+    """Spectra of the sliding motion and of the linear closed loop, rebuilt in the original coordinates."""
+    n, m = B_.shape
+    A_aug = np.block([[A_, np.zeros((n, q))], [s["D"] @ C_, s["H"]]])
     B_aug = np.vstack([B_, np.zeros((q, m))])
-    S_aug = np.hstack([F @ C_, Fc])
+    S_aug = np.hstack([s["F"] @ C_, s["Fc"]])
     A_eq = (np.eye(n + q) - B_aug @ np.linalg.solve(S_aug @ B_aug, S_aug)) @ A_aug
     Nsurf = sla.null_space(S_aug)
     A_slide = Nsurf.T @ A_eq @ Nsurf
     expected_slide = np.concatenate([zeros, lam_s, lam_o])
-    A_cl = np.block([[A_ + B_ @ Gy @ C_, B_ @ Gw], [Bw @ C_, Aw]])
+    A_cl = np.block([[A_ + B_ @ law["Gy"] @ C_, B_ @ law["Gw"]], [law["Bw"] @ C_, law["Aw"]]])
     expected_cl = np.concatenate([lam_s, zeros, zeros, lam_o, np.linalg.eigvals(Phim)])
-    return OFSMCDesign(
-        A=A_,
-        B=B_,
-        C=C_,
-        canonical=ct,
-        r=r,
-        q=q,
-        invariant_zeros=zeros,
-        kimura_davison=bool(kd),
-        sliding_poles=lam_s,
-        compensator_poles=lam_o,
-        K=K,
-        L=L,
-        H=H,
-        D=Dm,
-        F=F,
-        Fc=Fc,
-        F2=F2m,
-        S=S,
-        Lambda=Lam,
-        A_hat=A_hat,
-        B_hat=B_hat,
-        Phi=Phim,
-        P=P,
-        Aw=Aw,
-        Bw=Bw,
-        Gw=Gw,
-        Gy=Gy,
-        Sw=Sw,
-        Sy=Sy,
-        W0=W0,
-        rho0=rho0,
-        rho_k1=rho_k1,
-        delta=dl,
-        sliding_eigenvalues=np.linalg.eigvals(A_slide),
-        closed_loop_eigenvalues=np.linalg.eigvals(A_cl),
-        expected_closed_loop=expected_cl,
-        sliding_residuals=spectrum_residuals(A_slide, expected_slide),
-        closed_loop_residuals=spectrum_residuals(A_cl, expected_cl),
-        sliding_charpoly_error=_charpoly_error(A_slide, expected_slide),
-        closed_loop_charpoly_error=_charpoly_error(A_cl, expected_cl),
-    )
+    return {
+        "sliding_eigenvalues": np.linalg.eigvals(A_slide),
+        "closed_loop_eigenvalues": np.linalg.eigvals(A_cl),
+        "expected_closed_loop": expected_cl,
+        "sliding_residuals": spectrum_residuals(A_slide, expected_slide),
+        "closed_loop_residuals": spectrum_residuals(A_cl, expected_cl),
+        "sliding_charpoly_error": _charpoly_error(A_slide, expected_slide),
+        "closed_loop_charpoly_error": _charpoly_error(A_cl, expected_cl),
+    }
 
 
 def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float = 0.0) -> tuple[Mat, Mat, Mat]:

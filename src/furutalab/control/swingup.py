@@ -20,9 +20,10 @@ from typing import Any
 import numpy as np
 
 from furutalab._validate import real_scalar
-from furutalab.control.blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING
+from furutalab.control.blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING, pack_swing
 from furutalab.control.controllers import Block, BuiltinController, build, lpf_block
 from furutalab.errors import ParameterError
+from furutalab.plant.model import plant_vector
 from furutalab.plant.params import PendulumParams
 
 __all__ = ["SwingUpDesign", "design", "build_swingup", "pendulum_energy"]
@@ -105,33 +106,23 @@ def pendulum_energy(params: PendulumParams, phi: Any, phi_dot: Any) -> np.ndarra
 
 
 def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float) -> Block:
-    par = np.array(
-        [
-            p.m,
-            p.g,
-            p.l,
-            p.R,
-            p.J_arm,
-            p.J_pen,
-            p.c,
-            p.b_p,
-            sw.k_E,
-            sw.a_max,
-            sw.E_ref,
-            sw.k_theta,
-            sw.k_theta_dot,
-            sw.eps,
-            sw.catch_angle,
-            sw.catch_energy,
-            sw.fall_angle,
-            sw.theta_clip,
-            sw.fade_time,
-            dt,
-            lim,
-            sw.theta_rate,
-        ],
-        dtype=np.float64,
-    )
+    fields = {
+        "k_E": sw.k_E,
+        "a_max": sw.a_max,
+        "E_ref": sw.E_ref,
+        "k_theta": sw.k_theta,
+        "k_theta_dot": sw.k_theta_dot,
+        "eps": sw.eps,
+        "catch_angle": sw.catch_angle,
+        "catch_energy": sw.catch_energy,
+        "fall_angle": sw.fall_angle,
+        "theta_clip": sw.theta_clip,
+        "fade_time": sw.fade_time,
+        "dt": dt,
+        "torque_limit": lim,
+        "theta_rate": sw.theta_rate,
+    }
+    par = pack_swing(plant_vector(p), fields)
     return Block(BLK_SWING, par, np.zeros(4), ("mode", "energy", "u_swing"))
 
 
