@@ -493,51 +493,38 @@ def simulate(
     U = np.empty(n + 1)
     controller.reset()
     if isinstance(controller, BuiltinController):
-        names = controller.signal_names
+        c, names = controller, controller.signal_names
         S = np.empty((n + 1, len(names)))
-        sig = np.zeros(max(len(names), 1))
-        reg = np.zeros(N_REG)
-        x = x0.copy()
-        code = STATUS_OK
-        for k0, k1 in _spans(n):
-            code = run_one(
-                x,
-                pv,
-                k0,
-                k1,
-                code,
-                n,
-                sc.dt,
-                sc.substeps,
-                dist,
-                float(sc.torque_limit),
-                scode,
-                _fall(sc),
-                controller.codes,
-                controller.par,
-                controller.poff,
-                controller.state,
-                controller.soff,
-                controller.goff,
-                reg,
-                sig,
-                1,
-                X,
-                Y,
-                U,
-                S,
-            )
-            if code == STATUS_DIVERGED:
-                break
-        status = STATUS_NAMES[code]
+        sig, reg, x = np.zeros(max(len(names), 1)), np.zeros(N_REG), x0.copy()
+        head: tuple[Any, ...] = (x, pv)
+        tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc), c.codes)
+        tail += (c.par, c.poff, c.state, c.soff, c.goff, reg, sig, 1, X, Y, U, S)
+        status = _in_spans(lambda k0, k1, code: run_one(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_python(pv, controller, sc, dist, scode, X, Y, U)
     if status == "diverged":
         k = int(np.argmax(~np.isfinite(X[:, 0])))
         raise SimulationError(f"the state diverged (non-finite or > 1e6) near t = {k * sc.dt:.4f} s")
+    return _result(sc, X, Y, U, signals, status, controller, sensor, _metadata(plant, sc, controller, friction))
+
+
+def _in_spans(call: Any, n_steps: int) -> str:
+    """Run ``call(k_from, k_to, status) -> status`` over the spans of a run; the final status's name."""
+    code = STATUS_OK
+    for k0, k1 in _spans(n_steps):
+        code = call(k0, k1, code)
+        if code == STATUS_DIVERGED:
+            break
+    return STATUS_NAMES[code]
+
+
+def _result(
+    sc: Scenario, X: Any, Y: Any, U: Any, signals: dict[str, Any], status: str, controller: Any, sensor: str,
+    meta: dict[str, Any],
+) -> SimResult:  # fmt: skip
     return SimResult(
-        t=np.arange(n + 1) * sc.dt,
+        t=np.arange(sc.n_steps + 1) * sc.dt,
         x=X,
         y=Y,
         u=U,
@@ -545,7 +532,7 @@ def simulate(
         status=status,
         controller=getattr(controller, "name", type(controller).__name__),
         sensor=sensor,
-        metadata=_metadata(plant, sc, controller, friction),
+        metadata=meta,
     )
 
 
@@ -590,8 +577,7 @@ def _check_substeps(rig: Rig, sc: Scenario) -> None:
 
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
-    from furutalab.plant.rig import dac, sense
-    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, rig_state, run_rig_one
+    from furutalab.sim.engine import rig_state, run_rig_one
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
@@ -604,78 +590,17 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
     PSI = np.empty(n + 1)
     controller.reset()
     if isinstance(controller, BuiltinController):
-        names = controller.signal_names
+        c, names = controller, controller.signal_names
         S = np.empty((n + 1, len(names)))
         x, pend = rig_state(np.array(sc.x0)), np.zeros(1)
         reg, sig = np.zeros(N_REG), np.zeros(max(len(names), 1))
-        code = STATUS_OK
-        for k0, k1 in _spans(n):
-            code = run_rig_one(
-                x,
-                pend,
-                pv,
-                rv,
-                0,
-                k0,
-                k1,
-                code,
-                n,
-                sc.dt,
-                sc.substeps,
-                dist,
-                _fall(sc),
-                controller.codes,
-                controller.par,
-                controller.poff,
-                controller.state,
-                controller.soff,
-                controller.goff,
-                reg,
-                sig,
-                1,
-                X,
-                Y,
-                U,
-                S,
-                TA,
-                PSI,
-            )
-            if code == STATUS_DIVERGED:
-                break
-        status = STATUS_NAMES[code]
+        head: tuple[Any, ...] = (x, pend, pv, rv, 0)
+        tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, _fall(sc), c.codes, c.par, c.poff, c.state, c.soff)
+        tail += (c.goff, reg, sig, 1, X, Y, U, S, TA, PSI)
+        status = _in_spans(lambda k0, k1, code: run_rig_one(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
-        from furutalab.plant.rig import NX_RIG
-
-        x = np.zeros(NX_RIG)
-        x[:4] = sc.x0
-        y = np.empty(2)
-        pending = 0.0
-        status = "ok"
-        logged: dict[str, list[float]] = {}
-        has_signals = callable(getattr(controller, "signals", None))
-        for k in range(n + 1):
-            sense(x, rv, 0, k, y)
-            c = _torque(controller.step(k * sc.dt, y.copy()), k * sc.dt)
-            q = dac(c, rv)
-            u_cmd, pending = (pending, q) if rig.hardware.delay_samples else (q, pending)
-            X[k], Y[k], U[k] = x[:4], y, u_cmd
-            TA[k] = u_cmd if rig.hardware.actuator == "ideal" else x[4]
-            PSI[k] = x[5]
-            if has_signals:
-                for name, v in controller.signals().items():
-                    logged.setdefault(name, []).append(float(v))
-            if status == "ok" and _fallen(x, pv, _fall(sc)):
-                status = "fell"
-            if k == n:
-                break
-            ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv)
-            if not ok:
-                status = "diverged"
-                break
-            if status == "ok" and _fell_inside(c_min, _fall(sc)):
-                status = "fell"
-        signals = {k: np.asarray(v) for k, v in logged.items()}
+        status, signals = _simulate_rig_python(rig, controller, sc, pv, rv, dist, X, Y, U, TA, PSI)
     if status == "diverged":
         raise SimulationError("the rig state diverged (non-finite or > 1e6)")
     signals["tau_motor"] = TA
@@ -683,17 +608,44 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         signals["psi"] = PSI
     meta = _metadata(rig.params, sc, controller, rig.hardware.friction)
     meta["hardware"] = rig.hardware.to_dict()
-    return SimResult(
-        t=np.arange(n + 1) * sc.dt,
-        x=X,
-        y=Y,
-        u=U,
-        signals=signals,
-        status=status,
-        controller=getattr(controller, "name", type(controller).__name__),
-        sensor="encoders",
-        metadata=meta,
-    )
+    return _result(sc, X, Y, U, signals, status, controller, "encoders", meta)
+
+
+def _simulate_rig_python(
+    rig: Rig, controller: Any, sc: Scenario, pv: Any, rv: Any, dist: Any, X: Any, Y: Any, U: Any, TA: Any, PSI: Any
+) -> tuple[str, dict[str, NDArray[np.float64]]]:
+    """The slow path on a rig, for user controllers: Python loop, the same compiled sensing and plant step."""
+    from furutalab.plant.rig import NX_RIG, dac, sense
+    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig
+
+    n = sc.n_steps
+    x = np.zeros(NX_RIG)
+    x[:4] = sc.x0
+    y = np.empty(2)
+    pending = 0.0
+    status = "ok"
+    logged: dict[str, list[float]] = {}
+    has_signals = callable(getattr(controller, "signals", None))
+    for k in range(n + 1):
+        sense(x, rv, 0, k, y)
+        q = dac(_torque(controller.step(k * sc.dt, y.copy()), k * sc.dt), rv)
+        u_cmd, pending = (pending, q) if rig.hardware.delay_samples else (q, pending)
+        X[k], Y[k], U[k] = x[:4], y, u_cmd
+        TA[k] = u_cmd if rig.hardware.actuator == "ideal" else x[4]
+        PSI[k] = x[5]
+        if has_signals:
+            for name, v in controller.signals().items():
+                logged.setdefault(name, []).append(float(v))
+        if status == "ok" and _fallen(x, pv, _fall(sc)):
+            status = "fell"
+        if k == n:
+            break
+        ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv)
+        if not ok:
+            return "diverged", {}
+        if status == "ok" and _fell_inside(c_min, _fall(sc)):
+            status = "fell"
+    return status, {k: np.asarray(v) for k, v in logged.items()}
 
 
 def _simulate_python(
