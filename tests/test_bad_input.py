@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+import furutalab as fl
 from furutalab import (
     DesignError,
     FurutalabError,
@@ -308,3 +309,22 @@ def test_broken_pipe_keeps_the_csv(tmp_path):
     r = subprocess.run(["bash", "-c", "set -o pipefail; " + cmd], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "Traceback" not in r.stderr and "Broken pipe" not in r.stderr, r.stderr
     assert csv.stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda p: fl.linearize("paper"),
+        lambda p: fl.build_lq("x"),
+        lambda p: fl.build_ofsmc("x"),
+        lambda p: fl.build("lq", p).step(0.0, "ab"),
+        lambda p: fl.ofsmc.design(np.full((2, 2), np.nan), np.ones((2, 1)), np.ones((1, 2)), sliding_poles=[-1]),
+        lambda p: fl.simulate_batch([p], fl.build("lq", p), x0=[[np.nan, 0, 0, 0]]),
+        lambda p: fl.simulate(p, fl.build("lq", p), "not a scenario"),
+    ],
+    ids=["linearize-str", "build_lq-str", "build_ofsmc-str", "step-str", "design-nan", "x0-nan", "scenario-str"],
+)
+def test_api_misuse_is_a_one_line_furutalab_error(call):
+    with pytest.raises(FurutalabError) as info:
+        call(PendulumParams.preset("paper"))
+    assert "\n" not in str(info.value)

@@ -11,7 +11,7 @@ def test_each_layout_declares_as_many_sizes_as_names():
     assert len(bk.ofsmc_sizes.py_func(1, 2, 2, 3)) == len(bk.OFSMC_MATRICES)
     assert len(bk.dob_sizes.py_func(3, 3)) == len(bk.DOB_ARRAYS)
     assert len(bk.LPF_SIZES) == len(bk.LPF_FIELDS)
-    assert bk.OF_HEADER == len(bk.OFSMC_HEADER) and bk.OF_VEL == len(bk.OFSMC_HEADER) - 1
+    assert len(bk.OFSMC_HEADER) == bk.OF_HEADER and len(bk.OFSMC_HEADER) - 1 == bk.OF_VEL
 
 
 def test_built_parameter_vectors_have_the_declared_lengths():

@@ -47,7 +47,11 @@ def array(name: str, value: ArrayLike, shape: Sequence[int | None]) -> NDArray[n
     if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape, strict=False)):
         raise DimensionError(f"{name} must have shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ParameterError(f"{name} must contain only finite values, got {a!r}")
+        bad = np.argwhere(~np.isfinite(a))
+        where = tuple(int(i) for i in bad[0])
+        raise ParameterError(
+            f"{name} must contain only finite values, got {len(bad)} non-finite, the first {a[where]} at index {where}"
+        )
     return a
 
 

@@ -43,6 +43,9 @@ from furutalab.control.lq import LQDesign
 from furutalab.errors import DimensionError, ParameterError
 
 if TYPE_CHECKING:
+    from furutalab.control.dob import DOBDesign
+    from furutalab.control.ofsmc import OFSMCDesign
+    from furutalab.plant.friction import FrictionCompensator
     from furutalab.plant.params import PendulumParams
     from furutalab.plant.rig import Rig, RigParams
 
@@ -144,7 +147,10 @@ class BuiltinController:
     def step(self, t: float, y: ArrayLike) -> Any:
         """Command for measurement ``y`` at time ``t`` [s] (one sample): the torque [N m] as a float, or, for a
         multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...)."""
-        ys = np.asarray(y, dtype=np.float64)
+        try:
+            ys = np.asarray(y, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(f"y must be {self.n_measurements} real numbers, got {y!r}") from None
         if ys.shape != (self.n_measurements,):
             raise DimensionError(f"y must have shape ({self.n_measurements},), got {ys.shape}")
         u = float(
@@ -267,8 +273,8 @@ def build_lq(
     torque_limit: float = 4.0,
     dt: float = 1e-3,
     x_ref: ArrayLike | None = None,
-    dob: Any = None,
-    friction_comp: Any = None,
+    dob: DOBDesign | None = None,
+    friction_comp: FrictionCompensator | None = None,
     name: str | None = None,
 ) -> BuiltinController:
     """Full-state LQ controller ``u = sat(-K (x - x_ref) [- d_hat] [+ u_fc])`` (the paper's baseline).
@@ -296,6 +302,8 @@ def build_lq(
     >>> ctrl.name, ctrl.sensor
     ('lq', 'full-state')
     """
+    if not isinstance(lq_design, LQDesign):
+        raise ParameterError(f"lq_design must be an LQDesign (furutalab.lq.design), got {type(lq_design).__name__}")
     if lq_design.delay:
         raise ParameterError("build_lq takes a design without delay; use the rig's delay-aware builder")
     if lq_design.dt is not None and not np.isclose(lq_design.dt, dt):
@@ -343,7 +351,7 @@ def _fo_hold_discretise(Aw: np.ndarray, Bw: np.ndarray, dt: float, foh: np.ndarr
 
 
 def build_ofsmc(
-    design: Any,
+    design: OFSMCDesign,
     *,
     dt: float = 1e-3,
     torque_limit: float = 4.0,
@@ -351,8 +359,8 @@ def build_ofsmc(
     hold: str = "foh",
     start: str = "zero",
     name: str | None = None,
-    dob: Any = None,
-    friction_comp: Any = None,
+    dob: DOBDesign | None = None,
+    friction_comp: FrictionCompensator | None = None,
     velocity_index: int | None = 2,
     delay: int = 0,
     front_end: Block | None = None,
@@ -397,6 +405,10 @@ def build_ofsmc(
     >>> ctrl.n_measurements, ctrl.signal_names[:2]
     (2, ('s', 'zeta'))
     """
+    from furutalab.control.ofsmc import OFSMCDesign
+
+    if not isinstance(design, OFSMCDesign):
+        raise ParameterError(f"design must be an OFSMCDesign (furutalab.ofsmc.design), got {type(design).__name__}")
     if hold not in ("foh", "zoh"):
         raise ParameterError(f"hold must be 'foh' or 'zoh', got {hold!r}")
     if start not in ("zero", "on-surface"):

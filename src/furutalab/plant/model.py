@@ -275,6 +275,8 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     """
     if about not in ("upright", "hanging"):
         raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
+    if not isinstance(params, PendulumParams):
+        raise ParameterError(f"params must be a PendulumParams, got {type(params).__name__} {params!r}")
     p = params
     sgn = 1.0 if about == "upright" else -1.0
     E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
@@ -310,6 +312,8 @@ def transfer_functions(params: PendulumParams, about: Literal["upright", "hangin
 
     if about not in ("upright", "hanging"):
         raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
+    if not isinstance(params, PendulumParams):
+        raise ParameterError(f"params must be a PendulumParams, got {type(params).__name__} {params!r}")
     p = params
     sgn = 1.0 if about == "upright" else -1.0
     E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
