@@ -150,3 +150,14 @@ def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
     out = tmp_path / "rep"
     with _locked(out), pytest.raises(ParameterError, match="another furutalab run is writing"):
         reproduce(out, seeds=1, quick=True, progress=False)
+
+
+def test_reproduce_is_deterministic(report, tmp_path):
+    """Issue 17, what must keep holding: the same run twice gives the same files, apart from the run time."""
+    out, res = report
+    again = reproduce(tmp_path / "again", seeds=2, quick=True, progress=False)
+    a, b = ({k: v for k, v in doc.items() if k != "run_time_s"} for doc in (res, again))
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert (tmp_path / "again" / "claims.csv").read_bytes() == (out / "claims.csv").read_bytes()
+    for fig in sorted((out / "figures").glob("*.png")):
+        assert (tmp_path / "again" / "figures" / fig.name).read_bytes() == fig.read_bytes(), fig.name
