@@ -40,11 +40,11 @@ def test_order_verdicts(lq, ofsmc, do, std, verdict):
 
 def test_the_spread_decides_between_a_win_and_a_tie():
     """The same means: a win with a small spread, a tie with a large one (95 % intervals of the means)."""
-    small = _res({"a": {"x_s": 1.0}, "b": {"x_s": 1.1}}, {"a": {"x_s": 0.01}, "b": {"x_s": 0.01}})
-    large = _res({"a": {"x_s": 1.0}, "b": {"x_s": 1.1}}, {"a": {"x_s": 0.2}, "b": {"x_s": 0.2}})
-    assert cl.compare(small, "a", "b", "x_s") == "win"
-    assert cl.compare(large, "a", "b", "x_s") == "tie"
-    mean, half = cl.interval(large, "a", "x_s")
+    small = _res({"a": {"x": 1.0}, "b": {"x": 1.1}}, {"a": {"x": 0.01}, "b": {"x": 0.01}})
+    large = _res({"a": {"x": 1.0}, "b": {"x": 1.1}}, {"a": {"x": 0.2}, "b": {"x": 0.2}})
+    assert cl.compare(small, "a", "b", "x") == "win"
+    assert cl.compare(large, "a", "b", "x") == "tie"
+    mean, half = cl.interval(large, "a", "x")
     assert half == pytest.approx(1.96 * 0.2 / math.sqrt(20))
 
 

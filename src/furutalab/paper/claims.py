@@ -44,8 +44,10 @@ VERDICTS = ("holds", "partly", "tie", "does not hold", "does not hold (no data)"
 ENCODER_COUNT_RAD = 2.0 * math.pi / 4096
 
 #: The resolution of a metric, by the unit its name ends in: the smallest difference that means something
-#: even for a deterministic run (one encoder count, five control periods, one percentage point, 1 mN m).
-RESOLUTION = {"_rad": ENCODER_COUNT_RAD, "_s": 5e-3, "_pct": 1.0, "_nm": 1e-3, "_rate": 0.0}
+#: even for a deterministic run. Angles: one encoder count. Times: 0.1 s, because a 2 % settling time moves by
+#: 0.1-1 s when its (arbitrary) band moves by half a percentage point (Fig. 7's runs: LQ's phi settles at 2.85,
+#: 2.73, 2.63 s for bands of 1.5, 2 and 2.5 %). Overshoots: one percentage point. Torques: 1 mN m.
+RESOLUTION = {"_rad": ENCODER_COUNT_RAD, "_s": 0.1, "_pct": 1.0, "_nm": 1e-3, "_rate": 0.0}
 
 
 def resolution(key: str) -> float:
