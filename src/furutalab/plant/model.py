@@ -59,18 +59,24 @@ def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.flo
 @inline_kernel
 def _terms(x, sphi, cphi, tau_arm, tau_pen, p):  # pragma: no cover - compiled
     """Eq. (1) as ``M(phi) [theta'', phi''] = [r1, r2]`` with viscous friction only: returns M11, M12, M22, r1, r2."""
-    m = p[P_M]
-    R = p[P_R]
-    l = p[P_L]
-    thd = x[2]
-    phd = x[3]
+    return terms(sphi, cphi, x[2], x[3], tau_arm, tau_pen, p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L], p[P_C],
+                 p[P_G], p[P_BP])  # fmt: skip
+
+
+@inline_kernel
+def terms(sphi, cphi, thd, phd, tau_arm, tau_pen, J_arm, J_pen, m, R, l, c, g, b_p):  # pragma: no cover - compiled
+    """Eq. (1) on scalars (docs/model.md): the mass matrix ``M11, M12, M22`` and the right-hand sides ``r1, r2``.
+
+    The one implementation of Eq. (1): every compiled path (the array kernels, the fast scalar and
+    vectorised integrators, the swing-up's feedback linearisation) calls it.
+    """
     ml2 = m * l * l
     mlR = m * l * R
-    M11 = p[P_JARM] + m * R * R + ml2 * sphi * sphi
+    M11 = J_arm + m * R * R + ml2 * sphi * sphi
     M12 = mlR * cphi
-    M22 = p[P_JPEN] + ml2
-    r1 = tau_arm - p[P_C] * thd - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
-    r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * p[P_G] * l * sphi - p[P_BP] * phd
+    M22 = J_pen + ml2
+    r1 = tau_arm - c * thd - 2.0 * ml2 * sphi * cphi * phd * thd + mlR * sphi * phd * phd
+    r2 = tau_pen + ml2 * sphi * cphi * thd * thd + m * g * l * sphi - b_p * phd
     return M11, M12, M22, r1, r2
 
 

@@ -13,11 +13,29 @@ import numpy as np
 from numba import prange
 
 from furutalab._jit import inline_kernel, kernel, parallel_kernel
-from furutalab.control.blocks import N_REG, controller_step
+from furutalab.control.blocks import BLK_SAT, BLK_STATE_FB, N_REG, REG_UAPP, controller_step
 from furutalab.errors import DimensionError, ParameterError
-from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND, PLANT_SIZE, LinearModel, accel, accel_viscous, plant_vector
+from furutalab.plant.model import (
+    FRIC_NONE,
+    P_BP,
+    P_C,
+    P_FRIC_KIND,
+    P_G,
+    P_JARM,
+    P_JPEN,
+    P_L,
+    P_M,
+    P_R,
+    PLANT_SIZE,
+    LinearModel,
+    accel,
+    accel_viscous,
+    plant_vector,
+    terms,
+)
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
+from furutalab.sim.trig import sincos
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
@@ -86,7 +104,7 @@ def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
     d = phi - phi0
     if abs(d) <= SHIFT_MAX:
         return _sincos_shift(s0, c0, d)
-    return np.sin(phi), np.cos(phi)
+    return sincos(phi)
 
 
 @inline_kernel
@@ -115,8 +133,7 @@ def _rk4(acc, x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compi
     the longest link of the step's dependency chain.
     """
     phi0 = x[1]
-    s0 = np.sin(phi0)
-    c0 = np.cos(phi0)
+    s0, c0 = sincos(phi0)
     acc(x, s0, c0, ta, tp, pv, k1)
     for i in range(4):
         xt[i] = x[i] + 0.5 * h * k1[i]
@@ -136,6 +153,47 @@ def _rk4(acc, x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compi
 
 
 @inline_kernel
+def _acc(s, c, thd, phd, ta, tp, P):  # pragma: no cover - compiled
+    """Accelerations of Eq. (1) (viscous friction) on scalars; ``P`` = (J_arm, J_pen, m, R, l, c, g, b_p)."""
+    M11, M12, M22, r1, r2 = terms(s, c, thd, phd, ta, tp, P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7])
+    inv_det = 1.0 / (M11 * M22 - M12 * M12)
+    return (M22 * r1 - M12 * r2) * inv_det, (M11 * r2 - M12 * r1) * inv_det
+
+
+@inline_kernel
+def rk4_step(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compiled
+    """One RK4 step of Eq. (1) with viscous friction, on scalars (the state stays in registers).
+
+    Returns the new ``(theta, phi, theta', phi')`` and ``cos(phi)`` at the step's start. The stage angles'
+    sine and cosine are shifted from the start's by angle addition (``_stage_sincos``).
+    """
+    s0, c0 = sincos(ph)
+    hh = 0.5 * h
+    a1, b1 = _acc(s0, c0, thd, phd, ta, tp, P)
+    t2, p2 = thd + hh * a1, phd + hh * b1
+    s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
+    a2, b2 = _acc(s, c, t2, p2, ta, tp, P)
+    t3, p3 = thd + hh * a2, phd + hh * b2
+    s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
+    a3, b3 = _acc(s, c, t3, p3, ta, tp, P)
+    t4, p4 = thd + h * a3, phd + h * b3
+    s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
+    a4, b4 = _acc(s, c, t4, p4, ta, tp, P)
+    h6 = h / 6.0
+    th_n = th + h6 * (thd + 2.0 * t2 + 2.0 * t3 + t4)
+    ph_n = ph + h6 * (phd + 2.0 * p2 + 2.0 * p3 + p4)
+    thd_n = thd + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    phd_n = phd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    return th_n, ph_n, thd_n, phd_n, c0
+
+
+@inline_kernel
+def params_tuple(pv):  # pragma: no cover - compiled
+    """The mechanical parameters of a plant vector as the tuple :func:`rk4_step` takes."""
+    return (pv[P_JARM], pv[P_JPEN], pv[P_M], pv[P_R], pv[P_L], pv[P_C], pv[P_G], pv[P_BP])
+
+
+@inline_kernel
 def _period(x, u, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """Integrate control period ``k`` in place (torque ``u`` held, disturbances per sub-step).
 
@@ -149,10 +207,13 @@ def _period(x, u, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):  # pragma: no cover
         for j in range(nsub):
             c_min = min(c_min, np.cos(x[1] - pv[PK_XEQ + 1]))
             _rk4_linear(x, h, u + dist[row + j, 0], dist[row + j, 1], pv, k1, k2, k3, k4, xt)
-    elif pv[P_FRIC_KIND] == FRIC_NONE:  # the common case, without the friction branches
+    elif pv[P_FRIC_KIND] == FRIC_NONE:  # the common case: no friction branches, the state in registers
+        P = params_tuple(pv)
+        th, ph, thd, phd = x[0], x[1], x[2], x[3]
         for j in range(nsub):
-            ta, tp = u + dist[row + j, 0], dist[row + j, 1]
-            c_min = min(c_min, _rk4(accel_viscous, x, h, ta, tp, pv, k1, k2, k3, k4, xt))
+            th, ph, thd, phd, c0 = rk4_step(th, ph, thd, phd, h, u + dist[row + j, 0], dist[row + j, 1], P)
+            c_min = min(c_min, c0)
+        x[0], x[1], x[2], x[3] = th, ph, thd, phd
     else:
         for j in range(nsub):
             ta, tp = u + dist[row + j, 0], dist[row + j, 1]
@@ -235,8 +296,14 @@ def run_one(
 
     ``x`` is the state at sample ``k_from`` and is advanced in place; ``status`` is the run's status so far.
     Fills the records ``X, Y, U, S`` every ``rec`` samples. A caller runs a long simulation in spans (so
-    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``.
+    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. The nonlinear plant
+    without Coulomb friction takes :func:`_run_one_fast` (the same arithmetic, the state in registers).
     """
+    if pv[PK_KIND] != KIND_LINEAR and pv[P_FRIC_KIND] == FRIC_NONE:
+        return _run_one_fast(
+            x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff,
+            goff, reg, sig, rec, X, Y, U, S,
+        )  # fmt: skip
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
@@ -270,6 +337,91 @@ def run_one(
         if status == STATUS_OK and _fell_inside(c_min, fall_angle):
             status = STATUS_FELL
     return status
+
+
+@inline_kernel
+def is_lq_chain(codes, par, poff, sensor):  # pragma: no cover - compiled
+    """Whether the program is the built-in full-state LQ: state feedback on 4 states, then the limit."""
+    return codes.size == 2 and codes[0] == BLK_STATE_FB and codes[1] == BLK_SAT and sensor == SENSOR_FULL and (
+        int(par[poff[0]]) == 4
+    )
+
+
+@inline_kernel
+def lq_chain(th, ph, thd, phd, par, poff, st, soff):  # pragma: no cover - compiled
+    """The built-in LQ program without the interpreter: the arithmetic of ``_blk_state_fb`` then ``_blk_sat``.
+
+    Returns ``(u_fb, u_sat)``; updates the block's state (its last output) as the block does.
+    """
+    p0 = poff[0]
+    acc = -par[p0 + 9] * st[soff[0]]
+    acc -= par[p0 + 1] * (th - par[p0 + 5])
+    acc -= par[p0 + 2] * (ph - par[p0 + 6])
+    acc -= par[p0 + 3] * (thd - par[p0 + 7])
+    acc -= par[p0 + 4] * (phd - par[p0 + 8])
+    st[soff[0]] = acc
+    lim = par[poff[1]]
+    return acc, min(max(acc, -lim), lim)
+
+
+@kernel
+def _run_one_fast(
+    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
+    reg, sig, rec, X, Y, U, S,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`run_one` for the nonlinear plant with viscous friction only: the state in registers, records by a
+    countdown, the built-in LQ program inlined (:func:`lq_chain`); every other program runs the interpreter."""
+    ny = 4 if sensor == SENSOR_FULL else 2
+    y = np.empty(ny)
+    h = dt / nsub
+    P = params_tuple(pv)
+    lq = is_lq_chain(codes, par, poff, sensor)
+    cos_fall = np.cos(min(fall_angle, np.pi))
+    th, ph, thd, phd = x[0], x[1], x[2], x[3]
+    nsig = S.shape[1]
+    nxt = ((k_from + rec - 1) // rec) * rec
+    for k in range(k_from, k_to):
+        y[0], y[1] = th, ph
+        if ny == 4:
+            y[2], y[3] = thd, phd
+        if lq:
+            sig[0], u = lq_chain(th, ph, thd, phd, par, poff, st, soff)
+            sig[1] = u
+            reg[REG_UAPP] = u
+        else:
+            u = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
+        ua = min(max(u, -tlim), tlim)
+        if k == nxt:
+            i = k // rec
+            X[i, 0], X[i, 1], X[i, 2], X[i, 3] = th, ph, thd, phd
+            for j in range(ny):
+                Y[i, j] = y[j]
+            U[i] = ua
+            for j in range(nsig):
+                S[i, j] = sig[j]
+            nxt += rec
+        if status == STATUS_OK and fall_angle > 0.0 and np.cos(ph) < cos_fall:
+            status = STATUS_FELL
+        if k == n_steps:
+            break
+        c_min = 1.0
+        row = k * nsub
+        for j in range(nsub):
+            th, ph, thd, phd, c0 = rk4_step(th, ph, thd, phd, h, ua + dist[row + j, 0], dist[row + j, 1], P)
+            c_min = min(c_min, c0)
+        if not (_finite(th) and _finite(ph) and _finite(thd) and _finite(phd)):
+            x[0], x[1], x[2], x[3] = th, ph, thd, phd
+            _fill_diverged((k + rec) // rec, X, Y, U, S)
+            return STATUS_DIVERGED
+        if status == STATUS_OK and fall_angle > 0.0 and c_min < cos_fall:
+            status = STATUS_FELL
+    x[0], x[1], x[2], x[3] = th, ph, thd, phd
+    return status
+
+
+@inline_kernel
+def _finite(v):  # pragma: no cover - compiled
+    return np.isfinite(v) and abs(v) <= DIVERGE_LIMIT
 
 
 @parallel_kernel
@@ -348,8 +500,7 @@ def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: 
 def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """RK4 of the rig state ``[theta, phi, theta', phi', tau_motor, psi, psi']`` (angle-addition sin/cos)."""
     phi0 = x[1]
-    s0 = np.sin(phi0)
-    c0 = np.cos(phi0)
+    s0, c0 = sincos(phi0)
     _rig_derivative(acc, x, s0, c0, u_cmd, d_arm, d_pen, pv, rv, k1)
     for i in range(NX_RIG):
         xt[i] = x[i] + 0.5 * h * k1[i]
@@ -372,17 +523,26 @@ def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pra
 def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - compiled
     """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor, psi, psi']`` with the
     amplifier command ``u_cmd`` held; returns ``(ok, c_min)`` as ``_period`` does."""
-    h = dt / nsub
-    k1 = np.empty(NX_RIG)
-    k2 = np.empty(NX_RIG)
-    k3 = np.empty(NX_RIG)
-    k4 = np.empty(NX_RIG)
-    xt = np.empty(NX_RIG)
+    b = np.empty((5, NX_RIG))
+    return _advance_rig(x, u_cmd, dist, k, dt / nsub, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4])
+
+
+@inline_kernel
+def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """:func:`advance_rig` with the stage buffers given. An ideal actuator without payload or Coulomb friction
+    takes the nominal plant's :func:`rk4_step` (so that a rig with every effect off is the nominal simulator)."""
     if rv[R_MODE] == ACT_IDEAL:
         x[4] = u_cmd
     row = k * nsub
     c_min = 1.0
-    if pv[P_FRIC_KIND] == FRIC_NONE:
+    if pv[P_FRIC_KIND] == FRIC_NONE and rv[R_MODE] == ACT_IDEAL and rv[R_PAY] < 0.5:
+        P = params_tuple(pv)
+        th, ph, thd, phd = x[0], x[1], x[2], x[3]
+        for j in range(nsub):
+            th, ph, thd, phd, c0 = rk4_step(th, ph, thd, phd, h, u_cmd + dist[row + j, 0], dist[row + j, 1], P)
+            c_min = min(c_min, c0)
+        x[0], x[1], x[2], x[3] = th, ph, thd, phd
+    elif pv[P_FRIC_KIND] == FRIC_NONE:
         for j in range(nsub):
             d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
             c_min = min(c_min, _rk4_rig(accel_viscous, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt))
@@ -448,6 +608,8 @@ def run_rig_one(
     """
     y = np.empty(2)
     nsig = S.shape[1]
+    b = np.empty((5, NX_RIG))
+    h = dt / nsub
     for k in range(k_from, k_to):
         sense(x, rv, run, k, y)
         c = controller_step(k * dt, y, codes, par, poff, st, soff, sig, goff, reg)
@@ -472,7 +634,7 @@ def run_rig_one(
             status = STATUS_FELL
         if k == n_steps:
             break
-        ok, c_min = advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv)
+        ok, c_min = _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4])
         if status == STATUS_OK and ok and _fell_inside(c_min, fall_angle):
             status = STATUS_FELL
         if not ok:
