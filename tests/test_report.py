@@ -46,8 +46,8 @@ def test_claims_cover_every_figure_and_csv(report):
     with open(out / "claims.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(CLAIMS) and set(rows[0]) == {"id", "figure", "claim", "measured", "verdict", "reason"}
-    for r in rows:  # a disagreement always comes with its likely reason
-        assert r["verdict"] == "holds" or r["reason"]
+    for r in rows:  # every verdict comes with the numbers it was decided on (issue 17: no pre-written reasons pinned)
+        assert r["measured"] and r["verdict"] in VERDICTS
 
 
 def test_page_is_self_contained(report):

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from furutalab._jit import inline_kernel, kernel
 from furutalab.errors import DimensionError
-from furutalab.plant.model import P_G, P_L, P_M, PLANT_SIZE, _terms
+from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, PLANT_SIZE, terms
 
 # Register file shared by the blocks of one controller.
 # REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
@@ -158,12 +158,12 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
         st[s0] = reg[REG_UAPP]  # bumpless hand-over: the delayed command is the torque now on its way
     acc = -par[p0 + 1 + 2 * ny] * st[s0]
     for i in range(ny):
-        acc -= par[p0 + 1 + i] * (y[i] - par[p0 + 1 + ny + i])
+        acc -= par[p0 + 1 + i] * (y[REG_Y0 + i] - par[p0 + 1 + ny + i])
     st[s0] = acc
     sig[g0] = acc
     reg[REG_U] += acc
     if ny >= 3:
-        reg[REG_VEL] = y[2]
+        reg[REG_VEL] = y[REG_Y0 + 2]
 
 
 @kernel
@@ -200,11 +200,14 @@ def _of_offsets(par, p0):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def _of_matvec(par, o, rows, cols, v, i):  # pragma: no cover - compiled
-    """Row ``i`` of the row-major (rows x cols) matrix at ``par[o:]`` times ``v``."""
+def _of_matvec(par, o, cols, v, v0, i):  # pragma: no cover - compiled
+    """Row ``i`` of the row-major matrix with ``cols`` columns at ``par[o:]`` times ``v[v0:v0 + cols]``.
+
+    Vectors are passed as (array, offset), never as slices: a slice costs a reference count per sample.
+    """
     acc = 0.0
     for j in range(cols):
-        acc += par[o + i * cols + j] * v[j]
+        acc += par[o + i * cols + j] * v[v0 + j]
     return acc
 
 
@@ -218,10 +221,10 @@ def _of_reseed(par, p0, o, st, s_w, s_yp, s_z, s_zp, s_flag, m, p, nw, pa, zlim,
     for i in range(nw):
         acc = par[o_wx + i * (4 + m) + 4] * st[s_z]
         for j in range(4):
-            acc += par[o_wx + i * (4 + m) + j] * y[j]
+            acc += par[o_wx + i * (4 + m) + j] * y[REG_Y0 + j]
         st[s_w + i] = acc
     for i in range(p):
-        st[s_yp + i] = y[i]
+        st[s_yp + i] = y[REG_Y0 + i]
     for i in range(m):
         st[s_yp + p + i] = st[s_z + i]
     st[s_flag] = 2.0  # seeded: skip the warm start and this sample's compensator update
@@ -231,21 +234,19 @@ def _of_reseed(par, p0, o, st, s_w, s_yp, s_z, s_zp, s_flag, m, p, nw, pa, zlim,
 def _of_start_zeta(par, p0, o, st, s_z, s_zp, m, p, zlim, y):  # pragma: no cover - compiled
     """First sample with extension: zeta_0 = 0, or the value that puts s(0) = 0."""
     for j in range(m):
-        z = _of_matvec(par, o[10], m, p, y, j) if par[p0 + OF_START] > 0.5 else 0.0
+        z = _of_matvec(par, o[10], p, y, REG_Y0, j) if par[p0 + OF_START] > 0.5 else 0.0
         st[s_z + j] = min(max(z, -zlim), zlim)
         st[s_zp + j] = 0.0
 
 
 @inline_kernel
-def _of_advance(par, o, st, s_w, s_yp, nw, pa, ya, wn):  # pragma: no cover - compiled
+def _of_advance(par, o, st, s_w, s_yp, nw, pa, s_ya, s_wn):  # pragma: no cover - compiled
     """w_k = Ad w_k-1 + B0 y_k-1 + B1 y_k (first-order hold on the measured channels)."""
-    w = st[s_w : s_w + nw]
-    yp = st[s_yp : s_yp + pa]
     for i in range(nw):
-        wn[i] = _of_matvec(par, o[0], nw, nw, w, i) + _of_matvec(par, o[1], nw, pa, yp, i)
-        wn[i] += _of_matvec(par, o[2], nw, pa, ya, i)
+        acc = _of_matvec(par, o[0], nw, st, s_w, i) + _of_matvec(par, o[1], pa, st, s_yp, i)
+        st[s_wn + i] = acc + _of_matvec(par, o[2], pa, st, s_ya, i)
     for i in range(nw):
-        st[s_w + i] = wn[i]
+        st[s_w + i] = st[s_wn + i]
 
 
 @kernel
@@ -271,59 +272,58 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     s_z = s_yp + pa
     s_flag = s_z + m
     s_zp = s_flag + 1
-    scr = s_zp + m
-    ya = st[scr : scr + pa]
-    wn = st[scr + pa : scr + pa + nw]
+    scr = s_zp + m  # scratch: y_a (pa), w_new (nw), s (m), u_L (m), P s (m)
+    s_ya, s_wn = scr, scr + pa
     for i in range(p):
-        ya[i] = y[i]
+        st[s_ya + i] = y[REG_Y0 + i]
     if reg[REG_RESEED] > 0.5 and ext:
         _of_reseed(par, p0, o, st, s_w, s_yp, s_z, s_zp, s_flag, m, p, nw, pa, zlim, y, reg)
     if st[s_flag] < 0.5 and ext:
         _of_start_zeta(par, p0, o, st, s_z, s_zp, m, p, zlim, y)
     for i in range(m if ext else 0):
-        ya[p + i] = st[s_zp + i] if zdelay else st[s_z + i]
+        st[s_ya + p + i] = st[s_zp + i] if zdelay else st[s_z + i]
     if st[s_flag] > 1.5:
         st[s_flag] = 1.0
     elif st[s_flag] < 0.5:  # warm start: w_0 = W0 y_a,0 (the state guess pinv(C) y at rest)
         for i in range(nw):
-            st[s_w + i] = _of_matvec(par, o[3], nw, pa, ya, i)
+            st[s_w + i] = _of_matvec(par, o[3], pa, st, s_ya, i)
         st[s_flag] = 1.0
     else:
-        _of_advance(par, o, st, s_w, s_yp, nw, pa, ya, wn)
+        _of_advance(par, o, st, s_w, s_yp, nw, pa, s_ya, s_wn)
     for j in range(pa):
-        st[s_yp + j] = ya[j]
-    _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, ya, sig, g0, reg)
+        st[s_yp + j] = st[s_ya + j]
+    _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, sig, g0, reg)
 
 
 @inline_kernel
-def _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, ya, sig, g0, reg):  # pragma: no cover
+def _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, sig, g0, reg):  # pragma: no cover
     """Sliding variable s, linear part u_L, unit vector u_n; the extension's integrator; the signals."""
-    w = st[s_w : s_w + nw]
-    sv = st[scr + pa + nw : scr + pa + nw + m]
-    uL = st[scr + pa + nw + m : scr + pa + nw + 2 * m]
-    ps = st[scr + pa + nw + 2 * m : scr + pa + nw + 3 * m]
+    s_ya = scr
+    s_sv = scr + pa + nw
+    s_ul = s_sv + m
+    s_ps = s_ul + m
     nuL = 0.0
     for i in range(m):
-        sv[i] = _of_matvec(par, o[6], m, nw, w, i) + _of_matvec(par, o[7], m, pa, ya, i)
-        uL[i] = _of_matvec(par, o[4], m, nw, w, i) + _of_matvec(par, o[5], m, pa, ya, i)
-        nuL += uL[i] * uL[i]
+        st[s_sv + i] = _of_matvec(par, o[6], nw, st, s_w, i) + _of_matvec(par, o[7], pa, st, s_ya, i)
+        st[s_ul + i] = _of_matvec(par, o[4], nw, st, s_w, i) + _of_matvec(par, o[5], pa, st, s_ya, i)
+        nuL += st[s_ul + i] * st[s_ul + i]
     nps = 0.0
     for i in range(m):
-        ps[i] = _of_matvec(par, o[8], m, m, sv, i)
-        nps += ps[i] * ps[i]
+        st[s_ps + i] = _of_matvec(par, o[8], m, st, s_sv, i)
+        nps += st[s_ps + i] * st[s_ps + i]
     nps = np.sqrt(nps)
     if par[p0 + OF_VEL] > 0.5:
-        reg[REG_VEL] = _of_matvec(par, o[11], 1, nw, w, 0) + _of_matvec(par, o[12], 1, pa, ya, 0)
+        reg[REG_VEL] = _of_matvec(par, o[11], nw, st, s_w, 0) + _of_matvec(par, o[12], pa, st, s_ya, 0)
     rho = par[p0 + OF_RHO0] + par[p0 + OF_RHOK1] * np.sqrt(nuL)
     den = nps + par[p0 + OF_DELTA]
     dt = par[p0 + OF_DT]
     for i in range(m):
         un = 0.0
         if den > 0.0 and rho > 0.0:
-            un = -_of_matvec(par, o[9], m, m, ps, i) * rho / den
-        v = uL[i] + un
-        sig[g0 + i] = sv[i]
-        sig[g0 + 2 * m + i] = uL[i]
+            un = -_of_matvec(par, o[9], m, st, s_ps, i) * rho / den
+        v = st[s_ul + i] + un
+        sig[g0 + i] = st[s_sv + i]
+        sig[g0 + 2 * m + i] = st[s_ul + i]
         sig[g0 + 3 * m + i] = un
         if ext:
             out = st[s_z + i]
@@ -358,13 +358,13 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     o_ay = o_bp + sz[1]
     o_bu = o_ay + sz[2]
     o_au = o_bu + sz[3]
-    zy = st[s0 : s0 + ny]
-    zu = st[s0 + ny : s0 + ny + nu]
+    zy = s0  # the angle paths' filter state st[zy : zy + ny], then the torque path's st[zu : zu + nu]
+    zu = s0 + ny
     i_flag = s0 + ny + nu
     i_mem = i_flag + 1
     i_gain = i_mem + 1
-    th = y[0]
-    ph = y[1]
+    th = y[REG_Y0 + 0]
+    ph = y[REG_Y0 + 1]
     if st[i_flag] < 0.5:
         # angle paths at their DC steady state for the first measurement (their DC gain is 0)
         sb = 0.0
@@ -377,9 +377,9 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
             acc = 0.0
             for j in range(i + 1, ny + 1):
                 acc += par[o_bt + j] * th + par[o_bp + j] * ph - par[o_ay + j] * yss
-            zy[i] = acc
+            st[zy + i] = acc
         for i in range(nu):
-            zu[i] = 0.0
+            st[zu + i] = 0.0
         st[i_flag] = 1.0
         st[i_mem] = 0.0
     else:
@@ -388,16 +388,16 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         st[i_mem] = u_prev
         # feed the torque of the last period into the torque path (output discarded: it was due then)
         xk = u_plant
-        yk = par[o_bu] * xk + zu[0]
+        yk = par[o_bu] * xk + st[zu + 0]
         for i in range(nu - 1):
-            zu[i] = par[o_bu + i + 1] * xk - par[o_au + i + 1] * yk + zu[i + 1]
-        zu[nu - 1] = par[o_bu + nu] * xk - par[o_au + nu] * yk
-    qu = zu[0]
+            st[zu + i] = par[o_bu + i + 1] * xk - par[o_au + i + 1] * yk + st[zu + i + 1]
+        st[zu + nu - 1] = par[o_bu + nu] * xk - par[o_au + nu] * yk
+    qu = st[zu + 0]
     # angle paths (common denominator), fed with y_k
-    yy = par[o_bt] * th + par[o_bp] * ph + zy[0]
+    yy = par[o_bt] * th + par[o_bp] * ph + st[zy + 0]
     for i in range(ny - 1):
-        zy[i] = par[o_bt + i + 1] * th + par[o_bp + i + 1] * ph - par[o_ay + i + 1] * yy + zy[i + 1]
-    zy[ny - 1] = par[o_bt + ny] * th + par[o_bp + ny] * ph - par[o_ay + ny] * yy
+        st[zy + i] = par[o_bt + i + 1] * th + par[o_bp + i + 1] * ph - par[o_ay + i + 1] * yy + st[zy + i + 1]
+    st[zy + ny - 1] = par[o_bt + ny] * th + par[o_bp + ny] * ph - par[o_ay + ny] * yy
     dh = yy - qu
     sig[g0] = dh
     reg[REG_DHAT] = dh
@@ -431,11 +431,11 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     o_ss = p0 + LPF_ZSS
     if st[s0 + 4] < 0.5:
         for ax in range(2):
-            st[s0 + 2 * ax] = par[o_ss] * y[ax]
-            st[s0 + 2 * ax + 1] = par[o_ss + 1] * y[ax]
+            st[s0 + 2 * ax] = par[o_ss] * y[REG_Y0 + ax]
+            st[s0 + 2 * ax + 1] = par[o_ss + 1] * y[REG_Y0 + ax]
         st[s0 + 4] = 1.0
     for ax in range(2):
-        u = y[ax]
+        u = y[REG_Y0 + ax]
         z0 = st[s0 + 2 * ax]
         z1 = st[s0 + 2 * ax + 1]
         yf = par[o_c] * z0 + par[o_c + 1] * z1 + par[o_d] * u
@@ -443,11 +443,11 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         st[s0 + 2 * ax] = par[o_a] * z0 + par[o_a + 1] * z1 + par[o_b] * u
         st[s0 + 2 * ax + 1] = par[o_a + 2] * z0 + par[o_a + 3] * z1 + par[o_b + 1] * u
         if par[p0 + LPF_REPLACE] > 0.5:
-            y[ax] = yf
-        y[2 + ax] = vf
+            y[REG_Y0 + ax] = yf
+        y[REG_Y0 + 2 + ax] = vf
         sig[g0 + ax] = yf
         sig[g0 + 2 + ax] = vf
-    reg[REG_VEL] = y[2]
+    reg[REG_VEL] = y[REG_Y0 + 2]
 
 
 @kernel
@@ -465,9 +465,10 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset].
     """
     pv = par[p0 : p0 + PLANT_SIZE]
-    th, ph, thd, phd = y[0], y[1], y[2], y[3]
+    th, ph, thd, phd = y[REG_Y0 + 0], y[REG_Y0 + 1], y[REG_Y0 + 2], y[REG_Y0 + 3]
     sp, cp = np.sin(ph), np.cos(ph)
-    M11, M12, M22, r1, r2 = _terms(y, sp, cp, 0.0, 0.0, pv)
+    M11, M12, M22, r1, r2 = terms(sp, cp, thd, phd, 0.0, 0.0, pv[P_JARM], pv[P_JPEN], pv[P_M], pv[P_R], pv[P_L],
+                                  pv[P_C], pv[P_G], pv[P_BP])  # fmt: skip
     mgl = pv[P_M] * pv[P_G] * pv[P_L]
     E = 0.5 * M22 * phd * phd + mgl * (cp - 1.0)
     a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh(phd * cp / par[p0 + SW_EPS])
@@ -495,12 +496,12 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
         dt, fade = par[p0 + SW_DT], par[p0 + SW_FADE]
         st[s0 + 2] += dt
         reg[REG_DOB_OFF] = max(0.0, 1.0 - st[s0 + 2] / fade) if fade > 0.0 else 0.0
-        y[1] = ph - st[s0 + 1]
+        y[REG_Y0 + 1] = ph - st[s0 + 1]
         off = st[s0 + 3]
         step = par[p0 + SW_RATE] * dt
         off = off - step if off > step else (off + step if off < -step else 0.0)
         st[s0 + 3] = off
-        y[0] = th - off
+        y[REG_Y0 + 0] = th - off
     else:
         reg[REG_DOB_OFF] = 1.0
     sig[g0] = mode
@@ -521,7 +522,7 @@ def _blk_table(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
 
 @kernel
 def _blk_vel_pi(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
-    """PI loop on the arm-rate estimate y[2] through a staircase of set points (friction identification).
+    """PI loop on the arm-rate estimate y[REG_Y0 + 2] through a staircase of set points (friction identification).
 
     par = [k_p, T_i, dt, hold, n_levels, levels...]; state = [integral, k]. Signals: v_ref, v_hat.
     """
@@ -530,12 +531,12 @@ def _blk_vel_pi(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compile
     k = st[s0 + 1]
     j = min(int(k * dt / hold + 1e-9), nl - 1)
     v_ref = par[p0 + 5 + j]
-    e = v_ref - y[2]
+    e = v_ref - y[REG_Y0 + 2]
     st[s0] += e * dt
     st[s0 + 1] = k + 1.0
     u = kp * (e + st[s0] / ti)
     sig[g0] = v_ref
-    sig[g0 + 1] = y[2]
+    sig[g0 + 1] = y[REG_Y0 + 2]
     reg[REG_U] += u
 
 
@@ -555,30 +556,28 @@ def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma
     """
     reg[REG_U] = 0.0
     reg[REG_T] = t
-    yw = reg[REG_Y0:]
-    for i in range(yw.size):
-        yw[i] = y[i] if i < y.size else 0.0
-    y = yw
+    for i in range(reg.size - REG_Y0):
+        reg[REG_Y0 + i] = y[i] if i < y.size else 0.0
     for b in range(codes.size):
         c = codes[b]
         if c == BLK_STATE_FB:
-            _blk_state_fb(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_state_fb(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_SAT:
-            _blk_sat(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_sat(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_OFSMC:
-            _blk_ofsmc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_ofsmc(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_DOB:
-            _blk_dob(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_dob(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_FC:
-            _blk_fc(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_fc(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_LPF:
-            _blk_lpf(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_lpf(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_SWING:
-            _blk_swing(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_swing(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_SELECT:
-            _blk_select(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_select(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_TABLE:
-            _blk_table(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_table(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
         elif c == BLK_VEL_PI:
-            _blk_vel_pi(par, poff[b], st, soff[b], sig, goff[b], y, reg)
+            _blk_vel_pi(par, poff[b], st, soff[b], sig, goff[b], reg, reg)
     return reg[REG_U]

@@ -99,27 +99,38 @@ def accel_viscous(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover 
 @inline_kernel
 def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
     """Eq. (1) solved for the accelerations with the arm's Coulomb friction model of ``p`` (see friction.py)."""
-    M11, M12, M22, r1, r2 = _terms(x, sphi, cphi, tau_arm, tau_pen, p)
-    thd = x[2]
-    kind = p[P_FRIC_KIND]
+    P = (p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L], p[P_C], p[P_G], p[P_BP])
+    F = (p[P_FRIC_KIND], p[P_TC], p[P_TS], p[P_VEPS], p[P_VSTICK], p[P_TAUSTICK])
+    out[0] = x[2]
+    out[1] = x[3]
+    out[2], out[3] = accel_friction(sphi, cphi, x[2], x[3], tau_arm, tau_pen, P, F)
+
+
+@inline_kernel
+def accel_friction(sphi, cphi, thd, phd, tau_arm, tau_pen, P, F):  # pragma: no cover - compiled
+    """``(theta'', phi'')`` of Eq. (1) with the arm's Coulomb friction, on scalars.
+
+    ``P = (J_arm, J_pen, m, R, l, c, g, b_p)``; ``F = (kind, T_c, T_s, v_eps, v_stick, tau_stick)`` as packed by
+    :func:`plant_vector` (docs/dob.md, friction). Karnopp: while ``|theta'| < v_stick``, the arm stays stuck
+    (``theta'' = -theta' / tau_stick``) if the friction torque that needs is within ``T_s``.
+    """
+    M11, M12, M22, r1, r2 = terms(sphi, cphi, thd, phd, tau_arm, tau_pen, P[0], P[1], P[2], P[3], P[4], P[5], P[6],
+                                  P[7])  # fmt: skip
+    kind = F[0]
     if kind == FRIC_TANH:
-        r1 -= p[P_TC] * np.tanh(thd / p[P_VEPS])
+        r1 -= F[1] * np.tanh(thd / F[3])
     elif kind == FRIC_KARNOPP:
-        if abs(thd) < p[P_VSTICK]:
-            # stuck? the friction that gives theta'' = -theta'/tau_stick (pendulum free) must be <= T_s
-            a = -thd / p[P_TAUSTICK]
+        if abs(thd) < F[4]:
+            a = -thd / F[5]
             phdd = (r2 - M12 * a) / M22
             f = r1 - M11 * a - M12 * phdd
-            if abs(f) <= p[P_TS]:
-                out[0] = thd
-                out[1] = x[3]
-                out[2] = a
-                out[3] = phdd
-                return
-            r1 -= p[P_TC] * (1.0 if f > 0.0 else -1.0)
+            if abs(f) <= F[2]:
+                return a, phdd
+            r1 -= F[1] * (1.0 if f > 0.0 else -1.0)
         else:
-            r1 -= p[P_TC] * (1.0 if thd > 0.0 else -1.0)
-    _solve(x, M11, M12, M22, r1, r2, out)
+            r1 -= F[1] * (1.0 if thd > 0.0 else -1.0)
+    inv_det = 1.0 / (M11 * M22 - M12 * M12)
+    return (M22 * r1 - M12 * r2) * inv_det, (M11 * r2 - M12 * r1) * inv_det
 
 
 @kernel

@@ -26,9 +26,15 @@ from furutalab.plant.model import (
     P_L,
     P_M,
     P_R,
+    P_TAUSTICK,
+    P_TC,
+    P_TS,
+    P_VEPS,
+    P_VSTICK,
     PLANT_SIZE,
     LinearModel,
     accel,
+    accel_friction,
     accel_viscous,
     plant_vector,
     terms,
@@ -342,8 +348,12 @@ def run_one(
 @inline_kernel
 def is_lq_chain(codes, par, poff, sensor):  # pragma: no cover - compiled
     """Whether the program is the built-in full-state LQ: state feedback on 4 states, then the limit."""
-    return codes.size == 2 and codes[0] == BLK_STATE_FB and codes[1] == BLK_SAT and sensor == SENSOR_FULL and (
-        int(par[poff[0]]) == 4
+    return (
+        codes.size == 2
+        and codes[0] == BLK_STATE_FB
+        and codes[1] == BLK_SAT
+        and sensor == SENSOR_FULL
+        and (int(par[poff[0]]) == 4)
     )
 
 
@@ -528,6 +538,40 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
 
 
 @inline_kernel
+def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, rv):  # pragma: no cover - compiled
+    """One RK4 step of the rig without payload on scalars: Eq. (1) with friction, and the motor torque state.
+
+    The same stage structure as :func:`rk4_step`; returns the new state and ``cos(phi)`` at the step's start.
+    """
+    ideal = rv[R_MODE] == ACT_IDEAL
+    hh = 0.5 * h
+    s0, c0 = sincos(ph)
+    a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm, d_pen, P, F)
+    e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, rv)
+    t2, p2, q2 = thd + hh * a1, phd + hh * b1, tau + hh * e1
+    s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
+    a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm, d_pen, P, F)
+    e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, rv)
+    t3, p3, q3 = thd + hh * a2, phd + hh * b2, tau + hh * e2
+    s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
+    a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm, d_pen, P, F)
+    e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, rv)
+    t4, p4, q4 = thd + h * a3, phd + h * b3, tau + h * e3
+    s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
+    a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm, d_pen, P, F)
+    e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, rv)
+    h6 = h / 6.0
+    return (
+        th + h6 * (thd + 2.0 * t2 + 2.0 * t3 + t4),
+        ph + h6 * (phd + 2.0 * p2 + 2.0 * p3 + p4),
+        thd + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        phd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+        tau + h6 * (e1 + 2.0 * e2 + 2.0 * e3 + e4),
+        c0,
+    )
+
+
+@inline_kernel
 def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """:func:`advance_rig` with the stage buffers given. An ideal actuator without payload or Coulomb friction
     takes the nominal plant's :func:`rk4_step` (so that a rig with every effect off is the nominal simulator)."""
@@ -542,6 +586,16 @@ def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pra
             th, ph, thd, phd, c0 = rk4_step(th, ph, thd, phd, h, u_cmd + dist[row + j, 0], dist[row + j, 1], P)
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3] = th, ph, thd, phd
+    elif rv[R_PAY] < 0.5:  # no payload: the state in registers
+        P = params_tuple(pv)
+        F = (pv[P_FRIC_KIND], pv[P_TC], pv[P_TS], pv[P_VEPS], pv[P_VSTICK], pv[P_TAUSTICK])
+        th, ph, thd, phd, tau = x[0], x[1], x[2], x[3], x[4]
+        for j in range(nsub):
+            th, ph, thd, phd, tau, c0 = rk4_rig_step(
+                th, ph, thd, phd, tau, h, u_cmd, dist[row + j, 0], dist[row + j, 1], P, F, rv
+            )
+            c_min = min(c_min, c0)
+        x[0], x[1], x[2], x[3], x[4] = th, ph, thd, phd, tau
     elif pv[P_FRIC_KIND] == FRIC_NONE:
         for j in range(nsub):
             d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]

@@ -787,17 +787,17 @@ def simulate_batch(
         if rigs[0].payload is not None:
             signals["psi"] = PSI
     else:
+        from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND
+        from furutalab.sim.engine import KIND_LINEAR, PK_KIND
+        from furutalab.sim.soa import LANES, run_batch_soa
+
+        soa = np.all(PV[:, PK_KIND] != KIND_LINEAR) and np.all(PV[:, P_FRIC_KIND] == FRIC_NONE)
         for lo, hi in _run_chunks(runs, n):
-            run_batch(  # type: ignore[call-arg]
-                X0b[lo:hi],
-                PV[lo:hi],
-                *common,
-                float(sc.torque_limit),
-                scode,
-                _fall(sc),
-                *_rows(blocks, lo, hi),
-                status[lo:hi],
-            )
+            args = (X0b[lo:hi], PV[lo:hi], *common, float(sc.torque_limit), scode, _fall(sc), *_rows(blocks, lo, hi))
+            if soa:
+                run_batch_soa(*args, status[lo:hi], LANES)  # type: ignore[call-arg]
+            else:
+                run_batch(*args, status[lo:hi])  # type: ignore[call-arg]
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
         t=np.arange(nrec) * sc.dt * rec,
@@ -867,6 +867,13 @@ def _rows(arrays: tuple[Any, ...], lo: int, hi: int) -> tuple[Any, ...]:
 
 
 def _run_chunks(runs: int, n_steps: int) -> list[tuple[int, int]]:
-    """Groups of runs of about SPAN * 8 samples in all, so that Ctrl-C is honoured between calls."""
-    per = max(2, (8 * SPAN) // max(n_steps, 1))
+    """Groups of runs, so that Ctrl-C is honoured between calls: about 32 SPAN samples in all, and a whole
+    number of SoA blocks per thread (at least four each), so that no thread idles."""
+    import numba
+
+    from furutalab.sim.soa import LANES
+
+    unit = LANES * numba.get_num_threads()
+    per = max(4 * unit, (32 * SPAN) // max(n_steps, 1))
+    per = -(-per // unit) * unit
     return [(lo, min(lo + per, runs)) for lo in range(0, runs, per)]

@@ -9,13 +9,14 @@ by pi/2 in three parts, then the minimax polynomials of fdlibm's ``__kernel_sin`
 
 from __future__ import annotations
 
-import numpy as np
-
 from furutalab._jit import inline_kernel
 
 __all__ = ["sincos"]
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
+#: 1.5 * 2^52: adding and subtracting it rounds to the nearest integer (needs no re-association, which
+#: furutalab's fast-math flags exclude)
+_ROUND = 6755399441055744.0
 # pi/2 in three parts of 33 bits each: n * part is exact for |n| < 2^20
 _PIO2_1 = 1.57079632673412561417e00
 _PIO2_2 = 6.07710050630396597660e-11
@@ -49,14 +50,14 @@ def sincos(x):  # pragma: no cover - compiled
     >>> bool(abs(c - np.cos(1.0)) <= 2 * np.spacing(np.cos(1.0)))
     True
     """
-    n = np.floor(x * _TWO_OVER_PI + 0.5)
+    n = (x * _TWO_OVER_PI + _ROUND) - _ROUND  # nearest integer (exact for |x| < 2^51), branch-free
     r = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3
     z = r * r
     sr = r + (z * r) * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
     cr = w + (((1.0 - w) - hz) + z * (z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))))
-    q = n - 4.0 * np.floor(n * 0.25)  # quadrant 0..3
+    q = n - 4.0 * ((n * 0.25 - 0.375 + _ROUND) - _ROUND)  # n mod 4: floor(n / 4) = round(n / 4 - 3/8)
     swap = (q == 1.0) | (q == 3.0)
     s = cr if swap else sr
     c = sr if swap else cr
