@@ -1,0 +1,61 @@
+"""The batch engine (issue 13): SoA lanes against single runs, the polynomial sin/cos, threads."""
+
+import numba
+import numpy as np
+import pytest
+
+from furutalab import CONTROLLER_NAMES, PendulumParams, Scenario, build, simulate, simulate_batch
+from furutalab.sim.soa import LANES
+from furutalab.sim.trig import sincos
+
+
+@numba.njit
+def _sincos_all(x, s, c):  # pragma: no cover - compiled
+    for i in range(x.size):
+        s[i], c[i] = sincos(x[i])
+
+
+@pytest.mark.parametrize("span", [np.pi, 50.0, 1e3], ids=["pi", "50", "1e3"])
+def test_sincos_is_within_two_ulp_of_numpy(span):
+    """Over the engine's range (unwrapped angles, tens of turns) and beyond."""
+    x = np.random.default_rng(3).uniform(-span, span, 400_000)
+    x = np.concatenate([x, np.arange(-40, 41) * np.pi / 2, np.arange(-40, 41) * np.pi / 2 + 1e-9])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_all(x, s, c)
+    ulp_s = np.abs(s - np.sin(x)) / np.spacing(np.abs(np.sin(x)))
+    ulp_c = np.abs(c - np.cos(x)) / np.spacing(np.abs(np.cos(x)))
+    big = np.abs(np.sin(x)) > 1e-6  # near a zero of sin the ulp of the result is that of a denormal-small number
+    assert ulp_s[big].max() <= 2 and ulp_c[np.abs(np.cos(x)) > 1e-6].max() <= 2
+    assert np.abs(s - np.sin(x)).max() < 1e-15 and np.abs(c - np.cos(x)).max() < 1e-15
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_a_batch_run_equals_the_single_run(name):
+    """Random plants (+-20 % on every parameter) and every built-in controller: 10 s, to 1e-9 rad."""
+    p = PendulumParams.preset("paper")
+    ctrl = build(name, p)
+    sc = Scenario(x0=(0.0, 0.2, 0.0, 0.0), t_final=10.0)
+    plants = [p.perturb(seed, 0.2) for seed in range(LANES + 3)]  # a full block and a short one
+    b = simulate_batch(plants, ctrl, sc, record_every=50)
+    for i in (0, LANES - 1, LANES + 2):
+        r = simulate(plants[i], ctrl, sc)
+        assert r.status == b.status[i]
+        np.testing.assert_allclose(b.x[i], r.x[::50], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b.u[i], r.u[::50], rtol=0, atol=1e-9)
+
+
+def test_results_do_not_depend_on_the_number_of_threads():
+    p = PendulumParams.preset("paper")
+    ctrl = build("ofsmc_do", p)
+    plants = [p.perturb(seed, 0.2) for seed in range(37)]
+    sc = Scenario(t_final=3.0)
+    before = numba.get_num_threads()
+    try:
+        out = []
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            out.append(simulate_batch(plants, ctrl, sc, record_every=10))
+    finally:
+        numba.set_num_threads(before)
+    for b in out[1:]:
+        assert np.array_equal(b.x, out[0].x) and np.array_equal(b.u, out[0].u) and b.status == out[0].status
