@@ -302,14 +302,10 @@ def run_one(
 
     ``x`` is the state at sample ``k_from`` and is advanced in place; ``status`` is the run's status so far.
     Fills the records ``X, Y, U, S`` every ``rec`` samples. A caller runs a long simulation in spans (so
-    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. The nonlinear plant
-    without Coulomb friction takes :func:`_run_one_fast` (the same arithmetic, the state in registers).
+    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. For the nonlinear plant
+    without Coulomb friction, callers take :func:`run_one_fast` (the same arithmetic, the state in registers);
+    the choice is made in Python, so that a first run compiles only the loop it needs.
     """
-    if pv[PK_KIND] != KIND_LINEAR and pv[P_FRIC_KIND] == FRIC_NONE:
-        return _run_one_fast(
-            x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff,
-            goff, reg, sig, rec, X, Y, U, S,
-        )  # fmt: skip
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
@@ -375,7 +371,7 @@ def lq_chain(th, ph, thd, phd, par, poff, st, soff):  # pragma: no cover - compi
 
 
 @kernel
-def _run_one_fast(
+def run_one_fast(
     x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
     reg, sig, rec, X, Y, U, S,
 ):  # fmt: skip  # pragma: no cover - compiled

@@ -37,6 +37,7 @@ from furutalab.sim.engine import (
     plant_array,
     run_batch,
     run_one,
+    run_one_fast,
 )
 
 __all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
@@ -499,7 +500,8 @@ def simulate(
         head: tuple[Any, ...] = (x, pv)
         tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc), c.codes)
         tail += (c.par, c.poff, c.state, c.soff, c.goff, reg, sig, 1, X, Y, U, S)
-        status = _in_spans(lambda k0, k1, code: run_one(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
+        loop = run_one_fast if _is_fast(pv) else run_one
+        status = _in_spans(lambda k0, k1, code: loop(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_python(pv, controller, sc, dist, scode, X, Y, U)
@@ -507,6 +509,14 @@ def simulate(
         k = int(np.argmax(~np.isfinite(X[:, 0])))
         raise SimulationError(f"the state diverged (non-finite or > 1e6) near t = {k * sc.dt:.4f} s")
     return _result(sc, X, Y, U, signals, status, controller, sensor, _metadata(plant, sc, controller, friction))
+
+
+def _is_fast(pv: NDArray[np.float64]) -> bool:
+    """Whether a plant vector takes the register-resident loops: the nonlinear plant, viscous friction only."""
+    from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND
+    from furutalab.sim.engine import KIND_LINEAR, PK_KIND
+
+    return bool(pv[PK_KIND] != KIND_LINEAR and pv[P_FRIC_KIND] == FRIC_NONE)
 
 
 def _in_spans(call: Any, n_steps: int) -> str:
@@ -787,11 +797,9 @@ def simulate_batch(
         if rigs[0].payload is not None:
             signals["psi"] = PSI
     else:
-        from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND
-        from furutalab.sim.engine import KIND_LINEAR, PK_KIND
         from furutalab.sim.soa import LANES, run_batch_soa
 
-        soa = np.all(PV[:, PK_KIND] != KIND_LINEAR) and np.all(PV[:, P_FRIC_KIND] == FRIC_NONE)
+        soa = all(_is_fast(v) for v in PV)
         for lo, hi in _run_chunks(runs, n):
             args = (X0b[lo:hi], PV[lo:hi], *common, float(sc.torque_limit), scode, _fall(sc), *_rows(blocks, lo, hi))
             if soa:
