@@ -261,6 +261,16 @@ class LinearModel:
         return bool(np.linalg.matrix_rank(ctrb) == n)
 
 
+def _about(params: PendulumParams, about: str) -> tuple[float, float, float, float, float, float]:
+    """E, F, G, H, c, b_p of the linearisation about the upright or the hanging equilibrium (F, H change sign)."""
+    if about not in ("upright", "hanging"):
+        raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
+    if not isinstance(params, PendulumParams):
+        raise ParameterError(f"params must be a PendulumParams, got {type(params).__name__} {params!r}")
+    sgn = 1.0 if about == "upright" else -1.0
+    return params.E, sgn * params.F, params.G, sgn * params.H, params.c, params.b_p
+
+
 def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "upright") -> LinearModel:
     """Linearise Eq. (1) about the upright or the hanging equilibrium (Eq. 2).
 
@@ -290,13 +300,7 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     >>> np.round(np.sort(lin.poles.real), 3)
     array([-6.733, -1.349,  0.   ,  6.622])
     """
-    if about not in ("upright", "hanging"):
-        raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
-    if not isinstance(params, PendulumParams):
-        raise ParameterError(f"params must be a PendulumParams, got {type(params).__name__} {params!r}")
-    p = params
-    sgn = 1.0 if about == "upright" else -1.0
-    E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
+    E, F, G, H, c, bp = _about(params, about)
     Dl = E * G - F * F
     A = np.array(
         [
@@ -327,13 +331,7 @@ def transfer_functions(params: PendulumParams, about: Literal["upright", "hangin
     """
     import control
 
-    if about not in ("upright", "hanging"):
-        raise ParameterError(f"about must be 'upright' or 'hanging', got {about!r}")
-    if not isinstance(params, PendulumParams):
-        raise ParameterError(f"params must be a PendulumParams, got {type(params).__name__} {params!r}")
-    p = params
-    sgn = 1.0 if about == "upright" else -1.0
-    E, F, G, H, c, bp = p.E, sgn * p.F, p.G, sgn * p.H, p.c, p.b_p
+    E, F, G, H, c, bp = _about(params, about)
     den = np.polymul([1.0, 0.0], [E * G - F * F, c * G + E * bp, E * H + c * bp, c * H])
     theta_u = control.tf([G, bp, H], den, inputs="u", outputs="theta")
     phi_u = control.tf([-F, 0.0, 0.0], den, inputs="u", outputs="phi")
