@@ -40,6 +40,16 @@ from furutalab.errors import ParameterError
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
 from furutalab.plant.params import PendulumParams
+from furutalab.plant.rig_effects import (
+    N_EFFECTS,
+    Cable,
+    DeadBand,
+    EndStops,
+    PendulumFriction,
+    deadband,
+    precompensate,
+    write_effects,
+)
 
 __all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
 
@@ -49,9 +59,12 @@ ACT_IDEAL, ACT_CURRENT, ACT_VOLTAGE = 0, 1, 2
 # rig parameter vector layout
 R_MODE, R_KT, R_RA, R_LA, R_IMAX, R_VS, R_TAUI, R_DAC, R_ENC_TH, R_ENC_PH, R_NOISE, R_DELAY, R_KB, R_SEED = range(14)
 R_PAY, R_MF, R_LF, R_MS, R_LS, R_BS = range(14, 20)
-RIG_SIZE = 20
+RIG_SIZE = 20 + N_EFFECTS  # then the real-rig effects (furutalab.plant.rig_effects)
 #: rig state layout: [theta, phi, theta', phi', tau_motor, psi, psi']
 NX_RIG = 7
+
+
+_EFFECTS = {"cable": Cable, "stops": EndStops, "pendulum_friction": PendulumFriction, "deadband": DeadBand}
 
 
 @dataclass(frozen=True)
@@ -85,6 +98,9 @@ class RigParams:
         Computation delay: the torque computed from y_k acts during [t_k+1, t_k+2).
     friction : ArmFriction or None
         Coulomb friction of the arm joint.
+    cable, stops, pendulum_friction, deadband : optional
+        Effects of real rigs (:mod:`furutalab.plant.rig_effects`): the encoder cable's spring, the arm's end
+        stops, dry friction in the pendulum bearing, the amplifier's dead band. None: absent.
     """
 
     actuator: Literal["current", "voltage", "ideal"] = "current"
@@ -100,6 +116,10 @@ class RigParams:
     noise_std: float = 2e-4
     delay_samples: int = 1
     friction: ArmFriction | None = field(default_factory=lambda: ArmFriction("karnopp", T_c=0.10, T_s=0.12))
+    cable: Cable | None = None
+    stops: EndStops | None = None
+    pendulum_friction: PendulumFriction | None = None
+    deadband: DeadBand | None = None
 
     def __post_init__(self) -> None:
         if self.actuator not in ACTUATORS:
@@ -122,6 +142,10 @@ class RigParams:
             raise ParameterError(f"RigParams.delay_samples must be 0 or 1, got {d}")
         if self.friction is not None and not isinstance(self.friction, ArmFriction):
             raise ParameterError(f"RigParams.friction must be an ArmFriction or None, got {self.friction!r}")
+        for name, cls in _EFFECTS.items():
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, cls):
+                raise ParameterError(f"RigParams.{name} must be a {cls.__name__} or None, got {v!r}")
 
     @property
     def torque_limit(self) -> float:
@@ -147,7 +171,8 @@ class RigParams:
 
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d["friction"] = None if self.friction is None else self.friction.to_dict()
+        for name in ("friction", *_EFFECTS):
+            d[name] = None if getattr(self, name) is None else getattr(self, name).to_dict()
         d["encoder_counts"] = None if self.encoder_counts is None else list(self.encoder_counts)  # type: ignore[arg-type]
         return d
 
@@ -311,6 +336,9 @@ def rig_vector(
     v[R_NOISE] = rig.noise_std
     v[R_DELAY] = rig.delay_samples
     v[R_SEED] = float(seed)
+    if params is None and rig.stops is not None:
+        raise ParameterError("end stops need the pendulum parameters (the arm's effective inertia)")
+    write_effects(v, rig, 0.0 if params is None else params.E - params.F**2 / params.G)
     return v
 
 
@@ -350,12 +378,14 @@ def sense(x, rv, run, k, y):  # pragma: no cover - compiled
 
 @inline_kernel
 def dac(u, rv):  # pragma: no cover - compiled
-    """The DAC: quantise the command to its step and clip it to ``+-K_t I_max``."""
+    """The command path: the host's dead-band compensation, the DAC (quantise the command to its step and clip
+    it to ``+-K_t I_max``), and the amplifier's dead band."""
+    u = precompensate(u, rv)
     lim = rv[R_KT] * rv[R_IMAX]
     q = rv[R_DAC]
     if q > 0.0:
         u = np.floor(u / q + 0.5) * q
-    return min(max(u, -lim), lim)
+    return deadband(min(max(u, -lim), lim), rv)
 
 
 @inline_kernel

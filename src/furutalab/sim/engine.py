@@ -41,6 +41,7 @@ from furutalab.plant.model import (
 )
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
+from furutalab.plant.rig_effects import R_EXTRA, joint_torques
 from furutalab.sim.trig import sincos
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
@@ -493,10 +494,11 @@ def run_batch(
 # ------------------------------------------------------------------------------- the rig loop
 @inline_kernel
 def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
+    xa, xp = _effects(x[0], x[2], x[3], rv)
     if rv[R_PAY] > 0.5:
-        accel_payload(x, x[4] + d_arm, d_pen, pv, rv, out)
+        accel_payload(x, x[4] + d_arm + xa, d_pen + xp, pv, rv, out)
     else:
-        acc(x, s, c, x[4] + d_arm, d_pen, pv, out)
+        acc(x, s, c, x[4] + d_arm + xa, d_pen + xp, pv, out)
         out[5] = 0.0
         out[6] = 0.0
     out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], rv)
@@ -534,27 +536,40 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
 
 
 @inline_kernel
+def _effects(th, thd, phd, rv):  # pragma: no cover - compiled
+    """The real-rig joint torques (cable, stops, pendulum dry friction), or zeros when the rig has none."""
+    if rv[R_EXTRA] > 0.5:
+        return joint_torques(th, thd, phd, rv)
+    return 0.0, 0.0
+
+
+@inline_kernel
 def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, rv):  # pragma: no cover - compiled
-    """One RK4 step of the rig without payload on scalars: Eq. (1) with friction, and the motor torque state.
+    """One RK4 step of the rig without payload on scalars: Eq. (1) with friction, the real-rig effects and the
+    motor torque state.
 
     The same stage structure as :func:`rk4_step`; returns the new state and ``cos(phi)`` at the step's start.
     """
     ideal = rv[R_MODE] == ACT_IDEAL
     hh = 0.5 * h
     s0, c0 = sincos(ph)
-    a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm, d_pen, P, F)
+    xa, xp = _effects(th, thd, phd, rv)
+    a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm + xa, d_pen + xp, P, F)
     e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, rv)
     t2, p2, q2 = thd + hh * a1, phd + hh * b1, tau + hh * e1
     s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
-    a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm, d_pen, P, F)
+    xa, xp = _effects(th + hh * thd, t2, p2, rv)
+    a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm + xa, d_pen + xp, P, F)
     e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, rv)
     t3, p3, q3 = thd + hh * a2, phd + hh * b2, tau + hh * e2
     s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
-    a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm, d_pen, P, F)
+    xa, xp = _effects(th + hh * t2, t3, p3, rv)
+    a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm + xa, d_pen + xp, P, F)
     e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, rv)
     t4, p4, q4 = thd + h * a3, phd + h * b3, tau + h * e3
     s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
-    a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm, d_pen, P, F)
+    xa, xp = _effects(th + h * t3, t4, p4, rv)
+    a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm + xa, d_pen + xp, P, F)
     e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, rv)
     h6 = h / 6.0
     return (
@@ -575,7 +590,7 @@ def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pra
         x[4] = u_cmd
     row = k * nsub
     c_min = 1.0
-    if pv[P_FRIC_KIND] == FRIC_NONE and rv[R_MODE] == ACT_IDEAL and rv[R_PAY] < 0.5:
+    if pv[P_FRIC_KIND] == FRIC_NONE and rv[R_MODE] == ACT_IDEAL and rv[R_PAY] < 0.5 and rv[R_EXTRA] < 0.5:
         P = params_tuple(pv)
         th, ph, thd, phd = x[0], x[1], x[2], x[3]
         for j in range(nsub):
