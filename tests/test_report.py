@@ -36,6 +36,12 @@ def test_results_json_shape(report):
         assert e["ci95"][0] < e["estimate"] < e["ci95"][1] and abs(e["estimate"] / e["true"] - 1) < 0.02
     verdicts = {c["verdict"] for c in data["claims"]}
     assert verdicts <= set(VERDICTS)
+    real = data["real_data"]
+    assert set(real["replays"]) == {"free-oscillation", "cable-return", "voltage-pulse"}
+    for kind, by_rig in real["replays"].items():
+        fits = [r["fit_percent"] for r in by_rig.values()]
+        ch = "alpha" if kind == "free-oscillation" else "theta"
+        assert fits[1][ch] > fits[0][ch], kind  # the identified twin beats the datasheet on every recording
 
 
 def test_claims_cover_every_figure_and_csv(report):
@@ -57,7 +63,7 @@ def test_page_is_self_contained(report):
     imgs = re.findall(r'<img src="([^"]{0,30})', page)
     assert len(imgs) >= 10 and all(s.startswith("data:image/") for s in imgs)
     assert "image/gif" in page  # the swing-up animation
-    for needle in ('id="claims"', 'id="errata"', 'id="certificates"', "<footer>"):
+    for needle in ('id="claims"', 'id="errata"', 'id="certificates"', 'id="real"', "<footer>"):
         assert needle in page
 
 
@@ -98,7 +104,7 @@ def test_report_renders_in_a_real_browser(report, tmp_path):
     m = re.search(r'data-images="(\d+)/(\d+)"', dom.stdout)
     assert m, dom.stderr[-2000:]
     ok, total = int(m.group(1)), int(m.group(2))
-    assert total >= 10 and ok == total  # every figure decoded with a non-zero size
+    assert total >= 13 and ok == total  # every figure decoded with a non-zero size, the 3 real-data overlays too
     console_errors = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln and ("Uncaught" in ln or "Error" in ln)]
     assert not console_errors, console_errors
     shot = tmp_path / "report.png"

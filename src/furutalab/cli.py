@@ -39,10 +39,10 @@ class _Parser(argparse.ArgumentParser):
 def _params(args: argparse.Namespace) -> Any:
     """The mechanical parameters of a parameter preset or of a rig preset (``paper-rig``, ``qube-servo-2``...)."""
     from furutalab.plant.params import PendulumParams
-    from furutalab.plant.rig import RIG_PRESETS
+    from furutalab.plant.rig import Rig, rig_names
 
-    if args.preset in RIG_PRESETS:
-        return RIG_PRESETS[args.preset].params
+    if args.preset in rig_names():
+        return Rig.preset(args.preset).params
     return PendulumParams.preset(args.preset)
 
 
@@ -252,6 +252,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from furutalab.plant.rig import Rig
     from furutalab.viz.plots import plot_identification
 
+    if args.quarc or args.example:
+        from furutalab._cli_real import cmd_identify_quarc
+
+        if args.data or args.staircase_data or args.free_data:
+            raise UsageError("--quarc/--example cannot be combined with --data, --staircase-data or --free-data")
+        args.rig = args.rig or "qube-servo-3"
+        return cmd_identify_quarc(args)
+    args.rig = args.rig or "paper-rig"
     if args.actuator_lag is not None and not 0.0 <= args.actuator_lag < 1.0:
         raise UsageError(f"--actuator-lag must be in [0, 1) s, got {args.actuator_lag}")
     if args.delay_samples is not None and not 0 <= args.delay_samples <= 100:
@@ -274,8 +282,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             found += [tc, dataclasses.replace(cs, name="c_staircase")]
         if args.free_data:
             rf = ident.read_recording(args.free_data)
-            delta = rf.phi - np.pi * np.round(np.median(rf.phi) / np.pi)
-            found += list(ident.fit_free_oscillation(rf.t, delta, m=known.m, l=known.l, g=known.g)[:2])
+            found += list(ident.fit_pendulum_viscous(rf, Rig(known, Rig.preset(args.rig).hardware)))
         if not args.data:
             print(ident.estimates_summary(found))
             atomic_write_text(out / "identification.json", json.dumps({e.name: e.to_dict() for e in found}, indent=2))
@@ -382,12 +389,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     pi = sub.add_parser("info", help="parameters, A, B, open-loop poles, controllability")
-    from furutalab.plant.rig import RIG_PRESETS
+    from furutalab.plant.rig import rig_names
 
     pi.add_argument(
         "--preset",
         default="paper",
-        choices=sorted({*PRESETS, *RIG_PRESETS}),
+        choices=sorted({*PRESETS, *rig_names()}),
         help="parameter set: Table 1 ('paper') or a rig preset's mechanics",
     )
     pi.add_argument("--json", action="store_true", help="machine-readable output")
@@ -435,13 +442,26 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--speed", type=float, default=1.0, help="playback speed relative to real time")
     pa.set_defaults(func=cmd_animate)
 
-    from furutalab.plant.rig import RIG_PRESETS
-
-    pid = sub.add_parser("identify", help="signal-compression identification (simulated rig, or --data log.csv)")
+    pid = sub.add_parser(
+        "identify", help="identification: a simulated rig, your own logs (--data), or real QUARC recordings (--quarc)"
+    )
     pid.add_argument("--data", help="CSV of a TSP experiment: t,u,theta,phi in s, N m, rad, rad")
     pid.add_argument("--staircase-data", help="CSV of a velocity staircase (# hold_s, # levels): T_c and c")
     pid.add_argument("--free-data", help="CSV of a free oscillation, arm locked: J_pen and b_p (m, l from --rig)")
-    pid.add_argument("--rig", default="paper-rig", choices=sorted(RIG_PRESETS), help="simulated rig to identify")
+    pid.add_argument(
+        "--quarc",
+        action="append",
+        metavar="KIND=FILE",
+        help="a real QUARC recording (kinds: free-oscillation, "
+        "cable-return, voltage-pulse); repeat for each; the rig's datasheet preset is --rig",
+    )
+    pid.add_argument("--example", action="store_true", help="the shipped QUBE-Servo 3 recordings (as --quarc)")
+    pid.add_argument(
+        "--rig",
+        default=None,
+        choices=rig_names(),
+        help="simulated rig to identify (default paper-rig; qube-servo-3 with --quarc)",
+    )
     pid.add_argument("--seed", type=int, default=0)
     pid.add_argument("--kind", default="log", choices=["lin", "log"], help="TSP group delay")
     pid.add_argument("--actuator-lag", type=float, help="known actuator lag [s] (overrides the file)")
@@ -459,10 +479,12 @@ def build_parser() -> argparse.ArgumentParser:
     pex.add_argument("--peak", type=float, default=1.0, help="peak torque of the sweep [N m]")
     pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
     pex.add_argument("--kind", default="log", choices=["lin", "log"])
-    pex.add_argument(
-        "--rig", default="paper-rig", choices=sorted(RIG_PRESETS), help="the rig it is for (its torque limit)"
-    )
+    pex.add_argument("--rig", default="paper-rig", choices=rig_names(), help="the rig it is for (its torque limit)")
     pex.set_defaults(func=cmd_excite)
+
+    from furutalab._cli_real import add_validate
+
+    add_validate(sub)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")

@@ -20,6 +20,7 @@ from furutalab.ident.experiments import (
     Identification,
     arm_locked,
     arm_only,
+    fit_pendulum_viscous,
     frf_from_recording,
     identify_frf,
     identify_rig,
@@ -28,7 +29,7 @@ from furutalab.ident.experiments import (
     run_tsp,
     staircase_from_recording,
 )
-from furutalab.ident.fits import Estimate, arm_model, fit_arm_frf, fit_free_oscillation, fit_staircase, identify_params
+from furutalab.ident.fits import Estimate, arm_model, fit_arm_frf, fit_staircase, identify_params
 from furutalab.ident.recording import Recording, estimates_summary, read_recording, write_recording
 
 __all__ = [
@@ -40,7 +41,7 @@ __all__ = [
     "arm_model",
     "fit_arm_frf",
     "fit_staircase",
-    "fit_free_oscillation",
+    "fit_pendulum_viscous",
     "identify_params",
     "Recording",
     "write_recording",

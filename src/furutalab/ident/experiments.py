@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
 from furutalab.ident.compression import FRF, TSP, compress, tsp
-from furutalab.ident.fits import Estimate, fit_arm_frf, fit_free_oscillation, fit_staircase, identify_params
+from furutalab.ident.fits import Estimate, fit_arm_frf, fit_staircase, identify_params
 from furutalab.ident.recording import Recording, estimates_summary
 from furutalab.plant.params import PendulumParams
 
@@ -200,6 +200,22 @@ def identify_frf(rec: Recording, *, true: tuple[float, float] | None = None) -> 
     return J, c, frf
 
 
+def fit_pendulum_viscous(
+    rec: Recording, rig: Any, *, true: tuple[float, float] | None = None
+) -> tuple[Estimate, Estimate]:
+    """``J_pen`` and ``b_p`` from a free-oscillation recording of furutalab's format (arm locked), by output
+    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing)."""
+    import dataclasses
+
+    from furutalab.ident.realfits import fit_pendulum, free_oscillation_recording
+
+    delta = rec.phi - np.pi * np.round(np.median(rec.phi) / np.pi)
+    f = fit_pendulum(free_oscillation_recording(rec.t, delta), rig, friction="viscous")
+    est = f.estimates()
+    tv = (None, None) if true is None else true
+    return (dataclasses.replace(est["J_pen"], true=tv[0]), dataclasses.replace(est["b_p"], true=tv[1]))
+
+
 def identify_rig(rig: Any, *, seed: int = 0, kind: Literal["lin", "log"] = "log", v0: float = 3.0) -> Identification:
     """The whole procedure on a (simulated) rig: staircase -> T_c, c; TSP with bias -> J_arm, c; free
     oscillation -> J_pen, b_p. Estimates carry the true values of the simulated rig for comparison."""
@@ -212,7 +228,7 @@ def identify_rig(rig: Any, *, seed: int = 0, kind: Literal["lin", "log"] = "log"
     rec_t = run_tsp(rig, exc, bias=Tc.value + c_s.value * v0, seed=seed + 1)
     J, c_f, frf = identify_frf(rec_t, true=(p.J_arm, p.c))
     rec_f = run_free_oscillation(rig, seed=seed + 2)
-    Jp, bp, _ = fit_free_oscillation(rec_f.t, rec_f.phi - np.pi, m=p.m, l=p.l, g=p.g, true=(p.J_pen, p.b_p))
+    Jp, bp = fit_pendulum_viscous(rec_f, rig, true=(p.J_pen, p.b_p))
     c_s = Estimate("c_staircase", c_s.value, c_s.ci95, c_s.method, c_s.residual_rms, c_s.true)
     est = {"J_arm": J, "c": c_f, "T_c": Tc, "c_staircase": c_s, "J_pen": Jp, "b_p": bp}
     return Identification(

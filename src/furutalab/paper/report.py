@@ -157,11 +157,13 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
 
     t_start = time.perf_counter()
     figs.mkdir(parents=True, exist_ok=True)
-    steps = ["identification", *SCENARIO_ORDER, "animation", "certificates"]
+    steps = ["identification", "real data", *SCENARIO_ORDER, "animation", "certificates"]
     bar = tqdm(total=len(steps), disable=not progress, unit="step", leave=False)
     ident = identify_rig(Rig.preset("paper-rig"), seed=0)
     title = "Table 1 and Fig. 3: signal-compression identification on the simulated rig"
     plot_identification(ident, path=figs / "identification.png", title=title)
+    bar.update()
+    real = _real_data(figs)
     bar.update()
     results: dict[str, Any] = {}
     for sid in SCENARIO_ORDER:
@@ -179,11 +181,43 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
         "seeds": seeds,
         "quick": quick,
         "ident": ident,
+        "real": real,
         "results": results,
         "claims": evaluate(results),
         **certs,
         "run_time_s": time.perf_counter() - t_start,
     }
+
+
+def _real_data(figs: Path) -> dict[str, Any]:
+    """The QUBE-Servo 3 recordings: identified, and replayed on the datasheet and identified presets."""
+    from furutalab.data import qube_servo_3
+    from furutalab.ident.qube import KINDS, identify_qube, replay_all
+    from furutalab.plant.rig import Rig
+    from furutalab.viz.plots import plot_replays
+
+    files = {k: qube_servo_3(k) for k in KINDS}
+    base = Rig.preset("qube-servo-3")
+    ident = identify_qube(files, base)
+    reps = replay_all(files, {"qube-servo-3 (datasheet)": base, "qube-servo-3-identified": ident.rig})
+    for kind, d in reps.items():
+        plot_replays(list(d.values()), figs / f"real_{kind.replace('-', '_')}.png")
+    return {"ident": ident, "replays": reps}
+
+
+def _real_rows(real: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
+    est_rows = []
+    ident = real["ident"]
+    for f in ident.fits.values():
+        for name, e in f.estimates().items():
+            if name in ident.values:
+                half = (e.ci95[1] - e.ci95[0]) / 2
+                est_rows.append([name, f"{e.value:.4g}", f"±{half:.2g}", ident.provenance.get(name, "")])
+    rep_rows = []
+    for kind, d in real["replays"].items():
+        for ch in next(iter(d.values())).recorded:
+            rep_rows.append([kind, ch, *[f"{r.fit[ch]:.1f} % / {r.rmse[ch]:.3g}" for r in d.values()]])
+    return est_rows, rep_rows
 
 
 def _certificates() -> dict[str, Any]:
@@ -243,6 +277,11 @@ def results_document(data: dict[str, Any]) -> dict[str, Any]:
         "identification": {
             k: {"estimate": e.value, "ci95": list(e.ci95), "true": e.true, "method": e.method}
             for k, e in data["ident"].estimates.items()
+        },
+        "real_data": {
+            "identified": data["real"]["ident"].values,
+            "provenance": data["real"]["ident"].provenance,
+            "replays": {k: {n: r.to_dict() for n, r in d.items()} for k, d in data["real"]["replays"].items()},
         },
         "claims": [{k: c[k] for k in ("id", "figure", "claim", "measured", "verdict")} for c in data["claims"]],
         "certificates": {
@@ -362,6 +401,9 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
         counts=counts,
         sections=_sections(data["results"]),
         ident_rows=_ident_rows(data["ident"]),
+        real_est=_real_rows(data["real"])[0],
+        real_rep=_real_rows(data["real"])[1],
+        real_rigs=list(next(iter(data["real"]["replays"].values()))),
         images=images,
         claims=claims,
         errata=_errata(data),

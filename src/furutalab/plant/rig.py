@@ -246,10 +246,16 @@ class Rig:
         >>> rig.hardware.actuator, round(rig.hardware.torque_limit, 4)
         ('voltage', 0.076)
         """
+        if name in DATA_PRESETS:
+            from furutalab.plant.identified import identified_preset
+
+            return identified_preset(name)
         try:
             return RIG_PRESETS[name]
         except KeyError:
-            raise ParameterError(f"rig preset must be one of {sorted(RIG_PRESETS)}, got {name!r}") from None
+            raise ParameterError(
+                f"rig preset must be one of {sorted([*RIG_PRESETS, *DATA_PRESETS])}, got {name!r}"
+            ) from None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -264,13 +270,13 @@ def _qube(Rm: float, km: float, Lm: float, Jm: float) -> Rig:
     mr, Lr, mp, Lp = 0.095, 0.085, 0.024, 0.129  # arm and pendulum link [lit, Quanser]
     mh, rh = 0.0106, 0.0111  # module attachment hub [lit]
     params = PendulumParams(
-        J_arm=mr * Lr**2 / 3 + Jm + 0.5 * mh * rh**2,  # arm rod about its end, rotor, hub
+        J_arm=mr * Lr**2 / 12 + Jm + 0.5 * mh * rh**2,  # the vendor's arm convention, rotor, hub (docs/rig.md)
         J_pen=mp * Lp**2 / 12,  # link about its centre of mass
         m=mp,
         R=Lr,
         l=Lp / 2,
-        c=0.0015,
-        b_p=0.0005,  # equivalent viscous damping Dr, Dp [lit, QUBE-Servo 2 parameter file]
+        c=1e-3,
+        b_p=5e-5,  # the vendor's b_r and b_p [lit, Quanser's linear model], which the recordings support
         g=9.81,
     )
     rig = RigParams(
@@ -295,13 +301,17 @@ def _qube(Rm: float, km: float, Lm: float, Jm: float) -> Rig:
 #: * ``"paper-rig"``: Table 1 with the pendulum bearing damping b_p = 5e-4 N m s/rad [chosen] and the design
 #:   note's direct-drive current-mode motor (the module table above).
 #: * ``"qube-servo-2"``: Quanser QUBE-Servo 2: R_m = 8.4 Ohm, k_t = k_m = 0.042, L_m = 1.16 mH, J_m = 4e-6 kg m^2,
-#:   arm 0.095 kg / 0.085 m, link 0.024 kg / 0.129 m, D_r = 0.0015, D_p = 0.0005 N m s/rad [lit, Quanser
-#:   parameter files]; 2048 counts/rev encoders [lit]; voltage drive, +-10 V [lit], peak current 1.8 A [assumed
-#:   equal to the QUBE-Servo 3]; no Coulomb friction (none published) and no analog noise (digital
-#:   encoders) [chosen]; one-sample delay [chosen].
+#:   arm 0.095 kg / 0.085 m, link 0.024 kg / 0.129 m [lit, Quanser parameter files]; the arm's inertia in
+#:   the vendor's convention m_r L_r^2 / 12 plus rotor and hub, and the vendor's damping b_r = 1e-3,
+#:   b_p = 5e-5 N m s/rad, because the QUBE-Servo 3 recordings support them (docs/rig.md: identified
+#:   J_arm = 7.6e-5 against 5.9e-5 for /12 and 2.3e-4 for /3; arm damping 1.0e-3; pendulum bearing below
+#:   5e-5); 2048 counts/rev encoders [lit]; voltage drive, +-10 V [lit], peak current 1.8 A [assumed equal to
+#:   the QUBE-Servo 3]; no Coulomb friction, cable or stops (see "qube-servo-3-identified") and no analog
+#:   noise (digital encoders) [chosen]; one-sample delay [chosen].
 #: * ``"qube-servo-3"``: as the QUBE-Servo 2 with R_m = 7.5 Ohm, k_t = k_m = 0.0422, L_m = 1.15 mH,
-#:   J_m = 1.4e-6 kg m^2, peak stall current 1.8 A [lit, QUBE-Servo 3 user manual, Table 2.2]; damping assumed
-#:   equal to the QUBE-Servo 2's.
+#:   J_m = 1.4e-6 kg m^2, peak stall current 1.8 A [lit, QUBE-Servo 3 user manual, Table 2.2].
+#: * ``"qube-servo-3-identified"``: the QUBE-Servo 3 identified from the shipped recordings (cable, end stops,
+#:   friction), see :mod:`furutalab.plant.identified`; each field's provenance is recorded.
 #:
 #: The QUBE motors' electrical time constant (L/R = 0.14 ms) needs >= 8 RK4 sub-steps per 1 ms period.
 RIG_PRESETS: dict[str, Rig] = {
@@ -309,6 +319,13 @@ RIG_PRESETS: dict[str, Rig] = {
     "qube-servo-2": _qube(8.4, 0.042, 1.16e-3, 4.0e-6),
     "qube-servo-3": _qube(7.5, 0.0422, 1.15e-3, 1.4e-6),
 }
+#: presets built from data files on first use (furutalab.plant.identified)
+DATA_PRESETS = ("qube-servo-3-identified",)
+
+
+def rig_names() -> list[str]:
+    """Every rig preset's name, sorted."""
+    return sorted([*RIG_PRESETS, *DATA_PRESETS])
 
 
 def min_substeps(rig: RigParams, dt: float) -> int:

@@ -169,3 +169,25 @@ def plot_identification(ident: Any, *, path: str | Path | None = None, title: st
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def plot_replays(replays: Sequence[Any], path: str | Path | None = None, *, title: str | None = None) -> Any:
+    """Recorded against simulated traces of one recording replayed on several rigs
+    (:func:`furutalab.ident.replay.replay`); one row per channel. Returns the path when ``path`` is given,
+    else the Figure."""
+    if not replays:
+        raise ValueError("plot_replays needs at least one replay")
+    chans = list(replays[0].recorded)
+    fig, axes = _figure(len(chans), 1, (8, 2.4 * len(chans)), squeeze=False)
+    units = {"Im": "A"}
+    for ax, ch in zip(axes[:, 0], chans, strict=True):
+        r0 = replays[0]
+        ax.plot(r0.t, r0.recorded[ch], color="k", lw=1.2, label="recorded")
+        for r in replays:
+            ax.plot(r.t, r.simulated[ch], lw=1.0, label=f"{r.rig_name} (fit {r.fit[ch]:.1f} %)")
+        ax.set_ylabel(f"{ch} [{units.get(ch, 'rad')}]")
+        ax.legend(fontsize=8, loc="best")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time from the release [s]")
+    axes[0, 0].set_title(title or f"{replays[0].kind}: recorded and replayed")
+    return save_figure(fig, path) if path is not None else fig

@@ -1,0 +1,220 @@
+"""Output-error least squares with honest uncertainty and an identifiability check (docs/identification.md,
+"Uncertainty and identifiability").
+
+The fit minimises the weighted difference between a recorded and a simulated trace with
+:func:`scipy.optimize.least_squares`. Its covariance ``s^2 (J^T J)^-1`` assumes independent residuals; the
+residuals of a replay are not (model error is smooth, encoder rounding is correlated over many samples), so the
+covariance is widened by the residuals' integrated autocorrelation ``kappa = 1 + 2 sum_k rho_k`` (summed over the
+initial positive run of ``rho_k``): the recording holds ``n / kappa`` independent samples, not ``n``.
+
+A pair of parameters whose estimates correlate beyond ``|r| > 0.99``, or a group that moves along a direction
+the data cannot see (the column-scaled Jacobian's condition number past 1e5; the group is read from its last
+singular vector), cannot be separated by the recording: the one with a datasheet value is fixed there and the
+fit repeated, and the result says so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from furutalab.ident.fits import Estimate
+
+__all__ = ["Param", "OEFit", "fit_output_error", "autocorrelation_factor"]
+
+#: correlation beyond which two estimates are called inseparable
+MAX_CORRELATION = 0.99
+#: condition number of the column-scaled Jacobian beyond which some combination is not identified
+MAX_CONDITION = 1e5
+
+
+@dataclass(frozen=True)
+class Param:
+    """A parameter of an output-error fit: start value, bounds, and the datasheet value it falls back to."""
+
+    name: str
+    start: float
+    lower: float
+    upper: float
+    datasheet: float | None = None
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class OEFit:
+    """The result of :func:`fit_output_error`."""
+
+    names: tuple[str, ...]
+    x: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    residuals: NDArray[np.float64]
+    kappa: float
+    condition: float
+    fixed: dict[str, float] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    method: str = "output error"
+    unidentified: tuple[str, ...] = ()
+
+    @property
+    def correlation(self) -> NDArray[np.float64]:
+        sd = np.sqrt(np.maximum(np.diag(self.cov), 1e-300))
+        return self.cov / np.outer(sd, sd)
+
+    @property
+    def rss(self) -> float:
+        return float(self.residuals @ self.residuals)
+
+    def value(self, name: str) -> float:
+        return float(self.fixed[name]) if name in self.fixed else float(self.x[self.names.index(name)])
+
+    def estimates(self, true: dict[str, float] | None = None) -> dict[str, Estimate]:
+        sd = np.sqrt(np.maximum(np.diag(self.cov), 0.0))
+        rms = float(np.sqrt(np.mean(self.residuals**2)))
+        out = {}
+        for i, n in enumerate(self.names):
+            v = float(self.x[i])
+            tv = None if true is None else true.get(n)
+            out[n] = Estimate(n, v, (v - 1.96 * sd[i], v + 1.96 * sd[i]), self.method, rms, tv)
+        return out
+
+    def bic(self) -> float:
+        """Bayesian information criterion on the effective sample size ``n / kappa``."""
+        n = self.residuals.size / self.kappa
+        return float(n * np.log(self.rss / self.residuals.size) + len(self.names) * np.log(n))
+
+    def to_dict(self) -> dict[str, Any]:
+        est = {k: v.to_dict() for k, v in self.estimates().items()}
+        return {
+            "estimates": est,
+            "fixed_from_datasheet": self.fixed,
+            "correlation": {"names": list(self.names), "matrix": np.round(self.correlation, 4).tolist()},
+            "condition_number": self.condition,
+            "autocorrelation_factor": self.kappa,
+            "residual_rms": float(np.sqrt(np.mean(self.residuals**2))),
+            "notes": list(self.notes),
+        }
+
+
+def autocorrelation_factor(r: NDArray[np.float64], max_lag: int = 2000) -> float:
+    """``kappa = 1 + 2 sum rho_k`` of a residual sequence, summed over the initial positive run of ``rho_k``
+    (>= 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> kappa = autocorrelation_factor(np.random.default_rng(0).standard_normal(20000))
+    >>> 0.9 < kappa < 1.1
+    True
+    """
+    x = np.asarray(r, float) - np.mean(r)
+    n = x.size
+    f = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[: min(n, max_lag)]
+    if acf[0] <= 0:
+        return 1.0
+    rho = acf / acf[0]
+    below = np.nonzero(rho[1:] <= 0.0)[0]
+    k = int(below[0]) + 1 if below.size else rho.size
+    return max(1.0, float(1.0 + 2.0 * np.sum(rho[1:k])))
+
+
+def _solve(
+    resid: Callable[[dict[str, float]], NDArray[np.float64]], free: Sequence[Param], fixed: dict[str, float]
+) -> tuple[Any, NDArray[np.float64], float, float, NDArray[np.float64]]:
+    names = [p.name for p in free]
+
+    def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return resid({**fixed, **dict(zip(names, x, strict=True))})
+
+    x0 = np.array([p.start for p in free])
+    scale = np.array([max(abs(p.start), 1e-3 * (p.upper - p.lower), 1e-12) for p in free])
+    res = least_squares(
+        fun, x0, bounds=([p.lower for p in free], [p.upper for p in free]), x_scale=scale, diff_step=1e-6
+    )
+    kappa = autocorrelation_factor(res.fun)
+    J = res.jac
+    dof = max(res.fun.size - len(free), 1)
+    cov = np.linalg.pinv(J.T @ J) * (2 * res.cost / dof) * kappa
+    Js = J * np.maximum(np.abs(res.x), scale)
+    _, sv, vt = np.linalg.svd(Js, full_matrices=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    weak = vt[sv < sv[0] / MAX_CONDITION]
+    null = np.max(np.abs(weak), axis=0) if weak.size else np.zeros(len(free))
+    return res, cov, kappa, cond, null
+
+
+def fit_output_error(
+    resid: Callable[[dict[str, float]], NDArray[np.float64]],
+    params: Sequence[Param],
+    *,
+    fixed: dict[str, float] | None = None,
+    method: str = "output error",
+) -> OEFit:
+    """Fit ``params`` so that ``resid(values)`` (weighted sim - recorded) is least; widen the covariance by the
+    residuals' autocorrelation; fix from the datasheet any parameter that the data cannot separate.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 1, 200)
+    >>> y = 2.0 * np.exp(-3.0 * t) + 0.01 * np.random.default_rng(1).standard_normal(t.size)
+    >>> f = fit_output_error(lambda p: p["a"] * np.exp(-p["b"] * t) - y,
+    ...                      [Param("a", 1.0, 0.0, 10.0), Param("b", 1.0, 0.0, 10.0)])
+    >>> round(f.value("a"), 1), round(f.value("b"), 1)
+    (2.0, 3.0)
+    """
+    fixed = dict(fixed or {})
+    free = list(params)
+    notes: list[str] = []
+    dropped: list[str] = []
+    while True:
+        res, cov, kappa, cond, null = _solve(resid, free, fixed)
+        sd = np.sqrt(np.maximum(np.diag(cov), 1e-300))
+        corr = cov / np.outer(sd, sd)
+        np.fill_diagonal(corr, 0.0)
+        i, j = np.unravel_index(int(np.argmax(np.abs(corr))), corr.shape)
+        r = float(corr[i, j]) if corr.size else 0.0
+        if len(free) < 2 or (abs(r) <= MAX_CORRELATION and cond <= MAX_CONDITION):
+            break
+        groups = []
+        if abs(r) > MAX_CORRELATION:
+            groups.append(([int(j), int(i)], f"estimates correlate at {r:+.4f}"))
+        if cond > MAX_CONDITION:  # a direction the data cannot see: the parameters that move along it
+            q_all = [int(q) for q in np.argsort(-null) if null[q] > 0.2]
+            groups.append((q_all, f"the fit's condition number is {cond:.3g}"))
+        choice = [(g, w) for g, w in groups if any(free[q].datasheet is not None for q in g)]
+        if not choice:
+            g, why = groups[0]
+            notes.append(
+                f"{', '.join(free[q].name for q in g)}: {why} and none has a datasheet value; their intervals are "
+                "wide and honest, but only their combination is identified"
+            )
+            break
+        group, why = choice[0]
+        pick = [q for q in group if free[q].datasheet is not None]
+        k = pick[0]
+        others = ", ".join(free[q].name for q in group if q != k)
+        notes.append(
+            f"this recording cannot separate {free[k].name} from {others} ({why}): "
+            f"{free[k].name} fixed at its datasheet value {free[k].datasheet:.6g}"
+        )
+        fixed[free[k].name] = float(free[k].datasheet)  # type: ignore[arg-type]
+        dropped.append(free[k].name)
+        free.pop(k)
+    return OEFit(
+        tuple(p.name for p in free),
+        res.x.copy(),
+        cov,
+        res.fun.copy(),
+        kappa,
+        cond,
+        fixed,
+        tuple(notes),
+        method,
+        tuple(dropped),
+    )

@@ -1,0 +1,124 @@
+"""Identify a QUBE-Servo from its three recordings and build a rig preset that records where each value came
+from (docs/identification.md, "Real recordings").
+
+Order: the free oscillation (the pendulum, independent of the arm), then the arm from the cable return and the
+voltage pulse together (:func:`~furutalab.ident.realfits.fit_arm`), or from whichever of them is given. Values the
+recordings do not determine stay at the datasheet's.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from furutalab._io import atomic_write_text
+from furutalab.errors import ParameterError
+from furutalab.ident.quarc import read_quarc
+from furutalab.ident.realfits import KindFit, apply, fit_arm, fit_cable, fit_pendulum, fit_pulse
+from furutalab.ident.replay import replay
+from furutalab.plant.rig import Rig
+
+__all__ = ["QubeIdentification", "identify_qube", "save_identification", "replay_all", "KINDS"]
+
+KINDS = ("free-oscillation", "cable-return", "voltage-pulse")
+
+#: the identified names that become preset fields, and the fit that gives each
+_FROM = {
+    "J_pen": "free-oscillation",
+    "b_p": "free-oscillation",
+    "T_pen": "free-oscillation",
+    "k_cable": "arm",
+    "theta_rest": "arm",
+    "c": "arm",
+    "c_arm": "arm",
+    "T_arm": "arm",
+    "v_arm": "arm",
+    "J_arm": "arm",
+    "R_m": "arm",
+    "k_m": "arm",
+    "stop_angle": "arm",
+    "k_stop": "arm",
+    "restitution": "arm",
+}
+
+
+@dataclass(frozen=True)
+class QubeIdentification:
+    """The fits, the identified rig, and each field's provenance."""
+
+    fits: dict[str, KindFit]
+    rig: Rig
+    provenance: dict[str, str] = field(default_factory=dict)
+    values: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "values": self.values,
+            "provenance": self.provenance,
+            "rig": self.rig.to_dict(),
+            "fits": {k: f.to_dict() for k, f in self.fits.items()},
+        }
+
+
+def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str = "auto") -> QubeIdentification:
+    """Identify ``base`` (a datasheet preset) from recordings ``{kind: path}`` of :data:`KINDS`.
+
+    Examples
+    --------
+    >>> from furutalab.data import qube_servo_3
+    >>> ident = identify_qube({"free-oscillation": qube_servo_3("free-oscillation")}, Rig.preset("qube-servo-3"))
+    >>> ident.provenance["J_pen"].startswith("identified")
+    True
+    """
+    unknown = sorted(set(files) - set(KINDS))
+    if unknown or not files:
+        raise ParameterError(f"files must map some of {list(KINDS)} to recordings, got {sorted(files)}")
+    recs = {k: read_quarc(v, k) for k, v in files.items()}
+    fits: dict[str, KindFit] = {}
+    rig = base
+    if "free-oscillation" in recs:
+        fits["free-oscillation"] = fit_pendulum(recs["free-oscillation"], rig, friction=friction)
+        rig = apply(rig, fits["free-oscillation"].values())
+    if "cable-return" in recs and "voltage-pulse" in recs:
+        fits["arm"] = fit_arm(recs["cable-return"], recs["voltage-pulse"], rig)
+    elif "cable-return" in recs:
+        fits["arm"] = fit_cable(recs["cable-return"], rig)
+    elif "voltage-pulse" in recs:
+        fits["arm"] = fit_pulse(recs["voltage-pulse"], rig)
+    if "arm" in fits:
+        rig = apply(rig, fits["arm"].values())
+    values, prov = {}, {}
+    for name, kind in _FROM.items():
+        if kind in fits and name in fits[kind].values():
+            values[name] = fits[kind].values()[name]
+            src = " + ".join(Path(x).name for x in fits[kind].path.split(" + "))
+            if name in fits[kind].unidentified():
+                prov[name] = f"datasheet: {src} cannot separate it"
+            elif name in fits[kind].fit.fixed:
+                prov[name] = f"0 by the model chosen for {src} ({fits[kind].model})"
+            else:
+                prov[name] = f"identified from {src}"
+    for name in ("m", "R", "l", "g"):
+        prov[name] = "datasheet"
+    for name, _ in _FROM.items():
+        prov.setdefault(name, "datasheet" if name in ("J_pen", "J_arm", "c", "b_p", "R_m", "k_m") else "assumed absent")
+    return QubeIdentification(fits, rig, prov, values)
+
+
+def save_identification(ident: QubeIdentification, path: str | Path, *, preset: bool = False) -> Path:
+    """Write the identification as JSON (atomically); ``preset``: only the values and their provenance, the
+    form :mod:`furutalab.plant.identified` reads."""
+    data = {"values": ident.values, "provenance": ident.provenance} if preset else ident.to_dict()
+    return atomic_write_text(path, json.dumps(data, indent=2, default=float) + "\n")
+
+
+def replay_all(files: Mapping[str, str | Path], rigs: dict[str, Rig]) -> dict[str, dict[str, Any]]:
+    """Replay each recording on each named rig: ``{kind: {rig name: Replay}}``."""
+    out: dict[str, dict[str, Any]] = {}
+    for kind, path in files.items():
+        rec = read_quarc(path, kind)
+        out[kind] = {name: replay(rec, rig, rig_name=name) for name, rig in rigs.items()}
+    return out

@@ -1,0 +1,244 @@
+"""Replay a real recording in the simulated rig and score the twin (docs/identification.md, "Twin validation").
+
+Each experiment kind has its plant, its input and its start:
+
+==================  ===============================  ==========================  ================================
+kind                plant                            input                        start (at the release)
+==================  ===============================  ==========================  ================================
+free-oscillation    the rig with the arm locked      none                         recorded alpha, at a peak
+cable-return        the rig, amplifier disabled      none (no motor current)      recorded theta, held still;
+                                                                                  pendulum hanging at rest
+voltage-pulse       the rig, voltage amplifier       the recorded V_m             at rest, pendulum hanging
+==================  ===============================  ==========================  ================================
+
+The score of each recorded channel is the fit ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` [%] and the RMSE.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from furutalab.errors import ParameterError
+from furutalab.ident.quarc import COUNTS, QuarcRecording
+from furutalab.plant.rig import Rig, RigParams
+
+__all__ = ["Window", "release", "Replay", "replay", "simulate_kind", "fit_percent"]
+
+#: one encoder count [rad]
+COUNT = 2 * np.pi / COUNTS
+
+
+@dataclass(frozen=True)
+class Window:
+    """The stretch of a recording that a fit and a replay use: samples ``i0 .. i1 - 1``."""
+
+    i0: int
+    i1: int
+
+    def t(self, rec: QuarcRecording) -> NDArray[np.float64]:
+        return rec.t[self.i0 : self.i1] - rec.t[self.i0]
+
+    def take(self, rec: QuarcRecording, name: str) -> NDArray[np.float64]:
+        return rec.data[name][self.i0 : self.i1]
+
+
+def _peaks(x: NDArray[np.float64], band: float = 1.5 * COUNT) -> NDArray[np.intp]:
+    """Index of the largest |x| in each swing: the stretches between sign changes of x, where a sign change
+    needs |x| past ``band`` (so that encoder steps near zero do not split a swing)."""
+    side = np.where(x > band, 1, np.where(x < -band, -1, 0))
+    nz = np.nonzero(side)[0]
+    if nz.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    s = side[nz]
+    cuts = nz[np.nonzero(np.diff(s))[0] + 1]
+    bounds = np.concatenate([[nz[0]], cuts, [x.size]])
+    return np.array([a + int(np.argmax(np.abs(x[a:b]))) for a, b in zip(bounds[:-1], bounds[1:], strict=True)])
+
+
+def rest_angle(alpha: NDArray[np.float64]) -> float:
+    """The hanging rest of a free oscillation [rad]: the median midpoint of consecutive swing extremes (a first
+    guess from the recording's last tenth finds the swings)."""
+    guess = float(np.median(alpha[-max(alpha.size // 10, 1) :]))
+    pk = _peaks(alpha - guess)
+    if pk.size < 2:
+        return guess
+    mid = 0.5 * (alpha[pk[1:]] + alpha[pk[:-1]])
+    return float(np.median(mid[mid.size // 2 :]))
+
+
+def _free_window(rec: QuarcRecording) -> Window:
+    al = rec.data["alpha"]
+    rest = rest_angle(al)
+    d = al - rest
+    pk = _peaks(d)
+    amp = np.abs(d[pk])
+    big = pk[amp > 4 * COUNT]
+    if big.size < 2:
+        raise ParameterError(
+            f"{rec.path!r}: no free oscillation found (fewer than two swings larger than 4 encoder counts): "
+            "was the pendulum released?"
+        )
+    a = np.abs(d[big])
+    j = big.size - 1
+    # walk back while the envelope (same-side swings) grows towards the release
+    while j > 1 and a[j - 2] >= a[j] - 1.5 * COUNT:
+        j -= 1
+    if j == 1 and a[0] >= a[1] - 1.5 * COUNT:
+        j = 0
+    n_swings = big.size - j
+    if n_swings < 4:
+        raise ParameterError(
+            f"{rec.path!r}: after the release at t = {rec.t[big[j]]:.3g} s the recording holds {n_swings} swing(s); "
+            "a free-oscillation fit needs at least two periods (record longer)"
+        )
+    i0 = int(big[j])
+    plateau = int(np.argmax(d[i0:] != d[i0])) if np.any(d[i0:] != d[i0]) else 1
+    return Window(i0 + plateau // 2, int(big[-1]) + 1)  # the turn is mid-plateau: one count spans many samples
+
+
+def _cable_window(rec: QuarcRecording) -> Window:
+    th = rec.data["theta"]
+    ih = int(np.argmax(np.abs(th)))
+    hold = th[ih]
+    moved = np.nonzero(np.abs(th[ih:] - hold) > 1.5 * COUNT)[0]
+    if abs(hold - th[-1]) < 10 * COUNT or moved.size == 0:
+        raise ParameterError(
+            f"{rec.path!r}: no release found (the arm never returns from its largest angle {hold:.3g} rad by more "
+            "than 10 encoder counts): was the arm released?"
+        )
+    first = ih + int(moved[0])
+    held = np.nonzero(np.abs(th[ih:first] - hold) <= 0.5 * COUNT)[0]
+    i0 = ih + int(held[-1])  # the last sample still at the held angle
+    if rec.t[-1] - rec.t[i0] < 1.0:
+        raise ParameterError(
+            f"{rec.path!r}: the recording ends {rec.t[-1] - rec.t[i0]:.3g} s after the release; the cable return "
+            "needs at least 1 s"
+        )
+    return Window(i0, th.size)
+
+
+def _pulse_window(rec: QuarcRecording) -> Window:
+    v = rec.data["Vm"]
+    on = np.nonzero(np.abs(v) > 0.1)[0]
+    if on.size == 0:
+        raise ParameterError(f"{rec.path!r}: the voltage column Vm is zero throughout: there is no pulse")
+    return Window(max(int(on[0]) - 1, 0) if on[0] > 0 else 0, v.size)
+
+
+def release(rec: QuarcRecording) -> Window:
+    """The stretch of a recording to fit: from the release (or the pulse) to the end of the motion."""
+    return {"free-oscillation": _free_window, "cable-return": _cable_window, "voltage-pulse": _pulse_window}[rec.kind](
+        rec
+    )
+
+
+def _plant(kind: str, rig: Rig) -> Rig:
+    from furutalab.ident.experiments import arm_locked
+
+    hw = rig.hardware
+    if kind == "free-oscillation":
+        ideal = RigParams.ideal()
+        return Rig(arm_locked(rig.params), ideal.replace(pendulum_friction=hw.pendulum_friction))
+    if kind == "cable-return":  # amplifier disabled: no current, so no motor torque and no back-EMF braking
+        return Rig(rig.params, hw.replace(actuator="ideal", dac_bits=None, delay_samples=0, noise_std=0.0))
+    return Rig(rig.params, hw.replace(delay_samples=0, noise_std=0.0, dac_bits=None))
+
+
+def simulate_kind(
+    kind: str, rig: Rig, t_final: float, dt: float, x0: Any, volts: NDArray[np.float64] | None = None
+) -> Any:
+    """Simulate one experiment kind on ``rig`` (the table above); returns the :class:`SimResult`."""
+    from furutalab.control.controllers import playback
+    from furutalab.plant.rig import min_substeps
+    from furutalab.sim.simulate import Scenario, simulate
+
+    plant = _plant(kind, rig)
+    hw = plant.hardware
+    u = np.zeros(1) if volts is None else volts * hw.K_t / hw.R_a
+    sub = max(4, min_substeps(hw, dt))
+    if hw.stops is not None:
+        sub = max(sub, 16)
+    sc = Scenario(x0=x0, t_final=t_final, dt=dt, substeps=sub, fall_angle=None)
+    return simulate(plant, playback(u, dt=dt), sc)
+
+
+def start_state(rec: QuarcRecording, w: Window) -> tuple[float, float, float, float]:
+    """The rig state at the window's start (the table above)."""
+    if rec.kind == "free-oscillation":
+        return (0.0, np.pi + float(rec.data["alpha"][w.i0]), 0.0, 0.0)
+    return (float(rec.data["theta"][w.i0]), np.pi, 0.0, 0.0)
+
+
+def fit_percent(y: NDArray[np.float64], y_hat: NDArray[np.float64]) -> float:
+    """``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` [%] (100: a perfect fit; 0: no better than the mean).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fit_percent(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0]))
+    100.0
+    """
+    den = float(np.linalg.norm(y - np.mean(y)))
+    if den == 0.0:
+        return float("nan")
+    return 100.0 * (1.0 - float(np.linalg.norm(y - y_hat)) / den)
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A recording replayed in the simulator: the recorded and simulated channels, and their scores."""
+
+    kind: str
+    rig_name: str
+    t: NDArray[np.float64]
+    recorded: dict[str, NDArray[np.float64]]
+    simulated: dict[str, NDArray[np.float64]]
+    fit: dict[str, float] = field(default_factory=dict)
+    rmse: dict[str, float] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        rows = [f"{self.kind} replayed on {self.rig_name}:"]
+        for k in self.recorded:
+            unit = "A" if k == "Im" else "rad"
+            rows.append(f"  {k:6s} fit {self.fit[k]:7.2f} %   RMSE {self.rmse[k]:.4g} {unit}")
+        return "\n".join(rows)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "rig": self.rig_name, "fit_percent": self.fit, "rmse": self.rmse}
+
+
+def channels(kind: str, r: Any, hw: RigParams) -> dict[str, NDArray[np.float64]]:
+    """The simulated counterparts of a kind's recorded channels (angles without encoder rounding)."""
+    if kind == "free-oscillation":
+        return {"alpha": r.x[:, 1] - np.pi}
+    out = {"theta": r.x[:, 0]}
+    if kind == "voltage-pulse":
+        out["Im"] = r.signals["tau_motor"] / hw.K_t
+    return out
+
+
+def replay(rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Window | None = None) -> Replay:
+    """Replay ``rec`` on ``rig`` from the recorded start, with the recorded input; score every channel.
+
+    Examples
+    --------
+    >>> from furutalab.data import qube_servo_3
+    >>> from furutalab.ident.quarc import read_quarc
+    >>> rec = read_quarc(qube_servo_3("cable-return"), "cable-return")
+    >>> r = replay(rec, Rig.preset("qube-servo-3"), rig_name="qube-servo-3")
+    >>> r.fit["theta"] < 0  # the datasheet rig has no cable spring: the arm stays where it was released
+    True
+    """
+    w = window or release(rec)
+    t = w.t(rec)
+    volts = w.take(rec, "Vm") if rec.kind == "voltage-pulse" else None
+    r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, start_state(rec, w), volts)
+    sim = {k: v[: t.size] for k, v in channels(rec.kind, r, _plant(rec.kind, rig).hardware).items()}
+    recd = {k: w.take(rec, k) for k in sim}
+    fit = {k: fit_percent(recd[k], sim[k]) for k in sim}
+    rmse = {k: float(np.sqrt(np.mean((recd[k] - sim[k]) ** 2))) for k in sim}
+    return Replay(rec.kind, rig_name, t, recd, sim, fit, rmse)

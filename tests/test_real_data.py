@@ -1,0 +1,238 @@
+"""Real QUBE-Servo 3 recordings: loading, the fits, the identified preset, twin validation, bad files."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furutalab import ParameterError, Rig
+from furutalab.cli import main
+from furutalab.data import QUBE_SERVO_3_FILES, qube_servo_3
+from furutalab.ident.quarc import read_quarc
+from furutalab.ident.qube import KINDS, identify_qube
+from furutalab.ident.realfits import fit_cable, fit_motor, fit_pendulum, free_oscillation_recording
+from furutalab.ident.replay import COUNT, release, replay, simulate_kind
+from furutalab.plant.friction import ArmFriction
+from furutalab.plant.identified import apply_values, provenance
+from furutalab.plant.quanser import lqr_gain, quanser_model, voltage_model
+from furutalab.plant.rig_effects import Cable, PendulumFriction
+
+
+# ------------------------------------------------------------------------------------ loading
+def test_shipped_recordings_load_in_si_units():
+    f = read_quarc(qube_servo_3("free-oscillation"), "free-oscillation")
+    assert round(1 / f.dt) == 250 and np.max(np.abs(f.data["alpha"])) < 0.11  # +-6 deg, read as rad
+    c = read_quarc(qube_servo_3("cable-return"), "cable-return")
+    assert round(1 / c.dt) == 500 and c.data["theta"].max() == pytest.approx(1.57693)
+    p = read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse")
+    assert set(p.data) == {"Vm", "Im", "theta_dot", "theta"} and p.data["Vm"].max() == 7.0
+
+
+def test_licence_and_attribution_ship_with_the_data():
+    d = qube_servo_3("cable-return").parent
+    assert "MIT License" in (d / "LICENSE").read_text()
+    assert "157ae278a615efa94c0902f9ffc356b8eba3b996" in (d / "README.md").read_text()
+    assert set(QUBE_SERVO_3_FILES) == set(KINDS)
+
+
+def _write(tmp_path, name, rows, header='"Time","data"'):
+    p = tmp_path / name
+    p.write_text(header + "\n" + "\n".join(",".join(f"{v:.6g}" for v in r) for r in rows) + "\n")
+    return p
+
+
+def test_header_only_is_refused(tmp_path):
+    p = tmp_path / "h.csv"
+    p.write_text('"Time","data"\n')
+    with pytest.raises(ParameterError, match="header only"):
+        read_quarc(p, "cable-return")
+
+
+def test_mixed_rates_are_refused(tmp_path):
+    t = np.concatenate([np.arange(0, 1, 0.004), 1 + np.arange(0, 1, 0.002)])
+    p = _write(tmp_path, "m.csv", np.column_stack([t, np.zeros_like(t)]))
+    with pytest.raises(ParameterError, match="mixed rates"):
+        read_quarc(p, "free-oscillation")
+
+
+def test_degrees_where_radians_are_stated(tmp_path):
+    rec = read_quarc(qube_servo_3("cable-return"), "cable-return")
+    p = _write(tmp_path, "deg.csv", np.column_stack([rec.t, np.rad2deg(rec.data["theta"])]))
+    with pytest.raises(ParameterError, match="steps of one encoder count in deg"):
+        read_quarc(p, "cable-return", unit="rad")
+    back = read_quarc(p, "cable-return")  # unit from the steps
+    np.testing.assert_allclose(back.data["theta"], rec.data["theta"], atol=1e-5)
+
+
+def test_too_short_for_one_period(tmp_path):
+    rec = read_quarc(qube_servo_3("free-oscillation"), "free-oscillation")
+    w = release(rec)
+    n = w.i0 + 60  # 0.24 s after the release: less than one period (0.57 s)
+    p = _write(tmp_path, "s.csv", np.column_stack([rec.t[:n], np.rad2deg(rec.data["alpha"][:n])]))
+    with pytest.raises(ParameterError, match="at least two periods|no free oscillation"):
+        fit_pendulum(read_quarc(p, "free-oscillation"), Rig.preset("qube-servo-3"))
+
+
+def test_release_never_found(tmp_path):
+    rec = read_quarc(qube_servo_3("cable-return"), "cable-return")
+    n = int(np.searchsorted(rec.t, 6.0))  # held until 6.26 s: cut before the release
+    p = _write(tmp_path, "r.csv", np.column_stack([rec.t[:n], rec.data["theta"][:n]]))
+    with pytest.raises(ParameterError, match="no release found"):
+        release(read_quarc(p, "cable-return"))
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["identify", "--quarc", "bogus=x.csv"], "--quarc must be KIND=PATH"),
+        (["identify", "--quarc", "cable-return=/nonexistent.csv"], "no such file"),
+        (["validate", "--data", "/nonexistent.csv", "--kind", "cable-return"], "no such file"),
+    ],
+)
+def test_cli_refuses_bad_real_data_arguments(argv, msg, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") == 1
+
+
+# ------------------------------------------------------------------------------------ fits on real data
+def test_motor_constants_match_the_datasheet():
+    est = fit_motor(read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse"))
+    # QUBE-Servo 3 user manual: R_m = 7.5 Ohm, k_m = 0.0422 V s/rad
+    assert est["R_m"].ci95[0] < 7.5 < est["R_m"].ci95[1]
+    assert est["k_m"].value == pytest.approx(0.0422, rel=0.06)
+
+
+def test_free_oscillation_prefers_dry_friction_in_the_bearing():
+    f = fit_pendulum(read_quarc(qube_servo_3("free-oscillation"), "free-oscillation"), Rig.preset("qube-servo-3"))
+    assert f.model in ("coulomb", "both") and f.scores["viscous"] > min(f.scores.values()) + 10
+    assert f.values()["T_pen"] > 0
+    # the pendulum's inertia about its pivot, G = J_pen + m l^2, within 10 % of a uniform 24 g, 129 mm rod
+    p = Rig.preset("qube-servo-3").params
+    assert f.values()["J_pen"] + p.m * p.l**2 == pytest.approx(p.m * 0.129**2 / 3, rel=0.1)
+
+
+def test_free_motion_cannot_give_the_inertia_and_says_so():
+    # without the pendulum a cable return fixes only k/J and T/J: the inertia is fixed from the datasheet
+    from furutalab.ident.experiments import arm_only
+    from furutalab.ident.quarc import QuarcRecording
+
+    base = Rig.preset("qube-servo-3-identified")
+    fr = ArmFriction("tanh", T_c=0.002, v_eps=0.3)
+    rig = Rig(arm_only(base.params), base.hardware.replace(cable=Cable(0.003, 0.05), friction=fr))
+    r = simulate_kind("cable-return", rig, 4.0, 0.002, (1.5, np.pi, 0.0, 0.0))
+    t = np.concatenate([np.arange(0, 1, 0.002), 1.0 + r.t])
+    th = np.concatenate([np.full(500, 1.5), r.x[:, 0]])
+    f = fit_cable(QuarcRecording("cable-return", "sim", t, {"theta": _quantise(th)}), rig, estimate_inertia=True)
+    assert "J_arm" in f.unidentified() and any("cannot separate J_arm" in n for n in f.fit.notes)
+    assert f.values()["J_arm"] == rig.params.J_arm
+
+
+def test_pendulum_interval_coverage_on_the_simulated_rig():
+    # 200 seeds of the paper rig (encoders, noise): each 95 % interval covers the truth in 90-99.5 % of them
+    from furutalab.ident.experiments import run_free_oscillation
+
+    rig = Rig.preset("paper-rig")
+    p = rig.params
+    hits = {"J_pen": 0, "b_p": 0}
+    n = 200
+    for s in range(n):
+        d0 = 0.05 + 0.1 * np.random.default_rng(s).random()
+        rec = run_free_oscillation(rig, delta0=d0, t_final=6.0, seed=1000 + s)
+        est = fit_pendulum(free_oscillation_recording(rec.t, rec.phi - np.pi), rig, friction="viscous").estimates()
+        for k, tv in (("J_pen", p.J_pen), ("b_p", p.b_p)):
+            hits[k] += est[k].ci95[0] <= tv <= est[k].ci95[1]
+    for k, h in hits.items():
+        assert 0.90 <= h / n <= 0.995, (k, h / n)
+
+
+def test_identified_preset_is_what_the_recordings_give_and_replays_better():
+    base = Rig.preset("qube-servo-3")
+    ident = identify_qube({k: qube_servo_3(k) for k in KINDS}, base)
+    shipped = json.loads((qube_servo_3("cable-return").parent / "identified.json").read_text())
+    for k, v in shipped["values"].items():
+        assert ident.values[k] == pytest.approx(v, rel=1e-6, abs=1e-12), k
+    assert provenance("qube-servo-3-identified") == ident.provenance
+    rig = Rig.preset("qube-servo-3-identified")
+    for kind in KINDS:
+        rec = read_quarc(qube_servo_3(kind), kind)
+        a, b = replay(rec, base), replay(rec, rig)
+        ch = "alpha" if kind == "free-oscillation" else "theta"
+        assert b.fit[ch] > a.fit[ch] + 20 and b.rmse[ch] < a.rmse[ch]
+    assert replay(read_quarc(qube_servo_3("free-oscillation"), "free-oscillation"), rig).fit["alpha"] > 80
+    assert replay(read_quarc(qube_servo_3("cable-return"), "cable-return"), rig).fit["theta"] > 85
+
+
+def test_validate_command(tmp_path, capsys):
+    out = tmp_path / "v.png"
+    argv = ["validate", "--data", str(qube_servo_3("cable-return")), "--kind", "cable-return", "--plot", str(out)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "qube-servo-3-identified" in text and "fit" in text and out.stat().st_size > 1000
+
+
+# ------------------------------------------------------------------------------------ known truth
+def _quantise(a):
+    return np.round(a / COUNT) * COUNT
+
+
+def test_simulated_rig_with_real_effects_is_identified_back():
+    truth = Rig.preset("qube-servo-3-identified")
+    # free oscillation with viscous and dry bearing friction
+    p = truth.params.replace(b_p=8e-6)
+    rig = apply_values(truth, {"b_p": 8e-6, "T_pen": 4e-6})
+    r = simulate_kind("free-oscillation", rig, 25.0, 0.004, (0.0, np.pi + 0.09, 0.0, 0.0))
+    rec = free_oscillation_recording(r.t, _quantise(r.x[:, 1] - np.pi))
+    f = fit_pendulum(rec, Rig.preset("qube-servo-3"), friction="both")
+    est = f.estimates()
+    for name, true in (("J_pen", p.J_pen), ("b_p", 8e-6), ("T_pen", 4e-6)):
+        assert est[name].ci95[0] <= true <= est[name].ci95[1], (name, est[name], true)
+    # cable return with the cable and the saturating arm friction
+    hw = truth.hardware.replace(cable=Cable(0.003, 0.05))
+    rig = Rig(truth.params, hw)
+    r = simulate_kind("cable-return", rig, 6.0, 0.002, (1.5, np.pi, 0.0, 0.0))
+    t = np.concatenate([np.arange(0, 1, 0.002), 1.0 + r.t])
+    th = _quantise(np.concatenate([np.full(500, 1.5), r.x[:, 0]]))
+    from furutalab.ident.quarc import QuarcRecording
+
+    f = fit_cable(QuarcRecording("cable-return", "sim", t, {"theta": th}), rig)
+    est = f.estimates()
+    fr = hw.friction
+    for name, true in (("k_cable", 0.003), ("c_arm", fr.T_c / fr.v_eps), ("v_arm", fr.v_eps)):
+        assert est[name].ci95[0] <= true <= est[name].ci95[1], (name, est[name], true)
+    # the creeping arm sits between two counts for seconds: its rest angle is known to within half a count
+    lo, hi = est["theta_rest"].ci95
+    assert lo - COUNT / 2 <= 0.05 <= hi + COUNT / 2
+    assert isinstance(rig.hardware.pendulum_friction, PendulumFriction)
+
+
+# ------------------------------------------------------------------------------------ vendor model
+def test_vendor_model_gives_the_published_gain():
+    A, B = quanser_model(8.4, 0.042, 0.095, 0.085, 0.024, 0.129, 1e-3, 5e-5)
+    np.testing.assert_allclose(lqr_gain(A, B), [-1.0, 35.3, -1.50, 3.12], atol=0.01)
+
+
+def test_furutalab_model_equals_the_vendors_with_its_parameters():
+    # the same physics: with the vendor's inertia convention and damping, A and B agree to rounding
+    r = Rig.preset("qube-servo-2")
+    p = r.params.replace(J_arm=0.095 * 0.085**2 / 12, J_pen=0.024 * 0.129**2 / 12, c=1e-3, b_p=5e-5)
+    A, B = voltage_model(Rig(p, r.hardware))
+    Aq, Bq = quanser_model(8.4, 0.042, 0.095, 0.085, 0.024, 0.129, 1e-3, 5e-5)
+    np.testing.assert_allclose(A, Aq, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(B, Bq, rtol=1e-12)
+
+
+def test_qube2_preset_gain_differs_from_the_vendors_only_by_the_rotor_and_hub():
+    K = lqr_gain(*voltage_model(Rig.preset("qube-servo-2")))
+    Kq = lqr_gain(*quanser_model(8.4, 0.042, 0.095, 0.085, 0.024, 0.129, 1e-3, 5e-5))
+    np.testing.assert_allclose(K, Kq, rtol=0.01)  # the rotor (4e-6) and hub (6.5e-7 kg m^2) add 0.6 % to alpha
+    assert abs(K[1] / Kq[1] - 1) > 1e-3
+    old = Rig.preset("qube-servo-2").params.replace(J_arm=0.095 * 0.085**2 / 3 + 4e-6 + 6.5e-7, c=0.0015, b_p=5e-4)
+    K_old = lqr_gain(*voltage_model(Rig(old, Rig.preset("qube-servo-2").hardware)))
+    assert K_old[1] / Kq[1] - 1 == pytest.approx(0.41, abs=0.02)  # the earlier preset's 41 % (the issue's figure)
+
+
+def test_shipped_data_is_small():
+    total = sum(p.stat().st_size for p in Path(qube_servo_3("cable-return")).parent.iterdir())
+    assert total < 500_000
