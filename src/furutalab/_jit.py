@@ -28,7 +28,7 @@ from numba.core import caching
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 _PACKAGE = Path(__file__).resolve().parent
-_DECORATORS = ("kernel", "inline_kernel", "parallel_kernel", "njit")
+_DECORATORS = ("kernel", "inline_kernel", "parallel_kernel", "exact_kernel", "exact_inline_kernel", "njit")
 
 
 def _strip_docstrings(node: ast.AST) -> ast.AST:
@@ -114,6 +114,13 @@ if KernelCacheLocator not in _impl._locator_classes:
 
 #: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
 kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+
+#: Decorator for the controller blocks: strict IEEE arithmetic (no contraction into FMA, no reciprocal
+#: approximations), so that the C the code generator writes (furutalab.codegen) computes the same bits.
+exact_kernel = njit(cache=True, error_model="numpy")
+#: ... and their dispatcher, inlined into the engine's loops (there the loop's fast math applies) and strict when
+#: called alone, as ``BuiltinController.step`` does.
+exact_inline_kernel = njit(cache=True, error_model="numpy", inline="always")
 
 #: Decorator for the parallel batch driver.
 parallel_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)

@@ -1,4 +1,5 @@
-"""Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite``.
+"""Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite |
+validate | export``.
 
 Every command is a thin shell over the API.
 
@@ -482,9 +483,11 @@ def build_parser() -> argparse.ArgumentParser:
     pex.add_argument("--rig", default="paper-rig", choices=rig_names(), help="the rig it is for (its torque limit)")
     pex.set_defaults(func=cmd_excite)
 
+    from furutalab._cli_export import add_export
     from furutalab._cli_real import add_validate
 
     add_validate(sub)
+    add_export(sub)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")

@@ -1,0 +1,411 @@
+"""Export a built-in controller as C99 for a microcontroller (docs/codegen.md).
+
+The generated ``furuta_ctrl.c`` holds one C function per kind of block the controller uses, each the
+operation-for-operation counterpart of the compiled block in :mod:`furutalab.control.blocks`, and a step
+function that calls them in the controller's order with the coefficients baked into a constant table. There is
+no dynamic memory and no mutable state outside the one state struct, and only ``<math.h>`` is needed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from furutalab._version import __version__
+from furutalab.control.blocks import (
+    BLK_DOB,
+    BLK_FC,
+    BLK_LPF,
+    BLK_OFSMC,
+    BLK_SAT,
+    BLK_SELECT,
+    BLK_STATE_FB,
+    BLK_SWING,
+    BLK_TABLE,
+    BLK_VEL_PI,
+    OF_EXT,
+    OF_HEADER,
+    OF_M,
+    OF_NW,
+    OF_P,
+    n_registers,
+    ofsmc_sizes,
+)
+from furutalab.control.controllers import BuiltinController
+from furutalab.errors import ParameterError
+from furutalab.plant.model import PLANT_SIZE
+
+__all__ = ["ExportResult", "export_c", "cost", "compile_shared", "CompiledController", "PRECISIONS"]
+
+PRECISIONS = ("float64", "float32")
+PREFIX = "furuta_ctrl"
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """The files written and the per-step cost of the exported controller."""
+
+    header: Path
+    source: Path
+    cost: dict[str, Any] = field(default_factory=dict)
+
+
+def _of_offsets(par: NDArray[np.float64], p0: int) -> list[int]:
+    """Start of each OFSMC matrix in the parameter vector (as the compiled block computes them)."""
+    m, p, nw = int(par[p0 + OF_M]), int(par[p0 + OF_P]), int(par[p0 + OF_NW])
+    pa = p + m if par[p0 + OF_EXT] > 0.5 else p
+    sizes = ofsmc_sizes.py_func(m, p, nw, pa)
+    return [int(v) for v in p0 + OF_HEADER + np.concatenate([[0], np.cumsum(sizes)[:-1]])]
+
+
+def _calls(c: BuiltinController) -> tuple[list[str], list[list[int]]]:
+    calls, offsets = [], []
+    for b, code in enumerate(c.codes):
+        p0, s0, g0 = int(c.poff[b]), int(c.soff[b]), int(c.goff[b])
+        if code == BLK_OFSMC:
+            offsets.append(_of_offsets(c.par, p0))
+            calls.append(f"blk_ofsmc({p0}, of{len(offsets) - 1}, st, {s0}, sig, {g0}, reg)")
+        elif code in (BLK_SAT, BLK_FC):
+            calls.append(f"blk_{'sat' if code == BLK_SAT else 'fc'}({p0}, sig, {g0}, reg)")
+        elif code == BLK_SELECT:
+            calls.append("blk_select(reg)")
+        else:
+            name = {
+                BLK_STATE_FB: "state_fb",
+                BLK_DOB: "dob",
+                BLK_LPF: "lpf",
+                BLK_SWING: "swing",
+                BLK_TABLE: "table",
+                BLK_VEL_PI: "vel_pi",
+            }[int(code)]
+            where = "DST" if code == BLK_DOB else "st"
+            calls.append(f"blk_{name}({p0}, {where}, {s0}, sig, {g0}, reg)")
+    return calls, offsets
+
+
+def _f32(v: float) -> str:
+    """A float literal that C reads back as the same float32 (9 significant digits, always with a point)."""
+    t = format(float(np.float32(v)), ".9g")
+    if "." not in t and "e" not in t and "inf" not in t:
+        t += ".0"
+    return t + "f"
+
+
+def _rows(values: NDArray[np.float64], single: bool, per_row: int = 4) -> list[str]:
+    bad = [float(v) for v in values if not np.isfinite(v)]
+    if bad:
+        raise ParameterError(f"the controller holds a non-finite coefficient ({bad[0]}); it cannot be exported")
+    lits = [_f32(v) if single else repr(float(v)) for v in values]
+    return [", ".join(lits[i : i + per_row]) + "," for i in range(0, len(lits), per_row)] or ["0,"]
+
+
+def _outputs(c: BuiltinController) -> tuple[list[str], int]:
+    if c._u_index.size:
+        return [f"u[{i}] = sig[{int(j)}]" for i, j in enumerate(c._u_index)], int(c._u_index.size)
+    return ["u[0] = reg[REG_U]"], 1
+
+
+def _measurement(c: BuiltinController) -> str:
+    return {"encoders": "[theta, phi] [rad]", "full-state": "[theta, phi, theta', phi'] [rad, rad/s]"}.get(
+        c.sensor, f"{c.n_measurements} outputs of the design's C"
+    )
+
+
+def _short(v: Any) -> str:
+    """Numbers rounded to 6 significant digits, for the header comment."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_short(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_short(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+def _provenance(c: BuiltinController, extra: dict[str, Any]) -> list[str]:
+    d = c.description
+    lines = [f"{k}: {v}" for k, v in extra.items()]
+    for key in ("law", "torque_limit", "rho0", "rho_k1", "delta", "sliding_poles", "compensator_poles", "poles", "K"):
+        if key in d:
+            lines.append(f"{key}: {_short(d[key])}")
+    if isinstance(d.get("dob"), dict):
+        q = d["dob"]
+        lines.append(f"DOB Q filter: {q.get('q')}, inverse {q.get('inverse')}, angles {q.get('angles')}")
+    if "swingup" in d:
+        lines.append(f"swing-up: {_short(d['swingup'])}")
+    out = []
+    for ln in lines:
+        ln = ln.replace("*/", "* /")
+        while len(ln) > 110:
+            out.append(ln[:110])
+            ln = "    " + ln[110:]
+        out.append(ln)
+    return out
+
+
+def _render(c: BuiltinController, precision: str, provenance: dict[str, Any], command: str) -> tuple[str, str]:
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("furutalab.codegen", "templates"),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+    single = precision == "float32"
+    calls, offsets = _calls(c)
+    outputs, nu = _outputs(c)
+    nst = max(int(c.state0.size), 1)
+    ctx = {
+        "prefix": PREFIX,
+        "PREFIX": PREFIX.upper(),
+        "guard": PREFIX.upper() + "_H",
+        "version": __version__,
+        "date": provenance.get("date", _dt.date.today().isoformat()),
+        "command": command,
+        "name": c.name,
+        "precision": precision,
+        "single": single,
+        "ctype": "float" if single else "double",
+        "dt": repr(c.dt),
+        "dt_literal": _f32(c.dt) if single else repr(c.dt),
+        "ny": c.n_measurements,
+        "nu": nu,
+        "measurement": _measurement(c),
+        "nsig": max(len(c.signal_names), 1),
+        "nst": nst,
+        "nreg": n_registers(c.n_measurements),
+        "npar": int(c.par.size),
+        "par_bytes": int(c.par.size) * (4 if single else 8),
+        "par_rows": _rows(c.par, single),
+        "st_rows": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), single),
+        "signal_names": list(c.signal_names) or ["none"],
+        "codes": sorted({int(v) for v in c.codes}),
+        "mixed": single and BLK_DOB in set(int(v) for v in c.codes),
+        "par_rows_d": _rows(c.par, False),
+        "st_rows_d": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), False),
+        "plant_size": PLANT_SIZE,
+        "calls": calls,
+        "of_offsets": offsets,
+        "outputs": outputs,
+        "provenance": _provenance(c, provenance),
+    }
+    return env.get_template("furuta_ctrl.h.j2").render(**ctx), env.get_template("furuta_ctrl.c.j2").render(**ctx)
+
+
+def _writable_dir(out: Path) -> Path:
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {str(out)!r} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe-", delete=True)  # noqa: SIM115
+        probe.close()
+    except OSError as exc:
+        raise ParameterError(f"--out {str(out)!r} cannot be written: {exc.strerror or exc}") from None
+    return out
+
+
+def export_c(
+    controller: BuiltinController,
+    out_dir: str | Path,
+    *,
+    precision: str = "float64",
+    dt: float | None = None,
+    provenance: dict[str, Any] | None = None,
+    command: str = "furutalab export ...",
+) -> ExportResult:
+    """Write ``furuta_ctrl.h`` and ``furuta_ctrl.c`` for ``controller`` into ``out_dir`` (each file replaced
+    atomically).
+
+    Parameters
+    ----------
+    controller : BuiltinController
+        Any built-in controller (``furutalab.build``, ``build_swingup``, or one from a general OFSMC design).
+    out_dir : path
+        Directory to write into (created if needed).
+    precision : {"float64", "float32"}
+        The C type of every number (coefficients, state, arithmetic).
+    dt : float, optional
+        The sample time [s] the target runs at; refused if the controller was designed for another.
+    provenance : dict, optional
+        Extra lines for the header comment (rig, params, ...).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import furutalab as fl
+    >>> ctrl = fl.build("ofsmc_do", fl.PendulumParams.preset("paper"))
+    >>> res = export_c(ctrl, tempfile.mkdtemp())
+    >>> res.source.name, res.cost["transcendental_calls"]["sqrt"]
+    ('furuta_ctrl.c', 2)
+    """
+    from furutalab._io import atomic_write_text
+
+    if not isinstance(controller, BuiltinController):
+        raise ParameterError(
+            "only built-in controllers (furutalab.build, build_swingup) can be exported, "
+            f"got {type(controller).__name__}"
+        )
+    if precision not in PRECISIONS:
+        raise ParameterError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    if dt is not None and abs(dt - controller.dt) > 1e-12 * controller.dt:
+        raise ParameterError(
+            f"dt = {dt:g} s, but controller {controller.name!r} was designed for dt = {controller.dt:g} s; "
+            "build it for the target's sample time (build(..., dt=...))"
+        )
+    out = _writable_dir(Path(out_dir))
+    prov = {"package": f"furutalab {__version__}", "date": _dt.datetime.now().isoformat(timespec="seconds")}
+    prov.update(provenance or {})
+    h, src = _render(controller, precision, prov, command)
+    return ExportResult(
+        atomic_write_text(out / f"{PREFIX}.h", h),
+        atomic_write_text(out / f"{PREFIX}.c", src),
+        cost(controller, precision),
+    )
+
+
+# ------------------------------------------------------------------------------------ cost
+def _block_cost(code: int, par: NDArray[np.float64], p0: int) -> tuple[int, dict[str, int]]:
+    """Floating-point operations (add, sub, mul, div, compare and clip counted as one each) and the
+    transcendental calls of one step of a block, counted from its C source."""
+    if code == BLK_STATE_FB:
+        ny = int(par[p0])
+        return 3 * ny + 2, {}
+    if code == BLK_SAT:
+        return 2, {}
+    if code == BLK_FC:
+        return 5, {}
+    if code == BLK_SELECT:
+        return 1, {}
+    if code == BLK_LPF:
+        return 2 * 20 + 1, {}
+    if code == BLK_DOB:
+        ny, nu = int(par[p0]), int(par[p0 + 1])
+        return 4 * nu + 6 * ny + 8, {}
+    if code == BLK_OFSMC:
+        m, p, nw = int(par[p0 + OF_M]), int(par[p0 + OF_P]), int(par[p0 + OF_NW])
+        pa = p + m if par[p0 + OF_EXT] > 0.5 else p
+        mv = 2 * (nw * nw + 2 * nw * pa)  # the compensator update
+        mv += 2 * m * (2 * nw + 2 * pa) + 2 * m * m + 2 * m * m  # s, u_L, P s, L^-1 P s
+        return mv + 8 * m + 12, {"sqrt": 2}
+    if code == BLK_SWING:
+        return 75, {"sin": 1, "cos": 1, "tanh": 1, "floor": 1}
+    if code == BLK_TABLE:
+        return 1, {}
+    if code == BLK_VEL_PI:
+        return 10, {}
+    raise ParameterError(f"unknown block code {code}")
+
+
+def cost(controller: BuiltinController, precision: str = "float64") -> dict[str, Any]:
+    """Per-step cost of a controller on a target: floating-point operations, transcendental calls, and the
+    bytes of state (the state struct) and of constants (the coefficient table).
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> c = cost(fl.build("lq", fl.PendulumParams.preset("paper")))
+    >>> c["flops"], c["constant_bytes"]
+    (16, 96)
+    """
+    size = 4 if precision == "float32" else 8
+    flops, calls = 0, {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 0, "floor": 0}
+    for b, code in enumerate(controller.codes):
+        f, t = _block_cost(int(code), controller.par, int(controller.poff[b]))
+        flops += f
+        for k, v in t.items():
+            calls[k] += v
+    nst = max(int(controller.state0.size), 1)
+    nsig = max(len(controller.signal_names), 1)
+    mixed = size == 4 and BLK_DOB in {int(v) for v in controller.codes}  # the observer's double copy
+    return {
+        "precision": precision,
+        "flops": flops,
+        "transcendental_calls": calls,
+        "state_bytes": size * (nst + nsig + n_registers(controller.n_measurements)) + (8 * nst if mixed else 0),
+        "constant_bytes": size * int(controller.par.size) + (8 * int(controller.par.size) if mixed else 0),
+    }
+
+
+# ------------------------------------------------------------------------------------ build and load
+WARN_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+
+def compile_shared(src_dir: str | Path, *, cc: str | None = None, flags: tuple[str, ...] = ("-O2",)) -> Path:
+    """Compile the exported controller into a shared library (for ctypes) with the warning flags of
+    :data:`WARN_FLAGS`; raises :class:`ParameterError` with the compiler's message if it fails."""
+    cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise ParameterError("no C compiler found (install gcc, or set CC)")
+    d = Path(src_dir)
+    lib = d / f"lib{PREFIX}.so"
+    cmd = [cc, *WARN_FLAGS, *flags, "-shared", "-fPIC", str(d / f"{PREFIX}.c"), "-o", str(lib), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise ParameterError(f"{' '.join(cmd)} failed:\n{r.stderr.strip()}")
+    return lib
+
+
+class CompiledController:
+    """An exported, compiled controller driven through ctypes: ``reset()`` and ``step(t, y)`` as any
+    furutalab controller, so :func:`furutalab.simulate` can run it in the loop."""
+
+    def __init__(self, lib: str | Path, controller: BuiltinController, precision: str = "float64") -> None:
+        import ctypes
+
+        self.dt = controller.dt
+        self.name = f"{controller.name} (C, {precision})"
+        self.sensor = controller.sensor
+        self.n_measurements = controller.n_measurements
+        self._real = ctypes.c_float if precision == "float32" else ctypes.c_double
+        self._np = np.float32 if precision == "float32" else np.float64
+        self._lib = ctypes.CDLL(str(Path(lib).resolve()))
+        size = self._lib[f"{PREFIX}_state_size"]
+        size.restype = ctypes.c_ulong
+        self._state = (ctypes.c_double * (int(size()) // 8 + 1))()  # 8-byte aligned
+        self._layout = (
+            max(int(controller.state0.size), 1),
+            max(len(controller.signal_names), 1),
+            n_registers(controller.n_measurements),
+        )
+        self._mixed = precision == "float32" and BLK_DOB in set(int(v) for v in controller.codes)
+        self._nu = int(controller._u_index.size) or 1
+        self._y = np.zeros(self.n_measurements, dtype=self._np)
+        self._u = np.zeros(self._nu, dtype=self._np)
+        self._step = self._lib[f"{PREFIX}_step"]
+        self._step.argtypes = [ctypes.c_void_p, self._real, ctypes.c_void_p, ctypes.c_void_p]
+        self._reset = self._lib[f"{PREFIX}_reset"]
+        self._reset.argtypes = [ctypes.c_void_p]
+        self.reset()
+
+    def reset(self) -> None:
+        self._reset(self._state)
+
+    def arrays(self) -> dict[str, NDArray[Any]]:
+        """Views of the C state struct: ``st``, ``sig``, ``reg`` (and ``dst``, the disturbance observer's double
+        state of a float32 export), in the layout of :class:`BuiltinController`'s state and registers."""
+        raw = np.frombuffer(memoryview(self._state).cast("B"), dtype=np.uint8)
+        nst, nsig, nreg = self._layout
+        size = np.dtype(self._np).itemsize
+        out: dict[str, NDArray[Any]] = {}
+        o = 0
+        for name, n in (("st", nst), ("sig", nsig), ("reg", nreg)):
+            out[name] = raw[o : o + n * size].view(self._np)
+            o += n * size
+        if self._mixed:
+            o = -(-o // 8) * 8
+            out["dst"] = raw[o : o + 8 * nst].view(np.float64)
+        return out
+
+    def step(self, t: float, y: Any) -> Any:
+        self._y[:] = y
+        self._step(self._state, t, self._y.ctypes.data, self._u.ctypes.data)
+        return float(self._u[0]) if self._nu == 1 else self._u.astype(float)

@@ -1,0 +1,200 @@
+"""C export: the generated step equals the Python step in the closed loop, compiles cleanly, and refuses bad
+input."""
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import furutalab as fl
+from furutalab import ParameterError, Scenario, simulate
+from furutalab.cli import main
+from furutalab.codegen import CompiledController, compile_shared, cost, export_c
+from furutalab.control import ofsmc as of
+from furutalab.control.controllers import build_ofsmc
+from furutalab.control.swingup import build_swingup
+from ofsmc_systems import system_with_zeros
+
+CC = shutil.which("cc") or shutil.which("gcc")
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc/gcc) on this machine")
+PAPER = fl.PendulumParams.preset("paper")
+RIG = fl.Rig.preset("paper-rig")
+
+
+def _case(name, on_rig):
+    if name == "swingup":
+        ctrl = build_swingup("ofsmc_do", RIG.params if on_rig else PAPER, rig=RIG.hardware if on_rig else None)
+        sc = Scenario(x0=(0.0, np.pi - 0.05, 0.0, 0.0), t_final=10.0, fall_angle=None)
+    else:
+        ctrl = fl.build(name, RIG.params, rig=RIG.hardware) if on_rig else fl.build(name, PAPER)
+        sc = Scenario(x0=(0.0, 0.3 if not on_rig else 0.1, 0.0, 0.0), t_final=10.0)
+    if on_rig:
+        sc = sc.replace(substeps=5)
+    return (RIG if on_rig else PAPER), ctrl, sc
+
+
+def _compiled(ctrl, tmp_path, precision):
+    export_c(ctrl, tmp_path, precision=precision)
+    return CompiledController(compile_shared(tmp_path), ctrl, precision)
+
+
+class LockStep:
+    """Runs the C step in the loop and the Python step beside it on the same measurement."""
+
+    def __init__(self, c, ref):
+        self.c, self.ref, self.dt, self.sensor = c, ref, ref.dt, ref.sensor
+
+    def reset(self):
+        self.c.reset()
+        self.ref.reset()
+        self.err = 0.0
+
+    def step(self, t, y):
+        a, b = self.c.step(t, y), self.ref.step(t, y)
+        self.err = max(self.err, abs(a - b))
+        return a
+
+
+@needs_cc
+@pytest.mark.parametrize("on_rig", [False, True], ids=["nominal", "rig"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_float64_step_equals_the_python_step_in_the_loop(name, on_rig, tmp_path):
+    plant, ctrl, sc = _case(name, on_rig)
+    lock = LockStep(_compiled(ctrl, tmp_path, "float64"), ctrl)
+    r = simulate(plant, lock, sc)
+    assert lock.err <= 1e-12
+    assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
+
+
+class Synced:
+    """The float32 C step in the loop; before every sample the float64 Python step is given the C's state, so
+    the two differ by one step's float32 arithmetic (docs/codegen.md: a free-running reference would drift on
+    the OFSMC's integrator, which has no restoring force of its own)."""
+
+    def __init__(self, c, ref):
+        self.c, self.ref, self.dt, self.sensor = c, ref, ref.dt, ref.sensor
+        blocks = enumerate(zip(ref.codes, ref.blocks, strict=True))
+        self.dob = [(int(ref.soff[i]), b.state0.size) for i, (code, b) in blocks if code == 4]
+
+    def reset(self):
+        self.c.reset()
+        self.ref.reset()
+        self.err = 0.0
+
+    def step(self, t, y):
+        a = self.c.arrays()
+        self.ref.state[:] = a["st"][: self.ref.state.size]
+        if "dst" in a:  # the observer's state is double in the C
+            for s0, n in self.dob:
+                self.ref.state[s0 : s0 + n] = a["dst"][s0 : s0 + n]
+        self.ref._reg[:] = a["reg"]
+        u = self.c.step(t, y)
+        self.err = max(self.err, abs(u - self.ref.step(t, y)))
+        return u
+
+
+@needs_cc
+@pytest.mark.parametrize("on_rig", [False, True], ids=["nominal", "rig"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_float32_step_balances_within_a_millinewton_metre(name, on_rig, tmp_path):
+    plant, ctrl, sc = _case(name, on_rig)
+    sync = Synced(_compiled(ctrl, tmp_path, "float32"), ctrl)
+    r = simulate(plant, sync, sc)
+    assert sync.err <= 1e-3
+    assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
+
+
+@needs_cc
+def test_general_multi_input_design_exports_bit_for_bit(tmp_path):
+    rng = np.random.default_rng(42)
+    A, B, C = system_with_zeros(rng, 6, 2, 3, np.zeros(0, dtype=complex))
+    d = of.design(
+        A, B, C, sliding_poles=[-1, -1.5, -2, -2.5], compensator_poles=[-8, -9, -10], Phi=-10.0, rho=0.5, delta=1e-2
+    )
+    ctrl = build_ofsmc(d, torque_limit=1e6, extension=False)
+    c = _compiled(ctrl, tmp_path, "float64")
+    ctrl.reset()
+    for k in range(2000):
+        y = rng.standard_normal(3)
+        np.testing.assert_array_equal(c.step(k * 1e-3, y), ctrl.step(k * 1e-3, y))
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_generated_code_is_strict_c99_with_only_math_h(precision, tmp_path):
+    _, ctrl, _ = _case("swingup", True)
+    res = export_c(ctrl, tmp_path, precision=precision)
+    src = res.source.read_text()
+    assert [ln for ln in src.splitlines() if ln.startswith("#include")] == [
+        "#include <math.h>",
+        '#include "furuta_ctrl.h"',
+    ]
+    assert "malloc" not in src and "free(" not in src  # no dynamic memory
+    mutable = [ln for ln in src.splitlines() if ln.startswith("static") and "(" not in ln and "const" not in ln]
+    assert not mutable, mutable  # no mutable state outside the state struct
+    r = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c", str(res.source),
+                        "-o", str(tmp_path / "x.o")], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    head = res.header.read_text()
+    assert "furutalab" in head and "rho0: 5" in head and "sample time 0.001 s" in head and "DOB Q filter" in head
+
+
+ARM = shutil.which("arm-none-eabi-gcc")
+
+
+@pytest.mark.skipif(ARM is None, reason="arm-none-eabi-gcc is not installed (Debian package gcc-arm-none-eabi)")
+def test_compiles_for_a_cortex_m4(tmp_path):
+    _, ctrl, _ = _case("swingup", True)
+    res = export_c(ctrl, tmp_path, precision="float32")
+    flags = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Os"]
+    r = subprocess.run([ARM, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *flags, "-c", str(res.source),
+                        "-o", str(tmp_path / "m4.o")], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+
+
+def test_cost_report_counts_what_the_step_does():
+    c = cost(fl.build("ofsmc_do", PAPER))
+    assert c["transcendental_calls"] == {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 2, "floor": 0}
+    assert c["constant_bytes"] == 8 * fl.build("ofsmc_do", PAPER).par.size
+    s = cost(build_swingup("ofsmc_do", PAPER), "float32")
+    assert s["transcendental_calls"]["sin"] == 1 and s["constant_bytes"] % 4 == 0
+    assert s["flops"] > c["flops"]
+
+
+def test_bad_export_requests(tmp_path):
+    ctrl = fl.build("lq", PAPER)
+    with pytest.raises(ParameterError, match="designed for dt"):
+        export_c(ctrl, tmp_path, dt=2e-3)
+    with pytest.raises(ParameterError, match="precision"):
+        export_c(ctrl, tmp_path, precision="float16")
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ParameterError, match="not a directory"):
+        export_c(ctrl, f)
+    with pytest.raises(ParameterError, match="only built-in controllers"):
+        export_c(object(), tmp_path)
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["export", "--controller", "pid", "--out", "x"], "invalid choice"),
+        (["export", "--controller", "lq", "--dt", "0", "--out", "x"], "--dt"),
+        (["export", "--controller", "lq", "--out", "/proc/nope"], "cannot be written"),
+    ],
+)
+def test_export_cli_refuses(argv, msg, capsys):
+    assert main(argv) in (1, 2)
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") == 1
+
+
+def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
+    out = tmp_path / "gen"
+    assert main(["export", "--controller", "ofsmc_do", "--rig", "paper-rig", "--swingup", "--out", str(out)]) == 0
+    first = (out / "furuta_ctrl.c").read_text()
+    assert "flops" in capsys.readouterr().out
+    assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
+    assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left
