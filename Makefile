@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_rig.py
 	$(PY) benchmarks/bench_c.py
+	$(PY) benchmarks/bench_loop.py
 
 clean:
 	rm -rf $(VENV) out build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -1,5 +1,5 @@
 """Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite |
-validate | export``.
+validate | export | run | plot``.
 
 Every command is a thin shell over the API.
 
@@ -488,6 +488,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_validate(sub)
     add_export(sub)
+    from furutalab.hw.cli import add_parsers as add_hw
+
+    add_hw(sub)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")

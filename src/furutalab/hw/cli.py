@@ -1,0 +1,147 @@
+"""``furutalab run`` and ``furutalab plot`` (docs/hardware.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["add_parsers"]
+
+
+def _usage(msg: str) -> Exception:
+    from furutalab.cli import UsageError
+
+    return UsageError(msg)
+
+
+def _device(spec: str, rig: Any, dt: float, x0: Any, lockstep: bool, seed: int) -> Any:
+    from furutalab.hw.devices import SimDevice
+
+    if spec.startswith("sim"):
+        return SimDevice(rig, dt=dt, x0=x0, lockstep=lockstep, seed=seed, name=spec)
+    if lockstep:
+        raise _usage("--lockstep is for the simulated device only")
+    if spec.startswith("serial:"):
+        from furutalab.hw.serial_rig import SerialDevice
+
+        port = spec.split(":", 1)[1]
+        if not port:
+            raise _usage("--device serial:PORT needs a port, e.g. serial:/dev/ttyACM0")
+        return SerialDevice(port, k_t=rig.hardware.K_t, torque_limit=rig.hardware.torque_limit)
+    if spec in ("qube2", "qube3"):
+        from furutalab.hw.qube import QubeDevice
+
+        return QubeDevice(spec, rig=rig)
+    raise _usage(f"--device must be sim[:PRESET], serial:PORT, qube2 or qube3, got {spec!r}")
+
+
+def _rig_for(args: argparse.Namespace) -> Any:
+    from furutalab.plant.rig import Rig, rig_names
+
+    name = args.rig
+    if args.device.startswith("sim:"):
+        name = args.device.split(":", 1)[1] or name
+    elif args.device == "qube3":
+        name = name or "qube-servo-3-identified"
+    elif args.device == "qube2":
+        name = name or "qube-servo-2"
+    name = name or "paper-rig"
+    if name not in rig_names():
+        raise _usage(f"rig preset must be one of {rig_names()}, got {name!r}")
+    return name, Rig.preset(name)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from furutalab.control.controllers import build
+    from furutalab.control.swingup import build_swingup
+    from furutalab.hw.loop import run_loop
+    from furutalab.hw.safety import SafetyConfig
+
+    if not 50 <= args.rate <= 10000:
+        raise _usage(f"--rate must be in [50, 10000] Hz, got {args.rate}")
+    if not 0 < args.duration <= 3600:
+        raise _usage(f"--duration must be in (0, 3600] s, got {args.duration}")
+    args.log = args.log or None
+    if args.log and Path(args.log).is_dir():
+        raise _usage(f"--log {args.log!r} is a directory; give a .csv file")
+    dt = 1.0 / args.rate
+    name, rig = _rig_for(args)
+    excitation, meta, duration = None, {}, args.duration
+    if args.excite:
+        from furutalab.ident.recording import read_recording
+
+        rec = read_recording(args.excite)
+        if "dt" in rec.meta and abs(rec.meta["dt"] - dt) > 1e-9:
+            raise _usage(f"--excite {args.excite!r} was made for dt = {rec.meta['dt']:g} s; run it at --rate "
+                         f"{1 / rec.meta['dt']:g}")  # fmt: skip
+        excitation, meta, duration = rec.u, dict(rec.meta), rec.u.size * dt
+    if args.swingup:
+        ctrl = build_swingup(args.controller, rig.params, rig=rig.hardware, dt=dt)
+    else:
+        ctrl = build(args.controller, rig.params, rig=rig.hardware, dt=dt)
+    phi0 = np.pi if (args.swingup or excitation is not None) else args.phi0
+    dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args.lockstep, args.seed)
+    safety = SafetyConfig(dev.torque_limit, on_fall="swingup" if args.swingup else "stop", fall_angle=args.fall_angle)
+    tty = sys.stderr.isatty()
+
+    def status(line: str) -> None:
+        if tty:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+
+    def banner() -> None:
+        print(f"running {ctrl.name} on {args.device} ({name}) at {args.rate:g} Hz for {duration:g} s; Ctrl-C stops "
+              "safely", file=sys.stderr)  # fmt: skip
+
+    res = run_loop(dev, ctrl, duration=duration, safety=safety, log=args.log, lockstep=args.lockstep,
+                   excitation=excitation, status=status, meta=meta, on_start=banner)  # fmt: skip
+    if tty:
+        print(file=sys.stderr)
+    s = res.summary
+    se, cu = s["start_error_us"], s["compute_us"]
+    print(f"{s['samples']} samples, {s['duration_s']:.3f} s; deadline misses {s['deadline_misses']}; "
+          f"start error p50/p99/max {se['p50']:.0f}/{se['p99']:.0f}/{se['max']:.0f} us; "
+          f"compute p50/p99/max {cu['p50']:.0f}/{cu['p99']:.0f}/{cu['max']:.0f} us")  # fmt: skip
+    if s["device_counters"]:
+        print("link: " + ", ".join(f"{k} {v}" for k, v in s["device_counters"].items()))
+    print(f"safety: {'TRIPPED - ' + s['trip'] if s['trip'] else 'no trip'}")
+    if res.log:
+        print(f"wrote {res.log} and {res.log}.json")
+    return 1 if s["trip"] and not s["trip"].startswith("operator stop") else 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from furutalab.hw.plot import plot_log
+
+    if not Path(args.log).is_file():
+        raise _usage(f"no such log file {args.log!r}")
+    out = args.out or str(Path(args.log).with_suffix(".png"))
+    print(f"wrote {plot_log(args.log, out)}")
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    from furutalab.control.controllers import CONTROLLER_NAMES
+    from furutalab.plant.rig import rig_names
+
+    pr = sub.add_parser("run", help="run a controller on a device (simulated rig in real time, serial rig, QUBE)")
+    pr.add_argument("--device", default="sim", help="sim[:PRESET] (default), serial:PORT, qube2, qube3")
+    pr.add_argument("--rig", choices=rig_names(), help="the rig the controller is designed for (default: the device's)")
+    pr.add_argument("--controller", default="ofsmc_do", choices=CONTROLLER_NAMES)
+    pr.add_argument("--swingup", action="store_true", help="start hanging and swing up (falls hand back to swing-up)")
+    pr.add_argument("--duration", type=float, default=30.0, help="[s]")
+    pr.add_argument("--rate", type=float, default=1000.0, help="loop rate [Hz]")
+    pr.add_argument("--log", default="run.csv", help="CSV log (and LOG.json summary); '' for none")
+    pr.add_argument("--excite", help="play this excitation (furutalab excite) open loop and record it")
+    pr.add_argument("--lockstep", action="store_true", help="simulated device without the wall clock")
+    pr.add_argument("--phi0", type=float, default=0.05, help="simulated device: start angle from upright [rad]")
+    pr.add_argument("--fall-angle", type=float, default=0.8, help="safety: a fall past this from upright [rad]")
+    pr.add_argument("--seed", type=int, default=0)
+    pr.set_defaults(func=cmd_run)
+    pp = sub.add_parser("plot", help="draw a run log (furutalab run --log)")
+    pp.add_argument("log")
+    pp.add_argument("--out", help="image file (default: LOG with .png)")
+    pp.set_defaults(func=cmd_plot)

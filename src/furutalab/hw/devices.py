@@ -1,0 +1,167 @@
+"""The device interface and the simulated device (docs/hardware.md, "Devices").
+
+Every device speaks SI units and furutalab's conventions: the arm angle ``theta`` and the pendulum angle ``phi``
+in rad, ``phi = 0`` upright and ``phi = pi`` hanging, positive torque turning the arm towards positive
+``theta``. A device is calibrated at :meth:`Device.open` with the pendulum hanging at rest: the pendulum
+encoder's count there is ``phi = pi``, the arm's is ``theta = 0``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from furutalab.errors import ParameterError
+
+__all__ = ["Sample", "Device", "SimDevice", "DeviceError"]
+
+
+class DeviceError(ParameterError):
+    """A device that cannot be opened or does not answer."""
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One reading: time [s] on the device's clock, angles [rad], and what else the device has."""
+
+    t: float
+    theta: float
+    phi: float
+    fresh: bool = True
+    current: float = float("nan")  # motor current [A]
+    tach: float = float("nan")  # arm rate from a tachometer [rad/s]
+    status: int = 0  # device status flags (furutalab.hw.protocol.STATUS for the serial rig)
+
+
+@runtime_checkable
+class Device(Protocol):
+    """What the real-time loop drives."""
+
+    name: str
+    torque_limit: float
+
+    def open(self) -> None: ...
+    def close(self) -> None: ...
+    def read(self) -> Sample: ...
+    def write(self, u: float) -> None: ...
+    def startup_samples(self, n: int) -> list[Sample]: ...
+    def enable(self) -> None: ...
+    def disable(self) -> None: ...
+
+
+class SimDevice:
+    """Any rig preset as a device: the simulated rig's sensing, DAC, delay and plant step.
+
+    ``lockstep=True`` advances the plant by exactly one period per :meth:`read` (after the first), with no wall
+    clock, so that a run equals :func:`furutalab.simulate` on the same rig; ``lockstep=False`` advances it by the
+    wall-clock time elapsed since the previous read, in whole periods (the command held meanwhile). Until the
+    amplifier is first enabled the rig is held at ``x0`` (a hand holding the pendulum for the start-up check).
+    """
+
+    def __init__(
+        self, rig: Any, *, dt: float = 1e-3, x0: Any = (0.0, np.pi, 0.0, 0.0), substeps: int | None = None,
+        seed: int = 0, lockstep: bool = True, name: str = "sim",
+    ) -> None:  # fmt: skip
+        from furutalab.plant.rig import min_substeps, rig_vector
+        from furutalab.sim.engine import plant_array
+
+        self.rig, self.dt, self.lockstep, self.name = rig, float(dt), lockstep, name
+        self.x0 = np.asarray(x0, float)
+        self.substeps = substeps or max(5, min_substeps(rig.hardware, dt))
+        self.torque_limit = rig.hardware.torque_limit
+        self._pv = plant_array(rig.params, rig.hardware.friction)
+        self._rv = rig_vector(rig.hardware, seed, rig.payload, rig.params)
+        self.enabled = False
+        self.is_open = False
+        self.calls: list[str] = []
+
+    def open(self) -> None:
+        from furutalab.plant.rig import NX_RIG
+
+        self.x = np.zeros(NX_RIG)
+        self.x[:4] = self.x0
+        self.k = -1
+        self.pending = 0.0
+        self.u_cmd = 0.0
+        self.u = 0.0
+        self._t_wall = time.perf_counter()
+        self._dist = np.zeros((self.substeps, 2))  # no disturbance (advance_rig reads rows k * nsub + j; k = 0)
+        self.applied = 0.0
+        self.is_open = True
+        self.calls.append("open")
+        self._warm()
+
+    def _warm(self) -> None:
+        """Load the compiled kernels now, not in the first period of the loop."""
+        from furutalab.plant.rig import dac, sense
+        from furutalab.sim.engine import advance_rig
+
+        x = self.x.copy()
+        advance_rig(x, dac(0.0, self._rv), self._dist, 0, self.dt, self.substeps, self._pv, self._rv)
+        sense(x, self._rv, 0, 0, np.empty(2))
+
+    def _advance(self) -> None:
+        from furutalab.plant.rig import ACT_IDEAL, R_MODE, dac
+        from furutalab.sim.engine import advance_rig
+
+        q = dac(self.u if self.enabled else 0.0, self._rv)
+        if self.rig.hardware.delay_samples:
+            self.u_cmd, self.pending = self.pending, q
+        else:
+            self.u_cmd = q
+        ok, _ = advance_rig(self.x, self.u_cmd, self._dist, 0, self.dt, self.substeps, self._pv, self._rv)
+        if not ok:
+            raise DeviceError("the simulated rig diverged")
+        self.applied = self.u_cmd if self._rv[R_MODE] == ACT_IDEAL else self.x[4]
+
+    def read(self) -> Sample:
+        from furutalab.plant.rig import sense
+
+        if not self.is_open:
+            raise DeviceError("read() before open()")
+        steps = 1
+        if not self.lockstep:
+            now = time.perf_counter()
+            steps = max(int((now - self._t_wall) / self.dt + 0.5), 1) if self.k >= 0 else 0
+            self._t_wall += steps * self.dt
+        elif self.k < 0:
+            steps = 0
+        if not self.enabled and self.k < 0:  # the simulated hand holds the rig at x0 until it is enabled
+            steps = 0
+            self._t_wall = time.perf_counter()
+        for _ in range(steps):
+            self._advance()
+            self.k += 1
+        if self.k < 0:
+            self.k = 0
+        y = np.empty(2)
+        sense(self.x, self._rv, 0, self.k, y)
+        cur = (self.x[4] / self.rig.hardware.K_t) if self.rig.hardware.actuator != "ideal" else float("nan")
+        return Sample(self.k * self.dt, float(y[0]), float(y[1]), True, float(cur), float(self.x[2]))
+
+    def write(self, u: float) -> None:
+        self.u = float(u)
+
+    def startup_samples(self, n: int) -> list[Sample]:
+        """The start-up check's samples: the present reading ``n`` times. The simulated hand holds the rig at
+        ``x0`` until the amplifier is enabled, so the run stays aligned with ``simulate()``."""
+        s = self.read()
+        self.k = -1  # the first loop sample reads this state again
+        return [s] * n
+
+    def enable(self) -> None:
+        self.enabled = True
+        self.calls.append("enable")
+
+    def disable(self) -> None:
+        self.enabled = False
+        self.u = 0.0
+        self.calls.append("disable")
+
+    def close(self) -> None:
+        self.disable()
+        self.is_open = False
+        self.calls.append("close")

@@ -1,0 +1,149 @@
+"""The serial rig protocol: framed, checksummed, sequenced binary messages (docs/hardware.md, "Protocol").
+
+A frame is ``A5 5A | len | type | seq (u16) | payload (len bytes) | crc (u16)``, little-endian, where the CRC is
+CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF) over ``len, type, seq, payload``. The firmware sends
+a :data:`SAMPLE` every period; the host answers with a :data:`COMMAND`. Each side counts what it rejects
+(bad CRC, bytes skipped while hunting for the sync bytes, sequence numbers that go backwards) and never acts on
+a rejected or stale frame.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+
+__all__ = [
+    "crc16",
+    "encode",
+    "Frame",
+    "Parser",
+    "SAMPLE",
+    "COMMAND",
+    "ZERO",
+    "sample_payload",
+    "parse_sample",
+    "command_payload",
+    "parse_command",
+    "MODES",
+    "STATUS",
+]
+
+SYNC = b"\xa5\x5a"
+COMMAND, ZERO, SAMPLE = 0x01, 0x02, 0x81
+#: command modes: what the signed 16-bit value means
+MODES = {"off": 0, "current": 1, "voltage": 2, "duty": 3}
+#: command value scale: mA, mV, or duty / 32767
+#: status bits of a sample
+STATUS = {"enabled": 1, "watchdog": 2, "fault": 4, "estop": 8, "stale_command": 16}
+MAX_PAYLOAD = 64
+
+_SAMPLE = struct.Struct("<IiihHH")  # t_us, arm counts, pendulum counts, current mA, status, last command seq
+_COMMAND = struct.Struct("<BhB")  # mode, value, flags (bit 0: enable)
+
+
+def crc16(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE.
+
+    Examples
+    --------
+    >>> hex(crc16(b"123456789"))
+    '0x29b1'
+    """
+    for b in data:
+        crc ^= b << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def encode(kind: int, seq: int, payload: bytes) -> bytes:
+    """One frame (see the module docstring)."""
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    body = struct.pack("<BBH", len(payload), kind, seq & 0xFFFF) + payload
+    return SYNC + body + struct.pack("<H", crc16(body))
+
+
+@dataclass(frozen=True)
+class Frame:
+    kind: int
+    seq: int
+    payload: bytes
+
+
+@dataclass
+class Parser:
+    """Incremental frame parser: feed bytes, get the valid frames; counts what it rejects."""
+
+    buf: bytearray = field(default_factory=bytearray)
+    crc_errors: int = 0
+    skipped_bytes: int = 0
+    out_of_order: int = 0
+    frames: int = 0
+    last_seq: dict[int, int] = field(default_factory=dict)
+
+    def feed(self, data: bytes) -> list[Frame]:
+        self.buf += data
+        out: list[Frame] = []
+        while True:
+            i = self.buf.find(SYNC)
+            if i < 0:
+                keep = 1 if self.buf[-1:] == SYNC[:1] else 0
+                self.skipped_bytes += len(self.buf) - keep
+                del self.buf[: len(self.buf) - keep]
+                return out
+            if i:
+                self.skipped_bytes += i
+                del self.buf[:i]
+            if len(self.buf) < 6:
+                return out
+            n = self.buf[2]
+            if n > MAX_PAYLOAD:  # not a frame: skip this sync pair
+                self.skipped_bytes += 2
+                del self.buf[:2]
+                continue
+            end = 2 + 4 + n + 2
+            if len(self.buf) < end:
+                return out
+            body = bytes(self.buf[2 : end - 2])
+            (crc,) = struct.unpack("<H", self.buf[end - 2 : end])
+            if crc != crc16(body):
+                self.crc_errors += 1
+                self.skipped_bytes += 2
+                del self.buf[:2]
+                continue
+            del self.buf[:end]
+            kind, seq = body[1], struct.unpack("<H", body[2:4])[0]
+            last = self.last_seq.get(kind)
+            if last is not None and ((seq - last) & 0xFFFF) >= 0x8000 or last == seq:
+                self.out_of_order += 1
+                continue
+            self.last_seq[kind] = seq
+            self.frames += 1
+            out.append(Frame(kind, seq, body[4:]))
+
+    def counters(self) -> dict[str, int]:
+        return {
+            "frames": self.frames,
+            "crc_errors": self.crc_errors,
+            "skipped_bytes": self.skipped_bytes,
+            "out_of_order": self.out_of_order,
+        }
+
+
+def sample_payload(t_us: int, arm: int, pen: int, current_ma: int, status: int, cmd_seq: int) -> bytes:
+    return _SAMPLE.pack(t_us & 0xFFFFFFFF, arm, pen, max(-32768, min(32767, current_ma)), status, cmd_seq & 0xFFFF)
+
+
+def parse_sample(payload: bytes) -> tuple[int, int, int, int, int, int]:
+    """``(t_us, arm counts, pendulum counts, current mA, status, last command seq)``."""
+    return _SAMPLE.unpack(payload)
+
+
+def command_payload(mode: int, value: int, enable: bool) -> bytes:
+    return _COMMAND.pack(mode, max(-32767, min(32767, value)), 1 if enable else 0)
+
+
+def parse_command(payload: bytes) -> tuple[int, int, bool]:
+    mode, value, flags = _COMMAND.unpack(payload)
+    return mode, value, bool(flags & 1)

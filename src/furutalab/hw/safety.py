@@ -1,0 +1,160 @@
+"""The safety layer: always on, independent of the controller, checked every sample (docs/hardware.md,
+"Safety").
+
+It sits between the controller and the device. Its checks, in order: a start-up check before the amplifier is
+enabled; then per sample the device watchdog (no fresh sample in ``watchdog_periods``), the loop watchdog
+(``max_misses`` deadline misses in a row), the arm's hard limit, a pendulum fall (when the run is balancing
+only), a stall (a command above ``stall_torque`` with the arm still for ``stall_time``), and an operator stop
+(SIGINT/SIGTERM). A trip zeroes the command at once, disables the amplifier and ends the run; its cause is
+logged. Between the arm's soft and hard limits a virtual spring pushes the arm back; every command is clipped to
+the torque limit and to the slew limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from furutalab._validate import real_scalar
+from furutalab.errors import ParameterError
+
+__all__ = ["SafetyConfig", "Safety", "FLAGS"]
+
+#: bits of the per-sample safety flags in the log
+FLAGS = {"clipped": 1, "slew": 2, "spring": 4, "missed": 8, "stale": 16, "tripped": 32}
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Limits of the safety layer (SI units). ``on_fall``: ``"stop"`` trips when a caught pendulum falls past
+    ``fall_angle``; ``"swingup"`` leaves it to the controller's swing-up supervisor."""
+
+    torque_limit: float
+    slew_rate: float | None = None  # [N m/s]; None: the torque limit per period (a full reversal in two periods)
+    soft_angle: float = 0.75 * np.pi - 0.35  # [rad]: the virtual spring starts here
+    hard_angle: float = 0.75 * np.pi - 0.1  # [rad]: trip
+    spring: float | None = None  # [N m/rad]; None: the torque limit over the soft-to-hard distance
+    fall_angle: float = 0.8  # [rad] from upright
+    on_fall: str = "stop"
+    watchdog_periods: int = 20
+    max_misses: int = 20
+    stall_torque_fraction: float = 0.8
+    stall_time: float = 2.0  # [s]
+    stall_motion: float = 0.01  # [rad]: less arm motion than this over stall_time is a stall
+    still_tolerance: float = 0.01  # [rad]: start-up: the pendulum's spread while it must hang still
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        real_scalar("SafetyConfig.torque_limit", self.torque_limit, positive=True)
+        if not 0 < self.soft_angle < self.hard_angle:
+            raise ParameterError(
+                f"SafetyConfig needs 0 < soft_angle < hard_angle, got {self.soft_angle:g} and {self.hard_angle:g}"
+            )
+        if self.on_fall not in ("stop", "swingup"):
+            raise ParameterError(f"SafetyConfig.on_fall must be 'stop' or 'swingup', got {self.on_fall!r}")
+
+
+def _wrap(a: float) -> float:
+    return a - 2 * math.pi * math.floor((a + math.pi) / (2 * math.pi))
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+class Safety:
+    """The per-sample checks and command limits of a :class:`SafetyConfig` for sample time ``dt``."""
+
+    def __init__(self, cfg: SafetyConfig, dt: float) -> None:
+        self.cfg, self.dt = cfg, dt
+        self.slew = (cfg.slew_rate if cfg.slew_rate is not None else cfg.torque_limit / dt) * dt
+        self.k_spring = cfg.spring if cfg.spring is not None else cfg.torque_limit / (cfg.hard_angle - cfg.soft_angle)
+        self.trip: str | None = None
+        self.trip_t: float | None = None
+        self.u_last = 0.0
+        self.stale = 0
+        self.caught = False
+        self._stall_t0: float | None = None
+        self._stall_theta = 0.0
+        self.stop_requested: str | None = None
+
+    def startup(self, samples: list[Any]) -> None:
+        """Before enabling: the encoders answer, the pendulum is still (hanging, or held upright), the arm is
+        inside its range. Raises :class:`ParameterError` with the reason."""
+        fresh = [s for s in samples if s.fresh]
+        if len(fresh) < max(1, len(samples) // 2):
+            raise ParameterError(
+                f"start-up check: the device's encoders do not answer ({len(fresh)} fresh of {len(samples)} samples)"
+            )
+        ph = np.array([s.phi for s in fresh])
+        th = np.array([s.theta for s in fresh])
+        if np.ptp(ph) > self.cfg.still_tolerance:
+            raise ParameterError(
+                f"start-up check: the pendulum moves ({np.ptp(ph):.3g} rad over {len(samples)} samples); let it "
+                "hang still (or hold it still) before starting"
+            )
+        if np.max(np.abs(th)) >= self.cfg.soft_angle:
+            raise ParameterError(
+                f"start-up check: the arm is at {th[-1]:.3g} rad, outside its range +-{self.cfg.soft_angle:.3g} rad"
+            )
+
+    def _trip(self, cause: str, t: float) -> None:
+        if self.trip is None:
+            self.trip, self.trip_t = cause, t
+
+    def check(self, s: Any, t: float, missed_in_row: int) -> None:
+        """The trips that do not depend on the command."""
+        c = self.cfg
+        self.stale = 0 if s.fresh else self.stale + 1
+        if self.stale >= c.watchdog_periods:
+            self._trip(f"device watchdog: no fresh sample in {self.stale} periods", t)
+        if missed_in_row >= c.max_misses:
+            self._trip(f"loop watchdog: {missed_in_row} deadline misses in a row", t)
+        if abs(s.theta) >= c.hard_angle:
+            self._trip(f"arm envelope: theta = {s.theta:.3f} rad past the hard limit {c.hard_angle:.3f} rad", t)
+        up = abs(_wrap(s.phi))
+        if up < 0.35:
+            self.caught = True
+        if c.on_fall == "stop" and self.caught and up > c.fall_angle:
+            self._trip(f"fall: the pendulum is {up:.2f} rad from upright (limit {c.fall_angle:.2f})", t)
+        if self.stop_requested:
+            self._trip(f"operator stop ({self.stop_requested})", t)
+
+    def limit(self, u: float, s: Any, t: float) -> tuple[float, int]:
+        """The command after the virtual spring, the torque and slew limits, and the stall check; its flags."""
+        c, flags = self.cfg, 0
+        if self.trip is not None:
+            self.u_last = 0.0
+            return 0.0, FLAGS["tripped"]
+        if not math.isfinite(u):
+            self._trip(f"the controller returned {u}", t)
+            self.u_last = 0.0
+            return 0.0, FLAGS["tripped"]
+        over = abs(s.theta) - c.soft_angle
+        if over > 0:
+            u -= _sign(s.theta) * self.k_spring * over
+            flags |= FLAGS["spring"]
+        if abs(u) > c.torque_limit:
+            u = max(-c.torque_limit, min(c.torque_limit, u))
+            flags |= FLAGS["clipped"]
+        du = u - self.u_last
+        if abs(du) > self.slew:
+            u = self.u_last + _sign(du) * self.slew
+            flags |= FLAGS["slew"]
+        self._stall(u, s, t)
+        self.u_last = float(u)
+        return float(u), flags
+
+    def _stall(self, u: float, s: Any, t: float) -> None:
+        c = self.cfg
+        if abs(u) < c.stall_torque_fraction * c.torque_limit:
+            self._stall_t0 = None
+            return
+        if self._stall_t0 is None or abs(s.theta - self._stall_theta) > c.stall_motion:
+            self._stall_t0, self._stall_theta = t, s.theta
+        elif t - self._stall_t0 >= c.stall_time:
+            self._trip(f"stall: |u| >= {c.stall_torque_fraction * c.torque_limit:.3g} N m for {c.stall_time:g} s "
+                       "with the arm still", t)  # fmt: skip

@@ -1,0 +1,357 @@
+"""The hardware path without hardware: the loop on the simulated device, the serial rig through its protocol
+over a pty, the QUBE through a fake HIL, and every safety trip."""
+
+import os
+import random
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import furutalab as fl
+from furutalab.cli import main
+from furutalab.hw import protocol as pr
+from furutalab.hw.devices import SimDevice
+from furutalab.hw.loop import run_loop
+from furutalab.hw.safety import SafetyConfig
+from furutalab.ident import read_recording
+
+RIG = fl.Rig.preset("paper-rig")
+LIM = RIG.hardware.torque_limit
+FAKES = str(Path(__file__).parent / "fakes")
+
+
+def _ctrl(name="ofsmc_do"):
+    return fl.build(name, RIG.params, rig=RIG.hardware)
+
+
+def _wrapped(phi):
+    return abs(phi - 2 * np.pi * np.round(phi / (2 * np.pi)))
+
+
+def _assert_safe_end(dev, res, log):
+    """The command is zero, the amplifier disabled and the device closed; the log parses and is complete."""
+    assert dev.u == 0.0 and not dev.enabled and dev.calls[-2:] == ["disable", "close"]
+    rec = read_recording(log)
+    assert rec.t.size == res.summary["samples"] - (1 if res.trip else 0)
+
+
+# ------------------------------------------------------------------------------------ the loop
+def test_lockstep_sim_balances_and_equals_simulate(tmp_path):
+    ctrl, x0 = _ctrl(), (0.0, 0.1, 0.0, 0.0)
+    dev = SimDevice(RIG, x0=x0, lockstep=True)
+    res = run_loop(dev, ctrl, duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "run.csv", lockstep=True)
+    assert res.trip is None and res.summary["samples"] == 10000
+    ref = fl.simulate(RIG, ctrl, fl.Scenario(x0=x0, t_final=10.0, substeps=dev.substeps))
+    y = np.array([[s.theta, s.phi] for s in res.samples])
+    np.testing.assert_allclose(y, ref.y[:10000], rtol=0, atol=1e-12)
+    rec = read_recording(tmp_path / "run.csv")
+    np.testing.assert_allclose(rec.phi, ref.y[:10000, 1], atol=1e-8)  # the CSV keeps 9 significant digits
+    assert _wrapped(rec.phi[-1]) < 0.01 and (tmp_path / "run.csv.json").exists()
+
+
+def test_realtime_sim_keeps_its_deadlines_leniently(tmp_path):
+    res = run_loop(SimDevice(RIG, x0=(0, 0.05, 0, 0), lockstep=False), _ctrl(), duration=1.0,
+                   safety=SafetyConfig(LIM), log=tmp_path / "rt.csv")  # fmt: skip
+    assert res.trip is None and res.summary["deadline_misses"] < 100  # a shared CI machine: lenient
+
+
+# ------------------------------------------------------------------------------------ the serial rig
+def _serial(emu, **kw):
+    from furutalab.hw.serial_rig import SerialDevice
+
+    return SerialDevice(emu.port, k_t=RIG.hardware.K_t, torque_limit=LIM, **kw)
+
+
+def test_serial_rig_balances_through_the_protocol_in_lockstep(tmp_path):
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        dev = _serial(emu)
+        res = run_loop(dev, _ctrl(), duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "s.csv", lockstep=True,
+                       startup_samples=5)  # fmt: skip
+    assert res.trip is None and res.summary["samples"] == 10000
+    rec = read_recording(tmp_path / "s.csv")
+    assert np.max(np.abs(rec.phi[-2000:])) < 0.01 and res.summary["device_counters"]["crc_errors"] == 0
+    assert emu.applied_seqs == sorted(set(emu.applied_seqs))  # every command applied once, in order
+
+
+def test_serial_rig_realtime_smoke(tmp_path):
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False, watchdog_s=0.05, process=True) as emu:
+        dev = _serial(emu, timeout=3e-4)  # wait at most 0.3 period for a fresh sample; else it is stale
+        res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM, watchdog_periods=200, max_misses=200),
+                       log=tmp_path / "rt.csv", startup_samples=5)  # fmt: skip
+    rec = read_recording(tmp_path / "rt.csv")
+    assert res.trip is None and _wrapped(rec.phi[-1]) < 0.3
+
+
+def test_corrupt_dropped_inserted_and_duplicated_frames_are_counted(tmp_path):
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    faults = Faults(corrupt_every=7, drop_every=11, insert_every=13, duplicate_every=17)
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=faults, watchdog_s=0.01) as emu:
+        dev = _serial(emu, timeout=0.01)
+        res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "f.csv", lockstep=True,
+                       startup_samples=5)  # fmt: skip
+    c = res.summary["device_counters"]
+    assert c["crc_errors"] > 100 and c["out_of_order"] > 50 and c["skipped_bytes"] > 0 and c["stale_reads"] > 100
+    assert res.trip is None  # the pendulum still balances through a lossy link
+
+
+def test_parser_fuzz_never_crashes_and_never_passes_a_bad_frame():
+    rng = random.Random(3)
+    frames = [pr.encode(pr.SAMPLE, k, pr.sample_payload(k, k, -k, 0, 0, 0)) for k in range(1, 400)]
+    stream = bytearray()
+    for f in frames:
+        f = bytearray(f)
+        r = rng.random()
+        if r < 0.1:
+            f[rng.randrange(len(f))] ^= 1 << rng.randrange(8)
+        elif r < 0.2:
+            del f[rng.randrange(len(f))]
+        elif r < 0.3:
+            f.insert(rng.randrange(len(f)), rng.randrange(256))
+        stream += f
+    p = pr.Parser()
+    got = []
+    for i in range(0, len(stream), 7):  # arbitrary chunking
+        got += p.feed(bytes(stream[i : i + 7]))
+    seqs = [g.seq for g in got]
+    assert seqs == sorted(seqs) and len(seqs) > 250
+    for g in got:  # each accepted frame is exactly one that was sent
+        assert pr.parse_sample(g.payload)[:3] == (g.seq, g.seq, -g.seq)
+    assert p.crc_errors + p.skipped_bytes > 0
+
+
+def test_a_stale_command_is_never_applied():
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        fd = os.open(emu.port, os.O_RDWR | os.O_NOCTTY)
+        try:
+            for seq in (5, 6, 3, 7, 7, 2, 9):
+                os.write(fd, pr.encode(pr.COMMAND, seq, pr.command_payload(pr.MODES["current"], 100, True)))
+                time.sleep(0.02)
+        finally:
+            os.close(fd)
+        time.sleep(0.05)
+    assert emu.applied_seqs == [5, 6, 7, 9] and emu.parser.out_of_order == 3
+
+
+# ------------------------------------------------------------------------------------ safety trips
+def _trip_run(tmp_path, x0=(0.0, 0.1, 0.0, 0.0), excitation=None, cfg=None, rig=RIG, duration=5.0, ctrl=None):
+    dev = SimDevice(rig, x0=x0, lockstep=True)
+    res = run_loop(dev, ctrl or _ctrl(), duration=duration, safety=cfg or SafetyConfig(LIM), log=tmp_path / "t.csv",
+                   lockstep=True, excitation=excitation)  # fmt: skip
+    return dev, res
+
+
+def test_arm_envelope_trip(tmp_path):
+    dev, res = _trip_run(tmp_path, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(5000, 1.0))
+    assert res.trip.startswith("arm envelope")
+    _assert_safe_end(dev, res, tmp_path / "t.csv")
+
+
+def test_virtual_spring_pushes_back_before_the_hard_limit(tmp_path):
+    cfg = SafetyConfig(LIM)
+    dev, res = _trip_run(tmp_path, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(3000, 0.3), cfg=cfg)
+    rec = read_recording(tmp_path / "t.csv")
+    text = (tmp_path / "t.csv").read_text().splitlines()
+    head = [ln for ln in text if not ln.startswith("#")][0].split(",")
+    flags = np.array([float(ln.split(",")[head.index("safety")]) for ln in text if ln[0].isdigit()])
+    beyond = np.abs(rec.theta) > cfg.soft_angle
+    assert beyond.any() and np.all((flags[beyond].astype(int) & 4) == 4)  # the spring acted there
+    assert np.all(rec.u[beyond] * np.sign(rec.theta[beyond]) < 0.3)  # and took torque off the push
+
+
+def test_fall_trip(tmp_path):
+    dev, res = _trip_run(tmp_path, x0=(0.0, 0.2, 0.0, 0.0), excitation=np.zeros(5000))
+    assert res.trip.startswith("fall")
+    _assert_safe_end(dev, res, tmp_path / "t.csv")
+
+
+def test_stall_trip(tmp_path):
+    stuck = fl.Rig(RIG.params.replace(J_arm=1e6), RIG.hardware)  # the arm cannot move
+    cfg = SafetyConfig(LIM, stall_time=0.5)
+    dev, res = _trip_run(tmp_path, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(5000, 0.9 * LIM), cfg=cfg, rig=stuck)
+    assert res.trip.startswith("stall") and 0.5 <= res.summary["trip_time_s"] < 0.6
+    _assert_safe_end(dev, res, tmp_path / "t.csv")
+
+
+def test_device_watchdog_trip_when_the_rig_stops_answering(tmp_path):
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=300), watchdog_s=0.01) as emu:
+        dev = _serial(emu, timeout=0.005)
+        res = run_loop(dev, _ctrl(), duration=5.0, safety=SafetyConfig(LIM), log=tmp_path / "w.csv", lockstep=True,
+                       startup_samples=5)  # fmt: skip
+        time.sleep(0.05)
+    assert res.trip.startswith("device watchdog")
+    assert not dev._enabled and dev._ser is None  # disabled (a zero command sent with enable off) and closed
+    assert emu.applied_seqs and not emu.enabled
+    assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"] - 1
+
+
+class SlowSim(SimDevice):
+    def read(self):
+        s = super().read()
+        if self.k > 100:
+            time.sleep(2.5e-3)  # a device that makes the loop miss its deadlines
+        return s
+
+
+def test_loop_watchdog_trip(tmp_path):
+    dev = SlowSim(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False)
+    res = run_loop(dev, _ctrl(), duration=3.0, safety=SafetyConfig(LIM, max_misses=10), log=tmp_path / "l.csv")
+    assert res.trip.startswith("loop watchdog") and res.summary["deadline_misses"] >= 10
+    _assert_safe_end(dev, res, tmp_path / "l.csv")
+
+
+def test_sigint_stops_safely(tmp_path):
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    dev = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False)
+    res = run_loop(dev, _ctrl(), duration=20.0, safety=SafetyConfig(LIM), log=tmp_path / "i.csv")
+    timer.join()
+    assert res.trip == "operator stop (SIGINT)" and res.summary["duration_s"] < 5
+    _assert_safe_end(dev, res, tmp_path / "i.csv")
+
+
+def test_startup_check_refuses_a_swinging_pendulum():
+    class Swinging(SimDevice):
+        def startup_samples(self, n):
+            s = self.read()
+            return [s.__class__(s.t, s.theta, s.phi + 0.01 * i, True) for i in range(n)]
+
+    dev = Swinging(RIG, x0=(0.0, np.pi, 0.0, 0.0))
+    with pytest.raises(fl.ParameterError, match="pendulum moves"):
+        run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM), lockstep=True)
+    assert dev.calls[-2:] == ["disable", "close"] and "enable" not in dev.calls
+
+
+# ------------------------------------------------------------------------------------ the QUBE through a fake HIL
+@pytest.fixture
+def fake_hil(monkeypatch):
+    monkeypatch.syspath_prepend(FAKES)
+    for m in [m for m in sys.modules if m.startswith("quanser")]:
+        monkeypatch.delitem(sys.modules, m)
+    import quanser.hardware as qh
+
+    qh.HIL.log.clear()
+    qh.HIL.rig = fl.Rig.preset("qube-servo-3-identified")
+    qh.HIL.fail_open = False
+    return qh.HIL
+
+
+def test_qube_calls_in_the_documented_order_and_units(fake_hil):
+    from furutalab.hw.qube import QubeDevice
+
+    dev = QubeDevice("qube3")
+    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware)
+    run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit), lockstep=True, startup_samples=3)
+    names = [e[0] for e in fake_hil.log]
+    assert names[0] == "open" and fake_hil.log[0][1] == "qube_servo3_usb"
+    assert names[1:5] == ["write_analog", "write_digital", "set_encoder_counts", "write_other"]
+    assert fake_hil.log[2] == ("write_digital", (0,), (0,))  # amplifier off until enabled
+    assert ("write_digital", (0,), (1,)) in fake_hil.log
+    assert names.index("set_encoder_counts") < names.index("read_encoder")  # calibrated before the first read
+    reads = [e for e in fake_hil.log if e[0] == "read_encoder"]
+    assert reads[0][1] == (0, 1) and ("read_other", (14000,)) in fake_hil.log
+    volts = [e[2][0] for e in fake_hil.log if e[0] == "write_analog"]
+    assert max(abs(v) for v in volts) <= dev.rig.hardware.V_s  # volts, within the amplifier's range
+    off = [("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,))]
+    assert fake_hil.log[-4:-2] == off and names[-1] == "close"  # zero volts, amplifier off, then close
+
+
+@pytest.mark.parametrize("how", ["trip", "exception", "sigint"])
+def test_qube_amplifier_disabled_on_every_exit_path(fake_hil, how):
+    from furutalab.hw.qube import QubeDevice
+
+    dev = QubeDevice("qube3")
+    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware)
+    if how == "exception":
+
+        class Broken:
+            dt, name, signal_names = ctrl.dt, "broken", ()
+
+            def reset(self):
+                pass
+
+            def step(self, t, y):
+                if t > 0.05:
+                    raise RuntimeError("controller bug")
+                return 0.0
+
+        ctrl = Broken()
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    if how == "sigint":
+        timer.start()
+    cfg = (
+        SafetyConfig(dev.torque_limit, hard_angle=0.3, soft_angle=0.2)
+        if how == "trip"
+        else SafetyConfig(dev.torque_limit)
+    )
+    exc = {"trip": np.full(2000, 0.02), "sigint": np.zeros(2000)}.get(how)
+    try:
+        res = run_loop(dev, ctrl, duration=2.0, safety=cfg, lockstep=how != "sigint", startup_samples=3, excitation=exc)
+        assert res.trip.startswith({"trip": "arm envelope", "sigint": "operator stop"}[how])
+    except RuntimeError:
+        assert how == "exception"
+    if how == "sigint":
+        timer.join()
+    enable_off = [i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (0,))]
+    assert enable_off and enable_off[-1] > max(
+        i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (1,))
+    )
+    assert fake_hil.log[-1] == ("close",)
+
+
+def test_qube_without_the_sdk_says_how_to_install_it(capsys, monkeypatch):
+    for m in ("quanser", "quanser.hardware"):
+        monkeypatch.setitem(sys.modules, m, None)  # as if the SDK were not installed
+    assert main(["run", "--device", "qube3", "--duration", "1", "--log", ""]) == 1
+    err = capsys.readouterr().err
+    assert "Quanser SDK" in err and err.count("\n") <= 2
+
+
+# ------------------------------------------------------------------------------------ the command line
+def test_run_and_plot_commands(tmp_path, capsys):
+    log = tmp_path / "run.csv"
+    assert main(["run", "--lockstep", "--duration", "2", "--log", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "no trip" in out and "deadline misses 0" in out
+    assert main(["plot", str(log), "--out", str(tmp_path / "run.png")]) == 0
+    assert (tmp_path / "run.png").stat().st_size > 1000
+
+
+def test_excite_run_identify_closes_the_loop(tmp_path, capsys):
+    tsp = tmp_path / "tsp.csv"
+    assert main(["excite", "--out", str(tsp), "--samples", "1024", "--periods", "3", "--peak", "1.0"]) == 0
+    log = tmp_path / "ex.csv"
+    assert main(["run", "--lockstep", "--excite", str(tsp), "--log", str(log)]) == 0
+    rec = read_recording(log)
+    assert rec.meta["period_samples"] == 1024 and rec.t.size == 3072
+    assert main(["identify", "--data", str(log), "--out", str(tmp_path / "id")]) == 0
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["run", "--device", "usb", "--duration", "1", "--log", ""], "--device must be"),
+        (["run", "--rate", "5", "--log", ""], "--rate"),
+        (["run", "--duration", "-1", "--log", ""], "--duration"),
+        (["run", "--device", "serial:", "--log", ""], "needs a port"),
+        (["run", "--device", "serial:/dev/nonexistent-tty", "--duration", "1", "--log", ""], "cannot open"),
+        (["plot", "/nonexistent.csv"], "no such log"),
+    ],
+)
+def test_run_refuses_bad_arguments(argv, msg, capsys):
+    assert main(argv) in (1, 2)
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") <= 2
