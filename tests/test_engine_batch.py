@@ -29,7 +29,7 @@ def test_sincos_is_within_two_ulp_of_numpy(span):
     assert np.abs(s - np.sin(x)).max() < 1e-15 and np.abs(c - np.cos(x)).max() < 1e-15
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", [n for n in CONTROLLER_NAMES if n != "lq_naive"])  # lq_naive: a rig only
 def test_a_batch_run_equals_the_single_run(name):
     """Random plants (+-20 % on every parameter) and every built-in controller: 10 s, to 1e-9 rad."""
     p = PendulumParams.preset("paper")

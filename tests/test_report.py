@@ -34,8 +34,12 @@ def test_results_json_shape(report):
     for p in ("J_arm", "J_pen", "c", "b_p", "T_c"):
         e = data["identification"][p]
         assert e["ci95"][0] < e["estimate"] < e["ci95"][1] and abs(e["estimate"] / e["true"] - 1) < 0.02
-    verdicts = {c["verdict"] for c in data["claims"]}
+    verdicts = {c["verdict"] for c in data["claims"]} | {c["verdict_paper"] for c in data["claims"]}
     assert verdicts <= set(VERDICTS)
+    assert "lq_siso" in data["setups"]["paper"] and "lq_naive" in data["setups"]["paper"]
+    for c in data["claims"]:  # a disagreement between the setups is explained with the numbers of both
+        if (c["verdict"] == "holds") != (c["verdict_paper"] == "holds"):
+            assert c["measured"] in c["reason"] and c["measured_paper"] in c["reason"]
     real = data["real_data"]
     assert set(real["replays"]) == {"free-oscillation", "cable-return", "voltage-pulse"}
     for kind, by_rig in real["replays"].items():
@@ -51,9 +55,10 @@ def test_claims_cover_every_figure_and_csv(report):
     assert len(res["claims"]) == len(CLAIMS)
     with open(out / "claims.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == len(CLAIMS) and set(rows[0]) == {"id", "figure", "claim", "measured", "verdict", "reason"}
+    assert len(rows) == len(CLAIMS)
+    assert set(rows[0]) == {"id", "figure", "claim", "measured", "verdict", "measured_paper", "verdict_paper", "reason"}
     for r in rows:  # every verdict comes with the numbers it was decided on (issue 17: no pre-written reasons pinned)
-        assert r["measured"] and r["verdict"] in VERDICTS
+        assert r["measured"] and r["verdict"] in VERDICTS and r["verdict_paper"] in VERDICTS
 
 
 def test_page_is_self_contained(report):

@@ -466,7 +466,21 @@ def build_ofsmc(
     )
 
 
-CONTROLLER_NAMES = ("lq", "lq_do", "lq_fc", "ofsmc", "ofsmc_do", "ofsmc_fc", "ofsmc_do_fc")
+CONTROLLER_NAMES = ("lq", "lq_do", "lq_fc", "ofsmc", "ofsmc_do", "ofsmc_fc", "ofsmc_do_fc", "lq_siso", "lq_naive")
+
+#: lq_siso's weight on the arm angle relative to the pendulum's: the smallest round value for which the
+#: Riccati equation has a stabilising solution with a margin (at zero the arm's double integrator is
+#: undetectable in the cost and its closed-loop pole stays at 0); docs/claims.md, "The paper's setup"
+SISO_ARM_WEIGHT = 1e-4
+
+
+def siso_weights(torque_limit: float) -> tuple[NDArray[np.float64], float]:
+    """lq_siso's weights: the pendulum channel's weight of :func:`furutalab.control.lq.default_weights`, the
+    arm angle at :data:`SISO_ARM_WEIGHT` of it, no rate weights; the same R."""
+    from furutalab.control.lq import default_weights
+
+    Q, R = default_weights(torque_limit)
+    return np.diag([SISO_ARM_WEIGHT * Q[1, 1], Q[1, 1], 0.0, 0.0]), R
 
 
 def build(
@@ -496,7 +510,11 @@ def build(
         * suffix ``_do``: plus the disturbance observer (:func:`furutalab.control.dob.design`, defaults: Eq. 32 with
           alpha = 0.3, beta = 46, 'simo' inverse; on a rig fed the applied torque through the delay, and
           'lpf-matched' when it sees filtered angles);
-        * suffix ``_fc``: plus Coulomb friction compensation with estimate ``T_c_hat``.
+        * suffix ``_fc``: plus Coulomb friction compensation with estimate ``T_c_hat``;
+        * ``"lq_siso"`` (the paper's "LQ ... designed as a SISO system", nominal plant): LQ that weights the
+          pendulum angle only, with the arm angle at :data:`SISO_ARM_WEIGHT` of it, fed the true state;
+        * ``"lq_naive"`` (a rig only, as a 2003 lab would have run it): the continuous default LQ gain applied
+          every period to the sensor filter's angles and rates, with no delay compensation.
     params : PendulumParams
         The nominal model the controller is designed for.
     dt : float
@@ -574,6 +592,10 @@ def _build(
     from furutalab.plant.model import linearize
 
     base, *mods = name.split("_")
+    if name == "lq_naive" and rig is None:
+        raise ParameterError("lq_naive is the paper-style LQ for a rig: give rig=")
+    if name == "lq_siso" and rig is not None:
+        raise ParameterError("lq_siso is the paper-style LQ on the nominal plant; on a rig use lq_naive")
     fc = FrictionCompensator(T_c_hat) if "fc" in mods else None
     delay = 0 if rig is None else int(rig.delay_samples)
     lim = float(torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit))
@@ -589,8 +611,16 @@ def _build(
             return build_ofsmc(
                 design_pendulum(params, torque_limit=lim), dt=dt, torque_limit=lim, dob=dob, friction_comp=fc, name=name
             )
+        if "siso" in mods:
+            Q, R = siso_weights(lim)
         return build_lq(lq_design(lin, Q, R), torque_limit=lim, dt=dt, dob=dob, friction_comp=fc, name=name)
     front = lpf_block(100.0, 0.7, dt, replace_angles=filtered)
+    if "naive" in mods:
+        K = lq_design(lin, Q, R).K.ravel()  # the continuous gain, as if the loop were continuous and undelayed
+        fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, np.zeros(4), [0.0]]), np.zeros(1), ("u_fb",))
+        desc = {"law": "continuous LQ gain on the sensor filter's angles and rates, no delay compensation",
+                "kind": "continuous", "K": K.tolist()}  # fmt: skip
+        return assemble(name, [front, fb], dt=dt, sensor="encoders", torque_limit=lim, description=desc)
     if base == "ofsmc":
         return build_ofsmc(
             design_pendulum(params, torque_limit=lim),

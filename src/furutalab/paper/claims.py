@@ -17,7 +17,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Claim", "CLAIMS", "VERDICTS", "compare", "combine", "evaluate", "interval", "resolution", "threshold"]
+__all__ = [
+    "Claim",
+    "CLAIMS",
+    "VERDICTS",
+    "compare",
+    "combine",
+    "evaluate",
+    "evaluate_both",
+    "interval",
+    "resolution",
+    "threshold",
+]
 
 Results = dict[str, Any]  # scenario id -> ExperimentResult
 
@@ -486,4 +497,30 @@ def evaluate(results: Results) -> list[dict[str, str]]:
                 "reason": c.reason if verdict != "holds" else "",
             }
         )
+    return rows
+
+
+def _why(c: Claim, ours: dict[str, str], paper: dict[str, str]) -> str:
+    """The reason of a claim judged in both setups, from the numbers of both."""
+    vo, vp = ours["verdict"], paper["verdict"]
+    if vo == "holds" and vp == "holds":
+        return ""
+    if vo == "holds":
+        return f"Holds in our setup ({ours['measured']}) but {vp} in the paper's ({paper['measured']})."
+    if vp == "holds":
+        return f"Holds in the paper's setup ({paper['measured']}) but {vo} in ours ({ours['measured']})."
+    return f"Fails in both setups: ours {vo} ({ours['measured']}); the paper's {vp} ({paper['measured']})." + (
+        f" {c.reason}" if c.reason else ""
+    )
+
+
+def evaluate_both(ours: Results, paper: Results) -> list[dict[str, str]]:
+    """Every claim judged in our setup and in the paper's (:mod:`furutalab.paper.setups`): the rows of
+    :func:`evaluate` with ``verdict_paper`` and ``measured_paper``, and a reason that cites both."""
+    by_id = {r["id"]: r for r in evaluate(paper)}
+    rows = []
+    for r in evaluate(ours):
+        c = next(c for c in CLAIMS if c.id == r["id"])
+        pr = by_id.get(r["id"], {"verdict": "does not hold (no data)", "measured": "not run"})
+        rows.append({**r, "verdict_paper": pr["verdict"], "measured_paper": pr["measured"], "reason": _why(c, r, pr)})
     return rows

@@ -58,6 +58,9 @@ class Experiment:
     swingup : bool
         The controllers start with the energy swing-up and catch into the named balance law; on a rig each
         seed also draws the start angle phi(0) = pi +- U(0.01, 0.05) rad.
+    plant_error : dict, optional
+        Nominal experiments: relative errors of the simulated plant against the design model, by field of
+        PendulumParams (``{"J_arm": -0.08}``: the plant's arm inertia is 8 % below the model's).
     """
 
     id: str
@@ -72,6 +75,14 @@ class Experiment:
     rig: str | None = None
     payload: Any = None
     swingup: bool = False
+    plant_error: dict[str, float] | None = None
+
+    def plant_for(self, params: PendulumParams) -> PendulumParams:
+        """The simulated plant: ``params`` with :attr:`plant_error` (relative errors, the controllers still
+        designed for ``params``)."""
+        if not self.plant_error:
+            return params
+        return params.replace(**{k: getattr(params, k) * (1.0 + e) for k, e in self.plant_error.items()})
 
     def scenario_for(self, params: PendulumParams) -> Scenario:
         """The scenario to run with ``params``."""
@@ -290,7 +301,9 @@ def experiment_metrics(result: SimResult, scenario: Scenario, *, steady_from: fl
     from furutalab.sim.metrics import settling_time, summarize, wrap_angle
 
     m: dict[str, Any] = summarize(result, steady_from=steady_from)
-    taps = [d for d in scenario.disturbances if isinstance(d, Tap)]
+    # one tap per instant: a strike on both links at once (the paper's setup) is one tap of the metrics
+    taps = list({d.t_start: d for d in sorted((d for d in scenario.disturbances if isinstance(d, Tap)),
+                                               key=lambda d: d.t_start)}.values())  # fmt: skip
     if result.status == "diverged":  # no trajectory to measure: NaN, excluded from means and counted
         nan = float("nan")
         m.update({f"tap{i}_{k}": nan for i in range(1, len(taps) + 1) for k in ("phi_peak_rad", "phi_settling_s")})
@@ -365,6 +378,7 @@ def run_experiment(
     controllers: Sequence[str] | None = None,
     out_dir: str | Path | None = None,
     seeds: int | None = None,
+    variants: dict[str, str] | None = None,
 ) -> ExperimentResult:
     """Run one registered experiment: design each controller for ``params``, simulate, tabulate, plot.
 
@@ -382,6 +396,9 @@ def run_experiment(
     seeds : int, optional
         Noise realisations per controller on a rig (default 20; the same seeds for every controller).
         Nominal experiments are deterministic and run once.
+    variants : dict, optional
+        Run another controller under a label: ``{"lq": "lq_siso"}`` runs lq_siso and reports it as "lq" (the
+        paper's setup, :mod:`furutalab.paper.setups`).
     """
     from furutalab._validate import integer
     from furutalab.plant.rig import Rig
@@ -394,7 +411,8 @@ def run_experiment(
     else:
         exp = experiment
     names = tuple(exp.controllers if controllers is None else controllers)
-    for n in names:
+    alias = dict(variants or {})
+    for n in (*names, *alias.values()):
         if n not in CONTROLLER_NAMES:
             raise ParameterError(f"controllers must be among {CONTROLLER_NAMES}, got {n!r}")
     rig = None
@@ -415,16 +433,17 @@ def run_experiment(
     rows: dict[str, dict[str, float]] = {}
     spread: dict[str, dict[str, float]] = {}
     for n in names:
+        kind = alias.get(n, n)
         if exp.swingup:
             from furutalab.control.swingup import build_swingup
 
-            ctrl = build_swingup(n, p, rig=None if rig is None else rig.hardware, dt=sc.dt)
+            ctrl = build_swingup(kind, p, rig=None if rig is None else rig.hardware, dt=sc.dt)
         elif rig is None:
-            ctrl = build(n, p, dt=sc.dt, torque_limit=sc.torque_limit)
+            ctrl = build(kind, p, dt=sc.dt, torque_limit=sc.torque_limit)
         else:
-            ctrl = build(n, p, dt=sc.dt, rig=rig.hardware)
+            ctrl = build(kind, p, dt=sc.dt, rig=rig.hardware)
         if rig is None:
-            r = simulate(p, ctrl, sc, friction=exp.friction)
+            r = simulate(exp.plant_for(p), ctrl, sc, friction=exp.friction)
             results[n] = r
             per_run = [experiment_metrics(r, sc, steady_from=exp.steady_from)]
         else:

@@ -29,6 +29,7 @@ from furutalab._io import DIR_MODE, atomic_write, atomic_write_text
 from furutalab._validate import integer
 from furutalab._version import __version__
 from furutalab.errors import ParameterError
+from furutalab.paper.setups import DIFFERENCE
 
 __all__ = ["reproduce", "SCENARIO_ORDER"]
 
@@ -149,7 +150,7 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
     from tqdm import tqdm
 
     from furutalab.ident import identify_rig
-    from furutalab.paper.claims import evaluate
+    from furutalab.paper.claims import evaluate_both
     from furutalab.paper.experiments import run_experiment
     from furutalab.plant.rig import Rig
     from furutalab.viz.animate import animate
@@ -157,7 +158,7 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
 
     t_start = time.perf_counter()
     figs.mkdir(parents=True, exist_ok=True)
-    steps = ["identification", "real data", *SCENARIO_ORDER, "animation", "certificates"]
+    steps = ["identification", "real data", *SCENARIO_ORDER, "paper's setup", "animation", "certificates"]
     bar = tqdm(total=len(steps), disable=not progress, unit="step", leave=False)
     ident = identify_rig(Rig.preset("paper-rig"), seed=0)
     title = "Table 1 and Fig. 3: signal-compression identification on the simulated rig"
@@ -170,6 +171,9 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
         bar.set_description(sid)
         results[sid] = run_experiment(sid, out_dir=figs, seeds=seeds)
         bar.update()
+    bar.set_description("paper's setup")
+    paper = _paper_setup(seeds)
+    bar.update()
     sw = results["fig09_swingup"].results["ofsmc_do"]
     animate(sw, figs / "swingup.gif", fps=8 if quick else 12, speed=1.0, dpi=55 if quick else 65)
     bar.update()
@@ -183,10 +187,23 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
         "ident": ident,
         "real": real,
         "results": results,
-        "claims": evaluate(results),
+        "paper_results": paper,
+        "claims": evaluate_both(results, paper),
         **certs,
         "run_time_s": time.perf_counter() - t_start,
     }
+
+
+def _paper_setup(seeds: int) -> dict[str, Any]:
+    """Every experiment again in the paper's setup (furutalab.paper.setups), for the claims."""
+    from furutalab.paper.experiments import run_experiment
+    from furutalab.paper.setups import paper_experiment
+
+    out = {}
+    for sid in SCENARIO_ORDER:
+        exp, variants = paper_experiment(sid)
+        out[sid] = run_experiment(exp, seeds=seeds, variants=variants)
+    return out
 
 
 def _real_data(figs: Path) -> dict[str, Any]:
@@ -283,7 +300,14 @@ def results_document(data: dict[str, Any]) -> dict[str, Any]:
             "provenance": data["real"]["ident"].provenance,
             "replays": {k: {n: r.to_dict() for n, r in d.items()} for k, d in data["real"]["replays"].items()},
         },
-        "claims": [{k: c[k] for k in ("id", "figure", "claim", "measured", "verdict")} for c in data["claims"]],
+        "claims": [
+            {
+                k: c[k]
+                for k in ("id", "figure", "claim", "measured", "verdict", "measured_paper", "verdict_paper", "reason")
+            }
+            for c in data["claims"]
+        ],
+        "setups": {"ours": "as built (docs/claims.md)", "paper": DIFFERENCE},
         "certificates": {
             "sliding_poles": [[z.real, z.imag] for z in des.sliding_poles],
             "compensator_poles": [[z.real, z.imag] for z in des.compensator_poles],
@@ -308,9 +332,10 @@ def write_report(d: Path, data: dict[str, Any]) -> dict[str, Any]:
     def write_csv(f: Any) -> None:
         buf = io.StringIO()
         w = csv.writer(buf)
-        w.writerow(["id", "figure", "claim", "measured", "verdict", "reason"])
+        w.writerow(["id", "figure", "claim", "measured", "verdict", "measured_paper", "verdict_paper", "reason"])
         for c in data["claims"]:
-            w.writerow([c["id"], c["figure"], c["claim"], c["measured"], c["verdict"], c["reason"]])
+            w.writerow([c["id"], c["figure"], c["claim"], c["measured"], c["verdict"], c["measured_paper"],
+                        c["verdict_paper"], c["reason"]])  # fmt: skip
         f.write(buf.getvalue().encode("utf-8"))
 
     atomic_write(d / "claims.csv", write_csv)
@@ -394,11 +419,16 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
     ]
     claims = [{**c, "reason": c["reason"]} for c in data["claims"]]
     counts = {v: sum(c["verdict"].startswith(v) for c in claims) for v in ("holds", "partly", "tie", "does not hold")}
+    counts_paper = {
+        v: sum(c["verdict_paper"].startswith(v) for c in claims) for v in ("holds", "partly", "tie", "does not hold")
+    }
     return env.get_template("report.html.j2").render(
         version=__version__,
         seeds=data["seeds"],
         quick=data["quick"],
         counts=counts,
+        counts_paper=counts_paper,
+        difference=DIFFERENCE,
         sections=_sections(data["results"]),
         ident_rows=_ident_rows(data["ident"]),
         real_est=_real_rows(data["real"])[0],
