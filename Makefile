@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_rig.py
 	$(PY) benchmarks/bench_c.py
 	$(PY) benchmarks/bench_loop.py
+	$(PY) benchmarks/bench_campaign.py
 
 clean:
 	rm -rf $(VENV) out build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

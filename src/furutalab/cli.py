@@ -1,5 +1,6 @@
 """Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite |
-validate | export | run | plot``.
+validate | export | run | plot |
+campaign | campaign-report``.
 
 Every command is a thin shell over the API.
 
@@ -491,6 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     from furutalab.hw.cli import add_parsers as add_hw
 
     add_hw(sub)
+    from furutalab.campaign.cli import add_parsers as add_campaign
+
+    add_campaign(sub)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")

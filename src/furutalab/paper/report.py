@@ -158,7 +158,7 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
 
     t_start = time.perf_counter()
     figs.mkdir(parents=True, exist_ok=True)
-    steps = ["identification", "real data", *SCENARIO_ORDER, "paper's setup", "animation", "certificates"]
+    steps = ["identification", "real data", *SCENARIO_ORDER, "paper's setup", "robustness", "animation", "certificates"]
     bar = tqdm(total=len(steps), disable=not progress, unit="step", leave=False)
     ident = identify_rig(Rig.preset("paper-rig"), seed=0)
     title = "Table 1 and Fig. 3: signal-compression identification on the simulated rig"
@@ -174,6 +174,9 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
     bar.set_description("paper's setup")
     paper = _paper_setup(seeds)
     bar.update()
+    bar.set_description("robustness")
+    robust = _robustness(figs, quick)
+    bar.update()
     sw = results["fig09_swingup"].results["ofsmc_do"]
     animate(sw, figs / "swingup.gif", fps=8 if quick else 12, speed=1.0, dpi=55 if quick else 65)
     bar.update()
@@ -188,10 +191,36 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
         "real": real,
         "results": results,
         "paper_results": paper,
+        "robustness": robust,
         "claims": evaluate_both(results, paper),
         **certs,
         "run_time_s": time.perf_counter() - t_start,
     }
+
+
+def _robustness(figs: Path, quick: bool) -> dict[str, Any]:
+    """ROA maps of LQ, OFSMC and OFSMC/DO on the nominal plant and on the rig, and the uncertainty radius."""
+    from furutalab.campaign.analysis import plot_roa, success_rates, uncertainty_radius
+    from furutalab.campaign.run import load_results, run_campaign
+    from furutalab.campaign.spec import parse_spec
+
+    n_nom, n_rig = (11, 7) if quick else (25, 13)
+    out: dict[str, Any] = {"maps": {}, "radius": {}}
+    for plant, n, t in (("nominal", n_nom, 3.0), ("paper-rig", n_rig, 3.0)):
+        data = {"name": f"roa-{plant}", "plant": plant, "t_final": t, "substeps": 4 if plant == "nominal" else 5,
+                "chunk": 4000, "controllers": ["lq", "ofsmc", "ofsmc_do"],
+                "initial": {"phi": {"grid": [-1.0, 1.0, n]}, "phi_dot": {"grid": [-5.0, 5.0, n]}}}  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            run_campaign(parse_spec(data), tmp, progress=False)
+            res = load_results(tmp)
+        plot_roa(res, figs / f"roa_{plant.replace('-', '_')}.png", title=f"Regions of attraction, {plant}")
+        out["maps"][plant] = success_rates(res)
+    names = ["lq", "ofsmc", "ofsmc_do"]
+    rad: dict[str, Any] = {"name": "radius", "plant": "nominal", "t_final": 4.0, "substeps": 4, "controllers": names,
+                           "initial": {"phi": 0.2}}  # fmt: skip
+    for c in names:
+        out["radius"][c] = uncertainty_radius(rad, c, samples=60 if quick else 200, tol=0.04 if quick else 0.02)
+    return out
 
 
 def _paper_setup(seeds: int) -> dict[str, Any]:
@@ -308,6 +337,7 @@ def results_document(data: dict[str, Any]) -> dict[str, Any]:
             for c in data["claims"]
         ],
         "setups": {"ours": "as built (docs/claims.md)", "paper": DIFFERENCE},
+        "robustness": data["robustness"],
         "certificates": {
             "sliding_poles": [[z.real, z.imag] for z in des.sliding_poles],
             "compensator_poles": [[z.real, z.imag] for z in des.compensator_poles],
@@ -434,6 +464,12 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
         real_est=_real_rows(data["real"])[0],
         real_rep=_real_rows(data["real"])[1],
         real_rigs=list(next(iter(data["real"]["replays"].values()))),
+        roa_rows=[
+            [plant, c, f"{r['rate'] * 100:.1f} %", f"[{r['ci_lo'] * 100:.1f}, {r['ci_hi'] * 100:.1f}] %"]
+            for plant, rates in data["robustness"]["maps"].items()
+            for c, r in rates.items()
+        ],
+        radius_rows=[[c, f"± {100 * r:.0f} %"] for c, r in data["robustness"]["radius"].items()],
         images=images,
         claims=claims,
         errata=_errata(data),

@@ -1,0 +1,46 @@
+"""``furutalab campaign`` and ``furutalab campaign-report``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from furutalab.campaign.run import run_campaign
+    from furutalab.campaign.spec import load_spec
+
+    spec = load_spec(args.spec)
+    out = args.out or f"out/campaigns/{spec.name}"
+    s = run_campaign(spec, out, resume=args.resume, dask=args.dask, progress=not args.no_progress)
+    print(f"{spec.name}: {s['runs']} runs in {s['chunks']} chunks ({s['ran']} run now) -> {out}")
+    return 0
+
+
+def cmd_campaign_report(args: argparse.Namespace) -> int:
+    from furutalab.campaign.report import campaign_report
+
+    page, data = campaign_report(args.dir, radius=args.radius, worst=args.worst_case)
+    for c, r in data["rates"].items():
+        print(f"{c:12s} caught {r['caught']}/{r['runs']} = {r['rate']:.3f}  [{r['ci_lo']:.3f}, {r['ci_hi']:.3f}]")
+    for c, r in data["radius"].items():
+        print(f"{c:12s} uncertainty radius +-{100 * r:.0f} %")
+    for w in data["worst_cases"]:
+        print(f"{w['controller']:12s} worst case cost {w['cost']:.3g} (fell: {w['fell']}): {w['errors']}")
+    print(f"wrote {page}")
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    pc = sub.add_parser("campaign", help="a robustness campaign from a TOML spec (examples/campaigns/)")
+    pc.add_argument("spec")
+    pc.add_argument("--out", help="output directory (default out/campaigns/NAME)")
+    pc.add_argument("--resume", action="store_true", help="skip the chunks already written")
+    pc.add_argument("--dask", help="local:N (a LocalCluster of N processes) or tcp://HOST:PORT")
+    pc.add_argument("--no-progress", action="store_true")
+    pc.set_defaults(func=cmd_campaign)
+    pr = sub.add_parser("campaign-report", help="success rates, ROA maps, radius and worst cases of a campaign")
+    pr.add_argument("dir")
+    pr.add_argument("--radius", action="store_true", help="also the uncertainty radius (bisection over campaigns)")
+    pr.add_argument("--worst-case", action="store_true", help="also a differential-evolution worst-case search")
+    pr.set_defaults(func=cmd_campaign_report)
