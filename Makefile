@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_c.py
 	$(PY) benchmarks/bench_loop.py
 	$(PY) benchmarks/bench_campaign.py
+	$(PY) benchmarks/bench_envs.py
 
 clean:
 	rm -rf $(VENV) out build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

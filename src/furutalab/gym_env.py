@@ -1,4 +1,6 @@
-"""A Gymnasium environment of the pendulum (optional: ``pip install furutalab[gym]``), imported lazily.
+"""The first, minimal Gymnasium environment of the pendulum (optional: ``pip install furutalab[gym]``), kept for
+compatibility; the registered tasks with rig realism and the native vector environment are in
+:mod:`furutalab.envs` (docs/envs.md).
 
 Observation ``[cos theta, sin theta, cos phi, sin phi, theta', phi']`` (``phi = 0`` upright), action the arm
 torque [N m] in ``[-limit, limit]``, one control period per step (RK4 sub-steps with the torque held, the

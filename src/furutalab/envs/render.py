@@ -1,0 +1,82 @@
+"""Frames of the pendulum for ``render_mode="rgb_array"`` (from above and from the side) and a window for
+``"human"``; :func:`record` writes an episode as a GIF or MP4."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["draw", "show", "record"]
+
+_WINDOW: dict[str, Any] = {}
+
+
+def draw(x: np.ndarray, params: Any, size: tuple[int, int] = (480, 240)) -> np.ndarray:
+    """An RGB frame (H, W, 3) of state ``x``: left the view from above, right the view along the arm."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    th, ph = float(x[0]), float(x[1])
+    R, L = params.R, 2 * params.l
+    fig = Figure(figsize=(size[0] / 80, size[1] / 80), dpi=80)
+    canvas = FigureCanvasAgg(fig)
+    top, side = fig.subplots(1, 2)
+    tip = np.array([R * np.cos(th), R * np.sin(th)])
+    tang = np.array([-np.sin(th), np.cos(th)])
+    bob = tip + L * np.sin(ph) * tang
+    top.plot([0, tip[0]], [0, tip[1]], lw=4, color="tab:blue")
+    top.plot([tip[0], bob[0]], [tip[1], bob[1]], lw=3, color="tab:red")
+    side.plot([-R, R], [0, 0], lw=1, color="0.6")
+    side.plot([0, L * np.sin(ph)], [0, L * np.cos(ph)], lw=3, color="tab:red")
+    for ax, lim in ((top, R + L), (side, L * 1.1)):
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    top.set_title("above", fontsize=8)
+    side.set_title("side", fontsize=8)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def show(frame: np.ndarray) -> None:
+    """Show a frame in a window (matplotlib's interactive backend)."""
+    import matplotlib.pyplot as plt
+
+    if "im" not in _WINDOW:
+        plt.ion()
+        fig, ax = plt.subplots()
+        ax.axis("off")
+        _WINDOW["im"] = ax.imshow(frame)
+    else:
+        _WINDOW["im"].set_data(frame)
+    plt.pause(0.001)
+
+
+def record(env: Any, policy: Any, path: str | Path, *, seed: int = 0, steps: int = 300, fps: int = 30) -> Path:
+    """Run ``policy(obs) -> action`` on an ``rgb_array`` env for up to ``steps`` and write the frames (GIF,
+    or MP4 with ffmpeg)."""
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+    from matplotlib.figure import Figure
+
+    obs, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(policy(obs))
+        frames.append(env.render())
+        if term or trunc:
+            break
+    fig = Figure(figsize=(frames[0].shape[1] / 80, frames[0].shape[0] / 80), dpi=80)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.axis("off")
+    im = ax.imshow(frames[0])
+    p = Path(path)
+    writer = FFMpegWriter(fps=fps) if p.suffix == ".mp4" else PillowWriter(fps=fps)
+    with writer.saving(fig, str(p), dpi=80):
+        for f in frames:
+            im.set_data(f)
+            writer.grab_frame()
+    return p
