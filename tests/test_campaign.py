@@ -166,3 +166,14 @@ def test_worst_case_search_is_seeded_and_finds_a_breaking_plant():
     assert a == b and a["cost"] > 0
     base = success_rates({"controller": np.array(["lq"]), "caught": np.array([True]), "status": np.array(["ok"])})
     assert base["lq"]["rate"] == 1.0
+
+
+def test_coulomb_friction_family_costs_the_lq_catches(tmp_path):
+    s = _spec(controllers=["lq"], friction={"T_c": {"values": [0.0, 0.5]}}, t_final=3.0)
+    run_campaign(s, tmp_path, progress=False)
+    res = load_results(tmp_path)
+    assert set(np.unique(res["T_c"])) == {0.0, 0.5}
+    free, dry = res["caught"][res["T_c"] == 0.0], res["caught"][res["T_c"] == 0.5]
+    assert free.size == dry.size == 81 and dry.sum() < free.sum()  # dry friction the LQ does not know costs catches
+    with pytest.raises(ParameterError, match="friction.T_c"):
+        _spec(friction={"T_c": {"values": [-0.1]}})

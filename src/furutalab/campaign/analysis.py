@@ -121,7 +121,8 @@ def worst_case(
 
     from scipy.optimize import differential_evolution
 
-    from furutalab.campaign.run import _controller, _scenario, expand_groups
+    from furutalab.campaign.run import _controller, _scenario
+    from furutalab.campaign.spec import group_values
     from furutalab.plant.params import PendulumParams
     from furutalab.sim.metrics import wrap_angle
     from furutalab.sim.simulate import simulate
@@ -131,7 +132,7 @@ def worst_case(
     ctrl = _controller(json.dumps(spec_data, sort_keys=True), idx)
     names = [k for k, v in spec.uncertainty.items() if "relative" in v]
     bounds = [(-spec.uncertainty[k]["relative"], spec.uncertainty[k]["relative"]) for k in names]
-    sc = _scenario(spec, expand_groups(spec)[0])
+    sc = _scenario(spec, group_values(spec)[0])
     x0 = tuple(float(spec.initial.get(s, 0.0)) if not isinstance(spec.initial.get(s, 0.0), dict) else 0.0
                for s in ("theta", "phi", "theta_dot", "phi_dot"))  # fmt: skip
     base = PendulumParams.preset("paper")

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from furutalab._version import __version__
-from furutalab.campaign.spec import PARAMS, STATES, Runs, Spec, expand, parse_spec
+from furutalab.campaign.spec import PARAMS, STATES, Runs, Spec, expand, group_values, parse_spec
 from furutalab.errors import ParameterError
 
 __all__ = ["chunks", "run_chunk", "run_campaign", "load_results", "CHUNK_DIR"]
@@ -69,7 +69,7 @@ def _scenario(spec: Spec, group: tuple[float, ...]) -> Any:
     from furutalab.sim.simulate import Scenario
 
     dist: list[Any] = []
-    for d, v in zip(spec.disturbances, group, strict=True):
+    for d, v in zip(spec.disturbances, group[: len(spec.disturbances)], strict=True):
         if d["type"] == "tap":
             dist.append(
                 Tap(d.get("axis", "pendulum"), float(d.get("t_start", 1.0)), float(v), float(d.get("width", 0.02)))
@@ -100,23 +100,34 @@ def run_chunk(
     spec = parse_spec(spec_data)
     ctrl = _controller(json.dumps(spec_data, sort_keys=True), controller)
     base = PendulumParams.preset("paper") if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant).params
+    values = group_values(spec)[group]
+    t_c = float(values[-1]) if "friction" in spec.data else None
     plants: list[Any] = []
+    hw = None if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant).hardware
+    friction = None
+    if t_c is not None:
+        from furutalab.plant.friction import ArmFriction
+
+        if hw is not None:
+            kind = hw.friction.kind if hw.friction is not None else "tanh"
+            hw = hw.replace(friction=ArmFriction(kind, T_c=t_c) if t_c > 0 else None)
+        elif t_c > 0:
+            friction = ArmFriction("tanh", T_c=t_c)
     if spec.plant == "linear":
         from furutalab.plant.model import linearize
 
         plants = [linearize(base)]
     for e in errors if spec.plant != "linear" else ():
         p = base.replace(**{k: getattr(base, k) * (1.0 + e[i]) for i, k in enumerate(PARAMS) if e[i] != 0.0})
-        plants.append(p if spec.plant == "nominal" else Rig(p, Rig.preset(spec.plant).hardware))
-    runs_by = expand_groups(spec)
-    sc = _scenario(spec, runs_by[group])
+        plants.append(p if hw is None else Rig(p, hw))
+    sc = _scenario(spec, values)
     if spec.plant == "linear":  # no fall on a linear plant: a run is judged by where it ends
         sc = sc.replace(fall_angle=None)
     sat = spec.controllers[controller].get("saturation", True)
     if sat is not True and spec.plant in ("nominal", "linear"):  # the plant-side limit follows the software one
         sc = sc.replace(torque_limit=1e12 if sat is False else max(float(sat), sc.torque_limit))
     rec = max(1, sc.n_steps // 200)
-    b = simulate_batch(plants, ctrl, sc, x0=x0, record_every=rec)
+    b = simulate_batch(plants, ctrl, sc, x0=x0, record_every=rec, friction=friction if hw is None else None)
     n = x0.shape[0]
     phi = wrap_angle(b.x[:, :, 1])
     status = np.asarray(b.status)
@@ -126,6 +137,7 @@ def run_chunk(
     cols: dict[str, Any] = {
         "controller": np.full(n, spec.controllers[controller]["label"]),
         "group": np.full(n, group, dtype=np.int64),
+        "T_c": np.full(n, t_c if t_c is not None else 0.0),
         **{f"{s}0": x0[:, i] for i, s in enumerate(STATES)},
         **{f"d_{k}": errors[:, i] for i, k in enumerate(PARAMS)},
         "status": status.astype(str),
@@ -139,17 +151,6 @@ def run_chunk(
     buf = io.BytesIO()
     pq.write_table(pa.table(cols), buf, compression="zstd")
     return buf.getvalue()
-
-
-def expand_groups(spec: Spec) -> tuple[tuple[float, ...], ...]:
-    import itertools
-
-    from furutalab.campaign.spec import _grid
-
-    vals: list[Any] = [
-        _grid("d", d.get("impulse" if d["type"] == "tap" else "amplitude", 0.0)) for d in spec.disturbances
-    ]
-    return tuple(itertools.product(*vals)) if vals else ((),)
 
 
 def _write(path: Path, data: bytes) -> None:

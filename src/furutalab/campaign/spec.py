@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
 
-__all__ = ["Spec", "load_spec", "parse_spec", "Runs", "expand", "STATES", "PARAMS"]
+__all__ = ["Spec", "load_spec", "parse_spec", "Runs", "expand", "group_values", "STATES", "PARAMS"]
 
 STATES = ("theta", "phi", "theta_dot", "phi_dot")
 PARAMS = ("J_arm", "J_pen", "m", "R", "l", "c", "b_p")
@@ -154,6 +154,13 @@ def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
         key = "impulse" if d["type"] == "tap" else "amplitude"
         if _grid(f"disturbances[{i}].{key}", d.get(key, 0.0)) is None:
             raise _fail(f"disturbances[{i}].{key}: use a grid or values (disturbance families are run in groups)")
+    fr = data.get("friction")
+    if fr is not None:
+        if not isinstance(fr, dict) or set(fr) != {"T_c"}:
+            raise _fail(f"friction must be a table with T_c (a number, grid or values) [N m], got {fr!r}")
+        g = _grid("friction.T_c", fr["T_c"])
+        if g is None or np.any(g < 0):
+            raise _fail(f"friction.T_c must be a grid or values of torques >= 0 [N m], got {fr['T_c']!r}")
     chunk = data.get("chunk", 2000)
     samples = data.get("samples", 0)
     for k, v, lo in (("chunk", chunk, 1), ("samples", samples, 0), ("substeps", data.get("substeps", 5), 1)):
@@ -195,6 +202,17 @@ def load_spec(path: str | Path) -> Spec:
     return parse_spec(data, p.stem)
 
 
+def group_values(spec: Spec) -> tuple[tuple[float, ...], ...]:
+    """The disturbance families' values (one per disturbance), then the Coulomb T_c when the spec has a
+    ``[friction]`` table: every combination is a group, run in chunks of its own."""
+    vals: list[Any] = [
+        _grid("d", d.get("impulse" if d["type"] == "tap" else "amplitude", 0.0)) for d in spec.disturbances
+    ]
+    if "friction" in spec.data:
+        vals.append(_grid("friction.T_c", spec.data["friction"].get("T_c", 0.0)))
+    return tuple(itertools.product(*vals)) if vals else ((),)
+
+
 @dataclass(frozen=True)
 class Runs:
     """The expanded runs: per run its controller, disturbance group, initial state and parameter errors."""
@@ -214,10 +232,7 @@ def expand(spec: Spec) -> Runs:
     """All runs of ``spec``: controllers x disturbance values x state grids x parameter grids x samples."""
     grids = {k: _grid(f"initial.{k}", v) for k, v in spec.initial.items()}
     pgrids: dict[str, Any] = {k: _grid(f"uncertainty.{k}", v) for k, v in spec.uncertainty.items() if "grid" in v}
-    dvals: list[Any] = [
-        _grid("d", d.get("impulse" if d["type"] == "tap" else "amplitude", 0.0)) for d in spec.disturbances
-    ]
-    groups = tuple(itertools.product(*dvals)) if dvals else ((),)
+    groups = group_values(spec)
     fixed: list[Any] = [(k, g) for k, g in grids.items() if g is not None]
     points = list(itertools.product(*(g for _, g in fixed))) or [()]
     ppoints = list(itertools.product(*pgrids.values())) or [()]

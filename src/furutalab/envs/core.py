@@ -182,6 +182,7 @@ class FurutaEnv(gymnasium.Env):
         self.k = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
+        """Start an episode: draw the randomised plant, then the start state (``options["x0"]`` overrides it)."""
         super().reset(seed=seed)
         drawn = self.ep.reset(self.np_random)
         if options and "x0" in options:
@@ -194,6 +195,7 @@ class FurutaEnv(gymnasium.Env):
         return float(np.clip(a * self.limit if self.normalize else a, -self.limit, self.limit))
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        """Hold the action for ``physics_steps_per_step`` periods; return the Gymnasium 1.x five-tuple."""
         from furutalab.envs.kernels import vec_outcome, vec_physics
 
         u = self._torque(action)
@@ -221,6 +223,7 @@ class FurutaEnv(gymnasium.Env):
         return obs, float(R[0]), term, trunc, {"state": self.ep.x.copy()}
 
     def render(self) -> Any:
+        """The frame (``rgb_array``) or a window update (``human``)."""
         from furutalab.envs.render import draw
 
         frame = draw(self.ep.x, self.ep.params)
@@ -257,6 +260,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         self._k = np.zeros(self.num_envs, dtype=np.int64)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
+        """Reset every sub-environment; an int ``seed`` seeds sub-environment ``i`` with ``seed + i``."""
         seeds = [None] * self.num_envs if seed is None else (
             [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed))  # fmt: skip
         obs = np.zeros((self.num_envs, 6), dtype=np.float32)
@@ -275,6 +279,8 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
             self._PV[i] = e.ep.pv
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict]:
+        """Step every sub-environment; one that ended on the previous step is reset instead (next-step
+        autoreset: reward 0, not terminated, not truncated)."""
         from furutalab.envs.kernels import vec_outcome, vec_physics
 
         e0 = self.envs[0]
