@@ -13,6 +13,19 @@
 
 #include <Encoder.h>  // PJRC's quadrature encoder library
 
+// On-board control: export a controller next to this sketch (furutalab export --controller ofsmc_do --rig
+// paper-rig --precision float32 --out firmware/furuta_rig) and build with ONBOARD_CONTROLLER defined. The board
+// then closes the 1 kHz loop itself and the host only logs: the SAMPLE frames carry the measured current, and
+// the host's COMMAND frames only enable (bit 0) or disable the amplifier; their value is ignored.
+// #define ONBOARD_CONTROLLER
+#ifdef ONBOARD_CONTROLLER
+extern "C" {
+#include "furuta_ctrl.h"
+}
+static furuta_ctrl_state ctrl;
+static const float COUNTS_PER_REV = 4096.0f, K_T = 0.5f;  // encoder counts, driver torque constant [N m/A]
+#endif
+
 static const int PIN_PWM = 9, PIN_DIR = 8, PIN_EN = 7, PIN_ISENSE = A0;
 static const float MAX_MA = 8000.0f;          // the driver's full-scale current [mA]
 static const float ISENSE_MA_PER_COUNT = 8.0f; // current-sense calibration
@@ -74,6 +87,10 @@ static void on_frame(uint8_t type, uint16_t seq, const uint8_t *p, uint8_t len) 
   int16_t value = (int16_t)(p[1] | (p[2] << 8));
   enabled = (p[3] & 1) && mode == 1;
   cmd_ma = enabled ? value : 0;
+#ifdef ONBOARD_CONTROLLER
+  (void)value;
+  if (!enabled) furuta_ctrl_reset(&ctrl);
+#endif
 }
 
 static void receive() {
@@ -96,6 +113,9 @@ void setup() {
   pinMode(PIN_PWM, OUTPUT); pinMode(PIN_DIR, OUTPUT); pinMode(PIN_EN, OUTPUT);
   digitalWrite(PIN_EN, LOW);
   Serial.begin(1000000);
+#ifdef ONBOARD_CONTROLLER
+  furuta_ctrl_init(&ctrl);
+#endif
   t_next = micros();
 }
 
@@ -104,6 +124,16 @@ void loop() {
   if ((int32_t)(micros() - t_next) < 0) return;
   t_next += PERIOD_US;
   if (millis() - t_last_cmd > WATCHDOG_MS) { watchdog = have_cmd; enabled = false; cmd_ma = 0; }
+#ifdef ONBOARD_CONTROLLER
+  if (enabled) {
+    static uint32_t k = 0;
+    furuta_ctrl_real y[2], u[1];
+    y[0] = 6.2831853f * (float)arm.read() / COUNTS_PER_REV;
+    y[1] = 3.1415927f + 6.2831853f * (float)pend.read() / COUNTS_PER_REV;  // phi = pi hanging at the zero
+    furuta_ctrl_step(&ctrl, (furuta_ctrl_real)(k++ * FURUTA_CTRL_DT), y, u);
+    cmd_ma = (int16_t)(1000.0f * (float)u[0] / K_T);
+  }
+#endif
   drive(cmd_ma);
   send_sample();
 }
