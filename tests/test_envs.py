@@ -118,3 +118,26 @@ def test_cross_entropy_search_learns_balance_to_90_percent_of_lq():
         best = max(best, ret.max())
     final = np.mean([_returns(FurutaVectorEnv("Balance", 1), mean[None, :], seed=100 + s)[0] for s in range(5)])
     assert final >= 0.9 * np.mean(lq_ret), (final, np.mean(lq_ret))
+
+
+def test_controllers_as_policies_balance_and_swing_up():
+    from furutalab.envs.policies import ControllerPolicy
+
+    def ret(env, pol, seed):
+        o, _ = env.reset(seed=seed)
+        pol.reset()
+        tot = 0.0
+        for _ in range(env.max_steps):
+            o, r, term, trunc, _ = env.step(pol(o))
+            tot += r
+            if term or trunc:
+                break
+        return tot, term
+
+    bal = FurutaEnv("Balance")
+    assert ret(bal, ControllerPolicy(bal, "ofsmc_do"), 0)[0] > 0.99 * bal.max_steps
+    sub = FurutaEnv("SwingUpBalance")
+    total, term = ret(sub, ControllerPolicy(sub, "lq", swingup=True), 0)
+    assert not term and total > 0.9 * sub.max_steps  # swung up early and balanced for the rest
+    up = FurutaEnv("SwingUp")
+    assert ret(up, ControllerPolicy(up, "lq", swingup=True), 0)[1]  # reaches upright: success ends the episode

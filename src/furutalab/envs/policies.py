@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LQPolicy", "state_from_obs"]
+__all__ = ["LQPolicy", "ControllerPolicy", "state_from_obs"]
 
 
 def state_from_obs(obs: np.ndarray) -> np.ndarray:
@@ -31,4 +31,40 @@ class LQPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         u = -float(self.K @ state_from_obs(obs))
+        return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
+
+
+class ControllerPolicy:
+    """A built-in controller as a policy at the agent's rate: ``name`` (``"ofsmc_do"``, ``"lq"``, ...) designed for
+    the environment's nominal model and torque limit with the agent's sample time, optionally behind the
+    energy swing-up supervisor. The pendulum angle is unwrapped across steps, as an encoder counts it; call
+    :meth:`reset` at the start of every episode."""
+
+    def __init__(self, env: Any, name: str = "ofsmc_do", *, swingup: bool = False) -> None:
+        from furutalab.control.controllers import build
+        from furutalab.control.swingup import build_swingup
+
+        e = getattr(env, "unwrapped", env)
+        dt = e.physics_steps_per_step * 1e-3
+        p = e.ep.base
+        self.ctrl = build_swingup(name, p, dt=dt) if swingup else build(name, p, dt=dt, torque_limit=e.limit)
+        self.full = self.ctrl.sensor == "full-state"
+        self.dt, self.limit = dt, e.limit
+        self.scale = 1.0 / e.limit if e.normalize else 1.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.ctrl.reset()
+        self.k = 0
+        self._phi: float | None = None
+        self._turns = 0.0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = state_from_obs(obs)
+        if self._phi is not None:
+            self._turns -= 2 * np.pi * np.round((x[1] - self._phi) / (2 * np.pi))
+        self._phi = float(x[1])
+        x[1] += self._turns
+        u = float(np.atleast_1d(self.ctrl.step(self.k * self.dt, x if self.full else x[:2]))[0])
+        self.k += 1
         return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
