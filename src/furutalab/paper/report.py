@@ -205,7 +205,12 @@ def _robustness(figs: Path, quick: bool) -> dict[str, Any]:
     from furutalab.campaign.spec import parse_spec
 
     n_nom, n_rig = (11, 7) if quick else (25, 13)
-    out: dict[str, Any] = {"maps": {}, "radius": {}}
+    out: dict[str, Any] = {"maps": {}, "radius": {}, "skipped": ""}
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        out["skipped"] = "campaigns need pyarrow: pip install 'furutalab[dask]'"
+        return out
     for plant, n, t in (("nominal", n_nom, 3.0), ("paper-rig", n_rig, 3.0)):
         data = {"name": f"roa-{plant}", "plant": plant, "t_final": t, "substeps": 4 if plant == "nominal" else 5,
                 "chunk": 4000, "controllers": ["lq", "ofsmc", "ofsmc_do"],
@@ -470,6 +475,7 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
             for c, r in rates.items()
         ],
         radius_rows=[[c, f"± {100 * r:.0f} %"] for c, r in data["robustness"]["radius"].items()],
+        robust_skipped=data["robustness"].get("skipped", ""),
         images=images,
         claims=claims,
         errata=_errata(data),
