@@ -176,6 +176,8 @@ def _prepare(out: Path, spec: Spec, resume: bool, n_runs: int, n_chunks: int) ->
         if not resume and any(cdir.glob("chunk-*.parquet")):
             raise ParameterError(f"{str(out)!r} already holds results of this campaign; pass --resume to finish it")
     cdir.mkdir(parents=True, exist_ok=True)
+    for stale in cdir.glob(".part-*"):  # a chunk that was being written when the last run was killed
+        stale.unlink(missing_ok=True)
     from furutalab._io import atomic_write_text
 
     atomic_write_text(out / "spec.json", json.dumps(spec.data, indent=2, sort_keys=True))
