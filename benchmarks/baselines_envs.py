@@ -6,20 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from furutalab.envs.core import FurutaEnv
-from furutalab.envs.policies import ControllerPolicy, LQPolicy
-
-
-def episode_return(env: FurutaEnv, policy, seed: int) -> float:
-    obs, _ = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
-        policy.reset()
-    total = 0.0
-    for _ in range(env.max_steps):
-        obs, r, term, trunc, _ = env.step(policy(obs))
-        total += r
-        if term or trunc:
-            break
-    return total
+from furutalab.envs.policies import ControllerPolicy, LQPolicy, episode_return
 
 
 def main(seeds: int = 100) -> None:
@@ -34,7 +21,7 @@ def main(seeds: int = 100) -> None:
                          "swing-up + OFSMC/DO": ControllerPolicy(env, "ofsmc_do", swingup=True)})  # fmt: skip
         row = []
         for name, pol in pols.items():
-            r = [episode_return(env, pol, s) for s in range(seeds)]
+            r = [episode_return(env, pol, s)[0] for s in range(seeds)]
             row.append(f"{name} {np.mean(r):.1f} ± {np.std(r):.1f}")
         print(f"{task}-v1 (horizon {env.max_steps} steps): " + "; ".join(row))
 

@@ -9,7 +9,7 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 import furutalab.envs  # noqa: E402,F401 - registers the tasks
 from furutalab.envs.core import FurutaEnv, FurutaVectorEnv  # noqa: E402
-from furutalab.envs.policies import LQPolicy  # noqa: E402
+from furutalab.envs.policies import LQPolicy, episode_return  # noqa: E402
 
 IDS = ["furutalab/Balance-v1", "furutalab/SwingUp-v1", "furutalab/SwingUpBalance-v1"]
 
@@ -95,16 +95,7 @@ def _returns(vec, policy_w, seed):
 def test_cross_entropy_search_learns_balance_to_90_percent_of_lq():
     env = FurutaEnv("Balance")
     lq = LQPolicy(env)
-    lq_ret = []
-    for s in range(5):
-        o, _ = env.reset(seed=100 + s)
-        tot = 0.0
-        for _ in range(env.max_steps):
-            o, r, term, trunc, _ = env.step(lq(o))
-            tot += r
-            if term or trunc:
-                break
-        lq_ret.append(tot)
+    lq_ret = [episode_return(env, lq, 100 + s)[0] for s in range(5)]
     pop = 48
     vec = FurutaVectorEnv("Balance", pop)
     rng = np.random.default_rng(0)
@@ -122,17 +113,7 @@ def test_cross_entropy_search_learns_balance_to_90_percent_of_lq():
 
 def test_controllers_as_policies_balance_and_swing_up():
     from furutalab.envs.policies import ControllerPolicy
-
-    def ret(env, pol, seed):
-        o, _ = env.reset(seed=seed)
-        pol.reset()
-        tot = 0.0
-        for _ in range(env.max_steps):
-            o, r, term, trunc, _ = env.step(pol(o))
-            tot += r
-            if term or trunc:
-                break
-        return tot, term
+    from furutalab.envs.policies import episode_return as ret
 
     bal = FurutaEnv("Balance")
     assert ret(bal, ControllerPolicy(bal, "ofsmc_do"), 0)[0] > 0.99 * bal.max_steps

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import tomllib
-from pathlib import Path
 from typing import Any
 
 
@@ -15,15 +13,14 @@ def _usage(msg: str) -> Exception:
 
 
 def _load_params(path: str) -> Any:
+    from furutalab._io import read_toml
+    from furutalab.errors import ParameterError
     from furutalab.plant.params import PendulumParams
 
-    p = Path(path)
-    if not p.is_file():
-        raise _usage(f"--params: no such file {path!r}")
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise _usage(f"--params {path!r} is not valid TOML: {exc}") from None
+        data = read_toml(path, "--params")
+    except ParameterError as exc:
+        raise _usage(str(exc)) from None
     return PendulumParams.from_dict(data)
 
 

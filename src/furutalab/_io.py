@@ -1,4 +1,4 @@
-"""Atomic file writes: a run that is interrupted never leaves a half-written result."""
+"""Atomic file writes (a run that is interrupted never leaves a half-written result), and TOML reading."""
 
 from __future__ import annotations
 
@@ -42,3 +42,18 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], object
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` (UTF-8) atomically."""
     return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """A TOML file's table; a missing file or bad TOML raises ParameterError naming ``what`` and the path."""
+    import tomllib
+
+    from furutalab.errors import ParameterError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError(f"{what} {str(p)!r} does not exist")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None

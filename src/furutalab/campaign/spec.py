@@ -9,7 +9,6 @@ the same bits whatever the chunking and the number of workers.
 from __future__ import annotations
 
 import itertools
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,14 +191,9 @@ def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
 
 def load_spec(path: str | Path) -> Spec:
     """Read and validate a TOML campaign spec."""
-    p = Path(path)
-    if not p.is_file():
-        raise ParameterError(f"campaign spec {str(p)!r} does not exist")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"campaign spec {str(p)!r} is not valid TOML: {exc}") from None
-    return parse_spec(data, p.stem)
+    from furutalab._io import read_toml
+
+    return parse_spec(read_toml(path, "campaign spec"), Path(path).stem)
 
 
 def group_values(spec: Spec) -> tuple[tuple[float, ...], ...]:

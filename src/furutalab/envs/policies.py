@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LQPolicy", "ControllerPolicy", "state_from_obs"]
+__all__ = ["LQPolicy", "ControllerPolicy", "state_from_obs", "episode_return"]
 
 
 def state_from_obs(obs: np.ndarray) -> np.ndarray:
@@ -68,3 +68,18 @@ class ControllerPolicy:
         u = float(np.atleast_1d(self.ctrl.step(self.k * self.dt, x if self.full else x[:2]))[0])
         self.k += 1
         return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
+
+
+def episode_return(env: Any, policy: Any, seed: int) -> tuple[float, bool]:
+    """Run one episode of ``policy`` (reset first when it has ``reset()``) from ``env.reset(seed=seed)``; returns
+    its total reward and whether it ended terminated (rather than truncated)."""
+    obs, _ = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    total, term = 0.0, False
+    for _ in range(getattr(env, "unwrapped", env).max_steps):
+        obs, r, term, trunc, _ = env.step(policy(obs))
+        total += float(r)
+        if term or trunc:
+            break
+    return total, bool(term)
