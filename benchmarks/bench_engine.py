@@ -1,131 +1,119 @@
-"""Engine benchmark: furutalab against the way a python-control user writes the same loop.
+"""The engine against compiled C (issue 13), measured side by side in interleaved rounds.
 
-Workload (issue 2): the paper's plant, full-state LQ (furutalab's default weights), phi(0) = 0.2 rad,
-10 s at 1 ms, RK4 with 4 sub-steps, ZOH torque. Everything is measured side by side in this one run;
-the ratios are what to read (the machine is shared and noisy).
+The C reference (``benchmarks/c/furuta.c``) runs the same closed loop as furutalab: Table 1, LQ
+``u = sat(-K x, 2 N m)`` with K from Q = diag(10, 100, 1, 1), R = 1, a 1 ms ZOH, RK4 with 4 sub-steps,
+phi(0) = 0.2 rad, 10 s. It is built with the system's ``cc`` twice: ``-O2`` (the one-run limit) and
+``-O3 -march=native -ffast-math -fopenmp`` (the SIMD batch limit, 4 runs per AVX2 register over both cores).
+Each round times furutalab and C one after the other, so both see the same machine load; the medians over the
+rounds and their ratios are printed, with the final phi of both as a check that they ran the same physics.
+Also: the 1000-run rig batch (OFSMC/DO on the paper rig, noise and delay).
 
-Run:  .venv/bin/python benchmarks/bench_engine.py [--quick]
+Run:  .venv/bin/python benchmarks/bench_c.py [--rounds 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import shutil
 import statistics
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from furutalab import PendulumParams, Scenario, build_lq, linearize, lq, simulate, simulate_batch
-from furutalab.control.controllers import build
+import furutalab as fl
+
+HERE = Path(__file__).resolve().parent
 
 
-def timed(fn, repeat: int) -> tuple[float, object]:
-    out = fn()
-    times = []
-    for _ in range(repeat):
+def build_c(tmp: Path) -> tuple[Path, Path] | None:
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None
+    src = HERE / "c" / "furuta.c"
+    o2, simd = tmp / "furuta_O2", tmp / "furuta_simd"
+    subprocess.run([cc, "-O2", "-o", str(o2), str(src), "-lm"], check=True)
+    flags = ["-O3", "-march=native", "-mprefer-vector-width=256", "-ffast-math", "-fno-builtin-sin", "-fno-builtin-cos",
+             "-fopenmp"]  # fmt: skip
+    subprocess.run([cc, *flags, "-o", str(simd), str(src), "-lm"], check=True)
+    return o2, simd
+
+
+def c_time(exe: Path, mode: str, reps: int, inp: Path) -> tuple[float, float]:
+    out = subprocess.run([str(exe), mode, str(reps), str(inp)], capture_output=True, text=True, check=True)
+    d = json.loads(out.stdout.strip().splitlines()[-1])
+    return d["median_ms"] / 1e3, d["check"]
+
+
+def median_time(fn, reps: int) -> float:
+    ts = []
+    for _ in range(reps):
         t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
-
-
-def python_control_loops(p: PendulumParams, K: np.ndarray, x0: np.ndarray, t_final: float, dt: float):
-    """The two ways a python-control user would write this closed loop."""
-    import control as ct
-
-    from furutalab.plant.model import state_derivative
-
-    def f(t, x, u, params):
-        return state_derivative(p, x, float(u[0]))
-
-    plant = ct.nlsys(f, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, name="plant")
-    n = round(t_final / dt)
-
-    def per_sample_loop():
-        x = x0.copy()
-        xs = [x]
-        for k in range(n):
-            u = float(np.clip(-K @ x, -4, 4))
-            r = ct.input_output_response(plant, [k * dt, (k + 1) * dt], U=u, X0=x)
-            x = r.states[:, -1]
-            xs.append(x)
-        return np.array(xs)
-
-    def rk4_map(t, x, u, params):
-        h = dt / 4
-        for _ in range(4):
-            k1 = state_derivative(p, x, u[0])
-            k2 = state_derivative(p, x + 0.5 * h * k1, u[0])
-            k3 = state_derivative(p, x + 0.5 * h * k2, u[0])
-            k4 = state_derivative(p, x + h * k3, u[0])
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return x
-
-    dplant = ct.nlsys(rk4_map, None, inputs=["u"], outputs=["th", "ph", "thd", "phd"], states=4, dt=dt, name="dplant")
-    ctrl = ct.nlsys(
-        None,
-        lambda t, x, u, params: np.clip(-K @ u, -4, 4),
-        inputs=["th", "ph", "thd", "phd"],
-        outputs=["u"],
-        dt=dt,
-        name="ctrl",
-    )
-    loop = ct.interconnect([dplant, ctrl], inplist=[], outlist=["th", "ph", "thd", "phd"], dt=dt)
-
-    def discrete_interconnect():
-        T = np.arange(n + 1) * dt
-        r = ct.input_output_response(loop, T, X0=np.concatenate([x0]))
-        return r.states.T
-
-    return per_sample_loop, discrete_interconnect
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="shorter python-control runs (1 s, scaled x10)")
+    ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--runs", type=int, default=1000)
     args = ap.parse_args()
-
-    p = PendulumParams.preset("paper")
-    d = lq.design(linearize(p))
-    ctrl = build_lq(d)
-    sc = Scenario(x0=(0, 0.2, 0, 0), t_final=10.0, dt=1e-3, substeps=4)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, numpy {np.__version__}")
-    print("workload: 10 s at 1 ms, RK4 x4 sub-steps, full-state LQ, phi(0) = 0.2 rad\n")
-
-    t_fast, r_fast = timed(lambda: simulate(p, ctrl, sc), 30)
-    print(f"furutalab simulate(), LQ       : {t_fast * 1e3:9.2f} ms/run")
-    of_ctrl = build("ofsmc", p)
-    t_of, _ = timed(lambda: simulate(p, of_ctrl, sc), 30)
-    print(f"furutalab simulate(), OFSMC    : {t_of * 1e3:9.2f} ms/run   (OFSMC / LQ = {t_of / t_fast:.2f})")
-
-    pc_T = 1.0 if args.quick else 10.0
-    scale = 10.0 / pc_T
-    per_sample, interconnect = python_control_loops(p, d.K[0], np.array(sc.x0), pc_T, sc.dt)
-    t0 = time.perf_counter()
-    x_pc = per_sample()
-    t_pc = (time.perf_counter() - t0) * scale
-    t0 = time.perf_counter()
-    x_ic = interconnect()
-    t_ic = (time.perf_counter() - t0) * scale
-    n_pc = x_pc.shape[0]
-    err_pc = np.max(np.abs(x_pc - r_fast.x[:n_pc]))
-    err_ic = np.max(np.abs(x_ic - r_fast.x[:n_pc]))
-    note = " (1 s run x10)" if args.quick else ""
-    print(f"python-control per-sample loop : {t_pc * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_pc:.1e}")
-    print(f"python-control interconnect    : {t_ic * 1e3:9.0f} ms/run{note}   max|dx| vs furutalab {err_ic:.1e}")
-    print(f"ratio per-sample loop / furutalab : {t_pc / t_fast:9.0f}x")
-    print(f"ratio interconnect / furutalab    : {t_ic / t_fast:9.0f}x\n")
-
+    p = fl.PendulumParams.preset("paper")
+    d = fl.lq.design(fl.linearize(p), np.diag([10.0, 100.0, 1.0, 1.0]), 1.0)
+    ctrl = fl.build_lq(d, torque_limit=2.0)
+    sc = fl.Scenario(x0=(0.0, 0.2, 0.0, 0.0), t_final=10.0, torque_limit=2.0)
     plants = [p.perturb(s, 0.2) for s in range(args.runs)]
-    simulate_batch(plants[:4], ctrl, sc, record_every=10)  # compile / warm
-    t_b, b = timed(lambda: simulate_batch(plants, ctrl, sc, record_every=10), 3)
-    print(
-        f"Monte Carlo, {args.runs} runs, every parameter +-20 %: {t_b:.2f} s = {args.runs / t_b:.0f} runs/s "
-        f"({b.fell_rate * 100:.1f} % fell)"
-    )
+    rig = fl.Rig.preset("paper-rig")
+    rig_ctrl = fl.build("ofsmc_do", rig.params, rig=rig)
+    rig_sc = fl.Scenario(x0=(0.0, 0.2, 0.0, 0.0), t_final=10.0, substeps=5)
+    single = lambda: fl.simulate(p, ctrl, sc)  # noqa: E731
+    batch = lambda: fl.simulate_batch(plants, ctrl, sc, record_every=100)  # noqa: E731
+    rig_batch = lambda: fl.simulate_batch([rig] * args.runs, rig_ctrl, rig_sc, record_every=100)  # noqa: E731
+    for f in (single, batch, rig_batch):
+        f()  # compile and warm
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = Path(tmpd)
+        exes = build_c(tmp)
+        inp = tmp / "in.txt"
+        fmt = lambda vs: " ".join(repr(float(v)) for v in vs)  # noqa: E731
+        lines = [fmt(d.K.ravel()), "0 0.2 0 0", fmt([p.J_arm, p.J_pen, p.m, p.R, p.l, p.c]), str(args.runs)]
+        lines += [fmt([q.J_arm, q.J_pen, q.m, q.R, q.l, q.c]) for q in plants]
+        inp.write_text("\n".join(lines) + "\n")
+        rows: dict[str, list[float]] = {k: [] for k in ("fl_single", "c_single", "fl_batch", "c_batch", "rig")}
+        check = {}
+        for _ in range(args.rounds):
+            rows["fl_single"].append(median_time(single, 20))
+            if exes:
+                t, check["c_single"] = c_time(exes[0], "single", 20, inp)
+                rows["c_single"].append(t)
+            rows["fl_batch"].append(median_time(batch, 2))
+            if exes:
+                t, check["c_batch"] = c_time(exes[1], "mcsoa", 2, inp)
+                rows["c_batch"].append(t)
+            rows["rig"].append(median_time(rig_batch, 1))
+    med = {k: statistics.median(v) for k, v in rows.items() if v}
+    fin = single().x[-1, 1]
+    print(f"one 10 s LQ run   : furutalab {med['fl_single'] * 1e3:7.3f} ms", end="")
+    if exes:
+        print(f"   C -O2 {med['c_single'] * 1e3:7.3f} ms   ratio {med['fl_single'] / med['c_single']:.2f}x"
+              f"   (final phi {fin:.3e} vs C {check['c_single']:.3e})")  # fmt: skip
+    else:
+        print("   (no C compiler: cc not found)")
+    fl_rate = args.runs / med["fl_batch"]
+    print(f"{args.runs}-run batch    : furutalab {fl_rate:7.0f} runs/s", end="")
+    if exes:
+        c_rate = args.runs / med["c_batch"]
+        print(f"   C SIMD {c_rate:7.0f} runs/s   throughput ratio {fl_rate / c_rate:.2f}x")
+    else:
+        print()
+    print(f"{args.runs}-run rig batch (OFSMC/DO, noise, delay): {args.runs / med['rig']:.0f} runs/s")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ import pytest
 
 from furutalab import BuiltinController, ParameterError, Scenario, Tap, simulate
 from furutalab.control.controllers import build, lpf_block
-from furutalab.plant.rig import Rig, RigParams, actuator_rate, normal_noise, rig_vector
+from furutalab.plant.rig import Rig, RigParams, actuator_rate, actuator_tuple, normal_noise, rig_vector
 
 
 @pytest.mark.parametrize("name", ["ofsmc", "ofsmc_do"])
@@ -84,7 +84,7 @@ def test_current_loop_lag_and_back_emf_limit(paper):
     rp = RigParams(
         actuator="current", dac_bits=None, encoder_counts=None, noise_std=0.0, delay_samples=0, friction=None
     )
-    rv = rig_vector(rp, 0)
+    rv = actuator_tuple(rig_vector(rp, 0))
     # the current limit shrinks with back-EMF headroom: at 80 rad/s (48 - 0.5 * 80) / 2 = 4 A -> 2 N m
     assert actuator_rate(0.0, 4.0, 0.0, rv) == pytest.approx(4.0 / 3e-4)
     assert actuator_rate(0.0, 4.0, 80.0, rv) == pytest.approx(2.0 / 3e-4)
@@ -105,7 +105,7 @@ def test_current_loop_lag_and_back_emf_limit(paper):
 
 
 def test_voltage_mode_steady_torque_and_damping():
-    rv = rig_vector(RigParams(actuator="voltage"), 0)
+    rv = actuator_tuple(rig_vector(RigParams(actuator="voltage"), 0))
     # V = R_a u / K_t: at stall the steady torque is u; moving, K_t K_b / R_a = 0.125 N m s/rad of damping
     assert actuator_rate(1.0, 1.0, 0.0, rv) == pytest.approx(0.0, abs=1e-12)
     assert actuator_rate(1.0 - 0.125 * 2.0, 1.0, 2.0, rv) == pytest.approx(0.0, abs=1e-9)

@@ -97,10 +97,17 @@ def accel_viscous(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover 
 
 
 @inline_kernel
+def friction_tuple(p):  # pragma: no cover - compiled
+    """The arm friction of a plant vector as the tuple :func:`accel_friction` takes:
+    ``(kind, T_c, T_s, v_eps, v_stick, tau_stick)``."""
+    return (p[P_FRIC_KIND], p[P_TC], p[P_TS], p[P_VEPS], p[P_VSTICK], p[P_TAUSTICK])
+
+
+@inline_kernel
 def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
     """Eq. (1) solved for the accelerations with the arm's Coulomb friction model of ``p`` (see friction.py)."""
     P = (p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L], p[P_C], p[P_G], p[P_BP])
-    F = (p[P_FRIC_KIND], p[P_TC], p[P_TS], p[P_VEPS], p[P_VSTICK], p[P_TAUSTICK])
+    F = friction_tuple(p)
     out[0] = x[2]
     out[1] = x[3]
     out[2], out[3] = accel_friction(sphi, cphi, x[2], x[3], tau_arm, tau_pen, P, F)
@@ -120,15 +127,17 @@ def accel_friction(sphi, cphi, thd, phd, tau_arm, tau_pen, P, F):  # pragma: no 
     if kind == FRIC_TANH:
         r1 -= F[1] * np.tanh(thd / F[3])
     elif kind == FRIC_KARNOPP:
-        if abs(thd) < F[4]:
-            a = -thd / F[5]
-            phdd = (r2 - M12 * a) / M22
-            f = r1 - M11 * a - M12 * phdd
-            if abs(f) <= F[2]:
-                return a, phdd
-            r1 -= F[1] * (1.0 if f > 0.0 else -1.0)
-        else:
-            r1 -= F[1] * (1.0 if thd > 0.0 else -1.0)
+        # branch-free (selects), so that loops over runs vectorise: the stuck candidate is always computed
+        slow = abs(thd) < F[4]
+        a_stuck = -thd / F[5]
+        phdd_stuck = (r2 - M12 * a_stuck) / M22
+        f = r1 - M11 * a_stuck - M12 * phdd_stuck
+        stuck = slow & (abs(f) <= F[2])
+        v = f if slow else thd
+        r1 -= F[1] * (1.0 if v > 0.0 else -1.0)
+        inv_det = 1.0 / (M11 * M22 - M12 * M12)
+        a, b = (M22 * r1 - M12 * r2) * inv_det, (M11 * r2 - M12 * r1) * inv_det
+        return (a_stuck if stuck else a), (phdd_stuck if stuck else b)
     inv_det = 1.0 / (M11 * M22 - M12 * M12)
     return (M22 * r1 - M12 * r2) * inv_det, (M11 * r2 - M12 * r1) * inv_det
 

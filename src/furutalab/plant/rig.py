@@ -406,17 +406,25 @@ def dac(u, rv):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def actuator_rate(tau, u_cmd, thd, rv):  # pragma: no cover - compiled
-    """``d tau / dt`` of the motor torque state for the held command ``u_cmd`` (current/voltage modes)."""
-    kt = rv[R_KT]
-    if rv[R_MODE] == ACT_VOLTAGE:
-        v = min(max(rv[R_RA] * u_cmd / kt, -rv[R_VS]), rv[R_VS])
+def actuator_tuple(rv):  # pragma: no cover - compiled
+    """The actuator's fields of a rig vector as the tuple :func:`actuator_rate` takes: ``(mode, K_t, K_b, R_a, L_a,
+    I_max, V_s, tau_current)`` (scalars, so that the loops over runs keep them in registers)."""
+    return (rv[R_MODE], rv[R_KT], rv[R_KB], rv[R_RA], rv[R_LA], rv[R_IMAX], rv[R_VS], rv[R_TAUI])
+
+
+@inline_kernel
+def actuator_rate(tau, u_cmd, thd, A):  # pragma: no cover - compiled
+    """``d tau / dt`` [N m/s] of the motor torque state for the held command ``u_cmd`` (current/voltage modes);
+    ``A`` from :func:`actuator_tuple`."""
+    mode, kt, kb, ra, la, imax, vs, taui = A
+    if mode == ACT_VOLTAGE:
+        v = min(max(ra * u_cmd / kt, -vs), vs)
         i = tau / kt
-        return kt * (v - rv[R_RA] * i - rv[R_KB] * thd) / rv[R_LA]
-    headroom = (rv[R_VS] - rv[R_KB] * abs(thd)) / rv[R_RA]
-    ilim = max(min(rv[R_IMAX], headroom), 0.0)
+        return kt * (v - ra * i - kb * thd) / la
+    headroom = (vs - kb * abs(thd)) / ra
+    ilim = max(min(imax, headroom), 0.0)
     target = min(max(u_cmd, -kt * ilim), kt * ilim)
-    return (target - tau) / rv[R_TAUI]
+    return (target - tau) / taui
 
 
 @inline_kernel

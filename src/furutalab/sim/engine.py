@@ -26,21 +26,28 @@ from furutalab.plant.model import (
     P_L,
     P_M,
     P_R,
-    P_TAUSTICK,
-    P_TC,
-    P_TS,
-    P_VEPS,
-    P_VSTICK,
     PLANT_SIZE,
     LinearModel,
     accel,
     accel_friction,
     accel_viscous,
+    friction_tuple,
     plant_vector,
     terms,
 )
 from furutalab.plant.params import PendulumParams
-from furutalab.plant.rig import ACT_IDEAL, NX_RIG, R_DELAY, R_MODE, R_PAY, accel_payload, actuator_rate, dac, sense
+from furutalab.plant.rig import (
+    ACT_IDEAL,
+    NX_RIG,
+    R_DELAY,
+    R_MODE,
+    R_PAY,
+    accel_payload,
+    actuator_rate,
+    actuator_tuple,
+    dac,
+    sense,
+)
 from furutalab.plant.rig_effects import R_EXTRA, joint_torques
 from furutalab.sim.trig import sincos
 
@@ -494,14 +501,14 @@ def run_batch(
 # ------------------------------------------------------------------------------- the rig loop
 @inline_kernel
 def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
-    xa, xp = _effects(x[0], x[2], x[3], rv)
+    xa, xp = _effects(x[0], x[2], x[3], rv, rv[R_EXTRA] > 0.5)
     if rv[R_PAY] > 0.5:
         accel_payload(x, x[4] + d_arm + xa, d_pen + xp, pv, rv, out)
     else:
         acc(x, s, c, x[4] + d_arm + xa, d_pen + xp, pv, out)
         out[5] = 0.0
         out[6] = 0.0
-    out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], rv)
+    out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], actuator_tuple(rv))
 
 
 @inline_kernel
@@ -536,41 +543,45 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
 
 
 @inline_kernel
-def _effects(th, thd, phd, rv):  # pragma: no cover - compiled
-    """The real-rig joint torques (cable, stops, pendulum dry friction), or zeros when the rig has none."""
-    if rv[R_EXTRA] > 0.5:
+def _effects(th, thd, phd, rv, extra):  # pragma: no cover - compiled
+    """The real-rig joint torques (cable, stops, pendulum dry friction) if ``extra``, else zeros."""
+    if extra:
         return joint_torques(th, thd, phd, rv)
     return 0.0, 0.0
 
 
 @inline_kernel
-def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, rv):  # pragma: no cover - compiled
+def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra):  # pragma: no cover - compiled
     """One RK4 step of the rig without payload on scalars: Eq. (1) with friction, the real-rig effects and the
     motor torque state.
 
     The same stage structure as :func:`rk4_step`; returns the new state and ``cos(phi)`` at the step's start.
+    ``F``: the friction tuple (:func:`furutalab.plant.model.friction_tuple`), ``A``: the actuator tuple
+    (:func:`furutalab.plant.rig.actuator_tuple`), ``extra``: whether the real-rig joint effects of ``rv`` are on.
+    A caller that passes a constant friction kind and ``extra = False`` gets a loop body without calls, which
+    vectorises across runs (:mod:`furutalab.sim.soa_rig`).
     """
-    ideal = rv[R_MODE] == ACT_IDEAL
+    ideal = A[0] == ACT_IDEAL
     hh = 0.5 * h
     s0, c0 = sincos(ph)
-    xa, xp = _effects(th, thd, phd, rv)
+    xa, xp = _effects(th, thd, phd, rv, extra)
     a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm + xa, d_pen + xp, P, F)
-    e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, rv)
+    e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, A)
     t2, p2, q2 = thd + hh * a1, phd + hh * b1, tau + hh * e1
     s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
-    xa, xp = _effects(th + hh * thd, t2, p2, rv)
+    xa, xp = _effects(th + hh * thd, t2, p2, rv, extra)
     a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm + xa, d_pen + xp, P, F)
-    e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, rv)
+    e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, A)
     t3, p3, q3 = thd + hh * a2, phd + hh * b2, tau + hh * e2
     s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
-    xa, xp = _effects(th + hh * t2, t3, p3, rv)
+    xa, xp = _effects(th + hh * t2, t3, p3, rv, extra)
     a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm + xa, d_pen + xp, P, F)
-    e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, rv)
+    e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, A)
     t4, p4, q4 = thd + h * a3, phd + h * b3, tau + h * e3
     s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
-    xa, xp = _effects(th + h * t3, t4, p4, rv)
+    xa, xp = _effects(th + h * t3, t4, p4, rv, extra)
     a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm + xa, d_pen + xp, P, F)
-    e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, rv)
+    e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, A)
     h6 = h / 6.0
     return (
         th + h6 * (thd + 2.0 * t2 + 2.0 * t3 + t4),
@@ -598,12 +609,11 @@ def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pra
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3] = th, ph, thd, phd
     elif rv[R_PAY] < 0.5:  # no payload: the state in registers
-        P = params_tuple(pv)
-        F = (pv[P_FRIC_KIND], pv[P_TC], pv[P_TS], pv[P_VEPS], pv[P_VSTICK], pv[P_TAUSTICK])
+        P, F, A, extra = params_tuple(pv), friction_tuple(pv), actuator_tuple(rv), rv[R_EXTRA] > 0.5
         th, ph, thd, phd, tau = x[0], x[1], x[2], x[3], x[4]
         for j in range(nsub):
             th, ph, thd, phd, tau, c0 = rk4_rig_step(
-                th, ph, thd, phd, tau, h, u_cmd, dist[row + j, 0], dist[row + j, 1], P, F, rv
+                th, ph, thd, phd, tau, h, u_cmd, dist[row + j, 0], dist[row + j, 1], P, F, A, rv, extra
             )
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3], x[4] = th, ph, thd, phd, tau
