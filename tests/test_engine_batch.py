@@ -59,3 +59,59 @@ def test_results_do_not_depend_on_the_number_of_threads():
         numba.set_num_threads(before)
     for b in out[1:]:
         assert np.array_equal(b.x, out[0].x) and np.array_equal(b.u, out[0].u) and b.status == out[0].status
+
+
+def _quiet(rig):
+    """The rig without sensor noise, so that every run of a batch sees the same noise as a single run."""
+    from furutalab.plant.rig import Rig
+
+    return Rig(rig.params, rig.hardware.replace(noise_std=0.0), rig.payload)
+
+
+@pytest.mark.parametrize(
+    ("preset", "substeps", "loop"),
+    [("paper-rig", 5, "karnopp"), ("qube-servo-3", 8, None), ("qube-servo-3-identified", 8, None)],
+)
+def test_a_rig_batch_run_equals_the_single_run(preset, substeps, loop):
+    """Random plants on both rig loops (SoA for Karnopp friction, run after run for the others): 10 s, 1e-9 rad."""
+    from furutalab.plant.model import P_FRIC_KIND
+    from furutalab.plant.rig import Rig, rig_vector
+    from furutalab.plant.rig_effects import R_EXTRA
+    from furutalab.sim.engine import plant_array
+    from furutalab.sim.soa_rig import soa_friction
+
+    base = _quiet(Rig.preset(preset))
+    rv = rig_vector(base.hardware, 0, None, base.params)
+    law = soa_friction(int(plant_array(base.params, base.hardware.friction)[P_FRIC_KIND]), rv[R_EXTRA] > 0.5, False)
+    assert {None: None, 2: "karnopp"}[law] == loop  # the case is the loop it says
+    rigs = [Rig(base.params.perturb(seed, 0.1), base.hardware) for seed in range(LANES + 3)]
+    ctrl = build("ofsmc_do", base.params, rig=base.hardware)
+    sc = Scenario(x0=(0.0, 0.15, 0.0, 0.0), t_final=10.0, substeps=substeps)
+    b = simulate_batch(rigs, ctrl, sc, record_every=50)
+    for i in (0, LANES - 1, LANES + 2):
+        r = simulate(rigs[i], ctrl, sc)
+        assert r.status == b.status[i]
+        np.testing.assert_allclose(b.x[i], r.x[::50], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b.u[i], r.u[::50], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b.signals["tau_motor"][i], r.signals["tau_motor"][::50], rtol=0, atol=1e-9)
+
+
+def test_rig_batch_results_do_not_depend_on_the_number_of_threads():
+    """The SoA rig loop with sensor noise (each run its own stream) and a short last block."""
+    from furutalab.plant.rig import Rig
+
+    rig = Rig.preset("paper-rig")
+    ctrl = build("ofsmc_do", rig.params, rig=rig.hardware)
+    sc = Scenario(t_final=2.0, substeps=5)
+    rigs = [Rig(rig.params.perturb(seed, 0.1), rig.hardware) for seed in range(2 * LANES + 5)]
+    before = numba.get_num_threads()
+    try:
+        out = []
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            out.append(simulate_batch(rigs, ctrl, sc, record_every=10))
+    finally:
+        numba.set_num_threads(before)
+    for b in out[1:]:
+        assert np.array_equal(b.x, out[0].x) and np.array_equal(b.u, out[0].u) and b.status == out[0].status
+    assert not np.array_equal(out[0].y[0], out[0].y[1])  # the noise streams differ between runs

@@ -28,7 +28,15 @@ from numba.core import caching
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 _PACKAGE = Path(__file__).resolve().parent
-_DECORATORS = ("kernel", "inline_kernel", "parallel_kernel", "exact_kernel", "exact_inline_kernel", "njit")
+_DECORATORS = (
+    "kernel",
+    "inline_kernel",
+    "parallel_kernel",
+    "block_kernel",
+    "exact_kernel",
+    "exact_inline_kernel",
+    "njit",
+)
 
 
 def _strip_docstrings(node: ast.AST) -> ast.AST:
@@ -121,6 +129,10 @@ exact_kernel = njit(cache=True, error_model="numpy")
 #: ... and their dispatcher, inlined into the engine's loops (there the loop's fast math applies) and strict when
 #: called alone, as ``BuiltinController.step`` does.
 exact_inline_kernel = njit(cache=True, error_model="numpy", inline="always")
+
+#: Decorator for the per-block kernels of the SoA batches: fast math, and no reference counting (the caller
+#: allocates their work arrays; inside, the per-lane views of them are then free of atomic operations).
+block_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 
 #: Decorator for the parallel batch driver.
 parallel_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)

@@ -24,9 +24,10 @@ from furutalab.control.controllers import BuiltinController
 from furutalab.errors import DimensionError, ParameterError, SimulationError
 from furutalab.plant.disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
 from furutalab.plant.friction import ArmFriction
-from furutalab.plant.model import LinearModel
+from furutalab.plant.model import P_FRIC_KIND, LinearModel
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import Rig, rig_vector
+from furutalab.plant.rig_effects import R_EXTRA
 from furutalab.sim.engine import (
     SENSOR_ENCODERS,
     SENSOR_FULL,
@@ -513,7 +514,7 @@ def simulate(
 
 def _is_fast(pv: NDArray[np.float64]) -> bool:
     """Whether a plant vector takes the register-resident loops: the nonlinear plant, viscous friction only."""
-    from furutalab.plant.model import FRIC_NONE, P_FRIC_KIND
+    from furutalab.plant.model import FRIC_NONE
     from furutalab.sim.engine import KIND_LINEAR, PK_KIND
 
     return bool(pv[PK_KIND] != KIND_LINEAR and pv[P_FRIC_KIND] == FRIC_NONE)
@@ -775,24 +776,21 @@ def simulate_batch(
     common = (n, sc.dt, sc.substeps, sc.disturbance_table())
     blocks = (ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff, rec, X, Y, U, S)
     if rigs:
+        from furutalab.plant.model import FRIC_KARNOPP
+        from furutalab.sim import soa_rig
         from furutalab.sim.engine import run_rig_batch
+        from furutalab.sim.soa import LANES
 
         TA = np.empty((runs, nrec))
         PSI = np.empty((runs, nrec))
         rv = rig_vector(rigs[0].hardware, sc.seed, rigs[0].payload, rigs[0].params)
+        law = soa_rig.soa_friction(int(PV[0, P_FRIC_KIND]), bool(rv[R_EXTRA] > 0.5), rigs[0].payload is not None)
         for lo, hi in _run_chunks(runs, n):
-            run_rig_batch(  # type: ignore[call-arg]
-                X0b[lo:hi],
-                PV[lo:hi],
-                rv,
-                lo,
-                *common,
-                _fall(sc),
-                *_rows(blocks, lo, hi),
-                TA[lo:hi],
-                PSI[lo:hi],
-                status[lo:hi],
-            )
+            head = (X0b[lo:hi], PV[lo:hi], rv, lo, *common, _fall(sc), *_rows(blocks, lo, hi), TA[lo:hi])
+            if law == FRIC_KARNOPP:
+                soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)  # type: ignore[call-arg]
+            else:
+                run_rig_batch(*head, PSI[lo:hi], status[lo:hi])  # type: ignore[call-arg]
         signals["tau_motor"] = TA
         if rigs[0].payload is not None:
             signals["psi"] = PSI

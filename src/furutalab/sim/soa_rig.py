@@ -1,0 +1,206 @@
+"""The rig batch in structure-of-arrays layout: :func:`furutalab.sim.engine.run_rig_one` over SIMD lanes.
+
+The layout of :mod:`furutalab.sim.soa` applied to the simulated rig without payload, Karnopp arm friction (the
+paper rig, the campaigns' rig) and without the real-rig joint effects; :func:`soa_friction` says which loop a
+rig takes. Per sample, each lane senses (quantised,
+noisy encoders), runs its controller and its command path (DAC, delay) on its own, scalar code as a
+microcontroller would; then the physics, one RK4 sub-step of :func:`furutalab.sim.engine.rk4_rig_step` in every
+lane, runs in one loop over the lanes, which vectorises (4 lanes per AVX2 register). The friction law is a
+compile-time constant of each loop, so that no ``np.tanh`` of another law is left in the loop body (a call
+cannot be vectorised). The arithmetic per lane is the single run's, so a batch run equals
+:func:`furutalab.simulate` of the same rig to 1e-9 rad (tested). Blocks are always full (spare lanes repeat the
+last run), so the results do not depend on the batch size or the number of threads. Other rigs (viscous or tanh
+friction, cable and stops, a payload) take :func:`furutalab.sim.engine.run_rig_batch`, run after run: with the
+QUBE-Servo presets' voltage-mode motor the vectorised and the scalar code differ in the last bit, which the
+encoder quantisation turns into a different count seconds later, so that loop would not equal the single run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import literally, prange
+
+from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
+from furutalab.control.blocks import N_REG, controller_step
+from furutalab.plant.model import (
+    FRIC_KARNOPP,
+    P_BP,
+    P_C,
+    P_G,
+    P_JARM,
+    P_JPEN,
+    P_L,
+    P_M,
+    P_R,
+    friction_tuple,
+)
+from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
+from furutalab.sim.engine import (
+    DIVERGE_LIMIT,
+    STATUS_DIVERGED,
+    STATUS_FELL,
+    STATUS_OK,
+    _fill_diverged,
+    rk4_rig_step,
+)
+
+__all__ = ["run_rig_batch_karnopp", "soa_friction"]
+
+
+@parallel_kernel
+def run_rig_batch_karnopp(
+    X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA,
+    status, lanes,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`furutalab.sim.engine.run_rig_batch` for a rig without payload, Karnopp friction and no real-rig
+    joint effects (the paper rig), in SoA blocks of ``lanes`` runs (an argument for the reason given in
+    :func:`furutalab.sim.soa.run_batch_soa`).
+
+    The friction law is a compile-time constant here, so the other laws' code (``np.tanh``) folds away: the physics
+    loop has no calls left in it and vectorises across the lanes. Only the loop a batch needs is compiled.
+    """
+    R = X0.shape[0]
+    for b in prange((R + lanes - 1) // lanes):
+        W = _workspace(lanes, ST0.shape[1], S.shape[2])
+        _rig_block_fixed(b * lanes, lanes, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR,
+                         poff, ST0, soff, goff, rec, X, Y, U, S, TA, status, W, FRIC_KARNOPP, False)  # fmt: skip
+
+
+def soa_friction(kind: int, extra: bool, payload: bool) -> int | None:
+    """The friction law whose SoA loop runs a rig batch (``FRIC_KARNOPP``), or None if the rig takes the
+    run-after-run loop (another law, the real-rig joint effects, or a payload)."""
+    if extra or payload or kind != FRIC_KARNOPP:
+        return None
+    return kind
+
+
+#: rows of a block's lane work array
+W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN = range(8)
+W_PAR = 8  # then the 8 mechanical parameters (J_arm, J_pen, m, R, l, c, g, b_p)
+N_W = W_PAR + 8
+
+
+@inline_kernel
+def _workspace(L, nst, nsig):  # pragma: no cover - compiled
+    """A block's work arrays (allocated by the parallel driver, so that the block kernel needs no reference
+    counting): lane rows, controller state, registers, signals, measurements, status codes, run indices."""
+    return (
+        np.zeros((N_W, L)),
+        np.empty((L, nst)),
+        np.zeros((L, N_REG)),
+        np.zeros((L, max(nsig, 1))),
+        np.empty((L, 2)),
+        np.zeros(L, dtype=np.int64),
+        np.empty(L, dtype=np.int64),
+        np.zeros(7),
+    )
+
+
+@block_kernel
+def _rig_block_fixed(
+    lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
+    S, TA, status, W, kind, extra,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`_rig_block` compiled for one friction law and effects setting (literal arguments)."""
+    literally(kind)
+    literally(extra)
+    _rig_block(lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff,
+               rec, X, Y, U, S, TA, status, W, kind, extra)  # fmt: skip
+
+
+@inline_kernel
+def _rig_block(
+    lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
+    S, TA, status, W, kind, extra,
+):  # fmt: skip  # pragma: no cover - compiled
+    """One block of ``L`` runs from run ``lo``: per sample, each lane senses and runs its controller and command
+    path; then the lanes' RK4 sub-steps run in one loop. It runs inside a block kernel of its own (not inlined
+    into the parallel driver), which keeps the parallel compiler's analysis small and the first compilation
+    short, and without reference counting, which keeps the per-lane views free."""
+    lanes_w, st, reg, sig, y, code, idx, xs = W
+    for i in range(L):
+        idx[i] = min(lo + i, R - 1)
+    nsig = S.shape[2]
+    th, ph, thd, phd, tau = lanes_w[W_TH], lanes_w[W_PH], lanes_w[W_THD], lanes_w[W_PHD], lanes_w[W_TAU]
+    ucmd, pending, cmin = lanes_w[W_UCMD], lanes_w[W_PEND], lanes_w[W_CMIN]
+    JA, JP, M, RR = lanes_w[W_PAR], lanes_w[W_PAR + 1], lanes_w[W_PAR + 2], lanes_w[W_PAR + 3]
+    LL, C, G, BP = lanes_w[W_PAR + 4], lanes_w[W_PAR + 5], lanes_w[W_PAR + 6], lanes_w[W_PAR + 7]
+    for i in range(L):
+        r = idx[i]
+        th[i], ph[i], thd[i], phd[i], tau[i] = X0[r, 0], X0[r, 1], X0[r, 2], X0[r, 3], 0.0
+        p = PV[r]
+        JA[i], JP[i], M[i], RR[i], LL[i] = p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L]
+        C[i], G[i], BP[i] = p[P_C], p[P_G], p[P_BP]
+        for q in range(st.shape[1]):  # element by element: a slice copy would need a temporary
+            st[i, q] = ST0[r, q]
+    Fv = friction_tuple(PV[idx[0]])
+    F = (float(kind), Fv[1], Fv[2], Fv[3], Fv[4], Fv[5])  # the kind as a constant: the other laws' code folds away
+    A = actuator_tuple(rv)
+    ideal = rv[R_MODE] == ACT_IDEAL
+    delay = rv[R_DELAY] > 0.5
+    cos_fall = np.cos(min(fall_angle, np.pi))
+    h = dt / nsub
+    valid = min(L, R - lo)
+    for k in range(n_steps + 1):
+        for i in range(L):
+            xs[0], xs[1] = th[i], ph[i]
+            sense(xs, rv, run0 + idx[i], k, y[i])
+            q = dac(controller_step(k * dt, y[i], codes, PAR[idx[i]], poff, st[i], soff, sig[i], goff, reg[i]), rv)
+            if delay:
+                ucmd[i] = pending[i]
+                pending[i] = q
+            else:
+                ucmd[i] = q
+        if k % rec == 0:
+            j = k // rec
+            for i in range(valid):
+                if code[i] != STATUS_DIVERGED:
+                    r = lo + i
+                    X[r, j, 0], X[r, j, 1], X[r, j, 2], X[r, j, 3] = th[i], ph[i], thd[i], phd[i]
+                    Y[r, j, 0], Y[r, j, 1] = y[i, 0], y[i, 1]
+                    U[r, j] = ucmd[i]
+                    TA[r, j] = ucmd[i] if ideal else tau[i]
+                    for q in range(nsig):
+                        S[r, j, q] = sig[i, q]
+        for i in range(L):
+            if code[i] == STATUS_OK and fall_angle > 0.0 and np.cos(ph[i]) < cos_fall:
+                code[i] = STATUS_FELL
+        if k == n_steps:
+            break
+        for i in range(L):
+            cmin[i] = 1.0
+            if ideal:
+                tau[i] = ucmd[i]
+        row = k * nsub
+        for jj in range(nsub):
+            d0, d1 = dist[row + jj, 0], dist[row + jj, 1]
+            _rig_lanes(th, ph, thd, phd, tau, cmin, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra)
+        for i in range(L):
+            if code[i] != STATUS_DIVERGED:
+                ok = abs(th[i]) <= DIVERGE_LIMIT and abs(ph[i]) <= DIVERGE_LIMIT and abs(tau[i]) <= DIVERGE_LIMIT
+                ok = ok and abs(thd[i]) <= DIVERGE_LIMIT and abs(phd[i]) <= DIVERGE_LIMIT  # NaN fails too
+                if not ok:
+                    code[i] = STATUS_DIVERGED
+                    if i < valid:
+                        r = lo + i
+                        first = (k + rec) // rec
+                        _fill_diverged(first, X[r], Y[r], U[r], S[r])
+                        TA[r, first:] = np.nan
+                    th[i], ph[i], thd[i], phd[i], tau[i] = 0.0, 0.0, 0.0, 0.0, 0.0  # keep the lane finite
+                elif code[i] == STATUS_OK and fall_angle > 0.0 and cmin[i] < cos_fall:
+                    code[i] = STATUS_FELL
+    for i in range(valid):
+        status[lo + i] = code[i]
+
+
+@inline_kernel
+def _rig_lanes(
+    th, ph, thd, phd, tau, cmin, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra
+):  # fmt: skip  # pragma: no cover - compiled
+    """One RK4 sub-step of the rig (:func:`rk4_rig_step`) in every lane."""
+    for i in range(th.size):
+        P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
+        th[i], ph[i], thd[i], phd[i], tau[i], c0 = rk4_rig_step(
+            th[i], ph[i], thd[i], phd[i], tau[i], h, ucmd[i], d0, d1, P, F, A, rv, extra
+        )
+        cmin[i] = min(cmin[i], c0)
