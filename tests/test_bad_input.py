@@ -241,10 +241,18 @@ def test_simulate_batch_refuses_runs_that_do_not_fit_in_memory():
 def test_sigint_stops_a_long_simulation_quickly():
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-c", "from furutalab.cli import main; import sys; sys.exit(main(sys.argv[1:]))"]
+    # the same command once briefly, so that its kernels are compiled into the cache (on a fresh cache the first
+    # compilation alone can outlast the wait below)
+    warm = [*cmd, "simulate", "--t-final", "0.01", "--substeps", "40"]
+    subprocess.run(warm, capture_output=True, env=env, check=True, timeout=600)
     proc = subprocess.Popen(
-        [*cmd, "simulate", "--t-final", "3000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        [*cmd, "simulate", "--t-final", "3000", "--substeps", "40"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
     )
-    time.sleep(6.0)  # imports and a warm compiled loop: well inside the 3000 s run
+    time.sleep(4.0)  # imports and a warm compiled loop: well inside the run (3e6 periods of 40 RK4 steps each)
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
