@@ -34,9 +34,9 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_engine.py
+	$(PY) benchmarks/bench_python_control.py
 	$(PY) benchmarks/bench_rig.py
-	$(PY) benchmarks/bench_c.py
+	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_loop.py
 	$(PY) benchmarks/bench_campaign.py
 	$(PY) benchmarks/bench_envs.py

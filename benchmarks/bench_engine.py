@@ -8,7 +8,7 @@ Each round times furutalab and C one after the other, so both see the same machi
 rounds and their ratios are printed, with the final phi of both as a check that they ran the same physics.
 Also: the 1000-run rig batch (OFSMC/DO on the paper rig, noise and delay).
 
-Run:  .venv/bin/python benchmarks/bench_c.py [--rounds 5]
+Run:  .venv/bin/python benchmarks/bench_engine.py [--rounds 5]
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Workload (issue 2): the paper's plant, full-state LQ (furutalab's default weight
 10 s at 1 ms, RK4 with 4 sub-steps, ZOH torque. Everything is measured side by side in this one run;
 the ratios are what to read (the machine is shared and noisy).
 
-Run:  .venv/bin/python benchmarks/bench_engine.py [--quick]
+Run:  .venv/bin/python benchmarks/bench_python_control.py [--quick]
 """
 
 from __future__ import annotations
