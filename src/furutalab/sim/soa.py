@@ -74,6 +74,7 @@ def _block(
         np.empty(L), np.empty(L)  # fmt: skip
     ua, cmin = np.empty(L), np.empty(L)
     st = np.empty((L, ST0.shape[1]))
+    par = np.empty((L, PAR.shape[1]))  # the lanes' own copy: a view of the shared PAR costs a contended atomic
     reg = np.zeros((L, N_REG))
     sig = np.zeros((L, max(nsig, 1)))
     y = np.empty((L, ny))
@@ -85,6 +86,7 @@ def _block(
         JA[i], JP[i], M[i], RR[i], LL[i] = p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L]
         C[i], G[i], BP[i] = p[P_C], p[P_G], p[P_BP]
         st[i] = ST0[r]
+        par[i] = PAR[r]
     lq = is_lq_chain(codes, PAR[0], poff, sensor)
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
@@ -95,11 +97,11 @@ def _block(
             if ny == 4:
                 y[i, 2], y[i, 3] = thd[i], phd[i]
             if lq:
-                sig[i, 0], u = lq_chain(th[i], ph[i], thd[i], phd[i], PAR[idx[i]], poff, st[i], soff)
+                sig[i, 0], u = lq_chain(th[i], ph[i], thd[i], phd[i], par[i], poff, st[i], soff)
                 sig[i, 1] = u
                 reg[i, REG_UAPP] = u
             else:
-                u = controller_step(k * dt, y[i], codes, PAR[idx[i]], poff, st[i], soff, sig[i], goff, reg[i])
+                u = controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i])
             ua[i] = min(max(u, -tlim), tlim)
         if k % rec == 0:
             j = k // rec

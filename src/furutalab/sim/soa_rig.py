@@ -61,7 +61,7 @@ def run_rig_batch_karnopp(
     """
     R = X0.shape[0]
     for b in prange((R + lanes - 1) // lanes):
-        W = _workspace(lanes, ST0.shape[1], S.shape[2])
+        W = _workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1])
         _rig_block_fixed(b * lanes, lanes, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR,
                          poff, ST0, soff, goff, rec, X, Y, U, S, TA, status, W, FRIC_KARNOPP, False)  # fmt: skip
 
@@ -81,9 +81,11 @@ N_W = W_PAR + 8
 
 
 @inline_kernel
-def _workspace(L, nst, nsig):  # pragma: no cover - compiled
+def _workspace(L, nst, nsig, npar):  # pragma: no cover - compiled
     """A block's work arrays (allocated by the parallel driver, so that the block kernel needs no reference
-    counting): lane rows, controller state, registers, signals, measurements, status codes, run indices."""
+    counting): lane rows, controller state, registers, signals, measurements, status codes, run indices, and the
+    lanes' controller parameters (a copy per block: the blocks' calls count references on the array they are
+    given, and on an array shared by the threads those atomic operations contend)."""
     return (
         np.zeros((N_W, L)),
         np.empty((L, nst)),
@@ -93,6 +95,7 @@ def _workspace(L, nst, nsig):  # pragma: no cover - compiled
         np.zeros(L, dtype=np.int64),
         np.empty(L, dtype=np.int64),
         np.zeros(7),
+        np.empty((L, npar)),
     )
 
 
@@ -117,7 +120,7 @@ def _rig_block(
     path; then the lanes' RK4 sub-steps run in one loop. It runs inside a block kernel of its own (not inlined
     into the parallel driver), which keeps the parallel compiler's analysis small and the first compilation
     short, and without reference counting, which keeps the per-lane views free."""
-    lanes_w, st, reg, sig, y, code, idx, xs = W
+    lanes_w, st, reg, sig, y, code, idx, xs, par = W
     for i in range(L):
         idx[i] = min(lo + i, R - 1)
     nsig = S.shape[2]
@@ -133,6 +136,8 @@ def _rig_block(
         C[i], G[i], BP[i] = p[P_C], p[P_G], p[P_BP]
         for q in range(st.shape[1]):  # element by element: a slice copy would need a temporary
             st[i, q] = ST0[r, q]
+        for q in range(par.shape[1]):
+            par[i, q] = PAR[r, q]
     Fv = friction_tuple(PV[idx[0]])
     F = (float(kind), Fv[1], Fv[2], Fv[3], Fv[4], Fv[5])  # the kind as a constant: the other laws' code folds away
     A = actuator_tuple(rv)
@@ -145,7 +150,7 @@ def _rig_block(
         for i in range(L):
             xs[0], xs[1] = th[i], ph[i]
             sense(xs, rv, run0 + idx[i], k, y[i])
-            q = dac(controller_step(k * dt, y[i], codes, PAR[idx[i]], poff, st[i], soff, sig[i], goff, reg[i]), rv)
+            q = dac(controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i]), rv)
             if delay:
                 ucmd[i] = pending[i]
                 pending[i] = q
