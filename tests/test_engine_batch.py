@@ -44,11 +44,8 @@ def test_a_batch_run_equals_the_single_run(name):
         np.testing.assert_allclose(b.u[i], r.u[::50], rtol=0, atol=1e-9)
 
 
-def test_results_do_not_depend_on_the_number_of_threads():
-    p = PendulumParams.preset("paper")
-    ctrl = build("ofsmc_do", p)
-    plants = [p.perturb(seed, 0.2) for seed in range(37)]
-    sc = Scenario(t_final=3.0)
+def _assert_thread_count_invariant(plants, ctrl, sc):
+    """The batch with 1 thread and with all of them: bit for bit the same; returns the batches."""
     before = numba.get_num_threads()
     try:
         out = []
@@ -59,6 +56,15 @@ def test_results_do_not_depend_on_the_number_of_threads():
         numba.set_num_threads(before)
     for b in out[1:]:
         assert np.array_equal(b.x, out[0].x) and np.array_equal(b.u, out[0].u) and b.status == out[0].status
+    return out
+
+
+def test_results_do_not_depend_on_the_number_of_threads():
+    p = PendulumParams.preset("paper")
+    ctrl = build("ofsmc_do", p)
+    plants = [p.perturb(seed, 0.2) for seed in range(37)]
+    sc = Scenario(t_final=3.0)
+    _assert_thread_count_invariant(plants, ctrl, sc)
 
 
 def _quiet(rig):
@@ -104,14 +110,5 @@ def test_rig_batch_results_do_not_depend_on_the_number_of_threads():
     ctrl = build("ofsmc_do", rig.params, rig=rig.hardware)
     sc = Scenario(t_final=2.0, substeps=5)
     rigs = [Rig(rig.params.perturb(seed, 0.1), rig.hardware) for seed in range(2 * LANES + 5)]
-    before = numba.get_num_threads()
-    try:
-        out = []
-        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            out.append(simulate_batch(rigs, ctrl, sc, record_every=10))
-    finally:
-        numba.set_num_threads(before)
-    for b in out[1:]:
-        assert np.array_equal(b.x, out[0].x) and np.array_equal(b.u, out[0].u) and b.status == out[0].status
+    out = _assert_thread_count_invariant(rigs, ctrl, sc)
     assert not np.array_equal(out[0].y[0], out[0].y[1])  # the noise streams differ between runs
