@@ -782,9 +782,9 @@ def simulate_batch(
         from furutalab.sim.soa import LANES
 
         TA = np.empty((runs, nrec))
-        PSI = np.empty((runs, nrec))
         rv = rig_vector(rigs[0].hardware, sc.seed, rigs[0].payload, rigs[0].params)
         law = soa_rig.soa_friction(int(PV[0, P_FRIC_KIND]), bool(rv[R_EXTRA] > 0.5), rigs[0].payload is not None)
+        PSI = np.empty((runs, nrec) if law is None else (0, 0))  # the slosh angle: only the run-after-run loop
         for lo, hi in _run_chunks(runs, n):
             head = (X0b[lo:hi], PV[lo:hi], rv, lo, *common, _fall(sc), *_rows(blocks, lo, hi), TA[lo:hi])
             if law == FRIC_KARNOPP:
