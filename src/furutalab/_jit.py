@@ -120,23 +120,31 @@ _impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")  #
 if KernelCacheLocator not in _impl._locator_classes:
     _impl._locator_classes.insert(0, KernelCacheLocator)
 
-#: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
-kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+#: The options of every decorator below state ``fastmath`` and ``_nrt`` explicitly. numba lets a function that
+#: leaves them unset *inherit* them from the caller that first compiles it, and keeps (and caches) that one
+#: compilation for every later call: a strict controller block first compiled from a fast-math loop would stay
+#: fast-math in its standalone calls too, and which loop came first would decide the bits.
+FAST = {"error_model": "numpy", "fastmath": FASTMATH, "_nrt": True}
+#: Strict IEEE arithmetic: no contraction into FMA, no reciprocal approximations.
+EXACT = {"error_model": "numpy", "fastmath": False, "_nrt": True}
 
-#: Decorator for the controller blocks: strict IEEE arithmetic (no contraction into FMA, no reciprocal
-#: approximations), so that the C the code generator writes (furutalab.codegen) computes the same bits.
-exact_kernel = njit(cache=True, error_model="numpy")
+#: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
+kernel = njit(cache=True, **FAST)
+
+#: Decorator for the controller blocks: strict IEEE arithmetic, so that the C the code generator writes
+#: (furutalab.codegen) computes the same bits.
+exact_kernel = njit(cache=True, **EXACT)
 #: ... and their dispatcher, inlined into the engine's loops (there the loop's fast math applies) and strict when
 #: called alone, as ``BuiltinController.step`` does.
-exact_inline_kernel = njit(cache=True, error_model="numpy", inline="always")
+exact_inline_kernel = njit(cache=True, inline="always", **EXACT)
 
 #: Decorator for the per-block kernels of the SoA batches: fast math, and no reference counting (the caller
 #: allocates their work arrays; inside, the per-lane views of them are then free of atomic operations).
-block_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
 
 #: Decorator for the parallel batch driver.
-parallel_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
+parallel_kernel = njit(cache=True, parallel=True, **FAST)
 
 #: Decorator for small kernels on the integration path, inlined into their callers at numba-IR level
 #: (array arguments make an out-of-line call cost as much as the arithmetic).
-inline_kernel = njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+inline_kernel = njit(cache=True, inline="always", **FAST)
