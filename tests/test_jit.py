@@ -46,6 +46,6 @@ def test_without_explicit_options_numba_would_inherit_fast_math():
 
 
 @pytest.mark.parametrize("name", [n for n, _ in inspect.getmembers(blocks) if n.startswith("_blk_")])
-def test_every_controller_block_is_compiled_strict_with_reference_counting(name):
+def test_every_controller_block_is_compiled_strict(name):
     opts = getattr(blocks, name).targetoptions
-    assert opts["fastmath"] is False and opts["_nrt"] is True, opts
+    assert opts["fastmath"] is False and opts["_nrt"] is False, opts

@@ -17,6 +17,7 @@ import hashlib
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import numba
 from numba import njit
@@ -124,9 +125,11 @@ if KernelCacheLocator not in _impl._locator_classes:
 #: leaves them unset *inherit* them from the caller that first compiles it, and keeps (and caches) that one
 #: compilation for every later call: a strict controller block first compiled from a fast-math loop would stay
 #: fast-math in its standalone calls too, and which loop came first would decide the bits.
-FAST = {"error_model": "numpy", "fastmath": FASTMATH, "_nrt": True}
-#: Strict IEEE arithmetic: no contraction into FMA, no reciprocal approximations.
-EXACT = {"error_model": "numpy", "fastmath": False, "_nrt": True}
+FAST: dict[str, Any] = {"error_model": "numpy", "fastmath": FASTMATH, "_nrt": True}
+#: Strict IEEE arithmetic: no contraction into FMA, no reciprocal approximations; and no reference counting
+#: (the controller blocks allocate nothing, and the atomic counts on their array arguments cost a rig batch a
+#: fifth of its time).
+EXACT: dict[str, Any] = {"error_model": "numpy", "fastmath": False, "_nrt": False}
 
 #: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
 kernel = njit(cache=True, **FAST)

@@ -502,7 +502,7 @@ def simulate(
         tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc), c.codes)
         tail += (c.par, c.poff, c.state, c.soff, c.goff, reg, sig, 1, X, Y, U, S)
         loop = run_one_fast if _is_fast(pv) else run_one
-        status = _in_spans(lambda k0, k1, code: loop(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
+        status = _in_spans(lambda k0, k1, code: loop(*head, k0, k1, code, *tail), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_python(pv, controller, sc, dist, scode, X, Y, U)
@@ -608,7 +608,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         head: tuple[Any, ...] = (x, pend, pv, rv, 0)
         tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, _fall(sc), c.codes, c.par, c.poff, c.state, c.soff)
         tail += (c.goff, reg, sig, 1, X, Y, U, S, TA, PSI)
-        status = _in_spans(lambda k0, k1, code: run_rig_one(*head, k0, k1, code, *tail), n)  # type: ignore[call-arg]
+        status = _in_spans(lambda k0, k1, code: run_rig_one(*head, k0, k1, code, *tail), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_rig_python(rig, controller, sc, pv, rv, dist, X, Y, U, TA, PSI)
@@ -788,9 +788,9 @@ def simulate_batch(
         for lo, hi in _run_chunks(runs, n):
             head = (X0b[lo:hi], PV[lo:hi], rv, lo, *common, _fall(sc), *_rows(blocks, lo, hi), TA[lo:hi])
             if law == FRIC_KARNOPP:
-                soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)  # type: ignore[call-arg]
+                soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)
             else:
-                run_rig_batch(*head, PSI[lo:hi], status[lo:hi])  # type: ignore[call-arg]
+                run_rig_batch(*head, PSI[lo:hi], status[lo:hi])
         signals["tau_motor"] = TA
         if rigs[0].payload is not None:
             signals["psi"] = PSI
@@ -801,9 +801,9 @@ def simulate_batch(
         for lo, hi in _run_chunks(runs, n):
             args = (X0b[lo:hi], PV[lo:hi], *common, float(sc.torque_limit), scode, _fall(sc), *_rows(blocks, lo, hi))
             if soa:
-                run_batch_soa(*args, status[lo:hi], LANES)  # type: ignore[call-arg]
+                run_batch_soa(*args, status[lo:hi], LANES)
             else:
-                run_batch(*args, status[lo:hi])  # type: ignore[call-arg]
+                run_batch(*args, status[lo:hi])
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
         t=np.arange(nrec) * sc.dt * rec,
