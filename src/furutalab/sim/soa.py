@@ -7,6 +7,12 @@ register). The arithmetic per lane is :func:`furutalab.sim.engine.rk4_step`'s, s
 run of the same plant (the tests check it to 1e-9 rad over 10 s). Blocks are always full: a short last block
 repeats its last run in the spare lanes and discards them, so every run takes the same code path whatever the
 batch size or the number of threads, and the results do not depend on either.
+
+Each block runs in a kernel of its own (:data:`furutalab._jit.block_kernel`: not inlined into the parallel
+driver, which keeps the parallel compiler's analysis and the first compilation short, and without reference
+counting, which makes the per-lane views of its work arrays free). The parallel driver allocates those work
+arrays (:func:`workspace`); the rig batch (:mod:`furutalab.sim.soa_rig`) uses the same layout and the same
+recording and health checks.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from furutalab._jit import inline_kernel, parallel_kernel
+from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
 from furutalab.control.blocks import N_REG, REG_UAPP, controller_step
 from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R
 from furutalab.sim.engine import (
@@ -34,6 +40,13 @@ __all__ = ["LANES", "run_batch_soa"]
 #: runs per block (two AVX2 registers of doubles)
 LANES = 8
 
+#: rows of a block's lane work array: the state, the motor torque (rig), the applied command, the pending
+#: (delayed) command, the sub-steps' minimum cos(phi); then the 8 mechanical parameters
+#: (J_arm, J_pen, m, R, l, c, g, b_p)
+W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN = range(8)
+W_PAR = 8
+N_W = W_PAR + 8
+
 
 @parallel_kernel
 def run_batch_soa(
@@ -46,47 +59,118 @@ def run_batch_soa(
     LLVM unrolls the lane loops fully, and then no longer vectorises them.
     """
     R = X0.shape[0]
-    nblk = (R + lanes - 1) // lanes
-    for b in prange(nblk):
+    ny = 4 if sensor == SENSOR_FULL else 2
+    for b in prange((R + lanes - 1) // lanes):
+        W = workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1], ny)
         _block(b * lanes, lanes, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff,
-               ST0, soff, goff, rec, X, Y, U, S, status)  # fmt: skip
+               ST0, soff, goff, rec, X, Y, U, S, status, W)  # fmt: skip
 
 
 @inline_kernel
-def _lanes(lo, L, R):  # pragma: no cover - compiled
-    """The run of each lane of the block starting at ``lo`` (spare lanes repeat the last run)."""
-    idx = np.empty(L, dtype=np.int64)
+def workspace(L, nst, nsig, npar, ny):  # pragma: no cover - compiled
+    """A block's work arrays: lane rows (``W_*``), controller state, registers, signals, measurements, status
+    codes, run indices, a measurement scratch, and the lanes' controller parameters (a copy per block: the
+    controller's calls read it through per-lane views, and a view of an array shared by the threads would make
+    them contend on its reference count)."""
+    return (
+        np.zeros((N_W, L)),
+        np.empty((L, nst)),
+        np.zeros((L, N_REG)),
+        np.zeros((L, max(nsig, 1))),
+        np.zeros((L, ny)),
+        np.zeros(L, dtype=np.int64),
+        np.empty(L, dtype=np.int64),
+        np.zeros(7),
+        np.empty((L, npar)),
+    )
+
+
+@inline_kernel
+def load_lanes(lo, L, R, X0, PV, ST0, PAR, W):  # pragma: no cover - compiled
+    """Fill a block's work arrays for the runs ``lo .. lo + L - 1`` (spare lanes repeat the last run)."""
+    lw, st, _, _, _, _, idx, _, par = W
     for i in range(L):
         idx[i] = min(lo + i, R - 1)
-    return idx
+        r = idx[i]
+        for q in range(4):
+            lw[W_TH + q, i] = X0[r, q]
+        lw[W_TAU, i] = 0.0
+        p = PV[r]
+        lw[W_PAR, i], lw[W_PAR + 1, i], lw[W_PAR + 2, i], lw[W_PAR + 3, i] = p[P_JARM], p[P_JPEN], p[P_M], p[P_R]
+        lw[W_PAR + 4, i], lw[W_PAR + 5, i], lw[W_PAR + 6, i], lw[W_PAR + 7, i] = p[P_L], p[P_C], p[P_G], p[P_BP]
+        for q in range(st.shape[1]):  # element by element: a slice copy would need a temporary
+            st[i, q] = ST0[r, q]
+        for q in range(par.shape[1]):
+            par[i, q] = PAR[r, q]
 
 
 @inline_kernel
+def record(k, rec, lo, valid, W, X, Y, U, S, TA, ideal):  # pragma: no cover - compiled
+    """Write every ``rec``-th sample of the live runs: state, measurement, command, signals, and the torque on
+    the plant (``TA``: the command when ``ideal``, else the motor torque state)."""
+    if k % rec != 0:
+        return
+    lw, _, _, sig, y, code, _, _, _ = W
+    j = k // rec
+    for i in range(valid):
+        if code[i] != STATUS_DIVERGED:
+            r = lo + i
+            for q in range(4):
+                X[r, j, q] = lw[W_TH + q, i]
+            for q in range(Y.shape[2]):
+                Y[r, j, q] = y[i, q]
+            U[r, j] = lw[W_UCMD, i]
+            TA[r, j] = lw[W_UCMD, i] if ideal else lw[W_TAU, i]
+            for q in range(S.shape[2]):
+                S[r, j, q] = sig[i, q]
+
+
+@inline_kernel
+def check_fall(W, fall_angle, cos_fall):  # pragma: no cover - compiled
+    """Mark the live runs whose pendulum is past the fall angle at the sample."""
+    lw, code = W[0], W[5]
+    for i in range(code.size):
+        if code[i] == STATUS_OK and fall_angle > 0.0 and np.cos(lw[W_PH, i]) < cos_fall:
+            code[i] = STATUS_FELL
+
+
+@inline_kernel
+def check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, TA):  # pragma: no cover - compiled
+    """After a sample's sub-steps: mark diverged runs (their records from the next one on are NaN, the lane is
+    reset to stay finite) and runs that fell between the samples (the sub-steps' minimum cos(phi))."""
+    lw, code = W[0], W[5]
+    for i in range(code.size):
+        if code[i] == STATUS_DIVERGED:
+            continue
+        ok = abs(lw[W_TAU, i]) <= DIVERGE_LIMIT
+        for q in range(4):
+            ok = ok and abs(lw[W_TH + q, i]) <= DIVERGE_LIMIT  # NaN fails too
+        if not ok:
+            code[i] = STATUS_DIVERGED
+            if i < valid:
+                r = lo + i
+                first = (k + rec) // rec
+                _fill_diverged(first, X[r], Y[r], U[r], S[r])
+                TA[r, first:] = np.nan
+            for q in range(5):
+                lw[W_TH + q, i] = 0.0  # keep the lane finite from here on
+        elif code[i] == STATUS_OK and fall_angle > 0.0 and lw[W_CMIN, i] < cos_fall:
+            code[i] = STATUS_FELL
+
+
+@block_kernel
 def _block(
     lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y,
-    U, S, status,
+    U, S, status, W,
 ):  # fmt: skip  # pragma: no cover - compiled
-    idx = _lanes(lo, L, R)
-    ny = 4 if sensor == SENSOR_FULL else 2
-    nsig = S.shape[2]
-    th, ph, thd, phd = np.empty(L), np.empty(L), np.empty(L), np.empty(L)
-    JA, JP, M, RR, LL, C, G, BP = np.empty(L), np.empty(L), np.empty(L), np.empty(L), np.empty(L), np.empty(L), \
-        np.empty(L), np.empty(L)  # fmt: skip
-    ua, cmin = np.empty(L), np.empty(L)
-    st = np.empty((L, ST0.shape[1]))
-    par = np.empty((L, PAR.shape[1]))  # the lanes' own copy: a view of the shared PAR costs a contended atomic
-    reg = np.zeros((L, N_REG))
-    sig = np.zeros((L, max(nsig, 1)))
-    y = np.empty((L, ny))
-    code = np.zeros(L, dtype=np.int64)
-    for i in range(L):
-        r = idx[i]
-        th[i], ph[i], thd[i], phd[i] = X0[r, 0], X0[r, 1], X0[r, 2], X0[r, 3]
-        p = PV[r]
-        JA[i], JP[i], M[i], RR[i], LL[i] = p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L]
-        C[i], G[i], BP[i] = p[P_C], p[P_G], p[P_BP]
-        st[i] = ST0[r]
-        par[i] = PAR[r]
+    """One block of ``L`` runs from run ``lo``: per sample, each lane's controller; then the lanes' RK4 steps in
+    one loop (the vectorised one)."""
+    load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
+    lw, st, reg, sig, y, code, _, _, par = W
+    ny = y.shape[1]
+    th, ph, thd, phd, ua, cmin = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN]
+    JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
+    LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     lq = is_lq_chain(codes, PAR[0], poff, sensor)
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
@@ -103,20 +187,8 @@ def _block(
             else:
                 u = controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i])
             ua[i] = min(max(u, -tlim), tlim)
-        if k % rec == 0:
-            j = k // rec
-            for i in range(valid):
-                if code[i] != STATUS_DIVERGED:
-                    r = lo + i
-                    X[r, j, 0], X[r, j, 1], X[r, j, 2], X[r, j, 3] = th[i], ph[i], thd[i], phd[i]
-                    for q in range(ny):
-                        Y[r, j, q] = y[i, q]
-                    U[r, j] = ua[i]
-                    for q in range(nsig):
-                        S[r, j, q] = sig[i, q]
-        for i in range(L):
-            if code[i] == STATUS_OK and fall_angle > 0.0 and np.cos(ph[i]) < cos_fall:
-                code[i] = STATUS_FELL
+        record(k, rec, lo, valid, W, X, Y, U, S, U, True)
+        check_fall(W, fall_angle, cos_fall)
         if k == n_steps:
             break
         for i in range(L):
@@ -128,17 +200,6 @@ def _block(
                 P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
                 th[i], ph[i], thd[i], phd[i], c0 = rk4_step(th[i], ph[i], thd[i], phd[i], h, ua[i] + d0, d1, P)
                 cmin[i] = min(cmin[i], c0)
-        for i in range(L):
-            if code[i] != STATUS_DIVERGED:
-                ok = abs(th[i]) <= DIVERGE_LIMIT and abs(ph[i]) <= DIVERGE_LIMIT
-                ok = ok and abs(thd[i]) <= DIVERGE_LIMIT and abs(phd[i]) <= DIVERGE_LIMIT  # NaN fails too
-                if not ok:
-                    code[i] = STATUS_DIVERGED
-                    if i < valid:
-                        r = lo + i
-                        _fill_diverged((k + rec) // rec, X[r], Y[r], U[r], S[r])
-                    th[i], ph[i], thd[i], phd[i] = 0.0, 0.0, 0.0, 0.0  # keep the lane finite from here on
-                elif code[i] == STATUS_OK and fall_angle > 0.0 and cmin[i] < cos_fall:
-                    code[i] = STATUS_FELL
+        check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, U)
     for i in range(valid):
         status[lo + i] = code[i]

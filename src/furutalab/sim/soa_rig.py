@@ -21,27 +21,25 @@ import numpy as np
 from numba import literally, prange
 
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
-from furutalab.control.blocks import N_REG, controller_step
-from furutalab.plant.model import (
-    FRIC_KARNOPP,
-    P_BP,
-    P_C,
-    P_G,
-    P_JARM,
-    P_JPEN,
-    P_L,
-    P_M,
-    P_R,
-    friction_tuple,
-)
+from furutalab.control.blocks import controller_step
+from furutalab.plant.model import FRIC_KARNOPP, friction_tuple
 from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
-from furutalab.sim.engine import (
-    DIVERGE_LIMIT,
-    STATUS_DIVERGED,
-    STATUS_FELL,
-    STATUS_OK,
-    _fill_diverged,
-    rk4_rig_step,
+from furutalab.sim.engine import rk4_rig_step
+from furutalab.sim.soa import (
+    W_CMIN,
+    W_PAR,
+    W_PEND,
+    W_PH,
+    W_PHD,
+    W_TAU,
+    W_TH,
+    W_THD,
+    W_UCMD,
+    check_fall,
+    check_health,
+    load_lanes,
+    record,
+    workspace,
 )
 
 __all__ = ["run_rig_batch_karnopp", "soa_friction"]
@@ -61,7 +59,7 @@ def run_rig_batch_karnopp(
     """
     R = X0.shape[0]
     for b in prange((R + lanes - 1) // lanes):
-        W = _workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1])
+        W = workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1], 2)
         _rig_block_fixed(b * lanes, lanes, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR,
                          poff, ST0, soff, goff, rec, X, Y, U, S, TA, status, W, FRIC_KARNOPP, False)  # fmt: skip
 
@@ -72,31 +70,6 @@ def soa_friction(kind: int, extra: bool, payload: bool) -> int | None:
     if extra or payload or kind != FRIC_KARNOPP:
         return None
     return kind
-
-
-#: rows of a block's lane work array
-W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN = range(8)
-W_PAR = 8  # then the 8 mechanical parameters (J_arm, J_pen, m, R, l, c, g, b_p)
-N_W = W_PAR + 8
-
-
-@inline_kernel
-def _workspace(L, nst, nsig, npar):  # pragma: no cover - compiled
-    """A block's work arrays (allocated by the parallel driver, so that the block kernel needs no reference
-    counting): lane rows, controller state, registers, signals, measurements, status codes, run indices, and the
-    lanes' controller parameters (a copy per block: the blocks' calls count references on the array they are
-    given, and on an array shared by the threads those atomic operations contend)."""
-    return (
-        np.zeros((N_W, L)),
-        np.empty((L, nst)),
-        np.zeros((L, N_REG)),
-        np.zeros((L, max(nsig, 1))),
-        np.empty((L, 2)),
-        np.zeros(L, dtype=np.int64),
-        np.empty(L, dtype=np.int64),
-        np.zeros(7),
-        np.empty((L, npar)),
-    )
 
 
 @block_kernel
@@ -120,24 +93,12 @@ def _rig_block(
     path; then the lanes' RK4 sub-steps run in one loop. It runs inside a block kernel of its own (not inlined
     into the parallel driver), which keeps the parallel compiler's analysis small and the first compilation
     short, and without reference counting, which keeps the per-lane views free."""
-    lanes_w, st, reg, sig, y, code, idx, xs, par = W
-    for i in range(L):
-        idx[i] = min(lo + i, R - 1)
-    nsig = S.shape[2]
-    th, ph, thd, phd, tau = lanes_w[W_TH], lanes_w[W_PH], lanes_w[W_THD], lanes_w[W_PHD], lanes_w[W_TAU]
-    ucmd, pending, cmin = lanes_w[W_UCMD], lanes_w[W_PEND], lanes_w[W_CMIN]
-    JA, JP, M, RR = lanes_w[W_PAR], lanes_w[W_PAR + 1], lanes_w[W_PAR + 2], lanes_w[W_PAR + 3]
-    LL, C, G, BP = lanes_w[W_PAR + 4], lanes_w[W_PAR + 5], lanes_w[W_PAR + 6], lanes_w[W_PAR + 7]
-    for i in range(L):
-        r = idx[i]
-        th[i], ph[i], thd[i], phd[i], tau[i] = X0[r, 0], X0[r, 1], X0[r, 2], X0[r, 3], 0.0
-        p = PV[r]
-        JA[i], JP[i], M[i], RR[i], LL[i] = p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L]
-        C[i], G[i], BP[i] = p[P_C], p[P_G], p[P_BP]
-        for q in range(st.shape[1]):  # element by element: a slice copy would need a temporary
-            st[i, q] = ST0[r, q]
-        for q in range(par.shape[1]):
-            par[i, q] = PAR[r, q]
+    load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
+    lw, st, reg, sig, y, code, idx, xs, par = W
+    th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
+    ucmd, pending, cmin = lw[W_UCMD], lw[W_PEND], lw[W_CMIN]
+    JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
+    LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     Fv = friction_tuple(PV[idx[0]])
     F = (float(kind), Fv[1], Fv[2], Fv[3], Fv[4], Fv[5])  # the kind as a constant: the other laws' code folds away
     A = actuator_tuple(rv)
@@ -156,20 +117,8 @@ def _rig_block(
                 pending[i] = q
             else:
                 ucmd[i] = q
-        if k % rec == 0:
-            j = k // rec
-            for i in range(valid):
-                if code[i] != STATUS_DIVERGED:
-                    r = lo + i
-                    X[r, j, 0], X[r, j, 1], X[r, j, 2], X[r, j, 3] = th[i], ph[i], thd[i], phd[i]
-                    Y[r, j, 0], Y[r, j, 1] = y[i, 0], y[i, 1]
-                    U[r, j] = ucmd[i]
-                    TA[r, j] = ucmd[i] if ideal else tau[i]
-                    for q in range(nsig):
-                        S[r, j, q] = sig[i, q]
-        for i in range(L):
-            if code[i] == STATUS_OK and fall_angle > 0.0 and np.cos(ph[i]) < cos_fall:
-                code[i] = STATUS_FELL
+        record(k, rec, lo, valid, W, X, Y, U, S, TA, ideal)
+        check_fall(W, fall_angle, cos_fall)
         if k == n_steps:
             break
         for i in range(L):
@@ -180,20 +129,7 @@ def _rig_block(
         for jj in range(nsub):
             d0, d1 = dist[row + jj, 0], dist[row + jj, 1]
             _rig_lanes(th, ph, thd, phd, tau, cmin, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra)
-        for i in range(L):
-            if code[i] != STATUS_DIVERGED:
-                ok = abs(th[i]) <= DIVERGE_LIMIT and abs(ph[i]) <= DIVERGE_LIMIT and abs(tau[i]) <= DIVERGE_LIMIT
-                ok = ok and abs(thd[i]) <= DIVERGE_LIMIT and abs(phd[i]) <= DIVERGE_LIMIT  # NaN fails too
-                if not ok:
-                    code[i] = STATUS_DIVERGED
-                    if i < valid:
-                        r = lo + i
-                        first = (k + rec) // rec
-                        _fill_diverged(first, X[r], Y[r], U[r], S[r])
-                        TA[r, first:] = np.nan
-                    th[i], ph[i], thd[i], phd[i], tau[i] = 0.0, 0.0, 0.0, 0.0, 0.0  # keep the lane finite
-                elif code[i] == STATUS_OK and fall_angle > 0.0 and cmin[i] < cos_fall:
-                    code[i] = STATUS_FELL
+        check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, TA)
     for i in range(valid):
         status[lo + i] = code[i]
 
