@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_rig.py
 	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_loop.py
+	$(PY) benchmarks/bench_cold_start.py
 	$(PY) benchmarks/bench_campaign.py
 	$(PY) benchmarks/bench_envs.py
 

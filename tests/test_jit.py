@@ -1,6 +1,9 @@
 """The compilation settings: a strict kernel stays strict whichever caller compiles it first."""
 
 import inspect
+import os
+import subprocess
+import sys
 
 import pytest
 from numba import njit
@@ -49,3 +52,20 @@ def test_without_explicit_options_numba_would_inherit_fast_math():
 def test_every_controller_block_is_compiled_strict(name):
     opts = getattr(blocks, name).targetoptions
     assert opts["fastmath"] is False and opts["_nrt"] is False, opts
+
+
+def test_a_first_lq_run_and_batch_compile_no_controller_block(tmp_path):
+    """The built-in LQ program has loops of its own (engine.run_one_lq, soa.run_batch_soa_lq): in a fresh
+    environment the first LQ simulate() and simulate_batch() compile neither the interpreter nor any block."""
+    code = """
+import furutalab as fl
+p = fl.PendulumParams.preset("paper")
+sc = fl.Scenario(x0=(0, 0.2, 0, 0), t_final=0.05)
+fl.simulate(p, fl.build("lq", p), sc)
+fl.simulate_batch([p.perturb(s, 0.1) for s in range(9)], fl.build("lq", p), sc)
+"""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+    cached = {f.name.split("-")[0] for f in tmp_path.rglob("*.nbi")}
+    assert {"engine.run_one_lq", "soa.run_batch_soa_lq"} <= cached, cached
+    assert not {c for c in cached if c.startswith("blocks.") or c.endswith("controller_step")}, cached

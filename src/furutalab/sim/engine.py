@@ -384,12 +384,37 @@ def run_one_fast(
     reg, sig, rec, X, Y, U, S,
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`run_one` for the nonlinear plant with viscous friction only: the state in registers, records by a
-    countdown, the built-in LQ program inlined (:func:`lq_chain`); every other program runs the interpreter."""
+    countdown; the program runs in the interpreter (for the built-in LQ, :func:`run_one_lq`)."""
+    return _run_one_fast(x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par,
+                         poff, st, soff, goff, reg, sig, rec, X, Y, U, S, False)  # fmt: skip
+
+
+@kernel
+def run_one_lq(
+    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
+    reg, sig, rec, X, Y, U, S,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`run_one_fast` for the built-in LQ program (:func:`is_lq_chain`), inlined (:func:`lq_chain`).
+
+    A kernel of its own, so that the first LQ run compiles no controller block and no interpreter: the loop is
+    inlined here with the program kind a constant, and the branch not taken is removed before typing (with a
+    run-time flag, or a literal argument of an out-of-line loop, numba types every branch first).
+    """
+    return _run_one_fast(x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par,
+                         poff, st, soff, goff, reg, sig, rec, X, Y, U, S, True)  # fmt: skip
+
+
+@inline_kernel
+def _run_one_fast(
+    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
+    reg, sig, rec, X, Y, U, S, lq,
+):  # fmt: skip  # pragma: no cover - compiled
+    """The loop of :func:`run_one_fast` and :func:`run_one_lq`, inlined into each (numba IR): there ``lq`` is a
+    constant and the branch not taken is pruned before typing."""
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
     P = params_tuple(pv)
-    lq = is_lq_chain(codes, par, poff, sensor)
     cos_fall = np.cos(min(fall_angle, np.pi))
     th, ph, thd, phd = x[0], x[1], x[2], x[3]
     nsig = S.shape[1]

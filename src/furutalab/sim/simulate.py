@@ -35,10 +35,12 @@ from furutalab.sim.engine import (
     STATUS_NAMES,
     STATUS_OK,
     advance,
+    is_lq_chain,
     plant_array,
     run_batch,
     run_one,
     run_one_fast,
+    run_one_lq,
 )
 
 __all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
@@ -501,7 +503,9 @@ def simulate(
         head: tuple[Any, ...] = (x, pv)
         tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc), c.codes)
         tail += (c.par, c.poff, c.state, c.soff, c.goff, reg, sig, 1, X, Y, U, S)
-        loop = run_one_fast if _is_fast(pv) else run_one
+        loop = run_one
+        if _is_fast(pv):
+            loop = run_one_lq if is_lq_chain(c.codes, c.par, c.poff, scode) else run_one_fast
         status = _in_spans(lambda k0, k1, code: loop(*head, k0, k1, code, *tail), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
@@ -795,13 +799,14 @@ def simulate_batch(
         if rigs[0].payload is not None:
             signals["psi"] = PSI
     else:
-        from furutalab.sim.soa import LANES, run_batch_soa
+        from furutalab.sim.soa import LANES, run_batch_soa, run_batch_soa_lq
 
         soa = all(_is_fast(v) for v in PV)
+        soa_loop = run_batch_soa_lq if is_lq_chain(ref.codes, PAR[0], ref.poff, scode) else run_batch_soa
         for lo, hi in _run_chunks(runs, n):
             args = (X0b[lo:hi], PV[lo:hi], *common, float(sc.torque_limit), scode, _fall(sc), *_rows(blocks, lo, hi))
             if soa:
-                run_batch_soa(*args, status[lo:hi], LANES)
+                soa_loop(*args, status[lo:hi], LANES)
             else:
                 run_batch(*args, status[lo:hi])
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)

@@ -30,12 +30,11 @@ from furutalab.sim.engine import (
     STATUS_FELL,
     STATUS_OK,
     _fill_diverged,
-    is_lq_chain,
     lq_chain,
     rk4_step,
 )
 
-__all__ = ["LANES", "run_batch_soa"]
+__all__ = ["LANES", "run_batch_soa", "run_batch_soa_lq"]
 
 #: runs per block (two AVX2 registers of doubles)
 LANES = 8
@@ -53,7 +52,8 @@ def run_batch_soa(
     X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S,
     status, lanes,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`furutalab.sim.engine.run_batch` for nominal plants without Coulomb friction, in SoA blocks.
+    """:func:`furutalab.sim.engine.run_batch` for nominal plants without Coulomb friction, in SoA blocks; the
+    program runs in the interpreter (for the built-in LQ, :func:`run_batch_soa_lq`).
 
     ``lanes`` (:data:`LANES`) is an argument, not a constant, on purpose: with a trip count known at compile time
     LLVM unrolls the lane loops fully, and then no longer vectorises them.
@@ -64,6 +64,21 @@ def run_batch_soa(
         W = workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1], ny)
         _block(b * lanes, lanes, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff,
                ST0, soff, goff, rec, X, Y, U, S, status, W)  # fmt: skip
+
+
+@parallel_kernel
+def run_batch_soa_lq(
+    X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S,
+    status, lanes,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`run_batch_soa` for the built-in LQ program, inlined; kernels of their own for the reason given in
+    :func:`furutalab.sim.engine.run_one_lq` (the first LQ batch compiles no controller block)."""
+    R = X0.shape[0]
+    ny = 4 if sensor == SENSOR_FULL else 2
+    for b in prange((R + lanes - 1) // lanes):
+        W = workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1], ny)
+        _block_lq(b * lanes, lanes, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff,
+                  ST0, soff, goff, rec, X, Y, U, S, status, W)  # fmt: skip
 
 
 @inline_kernel
@@ -163,15 +178,34 @@ def _block(
     lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y,
     U, S, status, W,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """One block of ``L`` runs from run ``lo``: per sample, each lane's controller; then the lanes' RK4 steps in
-    one loop (the vectorised one)."""
+    """One block of ``L`` runs from run ``lo`` with the program in the interpreter."""
+    _block_body(lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff,
+                rec, X, Y, U, S, status, W, False)  # fmt: skip
+
+
+@block_kernel
+def _block_lq(
+    lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y,
+    U, S, status, W,
+):  # fmt: skip  # pragma: no cover - compiled
+    """One block of ``L`` runs from run ``lo`` with the built-in LQ program."""
+    _block_body(lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff,
+                rec, X, Y, U, S, status, W, True)  # fmt: skip
+
+
+@inline_kernel
+def _block_body(
+    lo, L, R, X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y,
+    U, S, status, W, lq,
+):  # fmt: skip  # pragma: no cover - compiled
+    """Per sample, each lane's controller; then the lanes' RK4 steps in one loop (the vectorised one). Inlined
+    into :func:`_block` and :func:`_block_lq`, where ``lq`` is a constant (the branch not taken is pruned)."""
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, _, _, par = W
     ny = y.shape[1]
     th, ph, thd, phd, ua, cmin = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN]
     JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
     LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
-    lq = is_lq_chain(codes, PAR[0], poff, sensor)
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
     valid = min(L, R - lo)
