@@ -439,9 +439,9 @@ def _run_one_fast(
             for j in range(nsig):
                 S[i, j] = sig[j]
             nxt += rec
-        if status == STATUS_OK and fall_angle > 0.0 and np.cos(ph) < cos_fall:
-            status = STATUS_FELL
-        if k == n_steps:
+        if k == n_steps:  # earlier samples: the first sub-step's c0 below is cos(phi) of the sample's state
+            if status == STATUS_OK and fall_angle > 0.0 and np.cos(ph) < cos_fall:
+                status = STATUS_FELL
             break
         c_min = 1.0
         row = k * nsub

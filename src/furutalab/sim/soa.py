@@ -142,7 +142,8 @@ def record(k, rec, lo, valid, W, X, Y, U, S, TA, ideal):  # pragma: no cover - c
 
 @inline_kernel
 def check_fall(W, fall_angle, cos_fall):  # pragma: no cover - compiled
-    """Mark the live runs whose pendulum is past the fall angle at the sample."""
+    """Mark the live runs whose pendulum is past the fall angle at the last sample. Between samples the
+    sub-steps' minimum cos(phi) (:func:`check_health`) covers every sample's state, the first sub-step's start."""
     lw, code = W[0], W[5]
     for i in range(code.size):
         if code[i] == STATUS_OK and fall_angle > 0.0 and np.cos(lw[W_PH, i]) < cos_fall:
@@ -222,8 +223,8 @@ def _block_body(
                 u = controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i])
             ua[i] = min(max(u, -tlim), tlim)
         record(k, rec, lo, valid, W, X, Y, U, S, U, True)
-        check_fall(W, fall_angle, cos_fall)
         if k == n_steps:
+            check_fall(W, fall_angle, cos_fall)
             break
         for i in range(L):
             cmin[i] = 1.0

@@ -118,8 +118,8 @@ def _rig_block(
             else:
                 ucmd[i] = q
         record(k, rec, lo, valid, W, X, Y, U, S, TA, ideal)
-        check_fall(W, fall_angle, cos_fall)
         if k == n_steps:
+            check_fall(W, fall_angle, cos_fall)
             break
         for i in range(L):
             cmin[i] = 1.0
