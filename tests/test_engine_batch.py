@@ -112,3 +112,27 @@ def test_rig_batch_results_do_not_depend_on_the_number_of_threads():
     rigs = [Rig(rig.params.perturb(seed, 0.1), rig.hardware) for seed in range(2 * LANES + 5)]
     out = _assert_thread_count_invariant(rigs, ctrl, sc)
     assert not np.array_equal(out[0].y[0], out[0].y[1])  # the noise streams differ between runs
+
+
+@pytest.mark.parametrize("kind", ["nominal", "rig"])
+def test_lanes_too_fast_for_the_stage_shift_take_the_single_runs_step(kind):
+    """A pendulum thrown so fast that the stage increments are beyond the shift's range (SHIFT_MAX; a coarse
+    sub-step for the plant, 600 rad/s on the rig, whose actuator needs short ones): the lane loop's fallback to
+    the single run's step is what these runs take."""
+    from furutalab import Rig
+    from furutalab.sim.engine import SHIFT_MAX
+
+    if kind == "rig":
+        rig = _quiet(Rig.preset("paper-rig"))  # the SoA rig loop (Karnopp friction)
+        sc = Scenario(x0=(0.0, 0.5, 0.0, 600.0), t_final=1.0, substeps=5, fall_angle=None)
+        plants = [Rig(rig.params.perturb(seed, 0.2), rig.hardware) for seed in range(LANES + 1)]
+        ctrl = build("lq", rig.params, rig=rig.hardware)
+    else:
+        p = PendulumParams.preset("paper")
+        sc = Scenario(x0=(0.0, 0.5, 0.0, 15.0), t_final=3.0, dt=0.02, substeps=1, torque_limit=0.02, fall_angle=None)
+        plants, ctrl = [p.perturb(seed, 0.2) for seed in range(LANES + 1)], build("lq", p, dt=sc.dt)
+    b = simulate_batch(plants, ctrl, sc, record_every=1)
+    assert np.abs(b.x[:, :, 3]).max() * sc.dt / sc.substeps > 1.5 * SHIFT_MAX  # the last stage's increment
+    for i in (0, LANES):
+        r = simulate(plants[i], ctrl, sc)
+        np.testing.assert_allclose(b.x[i], r.x, rtol=0, atol=1e-9)

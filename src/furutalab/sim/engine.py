@@ -122,6 +122,24 @@ def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
 
 
 @inline_kernel
+def _stage_trig(s0, c0, phi0, phi, lanes):  # pragma: no cover - compiled
+    """A stage's ``(sin, cos, ok)``: :func:`_stage_sincos`, or with ``lanes`` (a constant) always the shift,
+    which is the same bits when ``ok`` (``|phi - phi0| <= SHIFT_MAX``; False for NaN too).
+
+    A loop over SIMD lanes computes both sides of a branch in every lane (if-conversion): with the fallback
+    in the loop every stage would pay a full :func:`~furutalab.sim.trig.sincos`. The lane loops therefore
+    shift always and redo, with the single run's step, the rare lane whose ``ok`` is False.
+    """
+    d = phi - phi0
+    ok = abs(d) <= SHIFT_MAX
+    if lanes:
+        s, c = _sincos_shift(s0, c0, d)
+        return s, c, ok
+    s, c = _stage_sincos(s0, c0, phi0, phi)
+    return s, c, ok
+
+
+@inline_kernel
 def _rk4_linear(x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """One classical RK4 step of the linear plant (in place)."""
     _linear_rhs(x, ta, tp, pv, k1)
@@ -181,24 +199,37 @@ def rk4_step(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compiled
     Returns the new ``(theta, phi, theta', phi')`` and ``cos(phi)`` at the step's start. The stage angles'
     sine and cosine are shifted from the start's by angle addition (``_stage_sincos``).
     """
+    th_n, ph_n, thd_n, phd_n, c0, _ok = _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, False)
+    return th_n, ph_n, thd_n, phd_n, c0
+
+
+@inline_kernel
+def rk4_step_lanes(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compiled
+    """:func:`rk4_step` for a loop over SIMD lanes (:func:`_stage_trig`): returns also ``ok``; where ``ok`` the
+    result is :func:`rk4_step`'s bit for bit, elsewhere the caller must take :func:`rk4_step`'s."""
+    return _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, True)
+
+
+@inline_kernel
+def _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, lanes):  # pragma: no cover - compiled
     s0, c0 = sincos(ph)
     hh = 0.5 * h
     a1, b1 = _acc(s0, c0, thd, phd, ta, tp, P)
     t2, p2 = thd + hh * a1, phd + hh * b1
-    s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
+    s, c, ok2 = _stage_trig(s0, c0, ph, ph + hh * phd, lanes)
     a2, b2 = _acc(s, c, t2, p2, ta, tp, P)
     t3, p3 = thd + hh * a2, phd + hh * b2
-    s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
+    s, c, ok3 = _stage_trig(s0, c0, ph, ph + hh * p2, lanes)
     a3, b3 = _acc(s, c, t3, p3, ta, tp, P)
     t4, p4 = thd + h * a3, phd + h * b3
-    s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
+    s, c, ok4 = _stage_trig(s0, c0, ph, ph + h * p3, lanes)
     a4, b4 = _acc(s, c, t4, p4, ta, tp, P)
     h6 = h / 6.0
     th_n = th + h6 * (thd + 2.0 * t2 + 2.0 * t3 + t4)
     ph_n = ph + h6 * (phd + 2.0 * p2 + 2.0 * p3 + p4)
     thd_n = thd + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     phd_n = phd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    return th_n, ph_n, thd_n, phd_n, c0
+    return th_n, ph_n, thd_n, phd_n, c0, ok2 & ok3 & ok4
 
 
 @inline_kernel
@@ -586,6 +617,18 @@ def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, ext
     A caller that passes a constant friction kind and ``extra = False`` gets a loop body without calls, which
     vectorises across runs (:mod:`furutalab.sim.soa_rig`).
     """
+    r = _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, False)
+    return r[0], r[1], r[2], r[3], r[4], r[5]
+
+
+@inline_kernel
+def rk4_rig_step_lanes(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra):  # pragma: no cover
+    """:func:`rk4_rig_step` for a loop over SIMD lanes, as :func:`rk4_step_lanes` for :func:`rk4_step`."""
+    return _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, True)
+
+
+@inline_kernel
+def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, lanes):  # pragma: no cover
     ideal = A[0] == ACT_IDEAL
     hh = 0.5 * h
     s0, c0 = sincos(ph)
@@ -593,17 +636,17 @@ def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, ext
     a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm + xa, d_pen + xp, P, F)
     e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, A)
     t2, p2, q2 = thd + hh * a1, phd + hh * b1, tau + hh * e1
-    s, c = _stage_sincos(s0, c0, ph, ph + hh * phd)
+    s, c, ok2 = _stage_trig(s0, c0, ph, ph + hh * phd, lanes)
     xa, xp = _effects(th + hh * thd, t2, p2, rv, extra)
     a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm + xa, d_pen + xp, P, F)
     e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, A)
     t3, p3, q3 = thd + hh * a2, phd + hh * b2, tau + hh * e2
-    s, c = _stage_sincos(s0, c0, ph, ph + hh * p2)
+    s, c, ok3 = _stage_trig(s0, c0, ph, ph + hh * p2, lanes)
     xa, xp = _effects(th + hh * t2, t3, p3, rv, extra)
     a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm + xa, d_pen + xp, P, F)
     e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, A)
     t4, p4, q4 = thd + h * a3, phd + h * b3, tau + h * e3
-    s, c = _stage_sincos(s0, c0, ph, ph + h * p3)
+    s, c, ok4 = _stage_trig(s0, c0, ph, ph + h * p3, lanes)
     xa, xp = _effects(th + h * t3, t4, p4, rv, extra)
     a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm + xa, d_pen + xp, P, F)
     e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, A)
@@ -615,6 +658,7 @@ def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, ext
         phd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
         tau + h6 * (e1 + 2.0 * e2 + 2.0 * e3 + e4),
         c0,
+        ok2 & ok3 & ok4,
     )
 
 

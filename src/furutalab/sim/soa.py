@@ -32,6 +32,7 @@ from furutalab.sim.engine import (
     _fill_diverged,
     lq_chain,
     rk4_step,
+    rk4_step_lanes,
 )
 
 __all__ = ["LANES", "run_batch_soa", "run_batch_soa_lq"]
@@ -40,10 +41,10 @@ __all__ = ["LANES", "run_batch_soa", "run_batch_soa_lq"]
 LANES = 8
 
 #: rows of a block's lane work array: the state, the motor torque (rig), the applied command, the pending
-#: (delayed) command, the sub-steps' minimum cos(phi); then the 8 mechanical parameters
-#: (J_arm, J_pen, m, R, l, c, g, b_p)
-W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN = range(8)
-W_PAR = 8
+#: (delayed) command, the sub-steps' minimum cos(phi), whether the last sub-step's shifted stages held (``W_OK``,
+#: :func:`lanes_step`); then the 8 mechanical parameters (J_arm, J_pen, m, R, l, c, g, b_p)
+W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK = range(9)
+W_PAR = W_OK + 1
 N_W = W_PAR + 8
 
 
@@ -205,8 +206,6 @@ def _block_body(
     lw, st, reg, sig, y, code, _, _, par = W
     ny = y.shape[1]
     th, ph, thd, phd, ua, cmin = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN]
-    JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
-    LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
     valid = min(L, R - lo)
@@ -230,11 +229,40 @@ def _block_body(
             cmin[i] = 1.0
         row = k * nsub
         for jj in range(nsub):
-            d0, d1 = dist[row + jj, 0], dist[row + jj, 1]
-            for i in range(L):  # the vectorised loop: one RK4 step in every lane
-                P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
-                th[i], ph[i], thd[i], phd[i], c0 = rk4_step(th[i], ph[i], thd[i], phd[i], h, ua[i] + d0, d1, P)
-                cmin[i] = min(cmin[i], c0)
+            lanes_step(lw, h, dist[row + jj, 0], dist[row + jj, 1])
         check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, U)
     for i in range(valid):
         status[lo + i] = code[i]
+
+
+@inline_kernel
+def lanes_step(lw, h, d0, d1):  # pragma: no cover - compiled
+    """One RK4 sub-step of :func:`furutalab.sim.engine.rk4_step` in every lane of the work array ``lw``
+    (torques ``u + d0`` on the arm, ``d1`` on the pendulum [N m]) and the lanes' minimum cos(phi) updated.
+
+    The lane loop vectorises with every stage's sine and cosine shifted (:func:`~furutalab.sim.engine.
+    rk4_step_lanes`); a lane whose stage increment was too large for the shift (rare: |phi'| beyond about
+    400 rad/s at 0.25 ms) keeps its state there and is then redone by the single run's step, so each lane's
+    result is :func:`~furutalab.sim.engine.rk4_step`'s.
+    """
+    th, ph, thd, phd, ua, cmin, ok = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN], lw[W_OK]
+    JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
+    LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
+    for i in range(th.size):  # the vectorised loop (selects, no branches)
+        P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
+        x0, x1, x2, x3 = th[i], ph[i], thd[i], phd[i]
+        n0, n1, n2, n3, c0, good = rk4_step_lanes(x0, x1, x2, x3, h, ua[i] + d0, d1, P)
+        th[i] = n0 if good else x0
+        ph[i] = n1 if good else x1
+        thd[i] = n2 if good else x2
+        phd[i] = n3 if good else x3
+        ok[i] = good
+        cmin[i] = min(cmin[i], c0)
+    bad = False
+    for i in range(th.size):
+        bad |= ok[i] == 0.0
+    if bad:  # the test first: else LLVM if-converts the loop below and pays rk4_step in every lane every time
+        for i in range(th.size):
+            if ok[i] == 0.0:
+                P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
+                th[i], ph[i], thd[i], phd[i], _c = rk4_step(th[i], ph[i], thd[i], phd[i], h, ua[i] + d0, d1, P)

@@ -24,9 +24,10 @@ from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
 from furutalab.control.blocks import controller_step
 from furutalab.plant.model import FRIC_KARNOPP, friction_tuple
 from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
-from furutalab.sim.engine import rk4_rig_step
+from furutalab.sim.engine import rk4_rig_step, rk4_rig_step_lanes
 from furutalab.sim.soa import (
     W_CMIN,
+    W_OK,
     W_PAR,
     W_PEND,
     W_PH,
@@ -96,7 +97,7 @@ def _rig_block(
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, idx, xs, par = W
     th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
-    ucmd, pending, cmin = lw[W_UCMD], lw[W_PEND], lw[W_CMIN]
+    ucmd, pending, cmin, ok = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK]
     JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
     LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     Fv = friction_tuple(PV[idx[0]])
@@ -128,7 +129,7 @@ def _rig_block(
         row = k * nsub
         for jj in range(nsub):
             d0, d1 = dist[row + jj, 0], dist[row + jj, 1]
-            _rig_lanes(th, ph, thd, phd, tau, cmin, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra)
+            _rig_lanes(th, ph, thd, phd, tau, cmin, ok, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra)
         check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, TA)
     for i in range(valid):
         status[lo + i] = code[i]
@@ -136,12 +137,29 @@ def _rig_block(
 
 @inline_kernel
 def _rig_lanes(
-    th, ph, thd, phd, tau, cmin, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra
+    th, ph, thd, phd, tau, cmin, ok, ucmd, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra
 ):  # fmt: skip  # pragma: no cover - compiled
-    """One RK4 sub-step of the rig (:func:`rk4_rig_step`) in every lane."""
+    """One RK4 sub-step of the rig (:func:`rk4_rig_step`) in every lane: vectorised with the stages' sine and
+    cosine shifted, the rare lane the shift does not hold for redone by the single run's step, as in
+    :func:`furutalab.sim.soa.lanes_step`."""
     for i in range(th.size):
         P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
-        th[i], ph[i], thd[i], phd[i], tau[i], c0 = rk4_rig_step(
-            th[i], ph[i], thd[i], phd[i], tau[i], h, ucmd[i], d0, d1, P, F, A, rv, extra
-        )
+        x0, x1, x2, x3, x4 = th[i], ph[i], thd[i], phd[i], tau[i]
+        n0, n1, n2, n3, n4, c0, good = rk4_rig_step_lanes(x0, x1, x2, x3, x4, h, ucmd[i], d0, d1, P, F, A, rv, extra)
+        th[i] = n0 if good else x0
+        ph[i] = n1 if good else x1
+        thd[i] = n2 if good else x2
+        phd[i] = n3 if good else x3
+        tau[i] = n4 if good else x4
+        ok[i] = good
         cmin[i] = min(cmin[i], c0)
+    bad = False
+    for i in range(th.size):
+        bad |= ok[i] == 0.0
+    if bad:
+        for i in range(th.size):
+            if ok[i] == 0.0:
+                P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
+                th[i], ph[i], thd[i], phd[i], tau[i], _c = rk4_rig_step(
+                    th[i], ph[i], thd[i], phd[i], tau[i], h, ucmd[i], d0, d1, P, F, A, rv, extra
+                )
