@@ -50,6 +50,7 @@ from furutalab.plant.rig_effects import (
     precompensate,
     write_effects,
 )
+from furutalab.sim.trig import sincos
 
 __all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
 
@@ -368,28 +369,45 @@ def _splitmix(z):  # pragma: no cover - compiled
     return z ^ (z >> np.uint64(31))
 
 
+@inline_kernel
+def normal_pair(seed, run, k):  # pragma: no cover - compiled
+    """Two independent standard normal samples that depend only on (seed, run, sample ``k``): counter-based
+    (splitmix64 hashing), so runs are reproducible in any order and in parallel; one Box-Muller transform gives
+    both (``r cos a``, ``r sin a``), one per encoder channel (docs/rig.md)."""
+    key = _splitmix(np.uint64(seed) * np.uint64(0x100000001B3) + np.uint64(run))
+    h1 = _splitmix(key ^ np.uint64(k))
+    h2 = _splitmix(h1)
+    u1 = (float(h1 >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)  # in (0, 1): log(u1) is finite
+    u2 = float(h2 >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    r = np.sqrt(-2.0 * np.log(u1))
+    s, c = sincos(2.0 * np.pi * u2)
+    return r * c, r * s
+
+
 @kernel
 def normal_noise(seed, run, k, channel):  # pragma: no cover - compiled
-    """A standard normal sample that depends only on (seed, run, sample, channel): counter-based
-    (splitmix64 hashing + Box-Muller), so runs are reproducible in any order and in parallel."""
-    key = _splitmix(np.uint64(seed) * np.uint64(0x100000001B3) + np.uint64(run))
-    key = _splitmix(key ^ (np.uint64(k) * np.uint64(4) + np.uint64(channel)))
-    k2 = _splitmix(key)
-    u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
-    u2 = float(k2 >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    """Channel ``channel`` (0 or 1) of :func:`normal_pair`: the sensor noise of one encoder at one sample.
+
+    Examples
+    --------
+    >>> normal_noise(7, 0, 100, 1) == normal_noise(7, 0, 100, 1) != normal_noise(7, 0, 100, 0)
+    True
+    """
+    z0, z1 = normal_pair(seed, run, k)
+    return z0 if channel == 0 else z1
 
 
 @inline_kernel
 def sense(x, rv, run, k, y):  # pragma: no cover - compiled
     """Encoder quantisation ``round(angle / step) step`` and additive white noise on both angles."""
+    z0, z1 = normal_pair(int(rv[R_SEED]), run, k) if rv[R_NOISE] > 0.0 else (0.0, 0.0)
     for ax in range(2):
         a = x[ax]
         step = rv[R_ENC_TH + ax]
         if step > 0.0:
             a = np.floor(a / step + 0.5) * step
         if rv[R_NOISE] > 0.0:
-            a += rv[R_NOISE] * normal_noise(int(rv[R_SEED]), run, k, ax)
+            a += rv[R_NOISE] * (z0 if ax == 0 else z1)
         y[ax] = a
 
 
