@@ -21,7 +21,7 @@ import numpy as np
 from numba import prange
 
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
-from furutalab.control.blocks import N_REG, REG_UAPP, controller_step
+from furutalab.control.blocks import N_REG, REG_UAPP, controller_lanes
 from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R
 from furutalab.sim.engine import (
     DIVERGE_LIMIT,
@@ -42,8 +42,9 @@ LANES = 8
 
 #: rows of a block's lane work array: the state, the motor torque (rig), the applied command, the pending
 #: (delayed) command, the sub-steps' minimum cos(phi), whether the last sub-step's shifted stages held (``W_OK``,
-#: :func:`lanes_step`); then the 8 mechanical parameters (J_arm, J_pen, m, R, l, c, g, b_p)
-W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK = range(9)
+#: :func:`lanes_step`), the controllers' outputs (``W_UC``); then the 8 mechanical parameters
+#: (J_arm, J_pen, m, R, l, c, g, b_p)
+W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK, W_UC = range(10)
 W_PAR = W_OK + 1
 N_W = W_PAR + 8
 
@@ -205,7 +206,7 @@ def _block_body(
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, _, _, par = W
     ny = y.shape[1]
-    th, ph, thd, phd, ua, cmin = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN]
+    th, ph, thd, phd, ua, cmin, uc = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_UCMD], lw[W_CMIN], lw[W_UC]
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
     valid = min(L, R - lo)
@@ -215,12 +216,13 @@ def _block_body(
             if ny == 4:
                 y[i, 2], y[i, 3] = thd[i], phd[i]
             if lq:
-                sig[i, 0], u = lq_chain(th[i], ph[i], thd[i], phd[i], par[i], poff, st[i], soff)
-                sig[i, 1] = u
-                reg[i, REG_UAPP] = u
-            else:
-                u = controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i])
-            ua[i] = min(max(u, -tlim), tlim)
+                sig[i, 0], uc[i] = lq_chain(th[i], ph[i], thd[i], phd[i], par[i], poff, st[i], soff)
+                sig[i, 1] = uc[i]
+                reg[i, REG_UAPP] = uc[i]
+        if not lq:
+            controller_lanes(k * dt, y, codes, par, poff, st, soff, sig, goff, reg, uc)
+        for i in range(L):
+            ua[i] = min(max(uc[i], -tlim), tlim)
         record(k, rec, lo, valid, W, X, Y, U, S, U, True)
         if k == n_steps:
             check_fall(W, fall_angle, cos_fall)

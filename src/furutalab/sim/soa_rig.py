@@ -21,7 +21,7 @@ import numpy as np
 from numba import literally, prange
 
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
-from furutalab.control.blocks import controller_step
+from furutalab.control.blocks import controller_lanes
 from furutalab.plant.model import FRIC_KARNOPP, friction_tuple
 from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
 from furutalab.sim.engine import rk4_rig_step, rk4_rig_step_lanes
@@ -35,6 +35,7 @@ from furutalab.sim.soa import (
     W_TAU,
     W_TH,
     W_THD,
+    W_UC,
     W_UCMD,
     check_fall,
     check_health,
@@ -97,7 +98,7 @@ def _rig_block(
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, idx, xs, par = W
     th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
-    ucmd, pending, cmin, ok = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK]
+    ucmd, pending, cmin, ok, uc = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK], lw[W_UC]
     JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
     LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     Fv = friction_tuple(PV[idx[0]])
@@ -112,7 +113,9 @@ def _rig_block(
         for i in range(L):
             xs[0], xs[1] = th[i], ph[i]
             sense(xs, rv, run0 + idx[i], k, y[i])
-            q = dac(controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i]), rv)
+        controller_lanes(k * dt, y, codes, par, poff, st, soff, sig, goff, reg, uc)
+        for i in range(L):
+            q = dac(uc[i], rv)
             if delay:
                 ucmd[i] = pending[i]
                 pending[i] = q
