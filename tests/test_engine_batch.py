@@ -136,3 +136,12 @@ def test_lanes_too_fast_for_the_stage_shift_take_the_single_runs_step(kind):
     for i in (0, LANES):
         r = simulate(plants[i], ctrl, sc)
         np.testing.assert_allclose(b.x[i], r.x, rtol=0, atol=1e-9)
+
+
+def test_the_lane_work_array_rows_do_not_overlap():
+    """Every named row of an SoA block's work array is its own, before the 8 parameter rows."""
+    from furutalab.sim import soa
+
+    rows = {n: getattr(soa, n) for n in dir(soa) if n.startswith("W_") and n != "W_PAR"}
+    assert len(set(rows.values())) == len(rows) and max(rows.values()) < soa.W_PAR, rows
+    assert soa.N_W == soa.W_PAR + 8

@@ -45,7 +45,7 @@ LANES = 8
 #: :func:`lanes_step`), the controllers' outputs (``W_UC``); then the 8 mechanical parameters
 #: (J_arm, J_pen, m, R, l, c, g, b_p)
 W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK, W_UC = range(10)
-W_PAR = W_OK + 1
+W_PAR = W_UC + 1
 N_W = W_PAR + 8
 
 
