@@ -37,8 +37,8 @@ def run_staircase(
     seed: int = 0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], Recording]:
     """Friction staircase (docs/identification.md), pendulum removed: a PI velocity loop (K_p [N m s/rad], T_i [s])
-    holds each level for ``hold`` s; returns the mean filtered speed and mean torque over the last half of
-    each level, and the recording."""
+    holds each level for ``hold`` s; returns the speed (the slope of the measured arm angle) and the mean torque
+    over the last half of each level (:func:`staircase_from_recording`), and the recording."""
     from furutalab.control.controllers import velocity_staircase
     from furutalab.plant.rig import Rig
     from furutalab.sim.simulate import Scenario, simulate
@@ -52,17 +52,12 @@ def run_staircase(
         ctrl,
         Scenario(x0=(0, 0, 0, 0), t_final=hold * len(levels), dt=dt, substeps=n_sub, fall_angle=None, seed=seed),
     )
-    v_hat = r.signals["v_hat"]
     cmd = _commands(r, rig)
-    vs, taus = [], []
-    for k in range(len(levels)):
-        w = (r.t >= k * hold + hold / 2) & (r.t < (k + 1) * hold)
-        vs.append(float(np.mean(v_hat[w])))
-        taus.append(float(np.mean(cmd[w])))
     rec = Recording(
         t=r.t, u=cmd, theta=r.y[:, 0], phi=r.y[:, 1], meta={"dt": dt, "hold_s": hold, "levels": float(len(levels))}
     )
-    return np.array(vs), np.array(taus), rec
+    vs, taus = staircase_from_recording(rec)  # the one estimator, the same as from a recording file
+    return vs, taus, rec
 
 
 def staircase_from_recording(rec: Recording) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
