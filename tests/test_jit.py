@@ -50,34 +50,8 @@ def test_without_explicit_options_numba_would_inherit_fast_math():
 
 @pytest.mark.parametrize("name", [n for n, _ in inspect.getmembers(blocks) if n.startswith("_blk_")])
 def test_every_controller_block_is_compiled_strict(name):
-    """Blocks are inlined (at numba-IR level, so with their caller's flags) into the dispatchers only, which are
-    strict kernels of their own: no caller's fast math reaches a block."""
     opts = getattr(blocks, name).targetoptions
-    assert opts["fastmath"] is False and opts["_nrt"] is False and opts.get("inline") == "always", opts
-    for entry in (blocks.controller_step, blocks.controller_lanes):
-        o = entry.targetoptions
-        assert o["fastmath"] is False and o.get("inline", "never") == "never", o
-
-
-def test_the_lane_dispatcher_equals_one_controller_step_per_lane():
-    """controller_lanes (the SoA batches) against controller_step (the single run): bit for bit, lanes that
-    start in different states and see different measurements, over many samples."""
-    import numpy as np
-
-    from furutalab import PendulumParams, build
-
-    c = build("ofsmc_do", PendulumParams.preset("paper"))
-    L, rng = 3, np.random.default_rng(0)
-    ST, SIG, REG = np.tile(c.state0, (L, 1)), np.zeros((L, c._sig.size)), np.zeros((L, c._reg.size))
-    PAR, U = np.tile(c.par, (L, 1)), np.zeros(L)
-    st, sig, reg = ST.copy(), SIG.copy(), REG.copy()
-    for k in range(300):
-        Y = rng.normal(0.0, 0.01, (L, c.n_measurements))
-        blocks.controller_lanes(k * 1e-3, Y, c.codes, PAR, c.poff, ST, c.soff, SIG, c.goff, REG, U)
-        for i in range(L):
-            u = blocks.controller_step(k * 1e-3, Y[i], c.codes, PAR[i], c.poff, st[i], c.soff, sig[i], c.goff, reg[i])
-            assert u == U[i]
-    assert np.array_equal(st, ST) and np.array_equal(sig, SIG) and np.abs(U).max() > 0
+    assert opts["fastmath"] is False and opts["_nrt"] is False, opts
 
 
 def test_a_first_lq_run_and_batch_compile_no_controller_block(tmp_path):
@@ -94,4 +68,4 @@ fl.simulate_batch([p.perturb(s, 0.1) for s in range(9)], fl.build("lq", p), sc)
     subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
     cached = {f.name.split("-")[0] for f in tmp_path.rglob("*.nbi")}
     assert {"engine.run_one_lq", "soa.run_batch_soa_lq"} <= cached, cached
-    assert not {c for c in cached if c.startswith("blocks.")}, cached  # no dispatcher, no block
+    assert not {c for c in cached if c.startswith("blocks.") or c.endswith("controller_step")}, cached

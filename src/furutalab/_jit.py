@@ -134,11 +134,11 @@ EXACT: dict[str, Any] = {"error_model": "numpy", "fastmath": False, "_nrt": Fals
 #: Decorator for the hot kernels: cached, numpy error model (no zero-division branches), fast math.
 kernel = njit(cache=True, **FAST)
 
-#: Decorator for the controller's dispatcher: strict IEEE arithmetic, so that the C the code generator writes
-#: (furutalab.codegen) computes the same bits; called out of line from the engine's fast-math loops.
+#: Decorator for the controller blocks: strict IEEE arithmetic, so that the C the code generator writes
+#: (furutalab.codegen) computes the same bits.
 exact_kernel = njit(cache=True, **EXACT)
-#: ... and for the controller blocks, inlined into the dispatcher at numba-IR level. Inlined code is compiled
-#: with its caller's flags, so these may only be called from an ``exact_kernel``.
+#: ... and their dispatcher, inlined into the engine's loops (there the loop's fast math applies) and strict when
+#: called alone, as ``BuiltinController.step`` does.
 exact_inline_kernel = njit(cache=True, inline="always", **EXACT)
 
 #: Decorator for the per-block kernels of the SoA batches: fast math, and no reference counting (the caller

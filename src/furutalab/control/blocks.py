@@ -146,7 +146,7 @@ def pack_swing(plant: NDArray[np.float64], fields: dict[str, float]) -> NDArray[
 
 
 # --------------------------------------------------------------------------------------------- blocks
-@exact_inline_kernel
+@exact_kernel
 def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """``u += -K (y - y_ref) - k_prev u_prev``; par = [ny, K(ny), y_ref(ny), k_prev]; state = [u_prev].
 
@@ -166,7 +166,7 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
         reg[REG_VEL] = y[REG_Y0 + 2]
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_sat(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Software torque limit: ``u = clip(u, -lim, lim)``; par = [lim]; signal: u_sat."""
     lim = par[p0]
@@ -249,7 +249,7 @@ def _of_advance(par, o, st, s_w, s_yp, nw, pa, s_ya, s_wn):  # pragma: no cover 
         st[s_w + i] = st[s_wn + i]
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Compensator-based OFSMC in measured coordinates (docs/ofsmc.md, sections 3 and 5).
 
@@ -340,7 +340,7 @@ def _of_law(par, p0, o, st, s_w, s_z, s_zp, scr, m, nw, pa, ext, zlim, sig, g0, 
             sig[g0 + 4 * m + i] = min(max(out, -zlim), zlim)
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Disturbance observer (dob.py): d_hat = Q P_n^-1 [theta, phi] - Q u_app; u -= gain * d_hat.
 
@@ -404,7 +404,7 @@ def _blk_dob(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_U] -= st[i_gain] * (1.0 - reg[REG_DOB_OFF]) * dh
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Coulomb friction compensation ``u += T_c_hat sat(v_hat / v_c)`` (docs/dob.md); par = [T_c_hat, v_c]."""
     r = reg[REG_VEL] / par[p0 + 1]
@@ -414,7 +414,7 @@ def _blk_fc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_U] += u
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """The paper's sensor filter as a discrete state-variable filter on both angles (Section 4).
 
@@ -450,7 +450,7 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_VEL] = y[REG_Y0 + 2]
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (docs/swingup.md).
 
@@ -509,7 +509,7 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     sig[g0 + 2] = tau
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_table(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Play back a torque table, one entry per sample (an excitation); par = [n, u_0 .. u_n-1]; state = [k]."""
     n = int(par[p0])
@@ -520,7 +520,7 @@ def _blk_table(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_U] += u
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_vel_pi(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """PI loop on the arm-rate estimate y[REG_Y0 + 2] through a staircase of set points (friction identification).
 
@@ -540,38 +540,20 @@ def _blk_vel_pi(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compile
     reg[REG_U] += u
 
 
-@exact_inline_kernel
+@exact_kernel
 def _blk_select(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """In swing-up mode the swing-up torque replaces the balance law's output (placed before the limit)."""
     if reg[REG_MODE] < 0.5:
         reg[REG_U] = reg[REG_USW]
 
 
-@exact_kernel
+@exact_inline_kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
     """Run every block of one controller for one sample; returns the torque command [N m].
 
     The blocks read (and a front-end filter rewrites) the working measurement ``reg[REG_Y0:]``, a copy of
     ``y`` padded with zeros to four entries; ``reg`` holds ``n_registers(y.size)`` slots.
-
-    A strict kernel of its own, called out of line from the engine's fast-math loops: the blocks are inlined
-    into it (one call per sample instead of one per block) and so compiled strict, whoever calls it.
     """
-    return _controller_body(t, y, codes, par, poff, st, soff, sig, goff, reg)
-
-
-@exact_kernel
-def controller_lanes(t, Y, codes, PAR, poff, ST, soff, SIG, goff, REG, U):  # pragma: no cover - compiled
-    """:func:`controller_step` for the lanes of an SoA block: lane ``i`` reads ``Y[i]`` and its own parameters,
-    state, signals and registers (row ``i`` of ``PAR, ST, SIG, REG``) and writes its command to ``U[i]``; one
-    call per sample for all the lanes."""
-    for i in range(U.size):
-        U[i] = _controller_body(t, Y[i], codes, PAR[i], poff, ST[i], soff, SIG[i], goff, REG[i])
-
-
-@exact_inline_kernel
-def _controller_body(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
-    """The dispatcher: each block in program order (blocks and dispatcher inlined, in a strict caller only)."""
     reg[REG_U] = 0.0
     reg[REG_T] = t
     for i in range(reg.size - REG_Y0):

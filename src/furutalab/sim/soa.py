@@ -21,7 +21,7 @@ import numpy as np
 from numba import prange
 
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
-from furutalab.control.blocks import N_REG, REG_UAPP, controller_lanes
+from furutalab.control.blocks import N_REG, REG_UAPP, controller_step
 from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R
 from furutalab.sim.engine import (
     DIVERGE_LIMIT,
@@ -219,8 +219,8 @@ def _block_body(
                 sig[i, 0], uc[i] = lq_chain(th[i], ph[i], thd[i], phd[i], par[i], poff, st[i], soff)
                 sig[i, 1] = uc[i]
                 reg[i, REG_UAPP] = uc[i]
-        if not lq:
-            controller_lanes(k * dt, y, codes, par, poff, st, soff, sig, goff, reg, uc)
+            else:
+                uc[i] = controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i])
         for i in range(L):
             ua[i] = min(max(uc[i], -tlim), tlim)
         record(k, rec, lo, valid, W, X, Y, U, S, U, True)
@@ -263,8 +263,18 @@ def lanes_step(lw, h, d0, d1):  # pragma: no cover - compiled
     bad = False
     for i in range(th.size):
         bad |= ok[i] == 0.0
-    if bad:  # the test first: else LLVM if-converts the loop below and pays rk4_step in every lane every time
+    if bad:  # the test first: else the redo would run every time
         for i in range(th.size):
             if ok[i] == 0.0:
-                P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
-                th[i], ph[i], thd[i], phd[i], _c = rk4_step(th[i], ph[i], thd[i], phd[i], h, ua[i] + d0, d1, P)
+                _redo_lane(lw, i, h, d0, d1)
+
+
+@block_kernel
+def _redo_lane(lw, i, h, d0, d1):  # pragma: no cover - compiled
+    """:func:`lanes_step`'s fallback for lane ``i``: the single run's step. Out of line on purpose: a call keeps
+    LLVM from if-converting the (rare) redo loop into a vector copy of the whole step, which would be run in every
+    lane every time and would double the block's compilation."""
+    P = (lw[W_PAR, i], lw[W_PAR + 1, i], lw[W_PAR + 2, i], lw[W_PAR + 3, i], lw[W_PAR + 4, i], lw[W_PAR + 5, i],
+         lw[W_PAR + 6, i], lw[W_PAR + 7, i])  # fmt: skip
+    th, ph, thd, phd = lw[W_TH, i], lw[W_PH, i], lw[W_THD, i], lw[W_PHD, i]
+    lw[W_TH, i], lw[W_PH, i], lw[W_THD, i], lw[W_PHD, i], _c = rk4_step(th, ph, thd, phd, h, lw[W_UCMD, i] + d0, d1, P)

@@ -21,7 +21,7 @@ import numpy as np
 from numba import literally, prange
 
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
-from furutalab.control.blocks import controller_lanes
+from furutalab.control.blocks import controller_step
 from furutalab.plant.model import FRIC_KARNOPP, friction_tuple
 from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
 from furutalab.sim.engine import rk4_rig_step, rk4_rig_step_lanes
@@ -35,7 +35,6 @@ from furutalab.sim.soa import (
     W_TAU,
     W_TH,
     W_THD,
-    W_UC,
     W_UCMD,
     check_fall,
     check_health,
@@ -98,7 +97,7 @@ def _rig_block(
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, idx, xs, par = W
     th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
-    ucmd, pending, cmin, ok, uc = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK], lw[W_UC]
+    ucmd, pending, cmin, ok = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK]
     JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
     LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     Fv = friction_tuple(PV[idx[0]])
@@ -113,9 +112,7 @@ def _rig_block(
         for i in range(L):
             xs[0], xs[1] = th[i], ph[i]
             sense(xs, rv, run0 + idx[i], k, y[i])
-        controller_lanes(k * dt, y, codes, par, poff, st, soff, sig, goff, reg, uc)
-        for i in range(L):
-            q = dac(uc[i], rv)
+            q = dac(controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i]), rv)
             if delay:
                 ucmd[i] = pending[i]
                 pending[i] = q
@@ -162,7 +159,16 @@ def _rig_lanes(
     if bad:
         for i in range(th.size):
             if ok[i] == 0.0:
-                P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
-                th[i], ph[i], thd[i], phd[i], tau[i], _c = rk4_rig_step(
-                    th[i], ph[i], thd[i], phd[i], tau[i], h, ucmd[i], d0, d1, P, F, A, rv, extra
-                )
+                _redo_rig_lane(th, ph, thd, phd, tau, ucmd, i, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra)
+
+
+@block_kernel
+def _redo_rig_lane(
+    th, ph, thd, phd, tau, ucmd, i, d0, d1, h, JA, JP, M, RR, LL, C, G, BP, F, A, rv, extra
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`_rig_lanes`' fallback for lane ``i``, out of line for the reason given in
+    :func:`furutalab.sim.soa._redo_lane`."""
+    P = (JA[i], JP[i], M[i], RR[i], LL[i], C[i], G[i], BP[i])
+    th[i], ph[i], thd[i], phd[i], tau[i], _c = rk4_rig_step(
+        th[i], ph[i], thd[i], phd[i], tau[i], h, ucmd[i], d0, d1, P, F, A, rv, extra
+    )
