@@ -78,22 +78,15 @@ def _rig_block_fixed(
     lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
     S, TA, status, W, kind, extra,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`_rig_block` compiled for one friction law and effects setting (literal arguments)."""
+    """One block of ``L`` runs from run ``lo``, compiled for one friction law and effects setting (literal
+    arguments): per sample, each lane senses and runs its controller and command path; then the lanes' RK4
+    sub-steps run in one loop.
+
+    A kernel of its own (not inlined into the parallel driver, nor anything inlined into it: see
+    :func:`furutalab.sim.soa._block`), without reference counting, which keeps the per-lane views free.
+    """
     literally(kind)
     literally(extra)
-    _rig_block(lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff,
-               rec, X, Y, U, S, TA, status, W, kind, extra)  # fmt: skip
-
-
-@inline_kernel
-def _rig_block(
-    lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
-    S, TA, status, W, kind, extra,
-):  # fmt: skip  # pragma: no cover - compiled
-    """One block of ``L`` runs from run ``lo``: per sample, each lane senses and runs its controller and command
-    path; then the lanes' RK4 sub-steps run in one loop. It runs inside a block kernel of its own (not inlined
-    into the parallel driver), which keeps the parallel compiler's analysis small and the first compilation
-    short, and without reference counting, which keeps the per-lane views free."""
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, idx, xs, par = W
     th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
