@@ -69,3 +69,11 @@ fl.simulate_batch([p.perturb(s, 0.1) for s in range(9)], fl.build("lq", p), sc)
     cached = {f.name.split("-")[0] for f in tmp_path.rglob("*.nbi")}
     assert {"engine.run_one_lq", "soa.run_batch_soa_lq"} <= cached, cached
     assert not {c for c in cached if c.startswith("blocks.") or c.endswith("controller_step")}, cached
+
+
+def test_the_cache_locator_names_the_file_numbas_cannot_cache_warning_reads():
+    from furutalab._jit import KernelCacheLocator
+    from furutalab.sim import trig
+
+    loc = KernelCacheLocator.from_function(trig.sincos.py_func, trig.__file__)
+    assert loc is not None and loc._py_file == trig.__file__

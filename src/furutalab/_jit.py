@@ -34,6 +34,7 @@ _DECORATORS = (
     "inline_kernel",
     "parallel_kernel",
     "block_kernel",
+    "scalar_kernel",
     "exact_kernel",
     "exact_inline_kernel",
     "njit",
@@ -98,6 +99,7 @@ class KernelCacheLocator(caching._CacheLocator):
     def __init__(self, py_func: object, py_file: str) -> None:
         rel = Path(py_file).resolve().parent.relative_to(_PACKAGE)
         self._cache_path = str(cache_root() / rel)
+        self._py_file = py_file  # numba's warning for a function it cannot cache names this file
 
     def get_cache_path(self) -> str:
         return self._cache_path
@@ -144,6 +146,18 @@ exact_inline_kernel = njit(cache=True, inline="always", **EXACT)
 #: Decorator for the per-block kernels of the SoA batches: fast math, and no reference counting (the caller
 #: allocates their work arrays; inside, the per-lane views of them are then free of atomic operations).
 block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
+
+#: Decorator for small kernels on scalars (sine/cosine, the viscous plant's accelerations, the sensor noise):
+#: compiled and cached once each, with these fast-math flags, and inlined into their callers by LLVM. numba's own
+#: inlining (:data:`inline_kernel`) copies the callee's IR into every call site, block by block and each block with
+#: the whole scope, and again at every level of nesting: that was most of the first compilation of the integrators.
+#: A scalar kernel keeps its own flags wherever it is inlined, so the strict controller blocks
+#: (:data:`exact_kernel`) call only inline kernels (``plant.model.terms``). A large kernel stays an inline kernel:
+#: LLVM does not inline it into a lane loop, which then no longer vectorises. So does a kernel that divides by a
+#: parameter (friction, actuator, joint effects): where LLVM inlines it into a loop it may turn the division into a
+#: multiplication by a hoisted reciprocal (``arcp``), where not it divides, and a batch run would no longer equal
+#: the single run to the bit.
+scalar_kernel = njit(cache=True, **FAST)
 
 #: Decorator for the parallel batch driver.
 parallel_kernel = njit(cache=True, parallel=True, **FAST)

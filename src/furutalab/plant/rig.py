@@ -34,7 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from furutalab._jit import inline_kernel, kernel
+from furutalab._jit import inline_kernel, kernel, scalar_kernel
 from furutalab._validate import integer, real_scalar, replace_fields
 from furutalab.errors import ParameterError
 from furutalab.plant.friction import ArmFriction
@@ -361,7 +361,7 @@ def rig_vector(
 
 
 # ----------------------------------------------------------------------------- compiled pieces
-@inline_kernel
+@scalar_kernel
 def _splitmix(z):  # pragma: no cover - compiled
     z = (z + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
     z = ((z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)) & np.uint64(0xFFFFFFFFFFFFFFFF)
@@ -369,7 +369,7 @@ def _splitmix(z):  # pragma: no cover - compiled
     return z ^ (z >> np.uint64(31))
 
 
-@inline_kernel
+@scalar_kernel
 def normal_pair(seed, run, k):  # pragma: no cover - compiled
     """Two independent standard normal samples that depend only on (seed, run, sample ``k``): counter-based
     (splitmix64 hashing), so runs are reproducible in any order and in parallel; one Box-Muller transform gives

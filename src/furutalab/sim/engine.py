@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from furutalab._jit import inline_kernel, kernel, parallel_kernel
+from furutalab._jit import inline_kernel, kernel, parallel_kernel, scalar_kernel
 from furutalab.control.blocks import BLK_SAT, BLK_STATE_FB, N_REG, REG_UAPP, controller_step
 from furutalab.errors import DimensionError, ParameterError
 from furutalab.plant.model import (
@@ -103,7 +103,7 @@ def _linear_rhs(x, ta, tp, pv, out):  # pragma: no cover - compiled
 SHIFT_MAX = 0.05
 
 
-@inline_kernel
+@scalar_kernel
 def _sincos_shift(s0, c0, d):  # pragma: no cover - compiled
     """``sin(phi + d), cos(phi + d)`` from ``s0 = sin(phi), c0 = cos(phi)`` by angle addition with
     Taylor series of ``sin d, cos d`` to d^7 / d^6: truncation < d^8/8! = 1e-15 for |d| <= 0.05."""
@@ -113,7 +113,7 @@ def _sincos_shift(s0, c0, d):  # pragma: no cover - compiled
     return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
 
-@inline_kernel
+@scalar_kernel
 def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
     d = phi - phi0
     if abs(d) <= SHIFT_MAX:
@@ -121,22 +121,25 @@ def _stage_sincos(s0, c0, phi0, phi):  # pragma: no cover - compiled
     return sincos(phi)
 
 
-@inline_kernel
-def _stage_trig(s0, c0, phi0, phi, lanes):  # pragma: no cover - compiled
-    """A stage's ``(sin, cos, ok)``: :func:`_stage_sincos`, or with ``lanes`` (a constant) always the shift,
-    which is the same bits when ``ok`` (``|phi - phi0| <= SHIFT_MAX``; False for NaN too).
+@scalar_kernel
+def _trig_single(s0, c0, phi0, phi):  # pragma: no cover - compiled
+    """A stage's ``(sin, cos, ok)`` in a single run: :func:`_stage_sincos`; ``ok`` is always True."""
+    s, c = _stage_sincos(s0, c0, phi0, phi)
+    return s, c, True
+
+
+@scalar_kernel
+def _trig_lanes(s0, c0, phi0, phi):  # pragma: no cover - compiled
+    """A stage's ``(sin, cos, ok)`` in a loop over SIMD lanes: always the angle-addition shift, which is
+    :func:`_stage_sincos`'s bits when ``ok`` (``|phi - phi0| <= SHIFT_MAX``; False for NaN too).
 
     A loop over SIMD lanes computes both sides of a branch in every lane (if-conversion): with the fallback
     in the loop every stage would pay a full :func:`~furutalab.sim.trig.sincos`. The lane loops therefore
     shift always and redo, with the single run's step, the rare lane whose ``ok`` is False.
     """
     d = phi - phi0
-    ok = abs(d) <= SHIFT_MAX
-    if lanes:
-        s, c = _sincos_shift(s0, c0, d)
-        return s, c, ok
-    s, c = _stage_sincos(s0, c0, phi0, phi)
-    return s, c, ok
+    s, c = _sincos_shift(s0, c0, d)
+    return s, c, abs(d) <= SHIFT_MAX
 
 
 @inline_kernel
@@ -184,7 +187,7 @@ def _rk4(acc, x, h, ta, tp, pv, k1, k2, k3, k4, xt):  # pragma: no cover - compi
     return c0
 
 
-@inline_kernel
+@scalar_kernel
 def _acc(s, c, thd, phd, ta, tp, P):  # pragma: no cover - compiled
     """Accelerations of Eq. (1) (viscous friction) on scalars; ``P`` = (J_arm, J_pen, m, R, l, c, g, b_p)."""
     M11, M12, M22, r1, r2 = terms(s, c, thd, phd, ta, tp, P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7])
@@ -199,30 +202,30 @@ def rk4_step(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compiled
     Returns the new ``(theta, phi, theta', phi')`` and ``cos(phi)`` at the step's start. The stage angles'
     sine and cosine are shifted from the start's by angle addition (``_stage_sincos``).
     """
-    th_n, ph_n, thd_n, phd_n, c0, _ok = _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, False)
+    th_n, ph_n, thd_n, phd_n, c0, _ok = _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, _trig_single)
     return th_n, ph_n, thd_n, phd_n, c0
 
 
 @inline_kernel
 def rk4_step_lanes(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compiled
-    """:func:`rk4_step` for a loop over SIMD lanes (:func:`_stage_trig`): returns also ``ok``; where ``ok`` the
+    """:func:`rk4_step` for a loop over SIMD lanes (:func:`_trig_lanes`): returns also ``ok``; where ``ok`` the
     result is :func:`rk4_step`'s bit for bit, elsewhere the caller must take :func:`rk4_step`'s."""
-    return _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, True)
+    return _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, _trig_lanes)
 
 
 @inline_kernel
-def _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, lanes):  # pragma: no cover - compiled
+def _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, trig):  # pragma: no cover - compiled
     s0, c0 = sincos(ph)
     hh = 0.5 * h
     a1, b1 = _acc(s0, c0, thd, phd, ta, tp, P)
     t2, p2 = thd + hh * a1, phd + hh * b1
-    s, c, ok2 = _stage_trig(s0, c0, ph, ph + hh * phd, lanes)
+    s, c, ok2 = trig(s0, c0, ph, ph + hh * phd)
     a2, b2 = _acc(s, c, t2, p2, ta, tp, P)
     t3, p3 = thd + hh * a2, phd + hh * b2
-    s, c, ok3 = _stage_trig(s0, c0, ph, ph + hh * p2, lanes)
+    s, c, ok3 = trig(s0, c0, ph, ph + hh * p2)
     a3, b3 = _acc(s, c, t3, p3, ta, tp, P)
     t4, p4 = thd + h * a3, phd + h * b3
-    s, c, ok4 = _stage_trig(s0, c0, ph, ph + h * p3, lanes)
+    s, c, ok4 = trig(s0, c0, ph, ph + h * p3)
     a4, b4 = _acc(s, c, t4, p4, ta, tp, P)
     h6 = h / 6.0
     th_n = th + h6 * (thd + 2.0 * t2 + 2.0 * t3 + t4)
@@ -617,18 +620,18 @@ def rk4_rig_step(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, ext
     A caller that passes a constant friction kind and ``extra = False`` gets a loop body without calls, which
     vectorises across runs (:mod:`furutalab.sim.soa_rig`).
     """
-    r = _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, False)
+    r = _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, _trig_single)
     return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 @inline_kernel
 def rk4_rig_step_lanes(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra):  # pragma: no cover
     """:func:`rk4_rig_step` for a loop over SIMD lanes, as :func:`rk4_step_lanes` for :func:`rk4_step`."""
-    return _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, True)
+    return _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, _trig_lanes)
 
 
 @inline_kernel
-def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, lanes):  # pragma: no cover
+def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, trig):  # pragma: no cover
     ideal = A[0] == ACT_IDEAL
     hh = 0.5 * h
     s0, c0 = sincos(ph)
@@ -636,17 +639,17 @@ def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, 
     a1, b1 = accel_friction(s0, c0, thd, phd, tau + d_arm + xa, d_pen + xp, P, F)
     e1 = 0.0 if ideal else actuator_rate(tau, u_cmd, thd, A)
     t2, p2, q2 = thd + hh * a1, phd + hh * b1, tau + hh * e1
-    s, c, ok2 = _stage_trig(s0, c0, ph, ph + hh * phd, lanes)
+    s, c, ok2 = trig(s0, c0, ph, ph + hh * phd)
     xa, xp = _effects(th + hh * thd, t2, p2, rv, extra)
     a2, b2 = accel_friction(s, c, t2, p2, q2 + d_arm + xa, d_pen + xp, P, F)
     e2 = 0.0 if ideal else actuator_rate(q2, u_cmd, t2, A)
     t3, p3, q3 = thd + hh * a2, phd + hh * b2, tau + hh * e2
-    s, c, ok3 = _stage_trig(s0, c0, ph, ph + hh * p2, lanes)
+    s, c, ok3 = trig(s0, c0, ph, ph + hh * p2)
     xa, xp = _effects(th + hh * t2, t3, p3, rv, extra)
     a3, b3 = accel_friction(s, c, t3, p3, q3 + d_arm + xa, d_pen + xp, P, F)
     e3 = 0.0 if ideal else actuator_rate(q3, u_cmd, t3, A)
     t4, p4, q4 = thd + h * a3, phd + h * b3, tau + h * e3
-    s, c, ok4 = _stage_trig(s0, c0, ph, ph + h * p3, lanes)
+    s, c, ok4 = trig(s0, c0, ph, ph + h * p3)
     xa, xp = _effects(th + h * t3, t4, p4, rv, extra)
     a4, b4 = accel_friction(s, c, t4, p4, q4 + d_arm + xa, d_pen + xp, P, F)
     e4 = 0.0 if ideal else actuator_rate(q4, u_cmd, t4, A)

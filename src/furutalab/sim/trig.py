@@ -9,7 +9,7 @@ by pi/2 in three parts, then the minimax polynomials of fdlibm's ``__kernel_sin`
 
 from __future__ import annotations
 
-from furutalab._jit import inline_kernel
+from furutalab._jit import scalar_kernel
 
 __all__ = ["sincos"]
 
@@ -37,7 +37,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@inline_kernel
+@scalar_kernel
 def sincos(x):  # pragma: no cover - compiled
     """``(sin x, cos x)`` [x in rad], branch-free.
 
