@@ -147,17 +147,18 @@ exact_inline_kernel = njit(cache=True, inline="always", **EXACT)
 #: allocates their work arrays; inside, the per-lane views of them are then free of atomic operations).
 block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
 
-#: Decorator for small kernels on scalars (sine/cosine, the viscous plant's accelerations, the sensor noise):
-#: compiled and cached once each, with these fast-math flags, and inlined into their callers by LLVM. numba's own
-#: inlining (:data:`inline_kernel`) copies the callee's IR into every call site, block by block and each block with
-#: the whole scope, and again at every level of nesting: that was most of the first compilation of the integrators.
-#: A scalar kernel keeps its own flags wherever it is inlined, so the strict controller blocks
-#: (:data:`exact_kernel`) call only inline kernels (``plant.model.terms``). A large kernel stays an inline kernel:
-#: LLVM does not inline it into a lane loop, which then no longer vectorises. So does a kernel that divides by a
-#: parameter (friction, actuator, joint effects): where LLVM inlines it into a loop it may turn the division into a
-#: multiplication by a hoisted reciprocal (``arcp``), where not it divides, and a batch run would no longer equal
-#: the single run to the bit.
-scalar_kernel = njit(cache=True, **FAST)
+#: Decorator for small kernels on scalars (sine/cosine, the plant's accelerations and friction, the actuator, the
+#: rig's joint torques, the sensor noise): compiled and cached once each, and inlined into their callers by LLVM
+#: (where it judges them small enough; a lane loop is vectorised only if it inlines them). numba's own inlining
+#: (:data:`inline_kernel`) copies the callee's IR into every call site, block by block and each block with the whole
+#: scope, and again at every level of nesting: that was most of the first compilation of the integrators. Their
+#: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter would otherwise be turned into
+#: a multiplication by a hoisted reciprocal, and left as a call it would not, so the bits would depend on where LLVM
+#: inlines (a batch run would no longer equal the single run). A scalar kernel keeps its own flags wherever it is
+#: inlined, so the strict controller blocks (:data:`exact_kernel`) call only inline kernels (``plant.model.terms``).
+#: The RK4 steps stay inline kernels: LLVM does not inline a function that large into a lane loop, and the loop then
+#: no longer vectorises.
+scalar_kernel = njit(cache=True, **{**FAST, "fastmath": FASTMATH - {"arcp"}})
 
 #: Decorator for the parallel batch driver.
 parallel_kernel = njit(cache=True, parallel=True, **FAST)

@@ -12,7 +12,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from furutalab._jit import inline_kernel, kernel
+from furutalab._jit import inline_kernel, kernel, scalar_kernel
 from furutalab._validate import array
 from furutalab.errors import ParameterError
 from furutalab.plant.params import PendulumParams
@@ -113,7 +113,7 @@ def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compil
     out[2], out[3] = accel_friction(sphi, cphi, x[2], x[3], tau_arm, tau_pen, P, F)
 
 
-@inline_kernel
+@scalar_kernel
 def accel_friction(sphi, cphi, thd, phd, tau_arm, tau_pen, P, F):  # pragma: no cover - compiled
     """``(theta'', phi'')`` of Eq. (1) with the arm's Coulomb friction, on scalars.
 

@@ -430,7 +430,7 @@ def actuator_tuple(rv):  # pragma: no cover - compiled
     return (rv[R_MODE], rv[R_KT], rv[R_KB], rv[R_RA], rv[R_LA], rv[R_IMAX], rv[R_VS], rv[R_TAUI])
 
 
-@inline_kernel
+@scalar_kernel
 def actuator_rate(tau, u_cmd, thd, A):  # pragma: no cover - compiled
     """``d tau / dt`` [N m/s] of the motor torque state for the held command ``u_cmd`` (current/voltage modes);
     ``A`` from :func:`actuator_tuple`."""

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from furutalab._jit import inline_kernel
+from furutalab._jit import inline_kernel, scalar_kernel
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
 
@@ -170,7 +170,7 @@ def write_effects(v: np.ndarray, hw: Any, inertia: float) -> None:
 
 
 # ----------------------------------------------------------------------------- compiled pieces
-@inline_kernel
+@scalar_kernel
 def joint_torques(th, thd, phd, rv):  # pragma: no cover - compiled
     """The cable, end-stop and pendulum dry-friction torques ``(tau_arm, tau_pen)`` [N m] at a state."""
     ta = -rv[R_KCAB] * (th - rv[R_THREST])

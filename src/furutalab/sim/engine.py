@@ -601,7 +601,7 @@ def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - comp
     return _advance_rig(x, u_cmd, dist, k, dt / nsub, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4])
 
 
-@inline_kernel
+@scalar_kernel
 def _effects(th, thd, phd, rv, extra):  # pragma: no cover - compiled
     """The real-rig joint torques (cable, stops, pendulum dry friction) if ``extra``, else zeros."""
     if extra:
