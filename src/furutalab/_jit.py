@@ -152,7 +152,7 @@ block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
 #: (where it judges them small enough; a lane loop is vectorised only if it inlines them). numba's own inlining
 #: (:data:`inline_kernel`) copies the callee's IR into every call site, block by block and each block with the whole
 #: scope, and again at every level of nesting: that was most of the first compilation of the integrators. Their
-#: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter would otherwise be turned into
+#: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter can otherwise be turned into
 #: a multiplication by a hoisted reciprocal, and left as a call it would not, so the bits would depend on where LLVM
 #: inlines (a batch run would no longer equal the single run). A scalar kernel keeps its own flags wherever it is
 #: inlined, so the strict controller blocks (:data:`exact_kernel`) call only inline kernels (``plant.model.terms``).

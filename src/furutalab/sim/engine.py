@@ -215,6 +215,10 @@ def rk4_step_lanes(th, ph, thd, phd, h, ta, tp, P):  # pragma: no cover - compil
 
 @inline_kernel
 def _rk4_viscous(th, ph, thd, phd, h, ta, tp, P, trig):  # pragma: no cover - compiled
+    """The one RK4 body of :func:`rk4_step` and :func:`rk4_step_lanes`; ``trig`` is the stages' sine/cosine
+    kernel (:func:`_trig_single` or :func:`_trig_lanes`), an argument so that each caller compiles only its own
+    (a flag would compile both variants into every stage). Returns the new state, ``cos(phi)`` at the start, and
+    whether every stage's shift held."""
     s0, c0 = sincos(ph)
     hh = 0.5 * h
     a1, b1 = _acc(s0, c0, thd, phd, ta, tp, P)
@@ -632,6 +636,8 @@ def rk4_rig_step_lanes(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, r
 
 @inline_kernel
 def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, extra, trig):  # pragma: no cover
+    """The one RK4 body of :func:`rk4_rig_step` and :func:`rk4_rig_step_lanes`, ``trig`` as in
+    :func:`_rk4_viscous`."""
     ideal = A[0] == ACT_IDEAL
     hh = 0.5 * h
     s0, c0 = sincos(ph)
