@@ -671,6 +671,22 @@ def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, 
     )
 
 
+@kernel
+def _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """:func:`_advance_rig`'s sub-steps for a rig with a payload (the state in ``x``); returns the sub-steps'
+    minimum cos(phi). Out of line: inlined, its eight copies of the payload's derivative made the first
+    compilation of every rig run seconds longer, with or without a payload."""
+    c_min = 1.0
+    for j in range(nsub):
+        d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
+        if pv[P_FRIC_KIND] == FRIC_NONE:
+            c0 = _rk4_rig(accel_viscous, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt)
+        else:
+            c0 = _rk4_rig(accel, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt)
+        c_min = min(c_min, c0)
+    return c_min
+
+
 @inline_kernel
 def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """:func:`advance_rig` with the stage buffers given. An ideal actuator without payload or Coulomb friction
@@ -695,14 +711,8 @@ def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pra
             )
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3], x[4] = th, ph, thd, phd, tau
-    elif pv[P_FRIC_KIND] == FRIC_NONE:
-        for j in range(nsub):
-            d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
-            c_min = min(c_min, _rk4_rig(accel_viscous, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt))
     else:
-        for j in range(nsub):
-            d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
-            c_min = min(c_min, _rk4_rig(accel, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt))
+        c_min = _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt)
     for i in range(NX_RIG):
         if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
             return False, c_min
