@@ -82,8 +82,10 @@ def _rig_block_fixed(
     arguments): per sample, each lane senses and runs its controller and command path; then the lanes' RK4
     sub-steps run in one loop.
 
-    A kernel of its own (not inlined into the parallel driver, nor anything inlined into it: see
-    :func:`furutalab.sim.soa._block`), without reference counting, which keeps the per-lane views free.
+    A kernel of its own, and its body not an inlined function: numba's inlining copies a callee's IR block by
+    block, each copy with the whole scope, which for a function of this size cost seconds of the first
+    compilation (``furutalab._jit.scalar_kernel``). Without reference counting, which keeps the per-lane views
+    free.
     """
     literally(kind)
     literally(extra)
