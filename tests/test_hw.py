@@ -198,6 +198,33 @@ def test_device_watchdog_trip_when_the_rig_stops_answering(tmp_path):
     assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"] - 1
 
 
+def test_startup_check_refuses_a_rig_whose_encoders_stop_answering():
+    """The firmware answers the handshake, then goes silent: the run is refused before the amplifier is enabled
+    (each start-up sample is awaited for STARTUP_WAIT_S, however short the real-time read timeout)."""
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    ctrl = _ctrl()  # watchdog_s: no idle samples (one per watchdog period) before the host has opened the port
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=2), watchdog_s=1.0) as emu:
+        dev = _serial(emu, timeout=3e-4)
+        with pytest.raises(fl.ParameterError, match=r"encoders do not answer \([01] fresh of 5 samples\)"):
+            run_loop(dev, ctrl, duration=1.0, safety=SafetyConfig(LIM), lockstep=True, startup_samples=5)
+    assert not emu.enabled and dev._ser is None and dev.counters()["stale_reads"] >= 4
+
+
+def test_startup_waits_for_a_slow_link_beyond_the_real_time_timeout():
+    """Samples 20 ms apart (a busy host, a slow USB link) pass the start-up check; in the loop they are stale."""
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(latency_s=0.02)) as emu:
+        dev = _serial(emu, timeout=3e-4)
+        dev.open()
+        try:
+            got = dev.startup_samples(5)
+        finally:
+            dev.close()
+    assert all(s.fresh for s in got) and dev.counters()["stale_reads"] == 0
+
+
 class SlowSim(SimDevice):
     def read(self):
         s = super().read()

@@ -6,7 +6,9 @@ rig's angles, rounded to counts, the pendulum counted from where it hung at powe
 :data:`~furutalab.hw.protocol.SAMPLE`, and applies the newest valid :data:`~furutalab.hw.protocol.COMMAND`; a
 command older than the last one applied is never applied, and with no valid command for ``watchdog_s`` the
 amplifier is disabled. ``lockstep=True`` advances the rig one period per command received (deterministic, for
-tests); otherwise it runs on its own 1 kHz clock. :class:`Faults` injects what a real link does.
+tests); otherwise it runs on its own 1 kHz clock. Until the host first enables the amplifier, the emulated
+hand holds the rig at ``x0`` (as :class:`~furutalab.hw.devices.SimDevice` does), so a pendulum started near
+upright passes the host's start-up check. :class:`Faults` injects what a real link does.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ class RigEmulator:
         self.parser = pr.Parser()
         self.applied_seqs: list[int] = []
         self.enabled = False
+        self.held = True  # the hand holds the rig at x0 until the first enabled command
         self.watchdog_tripped = False
         self._stop = threading.Event()
         self.master, slave = os.openpty()
@@ -157,6 +160,7 @@ class RigEmulator:
                     mode, value, enable = pr.parse_command(fr.payload)
                     u = self.k_t * value / 1000.0 if mode == pr.MODES["current"] else 0.0
                     self.enabled = bool(enable) and mode != pr.MODES["off"]
+                    self.held = self.held and not self.enabled
                     self.sim.write(u if self.enabled else 0.0)
                     self.applied_seqs.append(fr.seq)
                     self._last_cmd_seq = fr.seq
@@ -185,5 +189,6 @@ class RigEmulator:
                 self._receive(max(t_next - time.perf_counter(), 0.0))
                 self._watchdog()
                 t_next += self.dt
-            self.sim.read()  # one period with the command now held
+            if not self.held:
+                self.sim.read()  # one period with the command now held
             self._send_sample()

@@ -11,10 +11,13 @@ import numpy as np
 from furutalab.hw import protocol as pr
 from furutalab.hw.devices import DeviceError, Sample
 
-__all__ = ["SerialDevice", "HANDSHAKE_S"]
+__all__ = ["SerialDevice", "HANDSHAKE_S", "STARTUP_WAIT_S"]
 
 #: how long open() waits for the firmware's first sample [s]
 HANDSHAKE_S = 1.0
+#: how long each start-up sample may take to arrive [s]: the start-up check is not on the clock, so a host that is
+#: briefly busy (or a slow USB link) does not look like a dead encoder; a silent rig still fails it
+STARTUP_WAIT_S = 0.1
 
 
 def _serial() -> Any:
@@ -84,7 +87,11 @@ class SerialDevice:
         return Sample(t_us * 1e-6, float(th), float(ph), True, ma * 1e-3, float("nan"), int(status))
 
     def read(self) -> Sample:
-        newest = self._fresh(self.timeout)
+        return self._read(self.timeout)
+
+    def _read(self, timeout: float) -> Sample:
+        """The newest sample within ``timeout`` s, else the last one marked stale (and counted)."""
+        newest = self._fresh(timeout)
         if newest is None:
             self.stale += 1
             last = self._last or Sample(0.0, 0.0, np.pi, False)
@@ -116,9 +123,11 @@ class SerialDevice:
         self._send(pr.COMMAND, pr.command_payload(mode, ma if self._enabled else 0, self._enabled))
 
     def startup_samples(self, n: int) -> list[Sample]:
+        """``n`` samples for the start-up check, each awaited for up to :data:`STARTUP_WAIT_S` (not the real-time
+        :attr:`timeout`); a sample that does not come is returned stale, and the check then refuses the run."""
         out = []
         for _ in range(n):
-            out.append(self.read())
+            out.append(self._read(max(self.timeout, STARTUP_WAIT_S)))
             self.write(0.0)
         return out
 
