@@ -155,7 +155,8 @@ block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
 #: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter can otherwise be turned into
 #: a multiplication by a hoisted reciprocal, and left as a call it would not, so the bits would depend on where LLVM
 #: inlines (a batch run would no longer equal the single run). A scalar kernel keeps its own flags wherever it is
-#: inlined, so the strict controller blocks (:data:`exact_kernel`) call only inline kernels (``plant.model.terms``).
+#: inlined, so the strict controller blocks (:data:`exact_kernel`) call only inline or strict kernels
+#: (``plant.model.terms``, ``control.blocks._of_matvec``).
 #: The RK4 steps stay inline kernels: LLVM does not inline a function that large into a lane loop, and the loop then
 #: no longer vectorises.
 scalar_kernel = njit(cache=True, **{**FAST, "fastmath": FASTMATH - {"arcp"}})

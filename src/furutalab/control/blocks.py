@@ -204,11 +204,14 @@ def _of_offsets(par, p0, m, p, nw, ext):  # pragma: no cover - compiled
     return (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13)
 
 
-@inline_kernel
+@exact_kernel
 def _of_matvec(par, o, cols, v, v0, i):  # pragma: no cover - compiled
     """Row ``i`` of the row-major matrix with ``cols`` columns at ``par[o:]`` times ``v[v0:v0 + cols]``.
 
-    Vectors are passed as (array, offset), never as slices: a slice costs a reference count per sample.
+    Vectors are passed as (array, offset), never as slices: a slice costs a reference count per sample. A strict
+    kernel, compiled once and inlined by LLVM (where the sizes are constants it then unrolls the loop), not by
+    numba: its thirteen IR copies were most of the block's compilation. Strict like the blocks, so the bits do not
+    depend on whether LLVM inlines it.
     """
     acc = 0.0
     for j in range(cols):
@@ -269,9 +272,23 @@ def _blk_ofsmc(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     nw = int(par[p0 + OF_NW])
     ext = par[p0 + OF_EXT] > 0.5
     if ext and m == OF_PENDULUM[0] and p == OF_PENDULUM[1] and nw == OF_PENDULUM[2]:
-        _of_sample(par, p0, st, s0, sig, g0, y, reg, OF_PENDULUM[0], OF_PENDULUM[1], OF_PENDULUM[2], True)
+        _of_pendulum(par, p0, st, s0, sig, g0, y, reg)
     else:
-        _of_sample(par, p0, st, s0, sig, g0, y, reg, m, p, nw, ext)
+        _of_general(par, p0, st, s0, sig, g0, y, reg, m, p, nw, ext)
+
+
+@exact_kernel
+def _of_pendulum(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
+    """:func:`_of_sample` with the sizes of :data:`OF_PENDULUM` as constants. The two bodies are kernels of their
+    own: inlined side by side into one block, numba's IR inlining (which copies each callee with the whole scope of
+    its caller) took 31 s instead of 7 s to compile them."""
+    _of_sample(par, p0, st, s0, sig, g0, y, reg, OF_PENDULUM[0], OF_PENDULUM[1], OF_PENDULUM[2], True)
+
+
+@exact_kernel
+def _of_general(par, p0, st, s0, sig, g0, y, reg, m, p, nw, ext):  # pragma: no cover - compiled
+    """:func:`_of_sample` with the sizes as read from the parameters (any design other than the built-in)."""
+    _of_sample(par, p0, st, s0, sig, g0, y, reg, m, p, nw, ext)
 
 
 @inline_kernel
