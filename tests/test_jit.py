@@ -71,6 +71,33 @@ fl.simulate_batch([p.perturb(s, 0.1) for s in range(9)], fl.build("lq", p), sc)
     assert not {c for c in cached if c.startswith("blocks.") or c.endswith("controller_step")}, cached
 
 
+def test_a_rig_without_payload_compiles_no_payload_model(tmp_path):
+    """The rig loops take ``payload`` as None or an array (engine.payload_arg), and numba prunes the payload's
+    branch for None before typing: in a fresh environment a rig period without payload compiles neither the
+    payload's sub-steps nor its model; one with a payload compiles both."""
+    code = """
+import sys, numpy as np
+import furutalab as fl
+from furutalab.plant.rig import WaterTip, rig_vector
+from furutalab.sim.engine import advance_rig, payload_arg, plant_array
+rig = fl.Rig.preset("paper-rig")
+if sys.argv[1] == "payload":
+    rig = fl.Rig(rig.params, rig.hardware, payload=WaterTip())
+pv, rv = plant_array(rig.params, rig.hardware.friction), rig_vector(rig.hardware, 0, rig.payload, rig.params)
+x = np.zeros(7); x[1] = 0.1
+ok, _ = advance_rig(x, 0.0, np.zeros((4, 2)), 0, 1e-3, 4, pv, rv, payload_arg(rv))
+assert ok and x[1] != 0.1
+"""
+    models = {"engine._advance_payload", "rig.accel_payload"}
+    for case in ("none", "payload"):
+        cache = tmp_path / case
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+        subprocess.run([sys.executable, "-c", code, case], env=env, check=True, capture_output=True)
+        cached = {f.name.split("-")[0] for f in cache.rglob("*.nbi")}
+        assert "engine.advance_rig" in cached, cached
+        assert (models <= cached) if case == "payload" else not (models & cached), (case, cached)
+
+
 def test_the_cache_locator_names_the_file_numbas_cannot_cache_warning_reads():
     from furutalab._jit import KernelCacheLocator
     from furutalab.sim import trig

@@ -174,7 +174,7 @@ def test_rig_batch_is_reproducible_and_matches_single_run(paper):
 
 def _free_run(rig, x0, t_final, substeps=8):
     """Integrate the rig plant with zero command (ideal actuator) and return the full 7-state trajectory."""
-    from furutalab.sim.engine import advance_rig, plant_array
+    from furutalab.sim.engine import advance_rig, payload_arg, plant_array
 
     pv = plant_array(rig.params, rig.hardware.friction)
     rv = rig_vector(rig.hardware, 0, rig.payload, rig.params)
@@ -183,7 +183,8 @@ def _free_run(rig, x0, t_final, substeps=8):
     x = np.array(x0, dtype=float)
     xs = [x.copy()]
     for k in range(n):
-        assert advance_rig(x, 0.0, dist, k, 1e-3, substeps, pv, rv)
+        ok, _ = advance_rig(x, 0.0, dist, k, 1e-3, substeps, pv, rv, payload_arg(rv))
+        assert ok
         xs.append(x.copy())
     return np.array(xs)
 

@@ -120,13 +120,14 @@ class _Episode:
 
     def rig_step(self, u: float, nphys: int) -> bool:
         from furutalab.plant.rig import dac
-        from furutalab.sim.engine import advance_rig
+        from furutalab.sim.engine import advance_rig, payload_arg
 
         dist = np.zeros((self.nsub, 2))
+        pay = payload_arg(self.rv)
         for _ in range(nphys):
             q = dac(u, self.rv)
             cmd, self.pending = (self.pending, q) if self.rig.hardware.delay_samples else (q, self.pending)
-            ok, _ = advance_rig(self.xr, cmd, dist, 0, PHYS_DT, self.nsub, self.rpv, self.rv)
+            ok, _ = advance_rig(self.xr, cmd, dist, 0, PHYS_DT, self.nsub, self.rpv, self.rv, pay)
             self.kk += 1
             if not ok:
                 return False

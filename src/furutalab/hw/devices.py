@@ -97,22 +97,24 @@ class SimDevice:
     def _warm(self) -> None:
         """Load the compiled kernels now, not in the first period of the loop."""
         from furutalab.plant.rig import dac, sense
-        from furutalab.sim.engine import advance_rig
+        from furutalab.sim.engine import advance_rig, payload_arg
 
         x = self.x.copy()
-        advance_rig(x, dac(0.0, self._rv), self._dist, 0, self.dt, self.substeps, self._pv, self._rv)
+        advance_rig(x, dac(0.0, self._rv), self._dist, 0, self.dt, self.substeps, self._pv, self._rv,
+                    payload_arg(self._rv))  # fmt: skip
         sense(x, self._rv, 0, 0, np.empty(2))
 
     def _advance(self) -> None:
         from furutalab.plant.rig import ACT_IDEAL, R_MODE, dac
-        from furutalab.sim.engine import advance_rig
+        from furutalab.sim.engine import advance_rig, payload_arg
 
         q = dac(self.u if self.enabled else 0.0, self._rv)
         if self.rig.hardware.delay_samples:
             self.u_cmd, self.pending = self.pending, q
         else:
             self.u_cmd = q
-        ok, _ = advance_rig(self.x, self.u_cmd, self._dist, 0, self.dt, self.substeps, self._pv, self._rv)
+        ok, _ = advance_rig(self.x, self.u_cmd, self._dist, 0, self.dt, self.substeps, self._pv, self._rv,
+                            payload_arg(self._rv))  # fmt: skip
         if not ok:
             raise DeviceError("the simulated rig diverged")
         self.applied = self.u_cmd if self._rv[R_MODE] == ACT_IDEAL else self.x[4]

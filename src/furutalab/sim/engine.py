@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import prange
+from numpy.typing import NDArray
 
 from furutalab._jit import inline_kernel, kernel, parallel_kernel, scalar_kernel
 from furutalab.control.blocks import BLK_SAT, BLK_STATE_FB, N_REG, REG_UAPP, controller_step
@@ -598,11 +599,20 @@ def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pra
 
 
 @kernel
-def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv):  # pragma: no cover - compiled
+def advance_rig(x, u_cmd, dist, k, dt, nsub, pv, rv, payload):  # pragma: no cover - compiled
     """One control period of the rig plant ``x = [theta, phi, theta', phi', tau_motor, psi, psi']`` with the
-    amplifier command ``u_cmd`` held; returns ``(ok, c_min)`` as ``_period`` does."""
+    amplifier command ``u_cmd`` held; returns ``(ok, c_min)`` as ``_period`` does. ``payload`` is
+    :func:`payload_arg` of ``rv``."""
     b = np.empty((5, NX_RIG))
-    return _advance_rig(x, u_cmd, dist, k, dt / nsub, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4])
+    return _advance_rig(x, u_cmd, dist, k, dt / nsub, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4], payload)
+
+
+def payload_arg(rv: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """The ``payload`` argument of the rig loops for the rig vector ``rv``: ``rv`` itself if the rig carries a
+    payload, else None. numba prunes a branch on ``payload is None`` before it types anything, so a rig without
+    a payload never compiles the payload's model (``plant.rig.accel_payload`` and its linear solve: 12 s of a
+    first rig run); a run-time flag would compile it for every rig."""
+    return rv if rv[R_PAY] > 0.5 else None
 
 
 @scalar_kernel
@@ -688,21 +698,23 @@ def _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt): 
 
 
 @inline_kernel
-def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt, payload):  # pragma: no cover - compiled
     """:func:`advance_rig` with the stage buffers given. An ideal actuator without payload or Coulomb friction
     takes the nominal plant's :func:`rk4_step` (so that a rig with every effect off is the nominal simulator)."""
     if rv[R_MODE] == ACT_IDEAL:
         x[4] = u_cmd
     row = k * nsub
     c_min = 1.0
-    if pv[P_FRIC_KIND] == FRIC_NONE and rv[R_MODE] == ACT_IDEAL and rv[R_PAY] < 0.5 and rv[R_EXTRA] < 0.5:
+    if payload is not None:  # pruned at compile time for a rig without payload (payload_arg)
+        c_min = _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt)
+    elif pv[P_FRIC_KIND] == FRIC_NONE and rv[R_MODE] == ACT_IDEAL and rv[R_EXTRA] < 0.5:
         P = params_tuple(pv)
         th, ph, thd, phd = x[0], x[1], x[2], x[3]
         for j in range(nsub):
             th, ph, thd, phd, c0 = rk4_step(th, ph, thd, phd, h, u_cmd + dist[row + j, 0], dist[row + j, 1], P)
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3] = th, ph, thd, phd
-    elif rv[R_PAY] < 0.5:  # no payload: the state in registers
+    else:  # no payload: the state in registers
         P, F, A, extra = params_tuple(pv), friction_tuple(pv), actuator_tuple(rv), rv[R_EXTRA] > 0.5
         th, ph, thd, phd, tau = x[0], x[1], x[2], x[3], x[4]
         for j in range(nsub):
@@ -711,8 +723,6 @@ def _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pra
             )
             c_min = min(c_min, c0)
         x[0], x[1], x[2], x[3], x[4] = th, ph, thd, phd, tau
-    else:
-        c_min = _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt)
     for i in range(NX_RIG):
         if not np.isfinite(x[i]) or abs(x[i]) > DIVERGE_LIMIT:
             return False, c_min
@@ -762,12 +772,13 @@ def run_rig_one(
     S,
     TA,
     PSI,
+    payload,
 ):  # pragma: no cover - compiled
     """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant.
 
     Samples ``k_from .. k_to - 1``, as :func:`run_one`: ``x`` is the rig state (:func:`rig_state`) at ``k_from``;
     ``pending[0]`` the command on its way through a one-sample delay; both are advanced in place. Records the
-    motor torque in ``TA`` and the slosh angle in ``PSI``.
+    motor torque in ``TA`` and the slosh angle in ``PSI``. ``payload``: :func:`payload_arg`.
     """
     y = np.empty(2)
     nsig = S.shape[1]
@@ -797,7 +808,7 @@ def run_rig_one(
             status = STATUS_FELL
         if k == n_steps:
             break
-        ok, c_min = _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4])
+        ok, c_min = _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4], payload)
         if status == STATUS_OK and ok and _fell_inside(c_min, fall_angle):
             status = STATUS_FELL
         if not ok:
@@ -834,8 +845,10 @@ def run_rig_batch(
     TA,
     PSI,
     status,
+    payload,
 ):  # pragma: no cover - compiled
-    """Many rig runs in parallel; run ``run0 + r`` draws its own noise (counter-based generator keyed by it)."""
+    """Many rig runs in parallel; run ``run0 + r`` draws its own noise (counter-based generator keyed by it).
+    ``payload``: :func:`payload_arg`."""
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
     for r in prange(R):
@@ -871,4 +884,5 @@ def run_rig_batch(
             S[r],
             TA[r],
             PSI[r],
+            payload,
         )

@@ -592,7 +592,7 @@ def _check_substeps(rig: Rig, sc: Scenario) -> None:
 
 def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction | None) -> SimResult:
     """The rig: sensing, DAC, delay and actuator around Eq. (1); compiled for built-in controllers."""
-    from furutalab.sim.engine import rig_state, run_rig_one
+    from furutalab.sim.engine import payload_arg, rig_state, run_rig_one
 
     pv = _rig_inputs(rig, controller, friction)
     _check_dt(controller, sc)
@@ -611,7 +611,7 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         reg, sig = np.zeros(N_REG), np.zeros(max(len(names), 1))
         head: tuple[Any, ...] = (x, pend, pv, rv, 0)
         tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, _fall(sc), c.codes, c.par, c.poff, c.state, c.soff)
-        tail += (c.goff, reg, sig, 1, X, Y, U, S, TA, PSI)
+        tail += (c.goff, reg, sig, 1, X, Y, U, S, TA, PSI, payload_arg(rv))
         status = _in_spans(lambda k0, k1, code: run_rig_one(*head, k0, k1, code, *tail), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
@@ -631,7 +631,7 @@ def _simulate_rig_python(
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path on a rig, for user controllers: Python loop, the same compiled sensing and plant step."""
     from furutalab.plant.rig import NX_RIG, dac, sense
-    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig
+    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, payload_arg
 
     n = sc.n_steps
     x = np.zeros(NX_RIG)
@@ -655,7 +655,7 @@ def _simulate_rig_python(
             status = "fell"
         if k == n:
             break
-        ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv)
+        ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv, payload_arg(rv))
         if not ok:
             return "diverged", {}
         if status == "ok" and _fell_inside(c_min, _fall(sc)):
@@ -782,7 +782,7 @@ def simulate_batch(
     if rigs:
         from furutalab.plant.model import FRIC_KARNOPP
         from furutalab.sim import soa_rig
-        from furutalab.sim.engine import run_rig_batch
+        from furutalab.sim.engine import payload_arg, run_rig_batch
         from furutalab.sim.soa import LANES
 
         TA = np.empty((runs, nrec))
@@ -794,7 +794,7 @@ def simulate_batch(
             if law == FRIC_KARNOPP:
                 soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)
             else:
-                run_rig_batch(*head, PSI[lo:hi], status[lo:hi])
+                run_rig_batch(*head, PSI[lo:hi], status[lo:hi], payload_arg(rv))
         signals["tau_motor"] = TA
         if rigs[0].payload is not None:
             signals["psi"] = PSI
