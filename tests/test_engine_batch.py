@@ -6,7 +6,7 @@ import pytest
 
 from furutalab import CONTROLLER_NAMES, PendulumParams, Scenario, build, simulate, simulate_batch
 from furutalab.sim.soa import LANES
-from furutalab.sim.trig import sincos
+from furutalab.sim.trig import log_normal, sincos
 
 
 @numba.njit
@@ -145,3 +145,24 @@ def test_the_lane_work_array_rows_do_not_overlap():
     rows = {n: getattr(soa, n) for n in dir(soa) if n.startswith("W_") and n != "W_PAR"}
     assert len(set(rows.values())) == len(rows) and max(rows.values()) < soa.W_PAR, rows
     assert soa.N_W == soa.W_PAR + 8
+
+
+@numba.njit(cache=False)
+def _log_all(x, out):  # pragma: no cover - compiled
+    for i in range(x.size):
+        out[i] = log_normal(x[i])
+
+
+def test_log_normal_is_within_one_ulp_of_numpy():
+    """The noise's logarithm on what Box-Muller feeds it (uniform samples (m + 1/2) 2^-53 in (0, 1), from the
+    smallest up), on log-uniform numbers over 1e-300 .. 1e300, and around the mantissa split at sqrt(2)."""
+    rng = np.random.default_rng(11)
+    m = np.concatenate([np.arange(0, 10**5), rng.integers(0, 2**53, 10**6, dtype=np.int64)])
+    x = np.concatenate([(m.astype(float) + 0.5) * 2.0**-53, 10.0 ** rng.uniform(-300, 300, 10**6),
+                        np.sqrt(2.0) * 2.0 ** rng.integers(-60, 60, 1000) * (1 + rng.uniform(-1e-12, 1e-12, 1000)),
+                        [1.0, 2.0, 0.5, np.nextafter(1.0, 0.0), np.nextafter(1.0, 2.0)]])  # fmt: skip
+    out = np.empty_like(x)
+    _log_all(x, out)
+    ref = np.log(x)
+    ulp = np.abs(out - ref) / np.spacing(np.abs(ref))
+    assert np.all(ulp[ref != 0] <= 1.0) and np.all(out[ref == 0] == 0.0), ulp.max()

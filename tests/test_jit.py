@@ -113,7 +113,7 @@ def test_scalar_kernels_divide_the_same_wherever_llvm_inlines_them():
     from furutalab.plant import model, rig, rig_effects
     from furutalab.sim import engine, trig
 
-    for f in (trig.sincos, engine._acc, model.accel_friction, rig.actuator_rate, rig_effects.joint_torques,
-              rig.normal_pair):  # fmt: skip
+    for f in (trig.sincos, trig.log_normal, engine._acc, model.accel_friction, rig.actuator_rate,
+              rig_effects.joint_torques, rig._splitmix):  # fmt: skip
         opts = f.targetoptions
         assert opts.get("inline", "never") == "never" and "arcp" not in opts["fastmath"], (f.py_func.__name__, opts)

@@ -38,6 +38,7 @@ _DECORATORS = (
     "exact_kernel",
     "exact_inline_kernel",
     "njit",
+    "intrinsic",
 )
 
 
@@ -147,18 +148,17 @@ exact_inline_kernel = njit(cache=True, inline="always", **EXACT)
 #: allocates their work arrays; inside, the per-lane views of them are then free of atomic operations).
 block_kernel = njit(cache=True, **{**FAST, "_nrt": False})
 
-#: Decorator for small kernels on scalars (sine/cosine, the plant's accelerations and friction, the actuator, the
-#: rig's joint torques, the sensor noise): compiled and cached once each, and inlined into their callers by LLVM
-#: (where it judges them small enough; a lane loop is vectorised only if it inlines them). numba's own inlining
+#: Decorator for small kernels on scalars (sine/cosine, the logarithm, the plant's accelerations and friction, the
+#: actuator, the rig's joint torques, the noise's hash): compiled and cached once each, and inlined into their callers
+#: by LLVM (where it judges them small enough; a lane loop is vectorised only if it inlines them). numba's own inlining
 #: (:data:`inline_kernel`) copies the callee's IR into every call site, block by block and each block with the whole
 #: scope, and again at every level of nesting: that was most of the first compilation of the integrators. Their
-#: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter can otherwise be turned into
-#: a multiplication by a hoisted reciprocal, and left as a call it would not, so the bits would depend on where LLVM
+#: fast-math flags leave out ``arcp``: inlined into a loop, a division by a parameter can otherwise be turned into a
+#: multiplication by a hoisted reciprocal, and left as a call it would not, so the bits would depend on where LLVM
 #: inlines (a batch run would no longer equal the single run). A scalar kernel keeps its own flags wherever it is
 #: inlined, so the strict controller blocks (:data:`exact_kernel`) call only inline or strict kernels
-#: (``plant.model.terms``, ``control.blocks._of_matvec``).
-#: The RK4 steps stay inline kernels: LLVM does not inline a function that large into a lane loop, and the loop then
-#: no longer vectorises.
+#: (``plant.model.terms``, ``control.blocks._of_matvec``). The RK4 steps stay inline kernels: LLVM does not inline a
+#: function that large into a lane loop, and the loop then no longer vectorises.
 scalar_kernel = njit(cache=True, **{**FAST, "fastmath": FASTMATH - {"arcp"}})
 
 #: Decorator for the parallel batch driver.

@@ -42,10 +42,10 @@ LANES = 8
 
 #: rows of a block's lane work array: the state, the motor torque (rig), the applied command, the pending
 #: (delayed) command, the sub-steps' minimum cos(phi), whether the last sub-step's shifted stages held (``W_OK``,
-#: :func:`lanes_step`), the controllers' outputs (``W_UC``); then the 8 mechanical parameters
-#: (J_arm, J_pen, m, R, l, c, g, b_p)
-W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK, W_UC = range(10)
-W_PAR = W_UC + 1
+#: :func:`lanes_step`), the controllers' outputs (``W_UC``), the rig's two sensor-noise samples (``W_Z0``,
+#: ``W_Z1``); then the 8 mechanical parameters (J_arm, J_pen, m, R, l, c, g, b_p)
+W_TH, W_PH, W_THD, W_PHD, W_TAU, W_UCMD, W_PEND, W_CMIN, W_OK, W_UC, W_Z0, W_Z1 = range(12)
+W_PAR = W_Z1 + 1
 N_W = W_PAR + 8
 
 

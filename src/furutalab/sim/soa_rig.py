@@ -2,7 +2,7 @@
 
 The layout of :mod:`furutalab.sim.soa` applied to the simulated rig without payload, Karnopp arm friction (the
 paper rig, the campaigns' rig) and without the real-rig joint effects; :func:`soa_friction` says which loop a
-rig takes. Per sample, each lane senses (quantised,
+rig takes. Per sample, the sensor noise of all lanes is drawn in one loop; then each lane senses (quantised,
 noisy encoders), runs its controller and its command path (DAC, delay) on its own, scalar code as a
 microcontroller would; then the physics, one RK4 sub-step of :func:`furutalab.sim.engine.rk4_rig_step` in every
 lane, runs in one loop over the lanes, which vectorises (4 lanes per AVX2 register). The friction law is a
@@ -23,7 +23,17 @@ from numba import literally, prange
 from furutalab._jit import block_kernel, inline_kernel, parallel_kernel
 from furutalab.control.blocks import controller_step
 from furutalab.plant.model import FRIC_KARNOPP, friction_tuple
-from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, actuator_tuple, dac, sense
+from furutalab.plant.rig import (
+    ACT_IDEAL,
+    R_DELAY,
+    R_MODE,
+    R_NOISE,
+    R_SEED,
+    actuator_tuple,
+    dac,
+    normal_pair,
+    sense_noise,
+)
 from furutalab.sim.engine import rk4_rig_step, rk4_rig_step_lanes
 from furutalab.sim.soa import (
     W_CMIN,
@@ -36,6 +46,8 @@ from furutalab.sim.soa import (
     W_TH,
     W_THD,
     W_UCMD,
+    W_Z0,
+    W_Z1,
     check_fall,
     check_health,
     load_lanes,
@@ -92,7 +104,7 @@ def _rig_block_fixed(
     load_lanes(lo, L, R, X0, PV, ST0, PAR, W)
     lw, st, reg, sig, y, code, idx, xs, par = W
     th, ph, thd, phd, tau = lw[W_TH], lw[W_PH], lw[W_THD], lw[W_PHD], lw[W_TAU]
-    ucmd, pending, cmin, ok = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK]
+    ucmd, pending, cmin, ok, z0, z1 = lw[W_UCMD], lw[W_PEND], lw[W_CMIN], lw[W_OK], lw[W_Z0], lw[W_Z1]
     JA, JP, M, RR = lw[W_PAR], lw[W_PAR + 1], lw[W_PAR + 2], lw[W_PAR + 3]
     LL, C, G, BP = lw[W_PAR + 4], lw[W_PAR + 5], lw[W_PAR + 6], lw[W_PAR + 7]
     Fv = friction_tuple(PV[idx[0]])
@@ -103,10 +115,15 @@ def _rig_block_fixed(
     cos_fall = np.cos(min(fall_angle, np.pi))
     h = dt / nsub
     valid = min(L, R - lo)
+    noisy = rv[R_NOISE] > 0.0
+    seed = int(rv[R_SEED])
     for k in range(n_steps + 1):
+        if noisy:  # the lanes' noise first, in a loop of its own (straight-line code: the lanes overlap)
+            for i in range(L):
+                z0[i], z1[i] = normal_pair(seed, run0 + idx[i], k)
         for i in range(L):
             xs[0], xs[1] = th[i], ph[i]
-            sense(xs, rv, run0 + idx[i], k, y[i])
+            sense_noise(xs, rv, z0[i], z1[i], y[i])
             q = dac(controller_step(k * dt, y[i], codes, par[i], poff, st[i], soff, sig[i], goff, reg[i]), rv)
             if delay:
                 ucmd[i] = pending[i]

@@ -1,17 +1,25 @@
-"""Sine and cosine as plain arithmetic, so that the compiled loops vectorise them across runs.
+"""Sine, cosine and the logarithm as plain arithmetic, so that the compiled loops vectorise them across runs.
 
 numba vectorises a loop only if every call in it can be vectorised; with llvmlite's stock LLVM (no SVML),
-``np.sin`` and ``np.cos`` cannot. :func:`sincos` is the classical fdlibm construction: a Cody-Waite reduction
-by pi/2 in three parts, then the minimax polynomials of fdlibm's ``__kernel_sin`` and ``__kernel_cos`` on
-``[-pi/4, pi/4]``, and the quadrant chosen by selects (no branches). Its error is within 2 ulp of numpy's for
+``np.sin``, ``np.cos`` and ``np.log`` cannot. :func:`sincos` is the classical fdlibm construction: a Cody-Waite
+reduction by pi/2 in three parts, then the minimax polynomials of fdlibm's ``__kernel_sin`` and ``__kernel_cos``
+on ``[-pi/4, pi/4]``, and the quadrant chosen by selects (no branches). Its error is within 2 ulp of numpy's for
 ``|x| < 1e5`` rad, far beyond any angle the engine meets (the tests check it on the engine's range).
+:func:`log_normal` is fdlibm's ``__ieee754_log`` for positive normal numbers (the sensor noise's Box-Muller
+transform takes the logarithm of a uniform sample in (0, 1)), with the exponent and mantissa taken apart by bit
+casts instead of branches; it is within 1 ulp of numpy's (tested). docs/simulation.md, "The compiled engine".
 """
 
 from __future__ import annotations
 
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
 from furutalab._jit import scalar_kernel
 
-__all__ = ["sincos"]
+__all__ = ["sincos", "log_normal"]
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
 #: 1.5 * 2^52: adding and subtracting it rounds to the nearest integer (needs no re-association, which
@@ -64,3 +72,72 @@ def sincos(x):  # pragma: no cover - compiled
     s = -s if q >= 2.0 else s
     c = -c if (q == 1.0) | (q == 2.0) else c
     return s, c
+
+
+# ----------------------------------------------------------------------------------------------- logarithm
+@intrinsic
+def _f64_bits(typingctx, x):  # pragma: no cover - compiled
+    """The IEEE-754 bits of a float64 as a uint64 (an LLVM bit cast, which vectorises)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.uint64(types.float64), codegen
+
+
+@intrinsic
+def _bits_f64(typingctx, u):  # pragma: no cover - compiled
+    """The float64 whose IEEE-754 bits are the uint64 ``u``."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.uint64), codegen
+
+
+# ln 2 in two parts (the high part has 32 bits: k * _LN2_HI is exact), and fdlibm's __ieee754_log polynomial
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_LG1 = 6.666666666666735130e-01
+_LG2 = 3.999999999940941908e-01
+_LG3 = 2.857142874366239149e-01
+_LG4 = 2.222219843214978396e-01
+_LG5 = 1.818357216161805012e-01
+_LG6 = 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+#: mantissa bits of sqrt(2): a mantissa at or above it is taken with the next exponent, so that 1 + f is in
+#: [sqrt(2)/2, sqrt(2))
+_SQRT2_MANT = 0x6A09E667F3BCD
+_EXP_ONE = 0x3FF0000000000000
+_EXP_HALF = 0x3FE0000000000000
+_MANT = 0x000FFFFFFFFFFFFF
+
+
+@scalar_kernel
+def log_normal(x):  # pragma: no cover - compiled
+    """``log x`` for a positive normal float64 ``x`` (no zero, denormal, infinity or NaN), branch-free.
+
+    ``x = 2^k (1 + f)`` with ``1 + f`` in [sqrt(2)/2, sqrt(2)); then fdlibm's ``__ieee754_log``:
+    ``s = f / (2 + f)``, ``log(1 + f) = f - s (f - R(s^2))`` with its minimax polynomial ``R``, and
+    ``k ln 2`` added in two parts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bool(abs(log_normal(0.3) - np.log(0.3)) <= np.spacing(abs(np.log(0.3))))
+    True
+    """
+    u = _f64_bits(x)
+    mant = u & np.uint64(_MANT)
+    big = mant >= np.uint64(_SQRT2_MANT)
+    m1 = _bits_f64(mant | np.uint64(_EXP_HALF if big else _EXP_ONE))
+    k = float(np.int64(u >> np.uint64(52)) - np.int64(1023)) + (1.0 if big else 0.0)
+    f = m1 - 1.0
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_LG2 + w * (_LG4 + w * _LG6))
+    t2 = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7)))
+    r = t2 + t1
+    hfsq = 0.5 * f * f
+    return k * _LN2_HI - ((hfsq - (s * (hfsq + r) + k * _LN2_LO)) - f)
