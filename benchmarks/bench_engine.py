@@ -113,7 +113,10 @@ def main() -> None:
         print(f"   C SIMD {c_rate:7.0f} runs/s   throughput ratio {fl_rate / c_rate:.2f}x")
     else:
         print()
-    print(f"{args.runs}-run rig batch (OFSMC/DO, noise, delay): {args.runs / med['rig']:.0f} runs/s")
+    rig_rate = args.runs / med["rig"]
+    print(f"{args.runs}-run rig batch (OFSMC/DO, noise, delay): {rig_rate:.0f} runs/s", end="")
+    # the machine's speed drifts: the rig batch against the C nominal batch of the same rounds says more than either
+    print(f"   ({rig_rate / c_rate:.2f}x the C SIMD nominal throughput)" if exes else "")
 
 
 if __name__ == "__main__":
