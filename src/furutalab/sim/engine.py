@@ -31,7 +31,6 @@ from furutalab.plant.model import (
     LinearModel,
     accel,
     accel_friction,
-    accel_viscous,
     friction_tuple,
     plant_vector,
     terms,
@@ -564,35 +563,29 @@ def run_batch(
 
 # ------------------------------------------------------------------------------- the rig loop
 @inline_kernel
-def _rig_derivative(acc, x, s, c, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
+def _payload_derivative(x, u_cmd, d_arm, d_pen, pv, rv, out):  # pragma: no cover - compiled
+    """The rates of the rig state with a payload: :func:`furutalab.plant.rig.accel_payload`, the joint effects,
+    the actuator."""
     xa, xp = _effects(x[0], x[2], x[3], rv, rv[R_EXTRA] > 0.5)
-    if rv[R_PAY] > 0.5:
-        accel_payload(x, x[4] + d_arm + xa, d_pen + xp, pv, rv, out)
-    else:
-        acc(x, s, c, x[4] + d_arm + xa, d_pen + xp, pv, out)
-        out[5] = 0.0
-        out[6] = 0.0
+    accel_payload(x, x[4] + d_arm + xa, d_pen + xp, pv, rv, out)
     out[4] = 0.0 if rv[R_MODE] == ACT_IDEAL else actuator_rate(x[4], u_cmd, x[2], actuator_tuple(rv))
 
 
 @inline_kernel
-def _rk4_rig(acc, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
-    """RK4 of the rig state ``[theta, phi, theta', phi', tau_motor, psi, psi']`` (angle-addition sin/cos)."""
-    phi0 = x[1]
-    s0, c0 = sincos(phi0)
-    _rig_derivative(acc, x, s0, c0, u_cmd, d_arm, d_pen, pv, rv, k1)
+def _rk4_payload(x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
+    """RK4 of the rig state with a payload ``[theta, phi, theta', phi', tau_motor, psi, psi']``; returns
+    cos(phi) at the step start."""
+    _, c0 = sincos(x[1])  # as the other rig steps take it
+    _payload_derivative(x, u_cmd, d_arm, d_pen, pv, rv, k1)
     for i in range(NX_RIG):
         xt[i] = x[i] + 0.5 * h * k1[i]
-    s, c = _stage_sincos(s0, c0, phi0, xt[1])
-    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k2)
+    _payload_derivative(xt, u_cmd, d_arm, d_pen, pv, rv, k2)
     for i in range(NX_RIG):
         xt[i] = x[i] + 0.5 * h * k2[i]
-    s, c = _stage_sincos(s0, c0, phi0, xt[1])
-    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k3)
+    _payload_derivative(xt, u_cmd, d_arm, d_pen, pv, rv, k3)
     for i in range(NX_RIG):
         xt[i] = x[i] + h * k3[i]
-    s, c = _stage_sincos(s0, c0, phi0, xt[1])
-    _rig_derivative(acc, xt, s, c, u_cmd, d_arm, d_pen, pv, rv, k4)
+    _payload_derivative(xt, u_cmd, d_arm, d_pen, pv, rv, k4)
     for i in range(NX_RIG):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return c0
@@ -684,15 +677,10 @@ def _rk4_rig_stages(th, ph, thd, phd, tau, h, u_cmd, d_arm, d_pen, P, F, A, rv, 
 @kernel
 def _advance_payload(x, u_cmd, dist, row, h, nsub, pv, rv, k1, k2, k3, k4, xt):  # pragma: no cover - compiled
     """:func:`_advance_rig`'s sub-steps for a rig with a payload (the state in ``x``); returns the sub-steps'
-    minimum cos(phi). Out of line: inlined, its eight copies of the payload's derivative made the first
-    compilation of every rig run seconds longer, with or without a payload."""
+    minimum cos(phi). Out of line, and compiled only for a rig with a payload (:func:`payload_arg`)."""
     c_min = 1.0
     for j in range(nsub):
-        d_arm, d_pen = dist[row + j, 0], dist[row + j, 1]
-        if pv[P_FRIC_KIND] == FRIC_NONE:
-            c0 = _rk4_rig(accel_viscous, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt)
-        else:
-            c0 = _rk4_rig(accel, x, h, u_cmd, d_arm, d_pen, pv, rv, k1, k2, k3, k4, xt)
+        c0 = _rk4_payload(x, h, u_cmd, dist[row + j, 0], dist[row + j, 1], pv, rv, k1, k2, k3, k4, xt)
         c_min = min(c_min, c0)
     return c_min
 
