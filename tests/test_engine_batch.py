@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from furutalab import CONTROLLER_NAMES, PendulumParams, Scenario, build, simulate, simulate_batch
+from furutalab.numerics.trig import log_normal, sincos
 from furutalab.sim.soa import LANES
-from furutalab.sim.trig import log_normal, sincos
 
 
 @numba.njit

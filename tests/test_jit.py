@@ -100,7 +100,7 @@ assert ok and x[1] != 0.1
 
 def test_the_cache_locator_names_the_file_numbas_cannot_cache_warning_reads():
     from furutalab._jit import KernelCacheLocator
-    from furutalab.sim import trig
+    from furutalab.numerics import trig
 
     loc = KernelCacheLocator.from_function(trig.sincos.py_func, trig.__file__)
     assert loc is not None and loc._py_file == trig.__file__
@@ -110,8 +110,9 @@ def test_scalar_kernels_divide_the_same_wherever_llvm_inlines_them():
     """A scalar kernel is inlined by LLVM or called, as LLVM judges; without ``arcp`` its divisions stay
     divisions either way (with it, one inlined into a loop may multiply by a hoisted reciprocal, and a rig batch
     run then left the single run by 1e-5 rad within 10 s)."""
+    from furutalab.numerics import trig
     from furutalab.plant import model, rig, rig_effects
-    from furutalab.sim import engine, trig
+    from furutalab.sim import engine
 
     for f in (trig.sincos, trig.log_normal, engine._acc, model.accel_friction, rig.actuator_rate,
               rig_effects.joint_torques, rig._splitmix):  # fmt: skip

@@ -16,63 +16,83 @@ Layers, each importing only the ones above it:
 
 from __future__ import annotations
 
-from furutalab._version import __version__
-from furutalab.control import dob, lq, ofsmc
-from furutalab.control.controllers import (
-    CONTROLLER_NAMES,
-    BuiltinController,
-    Controller,
-    build,
-    build_lq,
-    build_ofsmc,
-)
-from furutalab.errors import (
-    DesignError,
-    DimensionError,
-    FurutalabError,
-    MissingDependencyError,
-    ParameterError,
-    SimulationError,
-)
-from furutalab.plant.disturbances import Profile, Step, Tap
-from furutalab.plant.model import LinearModel, energy, linearize, state_derivative, transfer_functions
-from furutalab.plant.params import PRESETS, PendulumParams
-from furutalab.plant.rig import RIG_PRESETS, Rig, RigParams
-from furutalab.sim.simulate import BatchResult, Scenario, SimResult, simulate, simulate_batch
+import importlib
+from typing import TYPE_CHECKING, Any
 
-__all__ = [
-    "__version__",
-    "dob",
-    "lq",
-    "ofsmc",
-    "CONTROLLER_NAMES",
-    "BuiltinController",
-    "Controller",
-    "build",
-    "build_lq",
-    "build_ofsmc",
-    "Profile",
-    "Step",
-    "Tap",
-    "DesignError",
-    "DimensionError",
-    "FurutalabError",
-    "MissingDependencyError",
-    "ParameterError",
-    "SimulationError",
-    "LinearModel",
-    "energy",
-    "linearize",
-    "state_derivative",
-    "transfer_functions",
-    "PRESETS",
-    "PendulumParams",
-    "RIG_PRESETS",
-    "Rig",
-    "RigParams",
-    "BatchResult",
-    "Scenario",
-    "SimResult",
-    "simulate",
-    "simulate_batch",
-]
+from furutalab._version import __version__
+
+# Names are loaded on first use (PEP 562), so that ``import furutalab`` and the command line's ``--help`` do not
+# load scipy and numba; ``from furutalab import simulate`` works as usual.
+_LAZY = {
+    "dob": "furutalab.control.dob",
+    "lq": "furutalab.control.lq",
+    "ofsmc": "furutalab.control.ofsmc",
+    "CONTROLLER_NAMES": "furutalab.catalog",
+    "BuiltinController": "furutalab.control.controllers",
+    "Controller": "furutalab.control.controllers",
+    "build": "furutalab.control.controllers",
+    "build_lq": "furutalab.control.controllers",
+    "build_ofsmc": "furutalab.control.controllers",
+    "Profile": "furutalab.plant.disturbances",
+    "Step": "furutalab.plant.disturbances",
+    "Tap": "furutalab.plant.disturbances",
+    "DesignError": "furutalab.errors",
+    "DimensionError": "furutalab.errors",
+    "FurutalabError": "furutalab.errors",
+    "MissingDependencyError": "furutalab.errors",
+    "ParameterError": "furutalab.errors",
+    "SimulationError": "furutalab.errors",
+    "LinearModel": "furutalab.plant.model",
+    "energy": "furutalab.plant.model",
+    "linearize": "furutalab.plant.model",
+    "state_derivative": "furutalab.plant.model",
+    "transfer_functions": "furutalab.plant.model",
+    "PRESETS": "furutalab.plant.params",
+    "PendulumParams": "furutalab.plant.params",
+    "RIG_PRESETS": "furutalab.plant.rig",
+    "Rig": "furutalab.plant.rig",
+    "RigParams": "furutalab.plant.rig",
+    "BatchResult": "furutalab.sim.simulate",
+    "Scenario": "furutalab.sim.simulate",
+    "SimResult": "furutalab.sim.simulate",
+    "simulate": "furutalab.sim.simulate",
+    "simulate_batch": "furutalab.sim.simulate",
+    "plot_results": "furutalab.viz.plots",
+}
+_SUBMODULES = {"dob", "lq", "ofsmc"}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'furutalab' has no attribute {name!r}")
+    mod = importlib.import_module(module)
+    value = mod if name in _SUBMODULES else getattr(mod, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
+
+if TYPE_CHECKING:
+    from furutalab.catalog import CONTROLLER_NAMES
+    from furutalab.control import dob, lq, ofsmc
+    from furutalab.control.controllers import BuiltinController, Controller, build, build_lq, build_ofsmc
+    from furutalab.errors import (
+        DesignError,
+        DimensionError,
+        FurutalabError,
+        MissingDependencyError,
+        ParameterError,
+        SimulationError,
+    )
+    from furutalab.plant.disturbances import Profile, Step, Tap
+    from furutalab.plant.model import LinearModel, energy, linearize, state_derivative, transfer_functions
+    from furutalab.plant.params import PRESETS, PendulumParams
+    from furutalab.plant.rig import RIG_PRESETS, Rig, RigParams
+    from furutalab.sim.simulate import BatchResult, Scenario, SimResult, simulate, simulate_batch
+    from furutalab.viz.plots import plot_results

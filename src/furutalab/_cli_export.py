@@ -66,9 +66,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def add_export(sub: Any) -> None:
-    from furutalab.codegen import PRECISIONS
-    from furutalab.control.controllers import CONTROLLER_NAMES
-    from furutalab.plant.rig import rig_names
+    from furutalab.catalog import CONTROLLER_NAMES, PRECISIONS, rig_names
 
     pe = sub.add_parser("export", help="write a designed controller as C99 (furuta_ctrl.h/.c) for a microcontroller")
     pe.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)

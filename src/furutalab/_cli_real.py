@@ -106,12 +106,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def add_validate(sub: Any) -> None:
-    from furutalab.ident.quarc import LAYOUTS
-    from furutalab.plant.rig import rig_names
+    from furutalab.catalog import QUARC_KINDS, rig_names
 
-    pv = sub.add_parser("validate", help="replay a real recording on rig presets: fit % and RMSE per channel")
+    pv = sub.add_parser("validate", help="replay a real recording on rig presets: fit %% and RMSE per channel")
     pv.add_argument("--data", required=True, help="a QUARC CSV recording")
-    pv.add_argument("--kind", required=True, choices=sorted(LAYOUTS), help="which experiment it records")
+    pv.add_argument("--kind", required=True, choices=sorted(QUARC_KINDS), help="which experiment it records")
     pv.add_argument("--rig", action="append", choices=rig_names(), help="rig preset (repeat to compare)")
     pv.add_argument("--unit", choices=["deg", "rad"], help="unit of the angle columns (default: from the steps)")
     pv.add_argument("--plot", help="write an overlay of recorded and simulated traces (.png/.pdf/.svg)")

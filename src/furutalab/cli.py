@@ -21,8 +21,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
-
 from furutalab._version import __version__
 from furutalab.errors import FurutalabError
 
@@ -48,7 +46,9 @@ def _params(args: argparse.Namespace) -> Any:
     return PendulumParams.preset(args.preset)
 
 
-def _fmt_matrix(a: np.ndarray) -> str:
+def _fmt_matrix(a: Any) -> str:
+    import numpy as np
+
     return "\n".join("  [" + ", ".join(f"{v: .6g}" for v in row) + "]" for row in np.atleast_2d(a))
 
 
@@ -166,7 +166,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.metrics:
         written.append(write_metrics_csv(args.metrics, {args.controller: m}))
     if args.plot:
-        res.plot(args.plot, title=f"{args.controller}, φ(0) = {sc.x0[1]:g} rad")
+        from furutalab.viz.plots import plot_results
+
+        plot_results([res], path=args.plot, title=f"{args.controller}, φ(0) = {sc.x0[1]:g} rad")
         written.append(Path(args.plot))
     print(f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, x0 = {list(sc.x0)}")
     _print_table({args.controller: m})
@@ -190,6 +192,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def cmd_dob_analysis(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from furutalab._io import atomic_write_text
     from furutalab.control import dob
     from furutalab.control.analysis import margins
@@ -322,6 +326,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def cmd_excite(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from furutalab import ident
     from furutalab.plant.rig import Rig
 
@@ -382,8 +388,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from furutalab.control.controllers import CONTROLLER_NAMES
-    from furutalab.plant.params import PRESETS
+    """The command line's parser; it imports only :mod:`furutalab.catalog`, so ``--help`` is fast."""
+    from furutalab.catalog import CONTROLLER_NAMES, EXPERIMENT_NAMES, rig_names
+    from furutalab.catalog import PARAM_PRESETS as PRESETS
 
     ap = _Parser(prog="furutalab", description="Robust control of rotary inverted pendulums (Choi & Kim 2003).")
     ap.add_argument("--version", action="version", version=f"furutalab {__version__}")
@@ -391,7 +398,6 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     pi = sub.add_parser("info", help="parameters, A, B, open-loop poles, controllability")
-    from furutalab.plant.rig import rig_names
 
     pi.add_argument(
         "--preset",
@@ -418,10 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--metrics", help="metrics table (.csv)")
     ps.set_defaults(func=cmd_simulate)
 
-    from furutalab.paper.experiments import EXPERIMENTS
-
     pe = sub.add_parser("experiment", help="run one of the paper's comparisons (figure + metrics table)")
-    pe.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment id, e.g. fig07_initial (Fig. 7)")
+    pe.add_argument("name", choices=sorted(EXPERIMENT_NAMES), help="experiment id, e.g. fig07_initial (Fig. 7)")
     pe.add_argument("--preset", default="paper", choices=sorted(PRESETS))
     pe.add_argument("--controllers", help="comma-separated controller list (default: the experiment's own)")
     pe.add_argument("--out", default="out", help="output directory (default: out)")

@@ -40,6 +40,7 @@ from furutalab.control.blocks import (
     pack_ofsmc,
 )
 from furutalab.control.lq import LQDesign
+from furutalab.catalog import CONTROLLER_NAMES
 from furutalab.errors import DimensionError, ParameterError
 
 if TYPE_CHECKING:
@@ -466,7 +467,6 @@ def build_ofsmc(
     )
 
 
-CONTROLLER_NAMES = ("lq", "lq_do", "lq_fc", "ofsmc", "ofsmc_do", "ofsmc_fc", "ofsmc_do_fc", "lq_siso", "lq_naive")
 
 #: lq_siso's weight on the arm angle relative to the pendulum's: the smallest round value for which the
 #: Riccati equation has a stabilising solution with a margin (at zero the arm's double integrator is

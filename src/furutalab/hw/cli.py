@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 __all__ = ["add_parsers"]
 
@@ -83,7 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         ctrl = build_swingup(args.controller, rig.params, rig=rig.hardware, dt=dt)
     else:
         ctrl = build(args.controller, rig.params, rig=rig.hardware, dt=dt)
-    phi0 = np.pi if (args.swingup or excitation is not None) else args.phi0
+    phi0 = math.pi if (args.swingup or excitation is not None) else args.phi0
     dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args.lockstep, args.seed)
     safety = SafetyConfig(dev.torque_limit, on_fall="swingup" if args.swingup else "stop", fall_angle=args.fall_angle)
     tty = sys.stderr.isatty()
@@ -124,8 +124,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
-    from furutalab.control.controllers import CONTROLLER_NAMES
-    from furutalab.plant.rig import rig_names
+    from furutalab.catalog import CONTROLLER_NAMES, rig_names
 
     pr = sub.add_parser("run", help="run a controller on a device (simulated rig in real time, serial rig, QUBE)")
     pr.add_argument("--device", default="sim", help="sim[:PRESET] (default), serial:PORT, qube2, qube3")

@@ -36,7 +36,10 @@ import numpy as np
 
 from furutalab._jit import inline_kernel, kernel, scalar_kernel
 from furutalab._validate import integer, real_scalar, replace_fields
+from furutalab.catalog import DATA_RIG_NAMES
+from furutalab.catalog import rig_names as rig_names  # re-exported: the names of RIG_PRESETS and DATA_PRESETS
 from furutalab.errors import ParameterError
+from furutalab.numerics.trig import log_normal, sincos
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
 from furutalab.plant.params import PendulumParams
@@ -50,7 +53,6 @@ from furutalab.plant.rig_effects import (
     precompensate,
     write_effects,
 )
-from furutalab.sim.trig import log_normal, sincos
 
 __all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
 
@@ -321,12 +323,7 @@ RIG_PRESETS: dict[str, Rig] = {
     "qube-servo-3": _qube(7.5, 0.0422, 1.15e-3, 1.4e-6),
 }
 #: presets built from data files on first use (furutalab.plant.identified)
-DATA_PRESETS = ("qube-servo-3-identified",)
-
-
-def rig_names() -> list[str]:
-    """Every rig preset's name, sorted."""
-    return sorted([*RIG_PRESETS, *DATA_PRESETS])
+DATA_PRESETS = DATA_RIG_NAMES
 
 
 def min_substeps(rig: RigParams, dt: float) -> int:
@@ -375,7 +372,7 @@ def normal_pair(seed, run, k):  # pragma: no cover - compiled
     (splitmix64 hashing), so runs are reproducible in any order and in parallel; one Box-Muller transform gives
     both (``r cos a``, ``r sin a``), one per encoder channel (docs/rig.md).
 
-    An inline kernel, and its logarithm :func:`furutalab.sim.trig.log_normal` rather than ``np.log``: so the SoA
+    An inline kernel, and its logarithm :func:`furutalab.numerics.trig.log_normal` rather than ``np.log``: so the SoA
     rig batch's loop that draws the noise of all its lanes compiles to straight-line code without calls (10 ns a
     pair instead of 40 ns, measured). The bits do not depend on the machine's libm either."""
     key = _splitmix(np.uint64(seed) * np.uint64(0x100000001B3) + np.uint64(run))

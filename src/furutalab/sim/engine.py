@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from furutalab._jit import inline_kernel, kernel, parallel_kernel, scalar_kernel
 from furutalab.control.blocks import BLK_SAT, BLK_STATE_FB, N_REG, REG_UAPP, controller_step
 from furutalab.errors import DimensionError, ParameterError
+from furutalab.numerics.trig import sincos
 from furutalab.plant.model import (
     FRIC_NONE,
     P_BP,
@@ -49,7 +50,6 @@ from furutalab.plant.rig import (
     sense,
 )
 from furutalab.plant.rig_effects import R_EXTRA, joint_torques
-from furutalab.sim.trig import sincos
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
@@ -134,7 +134,7 @@ def _trig_lanes(s0, c0, phi0, phi):  # pragma: no cover - compiled
     :func:`_stage_sincos`'s bits when ``ok`` (``|phi - phi0| <= SHIFT_MAX``; False for NaN too).
 
     A loop over SIMD lanes computes both sides of a branch in every lane (if-conversion): with the fallback
-    in the loop every stage would pay a full :func:`~furutalab.sim.trig.sincos`. The lane loops therefore
+    in the loop every stage would pay a full :func:`~furutalab.numerics.trig.sincos`. The lane loops therefore
     shift always and redo, with the single run's step, the rare lane whose ``ok`` is False.
     """
     d = phi - phi0

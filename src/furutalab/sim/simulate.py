@@ -296,11 +296,6 @@ class SimResult:
 
         return summarize(self)
 
-    def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
-        """Figure with pendulum angle, arm angle and torque; saved to ``path`` if given."""
-        from furutalab.viz.plots import plot_results
-
-        return plot_results([self], path=path, title=title)
 
 
 @dataclass(frozen=True)

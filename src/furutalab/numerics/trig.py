@@ -127,7 +127,7 @@ def log_normal(x):  # pragma: no cover - compiled
     >>> bool(abs(log_normal(0.3) - np.log(0.3)) <= np.spacing(abs(np.log(0.3))))
     True
     """
-    u = _f64_bits(x)
+    u = _f64_bits(x)  # type: ignore[call-arg,var-annotated]  # an intrinsic: numba passes the typing context
     mant = u & np.uint64(_MANT)
     big = mant >= np.uint64(_SQRT2_MANT)
     m1 = _bits_f64(mant | np.uint64(_EXP_HALF if big else _EXP_ONE))
