@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from furutalab._validate import array, real_scalar
+from furutalab.catalog import CONTROLLER_NAMES
 from furutalab.control.blocks import (
     BLK_DOB,
     BLK_FC,
@@ -40,7 +41,6 @@ from furutalab.control.blocks import (
     pack_ofsmc,
 )
 from furutalab.control.lq import LQDesign
-from furutalab.catalog import CONTROLLER_NAMES
 from furutalab.errors import DimensionError, ParameterError
 
 if TYPE_CHECKING:
