@@ -15,10 +15,12 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
+	$(VENV)/bin/furutalab warmup --quiet
 	$(VENV)/bin/furutalab reproduce --out out/report
 	@echo "open out/report/index.html in a browser"
 
 test: $(STAMP)
+	$(VENV)/bin/furutalab warmup --quiet
 	$(PY) -m pytest
 
 $(DOCS_STAMP): pyproject.toml $(STAMP)
@@ -32,6 +34,7 @@ docs: $(DOCS_STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_python_control.py

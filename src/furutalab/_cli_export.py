@@ -7,7 +7,7 @@ from typing import Any
 
 
 def _usage(msg: str) -> Exception:
-    from furutalab.cli import UsageError
+    from furutalab.errors import UsageError
 
     return UsageError(msg)
 

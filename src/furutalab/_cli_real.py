@@ -9,7 +9,7 @@ from typing import Any
 
 
 def _Usage(msg: str) -> Exception:  # noqa: N802 - reads as the exception it makes
-    from furutalab.cli import UsageError
+    from furutalab.errors import UsageError
 
     return UsageError(msg)
 

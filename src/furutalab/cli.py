@@ -22,13 +22,9 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from furutalab._version import __version__
-from furutalab.errors import FurutalabError
+from furutalab.errors import FurutalabError, UsageError
 
 __all__ = ["main", "entry"]
-
-
-class UsageError(Exception):
-    """Bad command-line usage (exit code 2)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -132,9 +128,12 @@ def write_metrics_csv(path: str | Path, rows: dict[str, dict[str, float]]) -> Pa
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Output paths of ``simulate``: distinct, and of a kind that can be written, checked before the run."""
+    from furutalab._io import check_file_target
+
     paths = {flag: getattr(args, flag) for flag in ("out", "csv", "plot", "metrics") if getattr(args, flag)}
     seen: dict[Path, str] = {}
     for flag, path in paths.items():
+        check_file_target(f"--{flag}", path)
         key = Path(path).resolve()
         if key in seen:
             raise UsageError(f"--{flag} and --{seen[key]} name the same file {path!r}; give each output its own")
@@ -158,18 +157,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
     m = res.metrics()
-    written = []  # every file first, then the printing: a closed pipe (`| head`) cannot cost a file
-    if args.out:
-        written.append(res.save(args.out))
-    if args.csv:
-        written.append(res.to_csv(args.csv))
-    if args.metrics:
-        written.append(write_metrics_csv(args.metrics, {args.controller: m}))
-    if args.plot:
-        from furutalab.viz.plots import plot_results
+    from furutalab._io import staged_files
 
-        plot_results([res], path=args.plot, title=f"{args.controller}, φ(0) = {sc.x0[1]:g} rad")
-        written.append(Path(args.plot))
+    # every file first, all renamed into place together, then the printing: an interruption leaves no mix of
+    # old and new outputs, and a closed pipe (`| head`) cannot cost a file
+    with staged_files() as stage:
+        if args.out:
+            res.save(stage.path(args.out, "--out"))
+        if args.csv:
+            res.to_csv(stage.path(args.csv, "--csv"))
+        if args.metrics:
+            write_metrics_csv(stage.path(args.metrics, "--metrics"), {args.controller: m})
+        if args.plot:
+            from furutalab.viz.plots import plot_results
+
+            title = f"{args.controller}, φ(0) = {sc.x0[1]:g} rad"
+            plot_results([res], path=stage.path(args.plot, "--plot"), title=title)
+    written = stage.committed
     print(f"{args.controller}: status {res.status}, {sc.t_final:g} s at dt = {sc.dt * 1e3:g} ms, x0 = {list(sc.x0)}")
     _print_table({args.controller: m})
     for path in written:
@@ -387,6 +391,24 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_warmup(args: argparse.Namespace) -> int:
+    import time
+
+    from furutalab._jit import cache_root
+    from furutalab.sim.warmup import warmup
+
+    t0 = time.perf_counter()
+    n = 0
+    for name, seconds in warmup(only=args.only):
+        n += 1
+        if not args.quiet:
+            print(f"  {name:60s} {seconds:6.1f} s", flush=True)
+    if n == 0:
+        raise UsageError(f"--only {args.only!r} matches no case (see furutalab warmup)")
+    print(f"warm: {n} cases in {time.perf_counter() - t0:.1f} s; kernel cache {cache_root()}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser; it imports only :mod:`furutalab.catalog`, so ``--help`` is fast."""
     from furutalab.catalog import CONTROLLER_NAMES, EXPERIMENT_NAMES, rig_names
@@ -500,6 +522,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_campaign(sub)
 
+    pw = sub.add_parser("warmup", help="compile every kernel into the cache now (make demo / make test do it)")
+    pw.add_argument("--only", help="only the cases whose name contains this text")
+    pw.add_argument("--quiet", action="store_true", help="print the total only")
+    pw.set_defaults(func=cmd_warmup)
+
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")
     prp.add_argument("--seeds", type=int, default=20, help="noise seeds per rig experiment (default 20)")
@@ -513,15 +540,42 @@ def _one_line_warning(message: Warning | str, category: type[Warning], *_: Any, 
     print(f"furutalab: warning: {message}", file=sys.stderr)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, taken like SIGINT: the command stops where it is, writes nothing half-done, and exits 143."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Any:
+    """Within the block SIGTERM raises :class:`Terminated` (in the main thread only; elsewhere unchanged)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 1 runtime error, 2 usage error)."""
+    """Run the CLI; returns the exit code (0 ok, 1 runtime error, 2 usage error, 130 SIGINT, 143 SIGTERM)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     try:
         args = build_parser().parse_args(args_list)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _sigterm_as_interrupt():
             warnings.showwarning = _one_line_warning
             return int(args.func(args))
+    except Terminated:
+        print("furutalab: terminated (SIGTERM); nothing half-written was left", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("furutalab: interrupted", file=sys.stderr)
         return 130

@@ -13,6 +13,7 @@ __all__ = [
     "DesignError",
     "SimulationError",
     "MissingDependencyError",
+    "UsageError",
 ]
 
 
@@ -38,3 +39,7 @@ class SimulationError(FurutalabError, RuntimeError):
 
 class MissingDependencyError(FurutalabError, ImportError):
     """An optional dependency is needed; the message says how to install it."""
+
+
+class UsageError(FurutalabError, ValueError):
+    """Bad command-line usage: a flag's value or a combination of flags (the command line exits with 2)."""

@@ -61,10 +61,10 @@ def plot_roa(
     res: dict[str, np.ndarray], path: str | Path, *, x: str = "phi0", y: str = "phi_dot0", title: str = ""
 ) -> Path:
     """One panel per controller: caught (green) and fell (grey) starts, the boundary drawn at 0.5."""
-    from furutalab.viz.plots import _figure, save_figure
+    from furutalab.viz.plots import new_figure, save_figure
 
     ctrls = sorted(set(res["controller"]))
-    fig, axes = _figure(1, len(ctrls), (4.2 * len(ctrls), 3.8), squeeze=False)
+    fig, axes = new_figure(1, len(ctrls), (4.2 * len(ctrls), 3.8), squeeze=False)
     for ax, c in zip(axes[0], ctrls, strict=True):
         xs, ys, g = roa_map(res, c, x, y)
         ax.pcolormesh(xs, ys, g, cmap="Greens", vmin=-0.3, vmax=1.0, shading="nearest")

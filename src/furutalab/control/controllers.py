@@ -483,6 +483,54 @@ def siso_weights(torque_limit: float) -> tuple[NDArray[np.float64], float]:
     return np.diag([SISO_ARM_WEIGHT * Q[1, 1], Q[1, 1], 0.0, 0.0]), R
 
 
+#: The largest ``dt |lambda|`` accepted for the fastest open-loop pole ``lambda``: the unstable mode then grows
+#: by at most ``e^0.5 = 1.65`` per period between samples (sampled-data rule of thumb; docs/simulation.md).
+MAX_DT_POLE = 0.5
+
+
+def check_sample_time(dt: float, params: PendulumParams) -> float:
+    """``dt`` checked against the plant: positive and finite, and ``dt |lambda|max <=`` :data:`MAX_DT_POLE`.
+
+    Parameters
+    ----------
+    dt : float
+        Control period [s].
+    params : PendulumParams
+        The plant (its open-loop poles, Eq. 2).
+
+    Returns
+    -------
+    float
+        ``dt``.
+
+    Raises
+    ------
+    ParameterError
+        ``dt`` is not a positive number, or too long to control the plant's fastest mode.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> check_sample_time(1e-3, PendulumParams.preset("paper"))
+    0.001
+    >>> try:
+    ...     check_sample_time(10.0, PendulumParams.preset("paper"))
+    ... except ValueError as e:
+    ...     print(str(e)[:49])
+    dt must be at most 0.0743 s for this plant (0.5 /
+    """
+    from furutalab.plant.model import linearize
+
+    dt = real_scalar("dt", dt, positive=True)
+    fastest = float(np.max(np.abs(linearize(params).poles)))
+    if fastest > 0 and dt * fastest > MAX_DT_POLE:
+        raise ParameterError(
+            f"dt must be at most {MAX_DT_POLE / fastest:.3g} s for this plant ({MAX_DT_POLE:g} / its fastest "
+            f"open-loop pole, {fastest:.3g} rad/s), got {dt:g}"
+        )
+    return dt
+
+
 def build(
     name: str,
     params: PendulumParams,
@@ -559,7 +607,7 @@ def build(
         raise ParameterError(f"rig must be a RigParams or a Rig, got {type(rig).__name__}")
     if rig_angles not in ("filtered", "raw"):
         raise ParameterError(f"rig_angles must be 'filtered' or 'raw', got {rig_angles!r}")
-    real_scalar("dt", dt, positive=True)
+    check_sample_time(dt, params)
     if torque_limit is not None:
         real_scalar("torque_limit", torque_limit, positive=True)
     real_scalar("T_c_hat", T_c_hat, nonnegative=True)

@@ -12,7 +12,7 @@ __all__ = ["add_parsers"]
 
 
 def _usage(msg: str) -> Exception:
-    from furutalab.cli import UsageError
+    from furutalab.errors import UsageError
 
     return UsageError(msg)
 

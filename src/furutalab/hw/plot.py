@@ -11,20 +11,87 @@ from furutalab.errors import ParameterError
 __all__ = ["plot_log"]
 
 
-def plot_log(path: str | Path, out: str | Path) -> Path:
-    """Angles, commanded and applied torque, and the safety flags and timing of a ``furutalab run`` log."""
-    from furutalab.viz.plots import _figure, save_figure
+#: the columns of a ``furutalab run`` log that the figure draws
+LOG_COLUMNS = ("t", "u", "theta", "phi", "u_cmd", "safety", "compute_us")
 
-    lines = [ln for ln in Path(path).read_text(encoding="utf-8").splitlines() if ln and not ln.startswith("#")]
-    if len(lines) < 2:
-        raise ParameterError(f"{str(path)!r} holds no samples")
-    head = lines[0].split(",")
-    need = ("t", "u", "theta", "phi", "u_cmd", "safety", "compute_us")
-    if any(c not in head for c in need):
-        raise ParameterError(f"{str(path)!r} is not a furutalab run log (columns {head[:6]}...)")
-    a = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-    col = {c: a[:, head.index(c)] for c in need}
-    fig, ax = _figure(3, 1, (9, 7), sharex=True)
+
+def read_log_columns(path: str | Path, need: tuple[str, ...] = LOG_COLUMNS) -> dict[str, np.ndarray]:
+    """The columns ``need`` of a run log (CSV, ``#`` comment lines), checked cell by cell.
+
+    Parameters
+    ----------
+    path : path
+        A ``furutalab run --log`` file.
+    need : tuple of str
+        The columns to return.
+
+    Returns
+    -------
+    dict
+        Column name -> float64 array.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the file and what is wrong: not UTF-8 text, no samples, a missing column, a row of
+        the wrong length or a cell that is not a number (with its line).
+    """
+    p = Path(path)
+    raw = p.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ParameterError(f"log {str(p)!r} is not UTF-8 text (a furutalab run log is a CSV file)") from None
+    if "\x00" in text:
+        raise ParameterError(f"log {str(p)!r} is binary or UTF-16, not a UTF-8 CSV file")
+    rows = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.startswith("#")]
+    if len(rows) < 2:
+        raise ParameterError(f"log {str(p)!r} holds no samples (a header and at least one row are needed)")
+    head = [h.strip() for h in rows[0][1].split(",")]
+    missing = [c for c in need if c not in head]
+    if missing:
+        raise ParameterError(f"log {str(p)!r} is not a furutalab run log: no column {', '.join(missing)}")
+    a = np.empty((len(rows) - 1, len(head)))
+    for r, (line, ln) in enumerate(rows[1:]):
+        cells = ln.split(",")
+        if len(cells) != len(head):
+            raise ParameterError(f"log {str(p)!r} line {line}: {len(cells)} cells, the header has {len(head)}")
+        try:
+            a[r] = [float(v) for v in cells]
+        except ValueError:
+            bad = next(c for c in cells if not _is_number(c))
+            raise ParameterError(f"log {str(p)!r} line {line}: {bad.strip()!r} is not a number") from None
+    return {c: a[:, head.index(c)] for c in need}
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def plot_log(path: str | Path, out: str | Path) -> Path:
+    """Angles, commanded and applied torque, and the safety flags and timing of a ``furutalab run`` log.
+
+    Parameters
+    ----------
+    path : path
+        A ``furutalab run --log`` file (:func:`read_log_columns`).
+    out : path
+        The image; its suffix names the format (:func:`furutalab.viz.plots.check_figure_path`).
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
+    from furutalab.viz.plots import check_figure_path, new_figure, save_figure
+
+    check_figure_path("--out", out)
+    col = read_log_columns(path)
+    fig, ax = new_figure(3, 1, (9, 7), sharex=True)
     ax[0].plot(col["t"], col["theta"], label="theta")
     ax[0].plot(col["t"], np.angle(np.exp(1j * col["phi"])), label="phi (wrapped)")
     ax[0].set_ylabel("[rad]")

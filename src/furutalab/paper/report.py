@@ -13,9 +13,7 @@ import fcntl
 import io
 import json
 import math
-import os
 import platform
-import shutil
 import subprocess
 import tempfile
 import time
@@ -25,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from furutalab._io import DIR_MODE, atomic_write, atomic_write_text
+from furutalab._io import atomic_write, atomic_write_text, output_dir
 from furutalab._validate import integer
 from furutalab._version import __version__
 from furutalab.errors import ParameterError
@@ -98,24 +96,15 @@ def _locked(out: Path) -> Iterator[None]:
             fcntl.flock(f.fileno(), fcntl.LOCK_UN)
 
 
-def _swap_in(tmp: Path, out: Path) -> None:
-    """Replace directory ``out`` by the finished ``tmp`` (two renames; the old report is removed after)."""
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    if out.exists():
-        if not out.is_dir():
-            raise ParameterError(f"--out {str(out)!r} exists and is not a directory")
-        out.rename(old)
-    tmp.rename(out)
-    shutil.rmtree(old, ignore_errors=True)
-
-
 def reproduce(
     out: str | Path = "out/report", *, seeds: int = 20, quick: bool = False, progress: bool = True
 ) -> dict[str, Any]:
     """Run every scenario of the paper and write the report; returns the ``results.json`` content.
 
     The report is built in a temporary directory beside ``out`` and swapped in when complete, under a lock:
-    an interrupted or concurrent run never leaves a mix of two runs' files.
+    an interrupted or concurrent run never leaves a mix of two runs' files, and what an interrupted run left
+    is removed by the next. A non-empty ``out`` that furutalab did not write is refused
+    (:func:`furutalab._io.output_dir`).
 
     Parameters
     ----------
@@ -130,17 +119,10 @@ def reproduce(
     """
     n = integer("seeds", seeds, minimum=1)
     d = Path(out)
-    if d.exists() and not d.is_dir():
-        raise ParameterError(f"out must be a directory, got the file {str(d)!r}")
-    with _locked(d):
-        tmp = Path(tempfile.mkdtemp(prefix=f".{d.name}.tmp-", dir=d.parent))
-        tmp.chmod(DIR_MODE)
-        try:
-            data = compute(tmp / "figures", seeds=min(n, 4) if quick else n, quick=quick, progress=progress)
-            results_json = write_report(tmp, data)
-            _swap_in(tmp, d)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+    output_dir(d)  # refuse a file or a foreign folder before the lock and the work
+    with _locked(d), output_dir(d) as tmp:
+        data = compute(tmp / "figures", seeds=min(n, 4) if quick else n, quick=quick, progress=progress)
+        results_json = write_report(tmp, data)
     return results_json
 
 

@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from furutalab._io import atomic_write
+from furutalab._io import atomic_write, check_file_target
+from furutalab.errors import ParameterError
 from furutalab.plant.model import PHI, THETA
 from furutalab.sim.metrics import wrap_angle
 
@@ -20,12 +21,51 @@ __all__ = ["plot_results", "save_figure"]
 COLORS = {"lq": "tab:blue", "ofsmc": "tab:orange", "ofsmc_do": "tab:green", "lq_do": "tab:purple"}
 
 
-def _figure(nrows: int, ncols: int, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
+def new_figure(nrows: int, ncols: int, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
     """A stand-alone Figure and its axes (drawn by the Agg canvas on saving, whatever the user's backend)."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, constrained_layout=True)
     return fig, fig.subplots(nrows, ncols, **kw)
+
+
+def check_figure_path(what: str, path: str | Path) -> Path:
+    """``path`` as an image file matplotlib can write: a file (not a directory) whose suffix names a format.
+
+    Parameters
+    ----------
+    what : str
+        The argument's name for the error (``"--plot"``).
+    path : path
+        The image file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ParameterError
+        A directory, or a suffix that is not one of matplotlib's formats (``.png``, ``.pdf``, ``.svg``, ...).
+
+    Examples
+    --------
+    >>> check_figure_path("--plot", "run.png").name
+    'run.png'
+    >>> try:
+    ...     check_figure_path("--plot", "run.xyz")
+    ... except ValueError as e:
+    ...     print(str(e)[:25])
+    --plot must end in one of
+    """
+    from matplotlib.figure import Figure
+
+    target = check_file_target(what, path)
+    kinds = Figure().canvas.get_supported_filetypes()
+    if target.suffix.lstrip(".").lower() not in kinds:
+        raise ParameterError(f"{what} must end in one of .{', .'.join(sorted(kinds))}, got {str(path)!r}")
+    return target
 
 
 def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
@@ -50,7 +90,7 @@ def plot_results(
         "mode": "mode (0 swing-up, 1 balance)",
     }
     n = 3 + len(extra)
-    fig, axes = _figure(n, 1, (8, 2.3 * n), sharex=True)
+    fig, axes = new_figure(n, 1, (8, 2.3 * n), sharex=True)
     for i, r in enumerate(results):
         lab = labels[i] if labels else (r.controller + (" (full state)" if r.sensor == "full-state" else ""))
         col = COLORS.get(r.controller.removeprefix("swingup_"))
@@ -91,7 +131,7 @@ def plot_dob_analysis(
     title: str | None = None,
 ) -> Any:
     """Bode magnitudes of Q, 1 - Q and the Eq. (30) maps, plus a table of sampled-loop margins."""
-    fig, axes = _figure(2, 2, (11, 7.5))
+    fig, axes = new_figure(2, 2, (11, 7.5))
     w = curves["w"]
     ax = axes[0, 0]
     for name, q in curves["Q"].items():
@@ -139,7 +179,7 @@ def plot_identification(ident: Any, *, path: str | Path | None = None, title: st
     """FRF magnitude and phase with the fitted model overlaid, and the friction curve of Fig. 3."""
     from furutalab.ident import arm_model
 
-    fig, axes = _figure(1, 3, (13, 4))
+    fig, axes = new_figure(1, 3, (13, 4))
     frf = ident.frf
     e = ident.estimates
     G_fit = arm_model(e["J_arm"].value, e["c"].value, frf.f, frf.dt, lag=ident.lag, delay=ident.delay)
@@ -178,7 +218,7 @@ def plot_replays(replays: Sequence[Any], path: str | Path | None = None, *, titl
     if not replays:
         raise ValueError("plot_replays needs at least one replay")
     chans = list(replays[0].recorded)
-    fig, axes = _figure(len(chans), 1, (8, 2.4 * len(chans)), squeeze=False)
+    fig, axes = new_figure(len(chans), 1, (8, 2.4 * len(chans)), squeeze=False)
     units = {"Im": "A"}
     for ax, ch in zip(axes[:, 0], chans, strict=True):
         r0 = replays[0]
