@@ -16,7 +16,7 @@ def _umask() -> int:
 
 
 #: permissions of written files: rw-r--r-- less the process umask (mkstemp would leave them private)
-_FILE_MODE = 0o666 & ~_umask()
+FILE_MODE = 0o666 & ~_umask()
 #: permissions of created directories (mkdtemp would leave them private)
 DIR_MODE = 0o777 & ~_umask()
 
@@ -32,7 +32,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], object
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, _FILE_MODE)
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -155,7 +155,7 @@ class StagedFiles:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, _FILE_MODE)
+        os.chmod(tmp, FILE_MODE)
         return target
 
     def write_text(self, path: str | os.PathLike[str], text: str) -> Path:

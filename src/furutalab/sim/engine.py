@@ -293,7 +293,7 @@ def _measure(x, sensor, y):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
+def fallen(x, pv, fall_angle):  # pragma: no cover - compiled
     if fall_angle <= 0.0:
         return False
     d = x[1] - pv[PK_XEQ + 1] if pv[PK_KIND] == KIND_LINEAR else x[1]
@@ -302,13 +302,13 @@ def _fallen(x, pv, fall_angle):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def _fell_inside(c_min, fall_angle):  # pragma: no cover - compiled
+def fell_inside(c_min, fall_angle):  # pragma: no cover - compiled
     """Whether a sub-step boundary of the last period was past the fall angle (from ``_period``'s c_min)."""
     return fall_angle > 0.0 and c_min < np.cos(min(fall_angle, np.pi))
 
 
 @inline_kernel
-def _fill_diverged(first, X, Y, U, S):  # pragma: no cover - compiled
+def fill_diverged(first, X, Y, U, S):  # pragma: no cover - compiled
     """Mark the records from sample ``first`` on as NaN (the run diverged before them)."""
     X[first:] = np.nan
     Y[first:] = np.nan
@@ -374,15 +374,15 @@ def run_one(
             U[i] = ua
             for j in range(nsig):
                 S[i, j] = sig[j]
-        if status == STATUS_OK and _fallen(x, pv, fall_angle):
+        if status == STATUS_OK and fallen(x, pv, fall_angle):
             status = STATUS_FELL
         if k == n_steps:
             break
         ok, c_min = _period(x, ua, dist, k, h, nsub, pv, k1, k2, k3, k4, xt)
         if not ok:
-            _fill_diverged((k + rec) // rec, X, Y, U, S)
+            fill_diverged((k + rec) // rec, X, Y, U, S)
             return STATUS_DIVERGED
-        if status == STATUS_OK and _fell_inside(c_min, fall_angle):
+        if status == STATUS_OK and fell_inside(c_min, fall_angle):
             status = STATUS_FELL
     return status
 
@@ -488,7 +488,7 @@ def _run_one_fast(
             c_min = min(c_min, c0)
         if not (_finite(th) and _finite(ph) and _finite(thd) and _finite(phd)):
             x[0], x[1], x[2], x[3] = th, ph, thd, phd
-            _fill_diverged((k + rec) // rec, X, Y, U, S)
+            fill_diverged((k + rec) // rec, X, Y, U, S)
             return STATUS_DIVERGED
         if status == STATUS_OK and fall_angle > 0.0 and c_min < cos_fall:
             status = STATUS_FELL
@@ -792,16 +792,16 @@ def run_rig_one(
             PSI[i] = x[5]
             for j in range(nsig):
                 S[i, j] = sig[j]
-        if status == STATUS_OK and _fallen(x, pv, fall_angle):
+        if status == STATUS_OK and fallen(x, pv, fall_angle):
             status = STATUS_FELL
         if k == n_steps:
             break
         ok, c_min = _advance_rig(x, u_cmd, dist, k, h, nsub, pv, rv, b[0], b[1], b[2], b[3], b[4], payload)
-        if status == STATUS_OK and ok and _fell_inside(c_min, fall_angle):
+        if status == STATUS_OK and ok and fell_inside(c_min, fall_angle):
             status = STATUS_FELL
         if not ok:
             first = (k + rec) // rec
-            _fill_diverged(first, X, Y, U, S)
+            fill_diverged(first, X, Y, U, S)
             TA[first:] = np.nan
             PSI[first:] = np.nan
             return STATUS_DIVERGED

@@ -626,7 +626,7 @@ def _simulate_rig_python(
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path on a rig, for user controllers: Python loop, the same compiled sensing and plant step."""
     from furutalab.plant.rig import NX_RIG, dac, sense
-    from furutalab.sim.engine import _fallen, _fell_inside, advance_rig, payload_arg
+    from furutalab.sim.engine import fallen, fell_inside, advance_rig, payload_arg
 
     n = sc.n_steps
     x = np.zeros(NX_RIG)
@@ -646,14 +646,14 @@ def _simulate_rig_python(
         if has_signals:
             for name, v in controller.signals().items():
                 logged.setdefault(name, []).append(float(v))
-        if status == "ok" and _fallen(x, pv, _fall(sc)):
+        if status == "ok" and fallen(x, pv, _fall(sc)):
             status = "fell"
         if k == n:
             break
         ok, c_min = advance_rig(x, u_cmd, dist, k, sc.dt, sc.substeps, pv, rv, payload_arg(rv))
         if not ok:
             return "diverged", {}
-        if status == "ok" and _fell_inside(c_min, _fall(sc)):
+        if status == "ok" and fell_inside(c_min, _fall(sc)):
             status = "fell"
     return status, {k: np.asarray(v) for k, v in logged.items()}
 
@@ -669,7 +669,7 @@ def _simulate_python(
     U: NDArray[np.float64],
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path for user controllers: Python loop, same compiled plant step."""
-    from furutalab.sim.engine import _fallen, _fell_inside
+    from furutalab.sim.engine import fallen, fell_inside
 
     n = sc.n_steps
     x = np.array(sc.x0)
@@ -685,7 +685,7 @@ def _simulate_python(
         if has_signals:
             for name, v in controller.signals().items():
                 logged.setdefault(name, []).append(float(v))
-        if status == "ok" and _fallen(x, pv, _fall(sc)):
+        if status == "ok" and fallen(x, pv, _fall(sc)):
             status = "fell"
         if k == n:
             break
@@ -693,7 +693,7 @@ def _simulate_python(
         if not ok:
             X[k + 1 :] = np.nan
             return "diverged", {}
-        if status == "ok" and _fell_inside(c_min, _fall(sc)):
+        if status == "ok" and fell_inside(c_min, _fall(sc)):
             status = "fell"
     return status, {k: np.asarray(v) for k, v in logged.items()}
 

@@ -29,7 +29,7 @@ from furutalab.sim.engine import (
     STATUS_DIVERGED,
     STATUS_FELL,
     STATUS_OK,
-    _fill_diverged,
+    fill_diverged,
     lq_chain,
     rk4_step,
     rk4_step_lanes,
@@ -168,7 +168,7 @@ def check_health(k, rec, lo, valid, W, fall_angle, cos_fall, X, Y, U, S, TA):  #
             if i < valid:
                 r = lo + i
                 first = (k + rec) // rec
-                _fill_diverged(first, X[r], Y[r], U[r], S[r])
+                fill_diverged(first, X[r], Y[r], U[r], S[r])
                 TA[r, first:] = np.nan
             for q in range(5):
                 lw[W_TH + q, i] = 0.0  # keep the lane finite from here on

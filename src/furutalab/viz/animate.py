@@ -111,9 +111,9 @@ def animate(
         tmp_path = Path(tmp.name)
     try:
         anim.save(tmp_path, writer=PillowWriter(fps=max(1, round(f))), dpi=dpi)
-        from furutalab._io import _FILE_MODE
+        from furutalab._io import FILE_MODE
 
-        tmp_path.chmod(_FILE_MODE)
+        tmp_path.chmod(FILE_MODE)
         tmp_path.replace(target)
     finally:
         tmp_path.unlink(missing_ok=True)

@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-
-def _usage(msg: str) -> Exception:
-    from furutalab.errors import UsageError
-
-    return UsageError(msg)
+from furutalab.errors import UsageError
 
 
 def _load_params(path: str) -> Any:
@@ -20,7 +16,7 @@ def _load_params(path: str) -> Any:
     try:
         data = read_toml(path, "--params")
     except ParameterError as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
     return PendulumParams.from_dict(data)
 
 
@@ -33,9 +29,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     from furutalab.plant.rig import Rig
 
     if not args.dt > 0 or not args.dt < 1:
-        raise _usage(f"--dt must be in (0, 1) s, got {args.dt}")
+        raise UsageError(f"--dt must be in (0, 1) s, got {args.dt}")
     if args.rig and args.params:
-        raise _usage("give --rig or --params, not both")
+        raise UsageError("give --rig or --params, not both")
     rig = Rig.preset(args.rig) if args.rig else None
     params = rig.params if rig else (_load_params(args.params) if args.params else PendulumParams.preset("paper"))
     hw = rig.hardware if rig else None
@@ -65,7 +61,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_export(sub: Any) -> None:
+def add_parsers(sub: Any) -> None:
     from furutalab.catalog import CONTROLLER_NAMES, PRECISIONS, rig_names
 
     pe = sub.add_parser("export", help="write a designed controller as C99 (furuta_ctrl.h/.c) for a microcontroller")

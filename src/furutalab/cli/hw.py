@@ -8,13 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from furutalab.errors import UsageError
+
 __all__ = ["add_parsers"]
-
-
-def _usage(msg: str) -> Exception:
-    from furutalab.errors import UsageError
-
-    return UsageError(msg)
 
 
 def _device(spec: str, rig: Any, dt: float, x0: Any, lockstep: bool, seed: int) -> Any:
@@ -23,19 +19,19 @@ def _device(spec: str, rig: Any, dt: float, x0: Any, lockstep: bool, seed: int) 
     if spec.startswith("sim"):
         return SimDevice(rig, dt=dt, x0=x0, lockstep=lockstep, seed=seed, name=spec)
     if lockstep:
-        raise _usage("--lockstep is for the simulated device only")
+        raise UsageError("--lockstep is for the simulated device only")
     if spec.startswith("serial:"):
         from furutalab.hw.serial_rig import SerialDevice
 
         port = spec.split(":", 1)[1]
         if not port:
-            raise _usage("--device serial:PORT needs a port, e.g. serial:/dev/ttyACM0")
+            raise UsageError("--device serial:PORT needs a port, e.g. serial:/dev/ttyACM0")
         return SerialDevice(port, k_t=rig.hardware.K_t, torque_limit=rig.hardware.torque_limit)
     if spec in ("qube2", "qube3"):
         from furutalab.hw.qube import QubeDevice
 
         return QubeDevice(spec, rig=rig)
-    raise _usage(f"--device must be sim[:PRESET], serial:PORT, qube2 or qube3, got {spec!r}")
+    raise UsageError(f"--device must be sim[:PRESET], serial:PORT, qube2 or qube3, got {spec!r}")
 
 
 def _rig_for(args: argparse.Namespace) -> Any:
@@ -50,7 +46,7 @@ def _rig_for(args: argparse.Namespace) -> Any:
         name = name or "qube-servo-2"
     name = name or "paper-rig"
     if name not in rig_names():
-        raise _usage(f"rig preset must be one of {rig_names()}, got {name!r}")
+        raise UsageError(f"rig preset must be one of {rig_names()}, got {name!r}")
     return name, Rig.preset(name)
 
 
@@ -61,12 +57,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from furutalab.hw.safety import SafetyConfig
 
     if not 50 <= args.rate <= 10000:
-        raise _usage(f"--rate must be in [50, 10000] Hz, got {args.rate}")
+        raise UsageError(f"--rate must be in [50, 10000] Hz, got {args.rate}")
     if not 0 < args.duration <= 3600:
-        raise _usage(f"--duration must be in (0, 3600] s, got {args.duration}")
+        raise UsageError(f"--duration must be in (0, 3600] s, got {args.duration}")
     args.log = args.log or None
     if args.log and Path(args.log).is_dir():
-        raise _usage(f"--log {args.log!r} is a directory; give a .csv file")
+        raise UsageError(f"--log {args.log!r} is a directory; give a .csv file")
     dt = 1.0 / args.rate
     name, rig = _rig_for(args)
     excitation, meta, duration = None, {}, args.duration
@@ -75,7 +71,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         rec = read_recording(args.excite)
         if "dt" in rec.meta and abs(rec.meta["dt"] - dt) > 1e-9:
-            raise _usage(f"--excite {args.excite!r} was made for dt = {rec.meta['dt']:g} s; run it at --rate "
+            raise UsageError(f"--excite {args.excite!r} was made for dt = {rec.meta['dt']:g} s; run it at --rate "
                          f"{1 / rec.meta['dt']:g}")  # fmt: skip
         excitation, meta, duration = rec.u, dict(rec.meta), rec.u.size * dt
     if args.swingup:
@@ -116,7 +112,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from furutalab.hw.plot import plot_log
 
     if not Path(args.log).is_file():
-        raise _usage(f"no such log file {args.log!r}")
+        raise UsageError(f"no such log file {args.log!r}")
     out = args.out or str(Path(args.log).with_suffix(".png"))
     print(f"wrote {plot_log(args.log, out)}")
     return 0

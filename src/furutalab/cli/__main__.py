@@ -1,0 +1,5 @@
+"""``python -m furutalab.cli``."""
+
+from furutalab.cli import entry
+
+entry()

@@ -1,0 +1,274 @@
+"""``furutalab identify``, ``excite`` and ``validate``: identification from a simulated rig, your logs or real
+QUARC recordings, excitations for your hardware, and twin validation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from furutalab.errors import UsageError
+
+
+def quarc_files(args: argparse.Namespace) -> dict[str, str | Path]:
+    """``{kind: path}`` from ``--quarc KIND=PATH`` flags and ``--example``."""
+    from furutalab.data import qube_servo_3
+    from furutalab.ident.quarc import LAYOUTS
+
+    files: dict[str, str | Path] = {}
+    if args.example:
+        files.update({k: qube_servo_3(k) for k in LAYOUTS})
+    for item in args.quarc or []:
+        kind, sep, path = item.partition("=")
+        if not sep or kind not in LAYOUTS or not path:
+            raise UsageError(f"--quarc must be KIND=PATH with KIND one of {sorted(LAYOUTS)}, got {item!r}")
+        if not Path(path).is_file():
+            raise UsageError(f"--quarc {kind}: no such file {path!r}")
+        files[kind] = path
+    return files
+
+
+def _fmt(e: Any) -> str:
+    half = (e.ci95[1] - e.ci95[0]) / 2
+    return f"{e.name:12s} {e.value:12.5g} +- {half:.2g} (95 %)"
+
+
+def print_fit(kind: str, f: Any) -> None:
+    print(
+        f"{kind}: {f.model}" + (f"  (BIC {', '.join(f'{k} {v:.1f}' for k, v in f.scores.items())})" if f.scores else "")
+    )
+    for e in f.estimates().values():
+        print("  " + _fmt(e))
+    for part in (f.fit, f.contact):
+        if part is None:
+            continue
+        print(f"  [{part.method}] condition {part.condition:.3g}, residual autocorrelation factor {part.kappa:.3g}")
+        names = part.names
+        c = part.correlation
+        pairs = [(abs(c[i, j]), names[i], names[j], c[i, j]) for i in range(len(names)) for j in range(i)]
+        for _, a, b, r in sorted(pairs, reverse=True)[:2]:
+            print(f"    correlation {a} / {b}: {r:+.3f}")
+        for n in part.notes:
+            print(f"    note: {n}")
+
+
+def cmd_identify_quarc(args: argparse.Namespace) -> int:
+    """``furutalab identify --quarc KIND=FILE ... | --example``: fit, replay, write the preset JSON."""
+    from furutalab._io import atomic_write_text
+    from furutalab.ident.qube import identify_qube, replay_all, save_identification
+    from furutalab.plant.rig import Rig
+
+    files = quarc_files(args)
+    base = Rig.preset(args.rig)
+    out = Path(args.out)
+    res = identify_qube(files, base)
+    for kind, f in res.fits.items():
+        print_fit(kind, f)
+    reps = replay_all(files, {args.rig: base, "identified": res.rig})
+    print("\nreplay (fit %, RMSE):")
+    for d in reps.values():
+        for r in d.values():
+            print("  " + r.summary().replace("\n", "\n  "))
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"wrote {save_identification(res, out / 'identification.json')}")
+    print(f"wrote {save_identification(res, out / 'preset.json', preset=True)}")
+    data = {k: {n: r.to_dict() for n, r in d.items()} for k, d in reps.items()}
+    print(f"wrote {atomic_write_text(out / 'replay.json', json.dumps(data, indent=2))}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """``furutalab validate --data FILE --kind KIND --rig PRESET ...``: replay a recording, score each rig."""
+    from furutalab.ident.quarc import read_quarc
+    from furutalab.ident.replay import replay
+    from furutalab.plant.rig import Rig
+
+    if not Path(args.data).is_file():
+        raise UsageError(f"--data: no such file {args.data!r}")
+    rigs = {name: Rig.preset(name) for name in (args.rig or ["qube-servo-3", "qube-servo-3-identified"])}
+    rec = read_quarc(args.data, args.kind, unit=args.unit)
+    results = [replay(rec, rig, rig_name=name) for name, rig in rigs.items()]
+    for r in results:
+        print(r.summary())
+    if args.plot:
+        from furutalab.viz.plots import plot_replays
+
+        print(f"wrote {plot_replays(results, args.plot)}")
+    if args.json:
+        from furutalab._io import atomic_write_text
+
+        print(f"wrote {atomic_write_text(args.json, json.dumps([r.to_dict() for r in results], indent=2))}")
+    return 0
+
+
+def add_validate(sub: Any) -> None:
+    from furutalab.catalog import QUARC_KINDS, rig_names
+
+    pv = sub.add_parser("validate", help="replay a real recording on rig presets: fit %% and RMSE per channel")
+    pv.add_argument("--data", required=True, help="a QUARC CSV recording")
+    pv.add_argument("--kind", required=True, choices=sorted(QUARC_KINDS), help="which experiment it records")
+    pv.add_argument("--rig", action="append", choices=rig_names(), help="rig preset (repeat to compare)")
+    pv.add_argument("--unit", choices=["deg", "rad"], help="unit of the angle columns (default: from the steps)")
+    pv.add_argument("--plot", help="write an overlay of recorded and simulated traces (.png/.pdf/.svg)")
+    pv.add_argument("--json", help="write the scores as JSON")
+    pv.set_defaults(func=cmd_validate)
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from furutalab import ident
+    from furutalab.plant.rig import Rig
+    from furutalab.viz.plots import plot_identification
+
+    if args.quarc or args.example:
+        if args.data or args.staircase_data or args.free_data:
+            raise UsageError("--quarc/--example cannot be combined with --data, --staircase-data or --free-data")
+        args.rig = args.rig or "qube-servo-3"
+        return cmd_identify_quarc(args)
+    args.rig = args.rig or "paper-rig"
+    if args.actuator_lag is not None and not 0.0 <= args.actuator_lag < 1.0:
+        raise UsageError(f"--actuator-lag must be in [0, 1) s, got {args.actuator_lag}")
+    if args.delay_samples is not None and not 0 <= args.delay_samples <= 100:
+        raise UsageError(f"--delay-samples must be in [0, 100], got {args.delay_samples}")
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from furutalab._io import atomic_write_text
+
+    if args.staircase_data or args.free_data:
+        from furutalab.plant.params import PendulumParams
+
+        known = Rig.preset(args.rig).params if args.rig else PendulumParams.preset("paper")
+        found = []
+        if args.staircase_data:
+            v, tau = ident.staircase_from_recording(ident.read_recording(args.staircase_data))
+            import dataclasses
+
+            tc, cs, _ = ident.fit_staircase(v, tau)
+            found += [tc, dataclasses.replace(cs, name="c_staircase")]
+        if args.free_data:
+            rf = ident.read_recording(args.free_data)
+            found += list(ident.fit_pendulum_viscous(rf, Rig(known, Rig.preset(args.rig).hardware)))
+        if not args.data:
+            print(ident.estimates_summary(found))
+            atomic_write_text(out / "identification.json", json.dumps({e.name: e.to_dict() for e in found}, indent=2))
+            print(f"wrote {out / 'identification.json'}")
+            return 0
+    else:
+        found = []
+    if args.data:
+        rec = ident.read_recording(args.data)
+        for key, flag in (("actuator_lag_s", args.actuator_lag), ("delay_samples", args.delay_samples)):
+            if flag is not None:
+                rec.meta[key] = float(flag)
+        J, c, frf = ident.identify_frf(rec)
+        print(f"identified from {args.data} ({rec.t.size} samples):")
+        print(ident.estimates_summary([J, c, *found]))
+        data = {"J_arm": J.to_dict(), "c": c.to_dict(), **{e.name: e.to_dict() for e in found}}
+        atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
+        print(f"wrote {out / 'identification.json'}")
+        return 0
+    rig = Rig.preset(args.rig)
+    res = ident.identify_rig(rig, seed=args.seed, kind=args.kind)
+    print(f"identification on the simulated rig {args.rig!r} (seed {args.seed}):")
+    print(res.table())
+    for name, rec in res.recordings.items():
+        print(f"wrote {ident.write_recording(out / f'ident_{name}.csv', rec)}")
+    data = {k: e.to_dict() for k, e in res.estimates.items()}
+    data["params"] = res.params.to_dict()
+    atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
+    plot_identification(
+        res, path=out / "identification.png", title=f"Signal-compression identification on {args.rig!r}"
+    )
+    print(f"wrote {out / 'identification.json'}")
+    print(f"wrote {out / 'identification.png'}")
+    return 0
+
+
+def cmd_excite(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from furutalab import ident
+    from furutalab.plant.rig import Rig
+
+    for flag in ("dt", "f_lo", "f_hi", "peak", "bias"):
+        v = getattr(args, flag)
+        if not np.isfinite(v):
+            raise UsageError(f"--{flag.replace('_', '-')} must be finite, got {v}")
+    if not 64 <= args.samples <= 2**22 or not 2 <= args.periods <= 1000 or args.samples * args.periods > 2**24:
+        raise UsageError(
+            f"--samples must be in [64, {2**22}] and --periods in [2, 1000], with samples x periods <= {2**24}; "
+            f"got {args.samples} x {args.periods}"
+        )
+    lim = Rig.preset(args.rig).hardware.torque_limit
+    if args.peak + abs(args.bias) > lim:
+        raise UsageError(
+            f"--peak + |--bias| must stay within the torque limit of the rig {args.rig!r}, {lim:.4g} N m; "
+            f"got {args.peak:g} + {abs(args.bias):g} N m"
+        )
+
+    exc = ident.tsp(
+        args.samples, args.dt, band=(args.f_lo, args.f_hi), peak=args.peak, kind=args.kind, periods=args.periods
+    )
+    u = exc.signal(args.bias)
+    t = np.arange(u.size) * args.dt
+    meta = {
+        "dt": args.dt,
+        "period_samples": float(exc.n),
+        "periods": float(exc.periods),
+        "band_lo_hz": args.f_lo,
+        "band_hi_hz": args.f_hi,
+        "bias_nm": args.bias,
+    }
+    rec = ident.Recording(t=t, u=u, theta=np.zeros_like(t), phi=np.zeros_like(t), meta=meta)
+    print(
+        f"wrote {ident.write_recording(args.out, rec)}: {exc.periods} periods of {exc.n} samples, "
+        f"{args.f_lo:g}-{args.f_hi:g} Hz, peak {args.peak:g} N m + bias {args.bias:g} N m "
+        "(replace the theta, phi columns with your measurements)"
+    )
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    """Add ``identify``, ``excite`` to the sub-command parser ``sub``."""
+    from furutalab.catalog import rig_names
+
+    pid = sub.add_parser(
+        "identify", help="identification: a simulated rig, your own logs (--data), or real QUARC recordings (--quarc)"
+    )
+    pid.add_argument("--data", help="CSV of a TSP experiment: t,u,theta,phi in s, N m, rad, rad")
+    pid.add_argument("--staircase-data", help="CSV of a velocity staircase (# hold_s, # levels): T_c and c")
+    pid.add_argument("--free-data", help="CSV of a free oscillation, arm locked: J_pen and b_p (m, l from --rig)")
+    pid.add_argument(
+        "--quarc",
+        action="append",
+        metavar="KIND=FILE",
+        help="a real QUARC recording (kinds: free-oscillation, "
+        "cable-return, voltage-pulse); repeat for each; the rig's datasheet preset is --rig",
+    )
+    pid.add_argument("--example", action="store_true", help="the shipped QUBE-Servo 3 recordings (as --quarc)")
+    pid.add_argument(
+        "--rig",
+        default=None,
+        choices=rig_names(),
+        help="simulated rig to identify (default paper-rig; qube-servo-3 with --quarc)",
+    )
+    pid.add_argument("--seed", type=int, default=0)
+    pid.add_argument("--kind", default="log", choices=["lin", "log"], help="TSP group delay")
+    pid.add_argument("--actuator-lag", type=float, help="known actuator lag [s] (overrides the file)")
+    pid.add_argument("--delay-samples", type=int, help="known computation delay [samples] (overrides the file)")
+    pid.add_argument("--out", default="out", help="output directory")
+    pid.set_defaults(func=cmd_identify)
+    pex = sub.add_parser("excite", help="write a TSP excitation as CSV, to run on real hardware")
+    pex.add_argument("--out", required=True, help="output .csv")
+    pex.add_argument("--samples", type=int, default=8192, help="samples per period")
+    pex.add_argument("--periods", type=int, default=5)
+    pex.add_argument("--dt", type=float, default=1e-3, help="sample time [s]")
+    pex.add_argument("--f-lo", type=float, default=0.2, help="band start [Hz]")
+    pex.add_argument("--f-hi", type=float, default=10.0, help="band end [Hz]")
+    pex.add_argument("--peak", type=float, default=1.0, help="peak torque of the sweep [N m]")
+    pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
+    pex.add_argument("--kind", default="log", choices=["lin", "log"])
+    pex.add_argument("--rig", default="paper-rig", choices=rig_names(), help="the rig it is for (its torque limit)")
+    pex.set_defaults(func=cmd_excite)
+    add_validate(sub)
