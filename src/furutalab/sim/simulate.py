@@ -626,7 +626,7 @@ def _simulate_rig_python(
 ) -> tuple[str, dict[str, NDArray[np.float64]]]:
     """The slow path on a rig, for user controllers: Python loop, the same compiled sensing and plant step."""
     from furutalab.plant.rig import NX_RIG, dac, sense
-    from furutalab.sim.engine import fallen, fell_inside, advance_rig, payload_arg
+    from furutalab.sim.engine import advance_rig, fallen, fell_inside, payload_arg
 
     n = sc.n_steps
     x = np.zeros(NX_RIG)
