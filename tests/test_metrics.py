@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from furutalab import DimensionError, PendulumParams, Scenario, build, simulate, simulate_batch
+from furutalab import BuiltinController, DimensionError, PendulumParams, Scenario, build, simulate, simulate_batch
 from furutalab.sim.metrics import (
     aggregate,
     fell,
@@ -92,7 +92,8 @@ def test_a_fall_between_samples_is_seen():
     p = PendulumParams.preset("paper")
     sc = Scenario(x0=(0, 0.37, 0, 0), t_final=2.0, dt=1.0, substeps=200)
     assert simulate(p, _Zero(), sc).status == "fell"  # the Python path
-    assert simulate_batch([p], build("lq", p, dt=1.0), sc).status[0] == "fell"  # the compiled path
+    zero = BuiltinController("zero", [], dt=1.0, sensor="encoders")  # build() refuses a 1 s period for a design
+    assert simulate_batch([p], zero, sc).status[0] == "fell"  # the compiled path
 
 
 def test_a_diverged_run_is_a_failure_with_no_metrics():

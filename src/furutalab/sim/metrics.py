@@ -14,7 +14,7 @@ Conventions (docs/ofsmc.md):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,8 +23,20 @@ from furutalab._validate import real_scalar
 from furutalab.errors import DimensionError
 from furutalab.plant.model import PHI, THETA
 
-if TYPE_CHECKING:
-    from furutalab.sim.simulate import SimResult
+
+class Trajectory(Protocol):
+    """What :func:`summarize` reads of a run (a :class:`furutalab.sim.results.SimResult` is one): ``status``
+    (``"ok"``, ``"fell"``, ``"diverged"``), sample times ``t`` [s] (N+1,), states ``x`` (N+1, 4) and torques
+    ``u`` [N m] (N+1,)."""
+
+    @property
+    def status(self) -> str: ...
+    @property
+    def t(self) -> NDArray[np.float64]: ...
+    @property
+    def x(self) -> NDArray[np.float64]: ...
+    @property
+    def u(self) -> NDArray[np.float64]: ...
 
 __all__ = [
     "overshoot_pct",
@@ -160,7 +172,7 @@ def aggregate(values: Sequence[float]) -> tuple[float, float, int]:
     return mean, std, int(v.size - have.size)
 
 
-def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[str, Any]:
+def summarize(result: Trajectory, *, steady_from: float | None = None) -> dict[str, Any]:
     """Named metrics of a run; names end in their unit.
 
     ``theta_p2p_rad`` and ``phi_p2p_rad`` are taken over the steady part ``t >= steady_from``

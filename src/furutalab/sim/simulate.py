@@ -2,27 +2,19 @@
 
 from __future__ import annotations
 
-import io
-import json
 import math
 import os
-import tomllib
-import zipfile
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from furutalab._io import atomic_write, atomic_write_text
-from furutalab._validate import array, integer, real_scalar, replace_fields
+from furutalab._validate import integer
 from furutalab._version import __version__
 from furutalab.control.blocks import N_REG
 from furutalab.control.controllers import BuiltinController
 from furutalab.errors import DimensionError, ParameterError, SimulationError
-from furutalab.plant.disturbances import Disturbance, Profile, Step, Tap, from_dict, tabulate
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.model import P_FRIC_KIND, LinearModel
 from furutalab.plant.params import PendulumParams
@@ -42,312 +34,13 @@ from furutalab.sim.engine import (
     run_one_fast,
     run_one_lq,
 )
+from furutalab.sim.results import BatchResult, Plant, SimResult, plant_dict
+from furutalab.sim.scenario import Scenario
 
-__all__ = ["Scenario", "SimResult", "BatchResult", "simulate", "simulate_batch"]
-
-Plant = PendulumParams | LinearModel | Rig
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """What to simulate: initial state, duration, sampling, disturbances and the actuator limit.
-
-    Parameters
-    ----------
-    x0 : sequence of 4 floats
-        Initial state ``[theta, phi, theta_dot, phi_dot]`` [rad, rad/s].
-    t_final : float
-        Duration [s]; an integer multiple of ``dt``.
-    dt : float
-        Control period [s] (the paper's 1 ms).
-    substeps : int
-        RK4 sub-steps per control period (the plant step is ``dt / substeps``).
-    disturbances : tuple
-        :class:`~furutalab.plant.disturbances.Step`, :class:`~furutalab.plant.disturbances.Tap` or
-        :class:`~furutalab.plant.disturbances.Profile` torques.
-    torque_limit : float
-        The actuator's torque limit [N m]; 4 N m is the simulated rig's motor (docs/rig.md).
-    fall_angle : float or None
-        A run whose wrapped ``|phi|`` exceeds this [rad] gets status ``"fell"``; None disables.
-    name : str
-        Label.
-    seed : int
-        Seed of any randomness in the run (stored in the result's metadata).
-    """
-
-    x0: tuple[float, float, float, float] = (0.0, 0.37, 0.0, 0.0)
-    t_final: float = 10.0
-    dt: float = 1e-3
-    substeps: int = 4
-    disturbances: tuple[Disturbance, ...] = ()
-    torque_limit: float = 4.0
-    fall_angle: float | None = math.pi / 2
-    name: str = ""
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        x0 = array("Scenario.x0", self.x0, (4,))
-        object.__setattr__(self, "x0", tuple(float(v) for v in x0))
-        dt = real_scalar("Scenario.dt", self.dt, positive=True)
-        tf = real_scalar("Scenario.t_final", self.t_final, positive=True)
-        n = round(tf / dt)
-        if n < 1 or abs(n * dt - tf) > 1e-9 * max(tf, 1.0):
-            raise ParameterError(f"Scenario.t_final must be an integer multiple of dt = {dt}, got {tf}")
-        integer("Scenario.substeps", self.substeps, minimum=1)
-        real_scalar("Scenario.torque_limit", self.torque_limit, positive=True)
-        if self.fall_angle is not None:
-            real_scalar("Scenario.fall_angle", self.fall_angle, positive=True)
-        integer("Scenario.seed", self.seed, minimum=0)
-        if isinstance(self.disturbances, (str, bytes, dict)) or not isinstance(self.disturbances, Sequence):
-            raise ParameterError(
-                "Scenario.disturbances must be a sequence of Step, Tap or Profile (empty for none), "
-                f"got {type(self.disturbances).__name__} {self.disturbances!r}"
-            )
-        dist = tuple(self.disturbances)
-        for d in dist:
-            if not isinstance(d, (Step, Tap, Profile)):
-                raise ParameterError(f"Scenario.disturbances must hold Step, Tap or Profile, got {d!r}")
-            start = getattr(d, "t_start", 0.0)
-            if start >= tf:
-                raise ParameterError(
-                    f"a disturbance starting at t_start = {start} s is never applied in a run of t_final = {tf} s"
-                )
-        object.__setattr__(self, "disturbances", dist)
-
-    @property
-    def n_steps(self) -> int:
-        """Number of control periods."""
-        return round(self.t_final / self.dt)
-
-    def replace(self, **changes: Any) -> Scenario:
-        """Copy with some fields changed (validated again)."""
-        return replace_fields(self, changes)
-
-    def disturbance_table(self) -> NDArray[np.float64]:
-        """Sub-step averages of the disturbance torques, shape ``(n_steps * substeps, 2)`` [N m]."""
-        m = self.n_steps * self.substeps
-        edges = np.arange(m + 1) * (self.dt / self.substeps)
-        return tabulate(self.disturbances, edges.astype(np.float64))
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON/TOML-ready dict (profiles are recorded by name only)."""
-        return {
-            "x0": list(self.x0),
-            "t_final": self.t_final,
-            "dt": self.dt,
-            "substeps": self.substeps,
-            "disturbances": [d.to_dict() for d in self.disturbances],
-            "torque_limit": self.torque_limit,
-            "fall_angle": self.fall_angle,
-            "name": self.name,
-            "seed": self.seed,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Scenario:
-        """Build from a dict such as a TOML table. ``phi0`` [rad] may stand in for ``x0``."""
-        d = dict(data)
-        names = {f.name for f in fields(cls)}
-        if "phi0" in d:
-            if "x0" in d:
-                raise ParameterError("give either x0 or phi0 in a scenario, not both")
-            d["x0"] = (0.0, real_scalar("phi0", d.pop("phi0")), 0.0, 0.0)
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ParameterError(f"unknown scenario key(s) {unknown}; known: {sorted(names | {'phi0'})}")
-        if "disturbances" in d:
-            items = d["disturbances"]
-            if not isinstance(items, (list, tuple)):
-                raise ParameterError(
-                    "disturbances must be a list of tables ([[disturbances]] in TOML, one per disturbance), "
-                    f"got {type(items).__name__} {items!r}"
-                )
-            d["disturbances"] = tuple(x if isinstance(x, (Step, Tap, Profile)) else from_dict(x) for x in items)
-        return cls(**d)
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> Scenario:
-        """Read a scenario file: top-level keys as in :meth:`from_dict`, ``[[disturbances]]`` tables."""
-        p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ParameterError(f"scenario file {str(p)!r} does not exist") from None
-        except IsADirectoryError:
-            raise ParameterError(f"scenario file {str(p)!r} is a directory") from None
-        except UnicodeDecodeError:
-            raise ParameterError(f"scenario file {str(p)!r} is not UTF-8 text (a TOML file is)") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
-        if "scenario" in data:
-            if set(data) != {"scenario"} or not isinstance(data["scenario"], dict):
-                raise ParameterError(
-                    f"scenario file {str(p)!r}: with a [scenario] table, nothing may stand beside it, "
-                    f"got {sorted(set(data) - {'scenario'})}"
-                )
-            data = data["scenario"]
-        return cls.from_dict(data)
-
-    def memory_bytes(self, *, n_signals: int = 0, runs: int = 1, record_every: int = 1) -> int:
-        """Memory a simulation of this scenario allocates [bytes]: the disturbance table (two torques per
-        sub-step) and the records (state, measurements, torque and signals per recorded sample and run)."""
-        table = self.n_steps * self.substeps * 2 * 8
-        records = runs * (self.n_steps // record_every + 1) * (4 + 4 + 3 + n_signals) * 8
-        return int(table + records)
+# Scenario, SimResult and BatchResult are importable from here too (their homes: sim.scenario, sim.results)
+__all__ = ["simulate", "simulate_batch"]
 
 
-def _jsonable(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """One simulated run, time-major.
-
-    Attributes
-    ----------
-    t : ndarray, shape (N+1,)
-        Sample times [s].
-    x : ndarray, shape (N+1, 4)
-        Plant state at the samples.
-    y : ndarray, shape (N+1, p)
-        What the controller saw (``p = 2`` encoders, 4 for a full-state baseline).
-    u : ndarray, shape (N+1,)
-        Torque applied over ``[t_k, t_k+1)`` [N m] (the last one is computed but not applied).
-    signals : dict of str to ndarray
-        The controller's named internal signals (``s``, ``zeta``, ``d_hat``, ...).
-    status : {"ok", "fell", "diverged"}
-    controller, sensor : str
-        Labels; ``sensor == "full-state"`` marks a baseline that is not implementable on the rig.
-    metadata : dict
-        Parameters, scenario, controller description, package version, seed.
-    """
-
-    t: NDArray[Any]
-    x: NDArray[Any]
-    y: NDArray[Any]
-    u: NDArray[Any]
-    signals: dict[str, NDArray[Any]]
-    status: str
-    controller: str
-    sensor: str
-    metadata: dict[str, Any] = field(default_factory=dict)
-
-    def save(self, path: str | Path) -> Path:
-        """Write an ``.npz`` (arrays plus JSON metadata), atomically."""
-        arrays: dict[str, Any] = {"t": self.t, "x": self.x, "y": self.y, "u": self.u}
-        arrays.update({f"signal:{k}": v for k, v in self.signals.items()})
-        meta = {
-            "status": self.status,
-            "controller": self.controller,
-            "sensor": self.sensor,
-            "metadata": self.metadata,
-        }
-        arrays["metadata_json"] = np.array(json.dumps(meta, default=_jsonable))
-
-        def write(f: Any) -> None:
-            buf = io.BytesIO()
-            np.savez_compressed(buf, **arrays)
-            f.write(buf.getvalue())
-
-        return atomic_write(path, write)
-
-    @classmethod
-    def load(cls, path: str | Path) -> SimResult:
-        """Read a file written by :meth:`save`."""
-        try:
-            with np.load(Path(path), allow_pickle=False) as z:
-                meta = json.loads(str(z["metadata_json"]))
-                sig = {k.split(":", 1)[1]: z[k] for k in z.files if k.startswith("signal:")}
-                return cls(
-                    t=z["t"],
-                    x=z["x"],
-                    y=z["y"],
-                    u=z["u"],
-                    signals=sig,
-                    status=meta["status"],
-                    controller=meta["controller"],
-                    sensor=meta["sensor"],
-                    metadata=meta["metadata"],
-                )
-        except FileNotFoundError:
-            raise ParameterError(f"result file {str(path)!r} does not exist") from None
-        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, TypeError) as exc:
-            why = str(exc) or type(exc).__name__
-            raise ParameterError(
-                f"{str(path)!r} is not a furutalab result file (empty, truncated or other): {why}"
-            ) from None
-
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
-        cols = [self.t[:, None], self.x, self.u[:, None]] + [v.reshape(len(self.t), -1) for v in self.signals.values()]
-        header = ["t_s", "theta_rad", "phi_rad", "theta_dot_rad_s", "phi_dot_rad_s", "u_nm", *self.signals]
-        buf = io.StringIO()
-        np.savetxt(buf, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
-        return atomic_write_text(path, buf.getvalue())
-
-    def metrics(self) -> dict[str, float]:
-        """Standard metrics (:func:`furutalab.sim.metrics.summarize`)."""
-        from furutalab.sim.metrics import summarize
-
-        return summarize(self)
-
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Many runs of one controller structure; arrays are ``(runs, N_rec, ...)``.
-
-    ``record_every`` > 1 keeps every k-th sample only (to bound memory in large Monte Carlo runs).
-    """
-
-    t: NDArray[Any]
-    x: NDArray[Any]
-    y: NDArray[Any]
-    u: NDArray[Any]
-    signals: dict[str, NDArray[Any]]
-    status: tuple[str, ...]
-    controller: str
-    sensor: str
-    params: tuple[PendulumParams | LinearModel, ...]
-    x0: NDArray[Any]
-    record_every: int
-    metadata: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def runs(self) -> int:
-        """Number of runs."""
-        return self.x.shape[0]
-
-    @property
-    def fell_rate(self) -> float:
-        """Fraction of runs with status ``"fell"`` or ``"diverged"``."""
-        return float(np.mean([s != "ok" for s in self.status]))
-
-    def run(self, i: int) -> SimResult:
-        """Run ``i`` as a :class:`SimResult`."""
-        return SimResult(
-            t=self.t,
-            x=self.x[i],
-            y=self.y[i],
-            u=self.u[i],
-            signals={k: v[i] for k, v in self.signals.items()},
-            status=self.status[i],
-            controller=self.controller,
-            sensor=self.sensor,
-            metadata={**self.metadata, "run": i, "params": _plant_dict(self.params[i])},
-        )
-
-    def metrics(self) -> list[dict[str, float]]:
-        """:func:`furutalab.sim.metrics.summarize` of every run."""
-        return [self.run(i).metrics() for i in range(self.runs)]
-
-
-# ---------------------------------------------------------------------------------- simulation
 def _sensor_code(sensor: str) -> int:
     if sensor == "full-state":
         return SENSOR_FULL
@@ -375,17 +68,10 @@ def _check_dt(controller: Any, scenario: Scenario) -> None:
         raise ParameterError(f"controller.dt = {cdt} s must equal Scenario.dt = {scenario.dt} s")
 
 
-def _plant_dict(plant: Plant) -> dict[str, Any]:
-    """The mechanical parameters of a plant as stored in results (``linear`` for a LinearModel)."""
-    if isinstance(plant, LinearModel):
-        return {"linear": True, "about": plant.about}
-    return (plant.params if isinstance(plant, Rig) else plant).to_dict()
-
-
 def _metadata(plant: Plant, scenario: Scenario, controller: Any, friction: ArmFriction | None) -> dict[str, Any]:
     return {
         "friction": None if friction is None else friction.to_dict(),
-        "params": _plant_dict(plant),
+        "params": plant_dict(plant),
         "scenario": scenario.to_dict(),
         "version": __version__,
         "seed": scenario.seed,
