@@ -48,7 +48,29 @@ FRIC_NONE, FRIC_TANH, FRIC_KARNOPP = 0, 1, 2
 
 
 def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.float64]:
-    """Pack ``params`` (and an optional :class:`~furutalab.plant.friction.ArmFriction`) for the compiled kernels."""
+    """Pack ``params`` (and an optional arm friction) into the plant vector the compiled kernels read.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters (Table 1).
+    friction : furutalab.plant.friction.ArmFriction, optional
+        Coulomb friction of the arm joint; ``None`` leaves the viscous ``c`` only.
+
+    Returns
+    -------
+    ndarray, shape (14,)
+        ``params.to_array()`` in slots 0-7, then the friction kind and constants (zeros without friction).
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.model import plant_vector
+    >>> p = PendulumParams.preset("paper")
+    >>> v = plant_vector(p)
+    >>> v.shape, bool((v[:8] == p.to_array()).all()), float(v[8:].sum())
+    ((14,), True, 0.0)
+    """
     p = np.zeros(PLANT_SIZE)
     p[:8] = params.to_array()
     if friction is not None:
@@ -91,7 +113,25 @@ def _solve(x, M11, M12, M22, r1, r2, out):  # pragma: no cover - compiled
 
 @inline_kernel
 def accel_viscous(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
-    """Eq. (1) solved for the accelerations, viscous friction only, given ``sin(phi)``, ``cos(phi)``."""
+    """Solve Eq. (1) for the accelerations, viscous friction only, given ``sin(phi)`` and ``cos(phi)``.
+
+    Compiled, inlined into the loops (docs/model.md).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad, rad/s, rad/s].
+    sphi, cphi : float
+        ``sin(phi)`` and ``cos(phi)`` of the state's pendulum angle.
+    tau_arm : float
+        Torque on the arm [N m] (the input ``u`` plus any disturbance).
+    tau_pen : float
+        External torque on the pendulum [N m].
+    p : ndarray, shape (14,)
+        Plant vector of :func:`plant_vector`; its friction slots are ignored.
+    out : ndarray, shape (4,)
+        Written with ``dx/dt`` [rad/s, rad/s, rad/s^2, rad/s^2].
+    """
     M11, M12, M22, r1, r2 = _terms(x, sphi, cphi, tau_arm, tau_pen, p)
     _solve(x, M11, M12, M22, r1, r2, out)
 
@@ -105,7 +145,25 @@ def friction_tuple(p):  # pragma: no cover - compiled
 
 @inline_kernel
 def accel(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
-    """Eq. (1) solved for the accelerations with the arm's Coulomb friction model of ``p`` (see friction.py)."""
+    """Solve Eq. (1) for the accelerations with the arm's Coulomb friction model of ``p``.
+
+    Compiled, inlined into the loops; friction laws in :mod:`furutalab.plant.friction` (docs/model.md).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad, rad/s, rad/s].
+    sphi, cphi : float
+        ``sin(phi)`` and ``cos(phi)`` of the state's pendulum angle.
+    tau_arm : float
+        Torque on the arm [N m] (the input ``u`` plus any disturbance).
+    tau_pen : float
+        External torque on the pendulum [N m].
+    p : ndarray, shape (14,)
+        Plant vector of :func:`plant_vector`, friction slots included.
+    out : ndarray, shape (4,)
+        Written with ``dx/dt`` [rad/s, rad/s, rad/s^2, rad/s^2].
+    """
     P = (p[P_JARM], p[P_JPEN], p[P_M], p[P_R], p[P_L], p[P_C], p[P_G], p[P_BP])
     F = friction_tuple(p)
     out[0] = x[2]
@@ -144,7 +202,31 @@ def accel_friction(sphi, cphi, thd, phd, tau_arm, tau_pen, P, F):  # pragma: no 
 
 @kernel
 def rhs(x, tau_arm, tau_pen, p, out):  # pragma: no cover - compiled
-    """Eq. (1): writes ``dx/dt`` into ``out`` (compiled kernel)."""
+    """Write ``dx/dt`` of Eq. (1) into ``out`` (compiled kernel; friction from ``p``).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad, rad/s, rad/s].
+    tau_arm : float
+        Torque on the arm [N m].
+    tau_pen : float
+        External torque on the pendulum [N m].
+    p : ndarray, shape (14,)
+        Plant vector of :func:`plant_vector`.
+    out : ndarray, shape (4,)
+        Written with ``dx/dt`` [rad/s, rad/s, rad/s^2, rad/s^2].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.model import plant_vector, rhs
+    >>> out = np.empty(4)
+    >>> rhs(np.array([0.0, 0.0, 1.0, 0.0]), 0.0, 0.0, plant_vector(PendulumParams.preset("paper")), out)
+    >>> float(out[0])
+    1.0
+    """
     accel(x, np.sin(x[1]), np.cos(x[1]), tau_arm, tau_pen, p, out)
 
 
@@ -153,7 +235,30 @@ def _state(x: ArrayLike, name: str = "x") -> NDArray[np.float64]:
 
 
 def mass_matrix(params: PendulumParams, phi: float) -> NDArray[np.float64]:
-    """Mass matrix of Eq. (1) [kg m^2] at pendulum angle ``phi`` [rad]."""
+    """Return the mass matrix ``M(phi)`` of Eq. (1) [kg m^2].
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    phi : float
+        Pendulum angle from upright [rad].
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        ``[[J_arm + m (R^2 + l^2 sin^2 phi), m l R cos phi], [m l R cos phi, J_pen + m l^2]]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.model import mass_matrix
+    >>> p = PendulumParams.preset("paper")
+    >>> M = mass_matrix(p, 0.0)
+    >>> bool(np.isclose(np.linalg.det(M), p.Delta))  # Eq. (2)'s Delta = E G - F^2
+    True
+    """
     p = params
     s, c = np.sin(phi), np.cos(phi)
     return np.array(
@@ -163,7 +268,34 @@ def mass_matrix(params: PendulumParams, phi: float) -> NDArray[np.float64]:
 
 
 def coriolis_matrix(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64]:
-    """Velocity matrix of Eq. (1), viscous friction ``c`` and ``b_p`` included [N m s/rad]."""
+    """Return the velocity (Coriolis and centrifugal) matrix of Eq. (1), viscous ``c`` and ``b_p`` included.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    x : array_like, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad, rad/s, rad/s].
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        ``C(x)`` [N m s/rad], so that ``M q'' + C q' + g(phi) = tau``.
+
+    Raises
+    ------
+    DimensionError
+        If ``x`` does not have shape (4,).
+    ParameterError
+        If ``x`` has a non-finite entry.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.model import coriolis_matrix
+    >>> coriolis_matrix(PendulumParams.preset("paper"), [0.0, 0.0, 0.0, 0.0]).tolist()  # at rest: friction only
+    [[0.126, -0.0], [-0.0, 0.0]]
+    """
     p = params
     xs = _state(x)
     s, c = np.sin(xs[PHI]), np.cos(xs[PHI])
@@ -178,17 +310,71 @@ def coriolis_matrix(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64]
 
 
 def gravity_vector(params: PendulumParams, phi: float) -> NDArray[np.float64]:
-    """Gravity term of Eq. (1), ``[0, -m g l sin(phi)]`` [N m]."""
+    """Return the gravity term of Eq. (1), ``[0, -m g l sin(phi)]`` [N m].
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    phi : float
+        Pendulum angle from upright [rad].
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        Gravity torques on [arm, pendulum] [N m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.model import gravity_vector
+    >>> np.round(gravity_vector(PendulumParams.preset("paper"), np.pi / 2), 5)
+    array([ 0.     , -0.18835])
+    """
     return np.array([0.0, -params.m * params.g * params.l * np.sin(phi)])
 
 
 def state_derivative(
     params: PendulumParams, x: ArrayLike, u: float = 0.0, tau_pen: float = 0.0, *, friction: Any = None
 ) -> NDArray[np.float64]:
-    """``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen`` [N m].
+    """Return ``dx/dt`` of Eq. (1) for arm torque ``u`` and an external pendulum torque ``tau_pen``.
 
-    This calls the same compiled kernel that the simulator integrates; ``friction`` is an optional
-    :class:`~furutalab.plant.friction.ArmFriction` of the arm joint.
+    This calls the same compiled kernel that the simulator integrates (docs/model.md).
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    x : array_like, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad, rad/s, rad/s].
+    u : float
+        Arm torque [N m].
+    tau_pen : float
+        External torque on the pendulum [N m].
+    friction : furutalab.plant.friction.ArmFriction, optional
+        Coulomb friction of the arm joint (on top of the viscous ``c``).
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        ``[theta_dot, phi_dot, theta_ddot, phi_ddot]`` [rad/s, rad/s, rad/s^2, rad/s^2].
+
+    Raises
+    ------
+    DimensionError
+        If ``x`` does not have shape (4,).
+    ParameterError
+        If ``x`` has a non-finite entry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, linearize, state_derivative
+    >>> p = PendulumParams.preset("paper")
+    >>> x = np.array([0.0, 1e-6, 0.0, 0.0])
+    >>> bool(np.allclose(state_derivative(p, x, 0.01), linearize(p).A @ x + linearize(p).B[:, 0] * 0.01))
+    True
     """
     xs = _state(x)
     out = np.empty(N_STATES)
@@ -199,7 +385,22 @@ def state_derivative(
 def energy(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64] | float:
     """Total mechanical energy [J]: kinetic energy of Eq. (1) plus ``m g l cos(phi)``.
 
-    ``x`` may be one state ``(4,)`` or a trajectory ``(N, 4)``.
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    x : array_like, shape (4,) or (N, 4)
+        One state ``[theta, phi, theta_dot, phi_dot]`` [rad, rad/s] or a trajectory of them.
+
+    Returns
+    -------
+    float or ndarray, shape (N,)
+        The energy [J]; a float for one state.
+
+    Raises
+    ------
+    ParameterError
+        If ``x`` has neither shape.
 
     Examples
     --------
@@ -222,12 +423,15 @@ def energy(params: PendulumParams, x: ArrayLike) -> NDArray[np.float64] | float:
 
 @dataclass(frozen=True)
 class LinearModel:
-    """A linearisation ``dx = A dx + B du (+ Bd d)``, ``y = C dx + D du`` about ``x_eq``.
+    """A linearisation ``dx = A dx + B du (+ Bd d)``, ``y = C dx + D du`` about ``x_eq`` (Eq. 2).
 
-    Attributes
+    Made by :func:`linearize`; theory in docs/model.md.
+
+    Parameters
     ----------
     A, B, C, D : ndarray
-        State-space matrices; ``C = [I_2 0]`` (the encoders measure both angles).
+        State-space matrices, shapes (4, 4), (4, 1), (2, 4), (2, 1); ``C = [I_2 0]`` (the encoders measure
+        both angles).
     Bd : ndarray, shape (4, 2)
         Input matrix of external torques on [arm, pendulum] [N m].
     x_eq : ndarray, shape (4,)
@@ -245,7 +449,13 @@ class LinearModel:
     about: str
 
     def to_control(self) -> Any:
-        """The model as a python-control ``StateSpace`` (inputs u; outputs theta, phi)."""
+        """Return the model as a python-control ``StateSpace`` (input u; outputs theta, phi).
+
+        Returns
+        -------
+        control.StateSpace
+            With named input ``u``, outputs ``theta, phi`` and states.
+        """
         import control
 
         return control.ss(
@@ -264,7 +474,19 @@ class LinearModel:
         return np.linalg.eigvals(self.A)
 
     def is_controllable(self) -> bool:
-        """Rank test of ``[B, AB, A^2 B, A^3 B]``."""
+        """Tell whether ``(A, B)`` is controllable, by the rank of ``[B, AB, A^2 B, A^3 B]``.
+
+        Returns
+        -------
+        bool
+            True when the controllability matrix has full rank 4.
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams, linearize
+        >>> linearize(PendulumParams.preset("paper")).is_controllable()
+        True
+        """
         n = self.A.shape[0]
         ctrb = np.hstack([np.linalg.matrix_power(self.A, k) @ self.B for k in range(n)])
         return bool(np.linalg.matrix_rank(ctrb) == n)
@@ -297,7 +519,24 @@ def linearize(params: PendulumParams, about: Literal["upright", "hanging"] = "up
     The correct entry is ``+G/(E G - F^2)`` (positive torque accelerates the arm positively);
     B(4) = ``F/(F^2 - E G)`` and the printed A are right. A controller tuned on the printed B
     leaves the true plant unstable (docs/ofsmc.md).
-    Hanging (``phi = pi``), the signs of F and H flip in the formulas above.
+    Hanging (``phi = pi``), the signs of F and H flip in the formulas above. Theory: docs/model.md.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    about : {"upright", "hanging"}
+        The equilibrium, ``phi = 0`` or ``phi = pi``.
+
+    Returns
+    -------
+    LinearModel
+        ``A, B, C, D``, the disturbance input ``Bd`` and the equilibrium.
+
+    Raises
+    ------
+    ParameterError
+        If ``about`` is neither, or ``params`` is not a :class:`PendulumParams`.
 
     Examples
     --------
@@ -336,7 +575,35 @@ def transfer_functions(params: PendulumParams, about: Literal["upright", "hangin
         den = s [Delta s^3 + (c G + E b_p) s^2 + (E H + c b_p) s + c H]
 
     Upright, ``theta/u`` has the zeros ``+-sqrt(-H/G)`` (one in the right half plane, non-minimum
-    phase) when ``b_p = 0``.
+    phase) when ``b_p = 0``. Theory: docs/model.md.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The Eq. (1) parameters.
+    about : {"upright", "hanging"}
+        The equilibrium, ``phi = 0`` or ``phi = pi``.
+
+    Returns
+    -------
+    theta_u : control.TransferFunction
+        ``theta/u`` [rad/(N m)].
+    phi_u : control.TransferFunction
+        ``phi/u`` [rad/(N m)].
+
+    Raises
+    ------
+    ParameterError
+        If ``about`` is neither, or ``params`` is not a :class:`PendulumParams`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, transfer_functions
+    >>> p = PendulumParams.preset("paper")
+    >>> theta_u, _ = transfer_functions(p)
+    >>> bool(np.allclose(sorted(theta_u.zeros().real), [-np.sqrt(-p.H / p.G), np.sqrt(-p.H / p.G)]))
+    True
     """
     import control
 

@@ -18,6 +18,33 @@ def as_generator(seed: int | np.random.Generator | None, name: str = "seed") -> 
     """Return a :class:`numpy.random.Generator` from an int seed or a generator.
 
     ``None`` is refused: every random result in furutalab is reproducible from an explicit seed.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.Generator
+        A non-negative int seed, or a generator, which is returned as it is.
+    name : str
+        The argument's name in the error message.
+
+    Returns
+    -------
+    numpy.random.Generator
+        ``seed`` itself, or ``numpy.random.default_rng(seed)``.
+
+    Raises
+    ------
+    ParameterError
+        If ``seed`` is not an int or a generator (``None`` and ``bool`` included), or is negative.
+
+    Examples
+    --------
+    >>> from furutalab.plant.params import as_generator
+    >>> float(as_generator(7).uniform()) == float(as_generator(7).uniform())
+    True
+    >>> as_generator(None)
+    Traceback (most recent call last):
+    ...
+    furutalab.errors.ParameterError: seed must be an int or a numpy Generator, got NoneType None
     """
     if isinstance(seed, np.random.Generator):
         return seed
@@ -55,7 +82,15 @@ class PendulumParams:
     -----
     The preset ``"paper"`` is Table 1 of the paper; g = 9.81 is not printed there (chosen).
     ``J_pen`` is taken about the centre of mass, so that the pendulum's inertia about the pivot is
-    ``G = J_pen + m l^2`` as in Eq. (2).
+    ``G = J_pen + m l^2`` as in Eq. (2). Theory: docs/model.md.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> PendulumParams.preset("paper").replace(m=-1.0)
+    Traceback (most recent call last):
+    ...
+    furutalab.errors.ParameterError: PendulumParams.m must be > 0, got -1.0
     """
 
     J_arm: float
@@ -84,6 +119,21 @@ class PendulumParams:
     def preset(cls, name: str = "paper") -> PendulumParams:
         """Return a named parameter set (see :data:`PRESETS`).
 
+        Parameters
+        ----------
+        name : str
+            A key of :data:`PRESETS`; ``"paper"`` is Table 1 of the paper.
+
+        Returns
+        -------
+        PendulumParams
+            The preset.
+
+        Raises
+        ------
+        ParameterError
+            If ``name`` is not a preset.
+
         Examples
         --------
         >>> from furutalab import PendulumParams
@@ -97,7 +147,29 @@ class PendulumParams:
             raise ParameterError(f"preset must be one of {sorted(PRESETS)}, got {name!r}") from None
 
     def replace(self, **changes: float) -> PendulumParams:
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name (units as in the class's Parameters).
+
+        Returns
+        -------
+        PendulumParams
+            The changed copy.
+
+        Raises
+        ------
+        ParameterError
+            If a name is not a field or a value breaks the field's rule.
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams
+        >>> PendulumParams.preset("paper").replace(m=0.2).m
+        0.2
+        """
         return replace_fields(self, changes)
 
     def perturb(self, seed: int | np.random.Generator, spread: float = 0.2) -> PendulumParams:
@@ -109,6 +181,23 @@ class PendulumParams:
             Source of randomness; the same seed gives the same variant.
         spread : float
             Relative half-width of the uniform perturbation, in [0, 1).
+
+        Returns
+        -------
+        PendulumParams
+            The perturbed parameter set (``g`` unchanged).
+
+        Raises
+        ------
+        ParameterError
+            If ``spread`` is negative or >= 1, or ``seed`` is not an int or a generator.
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams
+        >>> p = PendulumParams.preset("paper")
+        >>> p.perturb(seed=1) == p.perturb(seed=1), p.perturb(seed=1).g == p.g
+        (True, True)
         """
         s = real_scalar("spread", spread, nonnegative=True)
         if s >= 1.0:
@@ -147,12 +236,41 @@ class PendulumParams:
         return self.E * self.G - self.F**2
 
     def to_dict(self) -> dict[str, float]:
-        """Plain dict of the fields (JSON-ready)."""
+        """Return the fields as a plain dict (JSON-ready).
+
+        Returns
+        -------
+        dict of str to float
+            Field name to value, in SI units.
+        """
         return {f.name: float(getattr(self, f.name)) for f in fields(self)}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PendulumParams:
-        """Inverse of :meth:`to_dict`; unknown keys are refused."""
+        """Build parameters from a dict, the inverse of :meth:`to_dict`; unknown keys are refused.
+
+        Parameters
+        ----------
+        data : dict of str to float
+            Field name to value; ``g`` and ``b_p`` may be left out (defaults).
+
+        Returns
+        -------
+        PendulumParams
+            The validated parameters.
+
+        Raises
+        ------
+        ParameterError
+            If a key is not a field or a value breaks the field's rule.
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams
+        >>> p = PendulumParams.preset("paper")
+        >>> PendulumParams.from_dict(p.to_dict()) == p
+        True
+        """
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
@@ -160,7 +278,13 @@ class PendulumParams:
         return cls(**data)
 
     def to_array(self) -> np.ndarray:
-        """Fields in declaration order as float64 (the fast engine's layout)."""
+        """Return the fields in declaration order as float64 (the compiled engine's layout).
+
+        Returns
+        -------
+        ndarray, shape (8,)
+            ``[J_arm, J_pen, m, R, l, c, g, b_p]``.
+        """
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
 
 
