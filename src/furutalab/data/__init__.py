@@ -18,7 +18,22 @@ QUBE_SERVO_3_FILES = {
 
 
 def qube_servo_3(kind: str) -> Path:
-    """The path of the shipped QUBE-Servo 3 recording of one experiment kind.
+    """Return the path of the shipped QUBE-Servo 3 recording of one experiment kind.
+
+    Parameters
+    ----------
+    kind : {"free-oscillation", "cable-return", "voltage-pulse"}
+        The experiment (a key of :data:`QUBE_SERVO_3_FILES`).
+
+    Returns
+    -------
+    pathlib.Path
+        The CSV file inside the installed package.
+
+    Raises
+    ------
+    ParameterError
+        If ``kind`` is not one of the three.
 
     Examples
     --------

@@ -31,7 +31,33 @@ def _axis(value: object) -> int:
 
 @dataclass(frozen=True)
 class Step:
-    """A constant torque ``amplitude`` [N m] on ``axis`` from ``t_start`` to ``t_end`` [s] (None: forever)."""
+    """A constant torque ``amplitude`` [N m] on ``axis`` from ``t_start`` to ``t_end`` [s] (None: forever).
+
+    Theory (how disturbances enter Eq. (1) and are averaged per sub-step): docs/simulation.md.
+
+    Parameters
+    ----------
+    axis : {"arm", "pendulum"}
+        The axis the torque acts on.
+    t_start : float
+        Start [s], >= 0.
+    amplitude : float
+        Torque [N m] (may be negative).
+    t_end : float, optional
+        End [s], > ``t_start``; ``None`` holds the step to the end of the run.
+
+    Raises
+    ------
+    ParameterError
+        If ``axis`` is unknown, a time is negative or not finite, or ``t_end <= t_start``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import Step
+    >>> Step("arm", t_start=1.0, amplitude=0.5, t_end=3.0).integral(np.array([0.0, 2.0, 5.0])).tolist()
+    [0.0, 0.5, 1.0]
+    """
 
     axis: Axis
     t_start: float
@@ -46,7 +72,18 @@ class Step:
             raise ParameterError(f"Step.t_end must be > t_start = {self.t_start}, got {self.t_end}")
 
     def integral(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Integral of the torque from 0 to ``t`` [N m s]."""
+        """Return the integral of the torque from 0 to ``t`` [N m s].
+
+        Parameters
+        ----------
+        t : ndarray
+            Times [s].
+
+        Returns
+        -------
+        ndarray
+            The impulse delivered up to each time [N m s].
+        """
         end = np.inf if self.t_end is None else self.t_end
         return self.amplitude * (np.clip(t, self.t_start, end) - self.t_start)
 
@@ -92,7 +129,25 @@ class Tap:
         return self.impulse * np.pi / (2.0 * self.width)
 
     def integral(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Integral of the torque from 0 to ``t`` [N m s] (exact)."""
+        """Return the integral of the torque from 0 to ``t`` [N m s] (exact).
+
+        Parameters
+        ----------
+        t : ndarray
+            Times [s].
+
+        Returns
+        -------
+        ndarray
+            The impulse delivered up to each time [N m s].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from furutalab import Tap
+        >>> float(Tap("pendulum", t_start=0.1, impulse=0.004).integral(np.array([1.0]))[0])
+        0.004
+        """
         tau = np.clip(t - self.t_start, 0.0, self.width)
         return self.amplitude * self.width / np.pi * (1.0 - np.cos(np.pi * tau / self.width))
 
@@ -111,6 +166,27 @@ class Profile:
     """An arbitrary torque ``func(t)`` [N m] on ``axis``; averaged per sub-step by 3-point Gauss-Legendre.
 
     ``func`` should be smooth on the scale of a sub-step; for pulses use :class:`Tap`, which is exact.
+
+    Parameters
+    ----------
+    axis : {"arm", "pendulum"}
+        The axis the torque acts on.
+    func : callable
+        ``func(t)`` [N m] of the time [s]; called on arrays of times when it accepts them, else per time.
+    name : str
+        A label for messages and scenario files (the function itself is not saved).
+
+    Raises
+    ------
+    ParameterError
+        If ``axis`` is unknown or ``func`` is not callable.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import Profile
+    >>> Profile("arm", lambda t: 2.0 * t).average(np.array([0.0, 1.0, 3.0])).tolist()
+    [1.0, 4.0]
     """
 
     axis: Axis
@@ -123,7 +199,23 @@ class Profile:
             raise ParameterError(f"Profile.func must be callable, got {type(self.func).__name__}")
 
     def average(self, edges: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Average torque over each interval ``[edges[i], edges[i+1]]``."""
+        """Return the average torque over each interval ``[edges[i], edges[i+1]]``.
+
+        Parameters
+        ----------
+        edges : ndarray, shape (N + 1,)
+            Increasing interval edges [s].
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            Average torques [N m] (3-point Gauss-Legendre, exact for polynomials up to degree 5).
+
+        Raises
+        ------
+        ParameterError
+            If ``func`` returns a non-finite torque.
+        """
         a, b = edges[:-1], edges[1:]
         mid, half = 0.5 * (a + b), 0.5 * (b - a)
         nodes = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
@@ -150,9 +242,36 @@ Disturbance = Step | Tap | Profile
 
 
 def tabulate(disturbances: Sequence[Disturbance], edges: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Average torque on [arm, pendulum] over every sub-step ``[edges[i], edges[i+1]]``.
+    """Return the average torque on [arm, pendulum] over every sub-step ``[edges[i], edges[i+1]]``.
 
-    Returns an array of shape ``(len(edges) - 1, 2)`` [N m].
+    This is the table the engine holds constant over each RK4 sub-step (docs/simulation.md).
+
+    Parameters
+    ----------
+    disturbances : sequence of Step, Tap or Profile
+        The disturbances; torques on the same axis add up.
+    edges : ndarray, shape (N + 1,)
+        Increasing sub-step edges [s].
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        Average torques on [arm, pendulum] [N m].
+
+    Raises
+    ------
+    ParameterError
+        If an item is not a Step, Tap or Profile.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import Tap
+    >>> from furutalab.plant.disturbances import tabulate
+    >>> edges = np.linspace(0.0, 1.0, 11)
+    >>> table = tabulate([Tap("pendulum", t_start=0.52, impulse=0.004, width=0.02)], edges)
+    >>> round(float(table[:, 1] @ np.diff(edges)), 12)  # a tap inside one sub-step keeps its impulse
+    0.004
     """
     h = np.diff(edges)
     table = np.zeros((len(h), 2))

@@ -25,7 +25,37 @@ SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 def quanser_model(
     Rm: float, km: float, mr: float, Lr: float, mp: float, Lp: float, Dr: float, Dp: float, g: float = 9.81
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Quanser's linear rotary-pendulum model ``x' = A x + B V_m`` (state and units as the module says).
+    """Return Quanser's linear rotary-pendulum model ``x' = A x + B V_m`` (state and units as the module says).
+
+    Theory and the comparison with furutalab's presets: docs/rig.md.
+
+    Parameters
+    ----------
+    Rm : float
+        Motor terminal resistance [ohm].
+    km : float
+        Motor back-EMF (= torque) constant [V s/rad].
+    mr : float
+        Arm mass [kg].
+    Lr : float
+        Arm length [m].
+    mp : float
+        Pendulum mass [kg].
+    Lp : float
+        Pendulum length [m] (centre of mass at ``Lp / 2``).
+    Dr : float
+        Viscous damping of the arm [N m s/rad].
+    Dp : float
+        Viscous damping of the pendulum [N m s/rad].
+    g : float
+        Gravitational acceleration [m/s^2].
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+        State matrix for ``[theta, alpha, theta', alpha']`` [rad, rad/s].
+    B : ndarray, shape (4, 1)
+        Input matrix for the motor voltage ``V_m`` [V].
 
     Examples
     --------
@@ -51,8 +81,30 @@ def quanser_model(
 
 
 def voltage_model(rig: Rig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """furutalab's upright linearisation of ``rig`` with the voltage as input, in Quanser's coordinates: the
-    torque ``K_t (V - K_b theta') / R_a`` of a voltage-driven motor (inductance neglected)."""
+    """Return furutalab's upright linearisation of ``rig`` with the voltage as input, in Quanser's coordinates.
+
+    The motor gives the torque ``K_t (V - K_b theta') / R_a`` (inductance neglected); the mechanics are Eq. (2)
+    (:func:`furutalab.plant.model.linearize`), the states mapped by :data:`SIGN` (docs/rig.md).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig; its ``params`` and ``hardware`` (``K_t`` [N m/A], ``K_b`` [V s/rad], ``R_a`` [ohm]) are used.
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+        State matrix for ``[theta, alpha, theta', alpha']`` [rad, rad/s].
+    B : ndarray, shape (4, 1)
+        Input matrix for the motor voltage [V].
+
+    Examples
+    --------
+    >>> from furutalab.plant.rig import Rig
+    >>> A, B = voltage_model(Rig.preset("qube-servo-2"))
+    >>> A.shape, B.shape
+    ((4, 4), (4, 1))
+    """
     lin = linearize(rig.params, "upright")
     hw = rig.hardware
     T = np.diag(SIGN)
@@ -63,7 +115,24 @@ def voltage_model(rig: Rig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 
 def lqr_gain(A: NDArray[np.float64], B: NDArray[np.float64], q: float = 1.0, r: float = 1.0) -> NDArray[np.float64]:
-    """The LQR gain ``K`` (``u = -K x``) for ``Q = q I`` and ``R = r`` (python-control)."""
+    """Return the LQR gain ``K`` (``u = -K x``) for ``Q = q I`` and ``R = r I`` (python-control).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n, m)
+        Input matrix.
+    q : float
+        Weight of every state in ``Q = q I``.
+    r : float
+        Weight of every input in ``R = r I``.
+
+    Returns
+    -------
+    ndarray
+        The gain, flattened (length ``n`` for one input).
+    """
     import control
 
     K, _, _ = control.lqr(A, B, q * np.eye(A.shape[0]), r * np.eye(B.shape[1]))

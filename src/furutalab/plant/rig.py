@@ -191,6 +191,31 @@ class WaterTip:
     The slosh pendulum hangs from a hinge ``L_s`` above the tip; its angle ``psi`` is measured from the rod,
     so the liquid surface is level when ``phi + psi = 0``. Defaults [chosen, docs/rig.md]: a = 20 mm,
     h = 30 mm, damping ratio 0.01, so omega_s = 29.9 rad/s, L_s = 10.95 mm, m_s = 18.0 g, fixed 42.0 g.
+
+    Parameters
+    ----------
+    mass : float
+        Total mass of the tip, container and liquid [kg].
+    radius : float
+        Container radius ``a`` [m].
+    depth : float
+        Liquid depth ``h`` [m].
+    zeta : float
+        Damping ratio of the slosh mode, >= 0.
+    xi : float
+        First root of the Bessel function derivative ``J_1'`` (1.841), the first slosh mode.
+
+    Raises
+    ------
+    ParameterError
+        If a length, the mass or ``xi`` is not positive, or ``zeta`` is negative.
+
+    Examples
+    --------
+    >>> from furutalab.plant.rig import WaterTip
+    >>> tip = WaterTip()
+    >>> round(tip.omega(), 1), round(1e3 * tip.slosh_mass(), 1)
+    (29.9, 18.0)
     """
 
     mass: float = 0.060
@@ -205,11 +230,28 @@ class WaterTip:
         real_scalar("WaterTip.zeta", self.zeta, nonnegative=True)
 
     def omega(self, g: float = 9.81) -> float:
-        """First slosh-mode frequency [rad/s]."""
+        """Return the first slosh-mode frequency ``omega_s`` [rad/s].
+
+        Parameters
+        ----------
+        g : float
+            Gravitational acceleration [m/s^2].
+
+        Returns
+        -------
+        float
+            ``sqrt((g xi / a) tanh(xi h / a))`` [rad/s].
+        """
         return float(np.sqrt(g * self.xi / self.radius * np.tanh(self.xi * self.depth / self.radius)))
 
     def slosh_mass(self) -> float:
-        """The sloshing mass [kg]."""
+        """Return the sloshing mass ``m_s`` [kg] of the first mode.
+
+        Returns
+        -------
+        float
+            ``m 2 a tanh(xi h / a) / (xi (xi^2 - 1) h)`` [kg].
+        """
         x, a, h = self.xi, self.radius, self.depth
         return float(self.mass * 2 * a * np.tanh(x * h / a) / (x * (x * x - 1) * h))
 
@@ -231,8 +273,19 @@ class WaterTip:
 
 @dataclass(frozen=True)
 class Rig:
-    """A simulated rig: the mechanical parameters of Eq. (1), the hardware effects around them, and an
-    optional payload on the pendulum tip (then the plant has a third degree of freedom, the slosh angle)."""
+    """A simulated rig: the Eq. (1) mechanics, the hardware effects around them, and an optional tip payload.
+
+    With a payload the plant has a third degree of freedom, the slosh angle (docs/rig.md).
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The mechanical parameters of Eq. (1).
+    hardware : RigParams
+        Actuator, DAC, encoders, noise, delay and friction around the plant.
+    payload : WaterTip, optional
+        A liquid payload on the pendulum tip (the paper's Fig. 11).
+    """
 
     params: PendulumParams
     hardware: RigParams = field(default_factory=RigParams)
@@ -240,7 +293,22 @@ class Rig:
 
     @classmethod
     def preset(cls, name: str = "paper-rig") -> Rig:
-        """A named rig (see :data:`RIG_PRESETS`).
+        """Return a named rig (see :data:`RIG_PRESETS`).
+
+        Parameters
+        ----------
+        name : str
+            A key of :data:`RIG_PRESETS`, or ``"qube-servo-3-identified"`` (built from the shipped data).
+
+        Returns
+        -------
+        Rig
+            The preset rig.
+
+        Raises
+        ------
+        ParameterError
+            If ``name`` is not a preset.
 
         Examples
         --------
@@ -335,7 +403,35 @@ def min_substeps(rig: RigParams, dt: float) -> int:
 def rig_vector(
     rig: RigParams, seed: int, payload: WaterTip | None = None, params: PendulumParams | None = None
 ) -> np.ndarray:
-    """Pack the rig effects (and a payload, which needs the pendulum's ``params``) for the compiled loop."""
+    """Pack the rig effects (and a payload, which needs the pendulum's ``params``) for the compiled loop.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The hardware effects.
+    seed : int
+        Seed of the counter-based sensor noise, stored in the vector.
+    payload : WaterTip, optional
+        A tip payload; it needs ``params``.
+    params : PendulumParams, optional
+        The pendulum's parameters; needed by a payload and by end stops (the arm's effective inertia).
+
+    Returns
+    -------
+    ndarray, shape (RIG_SIZE,)
+        The rig vector the compiled rig loop reads.
+
+    Raises
+    ------
+    ParameterError
+        If a payload or end stops are given without ``params``.
+
+    Examples
+    --------
+    >>> from furutalab.plant.rig import RIG_SIZE, RigParams, rig_vector
+    >>> rig_vector(RigParams(), seed=0).shape == (RIG_SIZE,)
+    True
+    """
     v = np.zeros(RIG_SIZE)
     if payload is not None:
         if params is None:
@@ -550,6 +646,31 @@ def payload_energy(params: PendulumParams, tip: WaterTip, x: np.ndarray) -> np.n
 
     Independent of the equations of motion: kinetic energy of Eq. (1)'s rod plus ``m v^2 / 2`` of each
     point mass from its velocity in the rotating frame, potential energy from the heights.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The rod's Eq. (1) parameters.
+    tip : WaterTip
+        The payload (fixed tip mass and slosh bob).
+    x : ndarray, shape (N, 7)
+        Rig states ``[theta, phi, theta_dot, phi_dot, tau, psi, psi_dot]`` [rad, rad/s, N m]; ``tau``, the
+        motor torque state, is not used.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The energy [J] (conserved without friction, damping and input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.plant.rig import WaterTip, payload_energy
+    >>> p = PendulumParams.preset("paper")
+    >>> e = payload_energy(p, WaterTip(), np.zeros((1, 7)))  # upright at rest: potential energy only
+    >>> bool(e[0] > float(p.m * p.g * p.l))
+    True
     """
     from furutalab.plant.model import energy
 
