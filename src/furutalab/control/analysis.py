@@ -51,12 +51,33 @@ def sampled_loop_matrix(
     params : PendulumParams
         The plant (linearised upright, discretised exactly with ZOH at the controller's dt).
     controller : BuiltinController
+        The runtime controller (its ``dt`` is the sample time); it is reset before and after.
     gain : float
         Multiplies the torque at the plant input (an actuator gain error).
     extra_delay : int
         Samples of extra delay between the controller and the plant.
     eps : float
         Perturbation size; small enough that the smoothed unit vector stays linear.
+
+    Returns
+    -------
+    ndarray, shape (m, m)
+        The one-sample Jacobian over the non-inert coordinates; the loop is stable when its spectral radius
+        is below 1 (docs/dob.md, "Loop margins").
+
+    Raises
+    ------
+    ParameterError
+        If ``controller`` is not a :class:`BuiltinController`, ``gain`` is not a number or ``extra_delay`` is
+        negative.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> p = fl.PendulumParams.preset("paper")
+    >>> M = sampled_loop_matrix(p, fl.build("lq", p))
+    >>> spectral_radius(M) < 1.0
+    True
     """
     if not isinstance(controller, BuiltinController):
         raise ParameterError(f"controller must be a BuiltinController, got {type(controller).__name__}")
@@ -105,15 +126,32 @@ def sampled_loop_matrix(
 
 
 def spectral_radius(M: NDArray[np.float64]) -> float:
-    """``max |eig(M)|``."""
+    """Return the spectral radius ``max |eig(M)|`` of a square matrix.
+
+    Parameters
+    ----------
+    M : ndarray, shape (m, m)
+        A square matrix (for example a :func:`sampled_loop_matrix`).
+
+    Returns
+    -------
+    float
+        The largest eigenvalue modulus; a sampled loop is stable when it is below 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> spectral_radius(np.array([[0.5, 1.0], [0.0, -0.9]]))
+    0.9
+    """
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
 @dataclass(frozen=True)
 class Margins:
-    """Stability margins of the sampled loop.
+    """Stability margins of the sampled loop, as :func:`margins` finds them (docs/dob.md, "Loop margins").
 
-    Attributes
+    Parameters
     ----------
     spectral_radius : float
         Of the nominal loop (< 1: stable).
@@ -130,7 +168,13 @@ class Margins:
 
     @property
     def gain_margin_db(self) -> tuple[float, float]:
-        """Lower and upper gain margins [dB]."""
+        """Lower and upper gain margins [dB].
+
+        Returns
+        -------
+        tuple of float
+            ``20 log10(gain_low)`` (negative) and ``20 log10(gain_high)`` [dB].
+        """
         return 20 * float(np.log10(self.gain_low)), 20 * float(np.log10(self.gain_high))
 
     def to_dict(self) -> dict[str, Any]:
@@ -148,7 +192,38 @@ class Margins:
 def margins(
     params: PendulumParams, controller: BuiltinController, *, max_gain: float = 100.0, max_delay: int = 60
 ) -> Margins:
-    """Gain range and delay margin of the sampled loop (bisection on the spectral radius)."""
+    """Find the gain range and the delay margin of the sampled loop (bisection on the spectral radius).
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The plant, linearised upright and discretised with ZOH at the controller's ``dt`` (Eq. 2).
+    controller : BuiltinController
+        The runtime controller.
+    max_gain : float
+        The gain range is searched within ``[1 / max_gain, max_gain]``.
+    max_delay : int
+        Largest extra delay [samples] tried.
+
+    Returns
+    -------
+    Margins
+        The nominal spectral radius, the gain range and the delay margin; NaN gains and delay -1 when the
+        nominal loop is unstable.
+
+    Raises
+    ------
+    ParameterError
+        If ``controller`` is not a :class:`BuiltinController`.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> p = fl.PendulumParams.preset("paper")
+    >>> m = margins(p, fl.build("lq", p), max_delay=2)
+    >>> m.spectral_radius < 1.0, m.gain_low < 1.0 < m.gain_high
+    (True, True)
+    """
 
     def stable(g: float = 1.0, dly: int = 0) -> bool:
         return spectral_radius(sampled_loop_matrix(params, controller, gain=g, extra_delay=dly)) < 1.0

@@ -48,7 +48,27 @@ INVERSES = ("simo", "rigid")
 
 @dataclass(frozen=True)
 class QFilter:
-    """A low-pass Q filter ``num(s)/den(s)`` (coefficients in descending powers of s)."""
+    """A low-pass Q filter ``num(s)/den(s)`` of the disturbance observer (Eqs. 31-32, docs/dob.md).
+
+    Made by :func:`q_filter`, :func:`q_filter_binomial` or :func:`q_filter_modified`.
+
+    Parameters
+    ----------
+    num, den : ndarray
+        Numerator and denominator coefficients in descending powers of s.
+    name : str
+        A label for summaries and plots.
+    params : dict of str to float
+        The design parameters the filter was made from (order, tau, alpha, beta, ...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.control.dob import QFilter
+    >>> q = QFilter(num=np.array([1.0]), den=np.array([0.01, 1.0]))
+    >>> q.relative_degree, complex(q(0.0))
+    (1, (1+0j))
+    """
 
     num: NDArray[np.float64]
     den: NDArray[np.float64]
@@ -56,7 +76,18 @@ class QFilter:
     params: dict[str, float] = field(default_factory=dict)
 
     def __call__(self, s: Any) -> Any:
-        """Evaluate ``Q(s)`` (s complex, scalar or array)."""
+        """Evaluate ``Q(s)``.
+
+        Parameters
+        ----------
+        s : complex or ndarray
+            Laplace variable(s), e.g. ``1j * w`` with ``w`` in rad/s.
+
+        Returns
+        -------
+        complex or ndarray
+            ``num(s) / den(s)``.
+        """
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
     @property
@@ -68,22 +99,58 @@ class QFilter:
 
     @property
     def relative_degree(self) -> int:
+        """Degree of the denominator minus that of the numerator (>= 2 for the observer)."""
         return len(np.trim_zeros(self.den, "f")) - len(np.trim_zeros(self.num, "f"))
 
     @property
     def poles(self) -> NDArray[Any]:
+        """Roots of the denominator [rad/s]."""
         return np.roots(self.den)
 
     @property
     def zeros(self) -> NDArray[Any]:
+        """Roots of the numerator [rad/s]."""
         return np.roots(self.num)
 
     def discretize(self, dt: float, method: Literal["zoh", "tustin"] = "zoh") -> tuple[np.ndarray, np.ndarray]:
-        """Discrete realisation ``(num_z, den_z)`` in powers of ``z^-1`` (scipy ``cont2discrete``)."""
+        """Return a discrete realisation ``(num_z, den_z)`` in powers of ``z^-1`` (scipy ``cont2discrete``).
+
+        Parameters
+        ----------
+        dt : float
+            Sample time [s].
+        method : {"zoh", "tustin"}
+            Zero-order hold or bilinear (Tustin) transform.
+
+        Returns
+        -------
+        num_z, den_z : ndarray
+            Coefficients normalised so that ``den_z[0] = 1``, of equal length.
+
+        Raises
+        ------
+        ParameterError
+            If ``method`` is neither or ``dt`` is not positive.
+
+        Examples
+        --------
+        >>> from furutalab import dob
+        >>> num_z, den_z = dob.q_filter_modified().discretize(1e-3)
+        >>> float(den_z[0]), round(float(num_z.sum() / den_z.sum()), 9)  # unit DC gain kept
+        (1.0, 1.0)
+        """
         return _c2d(self.num, self.den, dt, method)
 
     def peak(self) -> tuple[float, float]:
-        """Largest ``|Q(jw)|`` and its frequency [rad/s] (on a dense logarithmic grid, refined)."""
+        """Return the largest ``|Q(jw)|`` and its frequency (on a dense logarithmic grid, refined).
+
+        Returns
+        -------
+        peak : float
+            ``max |Q(jw)|`` over 0.1 to 1e4 rad/s.
+        w_peak : float
+            Where it is reached [rad/s].
+        """
         w = np.logspace(-1, 4, 20001)
         mag = np.abs(self(1j * w))
         i = int(np.argmax(mag))
@@ -124,6 +191,24 @@ def q_filter(order: int, tau: float, coefficients: Sequence[float]) -> QFilter:
         Time constant [s], the inverse of the cut-off frequency.
     coefficients : sequence of N floats
         ``a_1 ... a_N``; all positive for a stable filter (checked on the poles).
+
+    Returns
+    -------
+    QFilter
+        The filter, relative degree 2, unit DC gain.
+
+    Raises
+    ------
+    ParameterError
+        If ``order < 2``, ``tau`` is not positive, the coefficients are not ``order`` finite values with
+        ``a_N != 0``, or the filter is unstable.
+
+    Examples
+    --------
+    >>> from furutalab import dob
+    >>> q = dob.q_filter(3, 1 / 46.0, [3.0, 3.0, 1.0])  # the binomial filter, Eq. (32) with alpha = 1
+    >>> q.relative_degree, bool(abs(q(0.0)) == 1.0)
+    (2, True)
     """
     N = integer("order", order, minimum=2)
     t = real_scalar("tau", tau, positive=True)
@@ -150,6 +235,30 @@ def q_filter_binomial(order: int = 3, tau: float = 1 / 46.0) -> QFilter:
     """Eq. (31) with binomial coefficients ``a_k = C(N, k)``, denominator ``(tau s + 1)^N``.
 
     For N = 3 this is ``(3 tau s + 1) / (tau s + 1)^3``, the paper's Eq. (32) with alpha = 1.
+
+    Parameters
+    ----------
+    order : int
+        N >= 2.
+    tau : float
+        Time constant [s]; the default 1/46 s matches the paper's beta = 46 rad/s.
+
+    Returns
+    -------
+    QFilter
+        The filter, all poles at ``-1 / tau``.
+
+    Raises
+    ------
+    ParameterError
+        If ``order < 2`` or ``tau`` is not positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import dob
+    >>> np.round(dob.q_filter_binomial(3, 0.1).poles.real, 3)
+    array([-10., -10., -10.])
     """
     N = integer("order", order, minimum=2)
     return q_filter(N, tau, [comb(N, k) for k in range(1, N + 1)])
@@ -163,6 +272,23 @@ def q_filter_modified(alpha: float = 0.3, beta: float = 46.0) -> QFilter:
     It is Eq. (31) with N = 3, tau = 1/beta, a = (3/alpha, 3, 1/alpha). The paper's alpha = 0.3 and
     beta = 46 give a resonant filter: ``|Q|`` peaks at 2.27 (+7.1 dB) near 74 rad/s (docs/dob.md);
     alpha = 1 is the binomial filter.
+
+    Parameters
+    ----------
+    alpha : float
+        Shape parameter, > 0 (the paper: 0.3).
+    beta : float
+        Bandwidth parameter [rad/s], > 0 (the paper: 46).
+
+    Returns
+    -------
+    QFilter
+        The filter, relative degree 2, unit DC gain.
+
+    Raises
+    ------
+    ParameterError
+        If ``alpha`` or ``beta`` is not positive.
 
     Examples
     --------
@@ -183,16 +309,19 @@ def q_filter_modified(alpha: float = 0.3, beta: float = 46.0) -> QFilter:
 
 @dataclass(frozen=True)
 class DOBDesign:
-    """A discretised disturbance observer.
+    """A discretised disturbance observer (Section 3.2, Fig. 2), made by :func:`design` (docs/dob.md).
 
-    Attributes
+    Parameters
     ----------
     q : QFilter
+        The continuous Q filter (Eq. 31 or 32).
     inverse : {"simo", "rigid"}
+        The nominal inverse (see :func:`design`).
     angles : {"raw", "lpf-matched"}
         What the angle paths are fed with: raw encoder angles, or angles already filtered by the sensor
         LPF ``F(s)`` (then the same F sits in the torque path, ``ZOH{Q F}``).
     dt : float
+        Sample time [s].
     pn_inv_theta, pn_inv_phi : ndarray
         The nominal inverse polynomials in s (descending), acting on theta and phi.
     y_num_theta, y_num_phi, y_den : ndarray
@@ -201,7 +330,8 @@ class DOBDesign:
         ZOH realisation of ``Q`` (or ``Q F``) on the applied torque; ``u_num[0] = 0`` (strictly proper).
     delay : int
         Samples between the command and the torque on the plant (0, or 1 with a computation delay).
-    lpf : (omega_n, zeta) or None
+    lpf : (float, float) or None
+        The sensor LPF's ``(omega_n [rad/s], zeta)`` with ``angles="lpf-matched"``, else None.
     """
 
     q: QFilter
@@ -219,6 +349,13 @@ class DOBDesign:
     lpf: tuple[float, float] | None
 
     def summary(self) -> dict[str, Any]:
+        """Return the design choices as a JSON-ready dict (Q filter, inverse, angles, dt, delay, LPF).
+
+        Returns
+        -------
+        dict
+            The choices, without the discrete coefficients.
+        """
         return {
             "q": self.q.name,
             "q_params": self.q.params,
@@ -230,7 +367,18 @@ class DOBDesign:
         }
 
     def nominal_inverse(self, s: Any) -> tuple[Any, Any]:
-        """``(N_theta(s), N_phi(s))`` with ``d_hat = Q (N_theta theta + N_phi phi - u)``."""
+        """Evaluate the nominal inverse ``(N_theta(s), N_phi(s))``, with ``d_hat = Q (N_theta theta + N_phi phi - u)``.
+
+        Parameters
+        ----------
+        s : complex or ndarray
+            Laplace variable(s).
+
+        Returns
+        -------
+        N_theta, N_phi : complex or ndarray
+            The inverse polynomials on theta and phi [N m/rad] at ``s``.
+        """
         return np.polyval(self.pn_inv_theta, s), np.polyval(self.pn_inv_phi, s)
 
 
@@ -274,6 +422,23 @@ def design(
     delay : int
         0, or 1 with a one-sample computation delay: the torque path is fed the torque actually on
         the plant during each period.
+    J_n : float, optional
+        Nominal inertia [kg m^2] of the ``"rigid"`` inverse (default ``E = J_arm + m R^2``).
+    c_n : float, optional
+        Nominal viscous friction [N m s/rad] of the ``"rigid"`` inverse (default ``c``).
+
+    Returns
+    -------
+    DOBDesign
+        The Tustin angle paths, the ZOH torque path and the choices made.
+
+    Raises
+    ------
+    DesignError
+        If ``inverse="theta"`` (non-minimum-phase) or the Q filter's relative degree is below 2.
+    ParameterError
+        If an option is not one of its choices, ``delay`` is not 0 or 1, ``q`` is not a :class:`QFilter`, or
+        a number is out of range.
 
     Examples
     --------
@@ -349,7 +514,30 @@ def false_estimate(dob: DOBDesign, params: PendulumParams, w: Any) -> NDArray[np
     """``|d_hat / u|`` of the discrete observer on the nominal linear plant at frequencies ``w`` [rad/s].
 
     Ideally 0: the angle paths reproduce exactly what the torque path predicts. The plant is the exact
-    ZOH discretisation of model (2) (and, with ``angles="lpf-matched"``, the Tustin LPF after it).
+    ZOH discretisation of model (2) (and, with ``angles="lpf-matched"``, the Tustin LPF after it);
+    docs/dob.md.
+
+    Parameters
+    ----------
+    dob : DOBDesign
+        The discrete observer.
+    params : PendulumParams
+        The nominal plant (linearised upright, Eq. 2).
+    w : float or array_like
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray
+        ``|d_hat / u|`` at each frequency (dimensionless), of the size of ``w``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, dob
+    >>> p = PendulumParams.preset("paper")
+    >>> np.round(dob.false_estimate(dob.design(p), p, [1.0, 10.0, 100.0]), 4)  # what no disturbance reads as
+    array([0.    , 0.    , 0.0024])
     """
     from scipy.linalg import expm
 
@@ -387,8 +575,31 @@ def sensitivities(dob: DOBDesign, actual: LinearModel | PendulumParams, w: Any) 
         G_uy = P / (1 + Q (Pi - 1)),   G_dy = P (1 - Q) / (1 + Q (Pi - 1)),
         G_xiy = I - P Q N / (1 + Q (Pi - 1))
 
-    For a SISO plant and ``N = 1/P_n`` these are exactly Eq. (30). Returns arrays over ``w`` [rad/s]:
-    ``"G_uy"``, ``"G_dy"`` (shape (len(w), 2)), ``"G_xiy"`` (len(w), 2, 2), ``"Q"`` and ``"Pi"``.
+    For a SISO plant and ``N = 1/P_n`` these are exactly Eq. (30) (docs/dob.md).
+
+    Parameters
+    ----------
+    dob : DOBDesign
+        The observer (its continuous Q and nominal inverse are used).
+    actual : LinearModel or PendulumParams
+        The actual plant, a linearisation or parameters linearised upright.
+    w : float or array_like
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``"G_uy"`` and ``"G_dy"`` of shape (len(w), 2) [rad/(N m)], ``"G_xiy"`` of shape (len(w), 2, 2),
+        ``"Q"`` and ``"Pi"`` of shape (len(w),), and ``"w"`` [rad/s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, dob
+    >>> p = PendulumParams.preset("paper")
+    >>> s = dob.sensitivities(dob.design(p), p, [0.1])
+    >>> bool(np.allclose(s["Pi"], 1.0))  # nominal plant: N P = 1
+    True
     """
     lin = actual if isinstance(actual, LinearModel) else linearize(actual)
     ww = np.atleast_1d(np.asarray(w, dtype=np.float64))

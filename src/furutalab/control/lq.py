@@ -28,10 +28,33 @@ DEFAULT_R: float = 5.0
 
 
 def default_weights(torque_limit: float = 4.0) -> tuple[NDArray[np.float64], float]:
-    """Default LQ weights for a torque limit [N m]: :data:`DEFAULT_Q` and ``DEFAULT_R (4 / limit)^2``.
+    """Return the default LQ weights for a torque limit: :data:`DEFAULT_Q` and ``DEFAULT_R (4 / limit)^2``.
 
     Scaling R with the square of the limit keeps the torque the design asks for in the same proportion to
     what the actuator can give, so the same rule serves the paper's 4 N m motor and a QUBE-Servo's 0.05 N m.
+
+    Parameters
+    ----------
+    torque_limit : float
+        The actuator's torque limit [N m], > 0.
+
+    Returns
+    -------
+    Q : ndarray, shape (4, 4)
+        State weight on ``[theta, phi, theta_dot, phi_dot]`` (a copy of :data:`DEFAULT_Q`).
+    R : float
+        Input weight [1/(N m)^2 relative to Q].
+
+    Raises
+    ------
+    ParameterError
+        If ``torque_limit`` is not a positive number.
+
+    Examples
+    --------
+    >>> from furutalab.control.lq import default_weights
+    >>> default_weights(4.0)[1], default_weights(2.0)[1]
+    (5.0, 20.0)
     """
     lim = real_scalar("torque_limit", torque_limit, positive=True)
     return DEFAULT_Q.copy(), DEFAULT_R * (4.0 / lim) ** 2
@@ -39,9 +62,9 @@ def default_weights(torque_limit: float = 4.0) -> tuple[NDArray[np.float64], flo
 
 @dataclass(frozen=True)
 class LQDesign:
-    """A state-feedback gain ``u = -K x`` and its certificates.
+    """A state-feedback gain ``u = -K x`` and its certificates, made by :func:`design` (docs/ofsmc.md).
 
-    Attributes
+    Parameters
     ----------
     K : ndarray, shape (1, n)
         Gain [N m per state unit]. With ``delay=True`` the last entry multiplies ``u_{k-1}``.
@@ -101,6 +124,15 @@ def design(
     Returns
     -------
     LQDesign
+        The gain, the Riccati solution, the weights and the closed-loop poles.
+
+    Raises
+    ------
+    DesignError
+        If ``delay`` is set without ``dt``, Q is not symmetric positive semi-definite, R is not positive, or
+        the Riccati equation has no stabilising solution.
+    DimensionError
+        If Q or R has the wrong shape.
 
     Examples
     --------
