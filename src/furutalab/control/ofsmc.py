@@ -60,6 +60,16 @@ def invariant_zeros(
     tol : float
         Relative rank threshold on ``sigma_min / sigma_max`` of the Rosenbrock matrix.
 
+    Returns
+    -------
+    ndarray of complex
+        The invariant zeros, sorted (empty when there are none).
+
+    Raises
+    ------
+    DimensionError
+        If the shapes do not match or ``p < m``.
+
     Notes
     -----
     For a square system the zeros are the finite generalised eigenvalues of the pencil
@@ -112,10 +122,25 @@ def invariant_zeros(
 # --------------------------------------------------------------------------- canonical form
 @dataclass(frozen=True)
 class CanonicalForm:
-    """The output-feedback canonical form ``x_new = T_t x`` (docs/ofsmc.md).
+    """The output-feedback canonical form ``x_new = T_t x`` (docs/ofsmc.md), made by :func:`canonical_form`.
 
     ``B_new = [0; B2]``, ``C_new = [0 T]`` with T orthogonal, and the top-left block of ``A_new`` is
     ``[[A11o, A12o, A121m], [0, A22o, A122m], [0, A21o, A22m]]`` with ``eig(A11o)`` the invariant zeros.
+
+    Parameters
+    ----------
+    T_c, T_b, T_o : ndarray, shape (n, n)
+        The successive changes of coordinates of steps 1-5 (output, input, zero-dynamics split).
+    T : ndarray, shape (p, p)
+        The orthogonal block of ``C_new = [0 T]``.
+    T_t : ndarray, shape (n, n)
+        Their product, ``x_new = T_t x``.
+    A, B, C : ndarray
+        The system in canonical coordinates (``A_new, B_new, C_new``).
+    B2 : ndarray, shape (m, m)
+        The nonsingular bottom block of ``B_new``.
+    n, m, p, r : int
+        Numbers of states, inputs, outputs and invariant zeros.
     """
 
     T_c: Mat
@@ -138,7 +163,13 @@ class CanonicalForm:
         return self.n - self.p - self.r
 
     def residuals(self) -> dict[str, float]:
-        """Structural residuals (all at round-off level for a valid form), before zeroing."""
+        """Return the structural residuals (all at round-off level for a valid form), before zeroing.
+
+        Returns
+        -------
+        dict of str to float
+            Residual name to its size.
+        """
         return dict(self._residuals)
 
     _residuals: dict[str, float] = field(default_factory=dict, repr=False)
@@ -152,7 +183,33 @@ def _rank(M: Mat, rel: float = 1e-9) -> int:
 
 
 def canonical_form(A: Mat, B: Mat, C: Mat) -> CanonicalForm:
-    """Compute the canonical form of Section 3 (steps 1-5). Needs rank(CB) = m (checked by :func:`design`)."""
+    """Compute the output-feedback canonical form of Section 3.1 (docs/ofsmc.md, steps 1-5).
+
+    Needs ``rank(CB) = m``, which :func:`design` checks first.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n, m)
+        Input matrix.
+    C : ndarray, shape (p, n)
+        Output matrix.
+
+    Returns
+    -------
+    CanonicalForm
+        The transformations and the system in canonical coordinates.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import ofsmc
+    >>> A, B, C = np.array([[0, 1], [-2, -3.0]]), np.array([[0], [1.0]]), np.array([[1, 1.0]])
+    >>> ct = ofsmc.canonical_form(A, B, C)
+    >>> ct.r, ct.q, max(ct.residuals().values()) < 1e-12
+    (1, 0, True)
+    """
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     Nc = sla.null_space(C)  # n x (n-p), orthonormal
     T_c = np.vstack([Nc.T, C])
@@ -235,7 +292,29 @@ def _poles(name: str, value: ArrayLike, count: int) -> NDArray[np.complex128]:
 
 
 def spectrum_residuals(M: Mat, expected: NDArray[Any]) -> NDArray[np.float64]:
-    """``sigma_min(M - lambda I) / max(1, ||M||)`` for each expected eigenvalue lambda."""
+    """Return ``sigma_min(M - lambda I) / max(1, ||M||)`` for each expected eigenvalue lambda.
+
+    A certificate that each ``lambda`` is an eigenvalue of ``M``, which does not need the eigenvalues computed.
+
+    Parameters
+    ----------
+    M : ndarray, shape (k, k)
+        A square matrix.
+    expected : ndarray
+        The eigenvalues ``M`` should have.
+
+    Returns
+    -------
+    ndarray of float
+        One relative residual per expected eigenvalue (round-off level when it is one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import ofsmc
+    >>> ofsmc.spectrum_residuals(np.diag([-1.0, -2.0]), np.array([-1.0, -3.0])).tolist()
+    [0.0, 0.5]
+    """
     if M.shape[0] == 0:
         return np.zeros(0)
     nrm = max(1.0, float(np.linalg.norm(M, 2)))
@@ -266,18 +345,25 @@ class OFSMCDesign:
         u   = u_L - rho(t) Lambda^-1 P s / (||P s|| + delta)
         rho(t) = rho0 + rho_k1 ||u_L||    (Section 6 bound; rho_k1 = 0 for a constant rho)
 
-    Attributes
+    Parameters
     ----------
+    A, B, C : ndarray
+        The plant the design is for, shapes (n, n), (n, m), (p, n).
     canonical : CanonicalForm
+        Its canonical form.
     r, q : int
         Number of invariant zeros; order of the sliding-surface compensator ``n - p - r``.
     invariant_zeros : ndarray
         ``eig(A11o)``.
     kimura_davison : bool
         Whether ``m + p >= n - r + 1`` holds (reported; the design does not need it).
+    sliding_poles, compensator_poles : ndarray
+        The requested poles of the sliding motion and of the compensator [rad/s].
     K, L, H, D, F, Fc, S, Lambda, A_hat, B_hat, P, Phi : ndarray
         As in the note; ``D`` and ``F`` in measured coordinates (``x_c' = H x_c + D y``,
         ``s = F y + Fc x_c``).
+    F2 : ndarray, shape (m, m)
+        The nonsingular matrix of the surface, ``Lambda = F2 B2``.
     Aw, Bw, Gw, Gy, Sw, Sy : ndarray
         Runtime form in measured coordinates.
     W0 : ndarray
@@ -286,6 +372,9 @@ class OFSMCDesign:
         Unit-vector gain [units of u] and its smoothing constant (Eq. 29).
     sliding_eigenvalues, closed_loop_eigenvalues : ndarray
         Computed independently from the original-coordinate matrices (x, x_c) and (x, w).
+    expected_closed_loop : ndarray
+        What the linear closed loop's spectrum should be: sliding poles, compensator poles, ``eig(Phi)`` and
+        the invariant zeros.
     sliding_residuals, closed_loop_residuals : ndarray
         ``sigma_min(M - lambda I)/||M||`` for each requested eigenvalue.
     sliding_charpoly_error, closed_loop_charpoly_error : float
@@ -335,14 +424,17 @@ class OFSMCDesign:
 
     @property
     def n(self) -> int:
+        """Number of plant states."""
         return self.A.shape[0]
 
     @property
     def m(self) -> int:
+        """Number of inputs."""
         return self.B.shape[1]
 
     @property
     def p(self) -> int:
+        """Number of outputs."""
         return self.C.shape[0]
 
     def closed_loop_matrix(self, *, linearised_unit_vector: bool = False) -> Mat:
@@ -480,6 +572,7 @@ def design(
     Returns
     -------
     OFSMCDesign
+        The canonical-form and runtime matrices, the gains and the spectral certificates.
 
     Raises
     ------
@@ -727,7 +820,34 @@ def _certificates(
 def extend_with_integrator(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, a: float = 0.0) -> tuple[Mat, Mat, Mat]:
     """Dynamic extension (docs/ofsmc.md): ``zeta' = -a zeta + v``, input ``zeta``, ``y_a = [y; zeta]``.
 
-    Returns ``(A_a, B_a, C_a)`` with ``A_a = [[A, B], [0, -a I]]``, ``B_a = [0; I]``, ``C_a = [[C, 0], [0, I]]``.
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix.
+    C : array_like, shape (p, n)
+        Output matrix.
+    a : float
+        Leak of the integrator [1/s] (0: a pure integrator, as in the paper's pendulum design).
+
+    Returns
+    -------
+    A_a : ndarray, shape (n + m, n + m)
+        ``[[A, B], [0, -a I]]``.
+    B_a : ndarray, shape (n + m, m)
+        ``[0; I]``.
+    C_a : ndarray, shape (p + m, n + m)
+        ``[[C, 0], [0, I]]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, linearize, ofsmc
+    >>> lin = linearize(PendulumParams.preset("paper"))
+    >>> Aa, Ba, Ca = ofsmc.extend_with_integrator(lin.A, lin.B, lin.C)
+    >>> Aa.shape, int(np.linalg.matrix_rank(Ca @ Ba))  # relative degree one after the extension
+    ((5, 5), 1)
     """
     A_, B_, C_ = _mat("A", A), _mat("B", B), _mat("C", C)
     n, m, p = A_.shape[0], B_.shape[1], C_.shape[0]
@@ -784,6 +904,18 @@ def design_pendulum(
         scale with ``torque_limit`` (:data:`PENDULUM_RHO_PER_NM`, :data:`PENDULUM_DELTA_PER_NM`).
     torque_limit : float
         The torque limit [N m] the defaults are scaled for.
+
+    Returns
+    -------
+    OFSMCDesign
+        The design for the extended plant ``(5, 1, 3)``; its input is the torque rate [N m/s].
+
+    Raises
+    ------
+    DesignError
+        When a design input is of the wrong size or not stable.
+    ParameterError
+        If ``torque_limit`` is not positive.
 
     Examples
     --------
