@@ -47,7 +47,17 @@ _C6 = -1.13596475577881948265e-11
 
 @scalar_kernel
 def sincos(x):  # pragma: no cover - compiled
-    """``(sin x, cos x)`` [x in rad], branch-free.
+    """Return ``(sin x, cos x)``, branch-free, so that loops over runs vectorise (compiled scalar kernel).
+
+    Parameters
+    ----------
+    x : float
+        Angle [rad]; within 2 ulp of numpy's for ``|x| < 1e5``.
+
+    Returns
+    -------
+    s, c : float
+        ``sin x`` and ``cos x``.
 
     Examples
     --------
@@ -120,6 +130,16 @@ def log_normal(x):  # pragma: no cover - compiled
     ``x = 2^k (1 + f)`` with ``1 + f`` in [sqrt(2)/2, sqrt(2)); then fdlibm's ``__ieee754_log``:
     ``s = f / (2 + f)``, ``log(1 + f) = f - s (f - R(s^2))`` with its minimax polynomial ``R``, and
     ``k ln 2`` added in two parts.
+
+    Parameters
+    ----------
+    x : float
+        A positive normal float64 (the result is meaningless for 0, denormals, infinities and NaN).
+
+    Returns
+    -------
+    float
+        ``log x``, within 1 ulp of numpy's.
 
     Examples
     --------

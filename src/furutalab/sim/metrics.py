@@ -49,6 +49,16 @@ def _signal(name: str, x: ArrayLike) -> NDArray[np.float64]:
 def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to (-pi, pi] [rad].
 
+    Parameters
+    ----------
+    a : array_like
+        Angles [rad].
+
+    Returns
+    -------
+    ndarray
+        The angles wrapped to (-pi, pi] [rad], of the shape of ``a``.
+
     Examples
     --------
     >>> import numpy as np
@@ -61,7 +71,33 @@ def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
 
 
 def overshoot_pct(x: ArrayLike, ref: float = 0.0) -> float:
-    """Largest excursion past ``ref`` opposite to the start, in % of ``|x[0] - ref|`` (0 if none)."""
+    """Return the largest excursion past ``ref`` opposite to the start, in % of ``|x[0] - ref|`` (0 if none).
+
+    Conventions: the module notes and docs/ofsmc.md.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        The signal (e.g. phi [rad]).
+    ref : float
+        The reference, in the unit of ``x``.
+
+    Returns
+    -------
+    float
+        The overshoot [%].
+
+    Raises
+    ------
+    DimensionError
+        If ``x`` is not a non-empty 1-D array, or starts at ``ref`` (overshoot undefined).
+
+    Examples
+    --------
+    >>> from furutalab.sim.metrics import overshoot_pct
+    >>> overshoot_pct([0.4, 0.1, -0.1, 0.0])
+    25.0
+    """
     s = _signal("x", x)
     e0 = s[0] - ref
     if e0 == 0.0:
@@ -73,7 +109,32 @@ def overshoot_pct(x: ArrayLike, ref: float = 0.0) -> float:
 def settling_time(
     t: ArrayLike, x: ArrayLike, *, band: float = 0.02, ref: float = 0.0, scale: float | None = None
 ) -> float:
-    """Settling time [s] into ``|x - ref| <= band * scale`` (see module notes); ``inf`` if never.
+    """Return the settling time into ``|x - ref| <= band * scale`` (see the module notes); ``inf`` if never.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times [s].
+    x : array_like, shape (N,)
+        The signal.
+    band : float
+        Half-width of the band, relative to ``scale`` (0.02: 2 %).
+    ref : float
+        The reference, in the unit of ``x``.
+    scale : float, optional
+        The band's scale; default the largest deviation ``max |x - ref|``.
+
+    Returns
+    -------
+    float
+        The first time [s] after which ``x`` stays in the band; ``inf`` if it is outside at the end.
+
+    Raises
+    ------
+    DimensionError
+        If ``t`` or ``x`` is not a non-empty 1-D array, or their shapes differ.
+    ParameterError
+        If ``band`` or ``scale`` is not positive.
 
     Examples
     --------
@@ -98,29 +159,146 @@ def settling_time(
 
 
 def iae(t: ArrayLike, x: ArrayLike, ref: float = 0.0) -> float:
-    """Integral of absolute error ``int |x - ref| dt`` (trapezoid rule)."""
+    """Return the integral of absolute error ``int |x - ref| dt`` (trapezoid rule).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times [s].
+    x : array_like, shape (N,)
+        The signal.
+    ref : float
+        The reference, in the unit of ``x``.
+
+    Returns
+    -------
+    float
+        The IAE [unit of x times s].
+
+    Raises
+    ------
+    DimensionError
+        If ``t`` or ``x`` is not a non-empty 1-D array.
+
+    Examples
+    --------
+    >>> from furutalab.sim.metrics import iae
+    >>> iae([0.0, 1.0, 2.0], [1.0, -1.0, 1.0])
+    2.0
+    """
     ts, s = _signal("t", t), _signal("x", x)
     return float(np.trapezoid(np.abs(s - ref), ts))
 
 
 def peak_abs(u: ArrayLike) -> float:
-    """``max |u|``."""
+    """Return the peak magnitude ``max |u|``.
+
+    Parameters
+    ----------
+    u : array_like, shape (N,)
+        The signal (e.g. the torque [N m]).
+
+    Returns
+    -------
+    float
+        ``max |u|`` [unit of u].
+
+    Raises
+    ------
+    DimensionError
+        If ``u`` is not a non-empty 1-D array.
+
+    Examples
+    --------
+    >>> from furutalab.sim.metrics import peak_abs
+    >>> peak_abs([0.5, -2.0, 1.0])
+    2.0
+    """
     return float(np.max(np.abs(_signal("u", u))))
 
 
 def total_variation(u: ArrayLike) -> float:
-    """``sum |u_k+1 - u_k|`` (a chattering measure) [unit of u]."""
+    """Return the total variation ``sum |u_k+1 - u_k|``, a measure of chattering.
+
+    Parameters
+    ----------
+    u : array_like, shape (N,)
+        The signal (e.g. the torque [N m]).
+
+    Returns
+    -------
+    float
+        The total variation [unit of u].
+
+    Raises
+    ------
+    DimensionError
+        If ``u`` is not a non-empty 1-D array.
+
+    Examples
+    --------
+    >>> from furutalab.sim.metrics import total_variation
+    >>> total_variation([0.0, 1.0, -1.0, -1.0])
+    3.0
+    """
     return float(np.sum(np.abs(np.diff(_signal("u", u)))))
 
 
 def peak_to_peak(x: ArrayLike) -> float:
-    """``max x - min x``."""
+    """Return the peak-to-peak range ``max x - min x``.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        The signal.
+
+    Returns
+    -------
+    float
+        The range [unit of x].
+
+    Raises
+    ------
+    DimensionError
+        If ``x`` is not a non-empty 1-D array.
+
+    Examples
+    --------
+    >>> from furutalab.sim.metrics import peak_to_peak
+    >>> peak_to_peak([0.5, -2.0, 1.0])
+    3.0
+    """
     s = _signal("x", x)
     return float(np.max(s) - np.min(s))
 
 
 def fell(phi: ArrayLike, angle: float = np.pi / 2) -> bool:
-    """True if the wrapped pendulum angle ever exceeds ``angle`` [rad] in magnitude."""
+    """Tell whether the wrapped pendulum angle ever exceeds ``angle`` in magnitude.
+
+    Parameters
+    ----------
+    phi : array_like, shape (N,)
+        Pendulum angles from upright [rad] (wrapped to (-pi, pi] first).
+    angle : float
+        The threshold [rad].
+
+    Returns
+    -------
+    bool
+        True if ``|wrap(phi)| > angle`` at some sample.
+
+    Raises
+    ------
+    DimensionError
+        If ``phi`` is not a non-empty 1-D array.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.sim.metrics import fell
+    >>> fell([0.1, 0.2, 2.0]), fell([0.1, 2 * np.pi])
+    (True, False)
+    """
     return bool(np.any(np.abs(wrap_angle(_signal("phi", phi))) > angle))
 
 
@@ -170,6 +348,19 @@ def summarize(result: SimResult, *, steady_from: float | None = None) -> dict[st
     or the state diverged (``diverged`` tells the two apart). A diverged run has no trajectory after the
     divergence, so every other metric of it is NaN: an aggregate must exclude it (and count it), never
     read it as a perfect run.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run (its ``t`` [s], ``x`` [rad, rad/s], ``u`` [N m] and ``status``).
+    steady_from : float, optional
+        Start [s] of the steady part; default half the run's length.
+
+    Returns
+    -------
+    dict of str to float
+        The metrics of :data:`METRIC_NAMES`, ``phi_overshoot_pct``, ``fell`` and ``diverged``; settling times
+        [s], angles [rad], IAEs [rad s], torques [N m].
     """
     if result.status == "diverged":
         keys = (*METRIC_NAMES, "phi_overshoot_pct")
