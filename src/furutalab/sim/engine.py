@@ -68,9 +68,34 @@ DIVERGE_LIMIT = 1e6
 
 
 def plant_array(plant: PendulumParams | LinearModel, friction: object = None) -> np.ndarray:
-    """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant.
+    """Pack a nonlinear (:class:`PendulumParams`) or linear (:class:`LinearModel`) plant for the loops.
 
-    ``friction`` (an :class:`~furutalab.plant.friction.ArmFriction`) applies to the nonlinear plant only.
+    Parameters
+    ----------
+    plant : PendulumParams or LinearModel
+        The Eq. (1) parameters, or a linearisation (Eq. 2) with 4 states.
+    friction : furutalab.plant.friction.ArmFriction, optional
+        Coulomb friction of the arm; the nonlinear plant only.
+
+    Returns
+    -------
+    ndarray, shape (PV_SIZE,)
+        The plant vector: the kernels' plant slots, the plant kind, and ``A``, ``Bd``, ``x_eq`` when linear.
+
+    Raises
+    ------
+    ParameterError
+        If ``plant`` is neither, or friction is given with a linear plant.
+    DimensionError
+        If a linear plant does not have 4 states.
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams, linearize
+    >>> from furutalab.sim.engine import PV_SIZE, plant_array
+    >>> p = PendulumParams.preset("paper")
+    >>> plant_array(p).shape == plant_array(linearize(p)).shape == (PV_SIZE,)
+    True
     """
     pv = np.zeros(PV_SIZE)
     if isinstance(plant, PendulumParams):
@@ -278,7 +303,45 @@ def _period(x, u, dist, k, h, nsub, pv, k1, k2, k3, k4, xt):  # pragma: no cover
 
 @kernel
 def advance(x, u, dist, k, dt, nsub, pv):  # pragma: no cover - compiled
-    """Integrate one control period in place with torque ``u`` held; returns ``(ok, c_min)`` (see ``_period``)."""
+    """Integrate one control period in place with the torque ``u`` held (ZOH), by ``nsub`` RK4 sub-steps.
+
+    Compiled; the same period the loops integrate (docs/simulation.md).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        State ``[theta, phi, theta_dot, phi_dot]`` [rad, rad/s], advanced in place.
+    u : float
+        Arm torque held over the period [N m].
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``.
+    k : int
+        Index of the period (selects the rows of ``dist``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    pv : ndarray, shape (PV_SIZE,)
+        Plant vector of :func:`plant_array`.
+
+    Returns
+    -------
+    ok : bool
+        False if the state left the finite range (diverged).
+    c_min : float
+        Smallest ``cos(phi - phi_eq)`` at the sub-step boundaries, so that a fall inside the period is seen.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams, energy
+    >>> from furutalab.sim.engine import advance, plant_array
+    >>> p = PendulumParams.preset("paper").replace(c=1e-12)
+    >>> x = np.array([0.0, 0.1, 0.0, 0.0])
+    >>> ok, c_min = advance(x, 0.0, np.zeros((10, 2)), 0, 0.01, 10, plant_array(p))
+    >>> bool(ok), abs(energy(p, x) - energy(p, [0.0, 0.1, 0.0, 0.0])) < 1e-9  # RK4 keeps the energy
+    (True, True)
+    """
     return _period(x, u, dist, k, dt / nsub, nsub, pv, np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4))
 
 
@@ -344,13 +407,65 @@ def run_one(
     U,
     S,
 ):  # pragma: no cover - compiled
-    """Samples ``k_from .. k_to - 1`` of one closed-loop run of ``n_steps`` periods; returns the status.
+    """Run samples ``k_from .. k_to - 1`` of one closed-loop run of ``n_steps`` periods; return the status.
 
     ``x`` is the state at sample ``k_from`` and is advanced in place; ``status`` is the run's status so far.
     Fills the records ``X, Y, U, S`` every ``rec`` samples. A caller runs a long simulation in spans (so
     that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. For the nonlinear plant
     without Coulomb friction, callers take :func:`run_one_fast` (the same arithmetic, the state in registers);
-    the choice is made in Python, so that a first run compiles only the loop it needs.
+    the choice is made in Python, so that a first run compiles only the loop it needs (docs/simulation.md).
+
+    Parameters
+    ----------
+    x : ndarray, shape (4,)
+        State at sample ``k_from`` [rad, rad/s], advanced in place.
+    pv : ndarray, shape (PV_SIZE,)
+        Plant vector of :func:`plant_array`.
+    k_from, k_to : int
+        The span of samples to run.
+    status : int
+        The run's status code so far (index into :data:`STATUS_NAMES`).
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    tlim : float
+        Torque limit at the plant input [N m].
+    sensor : int
+        0: the controller measures the full state; 1: the encoder angles only.
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    codes : ndarray of int64
+        The controller program's block codes (:mod:`furutalab.control.blocks`).
+    par : ndarray
+        The blocks' parameters, concatenated.
+    poff : ndarray of int64
+        Offset of each block's parameters in ``par``.
+    st : ndarray
+        The blocks' states, updated in place.
+    soff : ndarray of int64
+        Offset of each block's state in ``st``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals in ``sig``.
+    reg : ndarray
+        The program's registers (``N_REG`` slots), scratch.
+    sig : ndarray
+        The blocks' signals of the current sample, scratch.
+    rec : int
+        Record every ``rec``-th sample.
+    X, Y, U, S : ndarray
+        Records, filled in place: states (n_rec, 4) [rad, rad/s], measurements (n_rec, 2 or 4), applied torque
+        (n_rec,) [N m], signals (n_rec, n_signals); NaN after a divergence.
+
+    Returns
+    -------
+    int
+        The status code after the span: 0 ok, 1 fell, 2 diverged (:data:`STATUS_NAMES`).
     """
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
@@ -525,7 +640,51 @@ def run_batch(
     S,
     status,
 ):  # pragma: no cover - compiled
-    """Many independent runs in parallel (one plant vector, controller parameters and x0 per run)."""
+    """Run many independent closed loops in parallel (one plant vector, controller parameters and x0 per run).
+
+    Each run is :func:`run_one` over its whole span; compiled with ``parallel=True`` (docs/simulation.md).
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4)
+        Initial states of the ``R`` runs [rad, rad/s].
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run (:func:`plant_array`).
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    tlim : float
+        Torque limit at the plant input [N m].
+    sensor : int
+        0: the controller measures the full state; 1: the encoder angles only.
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    codes : ndarray of int64
+        The controller program's block codes (:mod:`furutalab.control.blocks`).
+    PAR : ndarray, shape (R, n_par)
+        Each run's controller parameters (the blocks' parameters, concatenated).
+    poff : ndarray of int64
+        Offset of each block's parameters in a row of ``PAR``.
+    ST0 : ndarray, shape (R, n_state)
+        Each run's initial controller state.
+    soff : ndarray of int64
+        Offset of each block's state in a row of ``ST0``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals.
+    rec : int
+        Record every ``rec``-th sample.
+    X, Y, U, S : ndarray
+        Records per run, filled in place: states (R, n_rec, 4) [rad, rad/s], measurements (R, n_rec, ny),
+        applied torque (R, n_rec) [N m], signals (R, n_rec, n_signals); NaN after a divergence.
+    status : ndarray of int64, shape (R,)
+        Written with each run's status code (index into :data:`STATUS_NAMES`).
+    """
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
     for r in prange(R):

@@ -58,7 +58,50 @@ def run_batch_soa(
     program runs in the interpreter (for the built-in LQ, :func:`run_batch_soa_lq`).
 
     ``lanes`` (:data:`LANES`) is an argument, not a constant, on purpose: with a trip count known at compile time
-    LLVM unrolls the lane loops fully, and then no longer vectorises them.
+    LLVM unrolls the lane loops fully, and then no longer vectorises them (docs/simulation.md).
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4)
+        Initial states of the ``R`` runs [rad, rad/s].
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run (:func:`plant_array`).
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    tlim : float
+        Torque limit at the plant input [N m].
+    sensor : int
+        0: the controller measures the full state; 1: the encoder angles only.
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    codes : ndarray of int64
+        The controller program's block codes (:mod:`furutalab.control.blocks`).
+    PAR : ndarray, shape (R, n_par)
+        Each run's controller parameters (the blocks' parameters, concatenated).
+    poff : ndarray of int64
+        Offset of each block's parameters in a row of ``PAR``.
+    ST0 : ndarray, shape (R, n_state)
+        Each run's initial controller state.
+    soff : ndarray of int64
+        Offset of each block's state in a row of ``ST0``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals.
+    rec : int
+        Record every ``rec``-th sample.
+    X, Y, U, S : ndarray
+        Records per run, filled in place: states (R, n_rec, 4) [rad, rad/s], measurements (R, n_rec, ny),
+        applied torque (R, n_rec) [N m], signals (R, n_rec, n_signals); NaN after a divergence.
+    status : ndarray of int64, shape (R,)
+        Written with each run's status code (index into :data:`STATUS_NAMES`).
+    lanes : int
+        Runs per SoA block (:data:`LANES`).
     """
     R = X0.shape[0]
     ny = 4 if sensor == SENSOR_FULL else 2
@@ -73,8 +116,54 @@ def run_batch_soa_lq(
     X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S,
     status, lanes,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`run_batch_soa` for the built-in LQ program, inlined; kernels of their own for the reason given in
-    :func:`furutalab.sim.engine.run_one_lq` (the first LQ batch compiles no controller block)."""
+    """Run :func:`run_batch_soa` for the built-in LQ program, inlined.
+
+    Kernels of their own for the reason given in :func:`furutalab.sim.engine.run_one_lq` (the first LQ batch
+    compiles no controller block).
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4)
+        Initial states of the ``R`` runs [rad, rad/s].
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run (:func:`plant_array`).
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    tlim : float
+        Torque limit at the plant input [N m].
+    sensor : int
+        0: the controller measures the full state; 1: the encoder angles only.
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    codes : ndarray of int64
+        The controller program's block codes (:mod:`furutalab.control.blocks`).
+    PAR : ndarray, shape (R, n_par)
+        Each run's controller parameters (the blocks' parameters, concatenated).
+    poff : ndarray of int64
+        Offset of each block's parameters in a row of ``PAR``.
+    ST0 : ndarray, shape (R, n_state)
+        Each run's initial controller state.
+    soff : ndarray of int64
+        Offset of each block's state in a row of ``ST0``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals.
+    rec : int
+        Record every ``rec``-th sample.
+    X, Y, U, S : ndarray
+        Records per run, filled in place: states (R, n_rec, 4) [rad, rad/s], measurements (R, n_rec, ny),
+        applied torque (R, n_rec) [N m], signals (R, n_rec, n_signals); NaN after a divergence.
+    status : ndarray of int64, shape (R,)
+        Written with each run's status code (index into :data:`STATUS_NAMES`).
+    lanes : int
+        Runs per SoA block (:data:`LANES`).
+    """
     R = X0.shape[0]
     ny = 4 if sensor == SENSOR_FULL else 2
     for b in prange((R + lanes - 1) // lanes):

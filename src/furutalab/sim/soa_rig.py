@@ -63,12 +63,60 @@ def run_rig_batch_karnopp(
     X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA,
     status, lanes,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`furutalab.sim.engine.run_rig_batch` for a rig without payload, Karnopp friction and no real-rig
-    joint effects (the paper rig), in SoA blocks of ``lanes`` runs (an argument for the reason given in
-    :func:`furutalab.sim.soa.run_batch_soa`).
+    """Run :func:`furutalab.sim.engine.run_rig_batch` for the paper rig, in SoA blocks of ``lanes`` runs.
+
+    For a rig without payload, with Karnopp friction and no real-rig joint effects; ``lanes`` is an argument for
+    the reason given in :func:`furutalab.sim.soa.run_batch_soa`.
 
     The friction law is a compile-time constant here, so the other laws' code (``np.tanh``) folds away: the physics
-    loop has no calls left in it and vectorises across the lanes. Only the loop a batch needs is compiled.
+    loop has no calls left in it and vectorises across the lanes. Only the loop a batch needs is compiled
+    (docs/rig.md, docs/simulation.md).
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4)
+        Initial states ``[theta, phi, theta_dot, phi_dot]`` of the ``R`` runs [rad, rad/s] (motor torque 0).
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run (:func:`furutalab.sim.engine.plant_array`).
+    rv : ndarray, shape (RIG_SIZE,)
+        The rig vector (:func:`furutalab.plant.rig.rig_vector`), shared by the runs.
+    run0 : int
+        Index of the first run, for the counter-based sensor noise.
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    codes : ndarray of int64
+        The controller program's block codes (:mod:`furutalab.control.blocks`).
+    PAR : ndarray, shape (R, n_par)
+        Each run's controller parameters (the blocks' parameters, concatenated).
+    poff : ndarray of int64
+        Offset of each block's parameters in a row of ``PAR``.
+    ST0 : ndarray, shape (R, n_state)
+        Each run's initial controller state.
+    soff : ndarray of int64
+        Offset of each block's state in a row of ``ST0``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals.
+    rec : int
+        Record every ``rec``-th sample.
+    X, Y, U, S : ndarray
+        Records per run, filled in place: states (R, n_rec, 4) [rad, rad/s], measurements (R, n_rec, ny),
+        applied torque (R, n_rec) [N m], signals (R, n_rec, n_signals); NaN after a divergence.
+    TA : ndarray, shape (R, n_rec)
+        Records of the torque on the arm [N m] (the motor's, after DAC and actuator), filled in place; here
+        ``U`` records the controller's command.
+    status : ndarray of int64, shape (R,)
+        Written with each run's status code (index into :data:`STATUS_NAMES`).
+    lanes : int
+        Runs per SoA block (:data:`LANES`).
     """
     R = X0.shape[0]
     for b in prange((R + lanes - 1) // lanes):
@@ -78,8 +126,28 @@ def run_rig_batch_karnopp(
 
 
 def soa_friction(kind: int, extra: bool, payload: bool) -> int | None:
-    """The friction law whose SoA loop runs a rig batch (``FRIC_KARNOPP``), or None if the rig takes the
-    run-after-run loop (another law, the real-rig joint effects, or a payload)."""
+    """Choose the friction law whose SoA loop runs a rig batch, or None for the run-after-run loop.
+
+    Parameters
+    ----------
+    kind : int
+        The arm friction law's code (``FRIC_NONE``, ``FRIC_TANH``, ``FRIC_KARNOPP``).
+    extra : bool
+        Whether the rig has real-rig joint effects (cable, end stops, ...).
+    payload : bool
+        Whether the rig carries a payload.
+
+    Returns
+    -------
+    int or None
+        ``FRIC_KARNOPP`` when the SoA loop applies, None otherwise (another law, joint effects or a payload).
+
+    Examples
+    --------
+    >>> from furutalab.plant.model import FRIC_KARNOPP, FRIC_TANH
+    >>> soa_friction(FRIC_KARNOPP, False, False) == FRIC_KARNOPP, soa_friction(FRIC_TANH, False, False)
+    (True, None)
+    """
     if extra or payload or kind != FRIC_KARNOPP:
         return None
     return kind
