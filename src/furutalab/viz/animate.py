@@ -52,7 +52,8 @@ def animate(
     Parameters
     ----------
     result : SimResult
-    path : path
+        The run (at least 2 samples).
+    path : str or pathlib.Path
         Output ``.gif``.
     params : PendulumParams, optional
         Geometry; default: the run's own parameters from its metadata.
@@ -60,6 +61,19 @@ def animate(
         Frames per second of the GIF.
     speed : float
         Playback speed relative to real time.
+    dpi : int
+        Resolution of the frames [dots per inch].
+
+    Returns
+    -------
+    pathlib.Path
+        The GIF written.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` does not end in ``.gif``, ``fps`` or ``speed`` is not positive, the result has fewer than
+        2 samples, or it holds no geometry and ``params`` is not given.
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -69,7 +69,37 @@ def check_figure_path(what: str, path: str | Path) -> Path:
 
 
 def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
-    """Save ``fig`` atomically (format from the suffix)."""
+    """Save ``fig`` atomically (format from the suffix; no suffix: PNG).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or pathlib.Path
+        The output file; a partial file is never left at ``path``.
+    dpi : int
+        Resolution of raster formats [dots per inch].
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` is a directory or its parent is a file.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from matplotlib.figure import Figure
+    >>> fig = Figure()
+    >>> _ = fig.add_subplot().plot([0, 1], [0, 1])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     print(save_figure(fig, pathlib.Path(d) / "line.png").name)
+    line.png
+    """
     fmt = Path(path).suffix.lstrip(".") or "png"
     return atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight"))
 
@@ -81,7 +111,32 @@ def plot_results(
     title: str | None = None,
     labels: Sequence[str] | None = None,
 ) -> Any:
-    """Pendulum angle, arm angle and torque of one or more runs, on shared time axes."""
+    """Plot the pendulum angle, arm angle and torque of one or more runs, on shared time axes.
+
+    Panels for the DOB estimate, the slosh angle, the pendulum energy and the swing-up mode are added when a
+    run recorded them; the torque limit of the first run's scenario is drawn dashed.
+
+    Parameters
+    ----------
+    results : sequence of SimResult
+        The runs (from :func:`furutalab.simulate`).
+    path : str or pathlib.Path, optional
+        If given, the figure is also saved there (:func:`save_figure`).
+    title : str, optional
+        The figure's title.
+    labels : sequence of str, optional
+        A legend label per run; default the controller's name.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (not attached to pyplot).
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` is a directory or its parent is a file.
+    """
     extra = [k for k in ("d_hat", "psi", "energy", "mode") if any(k in r.signals for r in results)]
     labels_extra = {
         "d_hat": "DOB estimate d̂ [N m]",
