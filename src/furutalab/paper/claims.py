@@ -35,7 +35,27 @@ Results = dict[str, Any]  # scenario id -> ExperimentResult
 
 @dataclass(frozen=True)
 class Claim:
-    """One comparative sentence of Section 4 and its test."""
+    """One comparative sentence of Section 4 and its test (docs/claims.md).
+
+    Parameters
+    ----------
+    id : str
+        The claim's identifier.
+    figure : str
+        The paper's figure it is about (``"Fig. 7"``).
+    scenario : str
+        The experiment id whose results it is checked on (:data:`furutalab.paper.experiments.EXPERIMENTS`).
+    claim : str
+        The paper's sentence.
+    test : str
+        How it is tested, in words.
+    check : callable
+        ``check(result, *also_results) -> (verdict, measured)``, one of :data:`VERDICTS` and the numbers.
+    reason : str
+        The likely reason when the reproduction disagrees.
+    also : tuple of str
+        Further scenarios the check compares with.
+    """
 
     id: str
     figure: str
@@ -62,7 +82,23 @@ RESOLUTION = {"_rad": ENCODER_COUNT_RAD, "_s": 0.1, "_pct": 1.0, "_nm": 1e-3, "_
 
 
 def resolution(key: str) -> float:
-    """Resolution of metric ``key`` (:data:`RESOLUTION`, by the suffix of its name)."""
+    """Return the resolution of metric ``key`` (:data:`RESOLUTION`, by the suffix of its name).
+
+    Parameters
+    ----------
+    key : str
+        A metric name, ending in its unit (``"phi_settling_s"``).
+
+    Returns
+    -------
+    float
+        The smallest difference that means something, in the metric's unit; 0 for an unknown unit.
+
+    Examples
+    --------
+    >>> resolution("phi_settling_s"), resolution("u_peak_nm"), resolution("count")
+    (0.1, 0.001, 0.0)
+    """
     for suffix, r in RESOLUTION.items():
         if key.endswith(suffix):
             return r
@@ -74,8 +110,34 @@ def _m(res: Any, ctrl: str, key: str) -> float:
 
 
 def interval(res: Any, ctrl: str, key: str) -> tuple[float, float]:
-    """Mean of ``key`` over seeds and its uncertainty: the 95 % half-width of the mean (1.96 s / sqrt(n)), at
-    least the metric's :func:`resolution`."""
+    """Return the mean of ``key`` over seeds and its uncertainty.
+
+    The uncertainty is the 95 % half-width of the mean (1.96 s / sqrt(n)), at least the metric's
+    :func:`resolution`.
+
+    Parameters
+    ----------
+    res : ExperimentResult
+        The results of one scenario (its ``metrics`` and ``spread`` by controller, and the number of ``runs``).
+    ctrl : str
+        The controller's name.
+    key : str
+        The metric's name.
+
+    Returns
+    -------
+    mean : float
+        The mean over seeds, in the metric's unit.
+    half_width : float
+        Its uncertainty, in the same unit.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as R
+    >>> r = R(runs=4, metrics={"lq": {"x_s": 1.0}}, spread={"lq": {"x_s": 0.5}})
+    >>> interval(r, "lq", "x_s")
+    (1.0, 0.49)
+    """
     mean, std, n = _m(res, ctrl, key), float(res.spread[ctrl][key]), max(int(res.runs), 1)
     half = 1.96 * std / math.sqrt(n) if n > 1 else 0.0
     return mean, max(half, resolution(key))
@@ -85,6 +147,22 @@ def compare(res: Any, a: str, b: str, key: str, *, smaller: bool = True) -> str:
     """``"win"`` if ``a`` is better than ``b`` on ``key`` (smaller, or larger with ``smaller=False``) by more than
     the two uncertainties together (the 95 % intervals do not overlap), ``"loss"`` if worse by as much, ``"tie"``
     otherwise, and ``"nan"`` when either has no data.
+
+    Parameters
+    ----------
+    res : ExperimentResult
+        The results of one scenario (its ``metrics`` and ``spread`` by controller, and the number of ``runs``).
+    a, b : str
+        The two controllers' names.
+    key : str
+        The metric's name.
+    smaller : bool
+        True if smaller is better.
+
+    Returns
+    -------
+    str
+        ``"win"``, ``"loss"``, ``"tie"`` or ``"nan"``, for ``a`` against ``b``.
 
     Examples
     --------
@@ -106,8 +184,26 @@ def compare(res: Any, a: str, b: str, key: str, *, smaller: bool = True) -> str:
 
 
 def combine(outcomes: list[str]) -> str:
-    """A claim's verdict from its comparisons: all won: holds; some won: partly; all tied: tie; else does not
-    hold. Any comparison without data makes it "does not hold (no data)"."""
+    """Return a claim's verdict from its comparisons.
+
+    All won: holds; some won: partly; all tied: tie; else does not hold. Any comparison without data makes it
+    "does not hold (no data)".
+
+    Parameters
+    ----------
+    outcomes : list of str
+        Results of :func:`compare`.
+
+    Returns
+    -------
+    str
+        One of :data:`VERDICTS`.
+
+    Examples
+    --------
+    >>> combine(["win", "win"]), combine(["win", "tie"]), combine(["tie"]), combine(["win", "nan"])
+    ('holds', 'partly', 'tie', 'does not hold (no data)')
+    """
     if "nan" in outcomes:
         return "does not hold (no data)"
     if outcomes and all(o == "win" for o in outcomes):
@@ -120,7 +216,25 @@ def combine(outcomes: list[str]) -> str:
 
 
 def threshold(values: list[float], ok: Callable[[float], bool]) -> str:
-    """Verdict of a threshold test over several numbers: all pass, some pass, none (NaN: no data)."""
+    """Return the verdict of a threshold test over several numbers: all pass, some pass, none (NaN: no data).
+
+    Parameters
+    ----------
+    values : list of float
+        The numbers tested.
+    ok : callable
+        ``ok(value) -> bool``, the test.
+
+    Returns
+    -------
+    str
+        One of :data:`VERDICTS` other than ``"tie"``.
+
+    Examples
+    --------
+    >>> threshold([3.0, 4.0], lambda v: v > 2), threshold([1.0, 4.0], lambda v: v > 2)
+    ('holds', 'partly')
+    """
     if any(math.isnan(v) for v in values):
         return "does not hold (no data)"
     passed = [ok(v) for v in values]
@@ -480,7 +594,24 @@ CLAIMS: tuple[Claim, ...] = (
 
 
 def evaluate(results: Results) -> list[dict[str, str]]:
-    """Evaluate every claim whose scenario was run; returns rows for the report, claims.csv and results.json."""
+    """Evaluate every claim whose scenario was run, as rows for the report, claims.csv and results.json.
+
+    Parameters
+    ----------
+    results : dict of str to ExperimentResult
+        Results by experiment id (:func:`furutalab.paper.experiments.run_experiment`).
+
+    Returns
+    -------
+    list of dict of str to str
+        Per claim: ``id``, ``figure``, ``claim``, ``test``, ``measured``, ``verdict`` and ``reason`` (empty when
+        it holds). Claims whose scenarios were not run are left out.
+
+    Examples
+    --------
+    >>> evaluate({})
+    []
+    """
     rows = []
     for c in CLAIMS:
         if c.scenario not in results or any(a not in results for a in c.also):
@@ -515,8 +646,21 @@ def _why(c: Claim, ours: dict[str, str], paper: dict[str, str]) -> str:
 
 
 def evaluate_both(ours: Results, paper: Results) -> list[dict[str, str]]:
-    """Every claim judged in our setup and in the paper's (:mod:`furutalab.paper.setups`): the rows of
-    :func:`evaluate` with ``verdict_paper`` and ``measured_paper``, and a reason that cites both."""
+    """Judge every claim in our setup and in the paper's (:mod:`furutalab.paper.setups`).
+
+    Parameters
+    ----------
+    ours : dict of str to ExperimentResult
+        Results of our setup, by experiment id.
+    paper : dict of str to ExperimentResult
+        Results of the paper's setup, by experiment id.
+
+    Returns
+    -------
+    list of dict of str to str
+        The rows of :func:`evaluate` on ``ours`` with ``verdict_paper`` and ``measured_paper``, and a reason
+        that cites both (``"not run"`` where the paper's setup lacks the scenario).
+    """
     by_id = {r["id"]: r for r in evaluate(paper)}
     rows = []
     for r in evaluate(ours):

@@ -30,15 +30,16 @@ __all__ = ["Experiment", "ExperimentResult", "EXPERIMENTS", "run_experiment", "m
 
 @dataclass(frozen=True)
 class Experiment:
-    """One of the paper's comparisons.
+    """One of the paper's comparisons (Section 4, Figs. 7-11; docs/claims.md).
 
-    Attributes
+    Parameters
     ----------
     id : str
         Stable identifier (``"fig07_initial"``), also the key in ``results.json``.
     title, figure : str
         Human title and the paper's figure it reproduces.
-    scenario : Scenario
+    scenario : Scenario or None
+        The scenario every controller runs (None when ``make_scenario`` builds it).
     controllers : tuple of str
         Controller names (:data:`furutalab.control.controllers.CONTROLLER_NAMES`), compared on the same plant.
     metrics : tuple of str
@@ -53,7 +54,7 @@ class Experiment:
     rig : str, optional
         A rig preset (:data:`furutalab.plant.rig.RIG_PRESETS`): the experiment runs on the simulated hardware,
         over several noise realisations (seeds), with controllers built for that rig.
-    payload : optional
+    payload : WaterTip, optional
         A payload on the pendulum tip (the water tip of Fig. 11).
     swingup : bool
         The controllers start with the energy swing-up and catch into the named balance law; on a rig each
@@ -61,6 +62,16 @@ class Experiment:
     plant_error : dict, optional
         Nominal experiments: relative errors of the simulated plant against the design model, by field of
         PendulumParams (``{"J_arm": -0.08}``: the plant's arm inertia is 8 % below the model's).
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.paper.experiments import EXPERIMENTS
+    >>> exp = EXPERIMENTS["fig07_initial"]
+    >>> exp.figure, exp.controllers
+    ('Fig. 7', ('lq', 'ofsmc', 'ofsmc_do'))
+    >>> exp.plant_for(PendulumParams.preset("paper")) == PendulumParams.preset("paper")  # no model error
+    True
     """
 
     id: str
@@ -78,14 +89,35 @@ class Experiment:
     plant_error: dict[str, float] | None = None
 
     def plant_for(self, params: PendulumParams) -> PendulumParams:
-        """The simulated plant: ``params`` with :attr:`plant_error` (relative errors, the controllers still
-        designed for ``params``)."""
+        """Return the simulated plant: ``params`` with :attr:`plant_error` applied.
+
+        Parameters
+        ----------
+        params : PendulumParams
+            The design model (the controllers are still designed for it).
+
+        Returns
+        -------
+        PendulumParams
+            ``params`` with each field of ``plant_error`` scaled by ``1 + error``.
+        """
         if not self.plant_error:
             return params
         return params.replace(**{k: getattr(params, k) * (1.0 + e) for k, e in self.plant_error.items()})
 
     def scenario_for(self, params: PendulumParams) -> Scenario:
-        """The scenario to run with ``params``."""
+        """Return the scenario to run with ``params``.
+
+        Parameters
+        ----------
+        params : PendulumParams
+            The design model (tap impulses are calibrated on it).
+
+        Returns
+        -------
+        Scenario
+            ``make_scenario(params)``, or the fixed ``scenario``.
+        """
         if self.make_scenario is not None:
             return self.make_scenario(params)
         assert self.scenario is not None
@@ -96,8 +128,10 @@ class Experiment:
 class ExperimentResult:
     """Results of :func:`run_experiment`.
 
-    Attributes
+    Parameters
     ----------
+    experiment : Experiment
+        The experiment that was run (with any controller override).
     results : dict
         One representative :class:`SimResult` per controller (the first seed).
     metrics, spread : dict
@@ -105,6 +139,8 @@ class ExperimentResult:
         deterministic nominal experiment).
     runs : int
         Number of runs (noise realisations) per controller.
+    files : dict of str to pathlib.Path
+        The files written (figure, metrics CSV, one ``.npz`` per controller), by kind.
     notes : tuple of str
         What a reader must know to read the numbers (for example a friction compensator given the plant's
         exact Coulomb torque: perfect knowledge).
@@ -352,7 +388,28 @@ def swingup_metrics(result: SimResult, *, band: float = 0.05) -> dict[str, float
 def metrics_table(
     rows: dict[str, dict[str, float]], keys: Sequence[str], spread: dict[str, dict[str, float]] | None = None
 ) -> str:
-    """A fixed-width text table, one row per controller (``mean +- std`` when a spread is given)."""
+    """Format a fixed-width text table, one row per controller (``mean +- std`` when a spread is given).
+
+    Parameters
+    ----------
+    rows : dict of str to dict of str to float
+        Per controller, the metrics by name.
+    keys : sequence of str
+        The metrics shown, as columns.
+    spread : dict of str to dict of str to float, optional
+        Per controller, the standard deviation of each metric.
+
+    Returns
+    -------
+    str
+        The table, a header line then one line per controller.
+
+    Examples
+    --------
+    >>> print(metrics_table({"lq": {"u_peak_nm": 3.8}}, ["u_peak_nm"]))
+    controller            u_peak_nm
+    lq                          3.8
+    """
     w = 22 if spread else 18
     head = "controller   " + "  ".join(f"{k:>{w}s}" for k in keys)
     lines = [head]
@@ -399,6 +456,16 @@ def run_experiment(
     variants : dict, optional
         Run another controller under a label: ``{"lq": "lq_siso"}`` runs lq_siso and reports it as "lq" (the
         paper's setup, :mod:`furutalab.paper.setups`).
+
+    Returns
+    -------
+    ExperimentResult
+        A representative run, the metrics' means and spreads per controller, and the files written.
+
+    Raises
+    ------
+    ParameterError
+        If the experiment id or a controller name is unknown, or ``seeds`` is not a positive int.
     """
     from furutalab._validate import integer
     from furutalab.plant.rig import Rig

@@ -116,6 +116,17 @@ def reproduce(
         At most 4 seeds and a lighter animation (a smoke run of the whole pipeline).
     progress : bool
         Show a progress bar (tqdm) on standard error.
+
+    Returns
+    -------
+    dict
+        The content of ``results.json``: every experiment's metrics, the identification, the certificates
+        and the claims' verdicts.
+
+    Raises
+    ------
+    ParameterError
+        If ``seeds`` is not a positive int, or ``out`` is a file or a non-empty folder furutalab did not write.
     """
     n = integer("seeds", seeds, minimum=1)
     d = Path(out)

@@ -48,7 +48,31 @@ def _with_arm_taps(make: Any) -> Any:
 
 
 def paper_experiment(sid: str) -> tuple[Experiment, dict[str, str]]:
-    """The paper's setup of experiment ``sid``: the modified experiment and the controller variants."""
+    """Return the paper's setup of experiment ``sid``: the modified experiment and the controller variants.
+
+    Parameters
+    ----------
+    sid : str
+        An experiment id of :data:`furutalab.paper.experiments.EXPERIMENTS`.
+
+    Returns
+    -------
+    experiment : Experiment
+        The experiment with arm taps added to tap scenarios and, for Fig. 7, :data:`MODEL_ERROR` on the plant.
+    variants : dict of str to str
+        Controller name to the variant that replaces it (``"lq"`` to ``"lq_siso"``, or ``"lq_naive"`` on a rig).
+
+    Raises
+    ------
+    KeyError
+        If ``sid`` is not an experiment id.
+
+    Examples
+    --------
+    >>> exp, variants = paper_experiment("fig07_initial")
+    >>> variants, exp.plant_error == MODEL_ERROR
+    ({'lq': 'lq_siso'}, True)
+    """
     exp = EXPERIMENTS[sid]
     variants = {"lq": "lq_naive" if exp.rig is not None else "lq_siso"}
     changes: dict[str, Any] = {}
