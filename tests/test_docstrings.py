@@ -1,0 +1,315 @@
+"""Every public function and class of furutalab is documented in numpydoc (as python-control's docstring test).
+
+For each public module (no underscore in its dotted name) and each public object defined there (the names in
+``__all__``, or those without a leading underscore when there is no ``__all__``), numpydoc's validator must find:
+
+* a docstring with a summary, and no unknown section (a misspelt ``Return`` would hide the section);
+* a Parameters section naming every parameter of the signature (a class: its constructor's; names with a
+  leading underscore are private and exempt) and naming no parameter the signature does not have;
+* a Returns section when the function returns a value, a Yields section when it is a generator.
+
+Compiled kernels are checked through their Python function (``py_func``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import pkgutil
+import sys
+import types
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import furutalab
+
+numpydoc_validate = pytest.importorskip("numpydoc.validate", reason="numpydoc is in the test extra")
+from numpydoc.docscrape import get_doc_object  # noqa: E402
+
+# Modules still owned by other engineers' open branches (issues #25-#31): documented by their owners, then
+# removed from here by the lead after merging. A module listed here must still have an undocumented object
+# (test_pending_modules_still_have_gaps): once it passes, its entry must go.
+PENDING = {
+    # campaign/ (#26)
+    "furutalab.campaign.analysis",
+    "furutalab.campaign.cli",
+    "furutalab.campaign.report",
+    "furutalab.campaign.run",
+    "furutalab.campaign.spec",
+    # the CLI (#25, moving into a cli/ package)
+    "furutalab.cli",
+    # codegen/ (#30)
+    "furutalab.codegen.c",
+    # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
+    "furutalab.control.blocks",
+    "furutalab.control.controllers",
+    "furutalab.control.swingup",
+    # envs/ and gym_env.py (#31)
+    "furutalab.envs.core",
+    "furutalab.envs.kernels",
+    "furutalab.envs.policies",
+    "furutalab.envs.render",
+    "furutalab.gym_env",
+    # hw/ (#28)
+    "furutalab.hw.cli",
+    "furutalab.hw.devices",
+    "furutalab.hw.emulator",
+    "furutalab.hw.log",
+    "furutalab.hw.loop",
+    "furutalab.hw.protocol",
+    "furutalab.hw.qube",
+    "furutalab.hw.safety",
+    "furutalab.hw.serial_rig",
+    # ident/ (#29)
+    "furutalab.ident.compression",
+    "furutalab.ident.experiments",
+    "furutalab.ident.fits",
+    "furutalab.ident.oe",
+    "furutalab.ident.quarc",
+    "furutalab.ident.qube",
+    "furutalab.ident.realfits",
+    "furutalab.ident.recording",
+    "furutalab.ident.replay",
+    # plant/identified.py, plant/rig_effects.py (#29); plant/rig.py: its noise kernels (normal_noise) are being
+    # reworked with the rig noise seeding (#26), everything else in it is documented
+    "furutalab.plant.identified",
+    "furutalab.plant.rig_effects",
+    "furutalab.plant.rig",
+    # sim/simulate.py: the shared simulation front end (#25 and others)
+    "furutalab.sim.simulate",
+}
+
+#: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
+CODES = {"GL08", "SS01", "GL06", "RT01", "YD01"}
+
+_HAS_GYM = importlib.util.find_spec("gymnasium") is not None
+_NEEDS_GYM = ("furutalab.envs", "furutalab.gym_env")
+
+
+def _public_module_names() -> list[str]:
+    names = ["furutalab"]
+    for info in pkgutil.walk_packages(furutalab.__path__, "furutalab."):
+        if any(part.startswith("_") for part in info.name.split(".")):
+            continue
+        if not _HAS_GYM and info.name.startswith(_NEEDS_GYM):
+            continue
+        names.append(info.name)
+    return sorted(names)
+
+
+def public_objects(module: types.ModuleType) -> Iterator[tuple[str, Any]]:
+    """The public functions and classes defined in ``module`` (compiled kernels as their Python function)."""
+    names = getattr(module, "__all__", None)
+    if names is None:
+        names = [n for n in vars(module) if not n.startswith("_")]
+    for name in names:
+        obj = getattr(module, name)
+        py = getattr(obj, "py_func", obj)  # a numba dispatcher
+        if not (inspect.isfunction(py) or inspect.isclass(py)):
+            continue
+        if getattr(py, "__module__", None) != module.__name__:
+            continue  # re-exported from where it is defined, and checked there
+        yield name, py
+
+
+def _names(params: Any) -> set[str]:
+    return {p.replace("\\", "").lstrip("*") for p in params}
+
+
+def object_problems(obj: Any) -> list[str]:
+    """What the docstring of one function or class lacks (empty: fully documented)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        doc = get_doc_object(obj)
+        result = numpydoc_validate.validate(doc)
+        v = numpydoc_validate.Validator(doc)
+        signature, documented = _names(v.signature_parameters), _names(v.doc_all_parameters)
+    out = [f"{code} {msg}" for code, msg in result["errors"] if code in CODES]
+    out += [f"docstring: {w.message}" for w in caught if issubclass(w.category, UserWarning)]
+    if not v.raw_doc:
+        return out
+    signature -= {"self", "cls"}
+    missing = sorted(p for p in signature - documented if not p.startswith("_"))
+    unknown = sorted(documented - signature)
+    if missing:
+        out.append(f"Parameters section does not name {missing}")
+    if unknown:
+        out.append(f"Parameters section names {unknown}, which the signature does not have")
+    return out
+
+
+def module_problems(module: types.ModuleType) -> list[str]:
+    """One line per public object of ``module`` whose docstring is incomplete."""
+    return [f"{module.__name__}.{n}: {'; '.join(p)}" for n, o in public_objects(module) if (p := object_problems(o))]
+
+
+MODULES = _public_module_names()
+
+
+def test_modules_found_and_pending_names_are_modules() -> None:
+    assert len(MODULES) > 40 and "furutalab.plant.model" in MODULES
+    skipped = {n for n in PENDING if not _HAS_GYM and n.startswith(_NEEDS_GYM)}
+    stale = sorted(PENDING - set(MODULES) - skipped)
+    assert not stale, f"PENDING names modules that do not exist: {stale}"
+
+
+@pytest.mark.parametrize("name", [m for m in MODULES if m not in PENDING])
+def test_public_objects_documented(name: str) -> None:
+    problems = module_problems(importlib.import_module(name))
+    assert not problems, "undocumented (numpydoc):\n" + "\n".join(problems)
+
+
+def test_pending_modules_still_have_gaps() -> None:
+    """A PENDING module that has become fully documented must leave PENDING (so that it stays documented)."""
+    done = [m for m in sorted(PENDING & set(MODULES)) if not module_problems(importlib.import_module(m))]
+    assert not done, f"fully documented now, remove from PENDING: {done}"
+
+
+# ------------------------------------------------------------------------------------ the checker itself
+SYNTHETIC = '''
+"""A synthetic module."""
+from furutalab.plant.model import linearize
+
+__all__ = ["good", "no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Good", "Bare", "linearize"]
+
+
+def good(x, *args, _private=0, **options):
+    """Double ``x``.
+
+    Parameters
+    ----------
+    x : float
+        A number.
+    *args : float
+        Ignored.
+    **options : dict
+        Ignored.
+
+    Returns
+    -------
+    float
+        ``2 x``.
+    """
+    def helper():
+        return 1
+    return 2 * x
+
+
+def no_doc(x):
+    return x
+
+
+def no_param(x, y):
+    """Add.
+
+    Parameters
+    ----------
+    x : float
+        A number.
+
+    Returns
+    -------
+    float
+        The sum.
+    """
+    return x + y
+
+
+def no_returns(x):
+    """Negate.
+
+    Parameters
+    ----------
+    x : float
+        A number.
+    """
+    return -x
+
+
+def no_yields():
+    """Count."""
+    yield 1
+
+
+def stale_param():
+    """Nothing.
+
+    Parameters
+    ----------
+    gone : int
+        Removed long ago.
+    """
+
+
+class Good:
+    """A thing.
+
+    Parameters
+    ----------
+    a : int
+        Its size.
+    """
+
+    def __init__(self, a, _cache=None):
+        self.a = a
+
+
+class Bare:
+    """A thing without its parameters."""
+
+    def __init__(self, a):
+        self.a = a
+
+
+def _private():
+    pass
+'''
+
+
+@pytest.fixture
+def synthetic(tmp_path: Path) -> types.ModuleType:
+    path = tmp_path / "furutalab_synthetic_docs.py"
+    path.write_text(SYNTHETIC)
+    spec = importlib.util.spec_from_file_location("furutalab_synthetic_docs", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        del sys.modules[spec.name]
+
+
+def test_checker_finds_each_kind_of_gap(synthetic: types.ModuleType) -> None:
+    found = {line.split(":")[0].rsplit(".", 1)[1]: line for line in module_problems(synthetic)}
+    assert set(found) == {"no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Bare"}, found
+    assert "GL08" in found["no_doc"]
+    assert "['y']" in found["no_param"]
+    assert "RT01" in found["no_returns"]
+    assert "YD01" in found["no_yields"]
+    assert "['gone']" in found["stale_param"]
+    assert "['a']" in found["Bare"]
+    # good(): *args/**options by name, the private keyword exempt, a nested function's return ignored;
+    # Good: the constructor's private parameter exempt; linearize: re-exported, checked where it is defined
+
+
+def test_new_undocumented_function_in_a_covered_module_fails(synthetic: types.ModuleType) -> None:
+    """A covered module (not in PENDING) that gains an undocumented public function no longer passes."""
+    from furutalab.sim import metrics
+
+    assert "furutalab.sim.metrics" not in PENDING and not module_problems(metrics)
+    grown = types.ModuleType(metrics.__name__)
+    grown.__dict__.update(vars(metrics))
+    added = synthetic.no_doc
+    added_here = types.FunctionType(added.__code__, added.__globals__, "added")
+    added_here.__module__ = metrics.__name__
+    grown.__dict__["added"] = added_here
+    grown.__all__ = [*metrics.__all__, "added"]
+    problems = module_problems(grown)
+    assert problems == [f"{metrics.__name__}.added: GL08 The object does not have a docstring"], problems
