@@ -8,11 +8,14 @@ For each public module (no underscore in its dotted name) and each public object
   leading underscore are private and exempt) and naming no parameter the signature does not have;
 * a Returns section when the function returns a value, a Yields section when it is a generator.
 
+The public methods a class defines are checked the same way; its properties need a docstring.
+
 Compiled kernels are checked through their Python function (``py_func``).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import inspect
@@ -80,6 +83,9 @@ PENDING = {
     "furutalab.plant.identified",
     "furutalab.plant.rig_effects",
     "furutalab.plant.rig",
+    # plant/friction.py: its functions and classes are documented, four methods not yet (ArmFriction.write,
+    # .torque, .to_dict, FrictionCompensator.to_dict); outside this branch's list of modules
+    "furutalab.plant.friction",
     # sim/simulate.py: the shared simulation front end (#25 and others)
     "furutalab.sim.simulate",
 }
@@ -143,9 +149,37 @@ def object_problems(obj: Any) -> list[str]:
     return out
 
 
+def public_members(cls: type) -> Iterator[tuple[str, Any, bool]]:
+    """The public methods and properties a class defines itself: ``(name, function, is_property)``."""
+    for name, attr in vars(cls).items():
+        if name.startswith("_"):
+            continue
+        if isinstance(attr, property):
+            yield name, attr.fget, True
+        elif isinstance(attr, functools.cached_property):
+            yield name, attr.func, True
+        elif isinstance(attr, (classmethod, staticmethod)):
+            yield name, attr.__func__, False
+        elif inspect.isfunction(attr):
+            yield name, attr, False
+
+
 def module_problems(module: types.ModuleType) -> list[str]:
-    """One line per public object of ``module`` whose docstring is incomplete."""
-    return [f"{module.__name__}.{n}: {'; '.join(p)}" for n, o in public_objects(module) if (p := object_problems(o))]
+    """One line per public object (or method, or property) of ``module`` whose docstring is incomplete.
+
+    A property is documented like an attribute: it needs a docstring, no sections.
+    """
+    out = []
+    for name, obj in public_objects(module):
+        found = {name: object_problems(obj)}
+        if inspect.isclass(obj):
+            for m, func, is_property in public_members(obj):
+                if is_property:
+                    found[f"{name}.{m}"] = [] if inspect.getdoc(func) else ["GL08 The property has no docstring"]
+                else:
+                    found[f"{name}.{m}"] = object_problems(func)
+        out += [f"{module.__name__}.{n}: {'; '.join(p)}" for n, p in found.items() if p]
+    return out
 
 
 MODULES = _public_module_names()
@@ -175,7 +209,8 @@ SYNTHETIC = '''
 """A synthetic module."""
 from furutalab.plant.model import linearize
 
-__all__ = ["good", "no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Good", "Bare", "linearize"]
+__all__ = ["good", "no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Good", "Bare", "Methods",
+           "linearize"]
 
 
 def good(x, *args, _private=0, **options):
@@ -266,6 +301,30 @@ class Bare:
         self.a = a
 
 
+class Methods:
+    """A thing with methods."""
+
+    @property
+    def size(self):
+        """Its size."""
+        return 1
+
+    @property
+    def bare(self):
+        return 2
+
+    def scaled(self, k):
+        """Scale without saying by what, nor what comes back."""
+        return k
+
+    @classmethod
+    def make(cls):
+        return cls()
+
+    def _hidden(self):
+        return 3
+
+
 def _private():
     pass
 '''
@@ -288,15 +347,19 @@ def synthetic(tmp_path: Path) -> types.ModuleType:
 
 def test_checker_finds_each_kind_of_gap(synthetic: types.ModuleType) -> None:
     found = {line.split(":")[0].rsplit(".", 1)[1]: line for line in module_problems(synthetic)}
-    assert set(found) == {"no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Bare"}, found
+    expected = {"no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Bare"}
+    assert set(found) == expected | {"bare", "scaled", "make"}, found
     assert "GL08" in found["no_doc"]
     assert "['y']" in found["no_param"]
     assert "RT01" in found["no_returns"]
     assert "YD01" in found["no_yields"]
     assert "['gone']" in found["stale_param"]
     assert "['a']" in found["Bare"]
+    assert "GL08" in found["bare"] and "GL08" in found["make"]
+    assert "['k']" in found["scaled"] and "RT01" in found["scaled"]
     # good(): *args/**options by name, the private keyword exempt, a nested function's return ignored;
-    # Good: the constructor's private parameter exempt; linearize: re-exported, checked where it is defined
+    # Good: the constructor's private parameter exempt; Methods.size: a property with a docstring;
+    # linearize: re-exported, checked where it is defined
 
 
 def test_new_undocumented_function_in_a_covered_module_fails(synthetic: types.ModuleType) -> None:

@@ -178,6 +178,14 @@ class Margins:
         return 20 * float(np.log10(self.gain_low)), 20 * float(np.log10(self.gain_high))
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the margins as a JSON-ready dict, the gain margins in dB included.
+
+        Returns
+        -------
+        dict of str to float
+            ``spectral_radius``, ``gain_low``, ``gain_high``, ``gain_margin_low_db``, ``gain_margin_high_db``
+            and ``delay_samples``.
+        """
         lo, hi = self.gain_margin_db
         return {
             "spectral_radius": self.spectral_radius,

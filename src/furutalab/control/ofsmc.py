@@ -438,8 +438,19 @@ class OFSMCDesign:
         return self.C.shape[0]
 
     def closed_loop_matrix(self, *, linearised_unit_vector: bool = False) -> Mat:
-        """``A_cl`` of plant plus compensator ``(x, w)`` with ``u = u_L`` (and, optionally, u_n linearised
-        about s = 0, i.e. ``-rho0/delta Lambda^-1 P s``)."""
+        """Return ``A_cl`` of plant plus compensator ``(x, w)`` with ``u = u_L`` (optionally u_n linearised).
+
+        Parameters
+        ----------
+        linearised_unit_vector : bool
+            Add the unit-vector term linearised about s = 0, ``-rho0/delta Lambda^-1 P s`` (Eq. 29 with
+            ``||P s|| << delta``).
+
+        Returns
+        -------
+        ndarray, shape (2n - p, 2n - p)
+            The closed-loop matrix in the original coordinates ``(x, w)``.
+        """
         Gw, Gy = self.Gw, self.Gy
         if linearised_unit_vector and self.delta > 0:
             k = self.rho0 / self.delta * np.linalg.solve(self.Lambda, self.P)
@@ -448,26 +459,42 @@ class OFSMCDesign:
         return np.block([[A + B @ Gy @ C, B @ Gw], [self.Bw @ C, self.Aw]])
 
     def equivalent_state_feedback(self) -> Mat:
-        """The surface ``s = 0`` with an exact compensator, written as ``u-channel state = -K_eq x``.
+        """Return the surface ``s = 0`` with an exact compensator as a map of the state, ``s = S_x x``.
 
-        Returns ``S_x`` normalised so that ``s = 0`` reads ``x_last = -K_eq x_rest`` for a dynamically
-        extended plant (last state = the torque integrator); in general returns ``S_orig`` with
-        ``s = S_orig x`` on the exact-estimate manifold.
+        For a dynamically extended plant (last state = the torque integrator) ``s = 0`` then reads
+        ``x_last = -K_eq x_rest``, an equivalent state feedback.
+
+        Returns
+        -------
+        ndarray, shape (m, n)
+            ``S_x = Sw Wx + Sy C``, on the manifold where the compensator is exact.
         """
         M = self.compensator_from_state()  # w = M x when the compensator is exact
         return np.asarray(self.Sw @ M + self.Sy @ self.C)
 
     def compensator_from_state(self) -> Mat:
-        """``Wx`` with ``w = Wx x`` for a known state x (original coordinates): ``[x_r; x_11 + L x_12]``.
+        """Return ``Wx`` with ``w = Wx x`` for a known state x (original coordinates): ``[x_r; x_11 + L x_12]``.
 
         Used to seed the compensator from another estimate (the sensor filter's rates at a swing-up catch).
+
+        Returns
+        -------
+        ndarray, shape (n - p, n)
+            The map from the state to the compensator state.
         """
         return _compensator_map(self.canonical, self.L) @ self.canonical.T_t
 
     def state_estimate(self) -> tuple[Mat, Mat]:
-        """``(Ew, Ey)`` with the state estimate ``x_hat = Ew w + Ey y`` in the original coordinates.
+        """Return ``(Ew, Ey)`` with the state estimate ``x_hat = Ew w + Ey y`` in the original coordinates.
 
         In canonical coordinates ``x_hat = [z_r; x_c - L x_12; x_12; x_2]`` with ``[x_12; x_2] = T^T y``.
+
+        Returns
+        -------
+        Ew : ndarray, shape (n, n - p)
+            Weight of the compensator state.
+        Ey : ndarray, shape (n, p)
+            Weight of the measurement.
         """
         ct = self.canonical
         n, p, m, r, q = ct.n, ct.p, ct.m, ct.r, self.q
@@ -480,7 +507,13 @@ class OFSMCDesign:
         return Ti @ Mw, Ti @ My @ ct.T.T
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary (dimensions, poles, certificates, runtime matrices)."""
+        """Return a JSON-ready summary (dimensions, poles, certificates, runtime matrices).
+
+        Returns
+        -------
+        dict
+            Complex poles as ``[re, im]`` pairs, matrices as nested lists.
+        """
 
         def cl(z: NDArray[Any]) -> list[list[float]]:
             return [[float(v.real), float(v.imag)] for v in np.atleast_1d(z)]

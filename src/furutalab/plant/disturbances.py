@@ -88,6 +88,13 @@ class Step:
         return self.amplitude * (np.clip(t, self.t_start, end) - self.t_start)
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the disturbance as a scenario-file table (``[[disturbances]]`` in TOML).
+
+        Returns
+        -------
+        dict
+            ``type`` and the fields.
+        """
         return {
             "type": "step",
             "axis": self.axis,
@@ -152,6 +159,13 @@ class Tap:
         return self.amplitude * self.width / np.pi * (1.0 - np.cos(np.pi * tau / self.width))
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the disturbance as a scenario-file table (``[[disturbances]]`` in TOML).
+
+        Returns
+        -------
+        dict
+            ``type`` and the fields.
+        """
         return {
             "type": "tap",
             "axis": self.axis,
@@ -235,6 +249,13 @@ class Profile:
         return out
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the disturbance as a scenario-file table (``[[disturbances]]`` in TOML).
+
+        Returns
+        -------
+        dict
+            ``type`` and the fields; only the name of the function, which a file cannot hold.
+        """
         return {"type": "profile", "axis": self.axis, "name": self.name}
 
 
