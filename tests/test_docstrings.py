@@ -3,7 +3,7 @@
 For each public module (no underscore in its dotted name) and each public object defined there (the names in
 ``__all__``, or those without a leading underscore when there is no ``__all__``), numpydoc's validator must find:
 
-* a docstring with a summary, and no unknown section (a misspelt ``Return`` would hide the section);
+* a docstring with a one-line summary, and no unknown section (a misspelt ``Return`` would hide the section);
 * a Parameters section naming every parameter of the signature (a class: its constructor's; names with a
   leading underscore are private and exempt) and naming no parameter the signature does not have;
 * a Returns section when the function returns a value, a Yields section when it is a generator.
@@ -91,7 +91,7 @@ PENDING = {
 }
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
-CODES = {"GL08", "SS01", "GL06", "RT01", "YD01"}
+CODES = {"GL08", "SS01", "GL06", "RT01", "YD01", "SS06"}
 
 _HAS_GYM = importlib.util.find_spec("gymnasium") is not None
 _NEEDS_GYM = ("furutalab.envs", "furutalab.gym_env")
@@ -209,8 +209,10 @@ SYNTHETIC = '''
 """A synthetic module."""
 from furutalab.plant.model import linearize
 
-__all__ = ["good", "no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Good", "Bare", "Methods",
-           "linearize"]
+__all__ = [
+    "good", "no_doc", "no_param", "no_returns", "no_yields", "stale_param", "long_summary", "Good", "Bare", "Methods",
+    "linearize",
+]
 
 
 def good(x, *args, _private=0, **options):
@@ -269,6 +271,11 @@ def no_returns(x):
 def no_yields():
     """Count."""
     yield 1
+
+
+def long_summary():
+    """A summary that does not
+    fit on one line."""
 
 
 def stale_param():
@@ -347,13 +354,14 @@ def synthetic(tmp_path: Path) -> types.ModuleType:
 
 def test_checker_finds_each_kind_of_gap(synthetic: types.ModuleType) -> None:
     found = {line.split(":")[0].rsplit(".", 1)[1]: line for line in module_problems(synthetic)}
-    expected = {"no_doc", "no_param", "no_returns", "no_yields", "stale_param", "Bare"}
+    expected = {"no_doc", "no_param", "no_returns", "no_yields", "stale_param", "long_summary", "Bare"}
     assert set(found) == expected | {"bare", "scaled", "make"}, found
     assert "GL08" in found["no_doc"]
     assert "['y']" in found["no_param"]
     assert "RT01" in found["no_returns"]
     assert "YD01" in found["no_yields"]
     assert "['gone']" in found["stale_param"]
+    assert "SS06" in found["long_summary"]
     assert "['a']" in found["Bare"]
     assert "GL08" in found["bare"] and "GL08" in found["make"]
     assert "['k']" in found["scaled"] and "RT01" in found["scaled"]

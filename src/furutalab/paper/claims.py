@@ -144,9 +144,11 @@ def interval(res: Any, ctrl: str, key: str) -> tuple[float, float]:
 
 
 def compare(res: Any, a: str, b: str, key: str, *, smaller: bool = True) -> str:
-    """``"win"`` if ``a`` is better than ``b`` on ``key`` (smaller, or larger with ``smaller=False``) by more than
-    the two uncertainties together (the 95 % intervals do not overlap), ``"loss"`` if worse by as much, ``"tie"``
-    otherwise, and ``"nan"`` when either has no data.
+    """Compare controllers ``a`` and ``b`` on metric ``key``, beyond both uncertainties.
+
+    ``"win"`` if ``a`` is better than ``b`` (smaller, or larger with ``smaller=False``) by more than the two
+    uncertainties of :func:`interval` together (the 95 % intervals do not overlap), ``"loss"`` if worse by as much,
+    ``"tie"`` otherwise, and ``"nan"`` when either has no data.
 
     Parameters
     ----------

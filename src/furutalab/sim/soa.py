@@ -54,8 +54,9 @@ def run_batch_soa(
     X0, PV, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S,
     status, lanes,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`furutalab.sim.engine.run_batch` for nominal plants without Coulomb friction, in SoA blocks; the
-    program runs in the interpreter (for the built-in LQ, :func:`run_batch_soa_lq`).
+    """Run :func:`furutalab.sim.engine.run_batch` for nominal plants without Coulomb friction, in SoA blocks.
+
+    The program runs in the interpreter (for the built-in LQ, :func:`run_batch_soa_lq`).
 
     ``lanes`` (:data:`LANES`) is an argument, not a constant, on purpose: with a trip count known at compile time
     LLVM unrolls the lane loops fully, and then no longer vectorises them (docs/simulation.md).
