@@ -15,6 +15,7 @@ Compiled kernels are checked through their Python function (``py_func``).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import importlib.util
@@ -40,12 +41,9 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 PENDING = {
     # campaign/ (#26)
     "furutalab.campaign.analysis",
-    "furutalab.campaign.cli",
     "furutalab.campaign.report",
     "furutalab.campaign.run",
     "furutalab.campaign.spec",
-    # the CLI (#25, moving into a cli/ package)
-    "furutalab.cli",
     # codegen/ (#30)
     "furutalab.codegen.c",
     # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
@@ -59,7 +57,6 @@ PENDING = {
     "furutalab.envs.render",
     "furutalab.gym_env",
     # hw/ (#28)
-    "furutalab.hw.cli",
     "furutalab.hw.devices",
     "furutalab.hw.emulator",
     "furutalab.hw.log",
@@ -86,8 +83,6 @@ PENDING = {
     # plant/friction.py: its functions and classes are documented, four methods not yet (ArmFriction.write,
     # .torque, .to_dict, FrictionCompensator.to_dict); outside this branch's list of modules
     "furutalab.plant.friction",
-    # sim/simulate.py: the shared simulation front end (#25 and others)
-    "furutalab.sim.simulate",
 }
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
@@ -135,6 +130,8 @@ def object_problems(obj: Any) -> list[str]:
         result = numpydoc_validate.validate(doc)
         v = numpydoc_validate.Validator(doc)
         signature, documented = _names(v.signature_parameters), _names(v.doc_all_parameters)
+    if dataclasses.is_dataclass(obj):  # a dataclass's fields are its constructor's parameters and its attributes
+        documented |= _names(p.name for p in doc["Attributes"]) & signature
     out = [f"{code} {msg}" for code, msg in result["errors"] if code in CODES]
     out += [f"docstring: {w.message}" for w in caught if issubclass(w.category, UserWarning)]
     if not v.raw_doc:

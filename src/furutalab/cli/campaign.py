@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+__all__ = ["add_parsers"]
+
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     from furutalab.campaign.run import run_campaign
@@ -32,6 +34,13 @@ def cmd_campaign_report(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     pc = sub.add_parser("campaign", help="a robustness campaign from a TOML spec (examples/campaigns/)")
     pc.add_argument("spec")
     pc.add_argument("--out", help="output directory (default out/campaigns/NAME)")

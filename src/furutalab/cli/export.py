@@ -7,6 +7,8 @@ from typing import Any
 
 from furutalab.errors import UsageError
 
+__all__ = ["add_parsers"]
+
 
 def _load_params(path: str) -> Any:
     from furutalab._io import read_toml
@@ -62,6 +64,13 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     from furutalab.catalog import CONTROLLER_NAMES, PRECISIONS, rig_names
 
     pe = sub.add_parser("export", help="write a designed controller as C99 (furuta_ctrl.h/.c) for a microcontroller")

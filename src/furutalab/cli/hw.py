@@ -119,6 +119,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     from furutalab.catalog import CONTROLLER_NAMES, rig_names
 
     pr = sub.add_parser("run", help="run a controller on a device (simulated rig in real time, serial rig, QUBE)")

@@ -10,6 +10,8 @@ from typing import Any
 
 from furutalab.errors import UsageError
 
+__all__ = ["add_parsers"]
+
 
 def quarc_files(args: argparse.Namespace) -> dict[str, str | Path]:
     """``{kind: path}`` from ``--quarc KIND=PATH`` flags and ``--example``."""
@@ -230,7 +232,13 @@ def cmd_excite(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
-    """Add ``identify``, ``excite`` to the sub-command parser ``sub``."""
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     from furutalab.catalog import rig_names
 
     pid = sub.add_parser(

@@ -10,7 +10,7 @@ from typing import Any
 from furutalab._version import __version__
 from furutalab.cli.common import check_outputs, params_of, print_table, write_metrics_csv
 
-__all__ = ["add_parsers", "cmd_info", "cmd_simulate", "cmd_dob_analysis", "cmd_animate"]
+__all__ = ["add_parsers"]
 
 
 def _fmt_matrix(a: Any) -> str:
@@ -177,7 +177,13 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
-    """Add ``info``, ``simulate``, ``dob-analysis``, ``animate`` to the sub-command parser ``sub``."""
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     from furutalab.catalog import CONTROLLER_NAMES, rig_names
     from furutalab.catalog import PARAM_PRESETS as PRESETS
 

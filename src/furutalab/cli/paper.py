@@ -9,7 +9,7 @@ from typing import Any
 from furutalab.cli.common import params_of
 from furutalab.errors import UsageError
 
-__all__ = ["add_parsers", "cmd_experiment", "cmd_reproduce"]
+__all__ = ["add_parsers"]
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -45,7 +45,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
-    """Add ``experiment``, ``reproduce`` to the sub-command parser ``sub``."""
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
     from furutalab.catalog import EXPERIMENT_NAMES
     from furutalab.catalog import PARAM_PRESETS as PRESETS
 

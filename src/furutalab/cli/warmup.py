@@ -7,7 +7,7 @@ from typing import Any
 
 from furutalab.errors import UsageError
 
-__all__ = ["add_parsers", "cmd_warmup"]
+__all__ = ["add_parsers"]
 
 
 def cmd_warmup(args: argparse.Namespace) -> int:
@@ -29,7 +29,13 @@ def cmd_warmup(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: Any) -> None:
-    """Add ``warmup`` to the sub-command parser ``sub``."""
+    """Add this module's commands to the command line.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``furutalab`` parser's sub-commands (:func:`furutalab.cli.build_parser`).
+    """
 
     pw = sub.add_parser("warmup", help="compile every kernel into the cache now (make demo / make test do it)")
     pw.add_argument("--only", help="only the cases whose name contains this text")

@@ -68,8 +68,10 @@ class SimResult:
     signals : dict of str to ndarray
         The controller's named internal signals (``s``, ``zeta``, ``d_hat``, ...).
     status : {"ok", "fell", "diverged"}
-    controller, sensor : str
-        Labels; ``sensor == "full-state"`` marks a baseline that is not implementable on the rig.
+    controller : str
+        The controller's name.
+    sensor : str
+        What it measured; ``"full-state"`` marks a baseline that is not implementable on the rig.
     metadata : dict
         Parameters, scenario, controller description, package version, seed.
     """
@@ -85,7 +87,18 @@ class SimResult:
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def save(self, path: str | Path) -> Path:
-        """Write an ``.npz`` (arrays plus JSON metadata), atomically."""
+        """Write an ``.npz`` (arrays plus JSON metadata), atomically.
+
+        Parameters
+        ----------
+        path : path
+            The file (``furutalab animate`` and :meth:`load` read it).
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
         arrays: dict[str, Any] = {"t": self.t, "x": self.x, "y": self.y, "u": self.u}
         arrays.update({f"signal:{k}": v for k, v in self.signals.items()})
         meta = {
@@ -105,7 +118,18 @@ class SimResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : path
+            An ``.npz`` of :meth:`save` (or of a batch run's :meth:`BatchResult.run`).
+
+        Returns
+        -------
+        SimResult
+            The run.
+        """
         try:
             with np.load(Path(path), allow_pickle=False) as z:
                 meta = json.loads(str(z["metadata_json"]))
@@ -130,7 +154,18 @@ class SimResult:
             ) from None
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically."""
+        """Write ``t, theta, phi, theta_dot, phi_dot, u`` and the signals as CSV, atomically.
+
+        Parameters
+        ----------
+        path : path
+            The CSV file (a header line; s, rad, rad/s, N m).
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
         cols = [self.t[:, None], self.x, self.u[:, None]] + [v.reshape(len(self.t), -1) for v in self.signals.values()]
         header = ["t_s", "theta_rad", "phi_rad", "theta_dot_rad_s", "phi_dot_rad_s", "u_nm", *self.signals]
         buf = io.StringIO()
@@ -138,7 +173,13 @@ class SimResult:
         return atomic_write_text(path, buf.getvalue())
 
     def metrics(self) -> dict[str, float]:
-        """Standard metrics (:func:`furutalab.sim.metrics.summarize`)."""
+        """Standard metrics (:func:`furutalab.sim.metrics.summarize`).
+
+        Returns
+        -------
+        dict
+            Metric name (ending in its unit) -> value.
+        """
         from furutalab.sim.metrics import summarize
 
         return summarize(self)
@@ -150,6 +191,33 @@ class BatchResult:
     """Many runs of one controller structure; arrays are ``(runs, N_rec, ...)``.
 
     ``record_every`` > 1 keeps every k-th sample only (to bound memory in large Monte Carlo runs).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N_rec,)
+        Recorded sample times [s].
+    x : ndarray, shape (runs, N_rec, 4)
+        Plant states.
+    y : ndarray, shape (runs, N_rec, p)
+        What the controllers saw.
+    u : ndarray, shape (runs, N_rec)
+        Applied torques [N m].
+    signals : dict of str to ndarray
+        The controllers' named signals, ``(runs, N_rec, ...)``.
+    status : tuple of str
+        Each run's ``"ok"``, ``"fell"`` or ``"diverged"``.
+    controller : str
+        The controller's name.
+    sensor : str
+        What it measured.
+    params : tuple
+        Each run's plant parameters.
+    x0 : ndarray, shape (runs, 4)
+        Each run's start state.
+    record_every : int
+        Samples per record.
+    metadata : dict
+        Scenario, controller description, package version.
     """
 
     t: NDArray[Any]
@@ -176,7 +244,18 @@ class BatchResult:
         return float(np.mean([s != "ok" for s in self.status]))
 
     def run(self, i: int) -> SimResult:
-        """Run ``i`` as a :class:`SimResult`."""
+        """Run ``i`` as a :class:`SimResult`.
+
+        Parameters
+        ----------
+        i : int
+            The run's index, in ``range(runs)``.
+
+        Returns
+        -------
+        SimResult
+            Its records (every ``record_every``-th sample), with its parameters in the metadata.
+        """
         return SimResult(
             t=self.t,
             x=self.x[i],
@@ -190,7 +269,13 @@ class BatchResult:
         )
 
     def metrics(self) -> list[dict[str, float]]:
-        """:func:`furutalab.sim.metrics.summarize` of every run."""
+        """:func:`furutalab.sim.metrics.summarize` of every run.
+
+        Returns
+        -------
+        list of dict
+            One metrics dict per run.
+        """
         return [self.run(i).metrics() for i in range(self.runs)]
 
 

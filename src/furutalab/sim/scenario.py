@@ -92,17 +92,40 @@ class Scenario:
         return round(self.t_final / self.dt)
 
     def replace(self, **changes: Any) -> Scenario:
-        """Copy with some fields changed (validated again)."""
+        """Copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Field name -> new value.
+
+        Returns
+        -------
+        Scenario
+            The new scenario.
+        """
         return replace_fields(self, changes)
 
     def disturbance_table(self) -> NDArray[np.float64]:
-        """Sub-step averages of the disturbance torques, shape ``(n_steps * substeps, 2)`` [N m]."""
+        """Sub-step averages of the disturbance torques.
+
+        Returns
+        -------
+        ndarray, shape (n_steps * substeps, 2)
+            Arm and pendulum torque [N m], averaged over each RK4 sub-step.
+        """
         m = self.n_steps * self.substeps
         edges = np.arange(m + 1) * (self.dt / self.substeps)
         return tabulate(self.disturbances, edges.astype(np.float64))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON/TOML-ready dict (profiles are recorded by name only)."""
+        """JSON/TOML-ready dict (profiles are recorded by name only).
+
+        Returns
+        -------
+        dict
+            Field name -> value, as :meth:`from_dict` reads it.
+        """
         return {
             "x0": list(self.x0),
             "t_final": self.t_final,
@@ -117,7 +140,18 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Scenario:
-        """Build from a dict such as a TOML table. ``phi0`` [rad] may stand in for ``x0``."""
+        """Build from a dict such as a TOML table.
+
+        Parameters
+        ----------
+        data : dict
+            Field names -> values; ``phi0`` [rad] may stand in for ``x0``; ``disturbances`` a list of tables.
+
+        Returns
+        -------
+        Scenario
+            The checked scenario.
+        """
         d = dict(data)
         names = {f.name for f in fields(cls)}
         if "phi0" in d:
@@ -139,7 +173,18 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
-        """Read a scenario file: top-level keys as in :meth:`from_dict`, ``[[disturbances]]`` tables."""
+        """Read a scenario file: top-level keys as in :meth:`from_dict`, ``[[disturbances]]`` tables.
+
+        Parameters
+        ----------
+        path : path
+            The TOML file (README, "A scenario file").
+
+        Returns
+        -------
+        Scenario
+            The checked scenario.
+        """
         p = Path(path)
         try:
             data = tomllib.loads(p.read_text(encoding="utf-8"))
@@ -161,8 +206,25 @@ class Scenario:
         return cls.from_dict(data)
 
     def memory_bytes(self, *, n_signals: int = 0, runs: int = 1, record_every: int = 1) -> int:
-        """Memory a simulation of this scenario allocates [bytes]: the disturbance table (two torques per
-        sub-step) and the records (state, measurements, torque and signals per recorded sample and run)."""
+        """Memory a simulation of this scenario allocates [bytes].
+
+        The disturbance table (two torques per sub-step) and the records (state, measurements, torque and
+        signals per recorded sample and run).
+
+        Parameters
+        ----------
+        n_signals : int
+            The controller's logged signals.
+        runs : int
+            Runs of a batch.
+        record_every : int
+            Every how many samples a batch records.
+
+        Returns
+        -------
+        int
+            Bytes.
+        """
         table = self.n_steps * self.substeps * 2 * 8
         records = runs * (self.n_steps // record_every + 1) * (4 + 4 + 3 + n_signals) * 8
         return int(table + records)
