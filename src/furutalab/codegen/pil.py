@@ -1,0 +1,290 @@
+"""Processor in the loop: the exported controller on an emulated Cortex-M4F (docs/codegen.md).
+
+:func:`reference_vectors` records measurements and the Python step's commands in a closed loop,
+:func:`write_test_vectors` writes them as ``<prefix>_test.c`` with ``<prefix>_selftest()``, :func:`build_m4`
+cross-compiles the export, the vectors and a driver for QEMU's ``mps2-an386`` board (a Cortex-M4 with FPU) with
+newlib's semihosting runtime, and :func:`run_m4` runs it under ``qemu-system-arm`` and counts the instructions the
+target executes per step (QEMU's translation-block log: the instructions of every block, summed over its runs).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from furutalab._version import __version__
+from furutalab.errors import ParameterError
+
+__all__ = [
+    "M4_FLAGS",
+    "M4_TOOLS",
+    "PilRun",
+    "reference_vectors",
+    "write_test_vectors",
+    "build_m4",
+    "run_m4",
+    "linked_size",
+    "missing_tools",
+]
+
+#: compiler flags of a Cortex-M4F with its single-precision FPU (hard-float calling convention)
+M4_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
+#: the programs the processor-in-the-loop run needs (Debian: gcc-arm-none-eabi, libnewlib-arm-none-eabi,
+#: qemu-system-arm)
+M4_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
+
+
+def missing_tools() -> list[str]:
+    """The programs of :data:`M4_TOOLS` that are not on ``PATH``."""
+    return [t for t in M4_TOOLS if shutil.which(t) is None]
+
+
+class _Recorder:
+    """Runs a controller in the loop and records what it was given and what it returned."""
+
+    def __init__(self, ctrl: Any) -> None:
+        self.c, self.dt, self.sensor = ctrl, ctrl.dt, ctrl.sensor
+        self.y: list[NDArray[np.float64]] = []
+        self.u: list[NDArray[np.float64]] = []
+        self.status: list[int] = []
+
+    def reset(self) -> None:
+        self.c.reset()
+        self.y, self.u, self.status = [], [], []
+
+    def step(self, t: float, y: Any) -> Any:
+        u = self.c.step(t, y)
+        self.y.append(np.array(y, dtype=np.float64))
+        self.u.append(np.atleast_1d(np.asarray(u, dtype=np.float64)).copy())
+        self.status.append(int(self.c.status))
+        return u
+
+
+def reference_vectors(
+    controller: Any, plant: Any, n: int, x0: ArrayLike = (0.0, 0.3, 0.0, 0.0), substeps: int = 4
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """``n`` consecutive samples of ``controller`` (a :class:`~furutalab.BuiltinController`) in the closed loop
+    on ``plant`` from ``x0``: the measurements ``y`` (n, ny), the commands ``u`` (n, nu) and the status codes
+    (n,) its step returned."""
+    from furutalab.sim.simulate import Scenario, simulate
+
+    rec = _Recorder(controller)
+    x = tuple(float(v) for v in np.asarray(x0, dtype=np.float64))
+    sc = Scenario(x0=x, t_final=n * controller.dt, dt=controller.dt, substeps=substeps, fall_angle=None)
+    simulate(plant, rec, sc)
+    return np.array(rec.y[:n]), np.array(rec.u[:n]), np.array(rec.status[:n], dtype=np.int64)
+
+
+def _hex(v: float, single: bool) -> str:
+    """An exact C99 literal of ``v`` (hexadecimal floating constant, or a <math.h> macro if not finite)."""
+    if np.isnan(v):
+        return "NAN"
+    if np.isinf(v):
+        return "INFINITY" if v > 0 else "-INFINITY"
+    if single:
+        return float(np.float32(v)).hex() + "f"
+    return float(v).hex()
+
+
+def _rows(values: NDArray[Any], lit: Any, per_row: int = 4) -> list[str]:
+    lits = [lit(v) for v in values.ravel()]
+    return [", ".join(lits[i : i + per_row]) + "," for i in range(0, len(lits), per_row)]
+
+
+def write_test_vectors(
+    out_dir: str | Path,
+    controller: Any,
+    y: ArrayLike,
+    u: ArrayLike,
+    status: ArrayLike,
+    *,
+    precision: str = "float64",
+    prefix: str = "furuta_ctrl",
+    source: str = "the Python step (BuiltinController.step)",
+) -> Path:
+    """Write ``<prefix>_test.c``: the test vectors and ``int <prefix>_selftest(void)``, which replays them from
+    a reset state and returns the number of samples whose command differs in any bit or whose status differs.
+
+    ``y`` is (n, ny), ``u`` (n, nu) and ``status`` (n,); in float32 the inputs and expected commands are rounded to
+    float32, so the expected commands must come from a float32 build (``source`` says which).
+    """
+    import jinja2
+
+    from furutalab._io import atomic_write_text
+
+    ya, ua = np.atleast_2d(np.asarray(y, dtype=np.float64)), np.asarray(u, dtype=np.float64)
+    sa = np.asarray(status, dtype=np.int64).ravel()
+    n = ya.shape[0]
+    ua = ua.reshape(n, -1)
+    if n == 0 or sa.size != n or ya.shape[1] != controller.n_measurements:
+        raise ParameterError(
+            f"test vectors must be y (n, {controller.n_measurements}), u (n, nu) and status (n,) with n >= 1, "
+            f"got y {ya.shape}, u {ua.shape}, status {sa.shape}"
+        )
+    single = precision == "float32"
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("furutalab.codegen", "templates"),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+    text = env.get_template("furuta_ctrl_test.c.j2").render(
+        prefix=prefix,
+        PREFIX=prefix.upper(),
+        version=__version__,
+        name=controller.name,
+        precision=precision,
+        source=source,
+        n=n,
+        ny=ya.shape[1],
+        nu=ua.shape[1],
+        y_rows=_rows(ya, lambda v: _hex(v, single)),
+        u_rows=_rows(ua, lambda v: _hex(v, single)),
+        status_rows=_rows(sa, str, 16),
+    )
+    return atomic_write_text(Path(out_dir) / f"{prefix}_test.c", text)
+
+
+# ------------------------------------------------------------------------------------ build and run
+def _render(name: str, **ctx: Any) -> str:
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("furutalab.codegen", "templates"),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+    return env.get_template(name).render(**ctx)
+
+
+def _cc(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise ParameterError(f"{' '.join(cmd)} failed:\n{r.stderr.strip()}")
+
+
+def build_m4(
+    src_dir: str | Path,
+    *,
+    prefix: str = "furuta_ctrl",
+    opt: str = "-O2",
+    selftest: bool = True,
+    extra_flags: tuple[str, ...] = (),
+) -> Path:
+    """Cross-compile ``<prefix>.c``, ``<prefix>_test.c`` and the driver for QEMU's mps2-an386 (Cortex-M4F,
+    ``-std=gnu11``, the IDE default, and ``-ffp-contract=off``); returns the ELF file, written into ``src_dir``."""
+    d = Path(src_dir)
+    (d / "pil_startup.c").write_text(_render("pil_startup.c"))
+    (d / "pil_main.c").write_text(_render("pil_main.c.j2", prefix=prefix, PREFIX=prefix.upper(), selftest=selftest))
+    elf = d / f"{prefix}_pil.elf"
+    srcs = [d / f"{prefix}.c", d / f"{prefix}_test.c", d / "pil_main.c", d / "pil_startup.c"]
+    _cc([
+        "arm-none-eabi-gcc", *M4_FLAGS, "-std=gnu11", opt, "-ffp-contract=off", *extra_flags, f"-I{d}",
+        "--specs=rdimon.specs", "-Wl,--section-start=.vectors=0x0", *map(str, srcs), "-lm", "-o", str(elf),
+    ])  # fmt: skip
+    return elf
+
+
+@dataclass(frozen=True)
+class PilRun:
+    """One run on the emulated target: its exit status, what it printed, and the instructions it executed
+    between the driver's two marks (one pass of the step over the test vectors)."""
+
+    returncode: int
+    output: str
+    instructions: int
+    steps: int
+
+    @property
+    def per_step(self) -> float:
+        """Instructions per step (the pass's total over its steps)."""
+        return self.instructions / max(self.steps, 1)
+
+
+_TB = re.compile(r"^0x([0-9a-f]+):", re.MULTILINE)
+
+
+def _count(log: Path, mark: int) -> int:
+    """Instructions executed between the first two executions of the block at ``mark`` (pil_mark): each block's
+    size from the ``in_asm`` log, summed over its ``exec`` entries."""
+    size: dict[int, int] = {}
+    total, inside, marks = 0, False, 0
+    cur, n = -1, 0
+    with log.open() as f:
+        for line in f:
+            if line.startswith("Trace "):
+                pc = int(line.split("[", 1)[1].split("/")[1], 16)
+                if pc == mark:
+                    marks += 1
+                    inside = marks == 1
+                    if marks == 2:
+                        return total
+                elif inside:
+                    total += size[pc]
+            elif line.startswith("IN:"):
+                cur, n = -1, 0
+            elif line.startswith("0x"):
+                if cur < 0:
+                    cur = int(line[2:10], 16)
+                n += 1
+                size[cur] = n
+    raise ParameterError(f"the QEMU log {log} does not hold two executions of pil_mark")
+
+
+def _symbol(elf: Path, name: str) -> int:
+    r = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
+    for line in r.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[2] == name:
+            return int(parts[0], 16) & ~1
+    raise ParameterError(f"{elf} has no symbol {name}")
+
+
+def run_m4(elf: str | Path, steps: int, *, timeout: float = 600.0) -> PilRun:
+    """Run ``elf`` on ``qemu-system-arm -M mps2-an386`` with semihosting and count the instructions between the
+    driver's marks (``steps`` steps of the controller)."""
+    e = Path(elf)
+    mark = _symbol(e, "pil_mark")
+    with tempfile.TemporaryDirectory(prefix="furutalab-pil-") as tmp:
+        log = Path(tmp) / "qemu.log"
+        cmd = [
+            "qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
+            "-semihosting-config", "enable=on,target=native", "-kernel", str(e),
+            "-d", "in_asm,exec,nochain", "-D", str(log),
+        ]  # fmt: skip
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        return PilRun(r.returncode, r.stdout + r.stderr, _count(log, mark), steps)
+
+
+def linked_size(src_dir: str | Path, *, prefix: str = "furuta_ctrl", opt: str = "-O2") -> dict[str, int]:
+    """Flash and RAM the controller adds to a Cortex-M4F firmware: a program that calls ``<prefix>_init`` and
+    ``<prefix>_step`` linked with newlib-nano and ``--gc-sections``, minus the same program without the
+    controller (bytes of ``text`` (code and constants), ``data`` and ``bss``, from ``arm-none-eabi-size``)."""
+    d = Path(src_dir)
+    main = d / "size_main.c"
+    empty = d / "size_empty.c"
+    main.write_text(
+        f'#include "{prefix}.h"\nstatic {prefix}_state s;\nvolatile {prefix}_real y[{prefix.upper()}_NY], '
+        f"u[{prefix.upper()}_NU];\nint main(void)\n{{\n    {prefix}_init(&s);\n"
+        f"    return {prefix}_step(&s, 0, ({prefix}_real *)y, ({prefix}_real *)u);\n}}\n"
+    )
+    empty.write_text("volatile float y[1];\nint main(void)\n{\n    return (int)y[0];\n}\n")
+    out: dict[str, dict[str, int]] = {}
+    for tag, srcs in (("with", [main, d / f"{prefix}.c"]), ("without", [empty])):
+        elf = d / f"size_{tag}.elf"
+        _cc([
+            "arm-none-eabi-gcc", *M4_FLAGS, "-std=gnu11", opt, "-ffp-contract=off", f"-I{d}", "--specs=nano.specs",
+            "--specs=nosys.specs", "-ffunction-sections", "-fdata-sections", "-Wl,--gc-sections",
+            *map(str, srcs), "-lm", "-o", str(elf),
+        ])  # fmt: skip
+        r = subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=True)
+        text, data, bss = (int(v) for v in r.stdout.splitlines()[1].split()[:3])
+        out[tag] = {"text": text, "data": data, "bss": bss}
+    return {k: out["with"][k] - out["without"][k] for k in ("text", "data", "bss")}
