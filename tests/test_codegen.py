@@ -12,7 +12,8 @@ from furutalab import ParameterError, Scenario, simulate
 from furutalab.cli import main
 from furutalab.codegen import CompiledController, compile_shared, cost, export_c
 from furutalab.control import ofsmc as of
-from furutalab.control.controllers import build_ofsmc
+from furutalab.codegen import pil
+from furutalab.control.controllers import FAULT_MEASUREMENT, FAULT_STATE, STATUS_OK, build_ofsmc
 from furutalab.control.swingup import build_swingup
 from ofsmc_systems import system_with_zeros
 
@@ -127,6 +128,7 @@ def test_generated_code_is_strict_c99_with_only_math_h(precision, tmp_path):
     res = export_c(ctrl, tmp_path, precision=precision)
     src = res.source.read_text()
     assert [ln for ln in src.splitlines() if ln.startswith("#include")] == [
+        "#include <float.h>",
         "#include <math.h>",
         '#include "furuta_ctrl.h"',
     ]
@@ -198,3 +200,55 @@ def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
     assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
     assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left
+
+
+def _vectors(name, n=300):
+    plant, ctrl, sc = _case(name, True)
+    y, u, status = pil.reference_vectors(ctrl, plant, n, sc.x0, substeps=5)
+    return ctrl, y
+
+
+@needs_cc
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e300], ids=["nan", "+inf", "-inf", "huge"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_fault_latch_is_the_same_in_python_and_c(name, bad, tmp_path):
+    ctrl, y = _vectors(name)
+    c = _compiled(ctrl, tmp_path, "float64")
+    y = y.copy()
+    y[120, 1] = bad  # one bad sample of the pendulum angle, then good measurements again
+    for run in range(2):  # the second run after reset: the latch is cleared and the step is exact again
+        ctrl.reset()
+        c.reset()
+        yy = y if run == 0 else y[:110]
+        for k, yk in enumerate(yy):
+            a, b = c.step(k * 1e-3, yk), ctrl.step(k * 1e-3, yk)
+            assert np.array_equal(a, b) and c.status == ctrl.status, (k, a, b, c.status, ctrl.status)
+            if k >= 120 and bad != 1e300:
+                assert ctrl.status == FAULT_MEASUREMENT and a == 0.0
+            if ctrl.status != STATUS_OK:
+                assert a == 0.0
+        assert ctrl.status == (STATUS_OK if run else ctrl.status)
+    if bad == 1e300:  # a finite but absurd angle overflows the compensator: a state fault (never a NaN command)
+        assert ctrl.step(0.0, y[0]) == 0.0 or ctrl.status == STATUS_OK
+        ctrl.reset()
+        seen = set()
+        for k, yk in enumerate(y):
+            u = ctrl.step(k * 1e-3, yk)
+            seen.add(ctrl.status)
+            assert np.isfinite(u)
+        assert seen <= {STATUS_OK, FAULT_STATE}
+
+
+@needs_cc
+def test_float32_fault_latch_on_nan_and_inf(tmp_path):
+    ctrl, y = _vectors("swingup", 200)
+    c = _compiled(ctrl, tmp_path, "float32")
+    for bad in (np.nan, np.inf, -np.inf, 1e39):  # 1e39 rounds to +Inf in float32
+        c.reset()
+        for k, yk in enumerate(y):
+            u = c.step(k * 1e-3, [bad, yk[1]] if k == 50 else yk)
+            assert c.status == (FAULT_MEASUREMENT if k >= 50 else STATUS_OK)
+            assert u == 0.0 if k >= 50 else np.isfinite(u)
+        c.reset()
+        c.step(0.0, y[0])
+        assert c.status == STATUS_OK

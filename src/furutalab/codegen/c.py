@@ -8,8 +8,9 @@ no dynamic memory and no mutable state outside the one state struct, and only ``
 
 from __future__ import annotations
 
-import datetime as _dt
+import binascii
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -131,6 +132,13 @@ def _short(v: Any) -> str:
     return str(v)
 
 
+def _wrap(line: str, width: int = 108) -> list[str]:
+    """A header comment line wrapped at spaces (never inside a number), continuation lines indented."""
+    import textwrap
+
+    return textwrap.wrap(line, width, subsequent_indent="    ", break_long_words=False, break_on_hyphens=False)
+
+
 def _provenance(c: BuiltinController, extra: dict[str, Any]) -> list[str]:
     d = c.description
     lines = [f"{k}: {v}" for k, v in extra.items()]
@@ -144,15 +152,45 @@ def _provenance(c: BuiltinController, extra: dict[str, Any]) -> list[str]:
         lines.append(f"swing-up: {_short(d['swingup'])}")
     out = []
     for ln in lines:
-        ln = ln.replace("*/", "* /")
-        while len(ln) > 110:
-            out.append(ln[:110])
-            ln = "    " + ln[110:]
-        out.append(ln)
+        out.extend(_wrap(ln.replace("*/", "* /")))
     return out
 
 
-def _render(c: BuiltinController, precision: str, provenance: dict[str, Any], command: str) -> tuple[str, str]:
+def _double_message(c: BuiltinController, precision: str, prefix: str) -> str:
+    """What the compile-time guard says on a target whose double has fewer than 53 bits (AVR)."""
+    if precision == "float64" and BLK_DOB not in {int(v) for v in c.codes}:
+        return (
+            f"this float64 export needs a 64-bit double, and this target's double is 32-bit: "
+            f"export with --precision float32 (furutalab export ... --precision float32 --prefix {prefix})"
+        )
+    return (
+        "the disturbance observer needs a 64-bit double (its filters have poles near z = 1; in 32-bit arithmetic "
+        "the closed loop falls), and this target's double is 32-bit: export a controller without the observer "
+        "(lq, ofsmc) with --precision float32, or use a target with a 64-bit double"
+    )
+
+
+def checksum(header_rows: list[str]) -> str:
+    """CRC-32 (hex) of the coefficient and initial-state literals, as the C files print them."""
+    return format(binascii.crc32("\n".join(header_rows).encode()), "08x")
+
+
+_PREFIX_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
+
+
+def check_prefix(prefix: str) -> str:
+    """``prefix`` if it is a C identifier of at most 31 characters that starts with a letter."""
+    if not isinstance(prefix, str) or not _PREFIX_RE.fullmatch(prefix):
+        raise ParameterError(
+            f"prefix must be a C identifier of 1-31 letters, digits and underscores starting with a letter, "
+            f"got {prefix!r}"
+        )
+    return prefix
+
+
+def _render(
+    c: BuiltinController, precision: str, provenance: dict[str, Any], command: str, prefix: str
+) -> tuple[str, str]:
     import jinja2
 
     env = jinja2.Environment(
@@ -164,12 +202,16 @@ def _render(c: BuiltinController, precision: str, provenance: dict[str, Any], co
     calls, offsets = _calls(c)
     outputs, nu = _outputs(c)
     nst = max(int(c.state0.size), 1)
+    par_rows, st_rows = _rows(c.par, single), _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), single)
+    mixed = single and BLK_DOB in set(int(v) for v in c.codes)
     ctx = {
-        "prefix": PREFIX,
-        "PREFIX": PREFIX.upper(),
-        "guard": PREFIX.upper() + "_H",
+        "prefix": prefix,
+        "PREFIX": prefix.upper(),
+        "guard": prefix.upper() + "_H",
         "version": __version__,
-        "date": provenance.get("date", _dt.date.today().isoformat()),
+        "checksum": checksum(par_rows + st_rows),
+        "needs_double": precision == "float64" or mixed,
+        "double_message": _double_message(c, precision, prefix),
         "command": command,
         "name": c.name,
         "precision": precision,
@@ -185,11 +227,11 @@ def _render(c: BuiltinController, precision: str, provenance: dict[str, Any], co
         "nreg": n_registers(c.n_measurements),
         "npar": int(c.par.size),
         "par_bytes": int(c.par.size) * (4 if single else 8),
-        "par_rows": _rows(c.par, single),
-        "st_rows": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), single),
+        "par_rows": par_rows,
+        "st_rows": st_rows,
         "signal_names": list(c.signal_names) or ["none"],
         "codes": sorted({int(v) for v in c.codes}),
-        "mixed": single and BLK_DOB in set(int(v) for v in c.codes),
+        "mixed": mixed,
         "par_rows_d": _rows(c.par, False),
         "st_rows_d": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), False),
         "plant_size": PLANT_SIZE,
@@ -221,9 +263,10 @@ def export_c(
     dt: float | None = None,
     provenance: dict[str, Any] | None = None,
     command: str = "furutalab export ...",
+    prefix: str = PREFIX,
 ) -> ExportResult:
-    """Write ``furuta_ctrl.h`` and ``furuta_ctrl.c`` for ``controller`` into ``out_dir`` (each file replaced
-    atomically).
+    """Write ``<prefix>.h`` and ``<prefix>.c`` for ``controller`` into ``out_dir`` (each file replaced
+    atomically). The files depend only on the design, the options and the furutalab version (no timestamp).
 
     Parameters
     ----------
@@ -237,6 +280,11 @@ def export_c(
         The sample time [s] the target runs at; refused if the controller was designed for another.
     provenance : dict, optional
         Extra lines for the header comment (rig, params, ...).
+    command : str
+        The command that regenerates the files, for the header comment.
+    prefix : str
+        The C name of the files, functions, types and macros (``<prefix>_step``, ``<PREFIX>_DT``, ...), so that
+        two exported controllers link into one firmware.
 
     Examples
     --------
@@ -261,13 +309,12 @@ def export_c(
             f"dt = {dt:g} s, but controller {controller.name!r} was designed for dt = {controller.dt:g} s; "
             "build it for the target's sample time (build(..., dt=...))"
         )
+    check_prefix(prefix)
     out = _writable_dir(Path(out_dir))
-    prov = {"package": f"furutalab {__version__}", "date": _dt.datetime.now().isoformat(timespec="seconds")}
-    prov.update(provenance or {})
-    h, src = _render(controller, precision, prov, command)
+    h, src = _render(controller, precision, dict(provenance or {}), command, prefix)
     return ExportResult(
-        atomic_write_text(out / f"{PREFIX}.h", h),
-        atomic_write_text(out / f"{PREFIX}.c", src),
+        atomic_write_text(out / f"{prefix}.h", h),
+        atomic_write_text(out / f"{prefix}.c", src),
         cost(controller, precision),
     )
 
@@ -339,15 +386,17 @@ def cost(controller: BuiltinController, precision: str = "float64") -> dict[str,
 WARN_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
 
-def compile_shared(src_dir: str | Path, *, cc: str | None = None, flags: tuple[str, ...] = ("-O2",)) -> Path:
+def compile_shared(
+    src_dir: str | Path, *, cc: str | None = None, flags: tuple[str, ...] = ("-O2",), prefix: str = PREFIX
+) -> Path:
     """Compile the exported controller into a shared library (for ctypes) with the warning flags of
     :data:`WARN_FLAGS`; raises :class:`ParameterError` with the compiler's message if it fails."""
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise ParameterError("no C compiler found (install gcc, or set CC)")
     d = Path(src_dir)
-    lib = d / f"lib{PREFIX}.so"
-    cmd = [cc, *WARN_FLAGS, *flags, "-shared", "-fPIC", str(d / f"{PREFIX}.c"), "-o", str(lib), "-lm"]
+    lib = d / f"lib{prefix}.so"
+    cmd = [cc, *WARN_FLAGS, *flags, "-shared", "-fPIC", str(d / f"{prefix}.c"), "-o", str(lib), "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise ParameterError(f"{' '.join(cmd)} failed:\n{r.stderr.strip()}")
@@ -356,9 +405,12 @@ def compile_shared(src_dir: str | Path, *, cc: str | None = None, flags: tuple[s
 
 class CompiledController:
     """An exported, compiled controller driven through ctypes: ``reset()`` and ``step(t, y)`` as any
-    furutalab controller, so :func:`furutalab.simulate` can run it in the loop."""
+    furutalab controller, so :func:`furutalab.simulate` can run it in the loop; ``status`` is what the C step
+    returned last (the codes of :attr:`BuiltinController.status`)."""
 
-    def __init__(self, lib: str | Path, controller: BuiltinController, precision: str = "float64") -> None:
+    def __init__(
+        self, lib: str | Path, controller: BuiltinController, precision: str = "float64", prefix: str = PREFIX
+    ) -> None:
         import ctypes
 
         self.dt = controller.dt
@@ -368,7 +420,7 @@ class CompiledController:
         self._real = ctypes.c_float if precision == "float32" else ctypes.c_double
         self._np = np.float32 if precision == "float32" else np.float64
         self._lib = ctypes.CDLL(str(Path(lib).resolve()))
-        size = self._lib[f"{PREFIX}_state_size"]
+        size = self._lib[f"{prefix}_state_size"]
         size.restype = ctypes.c_ulong
         self._state = (ctypes.c_double * (int(size()) // 8 + 1))()  # 8-byte aligned
         self._layout = (
@@ -380,14 +432,18 @@ class CompiledController:
         self._nu = int(controller._u_index.size) or 1
         self._y = np.zeros(self.n_measurements, dtype=self._np)
         self._u = np.zeros(self._nu, dtype=self._np)
-        self._step = self._lib[f"{PREFIX}_step"]
+        self.state_size = int(size())
+        self._step = self._lib[f"{prefix}_step"]
         self._step.argtypes = [ctypes.c_void_p, self._real, ctypes.c_void_p, ctypes.c_void_p]
-        self._reset = self._lib[f"{PREFIX}_reset"]
+        self._step.restype = ctypes.c_int
+        self.status = 0
+        self._reset = self._lib[f"{prefix}_reset"]
         self._reset.argtypes = [ctypes.c_void_p]
         self.reset()
 
     def reset(self) -> None:
         self._reset(self._state)
+        self.status = 0
 
     def arrays(self) -> dict[str, NDArray[Any]]:
         """Views of the C state struct: ``st``, ``sig``, ``reg`` (and ``dst``, the disturbance observer's double
@@ -406,6 +462,7 @@ class CompiledController:
         return out
 
     def step(self, t: float, y: Any) -> Any:
-        self._y[:] = y
-        self._step(self._state, t, self._y.ctypes.data, self._u.ctypes.data)
+        with np.errstate(over="ignore"):  # a huge measurement becomes an infinity in float32: a fault
+            self._y[:] = y
+        self.status = int(self._step(self._state, t, self._y.ctypes.data, self._u.ctypes.data))
         return float(self._u[0]) if self._nu == 1 else self._u.astype(float)

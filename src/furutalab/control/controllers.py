@@ -56,9 +56,15 @@ __all__ = [
     "build_lq",
     "controller_step",
     "SENSORS",
+    "STATUS_OK",
+    "FAULT_MEASUREMENT",
+    "FAULT_STATE",
 ]
 
 SENSORS = ("encoders", "full-state", "outputs")
+#: :attr:`BuiltinController.status` (and the exported C step's return value): running normally; latched after a
+#: non-finite measurement; latched after a non-finite state, register or signal (docs/codegen.md, "Faults")
+STATUS_OK, FAULT_MEASUREMENT, FAULT_STATE = 0, 1, 2
 
 
 @runtime_checkable
@@ -137,22 +143,33 @@ class BuiltinController:
         self.state = self.state0.copy()
         self._sig = np.zeros(max(len(names), 1))
         self._reg = np.zeros(n_registers(self.n_measurements))
+        self.status = STATUS_OK
 
     def reset(self) -> None:
-        """Return every block to its initial state."""
+        """Return every block to its initial state (and clear a latched fault)."""
         self.state[:] = self.state0
         self._sig[:] = 0.0
         self._reg[:] = 0.0
+        self.status = STATUS_OK
 
     def step(self, t: float, y: ArrayLike) -> Any:
         """Command for measurement ``y`` at time ``t`` [s] (one sample): the torque [N m] as a float, or, for a
-        multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...)."""
+        multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...).
+
+        A non-finite measurement, or a step that leaves a non-finite number in the state, the registers or the
+        signals, latches a fault: the command is 0 from that sample on and :attr:`status` is
+        :data:`FAULT_MEASUREMENT` or :data:`FAULT_STATE` until :meth:`reset` (the exported C step returns the same
+        code, docs/codegen.md)."""
         try:
             ys = np.asarray(y, dtype=np.float64)
         except (TypeError, ValueError):
             raise ParameterError(f"y must be {self.n_measurements} real numbers, got {y!r}") from None
         if ys.shape != (self.n_measurements,):
             raise DimensionError(f"y must have shape ({self.n_measurements},), got {ys.shape}")
+        if self.status == STATUS_OK and not np.isfinite(ys).all():
+            self.status = FAULT_MEASUREMENT
+        if self.status != STATUS_OK:
+            return np.zeros(self._u_index.size) if self._u_index.size else 0.0
         u = float(
             controller_step(
                 float(t),
@@ -167,6 +184,9 @@ class BuiltinController:
                 self._reg,
             )
         )
+        if not (np.isfinite(self.state).all() and np.isfinite(self._reg).all() and np.isfinite(self._sig).all()):
+            self.status = FAULT_STATE
+            return np.zeros(self._u_index.size) if self._u_index.size else 0.0
         if self._u_index.size:
             return self._sig[self._u_index].copy()
         return u
