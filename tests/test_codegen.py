@@ -10,9 +10,8 @@ import pytest
 import furutalab as fl
 from furutalab import ParameterError, Scenario, simulate
 from furutalab.cli import main
-from furutalab.codegen import CompiledController, compile_shared, cost, export_c
+from furutalab.codegen import CompiledController, compile_shared, cost, export_c, pil
 from furutalab.control import ofsmc as of
-from furutalab.codegen import pil
 from furutalab.control.controllers import FAULT_MEASUREMENT, FAULT_STATE, STATUS_OK, build_ofsmc
 from furutalab.control.swingup import build_swingup
 from ofsmc_systems import system_with_zeros
@@ -252,3 +251,120 @@ def test_float32_fault_latch_on_nan_and_inf(tmp_path):
         c.reset()
         c.step(0.0, y[0])
         assert c.status == STATUS_OK
+
+
+CLANG = shutil.which("clang")
+GCC = shutil.which("gcc")
+
+
+def _x86_64_v3():
+    try:
+        flags = open("/proc/cpuinfo").read().split()
+    except OSError:
+        return False
+    return "avx2" in flags and "fma" in flags
+
+
+@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("name", ["ofsmc_do", "swingup"])
+def test_bit_exact_under_gnu11_and_x86_64_v3(compiler, name, tmp_path):
+    cc = shutil.which(compiler)
+    if cc is None:
+        pytest.skip(f"{compiler} is not installed")
+    if not _x86_64_v3():
+        pytest.skip("this CPU lacks AVX2/FMA: a -march=x86-64-v3 build cannot run here")
+    ctrl, y = _vectors(name, 1000)
+    export_c(ctrl, tmp_path)
+    lib = compile_shared(tmp_path, cc=cc, flags=("-std=gnu11", "-O2", "-march=x86-64-v3"))
+    c = CompiledController(lib, ctrl)
+    ctrl.reset()
+    for k, yk in enumerate(y):
+        assert c.step(k * 1e-3, yk) == ctrl.step(k * 1e-3, yk), k
+
+
+ARM_FMA = [
+    ("float32", ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"]),
+    ("float64", ["-mcpu=cortex-m7", "-mfpu=fpv5-d16"]),
+]
+
+
+@pytest.mark.skipif(ARM is None, reason="arm-none-eabi-gcc is not installed (Debian package gcc-arm-none-eabi)")
+@pytest.mark.parametrize("precision, cpu", ARM_FMA, ids=["m4-float32", "m7-float64"])
+def test_no_fused_multiply_add_in_the_arm_build_under_gnu11(precision, cpu, tmp_path):
+    _, ctrl, _ = _case("swingup", True)
+    res = export_c(ctrl, tmp_path, precision=precision)
+    plain = tmp_path / "no_pragma.c"  # the control: the same code without the pragmas does contract
+    plain.write_text("\n".join(ln for ln in res.source.read_text().splitlines() if not ln.startswith("#pragma")))
+    counts = []
+    for src in (res.source, plain):
+        obj = tmp_path / (src.stem + ".o")
+        r = subprocess.run([ARM, "-std=gnu11", "-O2", "-mthumb", "-mfloat-abi=hard", *cpu, f"-I{tmp_path}", "-c",
+                            str(src), "-o", str(obj)], capture_output=True, text=True)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        dis = subprocess.run([ARM.replace("gcc", "objdump"), "-d", str(obj)], capture_output=True, text=True).stdout
+        counts.append(sum("vfma" in ln or "vfms" in ln or "vfnm" in ln for ln in dis.splitlines()))
+    assert counts[0] == 0 and counts[1] > 0, counts
+
+
+@pytest.mark.skipif(CLANG is None, reason="clang is not installed")
+def test_clang_pedantic_werror_on_every_controller(tmp_path):
+    from furutalab.control.controllers import CONTROLLER_NAMES, build
+
+    failures, n = [], 0
+    for on_rig in (False, True):
+        plant = RIG.params if on_rig else PAPER
+        hw = RIG.hardware if on_rig else None
+        for name, swing in ((nm, sw) for nm in CONTROLLER_NAMES for sw in (False, True)):
+            try:
+                ctrl = build_swingup(name, plant, rig=hw) if swing else build(name, plant, rig=hw)
+            except ParameterError:  # lq_naive exists for a rig only
+                continue
+            if True:
+                for precision in ("float64", "float32"):
+                    d = tmp_path / f"{n}"
+                    res = export_c(ctrl, d, precision=precision)
+                    r = subprocess.run([CLANG, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c",
+                                        str(res.source), "-o", str(d / "x.o")], capture_output=True, text=True)  # fmt: skip
+                    if r.returncode:
+                        failures.append((ctrl.name, precision, r.stderr.splitlines()[0]))
+                    n += 1
+    assert n >= 2 * (2 * len(CONTROLLER_NAMES) - 1) * 2 - 4 and not failures, failures
+
+
+@needs_cc
+def test_two_prefixed_controllers_link_into_one_program(tmp_path):
+    a, b = fl.build("lq", PAPER), build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)
+    export_c(a, tmp_path, prefix="bal")
+    export_c(b, tmp_path, precision="float32", prefix="swing")
+    main_c = tmp_path / "main.c"
+    main_c.write_text(
+        '#include <stdio.h>\n#include "bal.h"\n#include "swing.h"\n'
+        "int main(void)\n{\n    bal_state s1;\n    swing_state s2;\n    bal_real y1[4] = {0, 0.1, 0, 0}, u1[1];\n"
+        "    swing_real y2[2] = {0.0f, 3.0f}, u2[1];\n    bal_init(&s1);\n    swing_init(&s2);\n"
+        "    int r1 = bal_step(&s1, 0, y1, u1), r2 = swing_step(&s2, 0, y2, u2);\n"
+        '    printf("%d %d %.17g %.9g %s %s\\n", r1, r2, u1[0], (double)u2[0], BAL_CHECKSUM, SWING_CHECKSUM);\n'
+        "    return 0;\n}\n"
+    )
+    exe = tmp_path / "both"
+    r = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", str(main_c),
+                        str(tmp_path / "bal.c"), str(tmp_path / "swing.c"), "-o", str(exe), "-lm"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert out[:2] == ["0", "0"] and float(out[2]) == a.step(0.0, [0, 0.1, 0, 0]) and out[4] != out[5]
+
+
+def test_exports_are_reproducible_and_the_header_states_the_conventions(tmp_path):
+    ctrl = build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)
+    r1, r2 = export_c(ctrl, tmp_path / "a"), export_c(ctrl, tmp_path / "b")
+    assert r1.header.read_bytes() == r2.header.read_bytes() and r1.source.read_bytes() == r2.source.read_bytes()
+    head = r1.header.read_text()
+    assert "phi = 0 UPRIGHT" in head and "continuous" in head and "FAULT_STATE" in head and "-ffp-contract=off" in head
+    assert "furutalab " in head and "checksum" in head
+    other = export_c(fl.build("ofsmc_do", RIG.params, rig=RIG.hardware), tmp_path / "c").header.read_text()
+    crc = [h.split('CHECKSUM "')[1][:8] for h in (head, other)]
+    assert crc[0] != crc[1]
+    for line in head.splitlines():  # the parameter lines wrap between numbers, never inside one
+        assert len(line) <= 120 and not line.rstrip().endswith(("e-", "."))
+    with pytest.raises(ParameterError, match="prefix must be a C identifier"):
+        export_c(ctrl, tmp_path, prefix="9lives")
