@@ -129,6 +129,7 @@ def test_generated_code_is_strict_c99_with_only_math_h(precision, tmp_path):
     assert [ln for ln in src.splitlines() if ln.startswith("#include")] == [
         "#include <float.h>",
         "#include <math.h>",
+        "#include <stdint.h>",
         '#include "furuta_ctrl.h"',
     ]
     assert "malloc" not in src and "free(" not in src  # no dynamic memory

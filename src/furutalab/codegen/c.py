@@ -262,7 +262,7 @@ def export_c(
     precision: str = "float64",
     dt: float | None = None,
     provenance: dict[str, Any] | None = None,
-    command: str = "furutalab export ...",
+    command: str = "furutalab.codegen.export_c(controller, out_dir, ...) from Python",
     prefix: str = PREFIX,
 ) -> ExportResult:
     """Write ``<prefix>.h`` and ``<prefix>.c`` for ``controller`` into ``out_dir`` (each file replaced

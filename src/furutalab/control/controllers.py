@@ -63,7 +63,7 @@ __all__ = [
 
 SENSORS = ("encoders", "full-state", "outputs")
 #: :attr:`BuiltinController.status` (and the exported C step's return value): running normally; latched after a
-#: non-finite measurement; latched after a non-finite state, register or signal (docs/codegen.md, "Faults")
+#: non-finite measurement; latched after a non-finite state or command (docs/codegen.md, "Faults")
 STATUS_OK, FAULT_MEASUREMENT, FAULT_STATE = 0, 1, 2
 
 
@@ -156,8 +156,8 @@ class BuiltinController:
         """Command for measurement ``y`` at time ``t`` [s] (one sample): the torque [N m] as a float, or, for a
         multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...).
 
-        A non-finite measurement, or a step that leaves a non-finite number in the state, the registers or the
-        signals, latches a fault: the command is 0 from that sample on and :attr:`status` is
+        A non-finite measurement, or a step that leaves a non-finite number in the state or the command, latches
+        a fault: the command is 0 from that sample on and :attr:`status` is
         :data:`FAULT_MEASUREMENT` or :data:`FAULT_STATE` until :meth:`reset` (the exported C step returns the same
         code, docs/codegen.md)."""
         try:
@@ -184,12 +184,11 @@ class BuiltinController:
                 self._reg,
             )
         )
-        if not (np.isfinite(self.state).all() and np.isfinite(self._reg).all() and np.isfinite(self._sig).all()):
+        out = self._sig[self._u_index].copy() if self._u_index.size else u
+        if not (np.isfinite(self.state).all() and np.isfinite(out).all()):
             self.status = FAULT_STATE
             return np.zeros(self._u_index.size) if self._u_index.size else 0.0
-        if self._u_index.size:
-            return self._sig[self._u_index].copy()
-        return u
+        return out
 
     def signals(self) -> dict[str, float]:
         """The named internal signals of the last :meth:`step`."""
