@@ -1,6 +1,7 @@
 """C export: the generated step equals the Python step in the closed loop, compiles cleanly, and refuses bad
 input."""
 
+import re
 import shutil
 import subprocess
 
@@ -260,7 +261,8 @@ GCC = shutil.which("gcc")
 
 def _x86_64_v3():
     try:
-        flags = open("/proc/cpuinfo").read().split()
+        with open("/proc/cpuinfo") as f:
+            flags = f.read().split()
     except OSError:
         return False
     return "avx2" in flags and "fma" in flags
@@ -324,8 +326,8 @@ def test_clang_pedantic_werror_on_every_controller(tmp_path):
                 for precision in ("float64", "float32"):
                     d = tmp_path / f"{n}"
                     res = export_c(ctrl, d, precision=precision)
-                    r = subprocess.run([CLANG, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c",
-                                        str(res.source), "-o", str(d / "x.o")], capture_output=True, text=True)  # fmt: skip
+                    cmd = [CLANG, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c"]
+                    r = subprocess.run([*cmd, str(res.source), "-o", str(d / "x.o")], capture_output=True, text=True)
                     if r.returncode:
                         failures.append((ctrl.name, precision, r.stderr.splitlines()[0]))
                     n += 1
@@ -365,7 +367,8 @@ def test_exports_are_reproducible_and_the_header_states_the_conventions(tmp_path
     other = export_c(fl.build("ofsmc_do", RIG.params, rig=RIG.hardware), tmp_path / "c").header.read_text()
     crc = [h.split('CHECKSUM "')[1][:8] for h in (head, other)]
     assert crc[0] != crc[1]
-    for line in head.splitlines():  # the parameter lines wrap between numbers, never inside one
-        assert len(line) <= 120 and not line.rstrip().endswith(("e-", "."))
+    lines = head.splitlines()
+    for a, b in zip(lines, lines[1:], strict=False):  # the parameter lines wrap between numbers, never inside one
+        assert len(a) <= 120 and not (re.search(r"[0-9.e-]$", a) and re.match(r" \*\s+[0-9.e-]", b)), (a, b)
     with pytest.raises(ParameterError, match="prefix must be a C identifier"):
         export_c(ctrl, tmp_path, prefix="9lives")
