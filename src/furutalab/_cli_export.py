@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 
@@ -12,16 +13,15 @@ def _usage(msg: str) -> Exception:
     return UsageError(msg)
 
 
-def _load_params(path: str) -> Any:
+def _load_params(path: str, base: Any) -> Any:
+    """The fields in the TOML file ``path`` merged onto ``base`` (the rig's or the paper's parameters)."""
     from furutalab._io import read_toml
     from furutalab.errors import ParameterError
-    from furutalab.plant.params import PendulumParams
 
     try:
-        data = read_toml(path, "--params")
+        return base.replace(**read_toml(path, "--params"))
     except ParameterError as exc:
-        raise _usage(str(exc)) from None
-    return PendulumParams.from_dict(data)
+        raise _usage(f"--params {path}: {exc}") from None
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -34,10 +34,19 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     if not args.dt > 0 or not args.dt < 1:
         raise _usage(f"--dt must be in (0, 1) s, got {args.dt}")
-    if args.rig and args.params:
-        raise _usage("give --rig or --params, not both")
+    if args.vectors is not None and not 1 <= args.vectors <= 100_000:
+        raise _usage(f"--vectors must be in [1, 100000], got {args.vectors}")
+    from furutalab.codegen.c import check_prefix
+    from furutalab.errors import ParameterError
+
+    try:
+        check_prefix(args.prefix)
+    except ParameterError as exc:
+        raise _usage(f"--prefix: {exc}") from None
     rig = Rig.preset(args.rig) if args.rig else None
-    params = rig.params if rig else (_load_params(args.params) if args.params else PendulumParams.preset("paper"))
+    params = rig.params if rig else PendulumParams.preset("paper")
+    if args.params:
+        params = _load_params(args.params, params)
     hw = rig.hardware if rig else None
     if args.swingup:
         ctrl = build_swingup(args.controller, params, rig=hw, dt=args.dt)
@@ -49,14 +58,22 @@ def cmd_export(args: argparse.Namespace) -> int:
         + " ".join(
             f"--{k.replace('_', '-')} {v}"
             for k, v in vars(args).items()
-            if k not in ("func", "command", "debug", "swingup") and v
+            if k not in ("func", "command", "debug", "swingup") and v and not (k == "prefix" and v == "furuta_ctrl")
         )
         + (" --swingup" if args.swingup else "")
     )
-    res = export_c(ctrl, args.out, precision=args.precision, dt=args.dt, provenance=prov, command=cmd)
+    res = export_c(
+        ctrl, args.out, precision=args.precision, dt=args.dt, provenance=prov, command=cmd, prefix=args.prefix
+    )
     c = res.cost
     print(f"wrote {res.header}")
     print(f"wrote {res.source}")
+    if args.vectors:
+        from furutalab.codegen.pil import export_test_vectors
+
+        x0 = (0.0, math.pi - 0.05, 0.0, 0.0) if args.swingup else (0.0, 0.1, 0.0, 0.0)
+        kw = {"precision": args.precision, "prefix": args.prefix, "x0": x0}
+        print(f"wrote {export_test_vectors(ctrl, params, args.out, args.vectors, **kw)}")
     calls = ", ".join(f"{k} {v}" for k, v in c["transcendental_calls"].items() if v) or "none"
     print(
         f"per step ({c['precision']}): about {c['flops']} flops, transcendental calls: {calls}; "
@@ -73,9 +90,18 @@ def add_export(sub: Any) -> None:
     pe = sub.add_parser("export", help="write a designed controller as C99 (furuta_ctrl.h/.c) for a microcontroller")
     pe.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
     pe.add_argument("--rig", choices=rig_names(), help="design for this rig preset (its sensor filter and limits)")
-    pe.add_argument("--params", help="design for these parameters: a TOML file of PendulumParams fields")
+    pe.add_argument(
+        "--params", help="a TOML file of PendulumParams fields, merged onto the rig's (or the paper's) parameters"
+    )
     pe.add_argument("--swingup", action="store_true", help="with the energy swing-up and catch supervisor")
     pe.add_argument("--dt", type=float, default=1e-3, help="sample time of the target loop [s] (default 1e-3)")
     pe.add_argument("--precision", choices=PRECISIONS, default="float64")
     pe.add_argument("--out", required=True, help="output directory")
+    pe.add_argument("--prefix", default="furuta_ctrl", help="C name of the files and symbols (default furuta_ctrl)")
+    pe.add_argument(
+        "--vectors",
+        type=int,
+        metavar="N",
+        help="also write <prefix>_test.c: N closed-loop test vectors and <prefix>_selftest() (float32: needs cc)",
+    )
     pe.set_defaults(func=cmd_export)

@@ -33,6 +33,7 @@ __all__ = [
     "run_m4",
     "linked_size",
     "missing_tools",
+    "export_test_vectors",
 ]
 
 #: compiler flags of a Cortex-M4F with its single-precision FPU (hard-float calling convention)
@@ -288,3 +289,37 @@ def linked_size(src_dir: str | Path, *, prefix: str = "furuta_ctrl", opt: str = 
         text, data, bss = (int(v) for v in r.stdout.splitlines()[1].split()[:3])
         out[tag] = {"text": text, "data": data, "bss": bss}
     return {k: out["with"][k] - out["without"][k] for k in ("text", "data", "bss")}
+
+
+def export_test_vectors(
+    controller: Any,
+    plant: Any,
+    out_dir: str | Path,
+    n: int,
+    *,
+    precision: str = "float64",
+    prefix: str = "furuta_ctrl",
+    x0: ArrayLike = (0.0, 0.1, 0.0, 0.0),
+) -> Path:
+    """Write ``<prefix>_test.c`` for the export in ``out_dir``: ``n`` samples of the closed loop on ``plant``
+    from ``x0``. In float64 the expected commands are the Python step's (the export must match them bit for
+    bit); in float32 they are those of a host build of the float32 export (``cc``), which the target must match
+    bit for bit."""
+    from furutalab.codegen.c import CompiledController, compile_shared
+
+    if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= 100_000:
+        raise ParameterError(f"the number of test vectors must be an integer in [1, 100000], got {n!r}")
+    y, u, status = reference_vectors(controller, plant, int(n), x0)
+    source = "the Python step (BuiltinController.step)"
+    if precision == "float32":
+        with tempfile.TemporaryDirectory(prefix="furutalab-vec-") as tmp:
+            for f in (f"{prefix}.h", f"{prefix}.c"):
+                shutil.copy(Path(out_dir) / f, Path(tmp) / f)
+            c = CompiledController(compile_shared(tmp, prefix=prefix), controller, precision, prefix)
+            rows = []
+            for k, yk in enumerate(y):
+                rows.append((np.atleast_1d(c.step(k * controller.dt, yk)), c.status))
+        u = np.array([r[0] for r in rows])
+        status = np.array([r[1] for r in rows])
+        source = "a host build of this float32 export"
+    return write_test_vectors(out_dir, controller, y, u, status, precision=precision, prefix=prefix, source=source)
