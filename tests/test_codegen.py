@@ -372,3 +372,32 @@ def test_exports_are_reproducible_and_the_header_states_the_conventions(tmp_path
         assert len(a) <= 120 and not (re.search(r"[0-9.e-]$", a) and re.match(r" \*\s+[0-9.e-]", b)), (a, b)
     with pytest.raises(ParameterError, match="prefix must be a C identifier"):
         export_c(ctrl, tmp_path, prefix="9lives")
+
+
+PIL_MISSING = pil.missing_tools()
+needs_pil = pytest.mark.skipif(
+    bool(PIL_MISSING), reason=f"{', '.join(PIL_MISSING)} not installed (gcc-arm-none-eabi, qemu-system-arm)"
+)
+
+
+@pytest.mark.slow
+@needs_cc
+@needs_pil
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_path):
+    plant, ctrl, sc = _case(name, True)
+    n = 300
+    export_c(ctrl, tmp_path, precision=precision)
+    vec = pil.export_test_vectors(ctrl, plant, tmp_path, n, precision=precision, x0=sc.x0)
+    assert "selftest" in vec.read_text()
+    run = pil.run_m4(pil.build_m4(tmp_path), n)
+    print(f"{name} {precision}: {run.per_step:.0f} instructions per step on the Cortex-M4F; {run.output.strip()}")
+    m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
+    assert m and int(m[2]) == n, run.output
+    bad, err = int(m[1]), float(m[3])
+    if name == "swingup":  # sin, cos and tanh of newlib's libm differ from the host's (glibc) in the last bit
+        assert bad <= n // 100 and err <= (1e-12 if precision == "float64" else 1e-5), run.output
+    else:  # the arithmetic alone: exact
+        assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
+    assert 50 < run.per_step < 100_000
