@@ -132,6 +132,7 @@ def test_generated_code_is_strict_c99_with_only_math_h(precision, tmp_path):
         "#include <math.h>",
         "#include <stdint.h>",
         '#include "furuta_ctrl.h"',
+        "#include <avr/pgmspace.h>",  # under #if defined(__AVR__)
     ]
     assert "malloc" not in src and "free(" not in src  # no dynamic memory
     mutable = [ln for ln in src.splitlines() if ln.startswith("static") and "(" not in ln and "const" not in ln]
@@ -159,7 +160,8 @@ def test_compiles_for_a_cortex_m4(tmp_path):
 def test_cost_report_counts_what_the_step_does():
     c = cost(fl.build("ofsmc_do", PAPER))
     assert c["transcendental_calls"] == {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 2, "floor": 0}
-    assert c["constant_bytes"] == 8 * fl.build("ofsmc_do", PAPER).par.size
+    ctrl = fl.build("ofsmc_do", PAPER)
+    assert c["constant_bytes"] == 8 * (ctrl.par.size + ctrl.state0.size)
     s = cost(build_swingup("ofsmc_do", PAPER), "float32")
     assert s["transcendental_calls"]["sin"] == 1 and s["constant_bytes"] % 4 == 0
     assert s["flops"] > c["flops"]
@@ -401,3 +403,52 @@ def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_pat
     else:  # the arithmetic alone: exact
         assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
     assert 50 < run.per_step < 100_000
+
+
+AVR = shutil.which("avr-gcc")
+
+
+@pytest.mark.skipif(AVR is None, reason="avr-gcc is not installed (Debian packages gcc-avr, avr-libc)")
+def test_avr_tables_in_flash_and_the_double_guard(tmp_path):
+    """On an ATmega328P double is 32-bit: float32 exports without the observer compile with their tables in
+    flash; an export that needs double stops at compile time, saying what to export instead."""
+    avr = [AVR, "-mmcu=atmega328p", "-std=gnu99", "-Os", "-Wall", "-Wextra", "-Werror", "-c"]
+    for name, precision, ok in [("lq", "float32", True), ("ofsmc", "float32", True), ("lq", "float64", False),
+                                ("ofsmc_do", "float32", False), ("ofsmc_do", "float64", False)]:  # fmt: skip
+        d = tmp_path / f"{name}-{precision}"
+        ctrl = fl.build(name, RIG.params, rig=RIG.hardware)
+        res = export_c(ctrl, d, precision=precision)
+        obj = d / "avr.o"
+        r = subprocess.run([*avr, str(res.source), "-o", str(obj)], capture_output=True, text=True)
+        if ok:
+            assert r.returncode == 0, r.stderr
+            size = subprocess.run(["avr-size", "-A", str(obj)], capture_output=True, text=True).stdout
+            sections = {ln.split()[0]: int(ln.split()[1]) for ln in size.splitlines() if ln.startswith(".")}
+            assert sections.get(".progmem.data", 0) >= 4 * ctrl.par.size  # the coefficient table is in flash
+            assert sections.get(".rodata", 0) + sections.get(".data", 0) < 4 * ctrl.par.size
+        else:
+            want = "--precision float32" if precision == "float64" and name == "lq" else "without the observer"
+            assert r.returncode != 0 and "64-bit double" in r.stderr and want in r.stderr, r.stderr
+
+
+@needs_cc
+def test_double_guard_on_a_host_emulation_of_32_bit_double(tmp_path):
+    """The guard reads DBL_MANT_DIG: with <float.h> pre-included and DBL_MANT_DIG set to 24 (AVR's), the host
+    compiler refuses the float64 export and the observer, and accepts the float32 LQ."""
+    emu = tmp_path / "double32.h"
+    emu.write_text("#include <float.h>\n#undef DBL_MANT_DIG\n#define DBL_MANT_DIG 24\n")
+    for name, precision, ok in [("lq", "float32", True), ("lq", "float64", False), ("ofsmc_do", "float32", False)]:
+        d = tmp_path / f"{name}-{precision}"
+        res = export_c(fl.build(name, PAPER), d, precision=precision)
+        r = subprocess.run([CC, "-std=c99", "-include", str(emu), "-c", str(res.source), "-o", str(d / "x.o")],
+                           capture_output=True, text=True)  # fmt: skip
+        assert (r.returncode == 0) == ok and (ok or "this target's double is 32-bit" in r.stderr), r.stderr
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_cost_state_bytes_is_the_c_sizeof(precision, tmp_path):
+    for i, ctrl in enumerate([fl.build("lq", PAPER), fl.build("ofsmc_do", RIG.params, rig=RIG.hardware),
+                              build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)]):  # fmt: skip
+        c = _compiled(ctrl, tmp_path / str(i), precision)
+        assert cost(ctrl, precision)["state_bytes"] == c.state_size

@@ -353,15 +353,17 @@ def _block_cost(code: int, par: NDArray[np.float64], p0: int) -> tuple[int, dict
 
 
 def cost(controller: BuiltinController, precision: str = "float64") -> dict[str, Any]:
-    """Per-step cost of a controller on a target: floating-point operations, transcendental calls, and the
-    bytes of state (the state struct) and of constants (the coefficient table).
+    """Per-step cost of a controller on a target: floating-point operations (counted from the C source of each
+    block), transcendental calls, the bytes of state (``sizeof`` the state struct, :func:`state_struct_size`)
+    and of constants (the coefficient and initial-state tables). Measured instruction counts and code sizes on a
+    Cortex-M4F: :mod:`furutalab.codegen.pil`, docs/codegen.md.
 
     Examples
     --------
     >>> import furutalab as fl
     >>> c = cost(fl.build("lq", fl.PendulumParams.preset("paper")))
-    >>> c["flops"], c["constant_bytes"]
-    (16, 96)
+    >>> c["flops"], c["constant_bytes"], c["state_bytes"]
+    (16, 112, 184)
     """
     size = 4 if precision == "float32" else 8
     flops, calls = 0, {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 0, "floor": 0}
@@ -371,15 +373,34 @@ def cost(controller: BuiltinController, precision: str = "float64") -> dict[str,
         for k, v in t.items():
             calls[k] += v
     nst = max(int(controller.state0.size), 1)
-    nsig = max(len(controller.signal_names), 1)
     mixed = size == 4 and BLK_DOB in {int(v) for v in controller.codes}  # the observer's double copy
+    npar = int(controller.par.size)
     return {
         "precision": precision,
         "flops": flops,
         "transcendental_calls": calls,
-        "state_bytes": size * (nst + nsig + n_registers(controller.n_measurements)) + (8 * nst if mixed else 0),
-        "constant_bytes": size * int(controller.par.size) + (8 * int(controller.par.size) if mixed else 0),
+        "state_bytes": state_struct_size(controller, precision),
+        "constant_bytes": size * (npar + nst) + (8 * (npar + nst) if mixed else 0),
     }
+
+
+def state_struct_size(controller: BuiltinController, precision: str = "float64") -> int:
+    """``sizeof(<prefix>_state)`` [bytes] with the host's C layout (the same as the ARM EABI's: a double is
+    8-byte aligned), from a :mod:`ctypes` structure of the same members, padding included."""
+    import ctypes
+
+    real = ctypes.c_float if precision == "float32" else ctypes.c_double
+    nst = max(int(controller.state0.size), 1)
+    members: list[tuple[str, Any]] = [
+        ("st", real * nst),
+        ("sig", real * max(len(controller.signal_names), 1)),
+        ("reg", real * n_registers(controller.n_measurements)),
+    ]
+    if precision == "float32" and BLK_DOB in {int(v) for v in controller.codes}:
+        members.append(("dst", ctypes.c_double * nst))
+    members.append(("fault", ctypes.c_int))
+    layout = type("State", (ctypes.Structure,), {"_fields_": members})
+    return int(ctypes.sizeof(layout))
 
 
 # ------------------------------------------------------------------------------------ build and load
