@@ -394,7 +394,8 @@ def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_pat
     vec = pil.export_test_vectors(ctrl, plant, tmp_path, n, precision=precision, x0=sc.x0)
     assert "selftest" in vec.read_text()
     run = pil.run_m4(pil.build_m4(tmp_path), n)
-    print(f"{name} {precision}: {run.per_step:.0f} instructions per step on the Cortex-M4F; {run.output.strip()}")
+    ops = ", ".join(f"{k} {v:.1f}" for k, v in run.ops_per_step().items())
+    print(f"{name} {precision}: {run.per_step:.0f} instructions per step on the Cortex-M4F ({ops}); {run.output}")
     m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
     assert m and int(m[2]) == n, run.output
     bad, err = int(m[1]), float(m[3])
@@ -403,6 +404,11 @@ def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_pat
     else:  # the arithmetic alone: exact
         assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
     assert 50 < run.per_step < 100_000
+    kinds = run.ops_per_step()
+    if precision == "float32" and name in ("lq", "ofsmc"):  # no double arithmetic left without the observer
+        assert "f64 mul" not in kinds and kinds["f32 mul"] > 5
+    if precision == "float64":  # the M4F's FPU is single precision: every double operation is a library call
+        assert kinds["f64 mul"] > 5 and "f32 mul" not in kinds
 
 
 AVR = shutil.which("avr-gcc")

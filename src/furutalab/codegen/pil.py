@@ -34,6 +34,7 @@ __all__ = [
     "linked_size",
     "missing_tools",
     "export_test_vectors",
+    "OP_KINDS",
 ]
 
 #: compiler flags of a Cortex-M4F with its single-precision FPU (hard-float calling convention)
@@ -195,29 +196,61 @@ def build_m4(
 
 @dataclass(frozen=True)
 class PilRun:
-    """One run on the emulated target: its exit status, what it printed, and the instructions it executed
-    between the driver's two marks (one pass of the step over the test vectors)."""
+    """One run on the emulated target: its exit status, what it printed, the instructions it executed between
+    the driver's two marks (one pass of the step over the test vectors), and the floating-point operations among
+    them by kind (:data:`OP_KINDS`)."""
 
     returncode: int
     output: str
     instructions: int
     steps: int
+    ops: dict[str, int]
 
     @property
     def per_step(self) -> float:
         """Instructions per step (the pass's total over its steps)."""
         return self.instructions / max(self.steps, 1)
 
+    def ops_per_step(self) -> dict[str, float]:
+        """Floating-point operations per step, by kind."""
+        return {k: v / max(self.steps, 1) for k, v in self.ops.items()}
 
-_TB = re.compile(r"^0x([0-9a-f]+):", re.MULTILINE)
+
+#: the kinds of floating-point operation counted on the target: single-precision FPU instructions by mnemonic,
+#: double-precision operations by the soft-float routine called (the M4F's FPU is single precision), and libm calls
+OP_KINDS = {
+    "f32 add/sub": ("vadd.f32", "vsub.f32"),
+    "f32 mul": ("vmul.f32", "vnmul.f32"),
+    "f32 div": ("vdiv.f32",),
+    "f32 sqrt": ("vsqrt.f32",),
+    "f32 compare": ("vcmp.f32", "vcmpe.f32"),
+    "f64 add/sub": ("__aeabi_dadd", "__aeabi_dsub", "__aeabi_drsub"),
+    "f64 mul": ("__aeabi_dmul",),
+    "f64 div": ("__aeabi_ddiv", "__aeabi_drdiv"),
+    "f64 compare": ("__aeabi_dcmpeq", "__aeabi_dcmplt", "__aeabi_dcmple", "__aeabi_dcmpge", "__aeabi_dcmpgt",
+                    "__aeabi_dcmpun", "__aeabi_cdcmple", "__aeabi_cdrcmple"),  # fmt: skip
+    "f32<->f64": ("__aeabi_f2d", "__aeabi_d2f"),
+    "libm": ("sin", "cos", "tanh", "sqrt", "floor", "sinf", "cosf", "tanhf", "sqrtf", "floorf"),
+}
+# the dcmp* routines call __aeabi_cdcmple themselves: those inner calls are not operations of their own
+_DCMP_VIA_CD = ("__aeabi_dcmpeq", "__aeabi_dcmplt", "__aeabi_dcmple", "__aeabi_dcmpge", "__aeabi_dcmpgt")
 
 
-def _count(log: Path, mark: int) -> int:
+def _mnemonic(line: str) -> str:
+    """The mnemonic of one ``in_asm`` line (address, instruction halfwords, mnemonic, operands)."""
+    for tok in line.split()[1:]:
+        if not re.fullmatch(r"[0-9a-f]{4}", tok):
+            return tok
+    return ""
+
+
+def _count(log: Path, mark: int, symbols: dict[int, str]) -> tuple[int, dict[str, int]]:
     """Instructions executed between the first two executions of the block at ``mark`` (pil_mark): each block's
-    size from the ``in_asm`` log, summed over its ``exec`` entries."""
+    size from the ``in_asm`` log, summed over its ``exec`` entries; and the operations of :data:`OP_KINDS`."""
     size: dict[int, int] = {}
-    total, inside, marks = 0, False, 0
-    cur, n = -1, 0
+    mnem: dict[int, list[str]] = {}
+    seen: dict[str, int] = {}
+    total, inside, marks, cur = 0, False, 0, -1
     with log.open() as f:
         for line in f:
             if line.startswith("Trace "):
@@ -226,33 +259,53 @@ def _count(log: Path, mark: int) -> int:
                     marks += 1
                     inside = marks == 1
                     if marks == 2:
-                        return total
+                        return total, _kinds(seen)
                 elif inside:
                     total += size[pc]
+                    for m in mnem[pc]:
+                        seen[m] = seen.get(m, 0) + 1
+                    if pc in symbols:
+                        seen[symbols[pc]] = seen.get(symbols[pc], 0) + 1
             elif line.startswith("IN:"):
-                cur, n = -1, 0
+                cur = -1
             elif line.startswith("0x"):
                 if cur < 0:
                     cur = int(line[2:10], 16)
-                n += 1
-                size[cur] = n
+                    size[cur], mnem[cur] = 0, []
+                size[cur] += 1
+                m = _mnemonic(line)
+                if m.startswith("v"):
+                    mnem[cur].append(m)
     raise ParameterError(f"the QEMU log {log} does not hold two executions of pil_mark")
 
 
-def _symbol(elf: Path, name: str) -> int:
+def _kinds(seen: dict[str, int]) -> dict[str, int]:
+    out = {k: sum(seen.get(n, 0) for n in names) for k, names in OP_KINDS.items()}
+    out["f64 compare"] -= min(seen.get("__aeabi_cdcmple", 0), sum(seen.get(n, 0) for n in _DCMP_VIA_CD))
+    return {k: v for k, v in out.items() if v}
+
+
+def _symbols(elf: Path) -> dict[str, int]:
     r = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
+    out = {}
     for line in r.stdout.splitlines():
         parts = line.split()
-        if len(parts) == 3 and parts[2] == name:
-            return int(parts[0], 16) & ~1
-    raise ParameterError(f"{elf} has no symbol {name}")
+        if len(parts) == 3:
+            out[parts[2]] = int(parts[0], 16) & ~1
+    return out
 
 
 def run_m4(elf: str | Path, steps: int, *, timeout: float = 600.0) -> PilRun:
     """Run ``elf`` on ``qemu-system-arm -M mps2-an386`` with semihosting and count the instructions between the
     driver's marks (``steps`` steps of the controller)."""
     e = Path(elf)
-    mark = _symbol(e, "pil_mark")
+    syms = _symbols(e)
+    if "pil_mark" not in syms:
+        raise ParameterError(f"{e} has no symbol pil_mark: not built by build_m4")
+    watch = {syms[n]: n for names in OP_KINDS.values() for n in names if n in syms and not n.startswith("v")}
+    watch.pop(syms.get("__aeabi_cdcmpeq", -1), None)
+    if "__aeabi_cdcmple" in syms:  # cdcmpeq and cdcmple share their code
+        watch[syms["__aeabi_cdcmple"]] = "__aeabi_cdcmple"
     with tempfile.TemporaryDirectory(prefix="furutalab-pil-") as tmp:
         log = Path(tmp) / "qemu.log"
         cmd = [
@@ -261,7 +314,8 @@ def run_m4(elf: str | Path, steps: int, *, timeout: float = 600.0) -> PilRun:
             "-d", "in_asm,exec,nochain", "-D", str(log),
         ]  # fmt: skip
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-        return PilRun(r.returncode, r.stdout + r.stderr, _count(log, mark), steps)
+        total, ops = _count(log, syms["pil_mark"], watch)
+        return PilRun(r.returncode, r.stdout + r.stderr, total, steps, ops)
 
 
 def linked_size(src_dir: str | Path, *, prefix: str = "furuta_ctrl", opt: str = "-O2") -> dict[str, int]:
