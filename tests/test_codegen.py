@@ -4,6 +4,7 @@ input."""
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -458,3 +459,22 @@ def test_cost_state_bytes_is_the_c_sizeof(precision, tmp_path):
                               build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)]):  # fmt: skip
         c = _compiled(ctrl, tmp_path / str(i), precision)
         assert cost(ctrl, precision)["state_bytes"] == c.state_size
+
+
+CMAKE = shutil.which("cmake")
+FIRMWARE = Path(__file__).resolve().parents[1] / "firmware" / "exported_controller"
+
+
+@needs_cc
+@pytest.mark.skipif(CMAKE is None, reason="cmake is not installed")
+def test_cmake_build_runs_the_selftest_on_the_host(tmp_path, capsys):
+    gen, build = tmp_path / "gen", tmp_path / "build"
+    argv = ["export", "--controller", "ofsmc_do", "--rig", "paper-rig", "--vectors", "200", "--out", str(gen)]
+    assert main(argv) == 0
+    assert "furuta_ctrl_test.c" in capsys.readouterr().out
+    configure = [CMAKE, "-S", str(FIRMWARE), "-B", str(build), f"-DFURUTA_CTRL_DIR={gen}"]
+    for cmd in (configure, [CMAKE, "--build", str(build)], ["ctest", "--test-dir", str(build), "--output-on-failure"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+    out = subprocess.run([str(build / "furuta_ctrl_selftest")], capture_output=True, text=True)
+    assert out.returncode == 0 and "0 mismatches" in out.stdout
