@@ -1,8 +1,10 @@
 """C export: the generated step equals the Python step in the closed loop, compiles cleanly, and refuses bad
 input."""
 
+import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,9 +12,9 @@ import pytest
 import furutalab as fl
 from furutalab import ParameterError, Scenario, simulate
 from furutalab.cli import main
-from furutalab.codegen import CompiledController, compile_shared, cost, export_c
+from furutalab.codegen import CompiledController, compile_shared, cost, export_c, pil
 from furutalab.control import ofsmc as of
-from furutalab.control.controllers import build_ofsmc
+from furutalab.control.controllers import FAULT_MEASUREMENT, FAULT_STATE, STATUS_OK, build_ofsmc
 from furutalab.control.swingup import build_swingup
 from ofsmc_systems import system_with_zeros
 
@@ -127,8 +129,11 @@ def test_generated_code_is_strict_c99_with_only_math_h(precision, tmp_path):
     res = export_c(ctrl, tmp_path, precision=precision)
     src = res.source.read_text()
     assert [ln for ln in src.splitlines() if ln.startswith("#include")] == [
+        "#include <float.h>",
         "#include <math.h>",
+        "#include <stdint.h>",
         '#include "furuta_ctrl.h"',
+        "#include <avr/pgmspace.h>",  # under #if defined(__AVR__)
     ]
     assert "malloc" not in src and "free(" not in src  # no dynamic memory
     mutable = [ln for ln in src.splitlines() if ln.startswith("static") and "(" not in ln and "const" not in ln]
@@ -156,7 +161,8 @@ def test_compiles_for_a_cortex_m4(tmp_path):
 def test_cost_report_counts_what_the_step_does():
     c = cost(fl.build("ofsmc_do", PAPER))
     assert c["transcendental_calls"] == {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 2, "floor": 0}
-    assert c["constant_bytes"] == 8 * fl.build("ofsmc_do", PAPER).par.size
+    ctrl = fl.build("ofsmc_do", PAPER)
+    assert c["constant_bytes"] == 8 * (ctrl.par.size + ctrl.state0.size)
     s = cost(build_swingup("ofsmc_do", PAPER), "float32")
     assert s["transcendental_calls"]["sin"] == 1 and s["constant_bytes"] % 4 == 0
     assert s["flops"] > c["flops"]
@@ -198,3 +204,277 @@ def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
     assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
     assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left
+
+
+def _vectors(name, n=300):
+    plant, ctrl, sc = _case(name, True)
+    y, u, status = pil.reference_vectors(ctrl, plant, n, sc.x0, substeps=5)
+    return ctrl, y
+
+
+@needs_cc
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e300], ids=["nan", "+inf", "-inf", "huge"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_fault_latch_is_the_same_in_python_and_c(name, bad, tmp_path):
+    ctrl, y = _vectors(name)
+    c = _compiled(ctrl, tmp_path, "float64")
+    y = y.copy()
+    y[120, 1] = bad  # one bad sample of the pendulum angle, then good measurements again
+    for run in range(2):  # the second run after reset: the latch is cleared and the step is exact again
+        ctrl.reset()
+        c.reset()
+        yy = y if run == 0 else y[:110]
+        for k, yk in enumerate(yy):
+            a, b = c.step(k * 1e-3, yk), ctrl.step(k * 1e-3, yk)
+            assert np.array_equal(a, b) and c.status == ctrl.status, (k, a, b, c.status, ctrl.status)
+            if k >= 120 and bad != 1e300:
+                assert ctrl.status == FAULT_MEASUREMENT and a == 0.0
+            if ctrl.status != STATUS_OK:
+                assert a == 0.0
+        assert ctrl.status == (STATUS_OK if run else ctrl.status)
+    if bad == 1e300:  # a finite but absurd angle overflows the compensator: a state fault (never a NaN command)
+        assert ctrl.step(0.0, y[0]) == 0.0 or ctrl.status == STATUS_OK
+        ctrl.reset()
+        seen = set()
+        for k, yk in enumerate(y):
+            u = ctrl.step(k * 1e-3, yk)
+            seen.add(ctrl.status)
+            assert np.isfinite(u)
+        assert seen <= {STATUS_OK, FAULT_STATE}
+
+
+@needs_cc
+def test_float32_fault_latch_on_nan_and_inf(tmp_path):
+    ctrl, y = _vectors("swingup", 200)
+    c = _compiled(ctrl, tmp_path, "float32")
+    for bad in (np.nan, np.inf, -np.inf, 1e39):  # 1e39 rounds to +Inf in float32
+        c.reset()
+        for k, yk in enumerate(y):
+            u = c.step(k * 1e-3, [bad, yk[1]] if k == 50 else yk)
+            assert c.status == (FAULT_MEASUREMENT if k >= 50 else STATUS_OK)
+            assert u == 0.0 if k >= 50 else np.isfinite(u)
+        c.reset()
+        c.step(0.0, y[0])
+        assert c.status == STATUS_OK
+
+
+CLANG = shutil.which("clang")
+GCC = shutil.which("gcc")
+
+
+def _x86_64_v3():
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = f.read().split()
+    except OSError:
+        return False
+    return "avx2" in flags and "fma" in flags
+
+
+@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("name", ["ofsmc_do", "swingup"])
+def test_bit_exact_under_gnu11_and_x86_64_v3(compiler, name, tmp_path):
+    cc = shutil.which(compiler)
+    if cc is None:
+        pytest.skip(f"{compiler} is not installed")
+    if not _x86_64_v3():
+        pytest.skip("this CPU lacks AVX2/FMA: a -march=x86-64-v3 build cannot run here")
+    ctrl, y = _vectors(name, 1000)
+    export_c(ctrl, tmp_path)
+    lib = compile_shared(tmp_path, cc=cc, flags=("-std=gnu11", "-O2", "-march=x86-64-v3"))
+    c = CompiledController(lib, ctrl)
+    ctrl.reset()
+    for k, yk in enumerate(y):
+        assert c.step(k * 1e-3, yk) == ctrl.step(k * 1e-3, yk), k
+
+
+ARM_FMA = [
+    ("float32", ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"]),
+    ("float64", ["-mcpu=cortex-m7", "-mfpu=fpv5-d16"]),
+]
+
+
+@pytest.mark.skipif(ARM is None, reason="arm-none-eabi-gcc is not installed (Debian package gcc-arm-none-eabi)")
+@pytest.mark.parametrize("precision, cpu", ARM_FMA, ids=["m4-float32", "m7-float64"])
+def test_no_fused_multiply_add_in_the_arm_build_under_gnu11(precision, cpu, tmp_path):
+    _, ctrl, _ = _case("swingup", True)
+    res = export_c(ctrl, tmp_path, precision=precision)
+    plain = tmp_path / "no_pragma.c"  # the control: the same code without the pragmas does contract
+    plain.write_text("\n".join(ln for ln in res.source.read_text().splitlines() if not ln.startswith("#pragma")))
+    counts = []
+    for src in (res.source, plain):
+        obj = tmp_path / (src.stem + ".o")
+        r = subprocess.run([ARM, "-std=gnu11", "-O2", "-mthumb", "-mfloat-abi=hard", *cpu, f"-I{tmp_path}", "-c",
+                            str(src), "-o", str(obj)], capture_output=True, text=True)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        dis = subprocess.run([ARM.replace("gcc", "objdump"), "-d", str(obj)], capture_output=True, text=True).stdout
+        counts.append(sum("vfma" in ln or "vfms" in ln or "vfnm" in ln for ln in dis.splitlines()))
+    assert counts[0] == 0 and counts[1] > 0, counts
+
+
+@pytest.mark.skipif(CLANG is None, reason="clang is not installed")
+def test_clang_pedantic_werror_on_every_controller(tmp_path):
+    from furutalab.control.controllers import CONTROLLER_NAMES, build
+
+    failures, n = [], 0
+    for on_rig in (False, True):
+        plant = RIG.params if on_rig else PAPER
+        hw = RIG.hardware if on_rig else None
+        for name, swing in ((nm, sw) for nm in CONTROLLER_NAMES for sw in (False, True)):
+            try:
+                ctrl = build_swingup(name, plant, rig=hw) if swing else build(name, plant, rig=hw)
+            except ParameterError:  # lq_naive exists for a rig only
+                continue
+            if True:
+                for precision in ("float64", "float32"):
+                    d = tmp_path / f"{n}"
+                    res = export_c(ctrl, d, precision=precision)
+                    cmd = [CLANG, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c"]
+                    r = subprocess.run([*cmd, str(res.source), "-o", str(d / "x.o")], capture_output=True, text=True)
+                    if r.returncode:
+                        failures.append((ctrl.name, precision, r.stderr.splitlines()[0]))
+                    n += 1
+    assert n >= 2 * (2 * len(CONTROLLER_NAMES) - 1) * 2 - 4 and not failures, failures
+
+
+@needs_cc
+def test_two_prefixed_controllers_link_into_one_program(tmp_path):
+    a, b = fl.build("lq", PAPER), build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)
+    export_c(a, tmp_path, prefix="bal")
+    export_c(b, tmp_path, precision="float32", prefix="swing")
+    main_c = tmp_path / "main.c"
+    main_c.write_text(
+        '#include <stdio.h>\n#include "bal.h"\n#include "swing.h"\n'
+        "int main(void)\n{\n    bal_state s1;\n    swing_state s2;\n    bal_real y1[4] = {0, 0.1, 0, 0}, u1[1];\n"
+        "    swing_real y2[2] = {0.0f, 3.0f}, u2[1];\n    bal_init(&s1);\n    swing_init(&s2);\n"
+        "    int r1 = bal_step(&s1, 0, y1, u1), r2 = swing_step(&s2, 0, y2, u2);\n"
+        '    printf("%d %d %.17g %.9g %s %s\\n", r1, r2, u1[0], (double)u2[0], BAL_CHECKSUM, SWING_CHECKSUM);\n'
+        "    return 0;\n}\n"
+    )
+    exe = tmp_path / "both"
+    r = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", str(main_c),
+                        str(tmp_path / "bal.c"), str(tmp_path / "swing.c"), "-o", str(exe), "-lm"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert out[:2] == ["0", "0"] and float(out[2]) == a.step(0.0, [0, 0.1, 0, 0]) and out[4] != out[5]
+
+
+def test_exports_are_reproducible_and_the_header_states_the_conventions(tmp_path):
+    ctrl = build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)
+    r1, r2 = export_c(ctrl, tmp_path / "a"), export_c(ctrl, tmp_path / "b")
+    assert r1.header.read_bytes() == r2.header.read_bytes() and r1.source.read_bytes() == r2.source.read_bytes()
+    head = r1.header.read_text()
+    assert "phi = 0 UPRIGHT" in head and "continuous" in head and "FAULT_STATE" in head and "-ffp-contract=off" in head
+    assert "furutalab " in head and "checksum" in head
+    other = export_c(fl.build("ofsmc_do", RIG.params, rig=RIG.hardware), tmp_path / "c").header.read_text()
+    crc = [h.split('CHECKSUM "')[1][:8] for h in (head, other)]
+    assert crc[0] != crc[1]
+    lines = head.splitlines()
+    for a, b in zip(lines, lines[1:], strict=False):  # the parameter lines wrap between numbers, never inside one
+        assert len(a) <= 120 and not (re.search(r"[0-9.e-]$", a) and re.match(r" \*\s+[0-9.e-]", b)), (a, b)
+    with pytest.raises(ParameterError, match="prefix must be a C identifier"):
+        export_c(ctrl, tmp_path, prefix="9lives")
+
+
+PIL_MISSING = pil.missing_tools()
+needs_pil = pytest.mark.skipif(
+    bool(PIL_MISSING), reason=f"{', '.join(PIL_MISSING)} not installed (gcc-arm-none-eabi, qemu-system-arm)"
+)
+
+
+@pytest.mark.slow
+@needs_cc
+@needs_pil
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
+def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_path):
+    plant, ctrl, sc = _case(name, True)
+    n = 300
+    export_c(ctrl, tmp_path, precision=precision)
+    vec = pil.export_test_vectors(ctrl, plant, tmp_path, n, precision=precision, x0=sc.x0)
+    assert "selftest" in vec.read_text()
+    run = pil.run_m4(pil.build_m4(tmp_path), n)
+    ops = ", ".join(f"{k} {v:.1f}" for k, v in run.ops_per_step().items())
+    print(f"{name} {precision}: {run.per_step:.0f} instructions per step on the Cortex-M4F ({ops}); {run.output}")
+    m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
+    assert m and int(m[2]) == n, run.output
+    bad, err = int(m[1]), float(m[3])
+    if name == "swingup":  # sin, cos and tanh of newlib's libm differ from the host's (glibc) in the last bit
+        assert bad <= n // 100 and err <= (1e-12 if precision == "float64" else 1e-5), run.output
+    else:  # the arithmetic alone: exact
+        assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
+    assert 50 < run.per_step < 100_000
+    kinds = run.ops_per_step()
+    if precision == "float32" and name in ("lq", "ofsmc"):  # no double arithmetic left without the observer
+        assert "f64 mul" not in kinds and kinds["f32 mul"] > 5
+    if precision == "float64":  # the M4F's FPU is single precision: every double operation is a library call
+        assert kinds["f64 mul"] > 5 and "f32 mul" not in kinds
+
+
+AVR = shutil.which("avr-gcc")
+
+
+@pytest.mark.skipif(AVR is None, reason="avr-gcc is not installed (Debian packages gcc-avr, avr-libc)")
+def test_avr_tables_in_flash_and_the_double_guard(tmp_path):
+    """On an ATmega328P double is 32-bit: float32 exports without the observer compile with their tables in
+    flash; an export that needs double stops at compile time, saying what to export instead."""
+    avr = [AVR, "-mmcu=atmega328p", "-std=gnu99", "-Os", "-Wall", "-Wextra", "-Werror", "-c"]
+    for name, precision, ok in [("lq", "float32", True), ("ofsmc", "float32", True), ("lq", "float64", False),
+                                ("ofsmc_do", "float32", False), ("ofsmc_do", "float64", False)]:  # fmt: skip
+        d = tmp_path / f"{name}-{precision}"
+        ctrl = fl.build(name, RIG.params, rig=RIG.hardware)
+        res = export_c(ctrl, d, precision=precision)
+        obj = d / "avr.o"
+        r = subprocess.run([*avr, str(res.source), "-o", str(obj)], capture_output=True, text=True)
+        if ok:
+            assert r.returncode == 0, r.stderr
+            size = subprocess.run(["avr-size", "-A", str(obj)], capture_output=True, text=True).stdout
+            sections = {ln.split()[0]: int(ln.split()[1]) for ln in size.splitlines() if ln.startswith(".")}
+            assert sections.get(".progmem.data", 0) >= 4 * ctrl.par.size  # the coefficient table is in flash
+            assert sections.get(".rodata", 0) + sections.get(".data", 0) < 4 * ctrl.par.size
+        else:
+            want = "--precision float32" if precision == "float64" and name == "lq" else "without the observer"
+            assert r.returncode != 0 and "64-bit double" in r.stderr and want in r.stderr, r.stderr
+
+
+@needs_cc
+def test_double_guard_on_a_host_emulation_of_32_bit_double(tmp_path):
+    """The guard reads DBL_MANT_DIG: with <float.h> pre-included and DBL_MANT_DIG set to 24 (AVR's), the host
+    compiler refuses the float64 export and the observer, and accepts the float32 LQ."""
+    emu = tmp_path / "double32.h"
+    emu.write_text("#include <float.h>\n#undef DBL_MANT_DIG\n#define DBL_MANT_DIG 24\n")
+    for name, precision, ok in [("lq", "float32", True), ("lq", "float64", False), ("ofsmc_do", "float32", False)]:
+        d = tmp_path / f"{name}-{precision}"
+        res = export_c(fl.build(name, PAPER), d, precision=precision)
+        r = subprocess.run([CC, "-std=c99", "-include", str(emu), "-c", str(res.source), "-o", str(d / "x.o")],
+                           capture_output=True, text=True)  # fmt: skip
+        assert (r.returncode == 0) == ok and (ok or "this target's double is 32-bit" in r.stderr), r.stderr
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_cost_state_bytes_is_the_c_sizeof(precision, tmp_path):
+    for i, ctrl in enumerate([fl.build("lq", PAPER), fl.build("ofsmc_do", RIG.params, rig=RIG.hardware),
+                              build_swingup("ofsmc_do", RIG.params, rig=RIG.hardware)]):  # fmt: skip
+        c = _compiled(ctrl, tmp_path / str(i), precision)
+        assert cost(ctrl, precision)["state_bytes"] == c.state_size
+
+
+CMAKE = shutil.which("cmake")
+FIRMWARE = Path(__file__).resolve().parents[1] / "firmware" / "exported_controller"
+
+
+@needs_cc
+@pytest.mark.skipif(CMAKE is None, reason="cmake is not installed")
+def test_cmake_build_runs_the_selftest_on_the_host(tmp_path, capsys):
+    gen, build = tmp_path / "gen", tmp_path / "build"
+    argv = ["export", "--controller", "ofsmc_do", "--rig", "paper-rig", "--vectors", "200", "--out", str(gen)]
+    assert main(argv) == 0
+    assert "furuta_ctrl_test.c" in capsys.readouterr().out
+    configure = [CMAKE, "-S", str(FIRMWARE), "-B", str(build), f"-DFURUTA_CTRL_DIR={gen}"]
+    for cmd in (configure, [CMAKE, "--build", str(build)], ["ctest", "--test-dir", str(build), "--output-on-failure"]):
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+    out = subprocess.run([str(build / "furuta_ctrl_selftest")], capture_output=True, text=True)
+    assert out.returncode == 0 and "0 mismatches" in out.stdout
