@@ -157,7 +157,20 @@ class RigParams:
 
     @classmethod
     def ideal(cls) -> RigParams:
-        """Every non-ideal effect switched off (the rig then reproduces the nominal simulator)."""
+        """Return rig effects with every non-ideal effect switched off (the rig reproduces the nominal simulator).
+
+        Returns
+        -------
+        RigParams
+            Ideal actuator, no DAC, encoders, noise, delay or friction, an unbounded current.
+
+        Examples
+        --------
+        >>> from furutalab.plant.rig import RigParams
+        >>> ideal = RigParams.ideal()
+        >>> ideal.actuator, ideal.noise_std, ideal.delay_samples
+        ('ideal', 0.0, 0)
+        """
         return cls(
             actuator="ideal",
             dac_bits=None,
@@ -169,10 +182,33 @@ class RigParams:
         )
 
     def replace(self, **changes: Any) -> RigParams:
-        """Copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : Any
+            New values of fields, by name.
+
+        Returns
+        -------
+        RigParams
+            The changed copy.
+
+        Raises
+        ------
+        ParameterError
+            If a name is not a field or a value breaks the field's rule.
+        """
         return replace_fields(self, changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the fields as a JSON-ready dict (effects as their own dicts, None when absent).
+
+        Returns
+        -------
+        dict
+            Field name to value.
+        """
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         for name in ("friction", *_EFFECTS):
             d[name] = None if getattr(self, name) is None else getattr(self, name).to_dict()
@@ -256,7 +292,15 @@ class WaterTip:
         return float(self.mass * 2 * a * np.tanh(x * h / a) / (x * (x * x - 1) * h))
 
     def write(self, v: np.ndarray, params: PendulumParams) -> None:
-        """Fill the payload slots of a rig vector."""
+        """Fill the payload slots of a rig vector: fixed tip mass, slosh mass, slosh length and damping.
+
+        Parameters
+        ----------
+        v : ndarray, shape (RIG_SIZE,)
+            The rig vector, written in place.
+        params : PendulumParams
+            The pendulum (its ``l`` places the tip at ``2 l``, its ``g`` sets the slosh length).
+        """
         w = self.omega(params.g)
         ms = self.slosh_mass()
         Ls = params.g / w**2
@@ -268,6 +312,13 @@ class WaterTip:
         v[R_BS] = 2 * self.zeta * w * ms * Ls**2
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the fields as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to float
+            Field name to value [kg, m].
+        """
         return {"mass": self.mass, "radius": self.radius, "depth": self.depth, "zeta": self.zeta, "xi": self.xi}
 
 
@@ -329,6 +380,13 @@ class Rig:
             ) from None
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the rig as a JSON-ready dict of its three parts.
+
+        Returns
+        -------
+        dict
+            ``params``, ``hardware`` and ``payload`` (None without one), each as its own dict.
+        """
         return {
             "params": self.params.to_dict(),
             "hardware": self.hardware.to_dict(),
