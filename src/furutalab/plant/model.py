@@ -91,6 +91,32 @@ def terms(sphi, cphi, thd, phd, tau_arm, tau_pen, J_arm, J_pen, m, R, l, c, g, b
 
     The one implementation of Eq. (1): every compiled path (the array kernels, the fast scalar and
     vectorised integrators, the swing-up's feedback linearisation) calls it.
+
+    Parameters
+    ----------
+    sphi, cphi : float
+        ``sin(phi)`` and ``cos(phi)``.
+    thd, phd : float
+        Arm and pendulum rates [rad/s].
+    tau_arm, tau_pen : float
+        Torques on the arm and on the pendulum [N m].
+    J_arm, J_pen, m, R, l, c, g, b_p : float
+        The fields of :class:`PendulumParams` [SI units].
+
+    Returns
+    -------
+    M11, M12, M22 : float
+        The mass matrix [kg m^2].
+    r1, r2 : float
+        The right-hand sides [N m]: torques less friction, Coriolis, centrifugal and gravity terms.
+
+    Examples
+    --------
+    >>> from furutalab.plant.model import terms
+    >>> M11, M12, M22, r1, r2 = terms.py_func(0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.083, 0.0015, 0.12, 0.29, 0.16,
+    ...                                     0.126, 9.81, 0.0)
+    >>> round(M11, 6), round(M12, 6), r1, r2  # upright at rest: E, F, the torque, no gravity torque
+    (0.093092, 0.005568, 1.0, 0.0)
     """
     ml2 = m * l * l
     mlR = m * l * R
@@ -138,8 +164,18 @@ def accel_viscous(x, sphi, cphi, tau_arm, tau_pen, p, out):  # pragma: no cover 
 
 @inline_kernel
 def friction_tuple(p):  # pragma: no cover - compiled
-    """The arm friction of a plant vector as the tuple :func:`accel_friction` takes:
-    ``(kind, T_c, T_s, v_eps, v_stick, tau_stick)``."""
+    """Return the arm friction of a plant vector as the tuple :func:`accel_friction` takes.
+
+    Parameters
+    ----------
+    p : ndarray, shape (14,)
+        Plant vector of :func:`plant_vector`.
+
+    Returns
+    -------
+    tuple of float
+        ``(kind, T_c, T_s, v_eps, v_stick, tau_stick)`` [-, N m, N m, rad/s, rad/s, s].
+    """
     return (p[P_FRIC_KIND], p[P_TC], p[P_TS], p[P_VEPS], p[P_VSTICK], p[P_TAUSTICK])
 
 
@@ -178,6 +214,24 @@ def accel_friction(sphi, cphi, thd, phd, tau_arm, tau_pen, P, F):  # pragma: no 
     ``P = (J_arm, J_pen, m, R, l, c, g, b_p)``; ``F = (kind, T_c, T_s, v_eps, v_stick, tau_stick)`` as packed by
     :func:`plant_vector` (docs/dob.md, friction). Karnopp: while ``|theta'| < v_stick``, the arm stays stuck
     (``theta'' = -theta' / tau_stick``) if the friction torque that needs is within ``T_s``.
+
+    Parameters
+    ----------
+    sphi, cphi : float
+        ``sin(phi)`` and ``cos(phi)``.
+    thd, phd : float
+        Arm and pendulum rates [rad/s].
+    tau_arm, tau_pen : float
+        Torques on the arm and on the pendulum [N m].
+    P : tuple of float
+        ``(J_arm, J_pen, m, R, l, c, g, b_p)``.
+    F : tuple of float
+        ``(kind, T_c, T_s, v_eps, v_stick, tau_stick)`` (:func:`friction_tuple`).
+
+    Returns
+    -------
+    theta_ddot, phi_ddot : float
+        The accelerations [rad/s^2].
     """
     M11, M12, M22, r1, r2 = terms(sphi, cphi, thd, phd, tau_arm, tau_pen, P[0], P[1], P[2], P[3], P[4], P[5], P[6],
                                   P[7])  # fmt: skip

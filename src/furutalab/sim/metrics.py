@@ -320,10 +320,24 @@ METRIC_NAMES = (
 
 
 def aggregate(values: Sequence[float]) -> tuple[float, float, int]:
-    """Mean and standard deviation over runs of one metric, and how many runs were excluded (NaN).
+    """Return the mean and standard deviation over runs of one metric, and how many runs were excluded (NaN).
 
     NaN marks a metric a run does not have (a diverged run); it is excluded and counted. An infinite value
     (never settled) is kept: the mean is then infinite, and the spread is that of the finite values.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The metric of each run.
+
+    Returns
+    -------
+    mean : float
+        Mean over the runs that have the metric (NaN if none has).
+    std : float
+        Standard deviation of the finite values (0 for fewer than two).
+    excluded : int
+        Number of NaN values left out.
 
     Examples
     --------
