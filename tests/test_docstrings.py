@@ -46,6 +46,7 @@ PENDING = {
     "furutalab.campaign.spec",
     # codegen/ (#30)
     "furutalab.codegen.c",
+    "furutalab.codegen.pil",
     # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
     "furutalab.control.blocks",
     "furutalab.control.controllers",
