@@ -177,3 +177,34 @@ def test_coulomb_friction_family_costs_the_lq_catches(tmp_path):
     assert free.size == dry.size == 81 and dry.sum() < free.sum()  # dry friction the LQ does not know costs catches
     with pytest.raises(ParameterError, match="friction.T_c"):
         _spec(friction={"T_c": {"values": [-0.1]}})
+
+
+def _rig_table(tmp, name, **kw):
+    d = {"name": "rig", "plant": "paper-rig", "t_final": 0.6, "substeps": 5, "controllers": ["lq"],
+         "initial": {"phi": {"values": [0.05, 0.1, 0.15]}, "phi_dot": {"grid": [-0.5, 0.5, 5]}}}  # fmt: skip
+    d.update(kw)
+    run_campaign(parse_spec(d), tmp / name, progress=False)
+    res = load_results(tmp / name)
+    assert np.array_equal(res["run"], np.arange(15))
+    return res
+
+
+def test_rig_noise_is_keyed_by_the_run_not_the_chunk_and_follows_the_seed(tmp_path):
+    runs = {c: _rig_table(tmp_path, f"c{c}", chunk=c) for c in (1, 7, 64)}
+    for k in runs[64]:  # every column, bit for bit, whatever the chunking
+        for c in (1, 7):
+            np.testing.assert_array_equal(runs[c][k], runs[64][k], err_msg=f"{k}, chunk {c}")
+    other = _rig_table(tmp_path, "seeded", chunk=64, seed=12345)
+    assert not np.array_equal(other["phi_peak_rad"], runs[64]["phi_peak_rad"])  # the seed reaches the noise
+    assert len(set(runs[1]["seed"])) == 15  # and every run has its own
+    from furutalab import Rig, Scenario, build, simulate
+
+    rig = Rig.preset("paper-rig")  # a run replays alone from its recorded seed
+    r = simulate(
+        rig,
+        build("lq", rig.params, rig=rig.hardware),
+        Scenario(
+            t_final=0.6, substeps=5, seed=int(other["seed"][7]), x0=(0, other["phi0"][7], 0, other["phi_dot0"][7])
+        ),
+    )
+    assert np.max(np.abs(r.x[::3, 1])) == pytest.approx(other["phi_peak_rad"][7], abs=1e-9)  # every 3rd recorded

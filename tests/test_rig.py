@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from furutalab import BuiltinController, ParameterError, Scenario, Tap, simulate
+from furutalab import BuiltinController, DimensionError, ParameterError, Scenario, Tap, simulate
 from furutalab.control.controllers import build, lpf_block
 from furutalab.plant.rig import Rig, RigParams, actuator_rate, actuator_tuple, normal_noise, rig_vector
 
@@ -170,6 +170,28 @@ def test_rig_batch_is_reproducible_and_matches_single_run(paper):
     np.testing.assert_allclose(a.signals["tau_motor"][0], single.signals["tau_motor"], atol=1e-12)
     with pytest.raises(ParameterError, match="share their RigParams"):
         simulate_batch([rig, Rig(rig.params, RigParams.ideal())], ctrl, sc)
+
+
+@pytest.mark.parametrize("preset", ["paper-rig", "qube-servo-2"])  # the SoA loop and the run-after-run one
+def test_rig_batch_seeds_key_each_runs_noise_whatever_its_lane(paper, preset):
+    from furutalab import simulate_batch
+
+    rig = Rig.preset(preset)
+    rig = Rig(rig.params, rig.hardware.replace(noise_std=2e-3))  # noise on the QUBE too (its preset has none)
+    ctrl = build("lq", rig.params, rig=rig.hardware)
+    sc = Scenario(x0=(0, 0.1, 0, 0), t_final=0.5, substeps=8)
+    seeds = np.array([11, 5, 11, 2**40])
+    a = simulate_batch([rig] * 4, ctrl, sc, seeds=seeds)
+    np.testing.assert_array_equal(a.y[0], a.y[2])  # the same seed in two lanes: the same noise
+    assert not np.array_equal(a.y[0], a.y[1])
+    b = simulate_batch([rig] * 2, ctrl, sc, seeds=seeds[[3, 1]])  # other lanes, another batch size
+    np.testing.assert_array_equal(a.y[[3, 1]], b.y)
+    single = simulate(rig, ctrl, sc.replace(seed=5))  # the run's noise is simulate()'s with its seed
+    np.testing.assert_allclose(a.x[1], single.x, atol=1e-9)
+    with pytest.raises(DimensionError, match="seeds must be 4 integers"):
+        simulate_batch([rig] * 4, ctrl, sc, seeds=[1, 2])
+    with pytest.raises(ParameterError, match=r"seeds must be integers in \[0, 2\*\*53\)"):
+        simulate_batch([rig] * 2, ctrl, sc, seeds=[-1, 2])
 
 
 def _free_run(rig, x0, t_final, substeps=8):

@@ -17,7 +17,7 @@ from furutalab._version import __version__
 from furutalab.campaign.spec import PARAMS, STATES, Runs, Spec, expand, group_values, parse_spec
 from furutalab.errors import ParameterError
 
-__all__ = ["chunks", "run_chunk", "run_campaign", "load_results", "CHUNK_DIR"]
+__all__ = ["chunks", "run_chunk", "run_seeds", "run_campaign", "load_results", "CHUNK_DIR"]
 
 CHUNK_DIR = "chunks"
 
@@ -79,11 +79,29 @@ def _scenario(spec: Spec, group: tuple[float, ...]) -> Any:
     return Scenario(t_final=spec.t_final, dt=spec.dt, substeps=spec.substeps, disturbances=tuple(dist))
 
 
+def run_seeds(seed: int, lo: int, hi: int) -> np.ndarray:
+    """The rig sensor-noise seeds of runs ``lo .. hi - 1`` of a campaign with ``seed``: ``seed * 2**32 + run``,
+    distinct for every (campaign seed, run id); ``simulate(rig, ctrl, scenario.replace(seed=s))`` replays a run.
+
+    Examples
+    --------
+    >>> run_seeds(1, 0, 3).tolist()
+    [4294967296, 4294967297, 4294967298]
+    """
+    return (np.int64(seed) << np.int64(32)) + np.arange(lo, hi, dtype=np.int64)
+
+
 def run_chunk(
-    spec_data: dict[str, Any], controller: int, group: int, x0: np.ndarray, errors: np.ndarray, threads: int = 0
+    spec_data: dict[str, Any],
+    lo: int,
+    controller: int,
+    group: int,
+    x0: np.ndarray,
+    errors: np.ndarray,
+    threads: int = 0,
 ) -> bytes:
-    """Run one chunk (its runs' starts and parameter errors) and return its results as Parquet bytes;
-    ``threads`` > 0 sets the compiled engine's threads for it (one per Dask worker process)."""
+    """Run one chunk (its runs' starts and parameter errors; its first run's id ``lo``) and return its results as
+    Parquet bytes; ``threads`` > 0 sets the compiled engine's threads for it (one per Dask worker process)."""
     import io
 
     if threads > 0:
@@ -127,14 +145,18 @@ def run_chunk(
     if sat is not True and spec.plant in ("nominal", "linear"):  # the plant-side limit follows the software one
         sc = sc.replace(torque_limit=1e12 if sat is False else max(float(sat), sc.torque_limit))
     rec = max(1, sc.n_steps // 200)
-    b = simulate_batch(plants, ctrl, sc, x0=x0, record_every=rec, friction=friction if hw is None else None)
     n = x0.shape[0]
+    seeds = run_seeds(spec.seed, lo, lo + n)
+    fr = friction if hw is None else None
+    b = simulate_batch(plants, ctrl, sc, x0=x0, record_every=rec, friction=fr, seeds=seeds)
     phi = wrap_angle(b.x[:, :, 1])
     status = np.asarray(b.status)
     ok = status == "ok"
     end = b.x[:, -1, :]
     caught = ok & (np.abs(wrap_angle(end[:, 1])) < spec.success_band) & (np.abs(end[:, 3]) < 20 * spec.success_band)
     cols: dict[str, Any] = {
+        "run": np.arange(lo, lo + n, dtype=np.int64),
+        "seed": seeds,
         "controller": np.full(n, spec.controllers[controller]["label"]),
         "group": np.full(n, group, dtype=np.int64),
         "T_c": np.full(n, t_c if t_c is not None else 0.0),
@@ -203,7 +225,7 @@ def run_campaign(
     parts = chunks(spec, runs)
     cdir = _prepare(Path(out), spec, resume, runs.n, len(parts))
     todo = [(i, lo, hi) for i, (lo, hi) in enumerate(parts) if not (cdir / f"chunk-{i:05d}.parquet").exists()]
-    args = [(spec.data, int(runs.controller[lo]), int(runs.group[lo]), runs.x0[lo:hi], runs.errors[lo:hi])
+    args = [(spec.data, lo, int(runs.controller[lo]), int(runs.group[lo]), runs.x0[lo:hi], runs.errors[lo:hi])
             for _, lo, hi in todo]  # fmt: skip
     bar = tqdm(total=len(parts), initial=len(parts) - len(todo), unit="chunk", disable=not progress)
     if dask is None:

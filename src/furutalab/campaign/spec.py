@@ -123,6 +123,12 @@ def _uncertainty(raw: dict[str, Any]) -> dict[str, Any]:
     return raw
 
 
+def _seed(v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**21:
+        raise _fail(f"seed must be a whole number in [0, 2**21) (it keys the runs' rig noise), got {v!r}")
+    return v
+
+
 def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
     """Validate a parsed TOML spec; every problem is one line naming the key, the rule and the value."""
     from furutalab.plant.rig import rig_names
@@ -180,7 +186,7 @@ def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
         dt=float(data.get("dt", 1e-3)),
         substeps=int(data.get("substeps", 5)),
         chunk=chunk,
-        seed=int(data.get("seed", 0)),
+        seed=_seed(data.get("seed", 0)),
         samples=samples,
         initial=initial,
         uncertainty=_uncertainty(data.get("uncertainty", {})),

@@ -42,6 +42,7 @@ from furutalab.plant.rig import (
     R_DELAY,
     R_MODE,
     R_PAY,
+    R_SEED,
     accel_payload,
     actuator_rate,
     actuator_tuple,
@@ -813,7 +814,7 @@ def run_rig_batch(
     X0,
     PV,
     rv,
-    run0,
+    NK,
     n_steps,
     dt,
     nsub,
@@ -835,7 +836,8 @@ def run_rig_batch(
     status,
     payload,
 ):  # pragma: no cover - compiled
-    """Many rig runs in parallel; run ``run0 + r`` draws its own noise (counter-based generator keyed by it).
+    """Many rig runs in parallel; run ``r`` draws its own noise, keyed by ``NK[r] = (seed, counter)``
+    (:func:`furutalab.plant.rig.normal_pair`: counter-based, so independent of the order and the threads).
     ``payload``: :func:`payload_arg`."""
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
@@ -843,12 +845,14 @@ def run_rig_batch(
         st = ST0[r].copy()
         reg = np.zeros(N_REG)
         sig = np.zeros(nsig)
+        rvr = rv.copy()
+        rvr[R_SEED] = float(NK[r, 0])
         status[r] = run_rig_one(
             rig_state(X0[r]),
             np.zeros(1),
             PV[r],
-            rv,
-            run0 + r,
+            rvr,
+            NK[r, 1],
             0,
             n_steps + 1,
             STATUS_OK,

@@ -711,6 +711,7 @@ def simulate_batch(
     x0: ArrayLike | None = None,
     record_every: int = 1,
     friction: ArmFriction | None = None,
+    seeds: ArrayLike | None = None,
 ) -> BatchResult:
     """Run many closed loops in parallel in the compiled engine (both cores).
 
@@ -729,6 +730,14 @@ def simulate_batch(
         Keep every k-th sample (memory: runs x N / k x 4 floats).
     friction : ArmFriction, optional
         Coulomb friction of the arm joint, for every run.
+    seeds : array_like of int, shape (runs,), optional
+        The rig's sensor-noise seed of each run, integers in [0, 2**53): run ``r`` then draws exactly the noise
+        of ``simulate(rig, controller, scenario.replace(seed=seeds[r]))``, whatever its position in the batch,
+        the batch size or the number of threads, so callers that split runs into batches (campaigns, tuners)
+        get the same results however they split them. Without it, run ``r`` draws the noise keyed by
+        ``(scenario.seed, r)``: reproducible, but tied to the run's index in this batch (run 0 equals
+        ``simulate`` with ``scenario.seed``). Only rigs with sensor noise use it; ideal plants ignore it.
+        The noise is counter-based (``furutalab.plant.rig.normal_pair``, docs/rig.md).
 
     Returns
     -------
@@ -755,6 +764,7 @@ def simulate_batch(
     for name, count in (("plants", len(plist)), ("controllers", len(clist)), ("x0", X0.shape[0])):
         if count not in (1, runs):
             raise DimensionError(f"{name} must have 1 or {runs} entries (the number of runs), got {count}")
+    NK = _noise_keys(seeds, runs, sc.seed)
     ref = clist[0]
     if rigs:
         _check_substeps(rigs[0], sc)
@@ -790,7 +800,7 @@ def simulate_batch(
         law = soa_rig.soa_friction(int(PV[0, P_FRIC_KIND]), bool(rv[R_EXTRA] > 0.5), rigs[0].payload is not None)
         PSI = np.empty((runs, nrec) if law is None else (0, 0))  # the slosh angle: only the run-after-run loop
         for lo, hi in _run_chunks(runs, n):
-            head = (X0b[lo:hi], PV[lo:hi], rv, lo, *common, _fall(sc), *_rows(blocks, lo, hi), TA[lo:hi])
+            head = (X0b[lo:hi], PV[lo:hi], rv, NK[lo:hi], *common, _fall(sc), *_rows(blocks, lo, hi), TA[lo:hi])
             if law == FRIC_KARNOPP:
                 soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)
             else:
@@ -869,6 +879,21 @@ def _batch_x0(x0: ArrayLike) -> NDArray[np.float64]:
     if not np.all(np.isfinite(X0)):
         raise ParameterError("x0 must contain only finite values")
     return X0
+
+
+def _noise_keys(seeds: ArrayLike | None, runs: int, seed: int) -> NDArray[np.int64]:
+    """Per run the (seed, counter) pair its sensor noise is keyed by (:func:`simulate_batch`'s ``seeds``)."""
+    NK = np.zeros((runs, 2), dtype=np.int64)
+    if seeds is None:
+        NK[:, 0], NK[:, 1] = seed, np.arange(runs)
+        return NK
+    s = np.asarray(seeds)
+    if s.shape != (runs,) or s.dtype.kind not in "iu":
+        raise DimensionError(f"seeds must be {runs} integers (one per run), got shape {s.shape} of {s.dtype}")
+    if s.size and (s.min() < 0 or s.max() >= 2**53):
+        raise ParameterError(f"seeds must be integers in [0, 2**53), got values in [{s.min()}, {s.max()}]")
+    NK[:, 0] = s
+    return NK
 
 
 def _rows(arrays: tuple[Any, ...], lo: int, hi: int) -> tuple[Any, ...]:

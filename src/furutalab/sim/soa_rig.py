@@ -28,7 +28,6 @@ from furutalab.plant.rig import (
     R_DELAY,
     R_MODE,
     R_NOISE,
-    R_SEED,
     actuator_tuple,
     dac,
     normal_pair,
@@ -60,7 +59,7 @@ __all__ = ["run_rig_batch_karnopp", "soa_friction"]
 
 @parallel_kernel
 def run_rig_batch_karnopp(
-    X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA,
+    X0, PV, rv, NK, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S, TA,
     status, lanes,
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`furutalab.sim.engine.run_rig_batch` for a rig without payload, Karnopp friction and no real-rig
@@ -73,7 +72,7 @@ def run_rig_batch_karnopp(
     R = X0.shape[0]
     for b in prange((R + lanes - 1) // lanes):
         W = workspace(lanes, ST0.shape[1], S.shape[2], PAR.shape[1], 2)
-        _rig_block_fixed(b * lanes, lanes, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR,
+        _rig_block_fixed(b * lanes, lanes, R, X0, PV, rv, NK, n_steps, dt, nsub, dist, fall_angle, codes, PAR,
                          poff, ST0, soff, goff, rec, X, Y, U, S, TA, status, W, FRIC_KARNOPP, False)  # fmt: skip
 
 
@@ -87,7 +86,7 @@ def soa_friction(kind: int, extra: bool, payload: bool) -> int | None:
 
 @block_kernel
 def _rig_block_fixed(
-    lo, L, R, X0, PV, rv, run0, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
+    lo, L, R, X0, PV, rv, NK, n_steps, dt, nsub, dist, fall_angle, codes, PAR, poff, ST0, soff, goff, rec, X, Y, U,
     S, TA, status, W, kind, extra,
 ):  # fmt: skip  # pragma: no cover - compiled
     """One block of ``L`` runs from run ``lo``, compiled for one friction law and effects setting (literal
@@ -116,11 +115,10 @@ def _rig_block_fixed(
     h = dt / nsub
     valid = min(L, R - lo)
     noisy = rv[R_NOISE] > 0.0
-    seed = int(rv[R_SEED])
     for k in range(n_steps + 1):
         if noisy:  # the lanes' noise first, in a loop of its own (straight-line code: the lanes overlap)
             for i in range(L):
-                z0[i], z1[i] = normal_pair(seed, run0 + idx[i], k)
+                z0[i], z1[i] = normal_pair(NK[idx[i], 0], NK[idx[i], 1], k)
         for i in range(L):
             xs[0], xs[1] = th[i], ph[i]
             sense_noise(xs, rv, z0[i], z1[i], y[i])
