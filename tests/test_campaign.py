@@ -12,7 +12,7 @@ import pytest
 
 import furutalab as fl
 from furutalab import ParameterError
-from furutalab.campaign.analysis import roa_map, success_rates, wilson
+from furutalab.campaign.analysis import roa_map, wilson
 from furutalab.campaign.run import CHUNK_DIR, load_results, run_campaign
 from furutalab.campaign.spec import expand, parse_spec
 from furutalab.cli import main
@@ -118,15 +118,39 @@ def test_roa_shrinks_as_the_torque_limit_falls(tmp_path):
         ({"bogus": 1}, "unknown key"),
         ({"initial": {"phi": {"grid": [1.0, -1.0, 5]}}}, "grid is empty"),
         ({"initial": {"phi": {"uniform": [0.5, 0.5]}}, "samples": 3}, "empty range"),
-        ({"uncertainty": {"J_arm": {"relative": -0.1}}, "samples": 3}, "spread >= 0"),
+        ({"uncertainty": {"J_arm": {"relative": -0.1}}, "samples": 3}, r"relative must be a spread in \[0, 1\)"),
+        ({"uncertainty": {"J_arm": {"relative": 1.5}}, "samples": 3}, r"relative must be a spread in \[0, 1\)"),
+        ({"t_final": "5"}, "t_final must be a finite number"),
+        ({"initial": 3}, "initial must be a table"),
+        ({"initial": {"phi_bnd": 0.1}}, r"initial: unknown key\(s\) \['phi_bnd'\]"),
+        ({"success": {"phi_band": -1}}, "success.phi_band must be > 0"),
+        ({"success": {"phi_bnd": 0.1}}, "success: unknown key"),
+        ({"initial": {"phi": {"grid": [0, 1, 1]}}}, "ambiguous"),
+        ({"initial": {"phi": {"grid": [0, 1, True]}}}, r"grid\[2\] \(n\) must be a whole number"),
+        ({"initial": {"phi": {"grid": [0, "1", 3]}}}, r"initial.phi.grid\[1\] must be a finite number"),
+        ({"t_final": True}, "t_final must be a finite number"),
+        ({"seed": 1.7}, "seed must be a whole number"),
+        ({"seed": "abc"}, "seed must be a whole number"),
+        ({"chunk": 2.0}, "chunk must be a whole number"),
+        ({"name": "../../x"}, "name must be"),
+        ({"controllers": [{"name": "lq", "torque_limit": "big"}]}, r"controllers\[0\].torque_limit must be"),
+        ({"controllers": [{"name": "lq", "tq": 1}]}, r"controllers\[0\]: unknown key"),
+        ({"disturbances": [{"type": "tap", "impulse": {"values": ["a"]}}]}, r"impulse.values\[0\] must be"),
+        ({"disturbances": [{"type": "tap", "t_start": 9.0}]}, r"disturbances\[0\].t_start must be <= 2"),
+        ({"disturbances": [{"type": "tap", "amplitude": 1.0}]}, "a tap takes no"),
+        ({"friction": {"T_c": {"values": [0.1]}, "T_s": 1}}, "friction: unknown key"),
+        ({"uncertainty": {"J_arm": 0.1}}, "uncertainty.J_arm must be"),
+        ({"uncertainty": {"mass": {"relative": 0.1}}}, "uncertainty: unknown key"),
+        ({"t_final": 2.0005}, "whole number of samples"),
         ({"controllers": ["pid"]}, "does not exist"),
         ({"uncertainty": {"J_arm": {"relative": 0.1}}}, "samples = 0"),
         ({"plant": "moon"}, "plant must be"),
     ],
 )
 def test_bad_specs_are_refused_with_the_key_and_the_rule(change, msg):
-    with pytest.raises(ParameterError, match=msg):
+    with pytest.raises(ParameterError, match=msg) as e:
         _spec(**change)
+    assert "\n" not in str(e.value)
 
 
 def test_cli_bad_spec_is_one_line(tmp_path, capsys):
@@ -149,23 +173,69 @@ def test_first_example_spec_is_the_small_nominal_roa_map(tmp_path, capsys):
     rates = json.loads((tmp_path / "analysis.json").read_text())["rates"]
     assert set(rates) == {"lq", "ofsmc", "ofsmc_do"} and all(0 < r["rate"] < 1 for r in rates.values())
     page = (tmp_path / "report.html").read_text()
-    assert "data:image/png;base64" in page and "Wilson" in page
+    assert "data:image/png;base64" in page and "no interval is given" in page  # a grid: exact rates
     for f in sorted((ROOT / "examples" / "campaigns").glob("*.toml")):  # every shipped spec is valid
         from furutalab.campaign.spec import load_spec
 
         assert load_spec(f).controllers
 
 
-def test_worst_case_search_is_seeded_and_finds_a_breaking_plant():
+def _wc_data(**kw):
+    d = {"name": "w", "plant": "nominal", "t_final": 2.0, "substeps": 4, "samples": 10, "controllers": ["lq"],
+         "initial": {"phi": {"uniform": [0.1, 0.3]}},
+         "uncertainty": {"J_arm": {"relative": 0.5}, "l": {"relative": 0.5}}}  # fmt: skip
+    d.update(kw)
+    return d
+
+
+def test_worst_case_is_seeded_key_order_free_and_continuous():
     from furutalab.campaign.analysis import worst_case
 
-    data = {"name": "w", "plant": "nominal", "t_final": 3.0, "substeps": 4, "samples": 10, "controllers": ["lq"],
-            "initial": {"phi": 0.3}, "uncertainty": {"J_arm": {"relative": 0.9}, "l": {"relative": 0.9}}}  # fmt: skip
-    a = worst_case(data, "lq", seed=3, maxiter=3, popsize=4)
-    b = worst_case(data, "lq", seed=3, maxiter=3, popsize=4)
-    assert a == b and a["cost"] > 0
-    base = success_rates({"controller": np.array(["lq"]), "caught": np.array([True]), "status": np.array(["ok"])})
-    assert base["lq"]["rate"] == 1.0
+    a = worst_case(_wc_data(), 0, maxiter=3, popsize=4)
+    swapped = _wc_data(uncertainty={"l": {"relative": 0.5}, "J_arm": {"relative": 0.5}})
+    assert worst_case(swapped, "lq", maxiter=3, popsize=4) == a  # reproducible, and the key order does not matter
+    assert [d["name"] for d in a["dimensions"]] == ["d_J_arm", "d_l", "phi0"]  # parameters and the start range
+    assert a["cost"] > a["nominal_cost"] and a["cost"] not in (1.0, 2.0)  # continuous, not a fall flag
+    assert 0.1 <= a["start"]["phi"] <= 0.3 and set(a["errors"]) <= {"J_arm", "l"}
+
+
+def test_worst_case_searches_the_campaigns_own_problem():
+    from furutalab.campaign.analysis import worst_case
+
+    taps = [{"type": "tap", "t_start": 0.5, "impulse": {"values": [0.0, 0.01]}}]
+    nominal = worst_case(_wc_data(disturbances=taps), 0, maxiter=2, popsize=4)
+    assert nominal["group"] == [0.01]  # every disturbance group is tried, and the harder tap is the worse
+    rig = worst_case(_wc_data(plant="paper-rig", substeps=5, disturbances=taps), 0, maxiter=2, popsize=4)
+    assert rig["cost"] != nominal["cost"] and rig["nominal_cost"] != nominal["nominal_cost"]  # the rig's problem
+
+
+def test_clopper_pearson_bound_is_the_exact_binomial_tail():
+    from scipy.stats import binom
+
+    from furutalab.campaign.analysis import clopper_pearson_lower
+
+    for k, n in ((300, 300), (297, 300), (40, 50), (1, 10)):
+        lo = clopper_pearson_lower(k, n)
+        assert binom.sf(k - 1, n, lo) == pytest.approx(0.05, rel=1e-6)  # P(>= k successes | p = lo) = 5 %
+    assert clopper_pearson_lower(300, 300) >= 0.99 > clopper_pearson_lower(299, 300)
+
+
+def test_radius_tells_controller_entries_apart_and_works_on_the_linear_plant():
+    from furutalab.campaign.analysis import uncertainty_radius
+
+    d = _wc_data(controllers=["lq", {"name": "lq", "torque_limit": 1.0}], t_final=3.0)
+    free = uncertainty_radius(d, 0, samples=40, tol=0.1, target=0.9)
+    tight = uncertainty_radius(d, "lq@1", samples=40, tol=0.1, target=0.9)
+    assert free["entry"] != tight["entry"] and free["parameters"] == ["J_arm", "l"]
+    assert free["radius"] > tight["radius"]  # the torque limit costs robustness; the two entries are not mixed
+    assert free["at"]["k"] == 40 and "Clopper-Pearson" in free["statement"]
+    if not free["capped"]:  # just above the radius the bound fails
+        assert free["above"]["lower"] < 0.9 and free["above"]["r"] - free["radius"] <= 0.1
+    lin = uncertainty_radius({"name": "l", "plant": "linear", "t_final": 3.0, "controllers": ["lq"],
+                              "initial": {"phi": 0.2}}, 0, samples=30, tol=0.2, target=0.9)  # fmt: skip
+    assert 0.0 <= lin["radius"] <= 0.9 and "b_p" not in lin["parameters"]
+    with pytest.raises(ParameterError, match="samples must be >= 299 to show success >= 0.99"):
+        uncertainty_radius(d, 0, samples=200)
 
 
 def test_coulomb_friction_family_costs_the_lq_catches(tmp_path):
@@ -208,3 +278,102 @@ def test_rig_noise_is_keyed_by_the_run_not_the_chunk_and_follows_the_seed(tmp_pa
         ),
     )
     assert np.max(np.abs(r.x[::3, 1])) == pytest.approx(other["phi_peak_rad"][7], abs=1e-9)  # every 3rd recorded
+
+
+def _full(tmp, name, data):
+    run_campaign(parse_spec(data), tmp / name, progress=False)
+    return tmp / name
+
+
+def test_specs_differing_in_key_order_are_one_campaign_and_resume_into_each_other(tmp_path):
+    from furutalab.campaign.store import fingerprint
+
+    a = {"name": "a", "t_final": 1.0, "chunk": 5, "samples": 4, "controllers": ["lq", "ofsmc"],
+         "initial": {"phi": {"grid": [-0.3, 0.3, 5]}, "phi_dot": {"uniform": [-1.0, 1.0]}},
+         "uncertainty": {"J_arm": {"relative": 0.2}, "l": {"relative": 0.2}}}  # fmt: skip
+    b = {"controllers": ["lq", "ofsmc"], "uncertainty": {"l": {"relative": 0.2}, "J_arm": {"relative": 0.2}},
+         "initial": {"phi_dot": {"uniform": [-1.0, 1.0]}, "phi": {"grid": [-0.3, 0.3, 5]}}, "samples": 4,
+         "chunk": 5, "t_final": 1, "name": "b"}  # fmt: skip
+    sa, sb = parse_spec(a), parse_spec(b)
+    ea, eb = expand(sa), expand(sb)
+    np.testing.assert_array_equal(ea.errors, eb.errors)
+    np.testing.assert_array_equal(ea.x0, eb.x0)
+    assert fingerprint(sa, ea) == fingerprint(sb, eb)
+    whole = _full(tmp_path, "whole", a)
+    part = _full(tmp_path, "part", b)
+    for f in sorted((part / CHUNK_DIR).glob("chunk-0000[2-4].*")):
+        f.unlink()
+    assert run_campaign(sa, part, resume=True, progress=False)["ran"] == 3  # b's directory finished by a
+    assert _bytes(part) == _bytes(whole)
+
+
+def test_foreign_other_version_and_truncated_chunks_never_mix(tmp_path):
+    base = {"name": "f", "t_final": 1.0, "chunk": 9, "controllers": ["lq"],
+            "initial": {"phi": {"grid": [-0.3, 0.3, 6]}, "phi_dot": {"grid": [-1.0, 1.0, 6]}}}  # fmt: skip
+    d = _full(tmp_path, "d", base)
+    ref = _bytes(d)
+    other = parse_spec({**base, "t_final": 1.5})
+    with pytest.raises(ParameterError, match="holds another campaign"):
+        run_campaign(other, d, resume=True, progress=False)
+    (d / "campaign.json").rename(tmp_path / "kept.json")  # chunks without campaign.json: not taken as done
+    with pytest.raises(ParameterError, match="no campaign.json"):
+        run_campaign(parse_spec(base), d, resume=True, progress=False)
+    (tmp_path / "kept.json").rename(d / "campaign.json")
+    man = d / CHUNK_DIR / "chunk-00001.json"
+    m = json.loads(man.read_text())
+    man.write_text(json.dumps({**m, "version": "0.0.1"}))
+    with pytest.raises(ParameterError, match="written by furutalab '0.0.1'"):
+        run_campaign(parse_spec(base), d, resume=True, progress=False)
+    man.write_text(json.dumps({**m, "fingerprint": "0" * 24}))  # a chunk of another campaign slipped in
+    with pytest.raises(ParameterError, match="belongs to another campaign"):
+        run_campaign(parse_spec(base), d, resume=True, progress=False)
+    man.write_text(json.dumps(m))
+    p = d / CHUNK_DIR / "chunk-00002.parquet"
+    p.write_bytes(p.read_bytes()[:100])  # truncated: recomputed, not counted as done
+    (d / CHUNK_DIR / "chunk-00003.json").unlink()  # killed between the chunk and its manifest: recomputed
+    assert run_campaign(parse_spec(base), d, resume=True, progress=False)["ran"] == 2
+    assert _bytes(d) == ref
+
+
+def test_campaign_json_comes_after_validation_and_a_failed_spec_does_not_block(tmp_path, capsys):
+    good = {"name": "g", "t_final": 1.0, "chunk": 50, "controllers": ["lq"], "initial": {"phi": 0.1}}
+    with pytest.raises(ParameterError, match="--dask must be"):
+        run_campaign(parse_spec(good), tmp_path / "x", dask="tcp://", progress=False)
+    assert not (tmp_path / "x").exists()  # nothing written before the executor is up
+    out = tmp_path / "y"
+    out.mkdir()
+    (out / "campaign.json").write_text("{not json")  # a corrupt leftover, without chunks: replaced
+    run_campaign(parse_spec(good), out, progress=False)
+    assert json.loads((out / "campaign.json").read_text())["runs"] == 1
+    f = tmp_path / "bad.toml"
+    f.write_text('name = "g"\nseed = "abc"\ncontrollers = ["lq"]\n')
+    assert main(["campaign", str(f), "--out", str(tmp_path / "z")]) == 1
+    err = capsys.readouterr().err
+    assert "seed must be a whole number" in err and err.count("\n") == 1
+    (out / "campaign.json").write_text("{not json")  # corrupt, with chunks: refused in one line
+    assert main(["campaign-report", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "not valid JSON" in err and err.count("\n") == 1
+
+
+def test_report_on_an_incomplete_campaign_says_so(tmp_path, capsys):
+    grid = {"phi": {"grid": [-0.3, 0.3, 10]}, "phi_dot": {"grid": [-1, 1, 2]}}
+    d = _full(tmp_path, "i", {"name": "i", "t_final": 1.0, "chunk": 5, "controllers": ["lq"], "initial": grid})
+    for f in sorted((d / CHUNK_DIR).glob("chunk-0000[01].parquet")):
+        f.unlink()
+    assert main(["campaign-report", str(d)]) == 0
+    cap = capsys.readouterr()
+    assert "warning: incomplete campaign: 2 of 4 chunks (10 of 20 runs) done" in cap.err
+    assert "caught" in cap.out and "(exact over the grid)" in cap.out
+    data = json.loads((d / "analysis.json").read_text())
+    assert data["complete"] is False and data["rates"]["lq"]["runs"] == 10
+    assert 'id="incomplete"' in (d / "report.html").read_text()
+    assert main(["campaign-report", str(_full(tmp_path, "whole", json.loads((d / "spec.json").read_text())))]) == 0
+    assert "incomplete" not in capsys.readouterr().err
+
+
+def test_a_trillion_run_spec_is_refused_with_the_figure_before_expanding():
+    with pytest.raises(ParameterError, match=r"1e\+12 runs \(1 controllers x 1 groups x 1,000,000,000,000 starts"):
+        _spec(controllers=["lq"], initial={"phi": {"grid": [-1, 1, 10**6]}, "phi_dot": {"grid": [-1, 1, 10**6]}})
+    with pytest.raises(ParameterError, match=r"GB to expand"):
+        _spec(samples=10**12, uncertainty={"J_arm": {"relative": 0.1}})

@@ -1,19 +1,19 @@
-"""Analyses of a campaign: success rates with Wilson intervals, regions of attraction, the uncertainty radius,
-and a worst-case search (docs/campaigns.md, "Analyses")."""
+"""Analyses of a campaign: success rates, regions of attraction, the uncertainty radius with a Clopper-Pearson
+statement, and a worst-case search on the campaign's own problem (docs/campaigns.md, "Analyses")."""
 
 from __future__ import annotations
 
-import copy
 import math
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from furutalab.campaign.spec import PARAMS, parse_spec
+from furutalab.campaign.batch import metrics, run_seeds, simulate_runs
+from furutalab.campaign.spec import PARAMS, STATES, Spec, group_values, parse_spec
 
-__all__ = ["wilson", "success_rates", "roa_map", "plot_roa", "uncertainty_radius", "worst_case"]
+__all__ = ["wilson", "clopper_pearson_lower", "success_rates", "roa_map", "plot_roa", "uncertainty_radius",
+           "worst_case", "radius_starts", "run_cost"]  # fmt: skip
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -34,118 +34,310 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (mid - half, mid + half)
 
 
-def success_rates(res: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
-    """Per controller: runs, caught, the rate and its Wilson 95 % interval, and the falls."""
+def clopper_pearson_lower(k: int, n: int, confidence: float = 0.95) -> float:
+    """The one-sided Clopper-Pearson lower bound of a success probability after ``k`` successes in ``n`` trials:
+    the p below which ``k`` or more successes have probability ``1 - confidence`` (a beta quantile; exact).
+
+    Examples
+    --------
+    >>> round(clopper_pearson_lower(300, 300), 5)  # no failure in 300: >= 0.99 with 95 % confidence
+    0.99006
+    >>> round(clopper_pearson_lower(299, 300), 4)
+    0.9843
+    """
+    from scipy.stats import beta
+
+    return 0.0 if k == 0 else float(beta.ppf(1.0 - confidence, k, n - k + 1))
+
+
+def success_rates(res: dict[str, np.ndarray], *, random: bool = True) -> dict[str, dict[str, Any]]:
+    """Per controller: runs, caught, fell, neither, the rate, and (``random``: runs drawn at random) its Wilson
+    95 % interval; a deterministic grid's rate is exact over the grid and gets no interval."""
     out = {}
+    outcome = res.get("outcome")
     for c in sorted(set(res["controller"])):
         w = res["controller"] == c
         n, k = int(w.sum()), int(res["caught"][w].sum())
-        lo, hi = wilson(k, n)
-        out[str(c)] = {"runs": n, "caught": k, "rate": k / n, "ci_lo": lo, "ci_hi": hi,
-                       "fell": int((res["status"][w] == "fell").sum())}  # fmt: skip
+        fell = int((outcome[w] == "fell").sum()) if outcome is not None else int((res["status"][w] != "ok").sum())
+        lo, hi = wilson(k, n) if random else (float("nan"), float("nan"))
+        out[str(c)] = {"runs": n, "caught": k, "fell": fell, "neither": n - k - fell, "rate": k / n,
+                       "ci_lo": lo, "ci_hi": hi}  # fmt: skip
     return out
 
 
-def roa_map(res: dict[str, np.ndarray], controller: str, x: str = "phi0", y: str = "phi_dot0") -> tuple[Any, ...]:
-    """The caught/fell grid of one controller over two gridded start states: (xs, ys, caught[ny, nx])."""
+def roa_map(
+    res: dict[str, np.ndarray], controller: str, x: str = "phi0", y: str = "phi_dot0"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The caught rate per cell of one controller over two gridded start states: (xs, ys, rate[ny, nx], runs[ny,
+    nx]); every run whose start falls in a cell counts (other states, groups and plants are aggregated)."""
     w = res["controller"] == controller
     xs, ys = np.unique(res[x][w]), np.unique(res[y][w])
-    grid = np.full((ys.size, xs.size), np.nan)
-    ix = np.searchsorted(xs, res[x][w])
-    iy = np.searchsorted(ys, res[y][w])
-    grid[iy, ix] = res["caught"][w].astype(float)
-    return xs, ys, grid
+    ix, iy = np.searchsorted(xs, res[x][w]), np.searchsorted(ys, res[y][w])
+    runs = np.zeros((ys.size, xs.size))
+    hits = np.zeros((ys.size, xs.size))
+    np.add.at(runs, (iy, ix), 1.0)
+    np.add.at(hits, (iy, ix), res["caught"][w].astype(float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return xs, ys, np.where(runs > 0, hits / runs, np.nan), runs
+
+
+_UNITS = {"theta0": "θ(0) [rad]", "phi0": "φ(0) [rad]", "theta_dot0": "θ'(0) [rad/s]", "phi_dot0": "φ'(0) [rad/s]"}
 
 
 def plot_roa(
-    res: dict[str, np.ndarray], path: str | Path, *, x: str = "phi0", y: str = "phi_dot0", title: str = ""
-) -> Path:
-    """One panel per controller: caught (green) and fell (grey) starts, the boundary drawn at 0.5."""
+    res: dict[str, np.ndarray], path: str | Path, *, x: str = "phi0", y: str = "phi_dot0", title: str = "",
+    level_sets: dict[str, tuple[np.ndarray, float]] | None = None,
+) -> Path:  # fmt: skip
+    """One panel per controller: the caught rate per start cell (runs sharing a cell aggregated), the boundary at
+    0.5, a colour bar, and where given (``level_sets[label] = (P2, c)``: a 2x2 quadratic form in (x, y) and its
+    level) the certified set ``{v' P2 v <= c}`` dashed."""
     from furutalab.viz.plots import _figure, save_figure
 
     ctrls = sorted(set(res["controller"]))
-    fig, axes = _figure(1, len(ctrls), (4.2 * len(ctrls), 3.8), squeeze=False)
+    fig, axes = _figure(1, len(ctrls), (4.6 * len(ctrls), 3.8), squeeze=False)
     for ax, c in zip(axes[0], ctrls, strict=True):
-        xs, ys, g = roa_map(res, c, x, y)
-        ax.pcolormesh(xs, ys, g, cmap="Greens", vmin=-0.3, vmax=1.0, shading="nearest")
+        xs, ys, g, runs = roa_map(res, c, x, y)
+        mesh = ax.pcolormesh(xs, ys, g, cmap="viridis", vmin=0.0, vmax=1.0, shading="nearest")
         if xs.size > 1 and ys.size > 1:
-            ax.contour(xs, ys, g, levels=[0.5], colors="k", linewidths=1.2)
-        ax.set_title(f"{c}: {np.nanmean(g) * 100:.0f} % caught")
-        ax.set_xlabel(x.replace("0", "(0)"))
-        ax.set_ylabel(y.replace("0", "(0)"))
+            ax.contour(xs, ys, g, levels=[0.5], colors="w", linewidths=1.2)
+        if level_sets and c in level_sets and xs.size > 1 and ys.size > 1:
+            P2, lev = level_sets[c]
+            X, Y = np.meshgrid(np.linspace(xs[0], xs[-1], 200), np.linspace(ys[0], ys[-1], 200))
+            V = P2[0, 0] * X * X + 2 * P2[0, 1] * X * Y + P2[1, 1] * Y * Y
+            ax.contour(X, Y, V, levels=[lev], colors="r", linestyles="--", linewidths=1.2)
+        rate = float(np.nansum(g * runs) / runs.sum())
+        ax.set_title(f"{c}: {rate * 100:.0f} % caught ({int(runs.sum())} runs)")
+        ax.set_xlabel(_UNITS.get(x, x))
+        ax.set_ylabel(_UNITS.get(y, y))
+        fig.colorbar(mesh, ax=ax, label="caught rate per cell")
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
 
 
-def _rate_at(spec_data: dict[str, Any], label: str, r: float, samples: int) -> float:
-    from furutalab.campaign.run import load_results, run_campaign
+def _index(spec: Spec, controller: int | str) -> int:
+    labels = [c["label"] for c in spec.controllers]
+    if isinstance(controller, str):
+        if controller not in labels:
+            from furutalab.errors import ParameterError
 
-    d = copy.deepcopy(spec_data)
-    d["controllers"] = [
-        c for c in d["controllers"] if (c if isinstance(c, str) else c.get("label", c["name"])) == label
-    ]
-    d["uncertainty"] = {k: {"relative": r} for k in PARAMS if k != "b_p"}
-    d["samples"] = samples
-    d["name"] = f"radius-{label}-{r:.4f}"
-    with tempfile.TemporaryDirectory() as tmp:
-        run_campaign(parse_spec(d), tmp, progress=False)
-        res = load_results(tmp)
-    return float(res["caught"].mean())
+            raise ParameterError(f"controller {controller!r} is not in the spec; its entries are {labels}")
+        return labels.index(controller)
+    return int(controller)
+
+
+def _range(v: Any) -> tuple[float, float] | None:
+    """The [lo, hi] a start entry spans (None for a fixed number)."""
+    if not isinstance(v, dict):
+        return None
+    kind, arg = next(iter(v.items()))
+    vals = [arg[0], arg[1]] if kind in ("grid", "uniform") else arg
+    return (float(min(vals)), float(max(vals))) if max(vals) > min(vals) else None
+
+
+def radius_starts(spec: Spec) -> np.ndarray:
+    """The radius search's fixed starts: the spec's fixed states, and each state it grids or draws at the two
+    points 3/8 and 5/8 along its range (a product over such states; +-0.3 rad for a [-1.2, 1.2] range)."""
+    axes = []
+    for s in STATES:
+        v = spec.initial.get(s, 0.0)
+        r = _range(v)
+        if r is None:
+            axes.append([float(v) if not isinstance(v, dict) else float(_first(v))])
+        else:
+            axes.append([r[0] + 0.375 * (r[1] - r[0]), r[0] + 0.625 * (r[1] - r[0])])
+    import itertools
+
+    return np.array(list(itertools.product(*axes)))
+
+
+def _first(v: dict[str, Any]) -> float:
+    kind, arg = next(iter(v.items()))
+    return float(arg[0])
+
+
+def _radius_params(spec: Spec) -> list[str]:
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig
+
+    base = PendulumParams.preset("paper") if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant).params
+    names = [k for k in PARAMS if k in spec.uncertainty] or list(PARAMS)
+    return [k for k in names if getattr(base, k) != 0.0]  # a relative error of a zero parameter changes nothing
+
+
+def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """Caught per trial; trial i runs plant errors[i] from starts[i] in disturbance group groups[i]."""
+    caught = np.zeros(errors.shape[0], dtype=bool)
+    seeds = run_seeds(spec.seed, 0, errors.shape[0])
+    for g in np.unique(groups):
+        w = groups == g
+        b, sc = simulate_runs(spec, idx, int(g), starts[w], errors[w], seeds[w])
+        caught[w] = metrics(spec, b, sc)["caught"]
+    return caught
 
 
 def uncertainty_radius(
-    spec_data: dict[str, Any], label: str, *, target: float = 0.99, samples: int = 300, tol: float = 0.01
-) -> float:
-    """The largest uniform +-r on every parameter at which ``label`` still catches >= ``target`` of the runs,
-    by bisection on r over small campaigns (``samples`` plants each, the spec's start and run length)."""
-    lo, hi = 0.0, 0.8
-    if _rate_at(spec_data, label, hi, samples) >= target:
-        return hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if _rate_at(spec_data, label, mid, samples) >= target:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    spec_data: dict[str, Any], controller: int | str, *, target: float = 0.99, confidence: float = 0.95,
+    samples: int = 300, tol: float = 0.02, r_max: float = 0.9,
+) -> dict[str, Any]:  # fmt: skip
+    """The uncertainty radius of one controller entry (an index into the spec's controllers, or its label): the
+    largest ``r`` found by bisection at which independent uniform relative errors ``U(-r, r)`` on the named
+    parameters leave a success probability ``>= target`` with ``confidence`` (one-sided Clopper-Pearson).
+
+    Each step runs ``samples`` trials of the campaign's own problem (its plant or rig, friction, disturbance
+    groups, run length and noise): trial i draws its plant's unit errors once (``default_rng(seed)``, the same
+    draws at every r: common random numbers) and runs from start ``i mod S`` of :func:`radius_starts` in group
+    ``(i div S) mod G``. The parameters are the spec's ``[uncertainty]`` ones, or all of them, less those whose
+    nominal value is 0. Returns the radius, the counts at it and just above it, and a one-line statement.
+    """
+    need = math.ceil(math.log(1.0 - confidence) / math.log(target)) if 0 < target < 1 and 0 < confidence < 1 else 0
+    if need < 1 or samples < need:
+        from furutalab.errors import ParameterError
+
+        raise ParameterError(f"uncertainty_radius: samples must be >= {need} to show success >= {target} with "
+                             f"{confidence:.0%} confidence (both in (0, 1)), got {samples}")  # fmt: skip
+    spec = parse_spec(spec_data)
+    idx = _index(spec, controller)
+    names = _radius_params(spec)
+    starts = radius_starts(spec)
+    ng = len(group_values(spec))
+    i = np.arange(samples)
+    st, gr = starts[i % len(starts)], (i // len(starts)) % ng
+    unit = np.random.default_rng(spec.seed).uniform(-1.0, 1.0, size=(samples, len(names)))
+    cols = [PARAMS.index(k) for k in names]
+
+    def test(r: float) -> dict[str, Any]:
+        err = np.zeros((samples, len(PARAMS)))
+        err[:, cols] = r * unit
+        k = int(_trials(spec, idx, err, st, gr).sum())
+        lo = clopper_pearson_lower(k, samples, confidence)
+        return {"r": r, "k": k, "n": samples, "lower": lo, "passes": lo >= target}
+
+    steps = [test(0.0)]
+    if not steps[0]["passes"]:
+        ok, bad = steps[0], steps[0]
+    elif (top := test(r_max))["passes"]:
+        steps.append(top)
+        ok, bad = top, None
+    else:
+        steps.append(top)
+        ok, bad = steps[0], top
+        while bad["r"] - ok["r"] > tol:
+            mid = test(0.5 * (ok["r"] + bad["r"]))
+            steps.append(mid)
+            ok, bad = (mid, bad) if mid["passes"] else (ok, mid)
+    label = spec.controllers[idx]["label"]
+    return {"controller": label, "index": idx, "entry": spec.controllers[idx], "parameters": names,
+            "distribution": "independent uniform relative errors U(-r, r)", "starts": starts.tolist(),
+            "groups": ng, "samples": samples, "target": target, "confidence": confidence, "tol": tol,
+            "radius": ok["r"] if steps[0]["passes"] else 0.0, "at": ok, "above": bad, "capped": bad is None,
+            "steps": steps, "statement": _statement(label, names, ok, bad, steps[0]["passes"], target, confidence,
+                                                    r_max)}  # fmt: skip
+
+
+def _statement(label: str, names: list[str], ok: dict[str, Any], bad: dict[str, Any] | None, nominal: bool,
+               target: float, conf: float, r_max: float) -> str:  # fmt: skip
+    par = ", ".join(names)
+    if not nominal:
+        return (f"{label}: fails already without error: {ok['k']}/{ok['n']} caught, Clopper-Pearson lower bound "
+                f"{ok['lower']:.4f} < {target} ({conf:.0%}); radius 0")  # fmt: skip
+    s = (f"{label}: +-{ok['r']:.1%} on {par}: {ok['k']}/{ok['n']} caught, success >= {target} with {conf:.0%} "
+         f"confidence (Clopper-Pearson lower bound {ok['lower']:.4f})")  # fmt: skip
+    if bad is None:
+        return s + f"; the search's bound is +-{r_max:.0%}, so the radius is at least that"
+    return s + f"; at +-{bad['r']:.1%}: {bad['k']}/{bad['n']}, lower bound {bad['lower']:.4f} < {target}"
+
+
+def run_cost(m: dict[str, np.ndarray], t_final: float, fall_angle: float | None) -> np.ndarray:
+    """The worst-case search's continuous cost per run: a run that stays up costs its peak |phi| over the fall
+    angle (0..1), one that falls 1 + the fraction of the run it spent fallen (1..2); plus 0.1 x the arm's peak
+    excursion over pi (at most 0.1). Continuous at the fall, since a run that just falls falls late."""
+    fall = math.pi / 2 if fall_angle is None else fall_angle
+    fell = m["outcome"] == "fell"
+    up = np.minimum(np.nan_to_num(m["phi_peak_rad"], nan=fall) / fall, 1.0)
+    t_fall = np.nan_to_num(m["t_fall_s"], nan=0.0)
+    c = np.where(fell, 1.0 + (t_final - t_fall) / t_final, up)
+    return c + 0.1 * np.minimum(np.nan_to_num(m["theta_peak_rad"], nan=math.pi) / math.pi, 1.0)
+
+
+def _search_box(spec: Spec) -> list[tuple[str, float, float]]:
+    """The dimensions a worst-case search explores: uncertain parameters (relative: +-r, normal: +-3 sigma,
+    clipped at -0.9 as the campaign's draws are; grid or values: their range) and the start states the spec grids
+    or draws, in the fixed orders PARAMS then STATES."""
+    box = []
+    for k in PARAMS:
+        if k in spec.uncertainty:
+            kind, arg = next(iter(spec.uncertainty[k].items()))
+            if kind == "relative":
+                lo, hi = -arg, arg
+            elif kind == "normal":
+                lo, hi = max(-3 * arg, -0.9), 3 * arg
+            else:
+                lo, hi = _range(spec.uncertainty[k]) or (0.0, 0.0)
+            if hi > lo:
+                box.append((f"d_{k}", float(lo), float(hi)))
+    for s in STATES:
+        r = _range(spec.initial.get(s, 0.0))
+        if r is not None:
+            box.append((f"{s}0", r[0], r[1]))
+    return box
 
 
 def worst_case(
-    spec_data: dict[str, Any], label: str, *, seed: int = 0, maxiter: int = 15, popsize: int = 8
-) -> dict[str, Any]:
-    """Search the spec's uncertainty box for the plant that breaks ``label`` worst:
-    :func:`scipy.optimize.differential_evolution` maximising the cost (1 + time fallen early for a fall,
-    otherwise phi's peak-to-peak), seeded and reproducible. Returns the breaking plant's errors and cost."""
-    import json
-
+    spec_data: dict[str, Any], controller: int | str, *, maxiter: int = 10, popsize: int = 8,
+) -> dict[str, Any]:  # fmt: skip
+    """The campaign's worst case for one controller entry: :func:`scipy.optimize.differential_evolution`
+    maximising :func:`run_cost` over the spec's uncertainty box and start ranges (:func:`_search_box`), each
+    candidate run in every disturbance group of the spec (its cost the worst group's), on the spec's plant or rig
+    with its friction and with one noise seed for all candidates; seeded by the spec's seed, so reproducible and,
+    as dimensions come in a fixed order, independent of key order. Returns the worst plant errors, start, group,
+    cost, outcome and the worst run's trace, and the nominal cost (no error, the box's centre start)."""
     from scipy.optimize import differential_evolution
 
-    from furutalab.campaign.run import _controller, _scenario
-    from furutalab.campaign.spec import group_values
-    from furutalab.plant.params import PendulumParams
-    from furutalab.sim.metrics import wrap_angle
-    from furutalab.sim.simulate import simulate
-
     spec = parse_spec(spec_data)
-    idx = [c["label"] for c in spec.controllers].index(label)
-    ctrl = _controller(json.dumps(spec_data, sort_keys=True), idx)
-    names = [k for k, v in spec.uncertainty.items() if "relative" in v]
-    bounds = [(-spec.uncertainty[k]["relative"], spec.uncertainty[k]["relative"]) for k in names]
-    sc = _scenario(spec, group_values(spec)[0])
-    x0 = tuple(float(spec.initial.get(s, 0.0)) if not isinstance(spec.initial.get(s, 0.0), dict) else 0.0
-               for s in ("theta", "phi", "theta_dot", "phi_dot"))  # fmt: skip
-    base = PendulumParams.preset("paper")
+    idx = _index(spec, controller)
+    box = _search_box(spec)
+    groups = group_values(spec)
+    base_x0 = np.array([float(v) if not isinstance(v := spec.initial.get(s, 0.0), dict) else 0.0 for s in STATES])
+    seed = int(run_seeds(spec.seed, 0, 1)[0])
 
-    def cost(e: np.ndarray) -> float:
-        p = base.replace(**{k: getattr(base, k) * (1 + v) for k, v in zip(names, e, strict=True)})
-        r = simulate(p, ctrl, sc.replace(x0=x0))
-        if r.status != "ok":
-            return 1.0 + 1.0
-        phi = wrap_angle(r.x[:, 1])
-        return float(np.ptp(phi))
+    def rows(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = z.shape[0]
+        err, x0 = np.zeros((n, len(PARAMS))), np.tile(base_x0, (n, 1))
+        for j, (name, _, _) in enumerate(box):
+            if name.startswith("d_"):
+                err[:, PARAMS.index(name[2:])] = z[:, j]
+            else:
+                x0[:, STATES.index(name[:-1])] = z[:, j]
+        return err, x0
 
-    res = differential_evolution(lambda e: -cost(e), bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=1e-6,
-                                 polish=False)  # fmt: skip
-    return {"controller": label, "errors": dict(zip(names, map(float, res.x), strict=True)), "cost": -float(res.fun),
-            "fell": -float(res.fun) >= 2.0, "evaluations": int(res.nfev)}  # fmt: skip
+    def evaluate(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[Any]]:
+        err, x0 = rows(z)
+        per_group = []
+        for g in range(len(groups)):
+            b, sc = simulate_runs(spec, idx, g, x0, err, np.full(z.shape[0], seed))
+            m = metrics(spec, b, sc)
+            per_group.append((run_cost(m, spec.t_final, sc.fall_angle), m, b))
+        costs = np.array([c for c, _, _ in per_group])
+        return costs.max(axis=0), costs.argmax(axis=0), per_group
+
+    if box:
+        res = differential_evolution(lambda z: -evaluate(np.atleast_2d(z.T))[0], [(lo, hi) for _, lo, hi in box],
+                                     seed=spec.seed, maxiter=maxiter, popsize=popsize, tol=1e-6, polish=False,
+                                     vectorized=True, updating="deferred")  # fmt: skip
+        zbest, nfev = np.asarray(res.x, dtype=float)[None, :], int(res.nfev)
+    else:
+        zbest, nfev = np.zeros((1, 0)), 0
+    centre = np.array([[0.5 * (lo + hi) if not n.startswith("d_") else 0.0 for n, lo, hi in box]])
+    cost, gsel, per = evaluate(np.vstack([zbest, centre]))
+    g = int(gsel[0])
+    m, b = per[g][1], per[g][2]
+    err, x0 = rows(zbest)
+    return {"controller": spec.controllers[idx]["label"], "index": idx, "entry": spec.controllers[idx],
+            "dimensions": [{"name": n, "lo": lo, "hi": hi} for n, lo, hi in box],
+            "errors": {k: float(err[0, PARAMS.index(k)]) for k in PARAMS if err[0, PARAMS.index(k)] != 0.0},
+            "start": dict(zip(STATES, map(float, x0[0]), strict=True)), "group": list(groups[g]),
+            "cost": float(cost[0]), "nominal_cost": float(cost[1]), "outcome": str(m["outcome"][0]),
+            "fell": bool(m["outcome"][0] == "fell"), "evaluations": nfev + 2, "seed": spec.seed,
+            "noise_seed": seed, "trace": {"t": b.t.tolist(), "theta": b.x[0, :, 0].tolist(),
+                                          "phi": b.x[0, :, 1].tolist(), "u": b.u[0].tolist()}}  # fmt: skip

@@ -11,45 +11,89 @@ from typing import Any
 from furutalab._io import atomic_write_text
 from furutalab._version import __version__
 from furutalab.campaign.analysis import plot_roa, success_rates, uncertainty_radius, worst_case
-from furutalab.campaign.run import load_results
-from furutalab.campaign.spec import STATES, parse_spec
+from furutalab.campaign.spec import STATES, Spec
+from furutalab.campaign.store import campaign_status, load_results, load_spec_of
 
-__all__ = ["campaign_report", "gridded_states"]
+__all__ = ["campaign_report", "gridded_states", "map_axes"]
 
 
-def gridded_states(spec_data: dict[str, Any]) -> list[str]:
-    """The start states a spec grids over (more than one value)."""
+def gridded_states(spec: Spec) -> list[str]:
+    """The start states a spec grids over (more than one value: a grid or values; random draws are not cells)."""
     out = []
-    for k, v in spec_data.get("initial", {}).items():
-        if isinstance(v, dict) and (("grid" in v and v["grid"][2] > 1) or ("values" in v and len(v["values"]) > 1)):
+    for k, v in spec.initial.items():
+        if not isinstance(v, dict):
+            continue
+        if ("grid" in v and v["grid"][2] > 1) or ("values" in v and len(set(v["values"])) > 1):
             out.append(k)
     return [s for s in STATES if s in out]
 
 
+def map_axes(spec: Spec) -> tuple[str, str] | None:
+    """The two gridded states a map is drawn over: (phi, phi_dot) when both are gridded, else the first two in
+    the order theta, phi, theta_dot, phi_dot; None with fewer than two."""
+    g = gridded_states(spec)
+    if "phi" in g and "phi_dot" in g:
+        return ("phi", "phi_dot")
+    return (g[0], g[1]) if len(g) >= 2 else None
+
+
+def _random(spec: Spec) -> bool:
+    return any(isinstance(v, dict) and "uniform" in v for v in spec.initial.values()) or any(
+        next(iter(v)) in ("relative", "normal") for v in spec.uncertainty.values()
+    )
+
+
+def _png(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
+
+
+def _trace_plot(worst: list[dict[str, Any]], path: Path) -> Path:
+    from furutalab.viz.plots import _figure, save_figure
+
+    fig, axes = _figure(2, 1, (8.0, 5.0), squeeze=False)
+    for w in worst:
+        tr = w["trace"]
+        axes[0][0].plot(tr["t"], tr["phi"], label=w["controller"])
+        axes[1][0].plot(tr["t"], tr["theta"], label=w["controller"])
+    axes[0][0].set_ylabel("φ [rad]")
+    axes[1][0].set_ylabel("θ [rad]")
+    axes[1][0].set_xlabel("t [s]")
+    axes[0][0].legend()
+    axes[0][0].set_title("worst runs")
+    return save_figure(fig, path)
+
+
 def campaign_report(out: str | Path, *, radius: bool = False, worst: bool = False) -> tuple[Path, dict[str, Any]]:
-    """Write ``DIR/report.html`` and ``DIR/analysis.json`` for a finished campaign; returns the page and the data."""
+    """Write ``DIR/report.html`` and ``DIR/analysis.json`` for a campaign; returns the page and the data (with
+    ``status``: which chunks are done, and ``complete``)."""
     d = Path(out)
-    spec_data = json.loads((d / "spec.json").read_text())
-    spec = parse_spec(spec_data)
+    status = campaign_status(d)
+    spec = load_spec_of(d)
     res = load_results(d)
-    rates = success_rates(res)
+    rnd = _random(spec)
+    rates = success_rates(res, random=rnd)
     images = {}
-    g = gridded_states(spec_data)
+    axes = map_axes(spec)
+    wc = [worst_case(spec.data, i) for i in range(len(spec.controllers))] if worst else []
     with tempfile.TemporaryDirectory() as tmp:
-        if len(g) >= 2:
-            x, y = g[1], g[0] if g[1] != g[0] else g[1]
-            x, y = (g[0], g[1]) if "phi" not in g[:1] else (g[0], g[1])
+        if axes is not None:
+            x, y = axes
             p = plot_roa(res, Path(tmp) / "roa.png", x=f"{x}0", y=f"{y}0", title=spec.name)
-            images[f"({x}(0), {y}(0))"] = "data:image/png;base64," + base64.b64encode(p.read_bytes()).decode()
-    rad = {c["label"]: uncertainty_radius(spec_data, c["label"]) for c in spec.controllers} if radius else {}
-    wc = [worst_case(spec_data, c["label"]) for c in spec.controllers] if worst and spec.uncertainty else []
+            images[f"({x}(0), {y}(0))"] = _png(p)
+        if wc:
+            images["worst runs"] = _png(_trace_plot(wc, Path(tmp) / "worst.png"))
+    rad = {c["label"]: uncertainty_radius(spec.data, i) for i, c in enumerate(spec.controllers)} if radius else {}
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("furutalab.campaign", "templates"), autoescape=True)
     html = env.get_template("report.html.j2").render(
         name=spec.name, runs=len(res["caught"]), plant=spec.plant, t_final=spec.t_final, band=spec.success_band,
-        version=__version__, rates=rates, images=images, radius=rad, worst=wc,
+        arm_band=spec.arm_band, version=__version__, rates=rates, images=images, radius=rad, worst=wc,
+        status=status, random=rnd,
     )  # fmt: skip
-    data = {"rates": rates, "radius": rad, "worst_cases": wc}
+    data = {"status": status, "complete": status["complete"], "random": rnd, "rates": rates, "radius": rad,
+            "worst_cases": [{k: v for k, v in w.items() if k != "trace"} for w in wc]}  # fmt: skip
     atomic_write_text(d / "analysis.json", json.dumps(data, indent=2))
+    if wc:
+        atomic_write_text(d / "worst_traces.json", json.dumps({w["controller"]: w["trace"] for w in wc}))
     return atomic_write_text(d / "report.html", html), data

@@ -1,14 +1,19 @@
-"""Campaign specs: TOML, validated, expanded into runs deterministically (docs/campaigns.md, "Specs").
+"""Campaign specs: TOML, validated, sized, expanded into runs deterministically (docs/campaigns.md, "Specs").
 
 A spec names the controllers, the plant, the uncertainty, the initial conditions, the disturbance families and
-the run length. Its expansion is a table of runs that depends on the spec alone: grids form a product, random
-entries are drawn from ``numpy.random.default_rng(seed)`` in one go, so the same spec gives the same runs and
-the same bits whatever the chunking and the number of workers.
+the run length. Every value is type-checked and every key known before anything is converted, the number of runs
+and the memory of their expansion are computed from the spec alone and refused with the figure when too large,
+and only then is it expanded. The expansion is a table of runs that depends on the spec's content alone, not on
+the order of its keys: states and parameters are taken in the fixed orders :data:`STATES` and :data:`PARAMS`,
+grids form a product, random entries are drawn from ``numpy.random.default_rng(seed)`` in one go, so the same
+spec gives the same runs and the same bits whatever the chunking and the number of workers.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,41 +23,100 @@ from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
 
-__all__ = ["Spec", "load_spec", "parse_spec", "Runs", "expand", "group_values", "STATES", "PARAMS"]
+__all__ = [
+    "Spec", "load_spec", "parse_spec", "Runs", "expand", "group_values", "count_runs", "STATES", "PARAMS",
+    "MAX_EXPAND_BYTES", "BYTES_PER_RUN",
+]  # fmt: skip
 
 STATES = ("theta", "phi", "theta_dot", "phi_dot")
 PARAMS = ("J_arm", "J_pen", "m", "R", "l", "c", "b_p")
 _TOP = {"name", "plant", "t_final", "dt", "substeps", "chunk", "seed", "samples", "controllers", "initial",
         "uncertainty", "disturbances", "friction", "success", "description"}  # fmt: skip
+#: bytes the expansion holds per run (controller and group indices, 4 start states, 7 parameter errors)
+BYTES_PER_RUN = 8 * (2 + len(STATES) + len(PARAMS))
+#: the largest expansion a spec may ask for [bytes]
+MAX_EXPAND_BYTES = 2 * 1024**3
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
 def _fail(msg: str) -> ParameterError:
     return ParameterError(f"campaign spec: {msg}")
 
 
-def _grid(where: str, v: Any) -> NDArray[np.float64] | None:
-    """A number -> [v]; {grid = [lo, hi, n]} -> linspace; {values = [...]}; None for random entries."""
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        return np.array([float(v)])
-    if not isinstance(v, dict) or len(v) != 1:
-        raise _fail(f"{where} must be a number or one of {{grid = [lo, hi, n]}}, {{values = [...]}}, "
-                    f"{{uniform = [lo, hi]}}, got {v!r}")  # fmt: skip
+def _number(where: str, v: Any, lo: float | None = None, hi: float | None = None, *, open_lo: bool = False) -> float:
+    """A finite real (not a boolean, not a string) within [lo, hi] ((lo, hi] with ``open_lo``)."""
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise _fail(f"{where} must be a finite number, got {v!r}")
+    if lo is not None and (v < lo or (open_lo and v == lo)):
+        raise _fail(f"{where} must be {'>' if open_lo else '>='} {lo:g}, got {v!r}")
+    if hi is not None and v > hi:
+        raise _fail(f"{where} must be <= {hi:g}, got {v!r}")
+    return float(v)
+
+
+def _whole(where: str, v: Any, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        raise _fail(f"{where} must be a whole number >= {lo}, got {v!r}")
+    return v
+
+
+def _table(where: str, v: Any, allowed: set[str] | tuple[str, ...]) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise _fail(f"{where} must be a table, got {v!r}")
+    extra = sorted(set(v) - set(allowed))
+    if extra:
+        raise _fail(f"{where}: unknown key(s) {extra}; allowed: {sorted(allowed)}")
+    return v
+
+
+def _check_entry(where: str, v: Any, kinds: tuple[str, ...]) -> tuple[str, Any]:
+    """Validate a number or a one-key table ``{kind = arg}``; returns (kind, arg) with kind "value" for a number."""
+    if not isinstance(v, dict):
+        return "value", _number(where, v)
+    if len(v) != 1 or next(iter(v)) not in kinds:
+        forms = ", ".join(f"{{{k} = ...}}" for k in kinds)
+        raise _fail(f"{where} must be a number or one of {forms}, got {v!r}")
     ((kind, arg),) = v.items()
     if kind == "grid":
-        if not (isinstance(arg, list) and len(arg) == 3) or int(arg[2]) != arg[2] or arg[2] < 1:
-            raise _fail(f"{where}.grid must be [lo, hi, n] with n a whole number >= 1, got {arg!r}")
-        if not arg[0] <= arg[1]:
+        if not (isinstance(arg, list) and len(arg) == 3):
+            raise _fail(f"{where}.grid must be [lo, hi, n], got {arg!r}")
+        lo, hi = _number(f"{where}.grid[0]", arg[0]), _number(f"{where}.grid[1]", arg[1])
+        n = _whole(f"{where}.grid[2] (n)", arg[2], 1)
+        if lo > hi:
             raise _fail(f"{where}.grid is empty: lo {arg[0]} > hi {arg[1]}")
+        if n == 1 and lo != hi:
+            raise _fail(f"{where}.grid [lo, hi, 1] with lo != hi is ambiguous; use {{values = [x]}} or n >= 2")
+    elif kind == "values":
+        if not isinstance(arg, list) or not arg:
+            raise _fail(f"{where}.values must be a non-empty list of numbers, got {arg!r}")
+        for i, a in enumerate(arg):
+            _number(f"{where}.values[{i}]", a)
+    elif kind == "uniform":
+        if not (isinstance(arg, list) and len(arg) == 2):
+            raise _fail(f"{where}.uniform must be [lo, hi], got {arg!r}")
+        if not _number(f"{where}.uniform[0]", arg[0]) < _number(f"{where}.uniform[1]", arg[1]):
+            raise _fail(f"{where}.uniform must be [lo, hi] with lo < hi (an empty range otherwise), got {arg!r}")
+    return kind, arg
+
+
+def _size(v: Any) -> int | None:
+    """The number of values of a checked entry (None for a random one), without building it."""
+    if not isinstance(v, dict):
+        return 1
+    kind, arg = next(iter(v.items()))
+    return int(arg[2]) if kind == "grid" else len(arg) if kind == "values" else None
+
+
+def _grid(where: str, v: Any) -> NDArray[np.float64] | None:
+    """A checked entry's values: a number -> [v]; {grid} -> linspace; {values}; None for random entries."""
+    if not isinstance(v, dict):
+        return np.array([float(v)])
+    kind, arg = next(iter(v.items()))
+    if kind == "grid":
         return np.linspace(float(arg[0]), float(arg[1]), int(arg[2]))
     if kind == "values":
-        if not isinstance(arg, list) or not arg:
-            raise _fail(f"{where}.values must be a non-empty list, got {arg!r}")
         return np.array([float(a) for a in arg])
-    if kind == "uniform":
-        if not (isinstance(arg, list) and len(arg) == 2) or not arg[0] < arg[1]:
-            raise _fail(f"{where}.uniform must be [lo, hi] with lo < hi (an empty range otherwise), got {arg!r}")
-        return None
-    raise _fail(f"{where}: unknown kind {kind!r} (grid, values, uniform)")
+    return None
 
 
 @dataclass(frozen=True)
@@ -73,6 +137,7 @@ class Spec:
     uncertainty: dict[str, Any] = field(default_factory=dict)
     disturbances: tuple[dict[str, Any], ...] = ()
     success_band: float = 0.05
+    arm_band: float = math.pi
 
 
 def _controllers(raw: Any) -> tuple[dict[str, Any], ...]:
@@ -81,22 +146,20 @@ def _controllers(raw: Any) -> tuple[dict[str, Any], ...]:
     if not isinstance(raw, list) or not raw:
         raise _fail("controllers must be a non-empty list of names or {name = ..., torque_limit = ...} tables")
     out = []
-    for c in raw:
+    for i, c in enumerate(raw):
         c = {"name": c} if isinstance(c, str) else c
         if not isinstance(c, dict) or "name" not in c:
-            raise _fail(f"a controller must be a name or a table with 'name', got {c!r}")
+            raise _fail(f"controllers[{i}] must be a name or a table with 'name', got {c!r}")
+        _table(f"controllers[{i}]", c, {"name", "torque_limit", "label", "saturation"})
         if c["name"] not in CONTROLLER_NAMES:
             raise _fail(f"controller {c['name']!r} does not exist; the built-in ones are {list(CONTROLLER_NAMES)}")
-        extra = set(c) - {"name", "torque_limit", "label", "saturation"}
-        if extra:
-            raise _fail(
-                f"controller {c['name']!r}: unknown keys {sorted(extra)} (name, torque_limit, saturation, label)"
-            )
         sat = c.get("saturation", True)
-        if not (sat is False or sat is True or (isinstance(sat, int | float) and sat > 0)):
-            raise _fail(f"controller {c['name']!r}: saturation must be false or a limit > 0 [N m], got {sat!r}")
-        if "torque_limit" in c and not c["torque_limit"] > 0:
-            raise _fail(f"controller {c['name']!r}: torque_limit must be > 0, got {c['torque_limit']}")
+        if not (isinstance(sat, bool) or (isinstance(sat, int | float) and sat > 0)):
+            raise _fail(f"controllers[{i}].saturation must be false or a limit > 0 [N m], got {sat!r}")
+        if "torque_limit" in c:
+            _number(f"controllers[{i}].torque_limit", c["torque_limit"], 0.0, open_lo=True)
+        if "label" in c and not (isinstance(c["label"], str) and c["label"]):
+            raise _fail(f"controllers[{i}].label must be a non-empty string, got {c['label']!r}")
         out.append(
             {"label": c.get("label", c["name"] + (f"@{c['torque_limit']:g}" if "torque_limit" in c else "")), **c}
         )
@@ -106,21 +169,69 @@ def _controllers(raw: Any) -> tuple[dict[str, Any], ...]:
     return tuple(out)
 
 
-def _uncertainty(raw: dict[str, Any]) -> dict[str, Any]:
+def _uncertainty(raw: Any) -> dict[str, Any]:
+    _table("uncertainty", raw, PARAMS)
     for k, v in raw.items():
-        if k not in PARAMS:
-            raise _fail(f"uncertainty: unknown parameter {k!r} (one of {list(PARAMS)})")
-        if not isinstance(v, dict) or len(v) != 1 or next(iter(v)) not in ("relative", "normal", "grid"):
+        if not isinstance(v, dict):
             raise _fail(f"uncertainty.{k} must be {{relative = r}}, {{normal = s}} or {{grid = [lo, hi, n]}} "
                         f"(relative errors), got {v!r}")  # fmt: skip
-        kind, arg = next(iter(v.items()))
-        if kind in ("relative", "normal") and not (isinstance(arg, int | float) and arg >= 0):
-            raise _fail(f"uncertainty.{k}.{kind} must be a spread >= 0 (a fraction), got {arg!r}")
-        if kind == "grid":
+        kind, arg = _check_entry(f"uncertainty.{k}", v, ("relative", "normal", "grid", "values"))
+        if kind in ("relative", "normal"):
+            _number(f"uncertainty.{k}.{kind}", arg)
+            if not 0 <= arg < 1:
+                raise _fail(f"uncertainty.{k}.{kind} must be a spread in [0, 1) (a fraction; the parameter must "
+                            f"stay > 0), got {arg!r}")  # fmt: skip
+        else:
             g = _grid(f"uncertainty.{k}", v)
             if g is not None and np.any(g <= -1):
-                raise _fail(f"uncertainty.{k}.grid: relative errors must be > -1, got {arg}")
+                raise _fail(f"uncertainty.{k}.{kind}: relative errors must be > -1, got {arg}")
     return raw
+
+
+def _disturbances(raw: Any, t_final: float) -> tuple[dict[str, Any], ...]:
+    if not isinstance(raw, list):
+        raise _fail(f"disturbances must be a list of [[disturbances]] tables, got {raw!r}")
+    for i, d in enumerate(raw):
+        w = f"disturbances[{i}]"
+        _table(w, d, {"type", "axis", "t_start", "impulse", "width", "amplitude", "t_end"})
+        if d.get("type") not in ("tap", "step"):
+            raise _fail(f"{w}.type must be 'tap' or 'step', got {d.get('type')!r}")
+        if d.get("axis", "pendulum") not in ("arm", "pendulum"):
+            raise _fail(f"{w}.axis must be 'arm' or 'pendulum', got {d.get('axis')!r}")
+        key, other = ("impulse", {"amplitude", "t_end"}) if d["type"] == "tap" else ("amplitude", {"impulse", "width"})
+        if other & set(d):
+            raise _fail(f"{w}: a {d['type']} takes no {sorted(other & set(d))}")
+        t0 = _number(f"{w}.t_start", d.get("t_start", 1.0), 0.0, t_final)
+        if "width" in d:
+            _number(f"{w}.width", d["width"], 0.0, open_lo=True)
+        if "t_end" in d and _number(f"{w}.t_end", d["t_end"]) <= t0:
+            raise _fail(f"{w}.t_end must be > t_start {t0:g} s, got {d['t_end']!r}")
+        _check_entry(f"{w}.{key}", d.get(key, 0.0), ("grid", "values"))
+    return tuple(raw)
+
+
+def _friction(raw: Any, plant: str) -> None:
+    _table("friction", raw, {"T_c"})
+    if "T_c" not in raw:
+        raise _fail("friction must give T_c (a number, grid or values) [N m]")
+    if plant == "linear":
+        raise _fail("the linear plant takes no friction (it is the nominal linearisation)")
+    _check_entry("friction.T_c", raw["T_c"], ("grid", "values"))
+    g = _grid("friction.T_c", raw["T_c"])
+    if g is not None and np.any(g < 0):
+        raise _fail(f"friction.T_c must be torques >= 0 [N m], got {raw['T_c']!r}")
+
+
+def _plant(data: dict[str, Any]) -> str:
+    from furutalab.plant.rig import rig_names
+
+    plant = data.get("plant", "nominal")
+    if plant not in ("nominal", "linear") and plant not in rig_names():
+        raise _fail(f"plant must be 'nominal', 'linear' (Eq. 2 about upright) or a rig preset {rig_names()}, "
+                    f"got {plant!r}")  # fmt: skip
+    if plant == "linear" and data.get("uncertainty"):
+        raise _fail("the linear plant takes no parameter uncertainty (it is the nominal linearisation)")
+    return plant
 
 
 def _seed(v: Any) -> int:
@@ -129,70 +240,78 @@ def _seed(v: Any) -> int:
     return v
 
 
-def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
-    """Validate a parsed TOML spec; every problem is one line naming the key, the rule and the value."""
-    from furutalab.plant.rig import rig_names
+def _name(v: Any) -> str:
+    if not isinstance(v, str) or not _NAME.fullmatch(v):
+        raise _fail(f"name must be 1-100 letters, digits, '.', '_' or '-' (not starting with '.' or '-'; it names "
+                    f"a folder inside the output folder), got {v!r}")  # fmt: skip
+    return v
 
-    unknown = sorted(set(data) - _TOP)
-    if unknown:
-        raise _fail(f"unknown key(s) {unknown}; allowed: {sorted(_TOP)}")
-    plant = data.get("plant", "nominal")
-    if plant not in ("nominal", "linear") and plant not in rig_names():
-        raise _fail(f"plant must be 'nominal', 'linear' (Eq. 2 about upright) or a rig preset {rig_names()}, "
-                    f"got {plant!r}")  # fmt: skip
-    if plant == "linear" and data.get("uncertainty"):
-        raise _fail("the linear plant takes no parameter uncertainty (it is the nominal linearisation)")
-    t_final = data.get("t_final", 5.0)
-    if not isinstance(t_final, int | float) or not 0 < t_final <= 600:
-        raise _fail(f"t_final must be in (0, 600] s, got {t_final!r}")
-    initial = data.get("initial", {})
+
+def _timing(data: dict[str, Any]) -> tuple[float, float, int]:
+    t_final = _number("t_final", data.get("t_final", 5.0), 0.0, 600.0, open_lo=True)
+    dt = _number("dt", data.get("dt", 1e-3), 0.0, 0.1, open_lo=True)
+    if abs(t_final / dt - round(t_final / dt)) > 1e-9 * t_final / dt:
+        raise _fail(f"t_final must be a whole number of samples dt = {dt:g} s, got {t_final:g}")
+    return t_final, dt, _whole("substeps", data.get("substeps", 5), 1)
+
+
+def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
+    """Validate a parsed TOML spec; every problem is one line naming the key, the rule and the value.
+
+    The number of runs and the memory of the expansion are checked here too (:func:`count_runs`), before
+    anything is expanded."""
+    _table("the spec", data, _TOP)
+    plant = _plant(data)
+    t_final, dt, substeps = _timing(data)
+    initial = _table("initial", data.get("initial", {}), STATES)
     for k, v in initial.items():
-        if k not in STATES:
-            raise _fail(f"initial: unknown state {k!r} (one of {list(STATES)})")
-        _grid(f"initial.{k}", v)
-    dist = data.get("disturbances", [])
-    for i, d in enumerate(dist):
-        extra = set(d) - {"type", "axis", "t_start", "impulse", "width", "amplitude", "t_end"}
-        if extra or d.get("type") not in ("tap", "step") or d.get("axis", "pendulum") not in ("arm", "pendulum"):
-            raise _fail(f"disturbances[{i}] must be a tap (axis, t_start, impulse, width) or a step (axis, t_start, "
-                        f"t_end, amplitude), got {d!r}")  # fmt: skip
-        key = "impulse" if d["type"] == "tap" else "amplitude"
-        if _grid(f"disturbances[{i}].{key}", d.get(key, 0.0)) is None:
-            raise _fail(f"disturbances[{i}].{key}: use a grid or values (disturbance families are run in groups)")
-    fr = data.get("friction")
-    if fr is not None:
-        if not isinstance(fr, dict) or set(fr) != {"T_c"}:
-            raise _fail(f"friction must be a table with T_c (a number, grid or values) [N m], got {fr!r}")
-        g = _grid("friction.T_c", fr["T_c"])
-        if g is None or np.any(g < 0):
-            raise _fail(f"friction.T_c must be a grid or values of torques >= 0 [N m], got {fr['T_c']!r}")
-    chunk = data.get("chunk", 2000)
-    samples = data.get("samples", 0)
-    for k, v, lo in (("chunk", chunk, 1), ("samples", samples, 0), ("substeps", data.get("substeps", 5), 1)):
-        if not isinstance(v, int) or v < lo:
-            raise _fail(f"{k} must be a whole number >= {lo}, got {v!r}")
-    randoms = any(_grid(f"initial.{k}", v) is None for k, v in initial.items()) or any(
-        next(iter(v)) in ("relative", "normal") for v in data.get("uncertainty", {}).values()
+        _check_entry(f"initial.{k}", v, ("grid", "values", "uniform"))
+    dist = _disturbances(data.get("disturbances", []), t_final)
+    if "friction" in data:
+        _friction(data["friction"], plant)
+    unc = _uncertainty(data.get("uncertainty", {}))
+    chunk = _whole("chunk", data.get("chunk", 2000), 1)
+    samples = _whole("samples", data.get("samples", 0), 0)
+    randoms = any(_size(v) is None for v in initial.values()) or any(
+        next(iter(v)) in ("relative", "normal") for v in unc.values()
     )
     if randoms and samples < 1:
         raise _fail("the spec has random entries (uniform, relative, normal) but samples = 0; set samples = N")
-    band = data.get("success", {}).get("phi_band", 0.05)
-    return Spec(
-        data=data,
-        name=str(data.get("name", where)),
-        controllers=_controllers(data.get("controllers")),
-        plant=plant,
-        t_final=float(t_final),
-        dt=float(data.get("dt", 1e-3)),
-        substeps=int(data.get("substeps", 5)),
-        chunk=chunk,
-        seed=_seed(data.get("seed", 0)),
-        samples=samples,
-        initial=initial,
-        uncertainty=_uncertainty(data.get("uncertainty", {})),
-        disturbances=tuple(dist),
-        success_band=float(band),
-    )
+    success = _table("success", data.get("success", {}), {"phi_band", "theta_band"})
+    band = _number("success.phi_band", success.get("phi_band", 0.05), 0.0, math.pi, open_lo=True)
+    arm = _number("success.theta_band", success.get("theta_band", math.pi), 0.0, open_lo=True)
+    spec = Spec(
+        data=data, name=_name(data.get("name", where)), controllers=_controllers(data.get("controllers")),
+        plant=plant, t_final=t_final, dt=dt, substeps=substeps, chunk=chunk, seed=_seed(data.get("seed", 0)),
+        samples=samples, initial=initial, uncertainty=unc, disturbances=dist, success_band=band, arm_band=arm,
+    )  # fmt: skip
+    n = count_runs(spec)
+    if n * BYTES_PER_RUN > MAX_EXPAND_BYTES:
+        raise _fail(f"{n:.4g} runs ({_count_text(spec)}) would need {n * BYTES_PER_RUN / 1e9:.4g} GB to expand; "
+                    f"the limit is {MAX_EXPAND_BYTES / 1e9:.3g} GB ({MAX_EXPAND_BYTES // BYTES_PER_RUN:,} runs): "
+                    "split the campaign")  # fmt: skip
+    return spec
+
+
+def _factors(spec: Spec) -> dict[str, int]:
+    """The campaign's size as a product of factors, computed from the spec without expanding anything."""
+    groups = math.prod(_size(d.get("impulse" if d["type"] == "tap" else "amplitude", 0.0)) or 1
+                       for d in spec.disturbances)  # fmt: skip
+    if "friction" in spec.data:
+        groups *= _size(spec.data["friction"]["T_c"]) or 1
+    starts = math.prod(_size(v) or 1 for v in spec.initial.values())
+    plants = math.prod(_size(v) or 1 for v in spec.uncertainty.values())
+    return {"controllers": len(spec.controllers), "groups": groups, "starts": starts, "plant grid": plants,
+            "samples": max(spec.samples, 1)}  # fmt: skip
+
+
+def _count_text(spec: Spec) -> str:
+    return " x ".join(f"{v:,} {k}" for k, v in _factors(spec).items())
+
+
+def count_runs(spec: Spec) -> int:
+    """The number of runs of ``spec``, from the spec alone (Python integers: no overflow, nothing allocated)."""
+    return math.prod(_factors(spec).values())
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -229,9 +348,14 @@ class Runs:
 
 
 def expand(spec: Spec) -> Runs:
-    """All runs of ``spec``: controllers x disturbance values x state grids x parameter grids x samples."""
-    grids = {k: _grid(f"initial.{k}", v) for k, v in spec.initial.items()}
-    pgrids: dict[str, Any] = {k: _grid(f"uncertainty.{k}", v) for k, v in spec.uncertainty.items() if "grid" in v}
+    """All runs of ``spec``: controllers x disturbance values x state grids x parameter grids x samples.
+
+    States in the order of :data:`STATES`, parameters in that of :data:`PARAMS`, whatever the order of the spec's
+    keys; random draws in that order too, one array per entry."""
+    initial = {k: spec.initial[k] for k in STATES if k in spec.initial}
+    unc = {k: spec.uncertainty[k] for k in PARAMS if k in spec.uncertainty}
+    grids = {k: _grid(f"initial.{k}", v) for k, v in initial.items()}
+    pgrids: dict[str, Any] = {k: _grid(f"uncertainty.{k}", v) for k, v in unc.items() if _size(v) is not None}
     groups = group_values(spec)
     fixed: list[Any] = [(k, g) for k, g in grids.items() if g is not None]
     points = list(itertools.product(*(g for _, g in fixed))) or [()]
@@ -239,13 +363,10 @@ def expand(spec: Spec) -> Runs:
     ns = max(spec.samples, 1)
     rng = np.random.default_rng(spec.seed)
     n_pts = len(points) * len(ppoints)
-    rand_x = {
-        k: rng.uniform(spec.initial[k]["uniform"][0], spec.initial[k]["uniform"][1], size=(n_pts, ns))
-        for k, g in grids.items()
-        if g is None
-    }
+    rand_x = {k: rng.uniform(initial[k]["uniform"][0], initial[k]["uniform"][1], size=(n_pts, ns))
+              for k, g in grids.items() if g is None}  # fmt: skip
     rand_p = {}
-    for k, v in spec.uncertainty.items():
+    for k, v in unc.items():
         kind, arg = next(iter(v.items()))
         if kind == "relative":
             rand_p[k] = rng.uniform(-arg, arg, size=(n_pts, ns))

@@ -224,7 +224,10 @@ def _robustness(figs: Path, quick: bool) -> dict[str, Any]:
     rad: dict[str, Any] = {"name": "radius", "plant": "nominal", "t_final": 4.0, "substeps": 4, "controllers": names,
                            "initial": {"phi": 0.2}}  # fmt: skip
     for c in names:
-        out["radius"][c] = uncertainty_radius(rad, c, samples=60 if quick else 200, tol=0.04 if quick else 0.02)
+        r = uncertainty_radius(
+            rad, c, samples=60 if quick else 300, target=0.95 if quick else 0.99, tol=0.04 if quick else 0.02
+        )
+        out["radius"][c] = r["radius"]
     return out
 
 

@@ -1,0 +1,220 @@
+"""The runs of a spec through the compiled batch engine, and each run's metrics (docs/campaigns.md, "Results").
+
+One implementation of "a campaign's run" serves the campaign chunks, the uncertainty radius and the worst-case
+search, so the analyses run the campaign's own problem: its plant or rig, friction, disturbance group, starts and
+per-run noise seeds.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from typing import Any
+
+import numpy as np
+
+from furutalab.campaign.spec import PARAMS, STATES, Spec, group_values, parse_spec
+
+__all__ = ["run_seeds", "controller_of", "simulate_runs", "metrics", "run_chunk", "OUTCOMES"]
+
+#: the ``outcome`` column's values
+OUTCOMES = ("caught", "fell", "neither")
+
+
+def run_seeds(seed: int, lo: int, hi: int) -> np.ndarray:
+    """The rig sensor-noise seeds of runs ``lo .. hi - 1`` of a campaign with ``seed``: ``seed * 2**32 + run``,
+    distinct for every (campaign seed, run id); ``simulate(rig, ctrl, scenario.replace(seed=s))`` replays a run.
+
+    Examples
+    --------
+    >>> run_seeds(1, 0, 3).tolist()
+    [4294967296, 4294967297, 4294967298]
+    """
+    return (np.int64(seed) << np.int64(32)) + np.arange(lo, hi, dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=16)
+def _controller(spec_json: str, index: int) -> Any:
+    from furutalab.control.blocks import BLK_SAT
+    from furutalab.control.controllers import build
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig
+
+    spec = parse_spec(json.loads(spec_json))
+    c = spec.controllers[index]
+    if spec.plant in ("nominal", "linear"):
+        ctrl = build(c["name"], PendulumParams.preset("paper"), dt=spec.dt, torque_limit=c.get("torque_limit"))
+    else:
+        rig = Rig.preset(spec.plant)
+        ctrl = build(c["name"], rig.params, dt=spec.dt, rig=rig.hardware, torque_limit=c.get("torque_limit"))
+    sat = c.get("saturation", True)
+    if sat is not True:  # the design's weights stay; only the software limit changes (false: none)
+        for b, code in enumerate(ctrl.codes):
+            if code == BLK_SAT:
+                ctrl.par[ctrl.poff[b]] = 1e12 if sat is False else float(sat)
+    return ctrl
+
+
+def controller_of(spec: Spec, index: int) -> Any:
+    """The built controller of ``spec.controllers[index]`` (designed on the spec's plant; cached per process)."""
+    return _controller(json.dumps(spec.data, sort_keys=True), index)
+
+
+def _scenario(spec: Spec, group: tuple[float, ...], t_final: float | None) -> Any:
+    from furutalab.plant.disturbances import Step, Tap
+    from furutalab.sim.simulate import Scenario
+
+    dist: list[Any] = []
+    for d, v in zip(spec.disturbances, group[: len(spec.disturbances)], strict=True):
+        if d["type"] == "tap":
+            dist.append(
+                Tap(d.get("axis", "pendulum"), float(d.get("t_start", 1.0)), float(v), float(d.get("width", 0.02)))
+            )
+        else:
+            dist.append(Step(d.get("axis", "pendulum"), float(d.get("t_start", 1.0)), float(v), d.get("t_end")))
+    sc = Scenario(t_final=spec.t_final if t_final is None else t_final, dt=spec.dt, substeps=spec.substeps,
+                  disturbances=tuple(dist))  # fmt: skip
+    if spec.plant == "linear":  # no fall on a linear plant: a run is judged by where it ends
+        sc = sc.replace(fall_angle=None)
+    return sc
+
+
+def _plants(spec: Spec, t_c: float | None, errors: np.ndarray) -> tuple[list[Any], Any]:
+    """One plant (or rig) per run from the relative parameter errors, and the friction to pass beside them."""
+    from furutalab.plant.friction import ArmFriction
+    from furutalab.plant.params import PendulumParams
+    from furutalab.plant.rig import Rig
+
+    rig = None if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant)
+    base = PendulumParams.preset("paper") if rig is None else rig.params
+    hw, friction = (None if rig is None else rig.hardware), None
+    if t_c is not None:
+        if hw is not None:
+            kind = hw.friction.kind if hw.friction is not None else "tanh"
+            hw = hw.replace(friction=ArmFriction(kind, T_c=t_c) if t_c > 0 else None)
+        elif t_c > 0:
+            friction = ArmFriction("tanh", T_c=t_c)
+    from furutalab.plant.model import linearize
+
+    plants: list[Any] = []
+    for e in errors:
+        p = base.replace(**{k: getattr(base, k) * (1.0 + e[i]) for i, k in enumerate(PARAMS) if e[i] != 0.0})
+        plants.append(linearize(p) if spec.plant == "linear" else p if hw is None else Rig(p, hw))
+    return plants, friction
+
+
+def simulate_runs(
+    spec: Spec,
+    controller: int,
+    group: int,
+    x0: np.ndarray,
+    errors: np.ndarray,
+    seeds: np.ndarray,
+    *,
+    t_final: float | None = None,
+    record_every: int | None = None,
+) -> tuple[Any, Any]:
+    """Simulate runs of ``spec``: one controller entry and disturbance group, per run its start ``x0`` (n, 4),
+    relative parameter errors (n, 7) and noise seed. Returns the :class:`furutalab.sim.simulate.BatchResult` and
+    the scenario (``t_final`` overrides the spec's, for warming up the kernels)."""
+    from furutalab.sim.simulate import simulate_batch
+
+    values = group_values(spec)[group]
+    t_c = float(values[-1]) if "friction" in spec.data else None
+    plants, friction = _plants(spec, t_c, errors)
+    sc = _scenario(spec, values, t_final)
+    sat = spec.controllers[controller].get("saturation", True)
+    if sat is not True and spec.plant in ("nominal", "linear"):  # the plant-side limit follows the software one
+        sc = sc.replace(torque_limit=1e12 if sat is False else max(float(sat), sc.torque_limit))
+    rec = max(1, sc.n_steps // 200) if record_every is None else record_every
+    ctrl = controller_of(spec, controller)
+    b = simulate_batch(plants, ctrl, sc, x0=x0, record_every=rec, friction=friction, seeds=seeds)
+    return b, sc
+
+
+def _settling(t: np.ndarray, phi: np.ndarray, band: float) -> np.ndarray:
+    """Per run the first recorded time after which |phi| stays within ``band`` (NaN if it never does)."""
+    out_ = np.abs(phi) >= band
+    last = np.where(out_.any(axis=1), phi.shape[1] - 1 - np.argmax(out_[:, ::-1], axis=1), -1)
+    ts = np.full(phi.shape[0], np.nan)
+    settled = (last + 1 < phi.shape[1]) & ~np.isnan(phi[:, -1])
+    ts[settled] = t[last[settled] + 1]
+    return ts
+
+
+def metrics(spec: Spec, b: Any, sc: Any) -> dict[str, np.ndarray]:
+    """Per-run metrics of a batch (the Parquet schema's result columns, docs/campaigns.md, "Results")."""
+    from furutalab.sim.metrics import wrap_angle
+
+    phi = wrap_angle(b.x[:, :, 1])
+    status = np.asarray(b.status).astype(str)
+    end = b.x[:, -1, :]
+    ok = status == "ok"
+    rest = (np.abs(end[:, 3]) < 20 * spec.success_band) & (np.abs(end[:, 2]) < 20 * spec.success_band)
+    caught = ok & (np.abs(wrap_angle(end[:, 1])) < spec.success_band) & (np.abs(end[:, 0]) < spec.arm_band) & rest
+    fell = (status == "fell") | (status == "diverged")
+    fall = sc.fall_angle if sc.fall_angle is not None else np.inf
+    over = np.abs(phi) > fall
+    t_fall = np.where(over.any(axis=1), b.t[np.argmax(over, axis=1)], np.nan)
+    u = b.u
+    dt_rec = sc.dt * b.record_every
+    return {
+        "status": status,
+        "outcome": np.where(caught, OUTCOMES[0], np.where(fell, OUTCOMES[1], OUTCOMES[2])),
+        "caught": caught,
+        "t_fall_s": np.where(fell, t_fall, np.nan),
+        "settle_s": _settling(b.t, phi, spec.success_band),
+        "phi_peak_rad": np.nanmax(np.abs(phi), axis=1),
+        "phi_p2p_rad": np.nanmax(phi, axis=1) - np.nanmin(phi, axis=1),
+        "theta_peak_rad": np.nanmax(np.abs(b.x[:, :, 0]), axis=1),
+        "phi_end_rad": wrap_angle(end[:, 1]),
+        "theta_end_rad": end[:, 0],
+        "phi_dot_end_rad_s": end[:, 3],
+        "theta_dot_end_rad_s": end[:, 2],
+        "u_peak_Nm": np.nanmax(np.abs(u), axis=1),
+        "effort_N2m2s": np.nansum(u * u, axis=1) * dt_rec,
+    }
+
+
+def _group_columns(spec: Spec, group: int, n: int) -> dict[str, np.ndarray]:
+    values = group_values(spec)[group]
+    cols = {"group": np.full(n, group, dtype=np.int64)}
+    for i, d in enumerate(spec.disturbances):
+        cols[f"dist{i}_{'impulse_Nms' if d['type'] == 'tap' else 'amplitude_Nm'}"] = np.full(n, float(values[i]))
+    cols["T_c"] = np.full(n, float(values[-1]) if "friction" in spec.data else 0.0)
+    return cols
+
+
+def run_chunk(
+    spec_data: dict[str, Any], lo: int, controller: int, group: int, x0: np.ndarray, errors: np.ndarray,
+    threads: int = 0,
+) -> bytes:  # fmt: skip
+    """Run one chunk (its runs' starts and parameter errors; its first run's id ``lo``) and return its results as
+    Parquet bytes; ``threads`` > 0 sets the compiled engine's threads for it (one per Dask worker process)."""
+    import io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if threads > 0:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+    spec = parse_spec(spec_data)
+    n = x0.shape[0]
+    seeds = run_seeds(spec.seed, lo, lo + n)
+    b, sc = simulate_runs(spec, controller, group, x0, errors, seeds)
+    c = spec.controllers[controller]
+    cols: dict[str, Any] = {
+        "run": np.arange(lo, lo + n, dtype=np.int64),
+        "seed": seeds,
+        "controller": np.full(n, c["label"]),
+        "controller_index": np.full(n, controller, dtype=np.int64),
+        **_group_columns(spec, group, n),
+        **{f"{s}0": x0[:, i] for i, s in enumerate(STATES)},
+        **{f"d_{k}": errors[:, i] for i, k in enumerate(PARAMS)},
+        **metrics(spec, b, sc),
+    }
+    buf = io.BytesIO()
+    pq.write_table(pa.table(cols), buf, compression="zstd")
+    return buf.getvalue()
