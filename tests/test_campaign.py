@@ -136,7 +136,7 @@ def test_roa_shrinks_as_the_torque_limit_falls(tmp_path):
         ({"controllers": [{"name": "lq", "torque_limit": "big"}]}, r"controllers\[0\].torque_limit must be"),
         ({"controllers": [{"name": "lq", "tq": 1}]}, r"controllers\[0\]: unknown key"),
         ({"disturbances": [{"type": "tap", "impulse": {"values": ["a"]}}]}, r"impulse.values\[0\] must be"),
-        ({"disturbances": [{"type": "tap", "t_start": 9.0}]}, r"disturbances\[0\].t_start must be <= 2"),
+        ({"disturbances": [{"type": "tap", "t_start": 9.0}]}, r"disturbances\[0\].t_start must be < t_final = 2 s"),
         ({"disturbances": [{"type": "tap", "amplitude": 1.0}]}, "a tap takes no"),
         ({"friction": {"T_c": {"values": [0.1]}, "T_s": 1}}, "friction: unknown key"),
         ({"uncertainty": {"J_arm": 0.1}}, "uncertainty.J_arm must be"),
@@ -290,8 +290,10 @@ def test_specs_differing_in_key_order_are_one_campaign_and_resume_into_each_othe
 
     a = {"name": "a", "t_final": 1.0, "chunk": 5, "samples": 4, "controllers": ["lq", "ofsmc"],
          "initial": {"phi": {"grid": [-0.3, 0.3, 5]}, "phi_dot": {"uniform": [-1.0, 1.0]}},
-         "uncertainty": {"J_arm": {"relative": 0.2}, "l": {"relative": 0.2}}}  # fmt: skip
-    b = {"controllers": ["lq", "ofsmc"], "uncertainty": {"l": {"relative": 0.2}, "J_arm": {"relative": 0.2}},
+         "uncertainty": {"J_arm": {"relative": 0.2}, "l": {"relative": 0.2}},
+         "disturbances": [{"type": "tap", "t_start": 0.5, "impulse": 0.003}]}  # fmt: skip
+    b = {"disturbances": [{"impulse": 0.003, "t_start": 0.5, "type": "tap"}],
+         "controllers": ["lq", "ofsmc"], "uncertainty": {"l": {"relative": 0.2}, "J_arm": {"relative": 0.2}},
          "initial": {"phi_dot": {"uniform": [-1.0, 1.0]}, "phi": {"grid": [-0.3, 0.3, 5]}}, "samples": 4,
          "chunk": 5, "t_final": 1, "name": "b"}  # fmt: skip
     sa, sb = parse_spec(a), parse_spec(b)

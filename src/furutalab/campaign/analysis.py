@@ -336,7 +336,7 @@ def worst_case(
     return {"controller": spec.controllers[idx]["label"], "index": idx, "entry": spec.controllers[idx],
             "dimensions": [{"name": n, "lo": lo, "hi": hi} for n, lo, hi in box],
             "errors": {k: float(err[0, PARAMS.index(k)]) for k in PARAMS if err[0, PARAMS.index(k)] != 0.0},
-            "start": dict(zip(STATES, map(float, x0[0]), strict=True)), "group": list(groups[g]),
+            "start": dict(zip(STATES, map(float, x0[0]), strict=True)), "group": [float(v) for v in groups[g]],
             "cost": float(cost[0]), "nominal_cost": float(cost[1]), "outcome": str(m["outcome"][0]),
             "fell": bool(m["outcome"][0] == "fell"), "evaluations": nfev + 2, "seed": spec.seed,
             "noise_seed": seed, "trace": {"t": b.t.tolist(), "theta": b.x[0, :, 0].tolist(),

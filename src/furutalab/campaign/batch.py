@@ -60,7 +60,7 @@ def controller_of(spec: Spec, index: int) -> Any:
     return _controller(json.dumps(spec.data, sort_keys=True), index)
 
 
-def _scenario(spec: Spec, group: tuple[float, ...], t_final: float | None) -> Any:
+def _scenario(spec: Spec, group: tuple[float, ...]) -> Any:
     from furutalab.plant.disturbances import Step, Tap
     from furutalab.sim.simulate import Scenario
 
@@ -72,7 +72,7 @@ def _scenario(spec: Spec, group: tuple[float, ...], t_final: float | None) -> An
             )
         else:
             dist.append(Step(d.get("axis", "pendulum"), float(d.get("t_start", 1.0)), float(v), d.get("t_end")))
-    sc = Scenario(t_final=spec.t_final if t_final is None else t_final, dt=spec.dt, substeps=spec.substeps,
+    sc = Scenario(t_final=spec.t_final, dt=spec.dt, substeps=spec.substeps,
                   disturbances=tuple(dist))  # fmt: skip
     if spec.plant == "linear":  # no fall on a linear plant: a run is judged by where it ends
         sc = sc.replace(fall_angle=None)
@@ -111,18 +111,17 @@ def simulate_runs(
     errors: np.ndarray,
     seeds: np.ndarray,
     *,
-    t_final: float | None = None,
     record_every: int | None = None,
 ) -> tuple[Any, Any]:
     """Simulate runs of ``spec``: one controller entry and disturbance group, per run its start ``x0`` (n, 4),
     relative parameter errors (n, 7) and noise seed. Returns the :class:`furutalab.sim.simulate.BatchResult` and
-    the scenario (``t_final`` overrides the spec's, for warming up the kernels)."""
+    the scenario."""
     from furutalab.sim.simulate import simulate_batch
 
     values = group_values(spec)[group]
     t_c = float(values[-1]) if "friction" in spec.data else None
     plants, friction = _plants(spec, t_c, errors)
-    sc = _scenario(spec, values, t_final)
+    sc = _scenario(spec, values)
     sat = spec.controllers[controller].get("saturation", True)
     if sat is not True and spec.plant in ("nominal", "linear"):  # the plant-side limit follows the software one
         sc = sc.replace(torque_limit=1e12 if sat is False else max(float(sat), sc.torque_limit))

@@ -31,12 +31,13 @@ def _arrow() -> None:
 
 def warm(spec_data: dict[str, Any]) -> str:
     """Compile (or load from the kernel cache) the kernels a chunk of this spec needs, and build its controllers:
-    one two-sample run of every controller and group on this process. Returns the furutalab version."""
+    one run of every controller (in the first and the last disturbance group) on this process. Returns the
+    furutalab version."""
     spec = parse_spec(spec_data)
     x0, groups = np.zeros((1, 4)), len(group_values(spec))
     for c in range(len(spec.controllers)):
         for g in sorted({0, groups - 1}):  # friction off and on take different loops
-            simulate_runs(spec, c, g, x0, np.zeros((1, 7)), run_seeds(spec.seed, 0, 1), t_final=2 * spec.dt)
+            simulate_runs(spec, c, g, x0, np.zeros((1, 7)), run_seeds(spec.seed, 0, 1))
     return __version__
 
 

@@ -201,7 +201,9 @@ def _disturbances(raw: Any, t_final: float) -> tuple[dict[str, Any], ...]:
         key, other = ("impulse", {"amplitude", "t_end"}) if d["type"] == "tap" else ("amplitude", {"impulse", "width"})
         if other & set(d):
             raise _fail(f"{w}: a {d['type']} takes no {sorted(other & set(d))}")
-        t0 = _number(f"{w}.t_start", d.get("t_start", 1.0), 0.0, t_final)
+        t0 = _number(f"{w}.t_start", d.get("t_start", 1.0), 0.0)
+        if t0 >= t_final:
+            raise _fail(f"{w}.t_start must be < t_final = {t_final:g} s (else it never acts), got {t0:g}")
         if "width" in d:
             _number(f"{w}.width", d["width"], 0.0, open_lo=True)
         if "t_end" in d and _number(f"{w}.t_end", d["t_end"]) <= t0:
