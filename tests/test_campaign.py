@@ -379,3 +379,39 @@ def test_a_trillion_run_spec_is_refused_with_the_figure_before_expanding():
         _spec(controllers=["lq"], initial={"phi": {"grid": [-1, 1, 10**6]}, "phi_dot": {"grid": [-1, 1, 10**6]}})
     with pytest.raises(ParameterError, match=r"GB to expand"):
         _spec(samples=10**12, uncertainty={"J_arm": {"relative": 0.1}})
+
+
+@pytest.mark.slow
+def test_dask_run_with_a_worker_killed_equals_the_local_run(tmp_path, capsys):
+    distributed = pytest.importorskip("dask.distributed")
+    import os
+    import threading
+
+    s = _spec(plant="paper-rig", substeps=5, t_final=3.0, chunk=16, controllers=["lq"],
+              initial={"phi": {"grid": [-0.3, 0.3, 16]}, "phi_dot": {"grid": [-1.0, 1.0, 16]}})  # fmt: skip
+    run_campaign(s, tmp_path / "local", progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:  # fmt: skip
+        errors: list[BaseException] = []
+
+        def go():
+            try:
+                run_campaign(s, tmp_path / "dask", dask=cluster.scheduler_address, progress=False)
+            except BaseException as exc:  # noqa: BLE001 - handed to the test thread
+                errors.append(exc)
+
+        t = threading.Thread(target=go)
+        t.start()
+        cdir = tmp_path / "dask" / CHUNK_DIR
+        deadline = time.time() + 300
+        while time.time() < deadline and len(list(cdir.glob("*.json"))) < 2 and t.is_alive():
+            time.sleep(0.02)
+        pids = client.run(os.getpid)
+        at_kill = len(list(cdir.glob("*.json")))
+        os.kill(next(iter(pids.values())), signal.SIGKILL)  # a worker dies mid-run; its nanny restarts it
+        t.join(600)
+        assert not errors and not t.is_alive()
+    assert 2 <= at_kill < 16 == len(list(cdir.glob("*.json")))  # killed halfway, finished all the same
+    a, b = _bytes(tmp_path / "local"), _bytes(tmp_path / "dask")
+    assert a and a == b
+    assert "dashboard" in capsys.readouterr().err
