@@ -390,8 +390,8 @@ def test_dask_run_with_a_worker_killed_equals_the_local_run(tmp_path, capsys):
     s = _spec(plant="paper-rig", substeps=5, t_final=3.0, chunk=16, controllers=["lq"],
               initial={"phi": {"grid": [-0.3, 0.3, 16]}, "phi_dot": {"grid": [-1.0, 1.0, 16]}})  # fmt: skip
     run_campaign(s, tmp_path / "local", progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:  # fmt: skip
+    kw = {"n_workers": 2, "threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "dashboard_address": None}
+    with distributed.LocalCluster(**kw) as cluster, distributed.Client(cluster) as client:
         errors: list[BaseException] = []
 
         def go():
