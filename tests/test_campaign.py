@@ -99,6 +99,14 @@ def test_saturated_roa_contains_the_largest_lyapunov_level_set_within_the_limit(
     assert inside.sum() >= 5  # the set is not trivially small on this grid
     assert res["caught"][inside].all()
     assert not res["caught"].all()  # and the saturation does bite somewhere
+    from furutalab.campaign.analysis import lq_level_set
+    from furutalab.campaign.report import campaign_report
+
+    P2, level = lq_level_set(s, 0, ("phi", "phi_dot"))  # the page's overlay is this set's slice
+    assert level == pytest.approx(c) and np.allclose(P2, P[np.ix_([1, 3], [1, 3])])
+    assert lq_level_set(_spec(), 0, ("phi", "phi_dot")) is None  # not on the nonlinear plant
+    page, _ = campaign_report(tmp_path)
+    assert "LQ certificate" in page.read_text()
 
 
 def test_roa_shrinks_as_the_torque_limit_falls(tmp_path):
@@ -245,6 +253,9 @@ def test_coulomb_friction_family_costs_the_lq_catches(tmp_path):
     assert set(np.unique(res["T_c"])) == {0.0, 0.5}
     free, dry = res["caught"][res["T_c"] == 0.0], res["caught"][res["T_c"] == 0.5]
     assert free.size == dry.size == 81 and dry.sum() < free.sum()  # dry friction the LQ does not know costs catches
+    _, _, rate, runs = roa_map(res, "lq")  # a cell holds both friction values: its rate, not the last run
+    assert runs.min() == runs.max() == 2 and set(np.unique(rate)) <= {0.0, 0.5, 1.0}
+    assert np.sum(rate * runs) / runs.sum() == pytest.approx(res["caught"].mean())
     with pytest.raises(ParameterError, match="friction.T_c"):
         _spec(friction={"T_c": {"values": [-0.1]}})
 
@@ -415,3 +426,12 @@ def test_dask_run_with_a_worker_killed_equals_the_local_run(tmp_path, capsys):
     a, b = _bytes(tmp_path / "local"), _bytes(tmp_path / "dask")
     assert a and a == b
     assert "dashboard" in capsys.readouterr().err
+
+
+def test_maps_are_drawn_over_the_states_the_grid_spans():
+    from furutalab.campaign.report import map_axes
+
+    g = {"grid": [-0.2, 0.2, 3]}
+    assert map_axes(_spec(initial={"theta": g, "phi": g, "phi_dot": g})) == ("phi", "phi_dot")
+    assert map_axes(_spec(initial={"theta": g, "theta_dot": g, "phi": 0.1})) == ("theta", "theta_dot")
+    assert map_axes(_spec(initial={"phi": g, "phi_dot": {"values": [1.0, 1.0]}})) is None  # one value: no axis

@@ -13,7 +13,7 @@ from furutalab.campaign.batch import metrics, run_seeds, simulate_runs
 from furutalab.campaign.spec import PARAMS, STATES, Spec, group_values, parse_spec
 
 __all__ = ["wilson", "clopper_pearson_lower", "success_rates", "roa_map", "plot_roa", "uncertainty_radius",
-           "worst_case", "radius_starts", "run_cost"]  # fmt: skip
+           "worst_case", "radius_starts", "run_cost", "lq_level_set"]  # fmt: skip
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -90,7 +90,7 @@ def plot_roa(
 ) -> Path:  # fmt: skip
     """One panel per controller: the caught rate per start cell (runs sharing a cell aggregated), the boundary at
     0.5, a colour bar, and where given (``level_sets[label] = (P2, c)``: a 2x2 quadratic form in (x, y) and its
-    level) the certified set ``{v' P2 v <= c}`` dashed."""
+    level, :func:`lq_level_set`) the certified set ``{v' P2 v <= c}`` dashed red."""
     from furutalab.viz.plots import _figure, save_figure
 
     ctrls = sorted(set(res["controller"]))
@@ -113,6 +113,31 @@ def plot_roa(
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
+
+
+def lq_level_set(spec: Spec, index: int, axes: tuple[str, str]) -> tuple[np.ndarray, float] | None:
+    """The LQ certificate of a controller entry where it applies, as its slice in the map's plane: on the linear
+    plant (Eq. 2) without disturbances, an ``lq`` entry with a torque limit ``u`` has the invariant set
+    ``{x' P x <= c}``, ``c = u^2 / (K P^-1 K')`` (P the Riccati solution), inside which the command never saturates
+    and ``V = x' P x`` decreases (docs/campaigns.md, "Checked against theory"). Returns the 2x2 block of P on
+    ``axes`` and c, or None when it does not apply (another plant or controller, the other states not 0)."""
+    c = spec.controllers[index]
+    others = [s for s in STATES if s not in axes]
+    if spec.plant != "linear" or c["name"] != "lq" or spec.disturbances or c.get("saturation", True) is False:
+        return None
+    if any(isinstance(spec.initial.get(s, 0.0), dict) or spec.initial.get(s, 0.0) != 0.0 for s in others):
+        return None
+    from furutalab.control.lq import default_weights, design
+    from furutalab.plant.model import linearize
+    from furutalab.plant.params import PendulumParams
+
+    lim = float(c.get("torque_limit", 4.0))
+    d = design(linearize(PendulumParams.preset("paper")), *default_weights(lim))
+    sat = c.get("saturation", True)
+    u = lim if sat is True else float(sat)
+    K, P = d.K.ravel(), d.P
+    ij = [STATES.index(a) for a in axes]
+    return P[np.ix_(ij, ij)], u**2 / float(K @ np.linalg.solve(P, K))
 
 
 def _index(spec: Spec, controller: int | str) -> int:

@@ -10,7 +10,7 @@ from typing import Any
 
 from furutalab._io import atomic_write_text
 from furutalab._version import __version__
-from furutalab.campaign.analysis import plot_roa, success_rates, uncertainty_radius, worst_case
+from furutalab.campaign.analysis import lq_level_set, plot_roa, success_rates, uncertainty_radius, worst_case
 from furutalab.campaign.spec import STATES, Spec
 from furutalab.campaign.store import campaign_status, load_results, load_spec_of
 
@@ -74,11 +74,14 @@ def campaign_report(out: str | Path, *, radius: bool = False, worst: bool = Fals
     rates = success_rates(res, random=rnd)
     images = {}
     axes = map_axes(spec)
+    level_sets: dict[str, Any] = {}
     wc = [worst_case(spec.data, i) for i in range(len(spec.controllers))] if worst else []
     with tempfile.TemporaryDirectory() as tmp:
         if axes is not None:
             x, y = axes
-            p = plot_roa(res, Path(tmp) / "roa.png", x=f"{x}0", y=f"{y}0", title=spec.name)
+            sets = {c["label"]: lq_level_set(spec, i, axes) for i, c in enumerate(spec.controllers)}
+            level_sets = {k: v for k, v in sets.items() if v is not None}
+            p = plot_roa(res, Path(tmp) / "roa.png", x=f"{x}0", y=f"{y}0", title=spec.name, level_sets=level_sets)
             images[f"({x}(0), {y}(0))"] = _png(p)
         if wc:
             images["worst runs"] = _png(_trace_plot(wc, Path(tmp) / "worst.png"))
@@ -89,7 +92,7 @@ def campaign_report(out: str | Path, *, radius: bool = False, worst: bool = Fals
     html = env.get_template("report.html.j2").render(
         name=spec.name, runs=len(res["caught"]), plant=spec.plant, t_final=spec.t_final, band=spec.success_band,
         arm_band=spec.arm_band, version=__version__, rates=rates, images=images, radius=rad, worst=wc,
-        status=status, random=rnd,
+        status=status, random=rnd, certified=sorted(level_sets),
     )  # fmt: skip
     data = {"status": status, "complete": status["complete"], "random": rnd, "rates": rates, "radius": rad,
             "worst_cases": [{k: v for k, v in w.items() if k != "trace"} for w in wc]}  # fmt: skip
