@@ -1,6 +1,7 @@
 """Campaign throughput: a 100,000-run ROA campaign (10 s runs) locally, and the scaling of a Dask LocalCluster
-with 1 and 2 workers on the same smaller campaign, measured side by side. Run: ``python benchmarks/bench_campaign.py``
-(needs ``furutalab[dask]``)."""
+with 1 and 2 workers on the same smaller campaign, measured side by side; the time to refuse a 10^12-run spec
+against that to validate a small one; and ``campaign-report --radius --worst-case`` on every example against its
+campaign's own run time. Run: ``python benchmarks/bench_campaign.py`` (needs ``furutalab[dask]``)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,14 @@ import os
 import platform
 import tempfile
 import time
+from pathlib import Path
 
+from furutalab.campaign.report import campaign_report
 from furutalab.campaign.run import run_campaign
-from furutalab.campaign.spec import parse_spec
+from furutalab.campaign.spec import load_spec, parse_spec
+from furutalab.errors import ParameterError
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "campaigns"
 
 
 def spec(n: int, name: str) -> dict:
@@ -25,8 +31,38 @@ def timed(data: dict, dask: str | None) -> float:
         return time.perf_counter() - t0
 
 
+def refusal() -> None:
+    huge = spec(10**6, "huge")  # 10^6 x 10^6 starts
+    t0 = time.perf_counter()
+    try:
+        parse_spec(huge)
+        raise SystemExit("a 10^12-run spec was accepted")
+    except ParameterError as exc:
+        t1 = time.perf_counter()
+        print(exc)
+    parse_spec(spec(31, "small"))
+    t2 = time.perf_counter()
+    print(f"10^12-run spec refused in {1e3 * (t1 - t0):.1f} ms; a 961-run spec validates in {1e3 * (t2 - t1):.1f} ms")
+
+
+def reports() -> None:
+    for f in sorted(EXAMPLES.glob("*.toml")):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            run_campaign(load_spec(f), tmp, progress=False)
+            t1 = time.perf_counter()
+            _, data = campaign_report(tmp, radius=True, worst=True)
+            t2 = time.perf_counter()
+        radii = ", ".join(f"{c} +-{100 * r['radius']:.1f} %" for c, r in data["radius"].items())
+        worst = ", ".join(f"{w['controller']} {w['cost']:.3g}" for w in data["worst_cases"])
+        print(f"{f.stem}: campaign {t1 - t0:.1f} s, report --radius --worst-case {t2 - t1:.1f} s "
+              f"({(t2 - t1) / (t1 - t0):.1f} x the campaign); radius {radii}; worst cost {worst}")  # fmt: skip
+
+
 def main() -> None:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    refusal()
+    reports()
     big = spec(317, "bench-100k")  # 317 x 317 = 100,489 runs
     timed(spec(10, "warm"), None)  # compile once
     t = timed(big, None)

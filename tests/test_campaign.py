@@ -435,3 +435,15 @@ def test_maps_are_drawn_over_the_states_the_grid_spans():
     assert map_axes(_spec(initial={"theta": g, "phi": g, "phi_dot": g})) == ("phi", "phi_dot")
     assert map_axes(_spec(initial={"theta": g, "theta_dot": g, "phi": 0.1})) == ("theta", "theta_dot")
     assert map_axes(_spec(initial={"phi": g, "phi_dot": {"values": [1.0, 1.0]}})) is None  # one value: no axis
+
+
+def test_dask_without_workers_times_out_with_one_line_and_writes_nothing(tmp_path, monkeypatch):
+    distributed = pytest.importorskip("dask.distributed")
+    from furutalab import SimulationError
+    from furutalab.campaign import run as run_mod
+
+    monkeypatch.setattr(run_mod, "WORKER_TIMEOUT_S", 2.0)
+    with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None) as cl:
+        with pytest.raises(SimulationError, match="no worker joined the scheduler within 2 s") as e:
+            run_campaign(_spec(), tmp_path / "o", dask=cl.scheduler_address, progress=False)
+    assert "\n" not in str(e.value) and not (tmp_path / "o").exists()

@@ -190,10 +190,13 @@ def _radius_params(spec: Spec) -> list[str]:
     return [k for k in names if getattr(base, k) != 0.0]  # a relative error of a zero parameter changes nothing
 
 
-def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray) -> np.ndarray:
-    """Caught per trial; trial i runs plant errors[i] from starts[i] in disturbance group groups[i]."""
+def _trials(
+    spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray, first: int
+) -> np.ndarray:
+    """Caught per trial; trial ``first + i`` runs plant errors[i] from starts[i] in disturbance group groups[i],
+    with the noise seed of that trial number."""
     caught = np.zeros(errors.shape[0], dtype=bool)
-    seeds = run_seeds(spec.seed, 0, errors.shape[0])
+    seeds = run_seeds(spec.seed, first, first + errors.shape[0])
     for g in np.unique(groups):
         w = groups == g
         b, sc = simulate_runs(spec, idx, int(g), starts[w], errors[w], seeds[w])
@@ -213,7 +216,8 @@ def uncertainty_radius(
     groups, run length and noise): trial i draws its plant's unit errors once (``default_rng(seed)``, the same
     draws at every r: common random numbers) and runs from start ``i mod S`` of :func:`radius_starts` in group
     ``(i div S) mod G``. The parameters are the spec's ``[uncertainty]`` ones, or all of them, less those whose
-    nominal value is 0. Returns the radius, the counts at it and just above it, and a one-line statement.
+    nominal value is 0. A step stops early once it has too many failures to pass. Returns the radius, the counts
+    at it and just above it, and a one-line statement.
     """
     need = math.ceil(math.log(1.0 - confidence) / math.log(target)) if 0 < target < 1 and 0 < confidence < 1 else 0
     if need < 1 or samples < need:
@@ -231,12 +235,21 @@ def uncertainty_radius(
     unit = np.random.default_rng(spec.seed).uniform(-1.0, 1.0, size=(samples, len(names)))
     cols = [PARAMS.index(k) for k in names]
 
+    k_min = next(k for k in range(samples + 1) if clopper_pearson_lower(k, samples, confidence) >= target)
+
     def test(r: float) -> dict[str, Any]:
+        """The trials at r, in quarters: once more than ``samples - k_min`` fail, the step fails whatever the rest
+        do, so the rest is not run (the statement then counts the trials run)."""
         err = np.zeros((samples, len(PARAMS)))
         err[:, cols] = r * unit
-        k = int(_trials(spec, idx, err, st, gr).sum())
-        lo = clopper_pearson_lower(k, samples, confidence)
-        return {"r": r, "k": k, "n": samples, "lower": lo, "passes": lo >= target}
+        k = n = 0
+        for part in np.array_split(np.arange(samples), 4):
+            k += int(_trials(spec, idx, err[part], st[part], gr[part], part[0]).sum())
+            n += part.size
+            if n - k > samples - k_min:
+                break
+        lo = clopper_pearson_lower(k, samples, confidence) if n == samples else clopper_pearson_lower(k, n, confidence)
+        return {"r": r, "k": k, "n": n, "lower": lo, "passes": n == samples and lo >= target}
 
     steps = [test(0.0)]
     if not steps[0]["passes"]:
