@@ -443,7 +443,7 @@ def test_dask_without_workers_times_out_with_one_line_and_writes_nothing(tmp_pat
     from furutalab.campaign import run as run_mod
 
     monkeypatch.setattr(run_mod, "WORKER_TIMEOUT_S", 2.0)
-    with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None) as cl:
-        with pytest.raises(SimulationError, match="no worker joined the scheduler within 2 s") as e:
-            run_campaign(_spec(), tmp_path / "o", dask=cl.scheduler_address, progress=False)
+    cl = distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None)
+    with cl, pytest.raises(SimulationError, match="no worker joined the scheduler within 2 s") as e:
+        run_campaign(_spec(), tmp_path / "o", dask=cl.scheduler_address, progress=False)
     assert "\n" not in str(e.value) and not (tmp_path / "o").exists()

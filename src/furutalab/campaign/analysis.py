@@ -190,9 +190,7 @@ def _radius_params(spec: Spec) -> list[str]:
     return [k for k in names if getattr(base, k) != 0.0]  # a relative error of a zero parameter changes nothing
 
 
-def _trials(
-    spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray, first: int
-) -> np.ndarray:
+def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray, first: int) -> np.ndarray:
     """Caught per trial; trial ``first + i`` runs plant errors[i] from starts[i] in disturbance group groups[i],
     with the noise seed of that trial number."""
     caught = np.zeros(errors.shape[0], dtype=bool)
