@@ -204,7 +204,7 @@ def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups
 
 def uncertainty_radius(
     spec_data: dict[str, Any], controller: int | str, *, target: float = 0.99, confidence: float = 0.95,
-    samples: int = 300, tol: float = 0.02, r_max: float = 0.9,
+    samples: int = 300, tol: float = 0.03, r_max: float = 0.9,
 ) -> dict[str, Any]:  # fmt: skip
     """The uncertainty radius of one controller entry (an index into the spec's controllers, or its label): the
     largest ``r`` found by bisection at which independent uniform relative errors ``U(-r, r)`` on the named
