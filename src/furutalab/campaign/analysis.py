@@ -190,9 +190,23 @@ def _radius_params(spec: Spec) -> list[str]:
     return [k for k in names if getattr(base, k) != 0.0]  # a relative error of a zero parameter changes nothing
 
 
+def _noisy(spec: Spec) -> bool:
+    from furutalab.plant.rig import Rig
+
+    return spec.plant not in ("nominal", "linear") and Rig.preset(spec.plant).hardware.noise_std > 0.0
+
+
 def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray, first: int) -> np.ndarray:
     """Caught per trial; trial ``first + i`` runs plant errors[i] from starts[i] in disturbance group groups[i],
-    with the noise seed of that trial number."""
+    with the noise seed of that trial number. Without sensor noise a run is a function of (plant, start, group)
+    alone, so identical trials (all of them at r = 0) are run once."""
+    if not _noisy(spec):
+        rows = np.column_stack([errors, starts, groups])
+        uniq, inv = np.unique(rows, axis=0, return_inverse=True)
+        if uniq.shape[0] < rows.shape[0]:
+            k = errors.shape[1]
+            once = _trials(spec, idx, uniq[:, :k], uniq[:, k : k + 4], uniq[:, -1].astype(np.int64), first)
+            return once[inv.ravel()]
     caught = np.zeros(errors.shape[0], dtype=bool)
     seeds = run_seeds(spec.seed, first, first + errors.shape[0])
     for g in np.unique(groups):
