@@ -41,6 +41,8 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 PENDING = {
     # campaign/ (#26)
     "furutalab.campaign.analysis",
+    "furutalab.campaign.batch",
+    "furutalab.campaign.store",
     "furutalab.campaign.report",
     "furutalab.campaign.run",
     "furutalab.campaign.spec",
