@@ -1,29 +1,37 @@
-"""Mean episode returns of the reference policies over 100 seeds per task (nominal plant, default agent rate);
-the table of docs/envs.md. Run: ``python benchmarks/baselines_envs.py``."""
+"""Mean episode returns of the reference policies, zero torque and the spinning policy (the gaming check) over
+20 seeds per task (nominal plant, default agent rate): the table of docs/envs.md.
+Run: ``python benchmarks/baselines_envs.py [--rig PRESET] [--seeds N]``."""
 
 from __future__ import annotations
 
+import argparse
+
+import gymnasium as gym
 import numpy as np
 
-from furutalab.envs.core import FurutaEnv
-from furutalab.envs.policies import ControllerPolicy, LQPolicy, episode_return
+import furutalab.envs  # noqa: F401 - registers the tasks
+from furutalab.envs.policies import ControllerPolicy, LQPolicy, SpinningPolicy, episode_return
 
 
-def main(seeds: int = 100) -> None:
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rig", default=None)
+    ap.add_argument("--seeds", type=int, default=20)
+    args = ap.parse_args()
     zero = lambda o: np.zeros(1, np.float32)  # noqa: E731
     for task in ("Balance", "SwingUp", "SwingUpBalance"):
-        env = FurutaEnv(task)
+        env = gym.make(f"furutalab/{task}-v2", rig=args.rig)
         pols = {"zero torque": zero}
         if task == "Balance":
             pols.update({"LQ": LQPolicy(env), "OFSMC/DO": ControllerPolicy(env, "ofsmc_do")})
         else:
-            pols.update({"swing-up + LQ": ControllerPolicy(env, "lq", swingup=True),
+            pols.update({"spinning": SpinningPolicy(env), "swing-up + LQ": ControllerPolicy(env, "lq", swingup=True),
                          "swing-up + OFSMC/DO": ControllerPolicy(env, "ofsmc_do", swingup=True)})  # fmt: skip
         row = []
         for name, pol in pols.items():
-            r = [episode_return(env, pol, s)[0] for s in range(seeds)]
+            r = [episode_return(env, pol, s)[0] for s in range(args.seeds)]
             row.append(f"{name} {np.mean(r):.1f} ± {np.std(r):.1f}")
-        print(f"{task}-v1 (horizon {env.max_steps} steps): " + "; ".join(row))
+        print(f"{task}-v2 (max_episode_steps {env.spec.max_episode_steps}, rig {args.rig}): " + "; ".join(row))
 
 
 if __name__ == "__main__":

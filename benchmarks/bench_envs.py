@@ -1,43 +1,64 @@
-"""Environment throughput in 1 ms physics steps per second: the single environment, Gymnasium's SyncVectorEnv
-over it, and the native vector environment (N = 1024), on the nominal plant and on the rig, side by side.
-Run: ``python benchmarks/bench_envs.py`` (needs ``furutalab[gym]``)."""
+"""Environment throughput beside Gymnasium's own, in one run with default settings (docs/envs.md, "Speed").
+
+Agent steps per second of: Gymnasium's Pendulum-v1 and furutalab/Balance-v2 through ``gymnasium.make`` (the same
+wrappers), both under ``SyncVectorEnv(8)``; CartPole-v1's native vector env and furutalab's (1024 and 4096
+environments); the paper rig's native vector env; and the serial against the parallel kernel by batch size (which
+sets ``PARALLEL_MIN``). furutalab's agent step is 10 physics steps of 1 ms (agent at 100 Hz), so its physics steps/s
+are ten times its agent steps/s. Run: ``python benchmarks/bench_envs.py`` (needs ``furutalab[gym]``).
+"""
 
 from __future__ import annotations
 
 import os
 import platform
 import time
+from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
-from furutalab.envs.core import FurutaEnv, FurutaVectorEnv
+import furutalab.envs  # noqa: F401 - registers the tasks
+from furutalab.envs import batch
+from furutalab.envs.vector import FurutaVectorEnv
 
 
-def rate(env, steps: int, n: int) -> float:
+def rate(env: Any, seconds: float = 1.0, n: int = 1) -> float:
+    """Agent steps per second (summed over the ``n`` sub-environments) over about ``seconds``."""
     env.reset(seed=0)
-    a = np.zeros((n, 1), np.float32) if n > 1 else np.zeros(1, np.float32)
+    a = env.action_space.sample() * 0
     env.step(a)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step(a)
-    dt = time.perf_counter() - t0
-    per = env.physics_steps_per_step if hasattr(env, "physics_steps_per_step") else 10
-    return steps * n * per / dt
+    steps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(20):
+            _, _, term, trunc, _ = env.step(a)
+            if n == 1 and (term or trunc):
+                env.reset()
+        steps += 20
+    return steps * n / (time.perf_counter() - t0)
 
 
 def main() -> None:
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    for rig in (None, "paper-rig"):
-        label = rig or "nominal"
-        single = rate(FurutaEnv("Balance", rig=rig), 2000 if rig is None else 200, 1)
-        sync = rate(gym.vector.SyncVectorEnv([lambda r=rig: FurutaEnv("Balance", rig=r) for _ in range(8)]),
-                    300 if rig is None else 30, 8)  # fmt: skip
-        native = rate(FurutaVectorEnv("Balance", 1024, rig=rig), 300 if rig is None else 3, 1024)
-        print(f"{label:9s}: single {single:12,.0f}  SyncVectorEnv(8) {sync:12,.0f}  native(1024) {native:14,.0f} "
-              "physics steps/s (agent at 100 Hz: 10 physics steps per agent step)")  # fmt: skip
-    n1k = rate(FurutaVectorEnv("Balance", 1024, agent_rate_hz=1000), 2000, 1024) / 1.0
-    print(f"nominal  : native(1024) at a 1 kHz agent rate (1 physics step per step): {n1k:,.0f} steps/s")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"gymnasium {gym.__version__}; agent steps/s (furutalab: x10 physics steps/s)")  # fmt: skip
+    pend = rate(gym.make("Pendulum-v1"))
+    ours = rate(gym.make("furutalab/Balance-v2"))
+    print(f"single (gym.make)     : Pendulum-v1 {pend:12,.0f}  Balance-v2 {ours:12,.0f}  ratio {ours / pend:5.2f}")
+    sp = rate(gym.vector.SyncVectorEnv([lambda: gym.make("Pendulum-v1") for _ in range(8)]), n=8)
+    so = rate(gym.vector.SyncVectorEnv([lambda: gym.make("furutalab/Balance-v2") for _ in range(8)]), n=8)
+    print(f"SyncVectorEnv(8)      : Pendulum-v1 {sp:12,.0f}  Balance-v2 {so:12,.0f}  ratio {so / sp:5.2f}")
+    for n in (1024, 4096):
+        cp = rate(gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"), n=n)
+        fv = rate(FurutaVectorEnv("Balance", n), n=n)
+        print(f"native({n:4d})          : CartPole-v1 {cp:12,.0f}  Balance-v2 {fv:12,.0f}  ratio {fv / cp:5.2f}  "
+              f"(Balance-v2: {10 * fv / 1e6:5.1f} M physics steps/s)")  # fmt: skip
+    rig = rate(FurutaVectorEnv("Balance", 1024, rig="paper-rig"), n=1024)
+    print(f"native(1024) paper rig: Balance-v2 {rig:12,.0f}  ({10 * rig / 1e6:5.2f} M physics steps/s)")
+    print("serial vs parallel kernel (nominal Balance-v2, agent steps/s):")
+    for n in (16, 64, 128, 256, 1024):
+        out = []
+        for pmin in (10**9, 1):
+            batch.PARALLEL_MIN = pmin
+            out.append(rate(FurutaVectorEnv("Balance", n), 0.5, n=n))
+        print(f"  N = {n:4d}: serial {out[0]:12,.0f}  parallel {out[1]:12,.0f}  parallel/serial {out[1] / out[0]:5.2f}")
 
 
 if __name__ == "__main__":

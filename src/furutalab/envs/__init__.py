@@ -1,7 +1,7 @@
 """Learning environments (Gymnasium, optional: ``pip install 'furutalab[gym]'``), docs/envs.md.
 
 ``import furutalab.envs.core`` needs gymnasium; :func:`register_envs` is the package's ``gymnasium.envs`` entry
-point, so ``gymnasium.make("furutalab/Balance-v1")`` works once furutalab is installed.
+point, so ``gymnasium.make("furutalab/Balance-v2")`` works once furutalab is installed.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def register_envs() -> None:
 
 
 # Gymnasium 1.x no longer reads plugin entry points: importing this module registers the tasks
-# (``import furutalab.envs``, or ``gymnasium.make("furutalab.envs:furutalab/Balance-v1")``).
+# (``import furutalab.envs``, or ``gymnasium.make("furutalab.envs:furutalab/Balance-v2")``).
 try:
     import gymnasium as _gymnasium  # noqa: F401
 except ImportError:  # pragma: no cover - without the extra the tasks are simply not registered

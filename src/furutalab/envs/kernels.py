@@ -1,62 +1,279 @@
-"""The compiled physics of the learning environments: many pendulums stepped in one kernel."""
+"""The compiled core of the learning environments: physics, sensing, rewards, terminations and resets of many
+environments in one call (docs/envs.md, "Rewards" and "Threading").
+
+Every kernel takes the whole batch and a mask; a single environment is a batch of one. Each step kernel exists
+twice, serial (``kernel``) and parallel (``parallel_kernel``) over the same inline body: the environments choose
+the serial one below :data:`furutalab.envs.batch.PARALLEL_MIN` environments, so a single environment never
+starts numba's thread pool (which stalls single environments and is not safe across ``fork``).
+
+Per-environment arrays (``n`` rows): ``CNT[i] = [key, episode, step, physics step]`` (int64; ``key`` seeds the
+counter-based random numbers of :func:`furutalab.plant.rig.normal_pair`), ``SEN[i]`` the observation's extra
+noise and bias (:data:`SEN_ANG` ...), ``OUT`` the float results (reward, termination cause, success).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import prange
 
-from furutalab._jit import parallel_kernel
-from furutalab.sim.engine import DIVERGE_LIMIT, params_tuple, rk4_step
+from furutalab._jit import inline_kernel, kernel, parallel_kernel
+from furutalab.control.blocks import REG_Y0, controller_step
+from furutalab.plant.rig import R_DELAY, dac, normal_pair, sense_noise
+from furutalab.sim.engine import DIVERGE_LIMIT, advance_rig, params_tuple, rk4_step
 
-__all__ = ["vec_physics"]
+__all__ = [
+    "TASK_BALANCE", "TASK_SWINGUP", "TASK_SWINGUPBALANCE", "CAUSES", "RATE_MAX",
+    "step_nominal", "step_nominal_parallel", "step_rig", "step_rig_parallel", "reset_nominal", "reset_rig",
+    "measured_step", "measured_observation",
+]  # fmt: skip
+
+TASK_BALANCE, TASK_SWINGUP, TASK_SWINGUPBALANCE = 0, 1, 2
+#: termination causes, by code (0: none)
+CAUSE_NONE, CAUSE_SUCCESS, CAUSE_FALL, CAUSE_ARM, CAUSE_DIVERGED, CAUSE_SAFETY = range(6)
+CAUSES = ("", "success", "fall", "arm_limit", "diverged", "safety")
+#: bound of the observed rates [rad/s] (the observation is clipped to it)
+RATE_MAX = 50.0
+#: success and fall tests [rad], [rad/s]
+UP_ANGLE, UP_RATE, FALL_ANGLE = 0.2, 2.0, 0.8
+#: rows of SEN: noise of the observed angles [rad] and rates [rad/s], biases of theta, phi, theta', phi'
+SEN_ANG, SEN_RATE, SEN_B0 = 0, 1, 2
+N_SEN = 6
+#: columns of CNT and of OUT
+C_KEY, C_EP, C_K, C_KK = 0, 1, 2, 3
+O_R, O_CAUSE, O_SUCC = 0, 1, 2
+#: offsets of the counter-based draws in a (key, episode) stream: the start state, the observation noise
+K_START, K_OBS = 1 << 40, 1 << 41
 
 
-@parallel_kernel
-def vec_physics(X, U, PV, dt, nsub, nphys, OK):  # pragma: no cover - compiled
-    """Advance every environment ``i`` by ``nphys`` physics periods of ``dt`` [s] (``nsub`` RK4 sub-steps each)
-    with its torque ``U[i]`` [N m] held: Eq. (1) with viscous friction (the nominal plant's own
-    :func:`~furutalab.sim.engine.rk4_step`). ``OK[i]`` is False where the state left the finite range."""
-    h = dt / nsub
-    for i in prange(X.shape[0]):
-        P = params_tuple(PV[i])
-        th, ph, thd, phd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-        u = U[i]
-        for _ in range(nphys):
-            for _j in range(nsub):
-                th, ph, thd, phd, _c = rk4_step(th, ph, thd, phd, h, u, 0.0, P)
-        X[i, 0], X[i, 1], X[i, 2], X[i, 3] = th, ph, thd, phd
-        ok = True
-        for k in range(4):
-            if not np.isfinite(X[i, k]) or abs(X[i, k]) > DIVERGE_LIMIT:
-                ok = False
-        OK[i] = ok
+@inline_kernel
+def _wrap(a):  # pragma: no cover - compiled
+    return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
 
 
-@parallel_kernel
-def vec_outcome(X, U_frac, task, theta_max, OK, R, TERM, OBS):  # pragma: no cover - compiled
-    """Reward, termination and observation of every environment (the formulas of docs/envs.md); ``task``: 0
-    Balance, 1 SwingUp, 2 SwingUpBalance."""
+@inline_kernel
+def _outcome(task, th, ph, thd, phd, u, ok, theta_max, k, horizon):  # pragma: no cover - compiled
+    """Reward, termination cause and success of one agent step (docs/envs.md, "Rewards"): every per-step reward
+    is in [0, 1]; SwingUp's success adds the steps left of the horizon (the most the rest could have paid)."""
+    phw = _wrap(ph)
     soft = 0.75 * theta_max
+    arm = 1.0
+    if abs(th) > soft:
+        d = (abs(th) - soft) / (theta_max - soft)
+        arm = max(0.0, 1.0 - d * d)
+    upright = abs(phw) < UP_ANGLE and abs(phd) < UP_RATE
+    cause = CAUSE_NONE
+    if not ok:
+        cause = CAUSE_DIVERGED
+    elif abs(th) > theta_max:
+        cause = CAUSE_ARM
+    elif task == TASK_BALANCE and abs(phw) > FALL_ANGLE:
+        cause = CAUSE_FALL
+    elif task == TASK_SWINGUP and upright:
+        cause = CAUSE_SUCCESS
+    if task == TASK_BALANCE:
+        r = math.exp(-(phw * phw + 0.1 * th * th + 0.01 * thd * thd + 0.01 * phd * phd))
+    else:
+        r = 0.5 * (1.0 + math.cos(phw)) * math.exp(-(phd * phd + 0.25 * thd * thd) / 8.0)
+    r *= (1.0 - 0.1 * u * u) * arm
+    if cause == CAUSE_DIVERGED:
+        r = 0.0
+    if cause == CAUSE_SUCCESS:
+        r += max(horizon - k, 0)
+    succ = cause == CAUSE_SUCCESS or (
+        cause == CAUSE_NONE and k >= horizon and (task == TASK_BALANCE or (task == TASK_SWINGUPBALANCE and upright))
+    )
+    return r, cause, succ
+
+
+@inline_kernel
+def _observe(i, m0, m1, m2, m3, SEN, CNT, OBS):  # pragma: no cover - compiled
+    """The observation of environment ``i`` from its measured state, with its extra noise and bias, clipped."""
+    z0, z1, z2, z3 = 0.0, 0.0, 0.0, 0.0
+    if SEN[i, SEN_ANG] > 0.0 or SEN[i, SEN_RATE] > 0.0:
+        z0, z1 = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], K_OBS + 2 * CNT[i, C_K])
+        z2, z3 = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], K_OBS + 2 * CNT[i, C_K] + 1)
+    th = m0 + SEN[i, SEN_B0] + SEN[i, SEN_ANG] * z0
+    ph = m1 + SEN[i, SEN_B0 + 1] + SEN[i, SEN_ANG] * z1
+    thd = m2 + SEN[i, SEN_B0 + 2] + SEN[i, SEN_RATE] * z2
+    phd = m3 + SEN[i, SEN_B0 + 3] + SEN[i, SEN_RATE] * z3
+    OBS[i, 0] = math.cos(th)
+    OBS[i, 1] = math.sin(th)
+    OBS[i, 2] = math.cos(ph)
+    OBS[i, 3] = math.sin(ph)
+    OBS[i, 4] = min(max(thd, -RATE_MAX), RATE_MAX)
+    OBS[i, 5] = min(max(phd, -RATE_MAX), RATE_MAX)
+
+
+@inline_kernel
+def _torque(i, U, limit, ACT):  # pragma: no cover - compiled
+    """The torque [N m] of action ``U[i]`` (in [-1, 1] of ``limit``) through the environment's actuator gain
+    ``ACT[i, 0]`` and torque limit ``ACT[i, 1]``."""
+    return min(max(U[i] * limit * ACT[i, 0], -ACT[i, 1]), ACT[i, 1])
+
+
+@inline_kernel
+def _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT):  # pragma: no cover - compiled
+    CNT[i, C_K] += 1
+    r, cause, succ = _outcome(task, X[i, 0], X[i, 1], X[i, 2], X[i, 3], U[i], ok, theta_max, CNT[i, C_K], horizon)
+    OUT[i, O_R] = r
+    OUT[i, O_CAUSE] = cause
+    OUT[i, O_SUCC] = 1.0 if succ else 0.0
+
+
+@inline_kernel
+def _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
+    """One agent step of nominal environment ``i``: ``nphys`` periods of ``nsub`` RK4 sub-steps of Eq. (1)
+    (:func:`~furutalab.sim.engine.rk4_step`) with the torque ``U[i] limit`` held."""  # pragma: no cover
+    h = dt / nsub
+    P = params_tuple(PV[i])
+    th, ph, thd, phd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
+    u = _torque(i, U, limit, ACT)
+    for _ in range(nphys):
+        for _j in range(nsub):
+            th, ph, thd, phd, _c = rk4_step(th, ph, thd, phd, h, u, 0.0, P)
+    X[i, 0], X[i, 1], X[i, 2], X[i, 3] = th, ph, thd, phd
+    ok = True
+    for k in range(4):
+        if not np.isfinite(X[i, k]) or abs(X[i, k]) > DIVERGE_LIMIT:
+            ok = False
+    CNT[i, C_KK] += nphys
+    _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT)
+    _observe(i, X[i, 0], X[i, 1], X[i, 2], X[i, 3], SEN, CNT, OBS)
+
+
+@kernel
+def step_nominal(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
+    """One agent step of every live nominal environment (serial). ``U``: the actions in [-1, 1] of ``limit``
+    [N m]; writes ``OUT`` (reward, cause, success) and ``OBS``."""  # pragma: no cover - compiled
+    for i in range(X.shape[0]):
+        if LIVE[i]:
+            _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS)
+
+
+@parallel_kernel
+def step_nominal_parallel(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
+    """:func:`step_nominal` over the cores."""  # pragma: no cover - compiled
     for i in prange(X.shape[0]):
-        th, ph, thd, phd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-        phw = ph - 2.0 * np.pi * np.floor((ph + np.pi) / (2.0 * np.pi))
-        u = U_frac[i]
-        if task == 0:
-            r = 1.0 - (phw * phw + 0.1 * th * th + 0.01 * thd * thd + 0.01 * phd * phd + 0.1 * u * u)
+        if LIVE[i]:
+            _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS)
+
+
+@inline_kernel
+def _start(i, X, CNT, hanging):  # pragma: no cover - compiled
+    """A new episode's start state of environment ``i``: the pendulum within 0.1 rad of upright, or within 0.05
+    rad of hanging, at rest; drawn from the environment's (key, episode) stream (uniform by the normal's CDF)."""
+    CNT[i, C_EP] += 1
+    CNT[i, C_K] = 0
+    CNT[i, C_KK] = 0
+    z, _z = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], K_START)
+    v = 2.0 * (0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))) - 1.0
+    X[i, 0] = 0.0
+    X[i, 1] = np.pi + 0.05 * v if hanging else 0.1 * v
+    X[i, 2] = 0.0
+    X[i, 3] = 0.0
+
+
+@kernel
+def reset_nominal(MASK, X, X0, hanging, SEN, CNT, OBS):  # pragma: no cover - compiled
+    """Start a new episode in every masked environment: the drawn start, or ``X0[i]`` where it is finite."""
+    for i in range(X.shape[0]):
+        if MASK[i]:
+            _start(i, X, CNT, hanging)
+            if np.isfinite(X0[i, 0]):
+                for j in range(4):
+                    X[i, j] = X0[i, j]
+            _observe(i, X[i, 0], X[i, 1], X[i, 2], X[i, 3], SEN, CNT, OBS)
+
+
+@inline_kernel
+def _sense_filter(i, XR, RV, CNT, dt, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # pragma: no cover
+    """Sample the encoders of rig environment ``i`` (quantised, noisy) and run the paper's sensor filter;
+    the filtered ``[theta, phi, theta', phi']`` are then in ``REG[i, REG_Y0:]``."""
+    z0, z1 = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], CNT[i, C_KK])
+    sense_noise(XR[i], RV[i], z0, z1, Y[i])
+    controller_step(CNT[i, C_KK] * dt, Y[i], codes, par, poff, ST[i], soff, SIG[i], goff, REG[i])
+
+
+@inline_kernel
+def _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
+             dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
+    """One agent step of rig environment ``i``: per 1 ms period the DAC, the computation delay, the rig's plant
+    (:func:`~furutalab.sim.engine.advance_rig`), the encoders and the sensor filter."""
+    ok = True
+    for _ in range(nphys):
+        q = dac(_torque(i, U, limit, ACT), RV[i])
+        cmd = q
+        if RV[i, R_DELAY] > 0.5:
+            cmd = PEND[i]
+            PEND[i] = q
+        if pay is None:
+            ok, _c = advance_rig(XR[i], cmd, dist, 0, dt, nsub, PV[i], RV[i], None)
         else:
-            r = 0.5 * (1.0 + np.cos(phw)) - 0.1 * u * u
-        if abs(th) > soft:
-            r -= 10.0 * (abs(th) - soft) ** 2
-        term = (not OK[i]) or abs(th) > theta_max
-        if task == 0 and abs(phw) > 0.8:
-            term = True
-        if task == 1 and abs(phw) < 0.2 and abs(phd) < 2.0:
-            term = True
-        R[i] = r
-        TERM[i] = term
-        OBS[i, 0] = np.cos(th)
-        OBS[i, 1] = np.sin(th)
-        OBS[i, 2] = np.cos(ph)
-        OBS[i, 3] = np.sin(ph)
-        OBS[i, 4] = thd
-        OBS[i, 5] = phd
+            ok, _c = advance_rig(XR[i], cmd, dist, 0, dt, nsub, PV[i], RV[i], RV[i])
+        CNT[i, C_KK] += 1
+        if not ok:
+            break
+        _sense_filter(i, XR, RV, CNT, dt, codes, par, poff, ST, soff, SIG, goff, REG, Y)
+    for j in range(4):
+        X[i, j] = XR[i, j]
+    _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT)
+    m = REG[i]
+    _observe(i, m[REG_Y0], m[REG_Y0 + 1], m[REG_Y0 + 2], m[REG_Y0 + 3], SEN, CNT, OBS)
+
+
+@kernel
+def step_rig(LIVE, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT,
+             OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
+    """One agent step of every live rig environment (serial); ``pay`` is None for a rig without payload (the
+    payload model is then not compiled)."""
+    for i in range(XR.shape[0]):
+        if LIVE[i]:
+            _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+                     OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y)  # fmt: skip
+
+
+@parallel_kernel
+def step_rig_parallel(LIVE, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN,
+                      CNT, OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip
+    """:func:`step_rig` over the cores."""
+    for i in prange(XR.shape[0]):
+        if LIVE[i]:
+            _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+                     OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y)  # fmt: skip
+
+
+@kernel
+def reset_rig(MASK, XR, PEND, X, X0, hanging, SEN, CNT, OBS, RV, dt, codes, par, poff, ST, ST0, soff, SIG, goff,
+              REG, Y):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`reset_nominal` for rig environments: the rig state, the delayed command and the sensor filter
+    restart, and the first observation is the filter's start on the first encoder sample."""
+    for i in range(XR.shape[0]):
+        if MASK[i]:
+            _start(i, X, CNT, hanging)
+            if np.isfinite(X0[i, 0]):
+                for j in range(4):
+                    X[i, j] = X0[i, j]
+            for j in range(XR.shape[1]):
+                XR[i, j] = X[i, j] if j < 4 else 0.0
+            PEND[i] = 0.0
+            for j in range(ST.shape[1]):
+                ST[i, j] = ST0[j]
+            _sense_filter(i, XR, RV, CNT, dt, codes, par, poff, ST, soff, SIG, goff, REG, Y)
+            m = REG[i]
+            _observe(i, m[REG_Y0], m[REG_Y0 + 1], m[REG_Y0 + 2], m[REG_Y0 + 3], SEN, CNT, OBS)
+
+
+@kernel
+def measured_step(task, M, U, ok, theta_max, horizon, SEN, CNT, OUT, OBS):  # pragma: no cover - compiled
+    """Reward, cause, success and observation of environment 0 from its measured state ``M[0]`` (the real-device
+    environment, which has no true state)."""
+    _finish(0, task, M, U, ok, theta_max, horizon, CNT, OUT)
+    _observe(0, M[0, 0], M[0, 1], M[0, 2], M[0, 3], SEN, CNT, OBS)
+
+
+@kernel
+def measured_observation(M, SEN, CNT, OBS):  # pragma: no cover - compiled
+    """The observation of environment 0 from its measured state ``M[0]``."""
+    _observe(0, M[0, 0], M[0, 1], M[0, 2], M[0, 3], SEN, CNT, OBS)

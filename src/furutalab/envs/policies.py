@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LQPolicy", "ControllerPolicy", "state_from_obs", "episode_return"]
+__all__ = ["LQPolicy", "ControllerPolicy", "SpinningPolicy", "state_from_obs", "episode_return"]
 
 
 def state_from_obs(obs: np.ndarray) -> np.ndarray:
@@ -25,7 +25,7 @@ class LQPolicy:
 
         e = getattr(env, "unwrapped", env)
         dt = e.physics_steps_per_step * 1e-3
-        self.K = lq.design(linearize(e.ep.base), *lq.default_weights(e.limit), dt=dt).K.ravel()
+        self.K = lq.design(linearize(e.b.base), *lq.default_weights(e.limit), dt=dt).K.ravel()
         self.scale = 1.0 / e.limit if e.normalize else 1.0
         self.limit = e.limit
 
@@ -37,7 +37,11 @@ class LQPolicy:
 class ControllerPolicy:
     """A built-in controller as a policy at the agent's rate: ``name`` (``"ofsmc_do"``, ``"lq"``, ...) designed for
     the environment's nominal model and torque limit with the agent's sample time, optionally behind the
-    energy swing-up supervisor. The pendulum angle is unwrapped across steps, as an encoder counts it; call
+    energy swing-up supervisor. The design is the full-state one on the nominal model fed the observation's
+    (on a rig: filtered) rates, with the environment's torque limit for the balance law alone; the swing-up
+    supervisor takes the builder's default limit (``build_swingup`` has no torque-limit argument; the
+    environment clips to its own), so on the QUBE presets it does not swing up (docs/envs.md). The pendulum angle
+    is unwrapped across steps, as an encoder counts it; call
     :meth:`reset` at the start of every episode."""
 
     def __init__(self, env: Any, name: str = "ofsmc_do", *, swingup: bool = False) -> None:
@@ -46,7 +50,7 @@ class ControllerPolicy:
 
         e = getattr(env, "unwrapped", env)
         dt = e.physics_steps_per_step * 1e-3
-        p = e.ep.base
+        p = e.b.base
         self.ctrl = build_swingup(name, p, dt=dt) if swingup else build(name, p, dt=dt, torque_limit=e.limit)
         self.full = self.ctrl.sensor == "full-state"
         self.dt, self.limit = dt, e.limit
@@ -71,15 +75,40 @@ class ControllerPolicy:
 
 
 def episode_return(env: Any, policy: Any, seed: int) -> tuple[float, bool]:
-    """Run one episode of ``policy`` (reset first when it has ``reset()``) from ``env.reset(seed=seed)``; returns
-    its total reward and whether it ended terminated (rather than truncated)."""
+    """Run one episode of ``policy`` (reset first when it has ``reset()``) from ``env.reset(seed=seed)`` until it
+    terminates or is truncated (``env`` needs a ``TimeLimit``: ``gymnasium.make``); returns its total reward and
+    whether it ended terminated."""
     obs, _ = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
-    total, term = 0.0, False
-    for _ in range(getattr(env, "unwrapped", env).max_steps):
+    total, term, trunc = 0.0, False, False
+    while not (term or trunc):
         obs, r, term, trunc, _ = env.step(policy(obs))
         total += float(r)
-        if term or trunc:
-            break
     return total, bool(term)
+
+
+class SpinningPolicy:
+    """The policy a gamed swing-up reward pays for: pump the pendulum's energy (:func:`pendulum_energy
+    <furutalab.control.swingup.pendulum_energy>`, 0 upright) towards ``energy_ratio m g l`` above upright, so it
+    keeps spinning, with at most ``pump`` of the torque limit, the arm held near the centre by a PD term (``kp``,
+    ``kd`` of the torque limit per rad, rad/s). The rewards of docs/envs.md must score it below the reference
+    swing-up."""
+
+    def __init__(self, env: Any, energy_ratio: float = 0.3, *, gain: float = 20.0, pump: float = 0.3,
+                 kp: float = 1.0, kd: float = 0.05) -> None:  # fmt: skip
+        e = getattr(env, "unwrapped", env)
+        p = e.b.base
+        self.p, self.target = p, energy_ratio * p.m * p.g * p.l
+        self.gain, self.limit = gain, e.limit
+        self.pump, self.kp, self.kd = pump * e.limit, kp * e.limit, kd * e.limit
+        self.scale = 1.0 / e.limit if e.normalize else 1.0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        from furutalab.control.swingup import pendulum_energy
+
+        th, ph, thd, phd = state_from_obs(obs)
+        en = float(pendulum_energy(self.p, ph, phd))
+        pump = np.clip(self.gain * (self.target - en) * np.tanh(phd * np.cos(ph) / 0.1), -self.pump, self.pump)
+        u = np.clip(pump - self.kp * th - self.kd * thd, -self.limit, self.limit)
+        return np.array([u * self.scale], dtype=np.float32)

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from furutalab.errors import MissingDependencyError
+
 __all__ = ["draw", "show", "record"]
 
 _WINDOW: dict[str, Any] = {}
@@ -56,12 +58,32 @@ def show(frame: np.ndarray) -> None:
     plt.pause(0.001)
 
 
-def record(env: Any, policy: Any, path: str | Path, *, seed: int = 0, steps: int = 300, fps: int = 30) -> Path:
-    """Run ``policy(obs) -> action`` on an ``rgb_array`` env for up to ``steps`` and write the frames (GIF,
-    or MP4 with ffmpeg)."""
+def _ffmpeg() -> str:
+    """The ffmpeg binary of imageio-ffmpeg (the ``[gym]`` extra), else one on the PATH."""
+    import shutil
+
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        exe = shutil.which("ffmpeg")
+        if exe is None:
+            raise MissingDependencyError("MP4 recording needs ffmpeg: pip install 'furutalab[gym]'") from None
+        return exe
+    return str(imageio_ffmpeg.get_ffmpeg_exe())
+
+
+def record(env: Any, policy: Any, path: str | Path, *, seed: int = 0, steps: int = 300, fps: float | None = None
+           ) -> Path:  # fmt: skip
+    """Run ``policy(obs) -> action`` on an ``rgb_array`` env for up to ``steps`` and write the frames: a GIF, or an
+    MP4 (ffmpeg from the ``[gym]`` extra's imageio-ffmpeg). ``fps`` defaults to the env's ``render_fps`` (its agent
+    rate: the video plays in real time). The file is written aside and renamed into place."""
+    import matplotlib
     from matplotlib.animation import FFMpegWriter, PillowWriter
     from matplotlib.figure import Figure
 
+    p = Path(path)
+    rate = float(fps if fps is not None else env.metadata.get("render_fps", 30))
+    rc: dict[Any, Any] = {"animation.ffmpeg_path": _ffmpeg()} if p.suffix == ".mp4" else {}
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
     for _ in range(steps):
@@ -73,10 +95,12 @@ def record(env: Any, policy: Any, path: str | Path, *, seed: int = 0, steps: int
     ax = fig.add_axes((0, 0, 1, 1))
     ax.axis("off")
     im = ax.imshow(frames[0])
-    p = Path(path)
-    writer = FFMpegWriter(fps=fps) if p.suffix == ".mp4" else PillowWriter(fps=fps)
-    with writer.saving(fig, str(p), dpi=80):
-        for f in frames:
-            im.set_data(f)
-            writer.grab_frame()
+    tmp = p.with_name(f".{p.stem}.part{p.suffix}")
+    with matplotlib.rc_context(rc):
+        writer = FFMpegWriter(fps=rate) if p.suffix == ".mp4" else PillowWriter(fps=rate)  # type: ignore[arg-type]
+        with writer.saving(fig, str(tmp), dpi=80):
+            for f in frames:
+                im.set_data(f)
+                writer.grab_frame()
+    tmp.replace(p)
     return p

@@ -1,0 +1,223 @@
+"""The state of ``n`` environments of one task as arrays, stepped and reset by :mod:`furutalab.envs.kernels`; the
+single environment is a batch of one, the native vector environment a batch of ``num_envs`` (docs/envs.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from furutalab.envs import kernels as kn
+from furutalab.errors import ParameterError
+from furutalab.plant.params import PendulumParams
+
+__all__ = ["Task", "TASKS", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
+
+THETA_MAX = 0.75 * np.pi
+PHYS_DT = 1e-3
+SUBSTEPS = 4
+#: fewest environments stepped over the cores (``benchmarks/bench_envs.py`` measures serial against parallel:
+#: below this the parallel kernel's start costs more than it saves on 2 cores)
+PARALLEL_MIN = 128
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    code: int
+    hanging: bool
+    horizon_s: float
+    default_rate_hz: float = 100.0
+
+
+TASKS = {
+    "Balance": Task("Balance", kn.TASK_BALANCE, False, 5.0),
+    "SwingUp": Task("SwingUp", kn.TASK_SWINGUP, True, 10.0),
+    "SwingUpBalance": Task("SwingUpBalance", kn.TASK_SWINGUPBALANCE, True, 20.0),
+}
+
+PLANT_FIELDS = ("J_arm", "J_pen", "m", "R", "l", "c", "b_p")
+SENSOR_FIELDS = ("obs_noise", "rate_noise", "angle_bias", "rate_bias")
+ACT_FIELDS = ("actuator_gain", "torque_limit")
+RIG_FIELDS = ("delay", "encoder_counts", "friction")
+#: domain-randomisation fields (docs/envs.md, "Domain randomisation")
+DR_FIELDS = PLANT_FIELDS + SENSOR_FIELDS + ACT_FIELDS + RIG_FIELDS
+
+
+def check_rate(agent_rate_hz: float | None, task: Task) -> int:
+    """Physics periods per agent step for ``agent_rate_hz`` (50 to 1000 Hz, dividing 1 kHz)."""
+    rate = task.default_rate_hz if agent_rate_hz is None else float(agent_rate_hz)
+    if not 50.0 <= rate <= 1000.0:
+        raise ParameterError(f"agent_rate_hz must be in [50, 1000] Hz, got {rate:g}")
+    n = round(1000.0 / rate)
+    if abs(n * rate - 1000.0) > 1e-6 * rate:
+        raise ParameterError(f"agent_rate_hz must divide 1000 Hz into whole 1 ms physics periods, got {rate:g}")
+    return n
+
+
+def _check_dr(dr: dict[str, Any] | None, rig: Any) -> dict[str, tuple[float, float]]:
+    out = {}
+    for k, v in (dr or {}).items():
+        if k not in DR_FIELDS:
+            raise ParameterError(f"domain_randomization: unknown field {k!r} (one of {list(DR_FIELDS)})")
+        if not (isinstance(v, list | tuple) and len(v) == 2 and all(np.isfinite(v)) and v[0] <= v[1]):
+            raise ParameterError(f"domain_randomization.{k} must be a finite range (lo, hi) with lo <= hi, got {v!r}")
+        if k in RIG_FIELDS and rig is None:
+            raise ParameterError(f"domain_randomization.{k} needs a rig (rig='paper-rig', ...), got rig=None")
+        if k == "delay" and not 0 <= v[0] <= v[1] <= 1:
+            raise ParameterError(f"domain_randomization.delay must be within (0, 1) samples, got {v!r}")
+        if k == "encoder_counts" and v[0] < 4:
+            raise ParameterError(f"domain_randomization.encoder_counts must be >= 4 counts, got {v!r}")
+        if k == "friction" and (rig.hardware.friction is None or v[0] <= -1):
+            raise ParameterError(f"domain_randomization.friction needs a rig with arm friction and lo > -1, got {v!r}")
+        if k in ("actuator_gain", "torque_limit") and v[0] <= -1:
+            raise ParameterError(f"domain_randomization.{k} is a relative error > -1, got {v!r}")
+        if k in SENSOR_FIELDS[:2] and v[0] < 0:
+            raise ParameterError(f"domain_randomization.{k} is a standard deviation >= 0, got {v!r}")
+        out[k] = (float(v[0]), float(v[1]))
+    return dict(sorted(out.items()))
+
+
+def _base(rig: str | None) -> tuple[PendulumParams, Any]:
+    if rig is None:
+        return PendulumParams.preset("paper"), None
+    from furutalab.plant.rig import Rig
+
+    r = Rig.preset(rig)
+    return r.params, r
+
+
+class Batch:
+    """``n`` environments of ``task`` on the nominal plant or on the rig preset ``rig``; see the module docstring.
+
+    The per-environment arrays are public to the environments of this package; ``horizon`` [agent steps] is the
+    step at which SwingUp's success bonus and every task's ``is_success`` count (the registry's
+    ``max_episode_steps`` at the default rate)."""
+
+    def __init__(self, task: str, n: int, *, rig: str | None = None, agent_rate_hz: float | None = None,
+                 domain_randomization: dict[str, Any] | None = None, horizon: int | None = None) -> None:  # fmt: skip
+        from furutalab.sim.engine import plant_array
+
+        if task not in TASKS:
+            raise ParameterError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+        self.task = TASKS[task]
+        self.n = n
+        self.rig_name = rig
+        self.base, self.rig = _base(rig)
+        self.limit = 4.0 if self.rig is None else float(self.rig.hardware.torque_limit)
+        self.nphys = check_rate(agent_rate_hz, self.task)
+        self.rate_hz = 1000.0 / self.nphys
+        self.horizon = round(self.task.horizon_s * self.rate_hz) if horizon is None else int(horizon)
+        self.dr = _check_dr(domain_randomization, self.rig)
+        pv = plant_array(self.base) if self.rig is None else plant_array(self.base, self.rig.hardware.friction)
+        self.X = np.zeros((n, 4))
+        self.PV = np.tile(pv, (n, 1))
+        self.SEN = np.zeros((n, kn.N_SEN))
+        self.ACT = np.tile([1.0, self.limit], (n, 1))
+        self.CNT = np.zeros((n, 4), dtype=np.int64)
+        self.seeded = np.zeros(n, dtype=np.bool_)
+        self.OUT = np.zeros((n, 3))
+        self.OBS = np.zeros((n, 6), dtype=np.float32)
+        self.U = np.zeros(n)
+        self.params: list[PendulumParams] = [self.base] * n
+        if self.rig is not None:
+            self._rig_arrays()
+
+    def _rig_arrays(self) -> None:
+        from furutalab.control.blocks import n_registers
+        from furutalab.control.controllers import BuiltinController, lpf_block
+        from furutalab.plant.rig import NX_RIG, min_substeps, rig_vector
+        from furutalab.sim.engine import payload_arg
+
+        n, hw = self.n, self.rig.hardware
+        self.nsub = max(5, min_substeps(hw, PHYS_DT))
+        self.XR = np.zeros((n, NX_RIG))
+        self.PEND = np.zeros(n)
+        rv = rig_vector(hw, 0, self.rig.payload, self.base)
+        self.RV = np.tile(rv, (n, 1))
+        self.pay = payload_arg(rv)
+        self.filt = BuiltinController("lpf", [lpf_block(100.0, 0.7, PHYS_DT)], dt=PHYS_DT, sensor="encoders")
+        f = self.filt
+        self.ST0 = f.state0.copy()
+        self.ST = np.tile(f.state0, (n, 1))
+        self.SIG = np.zeros((n, max(len(f.signal_names), 1)))
+        self.REG = np.zeros((n, n_registers(2)))
+        self.Y = np.zeros((n, 2))
+        self.dist = np.zeros((self.nsub, 2))
+
+    def seed(self, i: int, rng: np.random.Generator) -> None:
+        """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator."""
+        self.CNT[i, kn.C_KEY] = int(rng.integers(0, 2**62))
+        self.CNT[i, kn.C_EP] = -1
+        self.seeded[i] = True
+
+    def draw(self, i: int, rng: np.random.Generator) -> dict[str, float]:
+        """Draw environment ``i``'s randomised plant, sensor and actuator (an empty dict without randomisation)."""
+        if not self.dr:
+            return {}
+        from furutalab.sim.engine import plant_array
+
+        d = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in self.dr.items()}
+        if "encoder_counts" in d:
+            d["encoder_counts"] = float(round(d["encoder_counts"]))
+        if "delay" in d:
+            d["delay"] = float(d["delay"] >= 0.5)
+        p = self.base.replace(**{k: getattr(self.base, k) * (1 + d[k]) for k in PLANT_FIELDS if k in d})
+        self.params[i] = p
+        s = self.SEN[i]
+        s[kn.SEN_ANG], s[kn.SEN_RATE] = d.get("obs_noise", 0.0), d.get("rate_noise", 0.0)
+        s[kn.SEN_B0 : kn.SEN_B0 + 2] = d.get("angle_bias", 0.0)
+        s[kn.SEN_B0 + 2 : kn.SEN_B0 + 4] = d.get("rate_bias", 0.0)
+        self.ACT[i] = 1.0 + d.get("actuator_gain", 0.0), self.limit * (1.0 + d.get("torque_limit", 0.0))
+        if self.rig is None:
+            self.PV[i] = plant_array(p)
+        else:
+            self._draw_rig(i, p, d)
+        return d
+
+    def _draw_rig(self, i: int, p: PendulumParams, d: dict[str, float]) -> None:
+        from furutalab.plant.rig import rig_vector
+        from furutalab.sim.engine import plant_array
+
+        hw = self.rig.hardware
+        ch: dict[str, Any] = {}
+        if "delay" in d:
+            ch["delay_samples"] = int(d["delay"])
+        if "encoder_counts" in d:
+            ch["encoder_counts"] = int(d["encoder_counts"])
+        if "friction" in d:
+            f = hw.friction
+            s = 1.0 + d["friction"]
+            ch["friction"] = dataclasses.replace(f, T_c=f.T_c * s, T_s=None if f.T_s is None else f.T_s * s)
+        hw = hw.replace(**ch) if ch else hw
+        self.RV[i] = rig_vector(hw, 0, self.rig.payload, p)
+        self.PV[i] = plant_array(p, hw.friction)
+
+    def reset(self, mask: np.ndarray, x0: np.ndarray | None = None) -> None:
+        """Start new episodes in the masked environments (``x0[i]``, where finite, instead of the drawn start)."""
+        X0 = np.full((self.n, 4), np.nan) if x0 is None else x0
+        if self.rig is None:
+            kn.reset_nominal(mask, self.X, X0, self.task.hanging, self.SEN, self.CNT, self.OBS)
+            return
+        f = self.filt
+        kn.reset_rig(mask, self.XR, self.PEND, self.X, X0, self.task.hanging, self.SEN, self.CNT, self.OBS, self.RV,
+                    PHYS_DT, f.codes, f.par, f.poff, self.ST, self.ST0, f.soff, self.SIG, f.goff, self.REG,
+                    self.Y)  # fmt: skip
+
+    def step(self, live: np.ndarray) -> None:
+        """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1])."""
+        par = self.n >= PARALLEL_MIN
+        t = self.task
+        if self.rig is None:
+            fn = kn.step_nominal_parallel if par else kn.step_nominal
+            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, t.code, THETA_MAX,
+               self.horizon, self.SEN, self.CNT, self.OUT, self.OBS)  # fmt: skip
+            return
+        f = self.filt
+        fn = kn.step_rig_parallel if par else kn.step_rig
+        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, self.pay, PHYS_DT, self.nsub, self.nphys,
+           self.limit, self.ACT, t.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.dist,
+           f.codes, f.par, f.poff, self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y)  # fmt: skip
