@@ -13,6 +13,7 @@ import numpy as np
 from furutalab.envs import kernels as kn
 from furutalab.errors import ParameterError
 from furutalab.plant.params import PendulumParams
+from furutalab.sim.soa import LANES, N_W
 
 __all__ = ["Task", "TASKS", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
 
@@ -123,6 +124,7 @@ class Batch:
         self.OBS = np.zeros((n, 6), dtype=np.float32)
         self.U = np.zeros(n)
         self.params: list[PendulumParams] = [self.base] * n
+        self.WS = np.zeros(((n + LANES - 1) // LANES, N_W, LANES))
         if self.rig is not None:
             self._rig_arrays()
 
@@ -214,7 +216,7 @@ class Batch:
         if self.rig is None:
             fn = kn.step_nominal_parallel if par else kn.step_nominal
             fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, t.code, THETA_MAX,
-               self.horizon, self.SEN, self.CNT, self.OUT, self.OBS)  # fmt: skip
+               self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.WS)  # fmt: skip
             return
         f = self.filt
         fn = kn.step_rig_parallel if par else kn.step_rig

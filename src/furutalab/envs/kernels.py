@@ -18,10 +18,12 @@ import math
 import numpy as np
 from numba import prange
 
-from furutalab._jit import inline_kernel, kernel, parallel_kernel
+from furutalab._jit import block_kernel, inline_kernel, kernel, parallel_kernel
 from furutalab.control.blocks import REG_Y0, controller_step
+from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R
 from furutalab.plant.rig import R_DELAY, dac, normal_pair, sense_noise
-from furutalab.sim.engine import DIVERGE_LIMIT, advance_rig, params_tuple, rk4_step
+from furutalab.sim.engine import DIVERGE_LIMIT, advance_rig
+from furutalab.sim.soa import W_CMIN, W_PAR, W_PH, W_PHD, W_TH, W_THD, W_UCMD, lanes_step
 
 __all__ = [
     "TASK_BALANCE", "TASK_SWINGUP", "TASK_SWINGUPBALANCE", "CAUSES", "RATE_MAX",
@@ -122,42 +124,68 @@ def _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT):  # pragma: no cove
     OUT[i, O_SUCC] = 1.0 if succ else 0.0
 
 
-@inline_kernel
-def _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
-    """One agent step of nominal environment ``i``: ``nphys`` periods of ``nsub`` RK4 sub-steps of Eq. (1)
-    (:func:`~furutalab.sim.engine.rk4_step`) with the torque ``U[i] limit`` held."""  # pragma: no cover
+@block_kernel
+def _nominal_block(lo, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
+                   lw):  # fmt: skip  # pragma: no cover - compiled
+    """One agent step of the nominal environments ``lo .. lo + L - 1`` in the SIMD lanes of the work array ``lw``
+    (:func:`furutalab.sim.soa.lanes_step`: ``nphys`` periods of ``nsub`` RK4 sub-steps of Eq. (1), each lane
+    :func:`~furutalab.sim.engine.rk4_step`'s bits) with each torque held. The block is always full (a short last
+    block repeats its last environment in the spare lanes, and discards them), so every environment takes the
+    same code path whatever the batch size: a single environment equals the vector environment's bit for bit."""
+    n = X.shape[0]
+    for j in range(L):
+        i = min(lo + j, n - 1)
+        lw[W_TH, j], lw[W_PH, j], lw[W_THD, j], lw[W_PHD, j] = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
+        lw[W_UCMD, j] = _torque(i, U, limit, ACT)
+        lw[W_CMIN, j] = 1.0
+        lw[W_PAR, j], lw[W_PAR + 1, j], lw[W_PAR + 2, j], lw[W_PAR + 3, j] = (
+            PV[i, P_JARM],
+            PV[i, P_JPEN],
+            PV[i, P_M],
+            PV[i, P_R],
+        )
+        lw[W_PAR + 4, j], lw[W_PAR + 5, j], lw[W_PAR + 6, j], lw[W_PAR + 7, j] = (
+            PV[i, P_L],
+            PV[i, P_C],
+            PV[i, P_G],
+            PV[i, P_BP],
+        )
     h = dt / nsub
-    P = params_tuple(PV[i])
-    th, ph, thd, phd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-    u = _torque(i, U, limit, ACT)
-    for _ in range(nphys):
-        for _j in range(nsub):
-            th, ph, thd, phd, _c = rk4_step(th, ph, thd, phd, h, u, 0.0, P)
-    X[i, 0], X[i, 1], X[i, 2], X[i, 3] = th, ph, thd, phd
-    ok = True
-    for k in range(4):
-        if not np.isfinite(X[i, k]) or abs(X[i, k]) > DIVERGE_LIMIT:
-            ok = False
-    CNT[i, C_KK] += nphys
-    _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT)
-    _observe(i, X[i, 0], X[i, 1], X[i, 2], X[i, 3], SEN, CNT, OBS)
+    for _ in range(nphys * nsub):
+        lanes_step(lw, h, 0.0, 0.0)
+    for j in range(L):
+        i = lo + j
+        if i >= n or not LIVE[i]:
+            continue
+        X[i, 0], X[i, 1], X[i, 2], X[i, 3] = lw[W_TH, j], lw[W_PH, j], lw[W_THD, j], lw[W_PHD, j]
+        ok = True
+        for k in range(4):
+            if not np.isfinite(X[i, k]) or abs(X[i, k]) > DIVERGE_LIMIT:
+                ok = False
+        CNT[i, C_KK] += nphys
+        _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT)
+        _observe(i, X[i, 0], X[i, 1], X[i, 2], X[i, 3], SEN, CNT, OBS)
 
 
 @kernel
-def step_nominal(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
-    """One agent step of every live nominal environment (serial). ``U``: the actions in [-1, 1] of ``limit``
-    [N m]; writes ``OUT`` (reward, cause, success) and ``OBS``."""  # pragma: no cover - compiled
-    for i in range(X.shape[0]):
-        if LIVE[i]:
-            _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS)
+def step_nominal(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS, WS):
+    """One agent step of every live nominal environment (serial), in blocks of ``WS.shape[2]`` lanes (``WS``: a
+    work array per block, ``(blocks, N_W, lanes)``). ``U``: the actions in [-1, 1] of ``limit`` [N m]; writes
+    ``OUT`` (reward, cause, success) and ``OBS``."""  # pragma: no cover - compiled
+    L = WS.shape[2]
+    for b in range(WS.shape[0]):
+        _nominal_block(b * L, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+                       OUT, OBS, WS[b])  # fmt: skip
 
 
 @parallel_kernel
-def step_nominal_parallel(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS):
-    """:func:`step_nominal` over the cores."""  # pragma: no cover - compiled
-    for i in prange(X.shape[0]):
-        if LIVE[i]:
-            _nominal_one(i, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS)
+def step_nominal_parallel(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
+                          WS):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`step_nominal` with the blocks over the cores."""
+    L = WS.shape[2]
+    for b in prange(WS.shape[0]):
+        _nominal_block(b * L, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+                       OUT, OBS, WS[b])  # fmt: skip
 
 
 @inline_kernel
