@@ -2,9 +2,10 @@
 
 Agent steps per second of: Gymnasium's Pendulum-v1 and furutalab/Balance-v2 through ``gymnasium.make`` (the same
 wrappers), both under ``SyncVectorEnv(8)``; CartPole-v1's native vector env and furutalab's (1024 and 4096
-environments); the paper rig's native vector env; and the serial against the parallel kernel by batch size (which
-sets ``PARALLEL_MIN``). furutalab's agent step is 10 physics steps of 1 ms (agent at 100 Hz), so its physics steps/s
-are ten times its agent steps/s. Run: ``python benchmarks/bench_envs.py`` (needs ``furutalab[gym]``).
+environments); the paper rig's native vector env; and the serial against the parallel kernel by batch size
+(which sets ``furutalab.envs.batch.PARALLEL_MIN``). furutalab's agent step is 10 physics steps of 1 ms (agent at
+100 Hz), so its physics steps/s are ten times its agent steps/s.
+Run: ``python benchmarks/bench_envs.py`` (needs ``furutalab[gym]``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from typing import Any
 import gymnasium as gym
 
 import furutalab.envs  # noqa: F401 - registers the tasks
-from furutalab.envs import batch
 from furutalab.envs.vector import FurutaVectorEnv
 
 
@@ -53,11 +53,8 @@ def main() -> None:
     rig = rate(FurutaVectorEnv("Balance", 1024, rig="paper-rig"), n=1024)
     print(f"native(1024) paper rig: Balance-v2 {rig:12,.0f}  ({10 * rig / 1e6:5.2f} M physics steps/s)")
     print("serial vs parallel kernel (nominal Balance-v2, agent steps/s):")
-    for n in (16, 64, 128, 256, 1024):
-        out = []
-        for pmin in (10**9, 1):
-            batch.PARALLEL_MIN = pmin
-            out.append(rate(FurutaVectorEnv("Balance", n), 0.5, n=n))
+    for n in (16, 128, 1024, 4096):
+        out = [rate(FurutaVectorEnv("Balance", n, parallel=par), 0.5, n=n) for par in (False, True)]
         print(f"  N = {n:4d}: serial {out[0]:12,.0f}  parallel {out[1]:12,.0f}  parallel/serial {out[1] / out[0]:5.2f}")
 
 

@@ -244,7 +244,8 @@ def test_rig_start_states_from_options_are_applied():
 
 
 def test_async_vector_env_with_default_arguments_after_the_parallel_kernel_ran():
-    big = FurutaVectorEnv("Balance", 512)  # the parallel kernel: numba's threads start in this process
+    assert not FurutaEnv("Balance").b.parallel and not FurutaVectorEnv("Balance", 64).b.parallel
+    big = FurutaVectorEnv("Balance", 512, parallel=True)  # numba's threads start in this process
     big.reset(seed=0)
     big.step(np.zeros((512, 1), np.float32))
     env = gym.vector.AsyncVectorEnv([lambda: gym.make("furutalab/Balance-v2") for _ in range(2)])

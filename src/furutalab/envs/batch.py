@@ -20,9 +20,11 @@ __all__ = ["Task", "TASKS", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "
 THETA_MAX = 0.75 * np.pi
 PHYS_DT = 1e-3
 SUBSTEPS = 4
-#: fewest environments stepped over the cores (``benchmarks/bench_envs.py`` measures serial against parallel:
-#: below this the parallel kernel's start costs more than it saves on 2 cores)
-PARALLEL_MIN = 128
+#: fewest environments stepped over the cores by default. ``benchmarks/bench_envs.py`` measures the serial against
+#: the parallel kernel by batch size: on the 2 shared cores of the development machine the parallel kernel was
+#: slower at every size measured (16 to 4096 environments: its threads wait for each other when other processes
+#: hold the cores), so by default only batches beyond those measured go parallel; ``parallel=True`` forces it.
+PARALLEL_MIN = 8192
 
 
 @dataclass(frozen=True)
@@ -99,13 +101,15 @@ class Batch:
     ``max_episode_steps`` at the default rate)."""
 
     def __init__(self, task: str, n: int, *, rig: str | None = None, agent_rate_hz: float | None = None,
-                 domain_randomization: dict[str, Any] | None = None, horizon: int | None = None) -> None:  # fmt: skip
+                 domain_randomization: dict[str, Any] | None = None, horizon: int | None = None,
+                 parallel: bool | None = None) -> None:  # fmt: skip
         from furutalab.sim.engine import plant_array
 
         if task not in TASKS:
             raise ParameterError(f"task must be one of {sorted(TASKS)}, got {task!r}")
         self.task = TASKS[task]
         self.n = n
+        self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
         self.rig_name = rig
         self.base, self.rig = _base(rig)
         self.limit = 4.0 if self.rig is None else float(self.rig.hardware.torque_limit)
@@ -211,7 +215,7 @@ class Batch:
 
     def step(self, live: np.ndarray) -> None:
         """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1])."""
-        par = self.n >= PARALLEL_MIN
+        par = self.parallel
         t = self.task
         if self.rig is None:
             fn = kn.step_nominal_parallel if par else kn.step_nominal

@@ -56,7 +56,8 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
     Sub-environment ``i`` equals ``FurutaEnv`` seeded ``seed + i`` under ``SyncVectorEnv`` bit for bit, ``info``
     included (a test checks it). ``max_episode_steps`` truncates (the registry's by default); ``autoreset_mode``
     is ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP``; ``render_mode="rgb_array"`` renders the first
-    ``render_envs`` sub-environments.
+    ``render_envs`` sub-environments. ``parallel``: step over the cores (None: from
+    :data:`~furutalab.envs.batch.PARALLEL_MIN` environments on).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100.0}
@@ -66,6 +67,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
         render_envs: int = 4, rig: str | None = None, agent_rate_hz: float | None = None,
         normalize_actions: bool = True, domain_randomization: dict[str, Any] | None = None,
+        parallel: bool | None = None,
     ) -> None:  # fmt: skip
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -76,7 +78,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
             raise ParameterError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.num_envs = int(num_envs)
         self.b = Batch(task, self.num_envs, rig=rig, agent_rate_hz=agent_rate_hz,
-                       domain_randomization=domain_randomization)  # fmt: skip
+                       domain_randomization=domain_randomization, parallel=parallel)  # fmt: skip
         self.max_episode_steps = self.b.horizon if max_episode_steps is None else int(max_episode_steps)
         if self.max_episode_steps < 1:
             raise ParameterError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
