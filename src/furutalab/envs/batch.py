@@ -128,6 +128,7 @@ class Batch:
         self.OBS = np.zeros((n, 6), dtype=np.float32)
         self.U = np.zeros(n)
         self.params: list[PendulumParams] = [self.base] * n
+        self._nan = np.full((n, 4), np.nan)
         self.WS = np.zeros(((n + LANES - 1) // LANES, N_W, LANES))
         if self.rig is not None:
             self._rig_arrays()
@@ -204,7 +205,7 @@ class Batch:
 
     def reset(self, mask: np.ndarray, x0: np.ndarray | None = None) -> None:
         """Start new episodes in the masked environments (``x0[i]``, where finite, instead of the drawn start)."""
-        X0 = np.full((self.n, 4), np.nan) if x0 is None else x0
+        X0 = self._nan if x0 is None else x0
         if self.rig is None:
             kn.reset_nominal(mask, self.X, X0, self.task.hanging, self.SEN, self.CNT, self.OBS)
             return

@@ -22,6 +22,9 @@ _CAUSES = np.array(CAUSES, dtype=object)
 
 
 def _masked(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``values`` (a fresh array: it may be returned) where ``mask``, zeros (None for objects) elsewhere."""
+    if mask.all():
+        return values
     if values.dtype == object:
         out = values.copy()
         out[~mask] = None
@@ -186,8 +189,10 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         b.U[:] = np.where(live, u, 0.0)
         b.step(live)
         obs = b.OBS.copy()
-        cause = b.OUT[:, 1].astype(np.int64) * live
-        rew = b.OUT[:, 0] * live
+        cause = b.OUT[:, 1].astype(np.int64)
+        rew = b.OUT[:, 0].copy()
+        if resets.any():
+            cause[resets], rew[resets] = 0, 0.0
         term = cause != 0
         trunc = live & (b.CNT[:, C_K] >= self.max_episode_steps) & ~term
         step_info = self._step_info(live, cause)
@@ -207,7 +212,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
 
     def _step_info(self, live: np.ndarray, cause: np.ndarray) -> dict[str, Any]:
         b = self.b
-        term = np.where(live, _CAUSES[cause], None)
+        term = _masked(_CAUSES[cause], live)
         return {
             "state": _masked(b.X.copy(), live), "_state": live.copy(),
             "is_success": (b.OUT[:, 2] > 0.5) & live, "_is_success": live.copy(),
