@@ -67,6 +67,7 @@ class FurutaRealEnv(gymnasium.Env):
         self._SEN, self._CNT = np.zeros((1, kn.N_SEN)), np.zeros((1, 4), dtype=np.int64)
         self._OUT, self._OBS = np.zeros((1, 3)), np.zeros((1, 6), dtype=np.float32)
         self._started = False
+        self._open = False
 
     def _sample(self) -> Any:
         s = self.device.read()
@@ -82,9 +83,10 @@ class FurutaRealEnv(gymnasium.Env):
 
         super().reset(seed=seed)
         dev = self.device
-        if getattr(dev, "is_open", False) or self._started:
+        if self._open:
             dev.close()
         dev.open()
+        self._open = True
         self.safety = Safety(self.safety_cfg, PHYS_DT)
         self.safety.startup(dev.startup_samples(self.startup_samples))
         self.filt = BuiltinController("lpf", [lpf_block(100.0, 0.7, PHYS_DT)], dt=PHYS_DT, sensor="encoders")
@@ -134,9 +136,9 @@ class FurutaRealEnv(gymnasium.Env):
 
     def close(self) -> None:
         """Disable the amplifier and close the device."""
-        if getattr(self.device, "is_open", True):
+        if self._open:
             self.device.close()
-        self._started = False
+        self._open = self._started = False
 
 
 def make_real(device: Any, task: str = "SwingUpBalance", **kwargs: Any) -> gymnasium.Env:
