@@ -308,6 +308,8 @@ def test_real_env_on_the_lockstep_sim_device_has_the_sim_spaces_and_ends_safely_
     assert dev.calls[-1] == "disable" and not dev.enabled and k < 500
     env.reset(seed=1)  # re-opened: the rig hangs at rest again
     env.close()
+    with pytest.raises(furutalab.ParameterError, match="needs device="):
+        gym.make("furutalab/Real-v1")
 
 
 def test_real_env_on_the_lockstep_sim_device_scores_as_the_simulated_rig_task():

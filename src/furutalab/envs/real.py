@@ -42,11 +42,13 @@ class FurutaRealEnv(gymnasium.Env):
 
     metadata = {"render_modes": [], "render_fps": 100.0}
 
-    def __init__(self, device: Any, task: str = "SwingUpBalance", *, agent_rate_hz: float | None = None,
+    def __init__(self, device: Any = None, task: str = "SwingUpBalance", *, agent_rate_hz: float | None = None,
                  normalize_actions: bool = True, safety: Any = None, startup_samples: int = 20) -> None:  # fmt: skip
         from furutalab.hw.devices import Device
         from furutalab.hw.safety import SafetyConfig
 
+        if device is None:
+            raise ParameterError("furutalab/Real-v1 needs device=: a furutalab.hw device (SimDevice, SerialDevice...)")
         if not isinstance(device, Device):
             raise ParameterError(f"device must be a furutalab.hw Device (open, read, write, ...), got {device!r}")
         if task not in TASKS:
