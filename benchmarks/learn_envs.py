@@ -1,5 +1,6 @@
 """Can a stock RL algorithm learn the tasks? SB3's PPO with default settings on the native vector env
-(``FurutaSB3VecEnv``, 8 environments) for a stated budget of agent steps per task, then evaluated
+(``FurutaSB3VecEnv``, 8 environments) for a stated budget of agent steps per task (default 100,000 on
+Balance-v2, 300,000 on SwingUpBalance-v2), then evaluated
 deterministically over 20 seeds beside the reference policies and the spinning policy: the mean return, the
 fraction of steps upright (``|phi| < 0.2`` rad) and the success rate (``info["is_success"]`` at the episode's end).
 
@@ -65,8 +66,8 @@ def row(name: str, r: tuple[float, float, float, float]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps-balance", type=int, default=200_000)
-    ap.add_argument("--steps-swingup", type=int, default=1_000_000)
+    ap.add_argument("--steps-balance", type=int, default=100_000)
+    ap.add_argument("--steps-swingup", type=int, default=300_000)
     args = ap.parse_args()
     for task, steps in (("Balance", args.steps_balance), ("SwingUpBalance", args.steps_swingup)):
         env_id = f"furutalab/{task}-v2"
