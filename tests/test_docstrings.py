@@ -58,7 +58,11 @@ PENDING = {
     "furutalab.envs.kernels",
     "furutalab.envs.policies",
     "furutalab.envs.render",
-    "furutalab.gym_env",
+    "furutalab.envs.real",
+    "furutalab.envs.sb3",
+    "furutalab.envs.wrappers",
+    "furutalab.envs.batch",
+    "furutalab.envs.vector",
     # hw/ (#28)
     "furutalab.hw.devices",
     "furutalab.hw.emulator",

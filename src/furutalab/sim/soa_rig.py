@@ -79,8 +79,9 @@ def run_rig_batch_karnopp(
         One plant vector per run (:func:`furutalab.sim.engine.plant_array`).
     rv : ndarray, shape (RIG_SIZE,)
         The rig vector (:func:`furutalab.plant.rig.rig_vector`), shared by the runs.
-    run0 : int
-        Index of the first run, for the counter-based sensor noise.
+    NK : ndarray, shape (runs, 2)
+        Each run's noise key ``(seed, counter)`` for the counter-based sensor noise
+        (:func:`furutalab.plant.rig.normal_pair`): a run's noise depends on its key, not its lane.
     n_steps : int
         Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
     dt : float
