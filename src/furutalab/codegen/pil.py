@@ -79,8 +79,16 @@ def reference_vectors(
     from furutalab.sim.simulate import Scenario, simulate
 
     rec = _Recorder(controller)
-    x = tuple(float(v) for v in np.asarray(x0, dtype=np.float64))
-    sc = Scenario(x0=x, t_final=n * controller.dt, dt=controller.dt, substeps=substeps, fall_angle=None)
+    xa = np.asarray(x0, dtype=np.float64).ravel()
+    if xa.size != 4:
+        raise ParameterError(f"x0 must be 4 numbers [theta, phi, theta_dot, phi_dot], got {xa.size}")
+    sc = Scenario(
+        x0=(float(xa[0]), float(xa[1]), float(xa[2]), float(xa[3])),
+        t_final=n * controller.dt,
+        dt=controller.dt,
+        substeps=substeps,
+        fall_angle=None,
+    )
     simulate(plant, rec, sc)
     return np.array(rec.y[:n]), np.array(rec.u[:n]), np.array(rec.status[:n], dtype=np.int64)
 
@@ -227,8 +235,16 @@ OP_KINDS = {
     "f64 add/sub": ("__aeabi_dadd", "__aeabi_dsub", "__aeabi_drsub"),
     "f64 mul": ("__aeabi_dmul",),
     "f64 div": ("__aeabi_ddiv", "__aeabi_drdiv"),
-    "f64 compare": ("__aeabi_dcmpeq", "__aeabi_dcmplt", "__aeabi_dcmple", "__aeabi_dcmpge", "__aeabi_dcmpgt",
-                    "__aeabi_dcmpun", "__aeabi_cdcmple", "__aeabi_cdrcmple"),  # fmt: skip
+    "f64 compare": (
+        "__aeabi_dcmpeq",
+        "__aeabi_dcmplt",
+        "__aeabi_dcmple",
+        "__aeabi_dcmpge",
+        "__aeabi_dcmpgt",
+        "__aeabi_dcmpun",
+        "__aeabi_cdcmple",
+        "__aeabi_cdrcmple",
+    ),  # fmt: skip
     "f32<->f64": ("__aeabi_f2d", "__aeabi_d2f"),
     "libm": ("sin", "cos", "tanh", "sqrt", "floor", "sinf", "cosf", "tanhf", "sqrtf", "floorf"),
 }
