@@ -45,7 +45,18 @@ M4_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
 
 
 def missing_tools() -> list[str]:
-    """The programs of :data:`M4_TOOLS` that are not on ``PATH``."""
+    """The programs of :data:`M4_TOOLS` that are not on ``PATH``.
+
+    Returns
+    -------
+    list of str
+        Their names (empty: the processor-in-the-loop run can go ahead).
+
+    Examples
+    --------
+    >>> isinstance(missing_tools(), list)
+    True
+    """
     return [t for t in M4_TOOLS if shutil.which(t) is None]
 
 
@@ -73,9 +84,26 @@ class _Recorder:
 def reference_vectors(
     controller: Any, plant: Any, n: int, x0: ArrayLike = (0.0, 0.3, 0.0, 0.0), substeps: int = 4
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-    """``n`` consecutive samples of ``controller`` (a :class:`~furutalab.BuiltinController`) in the closed loop
-    on ``plant`` from ``x0``: the measurements ``y`` (n, ny), the commands ``u`` (n, nu) and the status codes
-    (n,) its step returned."""
+    """``n`` consecutive samples of a controller's Python step in the closed loop.
+
+    Parameters
+    ----------
+    controller : BuiltinController
+        The controller (its ``step`` is called, so its ``status`` is recorded too).
+    plant : PendulumParams or Rig
+        The plant of the loop (:func:`furutalab.simulate`).
+    n : int
+        Number of samples.
+    x0 : sequence of 4 floats
+        Initial state ``[theta, phi, theta_dot, phi_dot]`` [rad, rad/s].
+    substeps : int
+        RK4 sub-steps per sample.
+
+    Returns
+    -------
+    y, u, status : ndarray
+        The measurements (n, ny) [rad], the commands (n, nu) [N m] and the status codes (n,) the step returned.
+    """
     from furutalab.sim.simulate import Scenario, simulate
 
     rec = _Recorder(controller)
@@ -120,11 +148,31 @@ def write_test_vectors(
     prefix: str = "furuta_ctrl",
     source: str = "the Python step (BuiltinController.step)",
 ) -> Path:
-    """Write ``<prefix>_test.c``: the test vectors and ``int <prefix>_selftest(void)``, which replays them from
-    a reset state and returns the number of samples whose command differs in any bit or whose status differs.
+    """Write ``<prefix>_test.c``: the test vectors and ``int <prefix>_selftest(void)``.
 
-    ``y`` is (n, ny), ``u`` (n, nu) and ``status`` (n,); in float32 the inputs and expected commands are rounded to
-    float32, so the expected commands must come from a float32 build (``source`` says which).
+    The self-test replays the vectors from a reset state and returns the number of samples whose command differs
+    in any bit or whose status differs.
+
+    Parameters
+    ----------
+    out_dir : path
+        Directory of the export.
+    controller : BuiltinController
+        The exported controller (for its name and number of measurements).
+    y, u, status : array_like
+        Measurements (n, ny) [rad], expected commands (n, nu) [N m] and expected status codes (n,). In float32 they
+        are rounded to float32, so the expected commands must come from a float32 build.
+    precision : {"float64", "float32"}
+        The export's precision.
+    prefix : str
+        The export's prefix.
+    source : str
+        Where the expected commands come from, for the file's comment.
+
+    Returns
+    -------
+    Path
+        The file written (atomically).
     """
     import jinja2
 
@@ -188,8 +236,28 @@ def build_m4(
     selftest: bool = True,
     extra_flags: tuple[str, ...] = (),
 ) -> Path:
-    """Cross-compile ``<prefix>.c``, ``<prefix>_test.c`` and the driver for QEMU's mps2-an386 (Cortex-M4F,
-    ``-std=gnu11``, the IDE default, and ``-ffp-contract=off``); returns the ELF file, written into ``src_dir``."""
+    """Cross-compile the export, its test vectors and the driver for QEMU's mps2-an386 (Cortex-M4F).
+
+    The flags are :data:`M4_FLAGS`, ``-std=gnu11`` (the IDEs' default) and ``-ffp-contract=off``.
+
+    Parameters
+    ----------
+    src_dir : path
+        Directory of the export and its test vectors; the driver and the ELF file are written there.
+    prefix : str
+        The export's prefix.
+    opt : str
+        Optimisation flag.
+    selftest : bool
+        Run ``<prefix>_selftest()`` before the counted pass.
+    extra_flags : tuple of str
+        More compiler flags.
+
+    Returns
+    -------
+    Path
+        The ELF file.
+    """
     d = Path(src_dir)
     (d / "pil_startup.c").write_text(_render("pil_startup.c"))
     (d / "pil_main.c").write_text(_render("pil_main.c.j2", prefix=prefix, PREFIX=prefix.upper(), selftest=selftest))
@@ -204,9 +272,21 @@ def build_m4(
 
 @dataclass(frozen=True)
 class PilRun:
-    """One run on the emulated target: its exit status, what it printed, the instructions it executed between
-    the driver's two marks (one pass of the step over the test vectors), and the floating-point operations among
-    them by kind (:data:`OP_KINDS`)."""
+    """One run on the emulated target.
+
+    Attributes
+    ----------
+    returncode : int
+        The target's exit status (0: the self-test found no mismatch).
+    output : str
+        What it printed.
+    instructions : int
+        Instructions executed between the driver's two marks (one pass of the step over the test vectors).
+    steps : int
+        Steps in that pass.
+    ops : dict
+        Floating-point operations in that pass by kind (:data:`OP_KINDS`).
+    """
 
     returncode: int
     output: str
@@ -220,7 +300,13 @@ class PilRun:
         return self.instructions / max(self.steps, 1)
 
     def ops_per_step(self) -> dict[str, float]:
-        """Floating-point operations per step, by kind."""
+        """Floating-point operations per step, by kind.
+
+        Returns
+        -------
+        dict
+            Kind (:data:`OP_KINDS`) to the mean count per step; kinds that did not occur are left out.
+        """
         return {k: v / max(self.steps, 1) for k, v in self.ops.items()}
 
 
@@ -312,8 +398,24 @@ def _symbols(elf: Path) -> dict[str, int]:
 
 
 def run_m4(elf: str | Path, steps: int, *, timeout: float = 600.0) -> PilRun:
-    """Run ``elf`` on ``qemu-system-arm -M mps2-an386`` with semihosting and count the instructions between the
-    driver's marks (``steps`` steps of the controller)."""
+    """Run ``elf`` on ``qemu-system-arm -M mps2-an386`` and count the instructions between the driver's marks.
+
+    The run uses semihosting (the target's ``printf`` and exit status reach the host).
+
+    Parameters
+    ----------
+    elf : path
+        From :func:`build_m4`.
+    steps : int
+        Steps of the controller between the marks (the number of test vectors).
+    timeout : float
+        Seconds before QEMU is stopped.
+
+    Returns
+    -------
+    PilRun
+        Exit status, output, instruction count and operations by kind.
+    """
     e = Path(elf)
     syms = _symbols(e)
     if "pil_mark" not in syms:
@@ -335,9 +437,25 @@ def run_m4(elf: str | Path, steps: int, *, timeout: float = 600.0) -> PilRun:
 
 
 def linked_size(src_dir: str | Path, *, prefix: str = "furuta_ctrl", opt: str = "-O2") -> dict[str, int]:
-    """Flash and RAM the controller adds to a Cortex-M4F firmware: a program that calls ``<prefix>_init`` and
-    ``<prefix>_step`` linked with newlib-nano and ``--gc-sections``, minus the same program without the
-    controller (bytes of ``text`` (code and constants), ``data`` and ``bss``, from ``arm-none-eabi-size``)."""
+    """Flash and RAM the controller adds to a Cortex-M4F firmware.
+
+    A program that calls ``<prefix>_init`` and ``<prefix>_step``, linked with newlib-nano and ``--gc-sections``,
+    minus the same program without the controller.
+
+    Parameters
+    ----------
+    src_dir : path
+        Directory of the export (the two programs are built there).
+    prefix : str
+        The export's prefix.
+    opt : str
+        Optimisation flag.
+
+    Returns
+    -------
+    dict
+        Bytes of ``text`` (code and constants), ``data`` and ``bss`` (the state), from ``arm-none-eabi-size``.
+    """
     d = Path(src_dir)
     main = d / "size_main.c"
     empty = d / "size_empty.c"
@@ -371,10 +489,33 @@ def export_test_vectors(
     prefix: str = "furuta_ctrl",
     x0: ArrayLike = (0.0, 0.1, 0.0, 0.0),
 ) -> Path:
-    """Write ``<prefix>_test.c`` for the export in ``out_dir``: ``n`` samples of the closed loop on ``plant``
-    from ``x0``. In float64 the expected commands are the Python step's (the export must match them bit for
-    bit); in float32 they are those of a host build of the float32 export (``cc``), which the target must match
-    bit for bit."""
+    """Write ``<prefix>_test.c`` for the export in ``out_dir``: ``n`` closed-loop samples on ``plant``.
+
+    In float64 the expected commands are the Python step's (the export must match them bit for bit); in float32
+    they are those of a host build of the float32 export (``cc``), which the target must match bit for bit.
+
+    Parameters
+    ----------
+    controller : BuiltinController
+        The exported controller.
+    plant : PendulumParams or Rig
+        The plant of the closed loop that produces the measurements.
+    out_dir : path
+        Directory of the export.
+    n : int
+        Number of samples, 1 to 100000.
+    precision : {"float64", "float32"}
+        The export's precision.
+    prefix : str
+        The export's prefix.
+    x0 : sequence of 4 floats
+        Initial state [rad, rad/s].
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     from furutalab.codegen.c import CompiledController, compile_shared
 
     if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= 100_000:
