@@ -259,7 +259,7 @@ def build_m4(
         The ELF file.
     """
     d = Path(src_dir)
-    (d / "pil_startup.c").write_text(_render("pil_startup.c"))
+    (d / "pil_startup.c").write_text(_render("pil_startup.c.j2"))
     (d / "pil_main.c").write_text(_render("pil_main.c.j2", prefix=prefix, PREFIX=prefix.upper(), selftest=selftest))
     elf = d / f"{prefix}_pil.elf"
     srcs = [d / f"{prefix}.c", d / f"{prefix}_test.c", d / "pil_main.c", d / "pil_startup.c"]
