@@ -48,7 +48,6 @@ PENDING = {
     "furutalab.campaign.spec",
     # codegen/ (#30)
     "furutalab.codegen.c",
-    "furutalab.codegen.pil",
     # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
     "furutalab.control.blocks",
     "furutalab.control.controllers",
