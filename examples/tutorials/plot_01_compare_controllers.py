@@ -38,8 +38,11 @@ results = {name: fl.simulate(p, ctrl, scenario) for name, ctrl in controllers.it
 
 for name, res in results.items():
     m = res.metrics()
-    print(f"{name:9s} {res.status:4s}  IAE of phi {m['phi_iae_rad_s']:.3f} rad s, max |theta| {m['theta_max_abs_rad']:.2f} rad, "
-          f"peak |u| {m['u_peak_nm']:.2f} N m")
+    print(
+        f"{name:9s} {res.status:4s}  IAE of phi {m['phi_iae_rad_s']:.3f} rad s, "
+        f"max |theta| {m['theta_max_abs_rad']:.2f} rad, "
+        f"peak |u| {m['u_peak_nm']:.2f} N m"
+    )
 
 # %%
 # :meth:`furutalab.SimResult.metrics` gives the usual figures of a run (settling, overshoot, IAE, peaks).
@@ -84,12 +87,16 @@ ax.set_title("0.1 N m step on the arm from t = 1 s")
 # rig (``rig=``), so they know about its delay and filter. Rig runs integrate with smaller sub-steps.
 # The first rig simulation of a controller compiles its kernels (cached on disk afterwards).
 rig = fl.Rig.preset("paper-rig")
-sc_rig = fl.Scenario(x0=(0.0, 0.1, 0.0, 0.0), t_final=4.0, substeps=10, disturbances=(fl.Tap("pendulum", 2.0, 2e-3),))
+sc_rig = fl.Scenario(
+    x0=(0.0, 0.1, 0.0, 0.0), t_final=4.0, substeps=10, disturbances=(fl.Tap("pendulum", 2.0, 2e-3),)
+)
 fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True, layout="constrained")
 for name in ("lq", "ofsmc_do"):
     res = fl.simulate(rig, fl.build(name, rig.params, rig=rig), sc_rig)
-    print(f"{name:9s} on the rig: {res.status}, phi peak-to-peak after the tap "
-          f"{np.ptp(res.x[res.t > 2.0, 1]):.3f} rad")
+    print(
+        f"{name:9s} on the rig: {res.status}, phi peak-to-peak after the tap "
+        f"{np.ptp(res.x[res.t > 2.0, 1]):.3f} rad"
+    )
     axes[0].plot(res.t, res.x[:, 1], label=name)
     axes[1].plot(res.t, res.u, label=name, lw=0.6)
 axes[0].set_ylabel("phi [rad]")

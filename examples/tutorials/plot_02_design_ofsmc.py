@@ -34,10 +34,13 @@ print("C B =", (C @ B).ravel(), " invariant zeros:", fl.ofsmc.invariant_zeros(A,
 # measured). ``rho`` is the unit-vector gain, in units of the input (N here).
 r = fl.ofsmc.invariant_zeros(A, B, C).size
 design = fl.ofsmc.design(
-    A, B, C,
+    A,
+    B,
+    C,
     sliding_poles=[-1.5 + 1j, -1.5 - 1j, -2.0][: 4 - 1 - r],
     compensator_poles=[-6.0, -7.0][: 4 - 2 - r],
-    rho=2.0, delta=5e-3,
+    rho=2.0,
+    delta=5e-3,
 )
 print(f"n={design.n} m={design.m} p={design.p} r={design.r} q={design.q}")
 
@@ -48,8 +51,8 @@ print(f"n={design.n} m={design.m} p={design.p} r={design.r} q={design.q}")
 # from the original-coordinate matrices and stores, for each requested eigenvalue, the residual
 # ``sigma_min(M - lambda I) / ||M||``: near machine precision when the eigenvalue is really there. We check
 # one of them again ourselves from :meth:`~furutalab.control.ofsmc.OFSMCDesign.closed_loop_matrix`.
-print("largest sliding residual:     %.1e" % design.sliding_residuals.max())
-print("largest closed-loop residual: %.1e" % design.closed_loop_residuals.max())
+print(f"largest sliding residual:     {design.sliding_residuals.max():.1e}")
+print(f"largest closed-loop residual: {design.closed_loop_residuals.max():.1e}")
 A_cl = design.closed_loop_matrix()
 got = np.sort_complex(np.linalg.eigvals(A_cl))
 print("closed-loop eigenvalues:", np.round(got, 3))
@@ -89,7 +92,7 @@ axes[1].plot(t, U, lw=0.8)
 axes[1].set_ylabel("force u [N]")
 axes[1].set_xlabel("t [s]")
 fig.suptitle("OFSMC of two coupled carts; a 0.3 N matched disturbance from t = 4 s")
-print("positions at 10 s:", np.round(X[-1, :2], 4), " mean force over the last second: %.3f N" % U[t > 9].mean())
+print("positions at 10 s:", np.round(X[-1, :2], 4), f" mean force over the last second: {U[t > 9].mean():.3f} N")
 
 # %%
 # Your own pendulum
@@ -111,9 +114,11 @@ except fl.DesignError as e:
 Aa, Ba, Ca = fl.ofsmc.extend_with_integrator(lin.A, lin.B, lin.C)
 poles = fl.lq.design(lin, np.diag([5.0, 20.0, 0.05, 0.05]), 10.0).poles
 w = np.abs(poles).max()
-mine = fl.ofsmc.design(Aa, Ba, Ca, sliding_poles=poles, compensator_poles=[-3.0 * w, -3.6 * w], rho=5.0, delta=1e-3)
+mine = fl.ofsmc.design(
+    Aa, Ba, Ca, sliding_poles=poles, compensator_poles=[-3.0 * w, -3.6 * w], rho=5.0, delta=1e-3
+)
 print("sliding poles:", np.round(np.sort_complex(mine.sliding_poles), 2))
-print("certificates: %.1e %.1e" % (mine.sliding_residuals.max(), mine.closed_loop_residuals.max()))
+print(f"certificates: {mine.sliding_residuals.max():.1e} {mine.closed_loop_residuals.max():.1e}")
 
 # %%
 # The disturbance observer for the same parameters (:func:`furutalab.dob.design`, the paper's Q filter
@@ -121,8 +126,12 @@ print("certificates: %.1e %.1e" % (mine.sliding_residuals.max(), mine.closed_loo
 dob = fl.dob.design(p)
 ofsmc = fl.build_ofsmc(mine, torque_limit=1.0, name="ofsmc")
 ofsmc_do = fl.build_ofsmc(mine, torque_limit=1.0, dob=dob, name="ofsmc_do")
-sc = fl.Scenario(x0=(0.0, 0.15, 0.0, 0.0), t_final=6.0, torque_limit=1.0,
-                 disturbances=(fl.Step(axis="arm", t_start=2.0, amplitude=0.02),))
+sc = fl.Scenario(
+    x0=(0.0, 0.15, 0.0, 0.0),
+    t_final=6.0,
+    torque_limit=1.0,
+    disturbances=(fl.Step(axis="arm", t_start=2.0, amplitude=0.02),),
+)
 fig, ax = plt.subplots(figsize=(7, 3), layout="constrained")
 for ctrl in (ofsmc, ofsmc_do):
     res = fl.simulate(p, ctrl, sc)

@@ -58,10 +58,14 @@ p = rig.params
 J, c, frf = ident.identify_frf(rec, true=(p.J_arm, p.c))
 for e in (J, c):
     lo, hi = e.ci95
-    print(f"{e.name:6s} {e.value:.5g}  95 % [{lo:.5g}, {hi:.5g}]  true {e.true:.5g}  ({100 * (e.value / e.true - 1):+.2f} %)")
+    print(
+        f"{e.name:6s} {e.value:.5g}  95 % [{lo:.5g}, {hi:.5g}]  true {e.true:.5g}  "
+        f"({100 * (e.value / e.true - 1):+.2f} %)"
+    )
 
-model = ident.arm_model(J.value, c.value, frf.f, frf.dt, lag=rec.meta["actuator_lag_s"],
-                        delay=int(rec.meta["delay_samples"]))
+model = ident.arm_model(
+    J.value, c.value, frf.f, frf.dt, lag=rec.meta["actuator_lag_s"], delay=int(rec.meta["delay_samples"])
+)
 fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True, layout="constrained")
 axes[0].loglog(frf.f, np.abs(frf.G), ".", ms=3, label="compressed FRF")
 axes[0].loglog(frf.f, np.abs(model), label="fitted model")
@@ -85,7 +89,10 @@ base = fl.Rig.preset("qube-servo-3")
 fit = fit_pendulum(free, base, friction="viscous")
 for name, e in fit.estimates().items():
     if name in ("J_pen", "b_p"):
-        print(f"{name:6s} {e.value:.4g}  95 % [{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]  (datasheet {getattr(base.params, name):.4g})")
+        print(
+            f"{name:6s} {e.value:.4g}  95 % [{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]  "
+            f"(datasheet {getattr(base.params, name):.4g})"
+        )
 
 # %%
 # Replay: the recording against the datasheet rig and the fitted one
@@ -95,7 +102,10 @@ for name, e in fit.estimates().items():
 v = fit.values()
 fitted = fl.Rig(base.params.replace(J_pen=v["J_pen"], b_p=v["b_p"]), base.hardware)
 fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
-for name, r in (("datasheet", replay(free, base, rig_name="datasheet")), ("fitted", replay(free, fitted, rig_name="fitted"))):
+for name, r in (
+    ("datasheet", replay(free, base, rig_name="datasheet")),
+    ("fitted", replay(free, fitted, rig_name="fitted")),
+):
     if name == "datasheet":
         ax.plot(r.t, r.recorded["alpha"], "k", lw=1.5, label="recorded")
     ax.plot(r.t, r.simulated["alpha"], lw=0.9, label=f"{name}: fit {r.fit['alpha']:.0f} %")

@@ -78,12 +78,17 @@ rates = success_rates(res2)
 # ``ofsmc`` and ``ofsmc_do`` see only the two angles and estimate the rates with their compensator, designed
 # for Table 1: with +-50 % errors their estimates are off too.
 for name, r in rates.items():
-    print(f"{name:9s} caught {r['caught']:3d}/{r['runs']}  rate {r['rate']:.3f}  95 % [{r['ci_lo']:.3f}, {r['ci_hi']:.3f}]")
+    print(
+        f"{name:9s} caught {r['caught']:3d}/{r['runs']}  rate {r['rate']:.3f}  "
+        f"95 % [{r['ci_lo']:.3f}, {r['ci_hi']:.3f}]"
+    )
 
 fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
 names = list(rates)
 mid = np.array([rates[n]["rate"] for n in names])
-err = np.array([[rates[n]["rate"] - rates[n]["ci_lo"], rates[n]["ci_hi"] - rates[n]["rate"]] for n in names]).T
+err = np.array(
+    [[rates[n]["rate"] - rates[n]["ci_lo"], rates[n]["ci_hi"] - rates[n]["rate"]] for n in names]
+).T
 ax.errorbar(names, mid, yerr=err, fmt="o", capsize=4)
 ax.set_ylim(0, 1.05)
 ax.set_ylabel("caught (Wilson 95 %)")
