@@ -6,6 +6,9 @@ The build is offline: MathJax comes from the ``sphinx-mathjax-offline`` package 
 nothing is fetched at build or view time.
 """
 
+import importlib
+import inspect
+import re
 from pathlib import Path
 
 import furutalab
@@ -75,3 +78,78 @@ plot_html_show_source_link = False
 plot_html_show_formats = False
 plot_formats = [("png", 110)]
 plot_rcparams = {"figure.figsize": (7.0, 3.2), "figure.autolayout": True}
+
+
+# Docstrings are plain numpydoc text written for readers of the source, where ``|x|`` is an absolute value;
+# in reST it would be a substitution reference. Escape it (outside inline literals and tables), and keep the
+# ``..`` of an index range inside a literal from ending autosummary's one-line summary.
+_LITERAL = re.compile(r"(``.+?``)")
+_DOC = re.compile(r"(?<![\w/])docs/([a-z][a-z0-9_-]*)\.md\b")
+_PAGES = {p.stem for p in Path(__file__).parent.glob("*.md")}
+_BARS = re.compile(r"(?<![\\|\w])\|(?=[^\s|])([^|\n]*?[^\s|\\])\|(?![\w|_])")
+
+
+def _escape_docstring(app, what, name, obj, options, lines):  # noqa: ARG001 (Sphinx's signature)
+    for i, line in enumerate(lines):
+        if line.lstrip().startswith(("|", "+")):
+            continue
+        parts = _LITERAL.split(line)
+        for j in range(0, len(parts), 2):
+            parts[j] = _BARS.sub(r"\\|\1\\|", parts[j])
+            parts[j] = _DOC.sub(_doc_link, parts[j])
+        for j in range(1, len(parts), 2):
+            parts[j] = parts[j].replace(" .. ", " \u2025 ")
+        lines[i] = "".join(parts)
+
+
+def _doc_link(m):
+    """``docs/ofsmc.md`` in a docstring, a link to that theory page here (the API's way back to the theory)."""
+    return f":doc:`/{m.group(1)}`" if m.group(1) in _PAGES else m.group(0)
+
+
+def _resolve(name):
+    """The object a dotted name reaches by import and attribute access, or None."""
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        return obj
+    return None
+
+
+def _canonical_reference(app, env, node, contnode):
+    """Resolve a reference through an alias (``furutalab.ofsmc.design``, ``furutalab.ident.tsp``) to the page
+    of the object where it is defined (``furutalab.control.ofsmc.design``)."""
+    if node.get("refdomain") != "py" or not node.get("reftarget", "").startswith("furutalab"):
+        return None
+    target = node["reftarget"]
+    obj = _resolve(target)
+    if obj is None:
+        return None
+    if inspect.ismodule(obj):
+        canonical = obj.__name__
+    else:
+        obj = getattr(obj, "py_func", obj)  # a compiled kernel: its Python function
+        module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+        if not module or not qualname:
+            return None
+        canonical = f"{module}.{qualname}"
+    if canonical == target:
+        return None
+    new = node.deepcopy()
+    new["reftarget"] = canonical
+    return env.get_domain("py").resolve_xref(
+        env, node["refdoc"], app.builder, node["reftype"], canonical, new, contnode
+    )
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _escape_docstring)
+    app.connect("missing-reference", _canonical_reference)
