@@ -25,8 +25,13 @@ $(DOCS_STAMP): pyproject.toml $(STAMP)
 	$(PY) -m pip install --quiet -e '.[docs]'
 	@touch $(DOCS_STAMP)
 
+# Offline and strict: warnings are errors, the tutorials (examples/tutorials/) and the theory pages' figures run
+# during the build, MathJax is served from build/docs/_static, and a page that loads a remote script or style
+# sheet fails the build.
 docs: $(DOCS_STAMP)
 	$(PY) -m sphinx -W --keep-going -q -b html docs build/docs
+	@! grep -rlE '<(script|link)[^>]+(src|href)="(https?:)?//' build/docs --include='*.html' \
+		|| { echo "the pages above load a remote script or style sheet: the docs must build and read offline"; exit 1; }
 	@echo "open build/docs/index.html"
 
 lint: $(STAMP)

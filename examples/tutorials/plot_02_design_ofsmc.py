@@ -11,9 +11,10 @@ pendulum whose parameters are not Table 1's, with the disturbance observer (:doc
 # %%
 # A system of your own
 # --------------------
-# Two carts coupled by a spring, a force on the first, both positions measured. From the force to the
-# first cart's position the relative degree is two, so ``C B = 0``; measuring the first cart's *speed*
-# instead of its position makes ``rank C B = 1``. States ``[x1, x2, v1, v2]``, outputs ``[v1, x2]``.
+# Two carts coupled by a spring, with a force on the first. Measured by their positions alone they would
+# have ``C B = 0`` (relative degree two from the force to a position, the pendulum's case below); here the
+# sensors are the first cart's *speed* (a tachometer) and the second cart's position, which makes
+# ``rank C B = 1``. States ``[x1, x2, v1, v2]``, outputs ``[v1, x2]``.
 import matplotlib.pyplot as plt
 import numpy as np
 from scipy.linalg import expm
