@@ -125,22 +125,33 @@ def _resolve(name):
 
 
 def _canonical_reference(app, env, node, contnode):
-    """Resolve a reference through an alias (``furutalab.ofsmc.design``, ``furutalab.ident.tsp``) to the page
-    of the object where it is defined (``furutalab.control.ofsmc.design``)."""
-    if node.get("refdomain") != "py" or not node.get("reftarget", "").startswith("furutalab"):
+    """Resolve a reference through an alias (``furutalab.ofsmc.design``, ``furutalab.ident.tsp``, or a short
+    name a module imports, ``PendulumParams``) to the page of the object where it is defined
+    (``furutalab.control.ofsmc.design``)."""
+    if node.get("refdomain") != "py":
         return None
-    target = node["reftarget"]
-    obj = _resolve(target)
-    if obj is None:
+    target = node.get("reftarget", "")
+    # a dotted furutalab name, or a short one as the docstring's module (or the top level) sees it
+    here = node.get("py:module")
+    tries = [target] if target.startswith("furutalab.") else [f"{here}.{target}", f"furutalab.{target}"]
+    page = _resolve(node.get("refdoc", "").rsplit("/", 1)[-1])  # on an object's own page: the module defining it
+    if not target.startswith("furutalab.") and getattr(page, "__module__", None):
+        tries.insert(1, f"{page.__module__}.{target}")
+    for name in tries:
+        obj = _resolve(name)
+        if obj is not None:
+            break
+    else:
         return None
     if inspect.ismodule(obj):
         canonical = obj.__name__
-    else:
+    elif hasattr(getattr(obj, "py_func", obj), "__qualname__"):
         obj = getattr(obj, "py_func", obj)  # a compiled kernel: its Python function
-        module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
-        if not module or not qualname:
-            return None
-        canonical = f"{module}.{qualname}"
+        canonical = f"{obj.__module__}.{obj.__qualname__}"
+    else:  # a constant: documented where this name reached it
+        canonical = name
+    if not canonical.startswith("furutalab."):
+        return None
     if canonical == target:
         return None
     new = node.deepcopy()
