@@ -42,6 +42,7 @@ _LAZY = {
     "MissingDependencyError": "furutalab.errors",
     "ParameterError": "furutalab.errors",
     "SimulationError": "furutalab.errors",
+    "UsageError": "furutalab.errors",
     "LinearModel": "furutalab.plant.model",
     "energy": "furutalab.plant.model",
     "linearize": "furutalab.plant.model",
@@ -89,6 +90,7 @@ if TYPE_CHECKING:
         MissingDependencyError,
         ParameterError,
         SimulationError,
+        UsageError,
     )
     from furutalab.plant.disturbances import Profile, Step, Tap
     from furutalab.plant.model import LinearModel, energy, linearize, state_derivative, transfer_functions
