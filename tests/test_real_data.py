@@ -14,8 +14,9 @@ from furutalab.ident.qube import KINDS, identify_qube
 from furutalab.ident.realfits import fit_cable, fit_motor, fit_pendulum, free_oscillation_recording
 from furutalab.ident.replay import COUNT, release, replay, simulate_kind
 from furutalab.plant.friction import ArmFriction
-from furutalab.plant.identified import apply_values, provenance
+from furutalab.plant.identified import provenance
 from furutalab.plant.quanser import lqr_gain, quanser_model, voltage_model
+from furutalab.plant.rig import apply_values
 from furutalab.plant.rig_effects import Cable, PendulumFriction
 
 

@@ -14,7 +14,7 @@ __all__ = ["register_envs"]
 def register_envs() -> None:
     """Register the furutalab tasks with Gymnasium."""
     try:
-        from furutalab.envs.core import register_envs as _register
+        from furutalab.envs.registry import register_envs as _register
     except ImportError as exc:
         raise MissingDependencyError("the learning environments need gymnasium: pip install 'furutalab[gym]'") from exc
     _register()

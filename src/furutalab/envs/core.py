@@ -31,11 +31,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from furutalab.envs.batch import TASKS, Batch
+from furutalab.envs.batch import Batch
 from furutalab.envs.kernels import CAUSES, RATE_MAX
 from furutalab.errors import DimensionError, FurutalabError, ParameterError
 
-__all__ = ["FurutaEnv", "ResetNeededError", "observation_space", "register_envs", "check_action"]
+__all__ = ["FurutaEnv", "ResetNeededError", "observation_space", "check_action", "VERSION"]
 
 VERSION = "v2"
 
@@ -170,39 +170,3 @@ class FurutaEnv(gymnasium.Env):
             show(frame)
             return None
         return frame
-
-
-def _single(task: str) -> Any:
-    def make(**kwargs: Any) -> FurutaEnv:
-        return FurutaEnv(task, **kwargs)
-
-    return make
-
-
-def _vector(task: str) -> Any:
-    def make(num_envs: int = 1, **kwargs: Any) -> Any:
-        from furutalab.envs.vector import FurutaVectorEnv
-
-        return FurutaVectorEnv(task, num_envs, **kwargs)
-
-    return make
-
-
-def register_envs() -> None:
-    """Register ``furutalab/Balance-v2``, ``furutalab/SwingUp-v2`` and ``furutalab/SwingUpBalance-v2`` (with
-    ``max_episode_steps``: Gymnasium's ``TimeLimit`` truncates) and ``furutalab/Real-v1`` (a hardware device).
-    The ``-v1`` tasks are retired (their swing-up rewards paid for spinning): Gymnasium's ``make`` names ``-v2``."""
-    for name, t in TASKS.items():
-        env_id = f"furutalab/{name}-{VERSION}"
-        if env_id not in gymnasium.registry:
-            gymnasium.register(
-                id=env_id, entry_point=f"furutalab.envs.core:make_{name.lower()}",
-                vector_entry_point=f"furutalab.envs.core:make_{name.lower()}_vector",
-                max_episode_steps=round(t.horizon_s * t.default_rate_hz),
-            )  # fmt: skip
-    if "furutalab/Real-v1" not in gymnasium.registry:
-        gymnasium.register(id="furutalab/Real-v1", entry_point="furutalab.envs.real:FurutaRealEnv")
-
-
-make_balance, make_swingup, make_swingupbalance = (_single(t) for t in TASKS)
-make_balance_vector, make_swingup_vector, make_swingupbalance_vector = (_vector(t) for t in TASKS)

@@ -29,8 +29,8 @@ from furutalab.ident.fits import Estimate
 from furutalab.ident.oe import OEFit, Param, autocorrelation_factor, fit_output_error
 from furutalab.ident.quarc import QuarcRecording
 from furutalab.ident.replay import COUNT, release, simulate_kind, start_state
-from furutalab.plant.identified import apply_values as apply
 from furutalab.plant.rig import Rig, RigParams
+from furutalab.plant.rig import apply_values as apply
 from furutalab.plant.rig_effects import EndStops
 
 __all__ = [

@@ -29,6 +29,7 @@ The paper's 100 rad/s, zeta = 0.7 sensor filter runs in the controller (a front-
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
@@ -41,6 +42,7 @@ from furutalab.catalog import rig_names as rig_names  # re-exported: the names o
 from furutalab.errors import ParameterError
 from furutalab.numerics.trig import log_normal, sincos
 from furutalab.plant.friction import ArmFriction
+from furutalab.plant.identified import IDENTIFIED, identified_data
 from furutalab.plant.model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig_effects import (
@@ -54,7 +56,17 @@ from furutalab.plant.rig_effects import (
     write_effects,
 )
 
-__all__ = ["RigParams", "Rig", "WaterTip", "RIG_PRESETS", "rig_vector", "normal_noise", "payload_energy"]
+__all__ = [
+    "RigParams",
+    "Rig",
+    "WaterTip",
+    "RIG_PRESETS",
+    "rig_vector",
+    "normal_noise",
+    "payload_energy",
+    "apply_values",
+    "identified_preset",
+]
 
 ACTUATORS = ("ideal", "current", "voltage")
 ACT_IDEAL, ACT_CURRENT, ACT_VOLTAGE = 0, 1, 2
@@ -369,8 +381,6 @@ class Rig:
         ('voltage', 0.076)
         """
         if name in DATA_PRESETS:
-            from furutalab.plant.identified import identified_preset
-
             return identified_preset(name)
         try:
             return RIG_PRESETS[name]
@@ -450,6 +460,48 @@ RIG_PRESETS: dict[str, Rig] = {
 }
 #: presets built from data files on first use (furutalab.plant.identified)
 DATA_PRESETS = DATA_RIG_NAMES
+
+
+def apply_values(rig: Rig, values: dict[str, float]) -> Rig:
+    """``rig`` with identified values put in: ``J_pen``, ``b_p``, ``J_arm``, ``c`` (PendulumParams),
+    ``T_pen`` (pendulum dry friction), ``k_cable`` and ``theta_rest`` (cable), ``T_arm`` and ``v_arm`` (arm
+    friction ``T tanh(v / v_arm)``, or its slope ``c_arm = T_arm / v_arm`` and ``v_arm``), ``stop_angle``,
+    ``k_stop``, ``restitution`` (end stops), ``R_m`` and ``k_m`` (motor); other names are ignored."""
+    p, hw = rig.params, rig.hardware
+    pk = {k: values[k] for k in ("J_pen", "b_p", "J_arm", "c") if k in values}
+    p = p.replace(**pk)
+    ch: dict[str, Any] = {}
+    if "T_pen" in values:
+        ch["pendulum_friction"] = PendulumFriction(values["T_pen"]) if values["T_pen"] > 0 else None
+    if "k_cable" in values:
+        ch["cable"] = Cable(values["k_cable"], values.get("theta_rest", 0.0))
+    if "c_arm" in values and "T_arm" not in values:  # the friction's low-speed slope: T_arm = c_arm v_arm
+        values = {**values, "T_arm": values["c_arm"] * values.get("v_arm", 0.01)}
+    if "T_arm" in values:
+        v_arm = values.get("v_arm", 0.01)
+        ch["friction"] = ArmFriction("tanh", T_c=values["T_arm"], v_eps=v_arm) if values["T_arm"] > 0 else None
+    if "k_stop" in values:
+        old = hw.stops or EndStops()
+        angle = values.get("stop_angle", old.angle)
+        ch["stops"] = EndStops(angle, values["k_stop"], values.get("restitution", old.restitution))
+    if "R_m" in values:
+        ch["R_a"] = values["R_m"]
+    if "k_m" in values:
+        ch["K_t"] = ch["K_b"] = values["k_m"]
+    return Rig(p, hw.replace(**ch), rig.payload)
+
+
+@functools.cache
+def identified_preset(name: str) -> Rig:
+    """The identified rig ``name``: its datasheet preset with the identified values put in.
+
+    Examples
+    --------
+    >>> rig = identified_preset("qube-servo-3-identified")
+    >>> rig.hardware.cable is not None and rig.hardware.stops is not None
+    True
+    """
+    return apply_values(RIG_PRESETS[IDENTIFIED[name][0]], identified_data(name)["values"])
 
 
 def min_substeps(rig: RigParams, dt: float) -> int:
