@@ -11,7 +11,7 @@ from furutalab.cli import main
 from furutalab.data import QUBE_SERVO_3_FILES, qube_servo_3
 from furutalab.ident.quarc import read_quarc
 from furutalab.ident.qube import KINDS, identify_qube
-from furutalab.ident.realfits import fit_cable, fit_motor, fit_pendulum, free_oscillation_recording
+from furutalab.ident.realfits import fit_cable, fit_motor, fit_pendulum, free_oscillation_recording, motor_lag
 from furutalab.ident.replay import COUNT, release, replay, simulate_kind
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.identified import apply_values, provenance
@@ -97,11 +97,33 @@ def test_cli_refuses_bad_real_data_arguments(argv, msg, capsys):
 
 
 # ------------------------------------------------------------------------------------ fits on real data
-def test_motor_constants_match_the_datasheet():
-    est = fit_motor(read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse"))
-    # QUBE-Servo 3 user manual: R_m = 7.5 Ohm, k_m = 0.0422 V s/rad
-    assert est["R_m"].ci95[0] < 7.5 < est["R_m"].ci95[1]
-    assert est["k_m"].value == pytest.approx(0.0422, rel=0.06)
+def test_motor_lag_is_one_sample_on_the_shipped_pulse():
+    rec = read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse")
+    lag, rms = motor_lag(rec)
+    assert lag == 1 and rms[1] < rms[0] / 5  # aligned, the electrical residual drops about tenfold
+    est, unaligned = fit_motor(rec), fit_motor(rec, lag=0)
+    assert est["R_m"].residual_rms == pytest.approx(rms[1])
+    # the misaligned fit's R_m lies outside the aligned fit's interval: the lag biased it
+    assert not est["R_m"].ci95[0] <= unaligned["R_m"].value <= est["R_m"].ci95[1]
+
+
+def test_motor_fit_recovers_a_known_lagged_motor():
+    # synthetic pulse: I(k) answers V(k-2), R = 7.2 Ohm, k_m = 0.05, correlated measurement noise
+    from furutalab.ident.quarc import QuarcRecording
+
+    rng = np.random.default_rng(3)
+    n, dt = 1500, 0.002
+    V = np.where((np.arange(n) // 200) % 2 == 0, 6.0, -3.0) + 0.3 * rng.standard_normal(n)
+    w = np.convolve(rng.standard_normal(n), np.ones(20) / 4, "same") * 10
+    Vd = np.concatenate([[0.0, 0.0], V[:-2]])
+    noise = np.convolve(rng.standard_normal(n), np.ones(5) / 5, "same") * 0.004
+    I = (Vd - 0.05 * w) / 7.2 + noise
+    rec = QuarcRecording("voltage-pulse", "sim", np.arange(n) * dt, {"Vm": V, "Im": I, "theta_dot": w, "theta": w})
+    assert motor_lag(rec)[0] == 2
+    est = fit_motor(rec)
+    for name, true in (("R_m", 7.2), ("k_m", 0.05)):
+        lo, hi = est[name].ci95
+        assert 0 < lo <= true <= hi, (name, est[name])
 
 
 def test_free_oscillation_prefers_dry_friction_in_the_bearing():

@@ -26,9 +26,10 @@ from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
 from furutalab.ident.fits import Estimate
-from furutalab.ident.oe import OEFit, Param, autocorrelation_factor, fit_output_error
+from furutalab.ident.oe import OEFit, Param, fit_output_error
 from furutalab.ident.quarc import QuarcRecording
-from furutalab.ident.replay import COUNT, release, simulate_kind, start_state
+from furutalab.ident.replay import COUNT, input_volts, motor_lag, motor_regression, release, simulate_kind, start_state
+from furutalab.ident.uncertainty import bootstrap_draws, interval
 from furutalab.plant.identified import apply_values as apply
 from furutalab.plant.rig import Rig, RigParams
 from furutalab.plant.rig_effects import EndStops
@@ -39,6 +40,7 @@ __all__ = [
     "fit_pendulum",
     "fit_cable",
     "fit_motor",
+    "motor_lag",
     "fit_pulse",
     "fit_arm",
     "apply",
@@ -99,7 +101,7 @@ def _residual(
     w = window or release(rec)
     t = w.t(rec)
     y = {k: w.take(rec, k) for k in channels}
-    volts = w.take(rec, "Vm") if rec.kind == "voltage-pulse" else None
+    volts = input_volts(rec, w)
 
     def resid(p: dict[str, float]) -> NDArray[np.float64]:
         rig = apply(base, p)
@@ -236,24 +238,32 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, estimate_inertia: bool = False)
 
 
 # ------------------------------------------------------------------------------------ voltage pulse
-def fit_motor(rec: QuarcRecording) -> dict[str, Estimate]:
-    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m = R_m I_m + k_m theta'`` over the whole pulse
-    recording (linear least squares; intervals widened by the residuals' autocorrelation). The inductive drop
-    ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample time."""
+def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estimate]:
+    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m(k - lag) = R_m I_m(k) + k_m theta'(k)`` over the
+    whole pulse recording (linear least squares on the aligned pair; ``lag`` from :func:`motor_lag` when None),
+    with 95 % intervals from a residual block bootstrap (:mod:`furutalab.ident.uncertainty`), both positive.
+    The inductive drop ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample
+    time.
+
+    Examples
+    --------
+    >>> from furutalab.data import qube_servo_3
+    >>> from furutalab.ident.quarc import read_quarc
+    >>> est = fit_motor(read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse"))
+    >>> est["R_m"].ci95[0] < est["R_m"].value < est["R_m"].ci95[1]
+    True
+    """
     if rec.kind != "voltage-pulse":
         raise ParameterError(f"fit_motor needs a voltage-pulse recording, got {rec.kind!r}")
-    V, I, w = rec.data["Vm"], rec.data["Im"], rec.data["theta_dot"]
-    A = np.column_stack([I, w])
+    if lag is None:
+        lag = motor_lag(rec)[0]
+    A, V = motor_regression(rec, lag)
     x, *_ = np.linalg.lstsq(A, V, rcond=None)
-    r = V - A @ x
-    kappa = autocorrelation_factor(r)
-    cov = np.linalg.inv(A.T @ A) * float(r @ r) / max(V.size - 2, 1) * kappa
-    sd = np.sqrt(np.diag(cov))
+    r = A @ x - V
+    draws = bootstrap_draws(A, r, x, [(0.0, np.inf)] * 2)
     rms = float(np.sqrt(np.mean(r**2)))
-    return {
-        n: Estimate(n, float(x[i]), (float(x[i] - 1.96 * sd[i]), float(x[i] + 1.96 * sd[i])), "V = R I + k w", rms)
-        for i, n in enumerate(("R_m", "k_m"))
-    }
+    how = f"V(k-{lag}) = R I(k) + k w(k), block bootstrap"
+    return {n: Estimate(n, float(x[i]), interval(draws[:, i]), how, rms) for i, n in enumerate(("R_m", "k_m"))}
 
 
 def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:

@@ -26,7 +26,17 @@ from furutalab.errors import ParameterError
 from furutalab.ident.quarc import COUNTS, QuarcRecording
 from furutalab.plant.rig import Rig, RigParams
 
-__all__ = ["Window", "release", "Replay", "replay", "simulate_kind", "fit_percent"]
+__all__ = [
+    "Window",
+    "release",
+    "Replay",
+    "replay",
+    "simulate_kind",
+    "fit_percent",
+    "motor_lag",
+    "motor_regression",
+    "input_volts",
+]
 
 #: one encoder count [rad]
 COUNT = 2 * np.pi / COUNTS
@@ -136,6 +146,37 @@ def release(rec: QuarcRecording) -> Window:
     )
 
 
+#: the largest input-to-output lag [samples] that :func:`motor_lag` tries
+MAX_LAG = 5
+
+
+def motor_regression(rec: QuarcRecording, lag: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The design ``[I(k), theta'(k)]`` and the voltage ``V(k - lag)`` that it answers."""
+    V, I, w = rec.data["Vm"], rec.data["Im"], rec.data["theta_dot"]
+    n = V.size - lag
+    return np.column_stack([I[lag:], w[lag:]]), V[:n]
+
+
+def motor_lag(rec: QuarcRecording, max_lag: int = MAX_LAG) -> tuple[int, dict[int, float]]:
+    """The input-to-output lag of a voltage pulse [samples]: the ``lag`` for which ``V(k - lag) = R_m I(k) +
+    k_m theta'(k)`` leaves the least residual RMS [V], and that RMS for every lag tried (0 .. ``max_lag``).
+    A sampled current answers the voltage written one sample earlier (the amplifier's output is held for a
+    sample), so a rig read and written in the same loop shows a lag of one."""
+    rms = {}
+    for lag in range(max_lag + 1):
+        A, V = motor_regression(rec, lag)
+        x, *_ = np.linalg.lstsq(A, V, rcond=None)
+        rms[lag] = float(np.sqrt(np.mean((V - A @ x) ** 2)))
+    return min(rms, key=rms.__getitem__), rms
+
+
+def input_volts(rec: QuarcRecording, w: Window) -> NDArray[np.float64] | None:
+    """The recorded voltage over window ``w`` (None for a recording without input). It drives the simulated
+    rig as recorded: the simulator holds sample ``k``'s input over the step to ``k + 1`` and reports the
+    current at ``k + 1``, which is the one-sample lag :func:`motor_lag` finds in the recordings."""
+    return w.take(rec, "Vm") if rec.kind == "voltage-pulse" else None
+
+
 def _plant(kind: str, rig: Rig) -> Rig:
     from furutalab.ident.experiments import arm_locked
 
@@ -235,7 +276,7 @@ def replay(rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Wind
     """
     w = window or release(rec)
     t = w.t(rec)
-    volts = w.take(rec, "Vm") if rec.kind == "voltage-pulse" else None
+    volts = input_volts(rec, w)
     r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, start_state(rec, w), volts)
     sim = {k: v[: t.size] for k, v in channels(rec.kind, r, _plant(rec.kind, rig).hardware).items()}
     recd = {k: w.take(rec, k) for k in sim}

@@ -1,0 +1,143 @@
+"""Intervals that respect the data and the physics (docs/identification.md, "Honest intervals").
+
+The residuals of a replay are correlated (model error is smooth; encoder rounding repeats over many samples),
+so ``s^2 (J^T J)^-1`` is too narrow. Instead of widening it by one global factor, the residuals are resampled in
+*moving blocks* (Kunsch 1989) within each recording, each block as long as the residuals stay correlated, and
+each resample is mapped to a parameter perturbation through the fit's linearisation ``dx = -J^+ r*`` (a
+fixed-design residual block bootstrap; its covariance is a heteroscedasticity- and autocorrelation-consistent
+sandwich). The perturbations are drawn in coordinates in which each parameter's physical bounds are at
+infinity (``log`` for a positive quantity, ``logit`` for one in ``[lo, hi]``), so every percentile interval
+lies inside its bounds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["block_length", "block_resample", "bootstrap_draws", "to_free", "from_free", "interval", "Bounds"]
+
+#: a parameter's physical bounds ``(lower, upper)``; either may be infinite
+Bounds = tuple[float, float]
+
+#: default number of bootstrap resamples
+N_BOOT = 2000
+
+
+def block_length(r: NDArray[np.float64]) -> int:
+    """The block length for a residual sequence: the first lag at which its autocorrelation is no longer
+    significant (``|rho_k| < 2 / sqrt(n)``), at most a fifth of the sequence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block_length(np.random.default_rng(0).standard_normal(5000)) <= 3
+    True
+    >>> x = np.convolve(np.random.default_rng(0).standard_normal(5000), np.ones(50), "same")
+    >>> 30 < block_length(x) < 80
+    True
+    """
+    x = np.asarray(r, float) - np.mean(r)
+    n = x.size
+    if n < 10 or not np.any(x):
+        return 1
+    f = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    rho = acf / acf[0]
+    small = np.nonzero(np.abs(rho[1:]) < 2.0 / np.sqrt(n))[0]
+    b = int(small[0]) + 1 if small.size else n
+    return int(max(1, min(b, n // 5)))
+
+
+def block_resample(
+    r: NDArray[np.float64], segments: Sequence[int], n_boot: int, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """``n_boot`` moving-block resamples of ``r`` (centred), each of its ``segments`` (lengths that add up to
+    ``r.size``: one per recording) resampled from its own blocks; shape ``(n_boot, r.size)``."""
+    out = np.empty((n_boot, r.size))
+    start = 0
+    for n in segments:
+        seg = np.asarray(r[start : start + n], float)
+        seg = seg - np.mean(seg)
+        b = block_length(seg)
+        k = -(-n // b)
+        first = rng.integers(0, n - b + 1, size=(n_boot, k))
+        idx = (first[:, :, None] + np.arange(b)).reshape(n_boot, -1)[:, :n]
+        out[:, start : start + n] = seg[idx]
+        start += n
+    return out
+
+
+def to_free(x: NDArray[np.float64], bounds: Sequence[Bounds]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Each parameter in coordinates without bounds, and ``dx/du`` there (0 at a bound)."""
+    u, d = np.empty(len(x)), np.empty(len(x))
+    for i, (v, (lo, hi)) in enumerate(zip(x, bounds, strict=True)):
+        if np.isfinite(lo) and np.isfinite(hi):
+            s = np.clip((v - lo) / (hi - lo), 1e-300, 1 - 1e-16)
+            u[i], d[i] = np.log(s / (1 - s)), (v - lo) * (hi - v) / (hi - lo)
+        elif np.isfinite(lo):
+            u[i], d[i] = np.log(max(v - lo, 1e-300)), v - lo
+        elif np.isfinite(hi):
+            u[i], d[i] = -np.log(max(hi - v, 1e-300)), hi - v
+        else:
+            u[i], d[i] = v, 1.0
+    return u, d
+
+
+def from_free(u: NDArray[np.float64], bounds: Sequence[Bounds]) -> NDArray[np.float64]:
+    """The inverse of :func:`to_free` along the last axis."""
+    out = np.empty_like(u)
+    for i, (lo, hi) in enumerate(bounds):
+        ui = u[..., i]
+        if np.isfinite(lo) and np.isfinite(hi):
+            out[..., i] = lo + (hi - lo) / (1 + np.exp(-ui))
+        elif np.isfinite(lo):
+            out[..., i] = lo + np.exp(ui)
+        elif np.isfinite(hi):
+            out[..., i] = hi - np.exp(-ui)
+        else:
+            out[..., i] = ui
+    return out
+
+
+def bootstrap_draws(
+    J: NDArray[np.float64],
+    r: NDArray[np.float64],
+    x: NDArray[np.float64],
+    bounds: Sequence[Bounds],
+    segments: Sequence[int] | None = None,
+    *,
+    n_boot: int = N_BOOT,
+    seed: int = 0,
+) -> NDArray[np.float64]:
+    """Parameter draws ``(n_boot, p)`` from a residual block bootstrap of a least-squares fit: ``J`` the
+    residual's Jacobian at ``x``, ``r`` the residuals. A parameter at a bound is perturbed linearly and clipped
+    to it (a one-sided interval); the others in the coordinates of :func:`to_free`."""
+    u, d = to_free(x, bounds)
+    at_bound = np.abs(d) < 1e-9 * np.maximum(np.abs(x), 1e-300)
+    scale = np.where(at_bound, 1.0, d)
+    Ju = J * scale
+    rs = block_resample(r, segments or [r.size], n_boot, np.random.default_rng(seed))
+    du = -(rs @ np.linalg.pinv(Ju).T)
+    draws = from_free(u + np.where(at_bound, 0.0, du), bounds)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    lin = np.clip(x + du, lo, hi)
+    return np.where(at_bound, lin, draws)
+
+
+def interval(draws: NDArray[np.float64], level: float = 0.95) -> tuple[float, float]:
+    """The central ``level`` percentile interval of one parameter's draws.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lo, hi = interval(np.random.default_rng(0).standard_normal(100000))
+    >>> round(lo, 1), round(hi, 1)
+    (-2.0, 2.0)
+    """
+    a = (1 - level) / 2
+    q = np.quantile(draws, [a, 1 - a])
+    return float(q[0]), float(q[1])
