@@ -32,42 +32,18 @@ def quarc_files(args: argparse.Namespace) -> dict[str, str | Path]:
     return files
 
 
-def _fmt(e: Any) -> str:
-    half = (e.ci95[1] - e.ci95[0]) / 2
-    return f"{e.name:12s} {e.value:12.5g} +- {half:.2g} (95 %)"
-
-
-def print_fit(kind: str, f: Any) -> None:
-    print(
-        f"{kind}: {f.model}" + (f"  (BIC {', '.join(f'{k} {v:.1f}' for k, v in f.scores.items())})" if f.scores else "")
-    )
-    for e in f.estimates().values():
-        print("  " + _fmt(e))
-    for part in (f.fit, f.contact):
-        if part is None:
-            continue
-        print(f"  [{part.method}] condition {part.condition:.3g}, residual autocorrelation factor {part.kappa:.3g}")
-        names = part.names
-        c = part.correlation
-        pairs = [(abs(c[i, j]), names[i], names[j], c[i, j]) for i in range(len(names)) for j in range(i)]
-        for _, a, b, r in sorted(pairs, reverse=True)[:2]:
-            print(f"    correlation {a} / {b}: {r:+.3f}")
-        for n in part.notes:
-            print(f"    note: {n}")
-
-
 def cmd_identify_quarc(args: argparse.Namespace) -> int:
     """``furutalab identify --quarc KIND=FILE ... | --example``: fit, replay, write the preset JSON."""
     from furutalab._io import atomic_write_text
     from furutalab.ident.qube import identify_qube, replay_all, save_identification
+    from furutalab.ident.report import identification_report
     from furutalab.plant.rig import Rig
 
     files = quarc_files(args)
     base = Rig.preset(args.rig)
     out = Path(args.out)
     res = identify_qube(files, base)
-    for kind, f in res.fits.items():
-        print_fit(kind, f)
+    print(identification_report(res.fits))
     reps = replay_all(files, {args.rig: base, "identified": res.rig})
     print("\nreplay (fit %, RMSE):")
     for d in reps.values():
@@ -83,6 +59,7 @@ def cmd_identify_quarc(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """``furutalab validate --data FILE --kind KIND --rig PRESET ...``: replay a recording, score each rig."""
+    from furutalab.ident.checks import check_recording
     from furutalab.ident.quarc import read_quarc
     from furutalab.ident.replay import replay
     from furutalab.plant.rig import Rig
@@ -91,7 +68,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         raise _Usage(f"--data: no such file {args.data!r}")
     rigs = {name: Rig.preset(name) for name in (args.rig or ["qube-servo-3", "qube-servo-3-identified"])}
     rec = read_quarc(args.data, args.kind, unit=args.unit)
-    results = [replay(rec, rig, rig_name=name) for name, rig in rigs.items()]
+    check_recording(rec, next(iter(rigs.values())))
+    results = [replay(rec, rig, rig_name=name, start=args.start) for name, rig in rigs.items()]
     for r in results:
         print(r.summary())
     if args.plot:
@@ -114,6 +92,12 @@ def add_validate(sub: Any) -> None:
     pv.add_argument("--kind", required=True, choices=sorted(LAYOUTS), help="which experiment it records")
     pv.add_argument("--rig", action="append", choices=rig_names(), help="rig preset (repeat to compare)")
     pv.add_argument("--unit", choices=["deg", "rad"], help="unit of the angle columns (default: from the steps)")
+    pv.add_argument(
+        "--start",
+        choices=["fitted", "recorded"],
+        default="fitted",
+        help="replay from the start state fitted to the recording (default) or from its raw first sample",
+    )
     pv.add_argument("--plot", help="write an overlay of recorded and simulated traces (.png/.pdf/.svg)")
     pv.add_argument("--json", help="write the scores as JSON")
     pv.set_defaults(func=cmd_validate)

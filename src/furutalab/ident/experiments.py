@@ -199,13 +199,15 @@ def fit_pendulum_viscous(
     rec: Recording, rig: Any, *, true: tuple[float, float] | None = None
 ) -> tuple[Estimate, Estimate]:
     """``J_pen`` and ``b_p`` from a free-oscillation recording of furutalab's format (arm locked), by output
-    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing)."""
+    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing; the simulated
+    rig's m, l, g are exact)."""
     import dataclasses
 
     from furutalab.ident.realfits import fit_pendulum, free_oscillation_recording
+    from furutalab.ident.splits import EXACT
 
     delta = rec.phi - np.pi * np.round(np.median(rec.phi) / np.pi)
-    f = fit_pendulum(free_oscillation_recording(rec.t, delta), rig, friction="viscous")
+    f = fit_pendulum(free_oscillation_recording(rec.t, delta), rig, friction="viscous", tolerance=EXACT, validate=False)
     est = f.estimates()
     tv = (None, None) if true is None else true
     return (dataclasses.replace(est["J_pen"], true=tv[0]), dataclasses.replace(est["b_p"], true=tv[1]))

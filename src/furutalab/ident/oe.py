@@ -4,8 +4,10 @@
 The fit minimises the weighted difference between a recorded and a simulated trace with
 :func:`scipy.optimize.least_squares`. Its covariance ``s^2 (J^T J)^-1`` assumes independent residuals; the
 residuals of a replay are not (model error is smooth, encoder rounding is correlated over many samples), so the
-covariance is widened by the residuals' integrated autocorrelation ``kappa = 1 + 2 sum_k rho_k`` (summed over the
-initial positive run of ``rho_k``): the recording holds ``n / kappa`` independent samples, not ``n``.
+intervals come from a residual block bootstrap within each recording (:mod:`furutalab.ident.uncertainty`),
+drawn in coordinates that keep every parameter inside its physical bounds (:attr:`Param.physical`). The
+residuals' integrated autocorrelation ``kappa = 1 + 2 sum_k rho_k`` is kept as a diagnostic and for the
+information criterion's effective sample size ``n / kappa``.
 
 A pair of parameters whose estimates correlate beyond ``|r| > 0.99``, or a group that moves along a direction
 the data cannot see (the column-scaled Jacobian's condition number past 1e5; the group is read from its last
@@ -15,6 +17,7 @@ fit repeated, and the result says so.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,8 +27,9 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from furutalab.ident.fits import Estimate
+from furutalab.ident.uncertainty import bootstrap_draws, interval, shift_draws
 
-__all__ = ["Param", "OEFit", "fit_output_error", "autocorrelation_factor"]
+__all__ = ["Param", "OEFit", "fit_output_error", "autocorrelation_factor", "propagate"]
 
 #: correlation beyond which two estimates are called inseparable
 MAX_CORRELATION = 0.99
@@ -43,6 +47,8 @@ class Param:
     upper: float
     datasheet: float | None = None
     unit: str = ""
+    #: the physical bounds of the quantity (the interval stays inside them)
+    physical: tuple[float, float] = (-np.inf, np.inf)
 
 
 @dataclass(frozen=True)
@@ -59,6 +65,10 @@ class OEFit:
     notes: tuple[str, ...] = ()
     method: str = "output error"
     unidentified: tuple[str, ...] = ()
+    #: block-bootstrap draws of the free parameters, ``(n_boot, len(names))``
+    draws: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    #: the physical bounds of the free parameters
+    physical: tuple[tuple[float, float], ...] = ()
 
     @property
     def correlation(self) -> NDArray[np.float64]:
@@ -73,14 +83,18 @@ class OEFit:
         return float(self.fixed[name]) if name in self.fixed else float(self.x[self.names.index(name)])
 
     def estimates(self, true: dict[str, float] | None = None) -> dict[str, Estimate]:
-        sd = np.sqrt(np.maximum(np.diag(self.cov), 0.0))
         rms = float(np.sqrt(np.mean(self.residuals**2)))
         out = {}
         for i, n in enumerate(self.names):
-            v = float(self.x[i])
             tv = None if true is None else true.get(n)
-            out[n] = Estimate(n, v, (v - 1.96 * sd[i], v + 1.96 * sd[i]), self.method, rms, tv)
+            out[n] = Estimate(n, float(self.x[i]), interval(self.draws[:, i]), self.method, rms, tv)
         return out
+
+    def draw(self, name: str) -> NDArray[np.float64]:
+        """The bootstrap draws of one parameter (a fixed one repeated)."""
+        if name in self.fixed:
+            return np.full(self.draws.shape[0], float(self.fixed[name]))
+        return self.draws[:, self.names.index(name)]
 
     def bic(self) -> float:
         """Bayesian information criterion on the effective sample size ``n / kappa``."""
@@ -126,6 +140,9 @@ def autocorrelation_factor(r: NDArray[np.float64], max_lag: int = 2000) -> float
 def _solve(
     resid: Callable[[dict[str, float]], NDArray[np.float64]], free: Sequence[Param], fixed: dict[str, float]
 ) -> tuple[Any, NDArray[np.float64], float, float, NDArray[np.float64]]:
+    """The least-squares solution, the covariance ``s^2 (J^T J)^-1`` (for the identifiability checks only),
+    the residuals' autocorrelation factor, the scaled Jacobian's condition number and each parameter's share of
+    its weakest directions."""
     names = [p.name for p in free]
 
     def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -139,7 +156,7 @@ def _solve(
     kappa = autocorrelation_factor(res.fun)
     J = res.jac
     dof = max(res.fun.size - len(free), 1)
-    cov = np.linalg.pinv(J.T @ J) * (2 * res.cost / dof) * kappa
+    cov = np.linalg.pinv(J.T @ J) * (2 * res.cost / dof)
     Js = J * np.maximum(np.abs(res.x), scale)
     _, sv, vt = np.linalg.svd(Js, full_matrices=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
@@ -154,9 +171,11 @@ def fit_output_error(
     *,
     fixed: dict[str, float] | None = None,
     method: str = "output error",
+    segments: Sequence[int] | None = None,
 ) -> OEFit:
-    """Fit ``params`` so that ``resid(values)`` (weighted sim - recorded) is least; widen the covariance by the
-    residuals' autocorrelation; fix from the datasheet any parameter that the data cannot separate.
+    """Fit ``params`` so that ``resid(values)`` (weighted sim - recorded) is least; fix from the datasheet any
+    parameter that the data cannot separate; intervals by a residual block bootstrap within each of
+    ``segments`` (the lengths of the recordings whose residuals ``resid`` concatenates; default one).
 
     Examples
     --------
@@ -206,10 +225,11 @@ def fit_output_error(
         fixed[free[k].name] = float(free[k].datasheet)  # type: ignore[arg-type]
         dropped.append(free[k].name)
         free.pop(k)
+    draws = bootstrap_draws(res.jac, res.fun, res.x, [p.physical for p in free], segments)
     return OEFit(
         tuple(p.name for p in free),
         res.x.copy(),
-        cov,
+        np.atleast_2d(np.cov(draws.T)),
         res.fun.copy(),
         kappa,
         cond,
@@ -217,4 +237,32 @@ def fit_output_error(
         tuple(notes),
         method,
         tuple(dropped),
+        draws,
+        tuple(p.physical for p in free),
     )
+
+
+def propagate(
+    fit: OEFit,
+    resid: Callable[[dict[str, float]], NDArray[np.float64]],
+    nuisance: dict[str, NDArray[np.float64]],
+    *,
+    step: float = 1e-4,
+) -> OEFit:
+    """``fit`` with the uncertainty of quantities it held fixed carried into its draws: ``nuisance`` maps each
+    fixed name to draws of it (as many as ``fit.draws`` has rows, paired row by row); the fit's parameters move
+    with them by the linearisation ``dx = -J_x^+ J_n dn`` of ``resid`` (finite differences, relative ``step``)."""
+    point = {**fit.fixed, **dict(zip(fit.names, fit.x.tolist(), strict=True))}
+    r0 = resid(point)
+
+    def column(name: str) -> NDArray[np.float64]:
+        h = step * max(abs(point[name]), 1e-12)
+        return (resid({**point, name: point[name] + h}) - r0) / h
+
+    names = list(nuisance)
+    Jx = np.column_stack([column(n) for n in fit.names])
+    Jn = np.column_stack([column(n) for n in names])
+    S = -np.linalg.pinv(Jx) @ Jn
+    dn = np.column_stack([nuisance[n] - point[n] for n in names])
+    draws = shift_draws(fit.draws, fit.x, dn @ S.T, fit.physical)
+    return dataclasses.replace(fit, draws=draws, cov=np.atleast_2d(np.cov(draws.T)))

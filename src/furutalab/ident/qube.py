@@ -2,7 +2,7 @@
 from (docs/identification.md, "Real recordings").
 
 Order: the free oscillation (the pendulum, independent of the arm), then the arm from the cable return and the
-voltage pulse together (:func:`~furutalab.ident.realfits.fit_arm`), or from whichever of them is given. Values the
+voltage pulse together (:func:`~furutalab.ident.pulsefits.fit_arm`), or from whichever of them is given. Values the
 recordings do not determine stay at the datasheet's.
 """
 
@@ -16,8 +16,10 @@ from typing import Any
 
 from furutalab._io import atomic_write_text
 from furutalab.errors import ParameterError
+from furutalab.ident.checks import check_recording
+from furutalab.ident.pulsefits import fit_arm, fit_pulse
 from furutalab.ident.quarc import read_quarc
-from furutalab.ident.realfits import KindFit, apply, fit_arm, fit_cable, fit_pendulum, fit_pulse
+from furutalab.ident.realfits import KindFit, apply, fit_cable, fit_pendulum
 from furutalab.ident.replay import replay
 from furutalab.plant.rig import Rig
 
@@ -25,24 +27,23 @@ __all__ = ["QubeIdentification", "identify_qube", "save_identification", "replay
 
 KINDS = ("free-oscillation", "cable-return", "voltage-pulse")
 
-#: the identified names that become preset fields, and the fit that gives each
-_FROM = {
-    "J_pen": "free-oscillation",
-    "b_p": "free-oscillation",
-    "T_pen": "free-oscillation",
-    "k_cable": "arm",
-    "theta_rest": "arm",
-    "c": "arm",
-    "c_arm": "arm",
-    "T_arm": "arm",
-    "v_arm": "arm",
-    "J_arm": "arm",
-    "R_m": "arm",
-    "k_m": "arm",
-    "stop_angle": "arm",
-    "k_stop": "arm",
-    "restitution": "arm",
-}
+#: the preset fields an identification can set
+FIELDS = (
+    "J_pen",
+    "b_p",
+    "T_pen",
+    "k_cable",
+    "theta_rest",
+    "c",
+    "T_arm",
+    "v_arm",
+    "J_arm",
+    "R_m",
+    "k_m",
+    "stop_angle",
+    "k_stop",
+    "restitution",
+)
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,8 @@ def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str =
     if unknown or not files:
         raise ParameterError(f"files must map some of {list(KINDS)} to recordings, got {sorted(files)}")
     recs = {k: read_quarc(v, k) for k, v in files.items()}
+    for rec in recs.values():  # every file checked before any fit
+        check_recording(rec, base)
     fits: dict[str, KindFit] = {}
     rig = base
     if "free-oscillation" in recs:
@@ -90,21 +93,18 @@ def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str =
         fits["arm"] = fit_pulse(recs["voltage-pulse"], rig)
     if "arm" in fits:
         rig = apply(rig, fits["arm"].values())
-    values, prov = {}, {}
-    for name, kind in _FROM.items():
-        if kind in fits and name in fits[kind].values():
-            values[name] = fits[kind].values()[name]
-            src = " + ".join(Path(x).name for x in fits[kind].path.split(" + "))
-            if name in fits[kind].unidentified():
-                prov[name] = f"datasheet: {src} cannot separate it"
-            elif name in fits[kind].fit.fixed:
-                prov[name] = f"0 by the model chosen for {src} ({fits[kind].model})"
-            else:
-                prov[name] = f"identified from {src}"
+    values: dict[str, float] = {}
+    prov: dict[str, str] = {}
+    for f in fits.values():
+        values.update({k: v for k, v in f.values().items() if k in FIELDS})
+        prov.update({k: v for k, v in f.provenance.items() if k in FIELDS})
+    for name in FIELDS:
+        if name in values:
+            prov.setdefault(name, "by the model chosen")
+        else:
+            prov[name] = "datasheet" if name in ("J_pen", "J_arm", "c", "b_p", "R_m", "k_m") else "assumed absent"
     for name in ("m", "R", "l", "g"):
         prov[name] = "datasheet"
-    for name, _ in _FROM.items():
-        prov.setdefault(name, "datasheet" if name in ("J_pen", "J_arm", "c", "b_p", "R_m", "k_m") else "assumed absent")
     return QubeIdentification(fits, rig, prov, values)
 
 

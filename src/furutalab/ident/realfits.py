@@ -2,22 +2,26 @@
 
 Every mechanical fit is output error through the simulated rig itself (:func:`furutalab.ident.replay.simulate_kind`,
 the same model a replay and a controller design use), so the large-angle nonlinearity, the pendulum's coupling
-and the effects of :mod:`furutalab.plant.rig_effects` are in the model rather than in the residuals.
+and the effects of :mod:`furutalab.plant.rig_effects` are in the model rather than in the residuals. Each fit is
+parametrised by what its recording identifies (:mod:`furutalab.ident.splits`):
 
-* free oscillation (arm held): the pendulum's inertia ``J_pen`` about its centre of mass (with the datasheet's
-  ``m`` and ``l``), and its bearing friction: viscous ``b_p``, dry ``T_c``, or both, chosen by the Bayesian
-  information criterion on the effective sample size;
-* cable return (motor unpowered): the cable's stiffness and rest angle, the arm's viscous and dry friction,
-  with the arm inertia given (or estimated, when the data can tell it apart);
-* voltage pulse: the motor's resistance and back-EMF constant from ``V_m = R_m I_m + k_m theta'`` (linear least
-  squares), then the arm inertia and the end-stop contact (stiffness, restitution) from the recorded voltage,
-  angle and current.
+* free oscillation (arm held): ``m g l / G`` [1/s^2] and the bearing friction over ``G``: viscous ``b_p/G``
+  [1/s], dry ``T_pen/G`` [1/s^2], or both;
+* cable return (motor unpowered): the cable's ``k/E`` [1/s^2] and rest angle, and the arm friction over ``E``:
+  a saturating ``T tanh(theta' / v_arm)`` (its slope ``c_arm/E`` and ``v_arm``), viscous ``c/E``, or Coulomb +
+  viscous ``c/E`` and ``T_arm/E``;
+* voltage pulse (:mod:`furutalab.ident.pulsefits`): the motor's ``R_m`` and ``k_m`` from the aligned
+  electrical equation, then the total arm inertia ``E`` [kg m^2] from the flight, whose torque is known.
+
+Where a recording admits several friction laws, each is fitted to the first half of the recording and scored on
+the second (held-out fit %); the best is refitted to the whole. Intervals come from a residual block bootstrap
+(:mod:`furutalab.ident.uncertainty`) and lie inside each quantity's physical bounds.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,11 +32,23 @@ from furutalab.errors import ParameterError
 from furutalab.ident.fits import Estimate
 from furutalab.ident.oe import OEFit, Param, fit_output_error
 from furutalab.ident.quarc import QuarcRecording
-from furutalab.ident.replay import COUNT, input_volts, motor_lag, motor_regression, release, simulate_kind, start_state
+from furutalab.ident.replay import (
+    COUNT,
+    Window,
+    fit_percent,
+    motor_lag,
+    motor_regression,
+    peaks,
+    release,
+    rest_angle,
+    simulate_window,
+)
+from furutalab.ident.splits import QUBE_TOLERANCE, Tolerance, datasheet_draws, derive
 from furutalab.ident.uncertainty import bootstrap_draws, interval
+from furutalab.ident.validation import cross_correlation, ljung_box
 from furutalab.plant.identified import apply_values as apply
-from furutalab.plant.rig import Rig, RigParams
-from furutalab.plant.rig_effects import EndStops
+from furutalab.plant.params import PendulumParams
+from furutalab.plant.rig import Rig
 
 __all__ = [
     "KindFit",
@@ -41,98 +57,228 @@ __all__ = [
     "fit_cable",
     "fit_motor",
     "motor_lag",
-    "fit_pulse",
-    "fit_arm",
     "apply",
+    "point",
+    "predictor",
+    "weighted",
+    "select",
+    "validate_fit",
+    "first_part",
+    "release_params",
+    "release_state",
+    "arm_to_rig",
+    "FRICTION_MODELS",
+    "ARM_FRICTION_MODELS",
 ]
 
+#: pendulum bearing friction laws
 FRICTION_MODELS = ("viscous", "coulomb", "both")
+#: arm friction laws
+ARM_FRICTION_MODELS = ("tanh", "viscous", "coulomb+viscous")
+#: velocity scale of the smoothed sign of the Coulomb + viscous arm law [rad/s]
+V_SIGN = 0.05
+#: the share of a recording that the model choice fits; the rest is held out
+HELD_OUT_SPLIT = 0.5
+#: the names a fit uses for the start state, not physical parameters
+START_NAMES = ("alpha_offset", "alpha_start", "rate_start", "theta_start")
 
 
 @dataclass(frozen=True)
 class KindFit:
-    """The fit of one recording: the output-error result (or the regression), the model chosen, and how the
-    candidate models scored."""
+    """The fit of one recording (or of the arm from two): its output-error parts, the model chosen and the
+    held-out fit % of each candidate, the motor's regression, the physical splits, the values a preset takes
+    and where each came from, the consistency checks and the validation of every recording."""
 
     kind: str
     path: str
-    fit: OEFit
+    parts: dict[str, OEFit]
     model: str = ""
     scores: dict[str, float] = field(default_factory=dict)
     extra: dict[str, Estimate] = field(default_factory=dict)
-    contact: OEFit | None = None
+    derived: dict[str, Estimate] = field(default_factory=dict)
+    preset: dict[str, float] = field(default_factory=dict)
+    provenance: dict[str, str] = field(default_factory=dict)
+    checks: dict[str, Any] = field(default_factory=dict)
+    validation: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: fits made only for a check (not part of the identified model)
+    auxiliary: dict[str, OEFit] = field(default_factory=dict)
 
     def values(self) -> dict[str, float]:
-        out = {n: self.fit.value(n) for n in (*self.fit.names, *self.fit.fixed)}
-        out.update({k: e.value for k, e in self.extra.items()})
-        if self.contact is not None:
-            out.update({n: self.contact.value(n) for n in (*self.contact.names, *self.contact.fixed)})
-        if "c_arm" in out:
-            out["T_arm"] = out["c_arm"] * out["v_arm"]
-        return out
+        """The values a rig preset takes from this fit."""
+        return dict(self.preset)
 
     def unidentified(self) -> tuple[str, ...]:
-        """Names fixed at their datasheet values because the recording could not separate them."""
-        return self.fit.unidentified + (() if self.contact is None else self.contact.unidentified)
+        """Names fixed at their datasheet values because a recording could not separate them."""
+        return tuple(n for f in self.parts.values() for n in f.unidentified)
+
+    def identified(self) -> dict[str, Estimate]:
+        """What the recordings identify: the fitted combinations (without the start states) and the motor."""
+        out = {}
+        for f in self.parts.values():
+            out.update({k: e for k, e in f.estimates().items() if k not in START_NAMES})
+        return {**out, **self.extra}
 
     def estimates(self) -> dict[str, Estimate]:
-        return {**self.fit.estimates(), **self.extra, **({} if self.contact is None else self.contact.estimates())}
+        """Every estimate: the identified combinations, the start states, the motor and the splits."""
+        out: dict[str, Estimate] = {}
+        for f in self.parts.values():
+            out.update(f.estimates())
+        return {**out, **self.extra, **self.derived}
 
     def to_dict(self) -> dict[str, Any]:
-        d = self.fit.to_dict()
-        d["estimates"].update({k: e.to_dict() for k, e in self.extra.items()})
-        if self.contact is not None:
-            d["contact"] = self.contact.to_dict()
-        return {"kind": self.kind, "file": self.path, "model": self.model, "bic": self.scores, **d}
+        return {
+            "kind": self.kind,
+            "file": self.path,
+            "model": self.model,
+            "held_out_fit_percent": self.scores,
+            "parts": {k: f.to_dict() for k, f in self.parts.items()},
+            "auxiliary": {k: f.to_dict() for k, f in self.auxiliary.items()},
+            "motor": {k: e.to_dict() for k, e in self.extra.items()},
+            "derived": {k: e.to_dict() for k, e in self.derived.items()},
+            "checks": self.checks,
+            "validation": self.validation,
+        }
 
 
-def _residual(
+def point(f: OEFit) -> dict[str, float]:
+    """A fit's values, free and fixed, by name."""
+    return {**f.fixed, **dict(zip(f.names, f.x.tolist(), strict=True))}
+
+
+# ------------------------------------------------------------------------------------ common machinery
+Predict = Callable[[dict[str, float], Window], dict[str, NDArray[np.float64]]]
+
+
+def predictor(
     rec: QuarcRecording,
     base: Rig,
-    channels: dict[str, float],
     x0: Callable[[dict[str, float]], tuple[float, ...]],
-    window: Any = None,
+    to_rig: Callable[[dict[str, float]], dict[str, float]],
+) -> Predict:
+    """``predict(values, window)``: the simulated channels of ``rec`` over ``window`` on ``base`` with the
+    rig values ``to_rig(values)``, from ``x0(values)`` (the pendulum angle shifted by ``alpha_offset``)."""
+
+    def predict(v: dict[str, float], w: Window) -> dict[str, NDArray[np.float64]]:
+        sim = simulate_window(rec, apply(base, to_rig(v)), w, x0(v))
+        if "alpha" in sim:
+            sim["alpha"] = sim["alpha"] + v.get("alpha_offset", 0.0)
+        return sim
+
+    return predict
+
+
+def weighted(
+    rec: QuarcRecording, predict: Predict, channels: dict[str, float], w: Window
 ) -> Callable[[dict[str, float]], NDArray[np.float64]]:
-    """Weighted ``simulated - recorded`` over the window (default: the release window), each channel divided
-    by its weight."""
-    from furutalab.ident.replay import _plant
-    from furutalab.ident.replay import channels as sim_channels
-
-    w = window or release(rec)
-    t = w.t(rec)
+    """The residual ``(simulated - recorded) / weight`` of each channel over ``w``, concatenated."""
     y = {k: w.take(rec, k) for k in channels}
-    volts = input_volts(rec, w)
 
-    def resid(p: dict[str, float]) -> NDArray[np.float64]:
-        rig = apply(base, p)
-        r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, x0(p), volts)
-        sim = sim_channels(rec.kind, r, _plant(rec.kind, rig).hardware)
-        off = p.get("alpha_offset", 0.0)
-        return np.concatenate(
-            [(sim[k][: t.size] + (off if k == "alpha" else 0.0) - y[k]) / s for k, s in channels.items()]
-        )
+    def resid(v: dict[str, float]) -> NDArray[np.float64]:
+        sim = predict(v, w)
+        return np.concatenate([(sim[k] - y[k]) / s for k, s in channels.items()])
 
     return resid
 
 
+def first_part(w: Window, share: float = HELD_OUT_SPLIT) -> Window:
+    """The first ``share`` of a window (the estimation data; the rest is held out)."""
+    return Window(w.i0, w.i0 + max(int(share * (w.i1 - w.i0)), 16))
+
+
+def _started(params: Sequence[Param], f: OEFit) -> list[Param]:
+    """``params`` started from a previous fit's values (inside their bounds)."""
+    v = point(f)
+    return [dataclasses.replace(q, start=float(np.clip(v.get(q.name, q.start), q.lower, q.upper))) for q in params]
+
+
+def select(
+    rec: QuarcRecording,
+    predict: Predict,
+    channels: dict[str, float],
+    candidates: dict[str, tuple[list[list[Param]], dict[str, float]]],
+    w: Window,
+    method: str,
+    *,
+    held_out: bool = True,
+) -> tuple[str, OEFit, OEFit, dict[str, float]]:
+    """Fit each candidate model ``{name: (parameter lists to start from, fixed values)}`` to the first part of
+    ``w``, score it by its fit % on the held-out rest (the first channel); refit the best to all of ``w``.
+    Returns the name, the full fit, the first part's fit and every candidate's held-out fit %. Without
+    ``held_out`` (one candidate only), the full fit alone, which is also returned as the first part's."""
+    if not held_out:
+        if len(candidates) != 1:
+            raise ParameterError(f"choosing among {sorted(candidates)} needs held-out data")
+        name, (starts, fixed) = next(iter(candidates.items()))
+        resid = weighted(rec, predict, channels, w)
+        fits = [fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({name})") for ps in starts]
+        full = min(fits, key=lambda f: f.rss)
+        return name, full, full, {}
+    est = first_part(w)
+    main = next(iter(channels))
+    y = w.take(rec, main)
+    cut = est.i1 - w.i0
+    halves, scores = {}, {}
+    for name, (starts, fixed) in candidates.items():
+        m = f"{method} ({name})"
+        fits = [fit_output_error(weighted(rec, predict, channels, est), ps, fixed=fixed, method=m) for ps in starts]
+        halves[name] = min(fits, key=lambda f: f.rss)
+        sim = predict(point(halves[name]), w)[main]
+        scores[name] = fit_percent(y[cut:], sim[cut:])
+    best = max(scores, key=scores.__getitem__)
+    starts, fixed = candidates[best]
+    resid = weighted(rec, predict, channels, w)
+    fulls = [  # from the first part's fit and from every start: the whole recording may have several minima
+        fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({best})")
+        for ps in (_started(starts[0], halves[best]), *starts)
+    ]
+    full = min(fulls, key=lambda f: f.rss)
+    return best, full, halves[best], scores
+
+
+def validate_fit(
+    rec: QuarcRecording,
+    predict: Predict,
+    full: OEFit,
+    half: OEFit,
+    w: Window,
+    channel: str,
+    u: NDArray[np.float64] | None = None,
+) -> dict[str, Any]:
+    """In-sample and held-out fit % of ``channel`` over ``w``, the Ljung-Box whiteness test of the in-sample
+    residuals, and their cross-correlation with the input ``u`` (over ``w``) when there is one."""
+    y = w.take(rec, channel)
+    sim = predict(point(full), w)[channel]
+    cut = first_part(w).i1 - w.i0
+    held = predict(point(half), w)[channel]
+    r = y - sim
+    out: dict[str, Any] = {
+        "channel": channel,
+        "fit_in_sample": fit_percent(y, sim),
+        "fit_held_out": fit_percent(y[cut:], held[cut:]),
+        "held_out_from_s": float(rec.t[w.i0 + cut] - rec.t[w.i0]),
+        "ljung_box": ljung_box(r),
+        "residual_rms": float(np.sqrt(np.mean(r**2))),
+    }
+    if u is not None:
+        out["input_xcorr"] = cross_correlation(r, u)
+    return out
+
+
 # ------------------------------------------------------------------------------------ free oscillation
 def _swing_start(rec: QuarcRecording, base: Rig) -> tuple[float, float, float, float]:
-    """Starting values from the swings: ``J_pen`` from the mean period, the rest offset, and the bearing
-    friction read as viscous (``b_p`` from the logarithmic decrement) or as dry (``T_c`` from the linear one)."""
-    from furutalab.ident.replay import _peaks, rest_angle
-
+    """Starting values from the swings: ``m g l / G`` from the mean period, the rest offset, and the bearing
+    friction over ``G`` read as viscous (from the logarithmic decrement) or as dry (from the linear one)."""
     w = release(rec)
     a = w.take(rec, "alpha")
     rest = rest_angle(rec.data["alpha"])
-    pk = _peaks(a - rest)
+    pk = peaks(a - rest)
     half = float(np.mean(np.diff(w.t(rec)[pk])))
-    p = base.params
-    G = p.m * p.g * p.l / (np.pi / half) ** 2
+    w2 = (np.pi / half) ** 2
     amp = np.abs(a[pk] - rest)
     n = max(amp.size - 1, 1)
     sigma = max(float(np.log(amp[0] / max(amp[-1], 1e-12))) / (n * half), 1e-6)  # decay rate [1/s]
-    T_c = max(float(amp[0] - amp[-1]) / n, 1e-9) * p.m * p.g * p.l / 2  # each swing loses 2 T_c / (m g l)
-    return G - p.m * p.l**2, rest, 2 * sigma * G, T_c
+    tau = max(float(amp[0] - amp[-1]) / n, 1e-9) * w2 / 2  # each swing loses 2 (T/G) / omega^2
+    return w2, rest, 2 * sigma, tau
 
 
 def free_oscillation_recording(t: NDArray[np.float64], alpha: NDArray[np.float64], path: str = "") -> QuarcRecording:
@@ -142,102 +288,209 @@ def free_oscillation_recording(t: NDArray[np.float64], alpha: NDArray[np.float64
     )
 
 
-def fit_pendulum(rec: QuarcRecording, base: Rig, *, friction: str = "auto") -> KindFit:
-    """Fit a free oscillation (arm held): ``J_pen`` [kg m^2] and the bearing friction (``b_p`` [N m s/rad],
-    ``T_pen`` [N m]); ``friction`` is one of :data:`FRICTION_MODELS` or ``"auto"`` (the lowest BIC)."""
+def _pendulum_to_rig(p: PendulumParams) -> Callable[[dict[str, float]], dict[str, float]]:
+    """The rig values of a free-oscillation fit, with ``p``'s (datasheet) ``m``, ``g``, ``l``: the trace depends
+    on the ratios alone, so the split does not change the fit."""
+
+    def f(v: dict[str, float]) -> dict[str, float]:
+        G = p.m * p.g * p.l / v["mgl/G"]
+        return {"J_pen": G - p.m * p.l**2, "b_p": v.get("b_p/G", 0.0) * G, "T_pen": v.get("T_pen/G", 0.0) * G}
+
+    return f
+
+
+def _pendulum_split(f: OEFit, p: PendulumParams, tol: Tolerance) -> dict[str, Estimate]:
+    """``G``, ``J_pen``, ``b_p``, ``T_pen`` from the fitted ratios and the datasheet's ``m``, ``l``, ``g``."""
+    n = f.draws.shape[0]
+    ds = datasheet_draws(p, tol, n)
+    draws = {**ds, "w2": f.draw("mgl/G"), "bG": f.draw("b_p/G"), "TG": f.draw("T_pen/G")}
+    pt = {"m": p.m, "l": p.l, "R": p.R, "g": p.g, "w2": f.value("mgl/G"), "bG": f.value("b_p/G")}
+    pt["TG"] = f.value("T_pen/G")
+    how = "split with the datasheet's m, l, g (95 % tolerances: " + f"m {tol.m:g} kg, l {tol.l:g} m, g {tol.g:g} m/s^2)"
+    formulas: dict[str, tuple[Callable[..., Any], str]] = {
+        "G": (lambda m, l, g, w2, **_: m * g * l / w2, "G = m g l / (mgl/G); " + how),  # noqa: E741
+        "J_pen": (lambda m, l, g, w2, **_: m * g * l / w2 - m * l**2, "J_pen = G - m l^2; " + how),  # noqa: E741
+    }
+    if f.value("b_p/G") > 0 or "b_p/G" in f.names:
+        formulas["b_p"] = (lambda m, l, g, w2, bG, **_: bG * m * g * l / w2, "b_p = (b_p/G) G; " + how)  # noqa: E741
+    if f.value("T_pen/G") > 0 or "T_pen/G" in f.names:
+        formulas["T_pen"] = (lambda m, l, g, w2, TG, **_: TG * m * g * l / w2, "T_pen = (T_pen/G) G; " + how)  # noqa: E741
+    return derive(formulas, pt, draws)
+
+
+def fit_pendulum(
+    rec: QuarcRecording,
+    base: Rig,
+    *,
+    friction: str = "auto",
+    tolerance: Tolerance = QUBE_TOLERANCE,
+    validate: bool = True,
+) -> KindFit:
+    """Fit a free oscillation (arm held): ``mgl/G`` [1/s^2] and the bearing friction ``b_p/G`` [1/s],
+    ``T_pen/G`` [1/s^2]; ``friction`` is one of :data:`FRICTION_MODELS` or ``"auto"`` (the best held-out fit).
+    The splits ``J_pen`` [kg m^2], ``b_p`` [N m s/rad], ``T_pen`` [N m] use ``base``'s ``m``, ``l``, ``g`` with
+    ``tolerance``. ``validate=False`` (a given ``friction`` only) skips the held-out fit and the validation."""
     if rec.kind != "free-oscillation":
         raise ParameterError(f"fit_pendulum needs a free-oscillation recording, got {rec.kind!r}")
     if friction not in (*FRICTION_MODELS, "auto"):
         raise ParameterError(f"friction must be 'auto' or one of {FRICTION_MODELS}, got {friction!r}")
-    J0, rest, bp0, Tc0 = _swing_start(rec, base)
+    w2, rest, bG0, TG0 = _swing_start(rec, base)
     p = base.params
-    a0 = float(release(rec).take(rec, "alpha")[0])
+    w = release(rec)
+    a0 = float(w.take(rec, "alpha")[0])
+    pos = (0.0, np.inf)
     common = [
-        Param("J_pen", J0, 0.05 * J0, 20 * J0, p.J_pen, "kg m^2"),
+        Param("mgl/G", w2, 0.25 * w2, min(4 * w2, 0.999 * p.g / p.l), unit="1/s^2", physical=pos),
         Param("alpha_offset", rest, rest - 3 * COUNT, rest + 3 * COUNT, unit="rad"),
         Param("alpha_start", a0, a0 - 2 * COUNT, a0 + 2 * COUNT, unit="rad"),
         Param("rate_start", 0.0, -2 * COUNT / rec.dt, 2 * COUNT / rec.dt, unit="rad/s"),
     ]
-    extra = {
-        "viscous": [Param("b_p", bp0, 0.0, 100 * bp0, unit="N m s/rad")],
-        "coulomb": [Param("T_pen", Tc0, 0.0, 100 * Tc0, unit="N m")],
-        "both": [
-            Param("b_p", bp0 / 2, 0.0, 100 * bp0, unit="N m s/rad"),
-            Param("T_pen", Tc0 / 2, 0.0, 100 * Tc0, unit="N m"),
-        ],
+    bp = Param("b_p/G", bG0, 0.0, 100 * bG0, unit="1/s", physical=pos)
+    Tp = Param("T_pen/G", TG0, 0.0, 100 * TG0, unit="1/s^2", physical=pos)
+    half = dataclasses.replace
+    laws = {
+        "viscous": ([[*common, bp]], {"T_pen/G": 0.0}),
+        "coulomb": ([[*common, Tp]], {"b_p/G": 0.0}),
+        "both": ([[*common, half(bp, start=bG0 / 2), half(Tp, start=TG0 / 2)]], {}),
     }
+    cands = laws if friction == "auto" else {friction: laws[friction]}
 
     def x0(v: dict[str, float]) -> tuple[float, ...]:
         return (0.0, np.pi + v["alpha_start"] - v["alpha_offset"], 0.0, v["rate_start"])
 
-    fits = {}
-    for name in FRICTION_MODELS if friction == "auto" else (friction,):
-        fixed = {"b_p": 0.0} if name == "coulomb" else {}
-        fixed.update({"T_pen": 0.0} if name == "viscous" else {})
-        fits[name] = fit_output_error(
-            _residual(rec, base, {"alpha": COUNT}, x0),
-            [*common, *extra[name]],
-            fixed=fixed,
-            method=f"free oscillation, output error ({name} bearing friction)",
-        )
-    scores = {k: f.bic() for k, f in fits.items()}
-    best = min(scores, key=scores.__getitem__)
-    return KindFit(rec.kind, rec.path, fits[best], best, scores)
+    predict = predictor(rec, base, x0, _pendulum_to_rig(p))
+    best, full, first, scores = select(
+        rec, predict, {"alpha": COUNT}, cands, w, "free oscillation, output error", held_out=validate
+    )
+    derived = _pendulum_split(full, p, tolerance)
+    values = _pendulum_to_rig(p)(point(full))
+    src = rec.path.rsplit("/", 1)[-1]
+    prov = {k: f"{derived[k].method.split(';')[0]}, from {src}" for k in ("J_pen", "b_p", "T_pen") if k in derived}
+    for k in ("b_p", "T_pen"):
+        prov.setdefault(k, f"0 by the model chosen for {src} ({best} bearing friction)")
+    return KindFit(
+        rec.kind,
+        rec.path,
+        {"free oscillation": full},
+        f"{best} bearing friction",
+        scores,
+        derived=derived,
+        preset=values,
+        provenance=prov,
+        validation={rec.kind: validate_fit(rec, predict, full, first, w, "alpha")} if validate else {},
+    )
 
 
 # ------------------------------------------------------------------------------------ cable return
-def _release_params(rec: QuarcRecording, w: Any, start: dict[str, float] | None = None) -> list[Param]:
+def release_params(rec: QuarcRecording, w: Window) -> list[Param]:
     """The arm's angle and speed at the window's first sample: the encoder hides the first count of motion,
     so the release happened up to a few samples earlier and the arm may already move."""
     th0 = float(rec.data["theta"][w.i0])
-    s = start or {}
     return [
-        Param("theta_start", s.get("theta_start", th0), th0 - COUNT, th0 + COUNT, unit="rad"),
-        Param("rate_start", s.get("rate_start", 0.0), -0.5, 0.5, unit="rad/s"),
+        Param("theta_start", th0, th0 - COUNT, th0 + COUNT, unit="rad"),
+        Param("rate_start", 0.0, -0.5, 0.5, unit="rad/s"),
     ]
 
 
-def _release_state(v: dict[str, float]) -> tuple[float, ...]:
+def release_state(v: dict[str, float]) -> tuple[float, ...]:
+    """The rig state at a cable return's release."""
     return (v["theta_start"], np.pi, v["rate_start"], 0.0)
 
 
-def fit_cable(rec: QuarcRecording, base: Rig, *, estimate_inertia: bool = False) -> KindFit:
-    """Fit a cable return (motor unpowered): the cable's ``k_cable`` [N m/rad] and ``theta_rest`` [rad], and the
-    arm's friction ``T_arm tanh(theta' / v_arm)`` [N m; rad/s], fitted as its low-speed slope
-    ``c_arm = T_arm / v_arm`` [N m s/rad] and ``v_arm`` (viscous-like below ``v_arm``, dry above it; the
-    viscous ``c`` is then 0); ``J_arm`` [kg m^2] too when ``estimate_inertia`` (it
-    is fixed at ``base``'s value when the recording cannot separate it)."""
+def arm_to_rig(p: PendulumParams) -> Callable[[dict[str, float]], dict[str, float]]:
+    """The rig values of an arm fit: the ratios to the total arm inertia ``E`` (``v["E"]``, or ``p.E``) times
+    ``E``, ``J_arm = E - m R^2``, and the motor's ``R_m``, ``k_m`` when given."""
+
+    def f(v: dict[str, float]) -> dict[str, float]:
+        E = v.get("E", p.E)
+        out = {"k_cable": v["k/E"] * E, "theta_rest": v["theta_rest"], "c": v.get("c/E", 0.0) * E}
+        out["J_arm"] = E - p.m * p.R**2
+        if "c_arm/E" in v:
+            out.update(T_arm=v["c_arm/E"] * E * v["v_arm"], v_arm=v["v_arm"])
+        elif "T_arm/E" in v:
+            out.update(T_arm=v["T_arm/E"] * E, v_arm=V_SIGN)
+        else:
+            out["T_arm"] = 0.0
+        out.update({k: v[k] for k in ("R_m", "k_m") if k in v})
+        return out
+
+    return f
+
+
+def _cable_laws(w0: float, w: Window, rec: QuarcRecording, rest: float) -> dict[str, Any]:
+    """The candidate arm friction laws, each with its starts: the stiffness from the quarter period and four
+    times it (a heavily damped return crosses its rest late), the tanh knee either side of the return's
+    speeds."""
+    pos = (0.0, np.inf)
+
+    def common(k: float) -> list[Param]:
+        return [
+            Param("k/E", k, 0.01 * w0**2, 100 * w0**2, unit="1/s^2", physical=pos),
+            Param("theta_rest", rest, rest - 0.3, rest + 0.3, unit="rad"),
+            *release_params(rec, w),
+        ]
+
+    def cE(c: float) -> Param:
+        return Param("c/E", c, 0.0, 50 * w0, unit="1/s", physical=pos)
+
+    def law(name: str, k: float, v0: float) -> list[Param]:
+        if name == "tanh":
+            return [
+                *common(k),
+                Param("c_arm/E", w0, 0.0, 50 * w0, unit="1/s", physical=pos),
+                Param("v_arm", v0, 0.005, 20.0, unit="rad/s", physical=pos),
+            ]
+        if name == "viscous":
+            return [*common(k), cE(w0)]
+        return [*common(k), cE(w0 / 2), Param("T_arm/E", w0 / 4, 0.0, 50 * w0, None, "1/s^2", pos)]
+
+    ks = (w0**2, 4 * w0**2)
+    return {
+        "tanh": ([law("tanh", k, v0) for k in ks for v0 in (0.5, 5.0)], {}),
+        "viscous": ([law("viscous", k, 0.0) for k in ks], {}),
+        "coulomb+viscous": ([law("coulomb+viscous", k, 0.0) for k in ks], {}),
+    }
+
+
+def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validate: bool = True) -> KindFit:
+    """Fit a cable return (motor unpowered): the cable's ``k/E`` [1/s^2] and ``theta_rest`` [rad], and the arm
+    friction over the total arm inertia ``E`` in one of :data:`ARM_FRICTION_MODELS` (``"auto"``: the best
+    held-out fit). The recording sees only these ratios; the preset's ``k_cable``, ``c``, ``T_arm`` use
+    ``base``'s ``E`` (a voltage pulse identifies it, :func:`furutalab.ident.pulsefits.fit_arm`).
+    ``validate=False`` (a given ``friction`` only) skips the held-out fit and the validation."""
     if rec.kind != "cable-return":
         raise ParameterError(f"fit_cable needs a cable-return recording, got {rec.kind!r}")
+    if friction not in (*ARM_FRICTION_MODELS, "auto"):
+        raise ParameterError(f"friction must be 'auto' or one of {ARM_FRICTION_MODELS}, got {friction!r}")
     w = release(rec)
     th = w.take(rec, "theta")
-    p = base.params
-    E = p.E
-    # start: a quarter period from the release to the first zero crossing of theta - rest
     rest = float(th[-1])
     cross = np.nonzero(np.diff(np.signbit(th - rest)))[0]
-    tq = float(w.t(rec)[cross[0]]) if cross.size else 0.3
-    k0 = E * (np.pi / (2 * tq)) ** 2
-    params = [
-        Param("k_cable", k0, 0.01 * k0, 100 * k0, unit="N m/rad"),
-        Param("theta_rest", rest, rest - 0.3, rest + 0.3, unit="rad"),
-        Param("c_arm", 2 * 0.5 * np.sqrt(k0 * E), 0.0, 50 * np.sqrt(k0 * E), unit="N m s/rad"),  # zeta 0.5
-        Param("v_arm", 0.5, 0.005, 20.0, unit="rad/s"),
-        *_release_params(rec, w),
-    ]
-    if estimate_inertia:
-        params.insert(0, Param("J_arm", p.J_arm, 0.05 * p.J_arm, 20 * p.J_arm, p.J_arm, "kg m^2"))
+    tq = float(w.t(rec)[cross[0]]) if cross.size else 0.3  # a quarter period to the first crossing of the rest
+    laws = _cable_laws(np.pi / (2 * tq), w, rec, rest)
+    cands = laws if friction == "auto" else {friction: laws[friction]}
+    predict = predictor(rec, base, release_state, arm_to_rig(base.params))
+    best, full, first, scores = select(
+        rec, predict, {"theta": COUNT}, cands, w, "cable return, output error", held_out=validate
+    )
+    values = arm_to_rig(base.params)(point(full))
+    values.pop("J_arm")
+    src = rec.path.rsplit("/", 1)[-1]
+    prov = {k: f"identified over the datasheet's total arm inertia E from {src}" for k in ("k_cable", "c", "T_arm")}
+    prov.update(theta_rest=f"identified from {src}", v_arm=f"{best} arm friction, from {src}")
+    return KindFit(
+        rec.kind,
+        rec.path,
+        {"cable return": full},
+        f"linear cable spring, {best} arm friction",
+        scores,
+        preset=values,
+        provenance=prov,
+        validation={rec.kind: validate_fit(rec, predict, full, first, w, "theta")} if validate else {},
+    )
 
-    resid = _residual(rec, base, {"theta": COUNT}, _release_state)
-    fits = []
-    for v0 in (0.5, 5.0):  # two starts: the friction's knee is either side of the return's speeds
-        ps = [dataclasses.replace(q, start=v0) if q.name == "v_arm" else q for q in params]
-        fits.append(fit_output_error(resid, ps, fixed={"c": 0.0}, method="cable return, output error"))
-    fit = min(fits, key=lambda f: f.rss)
-    return KindFit(rec.kind, rec.path, fit, "linear cable spring, saturating friction T tanh(v / v_arm)")
 
-
-# ------------------------------------------------------------------------------------ voltage pulse
+# ------------------------------------------------------------------------------------ motor
 def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estimate]:
     """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m(k - lag) = R_m I_m(k) + k_m theta'(k)`` over the
     whole pulse recording (linear least squares on the aligned pair; ``lag`` from :func:`motor_lag` when None),
@@ -264,130 +517,3 @@ def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estim
     rms = float(np.sqrt(np.mean(r**2)))
     how = f"V(k-{lag}) = R I(k) + k w(k), block bootstrap"
     return {n: Estimate(n, float(x[i]), interval(draws[:, i]), how, rms) for i, n in enumerate(("R_m", "k_m"))}
-
-
-def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:
-    """The end-stop contact alone: the arm (its effective inertia ``E - F^2/G``, the pendulum's share of an
-    impulsive torque) from the recorded angle and speed just before the stop into the stop and back out."""
-    from furutalab.ident.experiments import arm_only
-    from furutalab.ident.replay import Window, _plant
-    from furutalab.ident.replay import channels as sim_channels
-
-    p = rig.params
-    J_eff = p.E - p.F**2 / p.G
-    th = rec.data["theta"]
-    t = rec.t[i_on:i_end] - rec.t[i_on]
-    v0 = float((th[i_on] - th[i_on - 3]) / (rec.t[i_on] - rec.t[i_on - 3]))
-    arm = Rig(arm_only(p.replace(J_arm=J_eff, c=0.0)), RigParams.ideal())
-    w = Window(i_on, i_end)
-    y = w.take(rec, "theta")
-    peak = float(np.max(y))
-
-    def resid(v: dict[str, float]) -> NDArray[np.float64]:
-        hw = arm.hardware.replace(stops=EndStops(v["stop_angle"], v["k_stop"], v["restitution"]))
-        r = simulate_kind(
-            "cable-return", Rig(arm.params, hw), float(t[-1]), rec.dt, (v["theta_on"], 0.0, v["v_on"], 0.0)
-        )
-        return (sim_channels("cable-return", r, _plant("cable-return", rig).hardware)["theta"][: t.size] - y) / COUNT
-
-    k0 = J_eff * (v0 / max(peak - (peak - 4 * COUNT), COUNT)) ** 2
-    params = [
-        Param("stop_angle", peak - 4 * COUNT, peak - 20 * COUNT, peak, 0.75 * np.pi, "rad"),
-        Param("k_stop", k0, 0.01 * k0, 100 * k0, unit="N m/rad"),
-        Param("restitution", 0.5, 0.15, 1.0),
-        Param("theta_on", float(y[0]), float(y[0]) - COUNT, float(y[0]) + COUNT, unit="rad"),
-        Param("v_on", v0, 0.5 * v0, 1.5 * v0, unit="rad/s"),
-    ]
-    return fit_output_error(resid, params, method="end-stop contact, output error (arm's effective inertia)")
-
-
-def _flight(rec: QuarcRecording, rig: Rig) -> tuple[Callable[[dict[str, float]], NDArray[np.float64]], int, int]:
-    """The residual of the pulse's flight from rest to just before the stop (theta and I_m, each over its
-    spread), and the indices of the contact's start and of the peak."""
-    from furutalab.ident.replay import Window
-
-    th = rec.data["theta"]
-    i_pk = int(np.argmax(np.abs(th)))
-    if abs(th[i_pk]) < 0.5 * np.pi or i_pk + 20 > th.size:
-        raise ParameterError(
-            f"{rec.path!r}: the arm reaches {th[i_pk]:.3g} rad at most, or stops there at the end of the recording; "
-            "the pulse must drive it into an end stop and back"
-        )
-    i_on = int(np.nonzero(np.abs(th[: i_pk + 1]) >= abs(th[i_pk]) - 6 * COUNT)[0][0])
-    flight = Window(0, i_on)
-    w = {"theta": float(np.std(flight.take(rec, "theta"))), "Im": float(np.std(flight.take(rec, "Im")))}
-    return _residual(rec, rig, w, lambda v: start_state(rec, flight), window=flight), i_on, i_pk
-
-
-def _pulse_parts(rec: QuarcRecording, base: Rig) -> tuple[dict[str, Estimate], Rig]:
-    if rec.kind != "voltage-pulse":
-        raise ParameterError(f"the arm's inertia needs a voltage-pulse recording, got {rec.kind!r}")
-    motor = fit_motor(rec)
-    rig = apply(base, {k: e.value for k, e in motor.items()})
-    return motor, Rig(rig.params, rig.hardware.replace(stops=None), rig.payload)
-
-
-def fit_pulse(rec: QuarcRecording, base: Rig) -> KindFit:
-    """Fit a voltage pulse into the end stop.
-
-    1. ``R_m``, ``k_m`` from the electrical equation (:func:`fit_motor`);
-    2. ``J_arm`` [kg m^2] by output error on theta and the current over the flight from rest to just before
-       the stop, with the cable and the arm friction of ``base`` (from :func:`fit_cable`);
-    3. the stop's angle [rad], stiffness ``k_stop`` [N m/rad] and ``restitution`` from the contact alone
-       (:func:`_contact_fit`), since the pendulum, which is not logged, whips round after the impact.
-    """
-    motor, rig = _pulse_parts(rec, base)
-    resid, i_on, i_pk = _flight(rec, rig)
-    p = rig.params
-    fit = fit_output_error(
-        resid,
-        [Param("J_arm", p.J_arm, 0.05 * p.J_arm, 20 * p.J_arm, p.J_arm, "kg m^2")],
-        method="voltage pulse, output error on theta and I_m (flight to the stop)",
-    )
-    contact = _contact_fit(rec, apply(rig, {"J_arm": fit.value("J_arm")}), max(i_on - 2, 3), min(i_pk + 25, rec.t.size))
-    return KindFit(
-        rec.kind, rec.path, fit, "voltage amplifier, R-L motor; push-only stop", extra=motor, contact=contact
-    )
-
-
-def fit_arm(cable: QuarcRecording, pulse: QuarcRecording, base: Rig) -> KindFit:
-    """The arm from a cable return and a voltage pulse together: ``J_arm``, the cable (``k_cable``,
-    ``theta_rest``) and the friction (``c_arm``, ``v_arm``) by output error on both recordings at once (the
-    cable return alone fixes only their ratios to the inertia; the pulse's known motor torque fixes the
-    scale), then the motor constants and the stop as :func:`fit_pulse` does."""
-    if cable.kind != "cable-return":
-        raise ParameterError(f"fit_arm needs a cable-return recording first, got {cable.kind!r}")
-    motor, rig = _pulse_parts(pulse, base)
-    w = release(cable)
-    r_cable = _residual(cable, rig, {"theta": COUNT}, _release_state)
-    r_pulse, i_on, i_pk = _flight(pulse, rig)
-
-    def resid(v: dict[str, float]) -> NDArray[np.float64]:
-        a, b = r_cable(v), r_pulse(v)
-        return np.concatenate([a / np.sqrt(a.size), b / np.sqrt(b.size)])  # each recording weighs the same
-
-    p = rig.params
-    start = fit_cable(cable, rig).values()
-    params = [
-        Param("J_arm", p.J_arm, 0.05 * p.J_arm, 20 * p.J_arm, p.J_arm, "kg m^2"),
-        Param("k_cable", start["k_cable"], 0.01 * start["k_cable"], 100 * start["k_cable"], unit="N m/rad"),
-        Param("theta_rest", start["theta_rest"], start["theta_rest"] - 0.3, start["theta_rest"] + 0.3, unit="rad"),
-        Param("c_arm", start["c_arm"], 0.0, 100 * start["c_arm"] + 1e-6, unit="N m s/rad"),
-        Param("v_arm", start["v_arm"], 0.005, 20.0, unit="rad/s"),
-        *_release_params(cable, w, start),
-    ]
-    fits = []
-    for J0 in (p.J_arm, 0.4 * p.J_arm):  # two starts: the pulse's inertia and the cable's friction trade off
-        ps = [dataclasses.replace(q, start=J0) if q.name == "J_arm" else q for q in params]
-        fits.append(fit_output_error(resid, ps, fixed={"c": 0.0}, method="cable return + pulse flight, output error"))
-    fit = min(fits, key=lambda f: f.rss)
-    found = {n: fit.value(n) for n in (*fit.names, *fit.fixed)}
-    contact = _contact_fit(pulse, apply(rig, found), max(i_on - 2, 3), min(i_pk + 25, pulse.t.size))
-    return KindFit(
-        "arm",
-        f"{cable.path} + {pulse.path}",
-        fit,
-        "linear cable spring, saturating friction; voltage amplifier, R-L motor; push-only stop",
-        extra=motor,
-        contact=contact,
-    )

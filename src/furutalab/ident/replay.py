@@ -36,6 +36,9 @@ __all__ = [
     "motor_lag",
     "motor_regression",
     "input_volts",
+    "simulate_window",
+    "fitted_start",
+    "peaks",
 ]
 
 #: one encoder count [rad]
@@ -56,7 +59,7 @@ class Window:
         return rec.data[name][self.i0 : self.i1]
 
 
-def _peaks(x: NDArray[np.float64], band: float = 1.5 * COUNT) -> NDArray[np.intp]:
+def peaks(x: NDArray[np.float64], band: float = 1.5 * COUNT) -> NDArray[np.intp]:
     """Index of the largest |x| in each swing: the stretches between sign changes of x, where a sign change
     needs |x| past ``band`` (so that encoder steps near zero do not split a swing)."""
     side = np.where(x > band, 1, np.where(x < -band, -1, 0))
@@ -73,7 +76,7 @@ def rest_angle(alpha: NDArray[np.float64]) -> float:
     """The hanging rest of a free oscillation [rad]: the median midpoint of consecutive swing extremes (a first
     guess from the recording's last tenth finds the swings)."""
     guess = float(np.median(alpha[-max(alpha.size // 10, 1) :]))
-    pk = _peaks(alpha - guess)
+    pk = peaks(alpha - guess)
     if pk.size < 2:
         return guess
     mid = 0.5 * (alpha[pk[1:]] + alpha[pk[:-1]])
@@ -84,7 +87,7 @@ def _free_window(rec: QuarcRecording) -> Window:
     al = rec.data["alpha"]
     rest = rest_angle(al)
     d = al - rest
-    pk = _peaks(d)
+    pk = peaks(d)
     amp = np.abs(d[pk])
     big = pk[amp > 4 * COUNT]
     if big.size < 2:
@@ -207,6 +210,14 @@ def simulate_kind(
     return simulate(plant, playback(u, dt=dt), sc)
 
 
+def simulate_window(rec: QuarcRecording, rig: Rig, w: Window, x0: Any) -> dict[str, NDArray[np.float64]]:
+    """The simulated counterparts of ``rec``'s channels over window ``w`` on ``rig``, from state ``x0``, with
+    the recorded input (:func:`input_volts`)."""
+    t = w.t(rec)
+    r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, x0, input_volts(rec, w))
+    return {k: v[: t.size] for k, v in channels(rec.kind, r, _plant(rec.kind, rig).hardware).items()}
+
+
 def start_state(rec: QuarcRecording, w: Window) -> tuple[float, float, float, float]:
     """The rig state at the window's start (the table above)."""
     if rec.kind == "free-oscillation":
@@ -262,8 +273,50 @@ def channels(kind: str, r: Any, hw: RigParams) -> dict[str, NDArray[np.float64]]
     return out
 
 
-def replay(rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Window | None = None) -> Replay:
-    """Replay ``rec`` on ``rig`` from the recorded start, with the recorded input; score every channel.
+def fitted_start(rec: QuarcRecording, rig: Rig, w: Window) -> tuple[tuple[float, ...], float]:
+    """The start state that best replays ``rec`` on ``rig`` over ``w``, and the pendulum encoder's offset from
+    the hanging rest [rad] (0 for the arm's recordings): output error over the start alone, within the counts
+    the encoder hides (a free oscillation's angle within two counts, its rate within two counts per sample,
+    the offset within three counts; a cable return's angle within a count, its rate within 0.5 rad/s). A
+    voltage pulse starts at rest."""
+    from furutalab.ident.oe import Param, fit_output_error
+
+    if rec.kind == "voltage-pulse":
+        return start_state(rec, w), 0.0
+    ch = "alpha" if rec.kind == "free-oscillation" else "theta"
+    y = w.take(rec, ch)
+    if rec.kind == "free-oscillation":
+        rest, a0 = rest_angle(rec.data["alpha"]), float(y[0])
+        params = [
+            Param("offset", rest, rest - 3 * COUNT, rest + 3 * COUNT),
+            Param("angle", a0, a0 - 2 * COUNT, a0 + 2 * COUNT),
+            Param("rate", 0.0, -2 * COUNT / rec.dt, 2 * COUNT / rec.dt),
+        ]
+
+        def x0(v: dict[str, float]) -> tuple[float, ...]:
+            return (0.0, np.pi + v["angle"] - v["offset"], 0.0, v["rate"])
+
+    else:
+        th0 = float(y[0])
+        params = [Param("angle", th0, th0 - COUNT, th0 + COUNT), Param("rate", 0.0, -0.5, 0.5)]
+
+        def x0(v: dict[str, float]) -> tuple[float, ...]:
+            return (v["angle"], np.pi, v["rate"], 0.0)
+
+    def resid(v: dict[str, float]) -> NDArray[np.float64]:
+        return (simulate_window(rec, rig, w, x0(v))[ch] + v.get("offset", 0.0) - y) / COUNT
+
+    f = fit_output_error(resid, params, method="start state")
+    v = {n: f.value(n) for n in f.names}
+    return x0(v), v.get("offset", 0.0)
+
+
+def replay(
+    rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Window | None = None, start: str = "fitted"
+) -> Replay:
+    """Replay ``rec`` on ``rig`` with the recorded input from the start state fitted to the recording
+    (``start="fitted"``, :func:`fitted_start`) or from its raw first sample (``"recorded"``); score every
+    channel.
 
     Examples
     --------
@@ -274,11 +327,14 @@ def replay(rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Wind
     >>> r.fit["theta"] < 0  # the datasheet rig has no cable spring: the arm stays where it was released
     True
     """
+    if start not in ("fitted", "recorded"):
+        raise ParameterError(f"start must be 'fitted' or 'recorded', got {start!r}")
     w = window or release(rec)
     t = w.t(rec)
-    volts = input_volts(rec, w)
-    r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, start_state(rec, w), volts)
-    sim = {k: v[: t.size] for k, v in channels(rec.kind, r, _plant(rec.kind, rig).hardware).items()}
+    x0, off = fitted_start(rec, rig, w) if start == "fitted" else (start_state(rec, w), 0.0)
+    sim = simulate_window(rec, rig, w, x0)
+    if "alpha" in sim:
+        sim["alpha"] = sim["alpha"] + off
     recd = {k: w.take(rec, k) for k in sim}
     fit = {k: fit_percent(recd[k], sim[k]) for k in sim}
     rmse = {k: float(np.sqrt(np.mean((recd[k] - sim[k]) ** 2))) for k in sim}

@@ -17,7 +17,16 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["block_length", "block_resample", "bootstrap_draws", "to_free", "from_free", "interval", "Bounds"]
+__all__ = [
+    "block_length",
+    "block_resample",
+    "bootstrap_draws",
+    "shift_draws",
+    "to_free",
+    "from_free",
+    "interval",
+    "Bounds",
+]
 
 #: a parameter's physical bounds ``(lower, upper)``; either may be infinite
 Bounds = tuple[float, float]
@@ -71,18 +80,20 @@ def block_resample(
 
 
 def to_free(x: NDArray[np.float64], bounds: Sequence[Bounds]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Each parameter in coordinates without bounds, and ``dx/du`` there (0 at a bound)."""
-    u, d = np.empty(len(x)), np.empty(len(x))
-    for i, (v, (lo, hi)) in enumerate(zip(x, bounds, strict=True)):
+    """Parameters (along the last axis) in coordinates without bounds, and ``dx/du`` there (0 at a bound)."""
+    x = np.asarray(x, float)
+    u, d = np.empty_like(x), np.empty_like(x)
+    for i, (lo, hi) in enumerate(bounds):
+        v = x[..., i]
         if np.isfinite(lo) and np.isfinite(hi):
             s = np.clip((v - lo) / (hi - lo), 1e-300, 1 - 1e-16)
-            u[i], d[i] = np.log(s / (1 - s)), (v - lo) * (hi - v) / (hi - lo)
+            u[..., i], d[..., i] = np.log(s / (1 - s)), (v - lo) * (hi - v) / (hi - lo)
         elif np.isfinite(lo):
-            u[i], d[i] = np.log(max(v - lo, 1e-300)), v - lo
+            u[..., i], d[..., i] = np.log(np.maximum(v - lo, 1e-300)), v - lo
         elif np.isfinite(hi):
-            u[i], d[i] = -np.log(max(hi - v, 1e-300)), hi - v
+            u[..., i], d[..., i] = -np.log(np.maximum(hi - v, 1e-300)), hi - v
         else:
-            u[i], d[i] = v, 1.0
+            u[..., i], d[..., i] = v, 1.0
     return u, d
 
 
@@ -115,7 +126,7 @@ def bootstrap_draws(
     """Parameter draws ``(n_boot, p)`` from a residual block bootstrap of a least-squares fit: ``J`` the
     residual's Jacobian at ``x``, ``r`` the residuals. A parameter at a bound is perturbed linearly and clipped
     to it (a one-sided interval); the others in the coordinates of :func:`to_free`."""
-    u, d = to_free(x, bounds)
+    u, d = to_free(np.asarray(x, float), bounds)
     at_bound = np.abs(d) < 1e-9 * np.maximum(np.abs(x), 1e-300)
     scale = np.where(at_bound, 1.0, d)
     Ju = J * scale
@@ -126,6 +137,20 @@ def bootstrap_draws(
     hi = np.array([b[1] for b in bounds])
     lin = np.clip(x + du, lo, hi)
     return np.where(at_bound, lin, draws)
+
+
+def shift_draws(
+    draws: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64], bounds: Sequence[Bounds]
+) -> NDArray[np.float64]:
+    """``draws`` moved by the first-order perturbations ``dx`` (one row per draw), added in the coordinates of
+    :func:`to_free` so that the result stays inside ``bounds``."""
+    u, _ = to_free(draws, bounds)
+    _, d = to_free(np.asarray(x, float), bounds)
+    safe = np.where(np.abs(d) > 0, d, 1.0)
+    moved = from_free(u + dx / safe, bounds)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    return np.where(np.abs(d) > 0, moved, np.clip(draws + dx, lo, hi))
 
 
 def interval(draws: NDArray[np.float64], level: float = 0.95) -> tuple[float, float]:
