@@ -66,19 +66,20 @@ def _cable(rec: QuarcRecording) -> None:
     w = release(rec)
     after = w.take(rec, "theta")
     swings = peaks(after - after[-1], band=3 * COUNT).size
-    if swings > MAX_CABLE_SWINGS:
-        raise ParameterError(
-            f"{rec.path!r}: column 'theta' swings {swings} times about its rest after the release; the cable "
-            f"returns the arm in a few: is this a free oscillation? Pass it as kind free-oscillation"
-        )
     i_peak = int(np.argmax(np.abs(th)))
     still = np.nonzero(np.abs(th[: i_peak + 1] - th[i_peak]) > 0.5 * COUNT)[0]
     held = float(rec.t[w.i0] - rec.t[still[-1] + 1 if still.size else 0])
-    if held < MIN_HOLD_S:
+    if held < MIN_HOLD_S and abs(th[i_peak]) >= 0.5 * np.pi:
         raise ParameterError(
             f"{rec.path!r}: column 'theta' reaches its largest angle {th[i_peak]:.3g} rad in motion (held for "
             f"{held:.3g} s): a cable return holds the arm still before releasing it; is this a voltage pulse's "
             f"angle? Pass it as kind voltage-pulse with its Vm, Im and theta_dot columns"
+        )
+    if held < MIN_HOLD_S or swings > MAX_CABLE_SWINGS:
+        raise ParameterError(
+            f"{rec.path!r}: column 'theta' is held {held:.3g} s before the release and swings {swings} times about "
+            f"its rest after it; a cable return holds the arm still, then returns in a few swings: is this a free "
+            f"oscillation? Pass it as kind free-oscillation"
         )
 
 

@@ -148,7 +148,7 @@ def _solve(
     def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
         return resid({**fixed, **dict(zip(names, x, strict=True))})
 
-    x0 = np.array([p.start for p in free])
+    x0 = np.array([min(max(p.start, p.lower), p.upper) for p in free])  # a start outside its bounds: clipped
     scale = np.array([max(abs(p.start), 1e-3 * (p.upper - p.lower), 1e-12) for p in free])
     res = least_squares(
         fun, x0, bounds=([p.lower for p in free], [p.upper for p in free]), x_scale=scale, diff_step=1e-6

@@ -70,9 +70,10 @@ def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str =
     Examples
     --------
     >>> from furutalab.data import qube_servo_3
-    >>> ident = identify_qube({"free-oscillation": qube_servo_3("free-oscillation")}, Rig.preset("qube-servo-3"))
-    >>> ident.provenance["J_pen"].startswith("identified")
-    True
+    >>> files = {"free-oscillation": qube_servo_3("free-oscillation")}
+    >>> ident = identify_qube(files, Rig.preset("qube-servo-3"), friction="viscous")
+    >>> ident.provenance["J_pen"]
+    'J_pen = G - m l^2 with the datasheet m, l, g, from alpha_free_oscilation.csv'
     """
     unknown = sorted(set(files) - set(KINDS))
     if unknown or not files:

@@ -365,7 +365,11 @@ def fit_pendulum(
     derived = _pendulum_split(full, p, tolerance)
     values = _pendulum_to_rig(p)(point(full))
     src = rec.path.rsplit("/", 1)[-1]
-    prov = {k: f"{derived[k].method.split(';')[0]}, from {src}" for k in ("J_pen", "b_p", "T_pen") if k in derived}
+    prov = {
+        k: f"{derived[k].method.split(';')[0]} with the datasheet m, l, g, from {src}"
+        for k in ("J_pen", "b_p", "T_pen")
+        if k in derived
+    }
     for k in ("b_p", "T_pen"):
         prov.setdefault(k, f"0 by the model chosen for {src} ({best} bearing friction)")
     return KindFit(
