@@ -63,3 +63,17 @@ def test_karnopp_friction_has_no_small_signal_slope():
         linearize_rig(r)
     ok = Rig(r.params, r.hardware.replace(friction=ArmFriction("none")))
     assert linearize_rig(ok).A.shape == (4, 4)
+
+
+def test_lq_design_on_the_identified_rig_sees_its_cable_and_damping():
+    # the vendor-style voltage model of the identified rig now carries the cable spring and the arm damping;
+    # the LQ gain on the arm rate changes by more than 5 % against the model without them
+    from furutalab.plant.quanser import lqr_gain, voltage_model
+
+    rig = Rig.preset("qube-servo-3-identified")
+    bare = Rig(rig.params.replace(c=0.0), rig.hardware.replace(cable=None, friction=None, pendulum_friction=None))
+    K, K0 = lqr_gain(*voltage_model(rig)), lqr_gain(*voltage_model(bare))
+    assert abs(K[2] / K0[2] - 1) > 0.05, (K, K0)
+    A, _ = voltage_model(rig)
+    A0, _ = voltage_model(bare)
+    assert A[2, 0] != A0[2, 0] and A[2, 2] < A0[2, 2]  # spring on theta, more damping on theta'

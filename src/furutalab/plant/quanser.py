@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from furutalab.plant.model import linearize
 from furutalab.plant.rig import Rig
+from furutalab.plant.rig_linear import linearize_rig
 
 __all__ = ["quanser_model", "voltage_model", "lqr_gain", "SIGN"]
 
@@ -52,8 +52,9 @@ def quanser_model(
 
 def voltage_model(rig: Rig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """furutalab's upright linearisation of ``rig`` with the voltage as input, in Quanser's coordinates: the
-    torque ``K_t (V - K_b theta') / R_a`` of a voltage-driven motor (inductance neglected)."""
-    lin = linearize(rig.params, "upright")
+    torque ``K_t (V - K_b theta') / R_a`` of a voltage-driven motor (inductance neglected), with the rig's cable
+    spring and small-signal friction (:func:`furutalab.plant.rig_linear.linearize_rig`)."""
+    lin = linearize_rig(rig, "upright", actuator=False)
     hw = rig.hardware
     T = np.diag(SIGN)
     A = T @ lin.A @ T
