@@ -304,3 +304,12 @@ def test_qube2_preset_gain_differs_from_the_vendors_only_by_the_rotor_and_hub():
 def test_shipped_data_is_small():
     total = sum(p.stat().st_size for p in Path(qube_servo_3("cable-return")).parent.iterdir())
     assert total < 500_000
+
+
+def test_replay_starts_from_the_fitted_state_by_default():
+    rec = read_quarc(qube_servo_3("free-oscillation"), "free-oscillation")
+    rig = Rig.preset("qube-servo-3-identified")
+    fitted, raw = replay(rec, rig), replay(rec, rig, start="recorded")
+    assert fitted.fit["alpha"] > raw.fit["alpha"] + 3  # the encoder hides the first count and the rest offset
+    with pytest.raises(ParameterError, match="start must be"):
+        replay(rec, rig, start="zero")

@@ -365,7 +365,7 @@ def fit_pendulum(
     derived = _pendulum_split(full, p, tolerance)
     values = _pendulum_to_rig(p)(point(full))
     src = rec.path.rsplit("/", 1)[-1]
-    prov = {
+    prov: dict[str, str] = {
         k: f"{derived[k].method.split(';')[0]} with the datasheet m, l, g, from {src}"
         for k in ("J_pen", "b_p", "T_pen")
         if k in derived
@@ -517,7 +517,7 @@ def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estim
     A, V = motor_regression(rec, lag)
     x, *_ = np.linalg.lstsq(A, V, rcond=None)
     r = A @ x - V
-    draws = bootstrap_draws(A, r, x, [(0.0, np.inf)] * 2)
+    draws = bootstrap_draws(A, r, np.asarray(x, np.float64), [(0.0, np.inf)] * 2)
     rms = float(np.sqrt(np.mean(r**2)))
     how = f"V(k-{lag}) = R I(k) + k w(k), block bootstrap"
     return {n: Estimate(n, float(x[i]), interval(draws[:, i]), how, rms) for i, n in enumerate(("R_m", "k_m"))}

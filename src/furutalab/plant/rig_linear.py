@@ -46,9 +46,7 @@ def small_signal_damping(rig: Rig, *, actuator: bool = True) -> tuple[float, flo
     return arm, pen
 
 
-def linearize_rig(
-    rig: Rig, about: Literal["upright", "hanging"] = "upright", *, actuator: bool = True
-) -> LinearModel:
+def linearize_rig(rig: Rig, about: Literal["upright", "hanging"] = "upright", *, actuator: bool = True) -> LinearModel:
     """Linearise ``rig`` about the upright or hanging equilibrium with its cable spring and small-signal
     damping (the module's list); ``actuator=False`` leaves out the back-EMF (for a model that adds it itself).
 
