@@ -33,7 +33,9 @@ def _vector(task: str) -> Any:
 
 
 def register_envs() -> None:
-    """Register ``furutalab/Balance-v2``, ``furutalab/SwingUp-v2`` and ``furutalab/SwingUpBalance-v2`` (with
+    """Register the tasks with Gymnasium (the package's ``gymnasium.envs`` entry point).
+
+    ``furutalab/Balance-v2``, ``furutalab/SwingUp-v2`` and ``furutalab/SwingUpBalance-v2`` (with
     ``max_episode_steps``: Gymnasium's ``TimeLimit`` truncates) and ``furutalab/Real-v1`` (a hardware device).
     The ``-v1`` tasks are retired (their swing-up rewards paid for spinning): Gymnasium's ``make`` names ``-v2``."""
     for name, t in TASKS.items():

@@ -16,10 +16,9 @@ oscillation: identify a rig's Table 1 from recorded data.
 from __future__ import annotations
 
 from furutalab.ident.compression import FRF, TSP, compress, tsp
+from furutalab.ident.configs import arm_locked, arm_only
 from furutalab.ident.experiments import (
     Identification,
-    arm_locked,
-    arm_only,
     fit_pendulum_viscous,
     frf_from_recording,
     identify_frf,

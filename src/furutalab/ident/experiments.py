@@ -11,22 +11,13 @@ from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
 from furutalab.ident.compression import FRF, TSP, compress, tsp
+from furutalab.ident.configs import arm_locked, arm_only
 from furutalab.ident.fits import Estimate, fit_arm_frf, fit_staircase, identify_params
 from furutalab.ident.recording import Recording, estimates_summary
 from furutalab.plant.params import PendulumParams
 
 
 # ------------------------------------------------------------------------------------ experiments
-def arm_only(params: PendulumParams) -> PendulumParams:
-    """The rig with the pendulum removed (a negligible pendulum, so ``E = J_arm``)."""
-    return params.replace(m=1e-9, J_pen=1e-12, b_p=0.0)
-
-
-def arm_locked(params: PendulumParams) -> PendulumParams:
-    """The rig with the arm locked (an immovable arm inertia)."""
-    return params.replace(J_arm=1e9)
-
-
 def run_staircase(
     rig: Any,
     *,
@@ -199,13 +190,15 @@ def fit_pendulum_viscous(
     rec: Recording, rig: Any, *, true: tuple[float, float] | None = None
 ) -> tuple[Estimate, Estimate]:
     """``J_pen`` and ``b_p`` from a free-oscillation recording of furutalab's format (arm locked), by output
-    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing)."""
+    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing; the simulated
+    rig's m, l, g are exact)."""
     import dataclasses
 
     from furutalab.ident.realfits import fit_pendulum, free_oscillation_recording
+    from furutalab.ident.splits import EXACT
 
     delta = rec.phi - np.pi * np.round(np.median(rec.phi) / np.pi)
-    f = fit_pendulum(free_oscillation_recording(rec.t, delta), rig, friction="viscous")
+    f = fit_pendulum(free_oscillation_recording(rec.t, delta), rig, friction="viscous", tolerance=EXACT, validate=False)
     est = f.estimates()
     tv = (None, None) if true is None else true
     return (dataclasses.replace(est["J_pen"], true=tv[0]), dataclasses.replace(est["b_p"], true=tv[1]))

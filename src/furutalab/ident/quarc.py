@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
-from furutalab.ident.recording import _read_text
+from furutalab.ident.recording import read_text_file
 
 __all__ = ["Layout", "LAYOUTS", "QuarcRecording", "read_quarc", "angle_unit"]
 
@@ -161,7 +161,7 @@ def read_quarc(path: str | Path, kind: str, *, unit: str | None = None) -> Quarc
         raise ParameterError(f"unit must be 'deg', 'rad' or None, got {unit!r}")
     lay = LAYOUTS[kind]
     p = Path(path)
-    a = _rows(p, _read_text(p), len(lay.columns))
+    a = _rows(p, read_text_file(p), len(lay.columns))
     t = a[:, 0]
     dt = _check_time(p, t)
     data: dict[str, NDArray[np.float64]] = {}

@@ -51,7 +51,7 @@ MAX_RATE = 100.0
 _INT_KEYS = {"period_samples": (16, 10**7), "periods": (1, 10**4), "delay_samples": (0, 100)}
 
 
-def _read_text(p: Path) -> str:
+def read_text_file(p: Path) -> str:
     """The file as text: UTF-8 (a byte-order mark is accepted); UTF-16, other encodings and binary files refused."""
     try:
         raw = p.read_bytes()
@@ -97,7 +97,7 @@ def read_recording(path: str | Path) -> Recording:
     """Read a recording (see :func:`write_recording`); bad files raise :class:`ParameterError` naming the row and
     column, and suspicious magnitudes warn (a time column in ms, angles in degrees, torque in mN m)."""
     p = Path(path)
-    text = _read_text(p)
+    text = read_text_file(p)
     meta: dict[str, float] = {}
     lines = text.splitlines()
     body_start = 0

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from furutalab.plant.model import linearize
 from furutalab.plant.rig import Rig
+from furutalab.plant.rig_linear import linearize_rig
 
 __all__ = ["quanser_model", "voltage_model", "lqr_gain", "SIGN"]
 
@@ -84,7 +84,8 @@ def voltage_model(rig: Rig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return furutalab's upright linearisation of ``rig`` with the voltage as input, in Quanser's coordinates.
 
     The motor gives the torque ``K_t (V - K_b theta') / R_a`` (inductance neglected); the mechanics are Eq. (2)
-    (:func:`furutalab.plant.model.linearize`), the states mapped by :data:`SIGN` (docs/rig.md).
+    with the rig's cable spring and small-signal friction (:func:`furutalab.plant.rig_linear.linearize_rig`), the
+    states mapped by :data:`SIGN` (docs/rig.md).
 
     Parameters
     ----------
@@ -105,7 +106,7 @@ def voltage_model(rig: Rig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     >>> A.shape, B.shape
     ((4, 4), (4, 1))
     """
-    lin = linearize(rig.params, "upright")
+    lin = linearize_rig(rig, "upright", actuator=False)
     hw = rig.hardware
     T = np.diag(SIGN)
     A = T @ lin.A @ T
