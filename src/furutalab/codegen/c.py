@@ -297,7 +297,7 @@ def _block_cost(code: int, par: NDArray[np.float64], p0: int) -> tuple[int, dict
         mv += 2 * m * (2 * nw + 2 * pa) + 2 * m * m + 2 * m * m  # s, u_L, P s, L^-1 P s
         return mv + 8 * m + 12, {"sqrt": 2}
     if code == BLK_SWING:
-        return 75, {"sin": 1, "cos": 1, "tanh": 1, "floor": 1}
+        return 75 + 2 * 48 + 16, {"sin": 1, "cos": 1, "tanh": 1, "floor": 1, "sqrt": 2}
     if code == BLK_TABLE:
         return 1, {}
     if code == BLK_VEL_PI:

@@ -91,10 +91,21 @@ SWING_FIELDS = (
     "dt",
     "torque_limit",
     "theta_rate",
+    "kick",
+    "theta_max",
+    "a_brake",
+    "k_v",
+    "b_emf",
+    "c_catch",
+    "c_fall",
+    "P",
 )
+#: entries of each swing-up field: scalars, then the catch region's 4 x 4 Lyapunov matrix P (row-major)
+SWING_SIZES = (1,) * (len(SWING_FIELDS) - 1) + (16,)
 SW_KE, SW_AMAX, SW_EREF, SW_KTH, SW_KTHD, SW_EPS, SW_CANG, SW_CEN, SW_FANG, SW_CLIP, SW_FADE, SW_DT, SW_LIM, SW_RATE = (
-    PLANT_SIZE + i for i in range(len(SWING_FIELDS))
+    PLANT_SIZE + i for i in range(14)
 )
+SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_P = (PLANT_SIZE + 14 + i for i in range(8))
 
 
 #: DOB: header, then the filter polynomials (in z^-1) of DOB_ARRAYS with the sizes of `dob_sizes`
@@ -148,7 +159,7 @@ def pack_swing(plant: NDArray[np.float64], fields: dict[str, float]) -> NDArray[
     """The swing-up parameter vector: the design model's plant vector, then :data:`SWING_FIELDS`."""
     if plant.size != PLANT_SIZE:
         raise DimensionError(f"the plant vector must have {PLANT_SIZE} entries, got {plant.size}")
-    return np.concatenate([plant, pack(SWING_FIELDS, fields)])
+    return np.concatenate([plant, pack(SWING_FIELDS, fields, SWING_SIZES)])
 
 
 # --------------------------------------------------------------------------------------------- blocks
@@ -492,19 +503,48 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_VEL] = y[REG_Y0 + 2]
 
 
+@inline_kernel
+def _sw_level(par, p0, th, ph, thd, phd):  # pragma: no cover - compiled
+    """``V = x^T P x`` of the catch region at ``x = [theta, phi, theta', phi']`` (docs/swingup.md)."""
+    o = p0 + SW_P
+    x = (th, ph, thd, phd)
+    v = 0.0
+    for i in range(4):
+        for j in range(4):
+            v += par[o + 4 * i + j] * x[i] * x[j]
+    return v
+
+
+@inline_kernel
+def _sw_accel(par, p0, E, th, thd, phd, cp):  # pragma: no cover - compiled
+    """The commanded arm acceleration: the energy law with its start bias, the arm PD, then the arm-range
+    barrier ``a_lo <= a <= a_hi`` with ``a_hi = k_v (sqrt(2 a_brake (theta_max - theta)) - theta')`` (and its
+    mirror), so the arm can always brake before ``+-theta_max``."""
+    eps = par[p0 + SW_EPS]
+    a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh((phd * cp + par[p0 + SW_KICK] * eps) / eps)
+    a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
+    thmax, abrk, kv = par[p0 + SW_THMAX], par[p0 + SW_ABRK], par[p0 + SW_KV]
+    v_hi = np.sqrt(2.0 * abrk * max(thmax - th, 0.0))
+    v_lo = -np.sqrt(2.0 * abrk * max(thmax + th, 0.0))
+    return min(max(a, kv * (v_lo - thd)), kv * (v_hi - thd))
+
+
 @exact_kernel
 def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (docs/swingup.md).
 
-    Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration
-    a_ref = sat(k_E (E - E_ref) sgn(phi' cos phi)) - k_th theta - k_thd theta', realised by collocated partial
-    feedback linearisation of Eq. (1) (the plant's own kernel on the design model), saturated. Catches when
-    |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy, falls back when |wrap(phi)| > fall_angle. In
-    balance mode it rewrites the working phi to its wrapped value for the balance law behind it and shifts theta
-    by an offset that holds the arm error within +-theta_clip at the catch and then returns to zero at
-    theta_rate (so the balance law sees a continuous, consistent arm angle); it requests a re-seed at the catch
-    and fades the DOB in. Signals: mode, energy, u_swing.
-    par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset].
+    Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration of
+    :func:`_sw_accel` (energy law, arm PD, arm-range barrier), realised by collocated partial feedback
+    linearisation of Eq. (1) (the plant's own kernel on the design model); the command adds the back-EMF
+    compensation ``b_emf theta'`` of a voltage-driven motor and is saturated at the actuator's limit. Catches
+    when the balance law's Lyapunov level ``V(x) = x^T P x`` (at the wrapped phi and the arm error clipped to
+    +-theta_clip) is below c_catch, |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy; falls back
+    when V > c_fall or |wrap(phi)| > fall_angle. In balance mode it rewrites the working phi to its wrapped
+    value for the balance law behind it and shifts theta by an offset that holds the arm error within
+    +-theta_clip at the catch and then returns to zero at theta_rate (so the balance law sees a continuous,
+    consistent arm angle); it requests a re-seed at the catch and fades the DOB in. Signals: mode, energy,
+    u_swing. par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t,
+    theta_offset].
     """
     pv = par[p0 : p0 + PLANT_SIZE]
     th, ph, thd, phd = y[REG_Y0 + 0], y[REG_Y0 + 1], y[REG_Y0 + 2], y[REG_Y0 + 3]
@@ -513,24 +553,29 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
                                   pv[P_C], pv[P_G], pv[P_BP])  # fmt: skip
     mgl = pv[P_M] * pv[P_G] * pv[P_L]
     E = 0.5 * M22 * phd * phd + mgl * (cp - 1.0)
-    a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh(phd * cp / par[p0 + SW_EPS])
-    a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
+    a = _sw_accel(par, p0, E, th, thd, phd, cp)
     phdd = (r2 - M12 * a) / M22  # the pendulum row of Eq. (1) with theta'' = a
     lim = par[p0 + SW_LIM]
-    tau = min(max(M11 * a + M12 * phdd - r1, -lim), lim)  # the arm row gives the torque
+    tau = min(max(M11 * a + M12 * phdd - r1 + par[p0 + SW_BEMF] * thd, -lim), lim)  # the arm row gives the torque
     wrapped = ph - 2.0 * np.pi * np.floor((ph + np.pi) / (2.0 * np.pi))
     reg[REG_RESEED] = 0.0
     mode = st[s0]
+    clip = par[p0 + SW_CLIP]
     if mode < 0.5:
-        if abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]:
+        the = min(max(th, -clip), clip)
+        v = _sw_level(par, p0, the, wrapped, thd, phd)
+        near = abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]
+        if near and v < par[p0 + SW_CCATCH]:
             mode = 1.0
             st[s0 + 1] = ph - wrapped
             st[s0 + 2] = 0.0
-            clip = par[p0 + SW_CLIP]
-            st[s0 + 3] = th - min(max(th, -clip), clip)
+            st[s0 + 3] = th - the
             reg[REG_RESEED] = 1.0
-    elif abs(wrapped) > par[p0 + SW_FANG]:
-        mode = 0.0
+    else:
+        the = min(max(th - st[s0 + 3], -clip), clip)
+        v = _sw_level(par, p0, the, wrapped, thd, phd)
+        if abs(wrapped) > par[p0 + SW_FANG] or v > par[p0 + SW_CFALL]:
+            mode = 0.0
     st[s0] = mode
     reg[REG_MODE] = mode
     reg[REG_USW] = tau

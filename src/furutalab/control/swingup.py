@@ -26,7 +26,16 @@ from furutalab.errors import ParameterError
 from furutalab.plant.model import plant_vector
 from furutalab.plant.params import PendulumParams
 
-__all__ = ["SwingUpDesign", "design", "build_swingup", "pendulum_energy"]
+__all__ = [
+    "SwingUpDesign",
+    "design",
+    "build_swingup",
+    "pendulum_energy",
+    "arm_range",
+    "actuator_limit",
+    "catch_region",
+    "guaranteed_accel",
+]
 
 
 @dataclass(frozen=True)
@@ -46,9 +55,10 @@ class SwingUpDesign:
     eps : float
         Width of the tanh that replaces sgn(phi' cos phi) [rad/s].
     catch_angle, catch_energy : float
-        Catch when ``|wrap(phi)| < catch_angle`` [rad] and ``|E| / (2 m g l) < catch_energy``.
+        Caps on the catch region: catch only when also ``|wrap(phi)| < catch_angle`` [rad] and
+        ``|E| / (2 m g l) < catch_energy``.
     fall_angle : float
-        Fall back to swing-up when ``|wrap(phi)| > fall_angle`` [rad] (hysteresis against the catch angle).
+        Fall back to swing-up also when ``|wrap(phi)| > fall_angle`` [rad].
     theta_clip : float
         At the catch the balance law's arm reference is shifted so that its arm error is at most
         +-theta_clip [rad]; the shift then returns to zero at ``theta_rate``.
@@ -56,6 +66,19 @@ class SwingUpDesign:
         Rate at which the arm reference returns to zero after the catch [rad/s].
     fade_time : float
         The DOB estimate is faded in over this time after the catch [s].
+    kick : float
+        Start bias of the energy law's switching function, in units of ``eps``: from exact rest
+        (``phi' = 0``) the law then still asks for ``tanh(kick)`` of its full acceleration [-].
+    theta_max : float
+        The arm's range [rad]: the barrier keeps ``|theta|`` inside it (docs/swingup.md).
+    a_brake : float
+        Deceleration the barrier plans with [rad/s^2] (below what the actuator can always give).
+    k_v : float
+        Gain of the barrier's arm-rate loop [1/s].
+    catch_level, fall_level : float
+        The catch region ``x^T P x < catch_level c_lin`` and the fall-back ``x^T P x > fall_level c_lin``, in
+        units of ``c_lin``, the largest level of the balance law's LQ Lyapunov function on which the LQ torque
+        stays within the actuator's limit (:func:`catch_region`).
     """
 
     k_E: float
@@ -64,20 +87,31 @@ class SwingUpDesign:
     k_theta: float = 2.0
     k_theta_dot: float = 1.5
     eps: float = 0.05
-    catch_angle: float = 0.35
-    catch_energy: float = 0.10
-    fall_angle: float = 0.8
+    catch_angle: float = 1.0
+    catch_energy: float = 0.25
+    fall_angle: float = np.pi / 2
     theta_clip: float = 0.6
     fade_time: float = 0.2
     theta_rate: float = 0.3
+    kick: float = 1.0
+    theta_max: float = np.pi
+    a_brake: float = 20.0
+    k_v: float = 20.0
+    catch_level: float = 8.0
+    fall_level: float = 32.0
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
-            zero_ok = k in ("E_ref", "k_theta", "k_theta_dot", "fade_time", "theta_rate")
-            real_scalar(f"SwingUpDesign.{k}", v, nonnegative=zero_ok, positive=not zero_ok)
+            zero_ok = k in ("k_theta", "k_theta_dot", "fade_time", "theta_rate", "kick")
+            signed = k == "E_ref"
+            real_scalar(f"SwingUpDesign.{k}", v, nonnegative=zero_ok, positive=not (zero_ok or signed))
         if self.fall_angle <= self.catch_angle:
             raise ParameterError(
                 f"fall_angle must exceed catch_angle = {self.catch_angle} (hysteresis), got {self.fall_angle}"
+            )
+        if self.fall_level <= self.catch_level:
+            raise ParameterError(
+                f"fall_level must exceed catch_level = {self.catch_level} (hysteresis), got {self.fall_level}"
             )
 
 
@@ -88,16 +122,118 @@ N_RATIO = 0.44
 K_E_NORMALISED = 200.0 * 2 * 0.12 * 9.81 * 0.16
 
 
-def design(params: PendulumParams, *, n_ratio: float = N_RATIO, **overrides: float) -> SwingUpDesign:
-    """Default swing-up gains for ``params``: ``a_max = n g / R`` and ``k_E = K_E_NORMALISED / (2 m g l)``.
+#: the arm's range [rad] on a rig whose model has no end stops: the QUBE-Servo's +-135 deg stops [lit, Quanser],
+#: a conservative default for any rig
+DEFAULT_ARM_RANGE = 0.75 * np.pi
+#: the barrier's bound as a fraction of the arm's range, the margin for the barrier's lag, the catch transient
+#: and the model error [chosen, docs/swingup.md]
+ARM_MARGIN = 0.8
+#: the largest |phi| [rad] at which sin(phi) is within 5 % of phi (0.95 phi = sin phi at 0.551): the catch
+#: region stays where the linear design model holds
+PHI_LINEAR = 0.551
+#: the barrier plans with this fraction of the arm acceleration the actuator can always give [chosen]
+BRAKE_FRACTION = 0.5
 
-    For the paper's plant this is docs/swingup.md: a_max = 14.9 rad/s^2, k_E = 200 (rad/s^2)/J. Any field of
-    :class:`SwingUpDesign` may be overridden.
+
+def actuator_limit(rig: Any, torque_limit: float) -> tuple[float, float]:
+    """The torque the swing-up may command on ``rig`` (its hardware or None) and the back-EMF compensation gain.
+
+    A voltage-driven motor (the QUBE-Servo) turns a command ``u`` into ``V = R_a u / K_t`` clipped to ``+-V_s``,
+    and gives ``K_t (V - K_b theta') / R_a``: the command that reaches a torque ``tau`` is ``tau + b_emf theta'``
+    with ``b_emf = K_t K_b / R_a`` [N m s/rad], and commands past ``K_t V_s / R_a`` [N m] are wasted. Other
+    actuators: ``(torque_limit, 0)``.
+    """
+    hw = getattr(rig, "hardware", rig)
+    lim = real_scalar("torque_limit", torque_limit, positive=True)
+    if hw is None or hw.actuator != "voltage":
+        return lim, 0.0
+    return min(lim, hw.K_t * hw.V_s / hw.R_a), hw.K_t * hw.K_b / hw.R_a
+
+
+def guaranteed_accel(params: PendulumParams, torque: float) -> float:
+    """Arm acceleration [rad/s^2] that ``torque`` [N m] gives in any pendulum state, by the arm row of Eq. (1)
+    under collocated linearisation: ``tau = (M11 - M12^2 / M22) a + M12 r2 / M22 - r1``; the effective inertia is
+    at most ``E + m l^2`` and the gravity coupling at most ``m l R m g l / (2 G)`` (velocity terms neglected)."""
+    p = params
+    coupling = p.m * p.l * p.R * p.m * p.g * p.l / (2.0 * p.G)
+    return max(torque - coupling, 0.1 * torque) / (p.E + p.m * p.l**2)
+
+
+def design(
+    params: PendulumParams,
+    *,
+    rig: Any = None,
+    torque_limit: float = 4.0,
+    n_ratio: float = N_RATIO,
+    **overrides: float,
+) -> SwingUpDesign:
+    """Default swing-up gains for ``params`` (on ``rig``, a Rig or its hardware, if given).
+
+    ``a_max = n g / R`` and ``k_E = K_E_NORMALISED / (2 m g l)``: for the paper's plant a_max = 14.9 rad/s^2,
+    k_E = 200 (rad/s^2)/J (docs/swingup.md). The barrier: ``theta_max`` is :data:`ARM_MARGIN` of the arm's
+    range (:func:`arm_range`, default :data:`DEFAULT_ARM_RANGE`), ``a_brake`` :data:`BRAKE_FRACTION` of
+    :func:`guaranteed_accel` at the actuator's limit (:func:`actuator_limit` of ``torque_limit``, the rig's
+    ``K_t I_max`` on a rig). Any field of :class:`SwingUpDesign` may be overridden.
+
+    Examples
+    --------
+    >>> from furutalab import Rig
+    >>> from furutalab.control.swingup import design
+    >>> rig = Rig.preset("qube-servo-3")
+    >>> sw = design(rig.params, rig=rig)
+    >>> round(sw.theta_max, 3), round(sw.a_brake)  # 0.8 x 135 deg; half the acceleration of 0.056 N m
+    (1.885, 71)
     """
     n = real_scalar("n_ratio", n_ratio, positive=True)
-    base = {"k_E": K_E_NORMALISED / (2 * params.m * params.g * params.l), "a_max": n * params.g / params.R}
+    hw = getattr(rig, "hardware", rig)
+    lim, _ = actuator_limit(hw, hw.torque_limit if hw is not None else torque_limit)
+    base = {
+        "k_E": K_E_NORMALISED / (2 * params.m * params.g * params.l),
+        "a_max": n * params.g / params.R,
+        "theta_max": ARM_MARGIN * arm_range(hw, DEFAULT_ARM_RANGE),
+        "a_brake": BRAKE_FRACTION * guaranteed_accel(params, lim),
+    }
     base.update(overrides)
     return SwingUpDesign(**base)
+
+
+def catch_region(params: PendulumParams, torque_limit: float) -> tuple[np.ndarray, float]:
+    """The balance law's region of attraction as a Lyapunov level set: ``(P, c_lin)``.
+
+    ``P`` is the Riccati solution of the continuous LQ design (:func:`furutalab.control.lq.default_weights` for
+    ``torque_limit``) on Eq. (2), so ``V = x^T P x`` decreases along the linear closed loop wherever the LQ torque
+    ``-K x`` is unsaturated; ``c_lin = u_max^2 / (K P^-1 K^T)`` is the largest level on which ``|K x| <= u_max``
+    (the maximum of ``K x`` on ``x^T P x = c`` is ``sqrt(c K P^-1 K^T)``), and at most the level on which
+    ``|phi| <= PHI_LINEAR``, where Eq. (2)'s gravity term ``sin(phi)`` is within 5 % of linear (the maximum of
+    ``phi`` on the level set is ``sqrt(c (P^-1)_22)``). Docs/swingup.md.
+
+    The supervisor tests the pendulum's state only: the returned ``P`` is the shadow of the level set on the
+    ``(phi, phi')`` plane, the Schur complement ``P_pp - P_pa P_aa^-1 P_ap`` (zero on the arm's rows), since the
+    supervisor shifts the arm's reference at the catch and the arm's rate is the balance law's to remove.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.control.swingup import catch_region
+    >>> P, c = catch_region(PendulumParams.preset("paper"), 4.0)
+    >>> bool(np.all(np.linalg.eigvalsh(P[1::2, 1::2]) > 0)) and c > 0
+    True
+    """
+    from furutalab.control.lq import default_weights
+    from furutalab.control.lq import design as lq_design
+    from furutalab.plant.model import linearize
+
+    lim = real_scalar("torque_limit", torque_limit, positive=True)
+    d = lq_design(linearize(params), *default_weights(lim))
+    K = d.K.reshape(1, 4)
+    Pinv = np.linalg.inv(d.P)
+    c = min(lim**2 / float((K @ Pinv @ K.T)[0, 0]), PHI_LINEAR**2 / float(Pinv[1, 1]))
+    pen, arm = [1, 3], [0, 2]
+    Pp = d.P[np.ix_(pen, pen)] - d.P[np.ix_(pen, arm)] @ np.linalg.solve(d.P[np.ix_(arm, arm)], d.P[np.ix_(arm, pen)])
+    shadow = np.zeros((4, 4))
+    shadow[np.ix_(pen, pen)] = 0.5 * (Pp + Pp.T)
+    return shadow, c
 
 
 def pendulum_energy(params: PendulumParams, phi: Any, phi_dot: Any) -> np.ndarray:
@@ -105,23 +241,19 @@ def pendulum_energy(params: PendulumParams, phi: Any, phi_dot: Any) -> np.ndarra
     return 0.5 * params.G * np.asarray(phi_dot) ** 2 + params.m * params.g * params.l * (np.cos(phi) - 1.0)
 
 
-def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float) -> Block:
-    fields = {
-        "k_E": sw.k_E,
-        "a_max": sw.a_max,
-        "E_ref": sw.E_ref,
-        "k_theta": sw.k_theta,
-        "k_theta_dot": sw.k_theta_dot,
-        "eps": sw.eps,
-        "catch_angle": sw.catch_angle,
-        "catch_energy": sw.catch_energy,
-        "fall_angle": sw.fall_angle,
-        "theta_clip": sw.theta_clip,
-        "fade_time": sw.fade_time,
-        "dt": dt,
-        "torque_limit": lim,
-        "theta_rate": sw.theta_rate,
-    }
+def arm_range(rig: Any, default: float) -> float:
+    """The arm's range ``theta_max`` [rad] on ``rig`` (a :class:`~furutalab.plant.rig.Rig` or its hardware): the
+    end stops' angle where the rig models them, else ``default``."""
+    hw = getattr(rig, "hardware", rig)
+    stops = getattr(hw, "stops", None)
+    return float(stops.angle) if stops is not None else real_scalar("default", default, positive=True)
+
+
+def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float, b_emf: float, P: np.ndarray,
+                 c_lin: float) -> Block:  # fmt: skip
+    fields: dict[str, Any] = {k: v for k, v in asdict(sw).items() if k not in ("catch_level", "fall_level")}
+    fields.update(dt=dt, torque_limit=lim, b_emf=b_emf, P=P, c_catch=sw.catch_level * c_lin)
+    fields["c_fall"] = sw.fall_level * c_lin
     par = pack_swing(plant_vector(p), fields)
     return Block(BLK_SWING, par, np.zeros(4), ("mode", "energy", "u_swing"))
 
@@ -143,8 +275,10 @@ def build_swingup(
     balance law's own signals.
     """
     bal = build(balance, params, dt=dt, rig=rig)
-    lim = float(bal.description["torque_limit"])
-    sw = design(params) if swing is None else swing
+    hw = getattr(rig, "hardware", rig)
+    lim, b_emf = actuator_limit(hw, float(bal.description["torque_limit"]))
+    sw = design(params, rig=hw, torque_limit=lim) if swing is None else swing
+    P, c_lin = catch_region(params, lim)
     blocks = list(bal.blocks)
     front = [b for b in blocks if b.code == BLK_LPF]
     if not front and bal.sensor != "full-state":  # encoders only: the rates come from the sensor filter
@@ -156,13 +290,13 @@ def build_swingup(
     program = (
         front
         + dob
-        + [_swing_block(sw, params, dt, lim)]
+        + [_swing_block(sw, params, dt, lim, b_emf, P, c_lin)]
         + law
         + fc
         + [Block(BLK_SELECT, np.zeros(1), np.zeros(0), ())]
         + sat
     )
-    desc = {**bal.description, "swingup": asdict(sw)}
+    desc = {**bal.description, "swingup": {**asdict(sw), "torque_limit": lim, "b_emf": b_emf, "c_lin": c_lin}}
     return BuiltinController(
         f"swingup_{balance}", program, dt=dt, sensor=bal.sensor, description=desc, n_measurements=bal.n_measurements
     )
