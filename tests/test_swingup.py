@@ -17,7 +17,8 @@ def test_default_gains_are_design_note_d1(paper):
 
 def test_energy_law_raises_energy_monotonically(paper):
     """Swing-up law only (no arm PD, start bias, barrier or catch), nominal plant:
-    dE/dt = -m l R cos(phi) phi' theta'' + m l^2 sin cos theta'^2 phi'. The controlled part is >= 0 by construction; check it sample by sample."""
+    dE/dt = -m l R cos(phi) phi' theta'' + m l^2 sin cos theta'^2 phi'. The controlled part is >= 0 by
+    construction; check it sample by sample."""
     p = paper.replace(b_p=0.0)
     sw = design(p, k_theta=0.0, k_theta_dot=0.0, catch_angle=1e-12, fall_angle=1.0, kick=0.0, theta_max=1e3)
     ctrl = build_swingup("lq", p, swing=sw)
