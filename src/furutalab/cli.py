@@ -155,7 +155,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
     p = _params(args)
     sc = _scenario(args)
-    ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
+    if args.design:  # a tuned design (furutalab tune): its controller on its rig
+        from furutalab.tune.design_file import load_design
+
+        d = load_design(args.design)
+        p, sc = d.rig_model(), d.scenario(sc)
+        ctrl = d.build(dt=sc.dt)
+    else:
+        ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
     m = res.metrics()
     written = []  # every file first, then the printing: a closed pipe (`| head`) cannot cost a file
@@ -416,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--csv", help="trajectory as CSV")
     ps.add_argument("--plot", help="figure (.png, .pdf, .svg)")
     ps.add_argument("--metrics", help="metrics table (.csv)")
+    ps.add_argument("--design", help="a design file (furutalab tune --out): its controller on its rig")
     ps.set_defaults(func=cmd_simulate)
 
     from furutalab.paper.experiments import EXPERIMENTS
@@ -495,6 +503,9 @@ def build_parser() -> argparse.ArgumentParser:
     from furutalab.campaign.cli import add_parsers as add_campaign
 
     add_campaign(sub)
+    from furutalab.tune.cli import add_parsers as add_tune
+
+    add_tune(sub)
 
     prp = sub.add_parser("reproduce", help="the whole paper: every scenario, a report in DIR/index.html")
     prp.add_argument("--out", default="out/report", help="output directory (default: out/report)")

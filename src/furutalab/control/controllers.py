@@ -483,13 +483,36 @@ def siso_weights(torque_limit: float) -> tuple[NDArray[np.float64], float]:
     return np.diag([SISO_ARM_WEIGHT * Q[1, 1], Q[1, 1], 0.0, 0.0]), R
 
 
+#: the ``_fc`` variants' Coulomb estimate on the nominal plant [N m] (docs/identification.md)
+DEFAULT_T_C_HAT = 0.10
+
+
+def rig_coulomb(rig: RigParams | None) -> float:
+    """The Coulomb torque [N m] a ``_fc`` controller compensates on ``rig``: its arm friction model's ``T_c``
+    (0 without Coulomb friction); :data:`DEFAULT_T_C_HAT` for the nominal plant (``rig`` None)."""
+    if rig is None:
+        return DEFAULT_T_C_HAT
+    return 0.0 if rig.friction is None else float(rig.friction.T_c)
+
+
+def rig_ramp(rig: RigParams | None) -> float:
+    """Width [rad/s] of the ``_fc`` compensator's ramp through zero: the rig's own ``v_eps`` where its friction law
+    is the smooth ``T_c tanh(v / v_eps)`` (an identified rig's), so that the compensation has the friction's
+    slope at rest; else the :class:`~furutalab.plant.friction.FrictionCompensator` default."""
+    from furutalab.plant.friction import FrictionCompensator
+
+    if rig is not None and rig.friction is not None and rig.friction.kind == "tanh":
+        return float(rig.friction.v_eps)
+    return float(FrictionCompensator.v_c)
+
+
 def build(
     name: str,
     params: PendulumParams,
     *,
     dt: float = 1e-3,
     torque_limit: float | None = None,
-    T_c_hat: float = 0.10,
+    T_c_hat: float | None = None,
     dob_options: dict[str, Any] | None = None,
     rig: RigParams | Rig | None = None,
     rig_angles: str = "filtered",
@@ -521,9 +544,12 @@ def build(
         Sample time [s].
     torque_limit : float, optional
         Software torque limit [N m]; default 4 N m, or the rig's ``K_t I_max``.
-    T_c_hat : float
-        Coulomb friction estimate [N m] for the ``_fc`` variants (the staircase identification, design
-        docs/identification.md, finds 0.100 on the simulated rig).
+    T_c_hat : float, optional
+        Coulomb friction estimate [N m] for the ``_fc`` variants. Default: on a rig, its friction model's
+        ``T_c`` (the identified one on an identified preset; 0 on a rig without Coulomb friction), with the
+        ramp :func:`rig_ramp`; on the
+        nominal plant :data:`DEFAULT_T_C_HAT` (the staircase identification, docs/identification.md, finds
+        0.100 on the simulated rig). It must stay below the torque limit.
     dob_options : dict, optional
         Keyword arguments for :func:`furutalab.control.dob.design` (``q``, ``inverse``, ...).
     rig : RigParams, optional
@@ -562,9 +588,14 @@ def build(
     real_scalar("dt", dt, positive=True)
     if torque_limit is not None:
         real_scalar("torque_limit", torque_limit, positive=True)
-    real_scalar("T_c_hat", T_c_hat, nonnegative=True)
+    tc = rig_coulomb(rig) if T_c_hat is None else real_scalar("T_c_hat", T_c_hat, nonnegative=True)
+    lim_fc = torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit)
+    if name.endswith("_fc") and tc >= lim_fc:
+        raise ParameterError(
+            f"T_c_hat must be below the torque limit {lim_fc:g} N m (compensation would saturate), got {tc:g} N m"
+        )
     try:
-        return _build(name, params, dt, torque_limit, T_c_hat, dob_options, rig, rig_angles)
+        return _build(name, params, dt, torque_limit, tc, dob_options, rig, rig_angles)
     except DesignError as exc:
         lim = torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit)
         raise DesignError(
@@ -596,7 +627,7 @@ def _build(
         raise ParameterError("lq_naive is the paper-style LQ for a rig: give rig=")
     if name == "lq_siso" and rig is not None:
         raise ParameterError("lq_siso is the paper-style LQ on the nominal plant; on a rig use lq_naive")
-    fc = FrictionCompensator(T_c_hat) if "fc" in mods else None
+    fc = FrictionCompensator(T_c_hat, v_c=rig_ramp(rig)) if "fc" in mods else None
     delay = 0 if rig is None else int(rig.delay_samples)
     lim = float(torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit))
     filtered = rig is not None and (base == "lq" or rig_angles == "filtered")

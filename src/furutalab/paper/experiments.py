@@ -486,9 +486,9 @@ def run_experiment(
 
 def _notes(names: Sequence[str], friction: ArmFriction | None) -> tuple[str, ...]:
     """Label the cases of perfect knowledge: a friction compensator whose estimate is the plant's own T_c."""
-    import inspect
+    from furutalab.control.controllers import DEFAULT_T_C_HAT
 
-    t_hat = inspect.signature(build).parameters["T_c_hat"].default
+    t_hat = DEFAULT_T_C_HAT  # and a rig's own T_c on a rig (furutalab.control.controllers.rig_coulomb)
     if friction is None or not any(n.endswith("_fc") for n in names):
         return ()
     if math.isclose(t_hat, friction.T_c, rel_tol=1e-9):

@@ -1,0 +1,82 @@
+"""The tuner's robust objective, measured through the batch engine on the rig (docs/tuning.md).
+
+One evaluation runs ``runs`` closed loops on the rig, each with its own +-``spread`` random error on every
+mechanical parameter (the controller is designed on the nominal ones) and its own sensor-noise stream, from the
+task's start (exact rest for a swing-up), and scores them:
+
+    J = W_FAIL (1 - success) + catch_time / t_final + W_ARM mean(max(|theta|max / range - ARM_MARGIN, 0))
+        + u_rms / torque_limit
+
+A run succeeds when it ends balanced (the last second within 0.1 rad of upright) with the arm inside its range;
+``catch_time`` is the first switch to balance (``t_final`` if never); ``u_rms`` the torque's RMS over the last
+second, where the noise drives it. Lower is better.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from furutalab.control.swingup import ARM_MARGIN, DEFAULT_ARM_RANGE, arm_range, build_swingup
+from furutalab.plant.rig import Rig, min_substeps
+from furutalab.sim.metrics import wrap_angle
+from furutalab.sim.simulate import Scenario, simulate_batch
+
+__all__ = ["Task", "evaluate", "W_FAIL", "W_ARM"]
+
+#: weight of a failed run [chosen: one failure costs more than any catch time]
+W_FAIL = 10.0
+#: weight of the arm's excursion past ARM_MARGIN of its range [chosen]
+W_ARM = 10.0
+#: a run is balanced when |wrap(phi)| stays below this over its last second [rad]
+UPRIGHT_BAND = 0.1
+
+
+@dataclass(frozen=True)
+class Task:
+    """What one evaluation runs: ``runs`` loops of ``t_final`` s from ``phi0`` with +-``spread`` parameter error;
+    the parameter draws come from ``seed``."""
+
+    runs: int = 8
+    t_final: float = 6.0
+    phi0: float = float(np.pi)
+    spread: float = 0.1
+    seed: int = 0
+
+    def plants(self, rig: Rig) -> list[Rig]:
+        """The perturbed rigs of the task (the same for every evaluation)."""
+        return [Rig(rig.params.perturb(self.seed * 100003 + i, self.spread), rig.hardware, rig.payload)
+                for i in range(self.runs)]  # fmt: skip
+
+    def scenario(self, rig: Rig) -> Scenario:
+        sub = max(min_substeps(rig.hardware, 1e-3), 5)
+        return Scenario(x0=(0.0, self.phi0, 0.0, 0.0), t_final=self.t_final, substeps=sub, fall_angle=None,
+                        seed=self.seed)  # fmt: skip
+
+
+def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig] | None = None) -> dict[str, float]:
+    """The objective's breakdown for the swing-up design ``swing`` with balance law ``controller`` on ``rig``."""
+    ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=swing)
+    sc = task.scenario(rig)
+    b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, record_every=10)
+    last = b.t >= task.t_final - 1.0
+    up = np.all(np.abs(wrap_angle(b.x[:, last, 1])) < UPRIGHT_BAND, axis=1)
+    rng = arm_range(rig, DEFAULT_ARM_RANGE)
+    th = np.max(np.abs(b.x[:, :, 0]), axis=1) / rng
+    ok = up & (th < 1.0) & np.array([s == "ok" for s in b.status])
+    mode = b.signals["mode"]
+    caught = mode > 0.5
+    first = np.where(caught.any(axis=1), b.t[np.argmax(caught, axis=1)], task.t_final)
+    lim = float(ctrl.description["swingup"]["torque_limit"])
+    u_rms = float(np.sqrt(np.mean(b.u[:, last] ** 2)))
+    out = {
+        "success": float(np.mean(ok)),
+        "catch_time_s": float(np.mean(first)),
+        "arm_excursion": float(np.max(th)),
+        "u_rms_nm": u_rms,
+    }
+    arm_pen = float(np.mean(np.maximum(th - ARM_MARGIN, 0.0)))
+    out["total"] = W_FAIL * (1 - out["success"]) + out["catch_time_s"] / task.t_final + W_ARM * arm_pen + u_rms / lim
+    return out

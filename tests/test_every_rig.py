@@ -1,0 +1,160 @@
+"""Every rig (issue 27): swing-up from exact rest, the arm's range, friction compensation from the rig, the tuner
+and its design files (docs/swingup.md, docs/tuning.md)."""
+
+import numpy as np
+import pytest
+
+from furutalab import ParameterError, Rig, Scenario, build, simulate, simulate_batch
+from furutalab.cli import main
+from furutalab.control.swingup import (
+    DEFAULT_ARM_RANGE,
+    actuator_limit,
+    arm_range,
+    build_swingup,
+    catch_region,
+    design,
+    pendulum_energy,
+)
+from furutalab.plant.rig import min_substeps, rig_names
+from furutalab.tune.design_file import Design, load_design, save_design
+from furutalab.tune.objective import Task, evaluate
+from furutalab.tune.search import tune
+
+QUBES = ("qube-servo-2", "qube-servo-3", "qube-servo-3-identified")
+
+
+def _scenario(rig, phi0, t_final):
+    sub = max(min_substeps(rig.hardware, 1e-3), 5)
+    return Scenario(x0=(0.0, phi0, 0.0, 0.0), t_final=t_final, substeps=sub, fall_angle=None)
+
+
+@pytest.mark.parametrize("name", rig_names())
+def test_swingup_starts_from_exact_rest(name):
+    """From phi = pi, phi' = 0 the energy law alone is zero; the start bias must inject energy."""
+    rig = Rig.preset(name)
+    r = simulate(rig, build_swingup("lq", rig.params, rig=rig.hardware), _scenario(rig, np.pi, 2.0))
+    E = pendulum_energy(rig.params, r.x[:, 1], r.x[:, 3]) / (2 * rig.params.m * rig.params.g * rig.params.l)
+    assert E[0] == pytest.approx(-1.0)
+    assert np.max(E) > -0.5  # at least half-way up within 2 s
+    assert np.max(np.abs(r.u)) > 0.0
+
+
+@pytest.mark.parametrize("name", QUBES)
+def test_arm_never_passes_its_range_on_a_qube(name):
+    """Swing-up from rest and from pi - 0.05 under +-10 % parameter error: |theta| stays inside the range."""
+    rig = Rig.preset(name)
+    rng = arm_range(rig, DEFAULT_ARM_RANGE)
+    ctrl = build_swingup("ofsmc_do", rig.params, rig=rig.hardware)
+    plants = [Rig(rig.params.perturb(i, 0.1), rig.hardware) for i in range(8)]
+    x0 = np.array([[0.0, np.pi, 0.0, 0.0], [0.0, np.pi - 0.05, 0.0, 0.0]] * 4)
+    b = simulate_batch(plants, ctrl, _scenario(rig, np.pi, 8.0), x0=x0, record_every=5)
+    assert np.max(np.abs(b.x[:, :, 0])) < rng
+
+
+def test_actuator_limit_is_the_voltage_drive_with_back_emf():
+    hw = Rig.preset("qube-servo-3").hardware
+    lim, b = actuator_limit(hw, hw.torque_limit)
+    assert lim == pytest.approx(hw.K_t * hw.V_s / hw.R_a) and lim < hw.torque_limit
+    assert b == pytest.approx(hw.K_t * hw.K_b / hw.R_a)
+    assert actuator_limit(Rig.preset("paper-rig").hardware, 4.0) == (4.0, 0.0)
+
+
+def test_catch_region_is_inside_the_torque_limit_and_the_linear_range():
+    """Independent check of the level set by sampling its boundary: |K x| <= u_max and |phi| <= 0.551 on the
+    full ellipsoid x^T P x = c (P the Riccati solution)."""
+    from furutalab.control.lq import default_weights
+    from furutalab.control.lq import design as lq_design
+    from furutalab.plant.model import linearize
+
+    p = Rig.preset("qube-servo-3").params
+    d = lq_design(linearize(p), *default_weights(0.0563))
+    shadow, c = catch_region(p, 0.0563)
+    L = np.linalg.cholesky(np.linalg.inv(d.P))
+    z = np.random.default_rng(0).normal(size=(4, 20000))
+    x = L @ (z / np.linalg.norm(z, axis=0)) * np.sqrt(c)  # points on x^T P x = c
+    assert np.allclose(np.einsum("ik,ij,jk->k", x, d.P, x), c)
+    assert np.max(np.abs(d.K @ x)) <= 0.0563 * (1 + 1e-9)
+    assert np.max(np.abs(x[1])) <= 0.551 * (1 + 1e-9)
+    # the shadow is the minimum of x^T P x over the arm's states for a given pendulum state
+    for k in range(5):
+        xp = x[:, k]
+        assert xp @ shadow @ xp <= xp @ d.P @ xp + 1e-12
+
+
+def test_friction_compensation_takes_the_rigs_coulomb_torque():
+    for name in rig_names():
+        rig = Rig.preset(name)
+        fc = build("ofsmc_fc", rig.params, rig=rig).description["friction_comp"]["T_c_hat"]
+        want = 0.0 if rig.hardware.friction is None else rig.hardware.friction.T_c
+        assert fc == pytest.approx(want)
+    rig = Rig.preset("qube-servo-3")
+    with pytest.raises(ParameterError, match=r"^T_c_hat must be below the torque limit 0.0\d+ N m .*got 0.1 N m$"):
+        build("lq_fc", rig.params, rig=rig, T_c_hat=0.1)
+
+
+@pytest.mark.parametrize("name", QUBES)
+@pytest.mark.parametrize("kind", ["lq_fc", "ofsmc_fc"])
+def test_qube_fc_balances_from_phi0_0_1(name, kind):
+    """With the paper rig's 0.10 N m estimate these fell on every QUBE (its limit is 0.076 N m)."""
+    rig = Rig.preset(name)
+    sc = _scenario(rig, 0.1, 4.0).replace(fall_angle=np.pi / 2)
+    r = simulate(rig, build(kind, rig.params, rig=rig), sc)
+    assert r.status == "ok" and np.max(np.abs(r.x[-1000:, 1])) < 0.02
+
+
+SMALL = {"generations": 1, "popsize": 2, "task": Task(runs=4, t_final=4.0), "progress": False}
+
+
+@pytest.mark.slow
+def test_tune_is_reproducible_and_improves_on_the_untuned_design():
+    a = tune("qube-servo-3", "lq", seed=3, **SMALL)
+    b = tune("qube-servo-3", "lq", seed=3, **SMALL)
+    assert a.swing == b.swing and a.objective == b.objective
+    assert a.objective["total"] < a.objective["untuned_total"]
+    assert a.provenance["seed"] == 3 and a.provenance["rig"] == "qube-servo-3"
+
+
+def test_design_file_round_trips_into_simulate(tmp_path):
+    rig = Rig.preset("qube-servo-3")
+    sw = design(rig.params, rig=rig, a_max=200.0, catch_level=5.0, fall_level=20.0)
+    d = Design("qube-servo-3", "lq", sw, {"total": 1.5}, {"seed": 7, "version": "x"})
+    path = save_design(d, tmp_path / "d.toml")
+    back = load_design(path)
+    assert back == d
+    sc = back.scenario(Scenario(x0=(0.0, np.pi, 0.0, 0.0), t_final=3.0))
+    r1 = simulate(back.rig_model(), back.build(), sc)
+    r2 = simulate(rig, build_swingup("lq", rig.params, rig=rig.hardware, swing=sw), sc)
+    assert np.array_equal(r1.x, r2.x)
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--design", str(path), "--phi0", str(np.pi), "--t-final", "3", "--out", str(out)]) == 0
+    from furutalab.sim.simulate import SimResult
+
+    assert np.array_equal(SimResult.load(out).x, r1.x)
+
+
+def test_design_file_errors_are_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[design]\nrig = "nowhere"\ncontroller = "lq"\nswingup = false\n', encoding="utf-8")
+    with pytest.raises(ParameterError, match="rig must be one of"):
+        load_design(bad)
+    assert main(["tune", "--rig", "qube-servo-3", "--out", str(tmp_path / "x.toml")]) == 2
+
+
+def test_shipped_tuned_designs_carry_their_provenance():
+    from pathlib import Path
+
+    import furutalab
+
+    files = sorted((Path(furutalab.__file__).parent / "data" / "designs").glob("*.toml"))
+    assert files
+    for f in files:
+        d = load_design(f)
+        assert d.provenance["tool"] == "furutalab tune" and d.provenance["rig"] == d.rig
+        assert d.objective["total"] <= d.objective["untuned_total"]
+
+
+def test_evaluate_scores_a_failed_design_as_failed():
+    rig = Rig.preset("qube-servo-3")
+    sw = design(rig.params, rig=rig, kick=0.0)  # no start bias: it never leaves exact rest
+    o = evaluate(rig, "lq", sw, Task(runs=2, t_final=2.0))
+    assert o["success"] == 0.0 and o["catch_time_s"] == 2.0 and o["total"] >= 10.0
