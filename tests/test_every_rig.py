@@ -51,6 +51,22 @@ def test_arm_never_passes_its_range_on_a_qube(name):
     assert np.max(np.abs(b.x[:, :, 0])) < rng
 
 
+@pytest.mark.parametrize("name", QUBES)
+def test_tuned_swingup_does_the_whole_task_inside_the_range(name):
+    """The shipped tuned design, 8 runs with +-10 % parameter error (other draws than the tuner's), from exact
+    rest and from pi - 0.05 behind OFSMC/DO: every run ends balanced and the arm never passes its range."""
+    from furutalab.sim.metrics import wrap_angle
+
+    rig = Rig.preset(name)
+    sw = load_design(_shipped(name)).swing
+    ctrl = build_swingup("ofsmc_do", rig.params, rig=rig.hardware, swing=sw)
+    plants = [Rig(rig.params.perturb(1000 + i, 0.1), rig.hardware) for i in range(8)]
+    x0 = np.array([[0.0, np.pi, 0.0, 0.0], [0.0, np.pi - 0.05, 0.0, 0.0]] * 4)
+    b = simulate_batch(plants, ctrl, _scenario(rig, np.pi, 8.0), x0=x0, record_every=5)
+    assert np.max(np.abs(b.x[:, :, 0])) < arm_range(rig, DEFAULT_ARM_RANGE)
+    assert np.max(np.abs(wrap_angle(b.x[:, -200:, 1]))) < 0.1
+
+
 def test_actuator_limit_is_the_voltage_drive_with_back_emf():
     hw = Rig.preset("qube-servo-3").hardware
     lim, b = actuator_limit(hw, hw.torque_limit)
@@ -158,3 +174,50 @@ def test_evaluate_scores_a_failed_design_as_failed():
     sw = design(rig.params, rig=rig, kick=0.0)  # no start bias: it never leaves exact rest
     o = evaluate(rig, "lq", sw, Task(runs=2, t_final=2.0))
     assert o["success"] == 0.0 and o["catch_time_s"] == 2.0 and o["total"] >= 10.0
+
+
+def _shipped(name):
+    from pathlib import Path
+
+    import furutalab
+
+    return Path(furutalab.__file__).parent / "data" / "designs" / f"{name}--lq.toml"
+
+
+class _LockStep:
+    """The exported C step in the loop, the Python step beside it on the same measurement."""
+
+    def __init__(self, c, ref):
+        self.c, self.ref, self.dt, self.sensor, self.err = c, ref, ref.dt, ref.sensor, 0.0
+
+    def reset(self):
+        self.c.reset()
+        self.ref.reset()
+        self.err = 0.0
+
+    def step(self, t, y):
+        a, b = self.c.step(t, y), self.ref.step(t, y)
+        self.err = max(self.err, abs(a - b))
+        return a
+
+
+@pytest.mark.skipif(__import__("shutil").which("cc") is None, reason="no C compiler (cc) on this machine")
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_exported_tuned_design_swings_up_from_rest_like_python(tmp_path, precision):
+    """A tuned design through `export --design`: float64 equals the Python step bit for bit in the loop; both
+    precisions start from exact rest and catch on the QUBE-Servo 3."""
+    from furutalab.codegen import CompiledController, compile_shared
+
+    path = _shipped("qube-servo-3")
+    d = load_design(path)
+    out = tmp_path / "c"
+    argv = ["export", "--controller", "lq", "--swingup", "--design", str(path), "--precision", precision]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert "design_provenance" in (out / "furuta_ctrl.h").read_text(encoding="utf-8")
+    ref = d.build()
+    lock = _LockStep(CompiledController(compile_shared(out), ref, precision), ref)
+    sc = d.scenario(Scenario(x0=(0.0, np.pi, 0.0, 0.0), t_final=4.0))
+    r = simulate(d.rig_model(), lock, sc)
+    assert lock.err <= (1e-12 if precision == "float64" else 1e-3)
+    assert np.max(np.abs(r.x[-500:, 1] - np.round(r.x[-500:, 1] / (2 * np.pi)) * 2 * np.pi)) < 0.1
+    assert main(["export", "--controller", "ofsmc", "--design", str(path), "--out", str(out)]) == 2

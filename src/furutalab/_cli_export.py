@@ -39,11 +39,23 @@ def cmd_export(args: argparse.Namespace) -> int:
     rig = Rig.preset(args.rig) if args.rig else None
     params = rig.params if rig else (_load_params(args.params) if args.params else PendulumParams.preset("paper"))
     hw = rig.hardware if rig else None
-    if args.swingup:
+    if args.design:  # a tuned design (furutalab tune) for its own rig
+        from furutalab.tune.design_file import load_design
+
+        d = load_design(args.design)
+        if args.rig or args.params or d.controller != args.controller or (d.swing is not None) != args.swingup:
+            raise _usage(
+                f"--design {args.design!r} is {d.controller!r} on {d.rig!r}"
+                f"{' with --swingup' if d.swing is not None else ''}: give those (and no --rig or --params)"
+            )
+        params, ctrl = d.rig_model().params, d.build(dt=args.dt)
+    elif args.swingup:
         ctrl = build_swingup(args.controller, params, rig=hw, dt=args.dt)
     else:
         ctrl = build(args.controller, params, dt=args.dt, rig=hw)
     prov = {"controller": ctrl.name, "rig": args.rig or "none (the nominal plant)", "params": params.to_dict()}
+    if args.design:
+        prov = {**prov, "rig": d.rig, "design": str(args.design), "design_provenance": d.provenance}
     cmd = (
         "furutalab export "
         + " ".join(
@@ -75,6 +87,7 @@ def add_export(sub: Any) -> None:
     pe.add_argument("--rig", choices=rig_names(), help="design for this rig preset (its sensor filter and limits)")
     pe.add_argument("--params", help="design for these parameters: a TOML file of PendulumParams fields")
     pe.add_argument("--swingup", action="store_true", help="with the energy swing-up and catch supervisor")
+    pe.add_argument("--design", help="a tuned design file (furutalab tune --out) for its rig")
     pe.add_argument("--dt", type=float, default=1e-3, help="sample time of the target loop [s] (default 1e-3)")
     pe.add_argument("--precision", choices=PRECISIONS, default="float64")
     pe.add_argument("--out", required=True, help="output directory")

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from furutalab._version import __version__
 from furutalab.control.blocks import (
+    APEX_BAND,
     BLK_DOB,
     BLK_FC,
     BLK_LPF,
@@ -193,6 +194,7 @@ def _render(c: BuiltinController, precision: str, provenance: dict[str, Any], co
         "par_rows_d": _rows(c.par, False),
         "st_rows_d": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), False),
         "plant_size": PLANT_SIZE,
+        "apex_band": repr(float(APEX_BAND)),
         "calls": calls,
         "of_offsets": offsets,
         "outputs": outputs,
@@ -297,7 +299,7 @@ def _block_cost(code: int, par: NDArray[np.float64], p0: int) -> tuple[int, dict
         mv += 2 * m * (2 * nw + 2 * pa) + 2 * m * m + 2 * m * m  # s, u_L, P s, L^-1 P s
         return mv + 8 * m + 12, {"sqrt": 2}
     if code == BLK_SWING:
-        return 75 + 2 * 48 + 16, {"sin": 1, "cos": 1, "tanh": 1, "floor": 1, "sqrt": 2}
+        return 75 + 2 * 48 + 26, {"sin": 1, "cos": 1, "tanh": 1, "floor": 1, "sqrt": 4}
     if code == BLK_TABLE:
         return 1, {}
     if code == BLK_VEL_PI:

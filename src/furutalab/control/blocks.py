@@ -98,6 +98,7 @@ SWING_FIELDS = (
     "b_emf",
     "c_catch",
     "c_fall",
+    "k_apex",
     "P",
 )
 #: entries of each swing-up field: scalars, then the catch region's 4 x 4 Lyapunov matrix P (row-major)
@@ -105,7 +106,15 @@ SWING_SIZES = (1,) * (len(SWING_FIELDS) - 1) + (16,)
 SW_KE, SW_AMAX, SW_EREF, SW_KTH, SW_KTHD, SW_EPS, SW_CANG, SW_CEN, SW_FANG, SW_CLIP, SW_FADE, SW_DT, SW_LIM, SW_RATE = (
     PLANT_SIZE + i for i in range(14)
 )
-SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_P = (PLANT_SIZE + 14 + i for i in range(8))
+SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_KAPEX, SW_P = (
+    PLANT_SIZE + 14 + i for i in range(9)
+)
+#: the swing-up block's state: mode, phi offset, fade time, theta offset, the energy target's apex correction, and
+#: the sign of phi' last seen beyond the apex detector's dead band
+SWING_STATE = 6
+#: dead band of the apex detector on phi', in units of the energy law's eps [chosen: above the rate estimate's
+#: quantisation noise on a 2048-count encoder]
+APEX_BAND = 10.0
 
 
 #: DOB: header, then the filter polynomials (in z^-1) of DOB_ARRAYS with the sizes of `dob_sizes`
@@ -516,17 +525,37 @@ def _sw_level(par, p0, th, ph, thd, phd):  # pragma: no cover - compiled
 
 
 @inline_kernel
-def _sw_accel(par, p0, E, th, thd, phd, cp):  # pragma: no cover - compiled
+def _sw_accel(par, p0, E, E_ref, th, thd, phd, cp):  # pragma: no cover - compiled
     """The commanded arm acceleration: the energy law with its start bias, the arm PD, then the arm-range
     barrier ``a_lo <= a <= a_hi`` with ``a_hi = k_v (sqrt(2 a_brake (theta_max - theta)) - theta')`` (and its
     mirror), so the arm can always brake before ``+-theta_max``."""
     eps = par[p0 + SW_EPS]
-    a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh((phd * cp + par[p0 + SW_KICK] * eps) / eps)
+    a = par[p0 + SW_KE] * (E - E_ref) * np.tanh((phd * cp + par[p0 + SW_KICK] * eps) / eps)
     a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
-    thmax, abrk, kv = par[p0 + SW_THMAX], par[p0 + SW_ABRK], par[p0 + SW_KV]
-    v_hi = np.sqrt(2.0 * abrk * max(thmax - th, 0.0))
-    v_lo = -np.sqrt(2.0 * abrk * max(thmax + th, 0.0))
+    v_lo, v_hi = _sw_brake(par, p0, th)
+    kv = par[p0 + SW_KV]
     return min(max(a, kv * (v_lo - thd)), kv * (v_hi - thd))
+
+
+@inline_kernel
+def _sw_brake(par, p0, th):  # pragma: no cover - compiled
+    """The braking curve: the arm rates ``(v_lo, v_hi)`` from which the arm still stops before ``-+theta_max``
+    with deceleration ``a_brake``."""
+    thmax, abrk = par[p0 + SW_THMAX], par[p0 + SW_ABRK]
+    return -np.sqrt(2.0 * abrk * max(thmax + th, 0.0)), np.sqrt(2.0 * abrk * max(thmax - th, 0.0))
+
+
+@inline_kernel
+def _sw_apex(par, p0, st, s0, phd, cp, mgl, mode):  # pragma: no cover - compiled
+    """Energy target correction at each apex in the upper half-plane during swing-up: the pendulum is at rest
+    there, so ``mgl (1 - cos phi)`` is its true energy shortfall whatever the model error in ``G``; the target
+    rises by ``k_apex`` times it (capped at ``m g l``). An apex is a sign change of phi' beyond +-APEX_BAND eps."""
+    band = APEX_BAND * par[p0 + SW_EPS]
+    sgn = 1.0 if phd > band else (-1.0 if phd < -band else 0.0)
+    if sgn != 0.0:
+        if mode < 0.5 and cp > 0.0 and sgn * st[s0 + 5] < 0.0:
+            st[s0 + 4] = min(st[s0 + 4] + par[p0 + SW_KAPEX] * mgl * (1.0 - cp), mgl)
+        st[s0 + 5] = sgn
 
 
 @exact_kernel
@@ -539,12 +568,13 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     compensation ``b_emf theta'`` of a voltage-driven motor and is saturated at the actuator's limit. Catches
     when the balance law's Lyapunov level ``V(x) = x^T P x`` (at the wrapped phi and the arm error clipped to
     +-theta_clip) is below c_catch, |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy; falls back
-    when V > c_fall or |wrap(phi)| > fall_angle. In balance mode it rewrites the working phi to its wrapped
-    value for the balance law behind it and shifts theta by an offset that holds the arm error within
+    when V > c_fall or |wrap(phi)| > fall_angle, or when the arm's rate leaves the barrier's braking curve (the
+    arm would pass its range: the swing-up's barrier then brakes it). In balance mode it rewrites the working
+    phi to its wrapped value for the balance law behind it and shifts theta by an offset that holds the arm error within
     +-theta_clip at the catch and then returns to zero at theta_rate (so the balance law sees a continuous,
     consistent arm angle); it requests a re-seed at the catch and fades the DOB in. Signals: mode, energy,
-    u_swing. par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t,
-    theta_offset].
+    u_swing. The energy target is corrected at each apex (:func:`_sw_apex`). par = [the design model's plant
+    vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset, E_bias, phd_sign] (SWING_STATE).
     """
     pv = par[p0 : p0 + PLANT_SIZE]
     th, ph, thd, phd = y[REG_Y0 + 0], y[REG_Y0 + 1], y[REG_Y0 + 2], y[REG_Y0 + 3]
@@ -553,7 +583,7 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
                                   pv[P_C], pv[P_G], pv[P_BP])  # fmt: skip
     mgl = pv[P_M] * pv[P_G] * pv[P_L]
     E = 0.5 * M22 * phd * phd + mgl * (cp - 1.0)
-    a = _sw_accel(par, p0, E, th, thd, phd, cp)
+    a = _sw_accel(par, p0, E, par[p0 + SW_EREF] + st[s0 + 4], th, thd, phd, cp)
     phdd = (r2 - M12 * a) / M22  # the pendulum row of Eq. (1) with theta'' = a
     lim = par[p0 + SW_LIM]
     tau = min(max(M11 * a + M12 * phdd - r1 + par[p0 + SW_BEMF] * thd, -lim), lim)  # the arm row gives the torque
@@ -574,8 +604,10 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     else:
         the = min(max(th - st[s0 + 3], -clip), clip)
         v = _sw_level(par, p0, the, wrapped, thd, phd)
-        if abs(wrapped) > par[p0 + SW_FANG] or v > par[p0 + SW_CFALL]:
-            mode = 0.0
+        v_lo, v_hi = _sw_brake(par, p0, th)
+        if abs(wrapped) > par[p0 + SW_FANG] or v > par[p0 + SW_CFALL] or thd > v_hi or thd < v_lo:
+            mode = 0.0  # knocked over, or the arm would pass its range: the swing-up's barrier brakes it
+    _sw_apex(par, p0, st, s0, phd, cp, mgl, mode)
     st[s0] = mode
     reg[REG_MODE] = mode
     reg[REG_USW] = tau

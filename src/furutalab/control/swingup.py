@@ -20,7 +20,16 @@ from typing import Any
 import numpy as np
 
 from furutalab._validate import real_scalar
-from furutalab.control.blocks import BLK_DOB, BLK_FC, BLK_LPF, BLK_SAT, BLK_SELECT, BLK_SWING, pack_swing
+from furutalab.control.blocks import (
+    BLK_DOB,
+    BLK_FC,
+    BLK_LPF,
+    BLK_SAT,
+    BLK_SELECT,
+    BLK_SWING,
+    SWING_STATE,
+    pack_swing,
+)
 from furutalab.control.controllers import Block, BuiltinController, build, lpf_block
 from furutalab.errors import ParameterError
 from furutalab.plant.model import plant_vector
@@ -75,6 +84,10 @@ class SwingUpDesign:
         Deceleration the barrier plans with [rad/s^2] (below what the actuator can always give).
     k_v : float
         Gain of the barrier's arm-rate loop [1/s].
+    k_apex : float
+        Gain of the energy target's apex correction [-]: at each apex of the swing in the upper half-plane the
+        target rises by ``k_apex m g l (1 - cos phi)``, the energy still missing (docs/swingup.md). 0 (off) by the
+        default rule, which keeps the paper rig's tested behaviour; the tuned designs use 0.5.
     catch_level, fall_level : float
         The catch region ``x^T P x < catch_level c_lin`` and the fall-back ``x^T P x > fall_level c_lin``, in
         units of ``c_lin``, the largest level of the balance law's LQ Lyapunov function on which the LQ torque
@@ -99,10 +112,11 @@ class SwingUpDesign:
     k_v: float = 20.0
     catch_level: float = 8.0
     fall_level: float = 32.0
+    k_apex: float = 0.0
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
-            zero_ok = k in ("k_theta", "k_theta_dot", "fade_time", "theta_rate", "kick")
+            zero_ok = k in ("k_theta", "k_theta_dot", "fade_time", "theta_rate", "kick", "k_apex")
             signed = k == "E_ref"
             real_scalar(f"SwingUpDesign.{k}", v, nonnegative=zero_ok, positive=not (zero_ok or signed))
         if self.fall_angle <= self.catch_angle:
@@ -255,7 +269,7 @@ def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float, b_
     fields.update(dt=dt, torque_limit=lim, b_emf=b_emf, P=P, c_catch=sw.catch_level * c_lin)
     fields["c_fall"] = sw.fall_level * c_lin
     par = pack_swing(plant_vector(p), fields)
-    return Block(BLK_SWING, par, np.zeros(4), ("mode", "energy", "u_swing"))
+    return Block(BLK_SWING, par, np.zeros(SWING_STATE), ("mode", "energy", "u_swing"))
 
 
 def build_swingup(

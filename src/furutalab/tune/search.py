@@ -29,8 +29,8 @@ SPACE = (
     ("log10_gain_factor", 0.0, 1.5),
     ("k_theta", 0.0, 20.0),
     ("k_theta_dot", 0.0, 8.0),
-    ("log2_catch_level", 1.0, 5.0),
-    ("energy_target", -0.05, 0.15),
+    ("log2_catch_level", 1.0, 6.0),
+    ("energy_target", -0.05, 0.3),
     ("k_v", 5.0, 60.0),
 )
 
@@ -130,5 +130,6 @@ def tune(
         "t_final_s": tk.t_final,
         "phi0_rad": tk.phi0,
         "parameter_spread": tk.spread,
+        "search_space": "; ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in SPACE),
     }
     return Design(rig_name, controller, best, objective, provenance)
