@@ -160,7 +160,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         d = load_design(args.design)
         p, sc = d.rig_model(), d.scenario(sc)
-        ctrl = d.build(dt=sc.dt)
+        ctrl, args.controller = d.build(dt=sc.dt), d.controller
     else:
         ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
