@@ -80,6 +80,10 @@ PENDING = {
     "furutalab.ident.uncertainty",
     "furutalab.ident.validation",
     "furutalab.plant.rig_linear",
+    # tune/ (#27)
+    "furutalab.tune.design_file",
+    "furutalab.tune.objective",
+    "furutalab.tune.search",
     "furutalab.ident.experiments",
     "furutalab.ident.fits",
     "furutalab.ident.oe",

@@ -87,7 +87,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_outputs(args)
     p = params_of(args)
     sc = _scenario(args)
-    ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
+    if args.design:  # a tuned design (furutalab tune): its controller on its rig
+        from furutalab.tune.design_file import load_design
+
+        d = load_design(args.design)
+        p, sc = d.rig_model(), d.scenario(sc)
+        ctrl = d.build(dt=sc.dt)
+    else:
+        ctrl = build(args.controller, p, dt=sc.dt, torque_limit=sc.torque_limit)
     res = simulate(p, ctrl, sc)
     m = res.metrics()
     from furutalab._io import staged_files
@@ -211,6 +218,7 @@ def add_parsers(sub: Any) -> None:
     ps.add_argument("--csv", help="trajectory as CSV")
     ps.add_argument("--plot", help="figure (.png, .pdf, .svg)")
     ps.add_argument("--metrics", help="metrics table (.csv)")
+    ps.add_argument("--design", help="a design file (furutalab tune --out): its controller on its rig")
     ps.set_defaults(func=cmd_simulate)
     pd = sub.add_parser("dob-analysis", help="Bode figure of the DOB (Eq. 30-32) and sampled-loop margins")
     pd.add_argument("--preset", default="paper", choices=sorted(PRESETS))

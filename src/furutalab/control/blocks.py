@@ -91,10 +91,30 @@ SWING_FIELDS = (
     "dt",
     "torque_limit",
     "theta_rate",
+    "kick",
+    "theta_max",
+    "a_brake",
+    "k_v",
+    "b_emf",
+    "c_catch",
+    "c_fall",
+    "k_apex",
+    "P",
 )
+#: entries of each swing-up field: scalars, then the catch region's 4 x 4 Lyapunov matrix P (row-major)
+SWING_SIZES = (1,) * (len(SWING_FIELDS) - 1) + (16,)
 SW_KE, SW_AMAX, SW_EREF, SW_KTH, SW_KTHD, SW_EPS, SW_CANG, SW_CEN, SW_FANG, SW_CLIP, SW_FADE, SW_DT, SW_LIM, SW_RATE = (
-    PLANT_SIZE + i for i in range(len(SWING_FIELDS))
+    PLANT_SIZE + i for i in range(14)
 )
+SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_KAPEX, SW_P = (
+    PLANT_SIZE + 14 + i for i in range(9)
+)
+#: the swing-up block's state: mode, phi offset, fade time, theta offset, the energy target's apex correction, and
+#: the sign of phi' last seen beyond the apex detector's dead band
+SWING_STATE = 6
+#: dead band of the apex detector on phi', in units of the energy law's eps [chosen: above the rate estimate's
+#: quantisation noise on a 2048-count encoder]
+APEX_BAND = 10.0
 
 
 #: DOB: header, then the filter polynomials (in z^-1) of DOB_ARRAYS with the sizes of `dob_sizes`
@@ -148,7 +168,7 @@ def pack_swing(plant: NDArray[np.float64], fields: dict[str, float]) -> NDArray[
     """The swing-up parameter vector: the design model's plant vector, then :data:`SWING_FIELDS`."""
     if plant.size != PLANT_SIZE:
         raise DimensionError(f"the plant vector must have {PLANT_SIZE} entries, got {plant.size}")
-    return np.concatenate([plant, pack(SWING_FIELDS, fields)])
+    return np.concatenate([plant, pack(SWING_FIELDS, fields, SWING_SIZES)])
 
 
 # --------------------------------------------------------------------------------------------- blocks
@@ -492,19 +512,69 @@ def _blk_lpf(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_VEL] = y[REG_Y0 + 2]
 
 
+@inline_kernel
+def _sw_level(par, p0, th, ph, thd, phd):  # pragma: no cover - compiled
+    """``V = x^T P x`` of the catch region at ``x = [theta, phi, theta', phi']`` (docs/swingup.md)."""
+    o = p0 + SW_P
+    x = (th, ph, thd, phd)
+    v = 0.0
+    for i in range(4):
+        for j in range(4):
+            v += par[o + 4 * i + j] * x[i] * x[j]
+    return v
+
+
+@inline_kernel
+def _sw_accel(par, p0, E, E_ref, th, thd, phd, cp):  # pragma: no cover - compiled
+    """The commanded arm acceleration: the energy law with its start bias, the arm PD, then the arm-range
+    barrier ``a_lo <= a <= a_hi`` with ``a_hi = k_v (sqrt(2 a_brake (theta_max - theta)) - theta')`` (and its
+    mirror), so the arm can always brake before ``+-theta_max``."""
+    eps = par[p0 + SW_EPS]
+    a = par[p0 + SW_KE] * (E - E_ref) * np.tanh((phd * cp + par[p0 + SW_KICK] * eps) / eps)
+    a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
+    v_lo, v_hi = _sw_brake(par, p0, th)
+    kv = par[p0 + SW_KV]
+    return min(max(a, kv * (v_lo - thd)), kv * (v_hi - thd))
+
+
+@inline_kernel
+def _sw_brake(par, p0, th):  # pragma: no cover - compiled
+    """The braking curve: the arm rates ``(v_lo, v_hi)`` from which the arm still stops before ``-+theta_max``
+    with deceleration ``a_brake``."""
+    thmax, abrk = par[p0 + SW_THMAX], par[p0 + SW_ABRK]
+    return -np.sqrt(2.0 * abrk * max(thmax + th, 0.0)), np.sqrt(2.0 * abrk * max(thmax - th, 0.0))
+
+
+@inline_kernel
+def _sw_apex(par, p0, st, s0, phd, cp, mgl, mode):  # pragma: no cover - compiled
+    """Energy target correction at each apex in the upper half-plane during swing-up: the pendulum is at rest
+    there, so ``mgl (1 - cos phi)`` is its true energy shortfall whatever the model error in ``G``; the target
+    rises by ``k_apex`` times it (capped at ``m g l``). An apex is a sign change of phi' beyond +-APEX_BAND eps."""
+    band = APEX_BAND * par[p0 + SW_EPS]
+    sgn = 1.0 if phd > band else (-1.0 if phd < -band else 0.0)
+    if sgn != 0.0:
+        if mode < 0.5 and cp > 0.0 and sgn * st[s0 + 5] < 0.0:
+            st[s0 + 4] = min(st[s0 + 4] + par[p0 + SW_KAPEX] * mgl * (1.0 - cp), mgl)
+        st[s0 + 5] = sgn
+
+
 @exact_kernel
 def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """Energy swing-up (Astrom & Furuta 2000) and the catch / fall-back supervisor (docs/swingup.md).
 
-    Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration
-    a_ref = sat(k_E (E - E_ref) sgn(phi' cos phi)) - k_th theta - k_thd theta', realised by collocated partial
-    feedback linearisation of Eq. (1) (the plant's own kernel on the design model), saturated. Catches when
-    |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy, falls back when |wrap(phi)| > fall_angle. In
-    balance mode it rewrites the working phi to its wrapped value for the balance law behind it and shifts theta
-    by an offset that holds the arm error within +-theta_clip at the catch and then returns to zero at
-    theta_rate (so the balance law sees a continuous, consistent arm angle); it requests a re-seed at the catch
-    and fades the DOB in. Signals: mode, energy, u_swing.
-    par = [the design model's plant vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset].
+    Reads [theta, phi (unwrapped), theta', phi'] from the working measurement. Computes the arm acceleration of
+    :func:`_sw_accel` (energy law, arm PD, arm-range barrier), realised by collocated partial feedback
+    linearisation of Eq. (1) (the plant's own kernel on the design model); the command adds the back-EMF
+    compensation ``b_emf theta'`` of a voltage-driven motor and is saturated at the actuator's limit. Catches
+    when the balance law's Lyapunov level ``V(x) = x^T P x`` (at the wrapped phi and the arm error clipped to
+    +-theta_clip) is below c_catch, |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy; falls back
+    when V > c_fall or |wrap(phi)| > fall_angle, or when the arm's rate leaves the barrier's braking curve (the
+    arm would pass its range: the swing-up's barrier then brakes it). In balance mode it rewrites the working
+    phi to its wrapped value for the balance law behind it and shifts theta by an offset that holds the arm error within
+    +-theta_clip at the catch and then returns to zero at theta_rate (so the balance law sees a continuous,
+    consistent arm angle); it requests a re-seed at the catch and fades the DOB in. Signals: mode, energy,
+    u_swing. The energy target is corrected at each apex (:func:`_sw_apex`). par = [the design model's plant
+    vector, SWING_FIELDS]; state = [mode, phi_offset, fade_t, theta_offset, E_bias, phd_sign] (SWING_STATE).
     """
     pv = par[p0 : p0 + PLANT_SIZE]
     th, ph, thd, phd = y[REG_Y0 + 0], y[REG_Y0 + 1], y[REG_Y0 + 2], y[REG_Y0 + 3]
@@ -513,24 +583,31 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
                                   pv[P_C], pv[P_G], pv[P_BP])  # fmt: skip
     mgl = pv[P_M] * pv[P_G] * pv[P_L]
     E = 0.5 * M22 * phd * phd + mgl * (cp - 1.0)
-    a = par[p0 + SW_KE] * (E - par[p0 + SW_EREF]) * np.tanh(phd * cp / par[p0 + SW_EPS])
-    a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
+    a = _sw_accel(par, p0, E, par[p0 + SW_EREF] + st[s0 + 4], th, thd, phd, cp)
     phdd = (r2 - M12 * a) / M22  # the pendulum row of Eq. (1) with theta'' = a
     lim = par[p0 + SW_LIM]
-    tau = min(max(M11 * a + M12 * phdd - r1, -lim), lim)  # the arm row gives the torque
+    tau = min(max(M11 * a + M12 * phdd - r1 + par[p0 + SW_BEMF] * thd, -lim), lim)  # the arm row gives the torque
     wrapped = ph - 2.0 * np.pi * np.floor((ph + np.pi) / (2.0 * np.pi))
     reg[REG_RESEED] = 0.0
     mode = st[s0]
+    clip = par[p0 + SW_CLIP]
     if mode < 0.5:
-        if abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]:
+        the = min(max(th, -clip), clip)
+        v = _sw_level(par, p0, the, wrapped, thd, phd)
+        near = abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]
+        if near and v < par[p0 + SW_CCATCH]:
             mode = 1.0
             st[s0 + 1] = ph - wrapped
             st[s0 + 2] = 0.0
-            clip = par[p0 + SW_CLIP]
-            st[s0 + 3] = th - min(max(th, -clip), clip)
+            st[s0 + 3] = th - the
             reg[REG_RESEED] = 1.0
-    elif abs(wrapped) > par[p0 + SW_FANG]:
-        mode = 0.0
+    else:
+        the = min(max(th - st[s0 + 3], -clip), clip)
+        v = _sw_level(par, p0, the, wrapped, thd, phd)
+        v_lo, v_hi = _sw_brake(par, p0, th)
+        if abs(wrapped) > par[p0 + SW_FANG] or v > par[p0 + SW_CFALL] or thd > v_hi or thd < v_lo:
+            mode = 0.0  # knocked over, or the arm would pass its range: the swing-up's barrier brakes it
+    _sw_apex(par, p0, st, s0, phd, cp, mgl, mode)
     st[s0] = mode
     reg[REG_MODE] = mode
     reg[REG_USW] = tau
