@@ -37,7 +37,7 @@ def _assert_safe_end(dev, res, log):
     """The command is zero, the amplifier disabled and the device closed; the log parses and is complete."""
     assert dev.u == 0.0 and not dev.enabled and dev.calls[-2:] == ["disable", "close"]
     rec = read_recording(log)
-    assert rec.t.size == res.summary["samples"] - (1 if res.trip else 0)
+    assert rec.t.size == res.summary["samples"] == res.summary["log_rows"]
 
 
 # ------------------------------------------------------------------------------------ the loop
@@ -45,12 +45,13 @@ def test_lockstep_sim_balances_and_equals_simulate(tmp_path):
     ctrl, x0 = _ctrl(), (0.0, 0.1, 0.0, 0.0)
     dev = SimDevice(RIG, x0=x0, lockstep=True)
     res = run_loop(dev, ctrl, duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "run.csv", lockstep=True)
-    assert res.trip is None and res.summary["samples"] == 10000
+    assert res.trip is None and res.summary["samples"] == 10001
     ref = fl.simulate(RIG, ctrl, fl.Scenario(x0=x0, t_final=10.0, substeps=dev.substeps))
     y = np.array([[s.theta, s.phi] for s in res.samples])
     np.testing.assert_allclose(y, ref.y[:10000], rtol=0, atol=1e-12)
     rec = read_recording(tmp_path / "run.csv")
-    np.testing.assert_allclose(rec.phi, ref.y[:10000, 1], atol=1e-8)  # the CSV keeps 9 significant digits
+    assert rec.t.size == 10001 and rec.u[-1] == 0.0  # and the final zero-command row
+    np.testing.assert_allclose(rec.phi[:10000], ref.y[:10000, 1], atol=1e-8)  # the CSV keeps 9 significant digits
     assert _wrapped(rec.phi[-1]) < 0.01 and (tmp_path / "run.csv.json").exists()
 
 
@@ -64,6 +65,7 @@ def test_realtime_sim_keeps_its_deadlines_leniently(tmp_path):
 def _serial(emu, **kw):
     from furutalab.hw.serial_rig import SerialDevice
 
+    kw.setdefault("timeout", 0.05 if emu.lockstep else 0.0)  # lock-step: wait for the emulator's sample
     return SerialDevice(emu.port, k_t=RIG.hardware.K_t, torque_limit=LIM, **kw)
 
 
@@ -74,7 +76,7 @@ def test_serial_rig_balances_through_the_protocol_in_lockstep(tmp_path):
         dev = _serial(emu)
         res = run_loop(dev, _ctrl(), duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "s.csv", lockstep=True,
                        startup_samples=5)  # fmt: skip
-    assert res.trip is None and res.summary["samples"] == 10000
+    assert res.trip is None and res.summary["samples"] == 10001
     rec = read_recording(tmp_path / "s.csv")
     assert np.max(np.abs(rec.phi[-2000:])) < 0.01 and res.summary["device_counters"]["crc_errors"] == 0
     assert emu.applied_seqs == sorted(set(emu.applied_seqs))  # every command applied once, in order
@@ -95,8 +97,8 @@ def test_corrupt_dropped_inserted_and_duplicated_frames_are_counted(tmp_path):
     from furutalab.hw.emulator import Faults, RigEmulator
 
     faults = Faults(corrupt_every=7, drop_every=11, insert_every=13, duplicate_every=17)
-    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=faults, watchdog_s=0.01) as emu:
-        dev = _serial(emu, timeout=0.01)
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=faults, watchdog_s=0.05) as emu:
+        dev = _serial(emu, timeout=0.003)  # a lost sample: stale after 3 ms, well inside the firmware's watchdog
         res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "f.csv", lockstep=True,
                        startup_samples=5)  # fmt: skip
     c = res.summary["device_counters"]
@@ -135,13 +137,17 @@ def test_a_stale_command_is_never_applied():
     with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
         fd = os.open(emu.port, os.O_RDWR | os.O_NOCTTY)
         try:
+            os.write(fd, pr.encode(pr.COMMAND, 4, pr.command_payload(pr.MODES["current"], 100, True)))  # no session
+            time.sleep(0.02)
+            os.write(fd, pr.encode(pr.HELLO, 4, pr.hello_payload(77)))
+            time.sleep(0.02)
             for seq in (5, 6, 3, 7, 7, 2, 9):
                 os.write(fd, pr.encode(pr.COMMAND, seq, pr.command_payload(pr.MODES["current"], 100, True)))
                 time.sleep(0.02)
         finally:
             os.close(fd)
         time.sleep(0.05)
-    assert emu.applied_seqs == [5, 6, 7, 9] and emu.parser.out_of_order == 3
+    assert emu.applied_seqs == [5, 6, 7, 9] and emu.out_of_order == 3 and emu.sessions == [77]
 
 
 # ------------------------------------------------------------------------------------ safety trips
@@ -166,6 +172,7 @@ def test_virtual_spring_pushes_back_before_the_hard_limit(tmp_path):
     head = [ln for ln in text if not ln.startswith("#")][0].split(",")
     flags = np.array([float(ln.split(",")[head.index("safety")]) for ln in text if ln[0].isdigit()])
     beyond = np.abs(rec.theta) > cfg.soft_angle
+    beyond[-1] = False  # the final row: zero command, amplifier off
     assert beyond.any() and np.all((flags[beyond].astype(int) & 4) == 4)  # the spring acted there
     assert np.all(rec.u[beyond] * np.sign(rec.theta[beyond]) < 0.3)  # and took torque off the push
 
@@ -195,7 +202,7 @@ def test_device_watchdog_trip_when_the_rig_stops_answering(tmp_path):
     assert res.trip.startswith("device watchdog")
     assert not dev._enabled and dev._ser is None  # disabled (a zero command sent with enable off) and closed
     assert emu.applied_seqs and not emu.enabled
-    assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"] - 1
+    assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"]
 
 
 def test_startup_check_refuses_a_rig_whose_encoders_stop_answering():
@@ -204,7 +211,7 @@ def test_startup_check_refuses_a_rig_whose_encoders_stop_answering():
     from furutalab.hw.emulator import Faults, RigEmulator
 
     ctrl = _ctrl()  # watchdog_s: no idle samples (one per watchdog period) before the host has opened the port
-    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=2), watchdog_s=1.0) as emu:
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=3), watchdog_s=1.0) as emu:
         dev = _serial(emu, timeout=3e-4)
         with pytest.raises(fl.ParameterError, match=r"encoders do not answer \([01] fresh of 5 samples\)"):
             run_loop(dev, ctrl, duration=1.0, safety=SafetyConfig(LIM), lockstep=True, startup_samples=5)
@@ -242,9 +249,8 @@ def test_loop_watchdog_trip(tmp_path):
 
 def test_sigint_stops_safely(tmp_path):
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    dev = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False)
-    res = run_loop(dev, _ctrl(), duration=20.0, safety=SafetyConfig(LIM), log=tmp_path / "i.csv")
+    dev, ctrl = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False), _ctrl()
+    res = run_loop(dev, ctrl, duration=20.0, safety=SafetyConfig(LIM), log=tmp_path / "i.csv", on_start=timer.start)
     timer.join()
     assert res.trip == "operator stop (SIGINT)" and res.summary["duration_s"] < 5
     _assert_safe_end(dev, res, tmp_path / "i.csv")
@@ -257,8 +263,8 @@ def test_startup_check_refuses_a_swinging_pendulum():
             return [s.__class__(s.t, s.theta, s.phi + 0.01 * i, True) for i in range(n)]
 
     dev = Swinging(RIG, x0=(0.0, np.pi, 0.0, 0.0))
-    with pytest.raises(fl.ParameterError, match="pendulum moves"):
-        run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM), lockstep=True)
+    with pytest.raises(fl.ParameterError, match="pendulum moves"):  # a start from rest (swing-up, excitation)
+        run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM, start="rest"), lockstep=True)
     assert dev.calls[-2:] == ["disable", "close"] and "enable" not in dev.calls
 
 
@@ -281,7 +287,8 @@ def test_qube_calls_in_the_documented_order_and_units(fake_hil):
 
     dev = QubeDevice("qube3")
     ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware)
-    run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit), lockstep=True, startup_samples=3)
+    run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit, start="rest"), lockstep=True,
+             startup_samples=3)  # fmt: skip
     names = [e[0] for e in fake_hil.log]
     assert names[0] == "open" and fake_hil.log[0][1] == "qube_servo3_usb"
     assert names[1:5] == ["write_analog", "write_digital", "set_encoder_counts", "write_other"]
@@ -317,16 +324,15 @@ def test_qube_amplifier_disabled_on_every_exit_path(fake_hil, how):
 
         ctrl = Broken()
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    if how == "sigint":
-        timer.start()
     cfg = (
         SafetyConfig(dev.torque_limit, hard_angle=0.3, soft_angle=0.2)
         if how == "trip"
-        else SafetyConfig(dev.torque_limit)
+        else SafetyConfig(dev.torque_limit, start="rest")
     )
     exc = {"trip": np.full(2000, 0.02), "sigint": np.zeros(2000)}.get(how)
     try:
-        res = run_loop(dev, ctrl, duration=2.0, safety=cfg, lockstep=how != "sigint", startup_samples=3, excitation=exc)
+        res = run_loop(dev, ctrl, duration=2.0, safety=cfg, lockstep=how != "sigint", startup_samples=3, excitation=exc,
+                       on_start=timer.start if how == "sigint" else None)  # fmt: skip
         assert res.trip.startswith({"trip": "arm envelope", "sigint": "operator stop"}[how])
     except RuntimeError:
         assert how == "exception"
@@ -363,7 +369,7 @@ def test_excite_run_identify_closes_the_loop(tmp_path, capsys):
     log = tmp_path / "ex.csv"
     assert main(["run", "--lockstep", "--excite", str(tsp), "--log", str(log)]) == 0
     rec = read_recording(log)
-    assert rec.meta["period_samples"] == 1024 and rec.t.size == 3072
+    assert rec.meta["period_samples"] == 1024 and rec.t.size == 3072 + 1  # and the final zero-command row
     assert main(["identify", "--data", str(log), "--out", str(tmp_path / "id")]) == 0
 
 

@@ -18,20 +18,41 @@ def _usage(msg: str) -> Exception:
     return UsageError(msg)
 
 
-def _device(spec: str, rig: Any, dt: float, x0: Any, lockstep: bool, seed: int) -> Any:
+def _pair(name: str, text: str, allowed: tuple[int, ...] | None) -> tuple[int, int]:
+    try:
+        a, b = (int(v) for v in text.split(","))
+    except ValueError:
+        raise _usage(f"{name} must be two integers A,P (arm, pendulum), got {text!r}") from None
+    ok = (a in allowed and b in allowed) if allowed else (a > 0 and b > 0)
+    if not ok:
+        rule = f"each one of {allowed}" if allowed else "each positive"
+        raise _usage(f"{name} must be two integers A,P, {rule}, got {text!r}")
+    return a, b
+
+
+def _serial_device(port: str, rig: Any, args: argparse.Namespace) -> Any:
+    from furutalab.hw.serial_rig import SerialDevice
+
+    if not port:
+        raise _usage("--device serial:PORT needs a port, e.g. serial:/dev/ttyACM0")
+    if not 300 <= args.baud <= 12_000_000:
+        raise _usage(f"--baud must be in [300, 12000000], got {args.baud}")
+    if not 0 <= args.timeout <= 1:
+        raise _usage(f"--timeout must be in [0, 1] s, got {args.timeout}")
+    return SerialDevice(port, k_t=rig.hardware.K_t, torque_limit=rig.hardware.torque_limit, baud=args.baud,
+                        counts=_pair("--counts", args.counts, None), signs=_pair("--signs", args.signs, (1, -1)),
+                        timeout=args.timeout)  # fmt: skip
+
+
+def _device(spec: str, rig: Any, dt: float, x0: Any, args: argparse.Namespace) -> Any:
     from furutalab.hw.devices import SimDevice
 
     if spec.startswith("sim"):
-        return SimDevice(rig, dt=dt, x0=x0, lockstep=lockstep, seed=seed, name=spec)
-    if lockstep:
+        return SimDevice(rig, dt=dt, x0=x0, lockstep=args.lockstep, seed=args.seed, name=spec)
+    if args.lockstep:
         raise _usage("--lockstep is for the simulated device only")
     if spec.startswith("serial:"):
-        from furutalab.hw.serial_rig import SerialDevice
-
-        port = spec.split(":", 1)[1]
-        if not port:
-            raise _usage("--device serial:PORT needs a port, e.g. serial:/dev/ttyACM0")
-        return SerialDevice(port, k_t=rig.hardware.K_t, torque_limit=rig.hardware.torque_limit)
+        return _serial_device(spec.split(":", 1)[1], rig, args)
     if spec in ("qube2", "qube3"):
         from furutalab.hw.qube import QubeDevice
 
@@ -59,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from furutalab.control.controllers import build
     from furutalab.control.swingup import build_swingup
     from furutalab.hw.loop import run_loop
-    from furutalab.hw.safety import SafetyConfig
+    from furutalab.hw.safety import SafetyConfig, arm_decel
 
     if not 50 <= args.rate <= 10000:
         raise _usage(f"--rate must be in [50, 10000] Hz, got {args.rate}")
@@ -68,6 +89,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     args.log = args.log or None
     if args.log and Path(args.log).is_dir():
         raise _usage(f"--log {args.log!r} is a directory; give a .csv file")
+    if not 0 < args.engage_timeout <= 3600:
+        raise _usage(f"--engage-timeout must be in (0, 3600] s, got {args.engage_timeout}")
     dt = 1.0 / args.rate
     name, rig = _rig_for(args)
     excitation, meta, duration = None, {}, args.duration
@@ -79,13 +102,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise _usage(f"--excite {args.excite!r} was made for dt = {rec.meta['dt']:g} s; run it at --rate "
                          f"{1 / rec.meta['dt']:g}")  # fmt: skip
         excitation, meta, duration = rec.u, dict(rec.meta), rec.u.size * dt
+    phi0 = np.pi if (args.swingup or excitation is not None) else args.phi0
+    dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args)
     if args.swingup:
         ctrl = build_swingup(args.controller, rig.params, rig=rig.hardware, dt=dt)
-    else:
-        ctrl = build(args.controller, rig.params, rig=rig.hardware, dt=dt)
-    phi0 = np.pi if (args.swingup or excitation is not None) else args.phi0
-    dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args.lockstep, args.seed)
-    safety = SafetyConfig(dev.torque_limit, on_fall="swingup" if args.swingup else "stop", fall_angle=args.fall_angle)
+    else:  # designed for the limit the device and the safety layer enforce (a QUBE's is its voltage's)
+        ctrl = build(args.controller, rig.params, rig=rig.hardware, dt=dt, torque_limit=dev.torque_limit)
+    safety = SafetyConfig(dev.torque_limit, on_fall="swingup" if args.swingup else "stop", fall_angle=args.fall_angle,
+                          arm_decel=arm_decel(rig.params, dev.torque_limit),
+                          engage_timeout=args.engage_timeout)  # fmt: skip
     tty = sys.stderr.isatty()
 
     def status(line: str) -> None:
@@ -97,7 +122,8 @@ def cmd_run(args: argparse.Namespace) -> int:
               "safely", file=sys.stderr)  # fmt: skip
 
     res = run_loop(dev, ctrl, duration=duration, safety=safety, log=args.log, lockstep=args.lockstep,
-                   excitation=excitation, status=status, meta=meta, on_start=banner)  # fmt: skip
+                   excitation=excitation, status=status, meta=meta, on_start=banner,
+                   realtime=False if args.no_realtime else None)  # fmt: skip
     if tty:
         print(file=sys.stderr)
     s = res.summary
@@ -106,11 +132,28 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"start error p50/p99/max {se['p50']:.0f}/{se['p99']:.0f}/{se['max']:.0f} us; "
           f"compute p50/p99/max {cu['p50']:.0f}/{cu['p99']:.0f}/{cu['max']:.0f} us")  # fmt: skip
     if s["device_counters"]:
-        print("link: " + ", ".join(f"{k} {v}" for k, v in s["device_counters"].items()))
+        print("link: " + ", ".join(f"{k} {v}" for k, v in s["device_counters"].items()) +
+              f"; stale periods {s['stale_periods']}")  # fmt: skip
+    rt = s["realtime"]
+    if rt:
+        print(f"real time: SCHED_FIFO {rt['sched_fifo'] or 'no'}, mlockall {'yes' if rt['mlockall'] else 'no'}, "
+              f"CPU {rt['cpu'] if rt['cpu'] is not None else 'any'}, gc {rt['gc']}")  # fmt: skip
     print(f"safety: {'TRIPPED - ' + s['trip'] if s['trip'] else 'no trip'}")
     if res.log:
         print(f"wrote {res.log} and {res.log}.json")
-    return 1 if s["trip"] and not s["trip"].startswith("operator stop") else 0
+    return exit_code(s["trip"])
+
+
+def exit_code(trip: str | None) -> int:
+    """0 for a completed run, 128 + the signal's number for an operator stop (130 for Ctrl-C), 1 for a trip."""
+    import signal
+
+    if not trip:
+        return 0
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if trip.startswith(f"operator stop ({sig.name})"):
+            return 128 + int(sig)
+    return 1
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -140,6 +183,23 @@ def add_parsers(sub: Any) -> None:
     pr.add_argument("--phi0", type=float, default=0.05, help="simulated device: start angle from upright [rad]")
     pr.add_argument("--fall-angle", type=float, default=0.8, help="safety: a fall past this from upright [rad]")
     pr.add_argument("--seed", type=int, default=0)
+    pr.add_argument(
+        "--engage-timeout",
+        type=float,
+        default=60.0,
+        help="balance-only start: give up if the pendulum is not held upright and still by then [s]",
+    )
+    pr.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO, mlockall, CPU pinning")
+    ps = pr.add_argument_group("serial rig")
+    ps.add_argument("--baud", type=int, default=1_000_000, help="serial baud rate (USB CDC ignores it)")
+    ps.add_argument("--counts", default="4096,4096", help="encoder counts per revolution, arm,pendulum")
+    ps.add_argument("--signs", default="1,1", help="encoder directions (+1 or -1), arm,pendulum")
+    ps.add_argument(
+        "--timeout",
+        type=float,
+        default=0.0,
+        help="how long a read may wait for a fresh sample [s]; 0: never (a stale period instead)",
+    )
     pr.set_defaults(func=cmd_run)
     pp = sub.add_parser("plot", help="draw a run log (furutalab run --log)")
     pp.add_argument("log")

@@ -16,7 +16,25 @@ import numpy as np
 
 from furutalab.errors import ParameterError
 
-__all__ = ["Sample", "Device", "SimDevice", "DeviceError"]
+__all__ = ["Sample", "Device", "SimDevice", "DeviceError", "STATUS", "FAULT_BITS"]
+
+#: status bits of a :class:`Sample`. The low five are the serial firmware's own (furutalab.hw.protocol); the
+#: others are set by the host-side device from what it observes (docs/hardware.md, "Faults")
+STATUS = {
+    "enabled": 1, "watchdog": 2, "fault": 4, "estop": 8, "stale_command": 16, "stall": 32, "not_enabled": 64,
+    "echo_lag": 128, "session": 256, "hil_watchdog": 512,
+}  # fmt: skip
+#: the bits that trip a run, and what the trip says
+FAULT_BITS = {
+    "watchdog": "the device's watchdog disabled the amplifier",
+    "fault": "the amplifier reports a fault",
+    "estop": "the emergency stop is pressed",
+    "stall": "the amplifier reports a stall",
+    "not_enabled": "the amplifier is not enabled although enabling was asked and acknowledged",
+    "echo_lag": "the device's echo of the command sequence lags",
+    "session": "the device left the session (reset, or another host)",
+    "hil_watchdog": "the HIL watchdog expired",
+}
 
 
 class DeviceError(ParameterError):
@@ -58,7 +76,9 @@ class SimDevice:
     ``lockstep=True`` advances the plant by exactly one period per :meth:`read` (after the first), with no wall
     clock, so that a run equals :func:`furutalab.simulate` on the same rig; ``lockstep=False`` advances it by the
     wall-clock time elapsed since the previous read, in whole periods (the command held meanwhile). Until the
-    amplifier is first enabled the rig is held at ``x0`` (a hand holding the pendulum for the start-up check).
+    amplifier is first enabled the rig is held at ``x0`` (a hand holding the pendulum for the start-up check;
+    :meth:`hold` moves the hand) and the plant does not advance, so the gap between the start-up check and the
+    first period is not simulated.
     """
 
     def __init__(
@@ -74,6 +94,7 @@ class SimDevice:
         self.torque_limit = rig.hardware.torque_limit
         self._pv = plant_array(rig.params, rig.hardware.friction)
         self._rv = rig_vector(rig.hardware, seed, rig.payload, rig.params)
+        self._dist = np.zeros((self.substeps, 2))  # no disturbance (advance_rig reads rows k * nsub + j; k = 0)
         self.enabled = False
         self.is_open = False
         self.calls: list[str] = []
@@ -88,18 +109,27 @@ class SimDevice:
         self.u_cmd = 0.0
         self.u = 0.0
         self._t_wall = time.perf_counter()
-        self._dist = np.zeros((self.substeps, 2))  # no disturbance (advance_rig reads rows k * nsub + j; k = 0)
         self.applied = 0.0
+        self.held = True
         self.is_open = True
         self.calls.append("open")
-        self._warm()
+        self.warm()
 
-    def _warm(self) -> None:
+    def hold(self, x: Any) -> None:
+        """The simulated hand places the rig at state ``x`` (theta, phi, theta', phi') and holds it there until the
+        amplifier is first enabled (e.g. it lifts the pendulum to upright)."""
+        if not self.held:
+            raise DeviceError("the rig is no longer held: the amplifier was enabled")
+        self.x0 = np.asarray(x, float)
+        self.x[:4] = self.x0
+
+    def warm(self) -> None:
         """Load the compiled kernels now, not in the first period of the loop."""
-        from furutalab.plant.rig import dac, sense
+        from furutalab.plant.rig import NX_RIG, dac, sense
         from furutalab.sim.engine import advance_rig, payload_arg
 
-        x = self.x.copy()
+        x = self.x.copy() if hasattr(self, "x") else np.zeros(NX_RIG)
+        x[:4] = self.x0
         advance_rig(x, dac(0.0, self._rv), self._dist, 0, self.dt, self.substeps, self._pv, self._rv,
                     payload_arg(self._rv))  # fmt: skip
         sense(x, self._rv, 0, 0, np.empty(2))
@@ -124,16 +154,17 @@ class SimDevice:
 
         if not self.is_open:
             raise DeviceError("read() before open()")
+        if self.held and self.enabled:  # the hand lets go: the first sample of the run is the held state
+            self.held = False
+            self.k = -1
         steps = 1
-        if not self.lockstep:
-            now = time.perf_counter()
-            steps = max(int((now - self._t_wall) / self.dt + 0.5), 1) if self.k >= 0 else 0
-            self._t_wall += steps * self.dt
-        elif self.k < 0:
-            steps = 0
-        if not self.enabled and self.k < 0:  # the simulated hand holds the rig at x0 until it is enabled
+        if self.held or self.k < 0:  # held, or the first sample after the hand let go: no time has passed
             steps = 0
             self._t_wall = time.perf_counter()
+        elif not self.lockstep:
+            now = time.perf_counter()
+            steps = max(int((now - self._t_wall) / self.dt + 0.5), 1)
+            self._t_wall += steps * self.dt
         for _ in range(steps):
             self._advance()
             self.k += 1
@@ -150,9 +181,7 @@ class SimDevice:
     def startup_samples(self, n: int) -> list[Sample]:
         """The start-up check's samples: the present reading ``n`` times. The simulated hand holds the rig at
         ``x0`` until the amplifier is enabled, so the run stays aligned with ``simulate()``."""
-        s = self.read()
-        self.k = -1  # the first loop sample reads this state again
-        return [s] * n
+        return [self.read() for _ in range(n)]
 
     def enable(self) -> None:
         self.enabled = True

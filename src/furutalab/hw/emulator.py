@@ -1,20 +1,25 @@
 """A firmware emulator: the serial rig's firmware, speaking the real protocol over a pseudo-terminal pair, with a
-simulated rig behind it (docs/hardware.md, "Testing without hardware").
-
-It does what ``firmware/furuta_rig/furuta_rig.ino`` does: every period it reads the encoders (here: the simulated
-rig's angles, rounded to counts, the pendulum counted from where it hung at power-up), sends a
-:data:`~furutalab.hw.protocol.SAMPLE`, and applies the newest valid :data:`~furutalab.hw.protocol.COMMAND`; a
-command older than the last one applied is never applied, and with no valid command for ``watchdog_s`` the
-amplifier is disabled. ``lockstep=True`` advances the rig one period per command received (deterministic, for
-tests); otherwise it runs on its own 1 kHz clock. Until the host first enables the amplifier, the emulated
-hand holds the rig at ``x0`` (as :class:`~furutalab.hw.devices.SimDevice` does), so a pendulum started near
-upright passes the host's start-up check. :class:`Faults` injects what a real link does.
+simulated rig behind it (docs/hardware.md, "Testing without hardware"). It does what
+``firmware/furuta_rig/furuta_rig.ino`` does: every period it reads the encoders (here: the simulated rig's angles,
+rounded to counts, from where they were at power-up or the last ZERO), sends a
+:data:`~furutalab.hw.protocol.SAMPLE`, and applies the newest valid :data:`~furutalab.hw.protocol.COMMAND`. Frames
+count only inside a session: a :data:`~furutalab.hw.protocol.HELLO` with a new session id starts one (whatever its
+sequence number: the host may number from 0 again on a rig that stayed powered), disables the amplifier and is
+answered at once; after it, a frame whose sequence number is not newer than the last one applied is never applied (a
+duplicate included), and with no valid command for ``watchdog_s`` the amplifier is disabled and the watchdog bit
+set. It stays powered across host sessions: one emulator serves consecutive runs. ``lockstep=True`` advances the rig
+one period per command received (deterministic, for tests); otherwise it runs on its own 1 kHz clock. An emulated
+hand stands in for the operator: at each HELLO it lets the pendulum hang at rest (for the host's ZERO), after the
+ZERO it lifts it to ``x0`` and holds it there until the host enables the amplifier (as
+:class:`~furutalab.hw.devices.SimDevice` does), so a pendulum started near upright engages a balance-only start.
+:class:`Faults` injects what a real link does.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import struct
 import threading
 import time
 import tty
@@ -38,6 +43,10 @@ class Faults:
     duplicate_every: int = 0  # send a frame twice (the second is out of order)
     stop_after: int | None = None  # stop answering after this many samples
     latency_s: float = 0.0
+    status_after: tuple[int, int] | None = None  # (n, bits): from the n-th sample on, set these status bits
+    refuse_enable_after: int | None = None  # from this many samples on, commands no longer enable the amplifier
+    freeze_echo_after: int | None = None  # from this many samples on, the echoed command sequence stops advancing
+    close_after: int | None = None  # close the link (the pty) after this many samples
 
 
 class RigEmulator:
@@ -53,9 +62,17 @@ class RigEmulator:
         self.sim = SimDevice(rig.__class__(rig.params, rig.hardware.replace(encoder_counts=None, noise_std=0.0)),
                              dt=dt, x0=x0, seed=seed, lockstep=True)  # fmt: skip
         self.dt, self.counts, self.lockstep = dt, counts, lockstep
+        self.x0 = np.asarray(x0, float)
         self.k_t = rig.hardware.K_t
         self.watchdog_s, self.faults = watchdog_s, faults or Faults()
-        self.parser = pr.Parser()
+        self.parser = pr.Parser(order=False)  # the sequence rule is the session's, below
+        self.session = 0  # 0: none yet (as after power-up)
+        self._last_seq = 0
+        self._offset = (0, 0)
+        self.sessions: list[int] = []
+        self.out_of_order = 0
+        self.zeroed = 0
+        self.dropped_frames = 0
         self.applied_seqs: list[int] = []
         self.enabled = False
         self.held = True  # the hand holds the rig at x0 until the first enabled command
@@ -64,12 +81,13 @@ class RigEmulator:
         self.master, slave = os.openpty()
         tty.setraw(slave)
         tty.setraw(self.master)
+        os.set_blocking(self.master, False)  # a host that does not read loses samples; the firmware never waits
         self.port = os.ttyname(slave)
         self._slave = slave
         self._seq = 0
         self._sent = 0
         self._t_last_cmd = time.perf_counter()
-        self._last_cmd_seq = 0
+        self._echo = 0
         self.process = process
         self.thread: Any = None
 
@@ -103,21 +121,40 @@ class RigEmulator:
         self.stop()
 
     # ------------------------------------------------------------------ firmware
-    def _counts(self) -> tuple[int, int]:
+    def _raw(self) -> tuple[int, int]:
         x = self.sim.x
         sa, sp = 2 * np.pi / self.counts[0], 2 * np.pi / self.counts[1]
         return int(np.floor(x[0] / sa + 0.5)), int(np.floor((x[1] - np.pi) / sp + 0.5))
 
+    def _counts(self) -> tuple[int, int]:
+        a, p = self._raw()
+        return a - self._offset[0], p - self._offset[1]
+
+    def _after(self, n: int | None) -> bool:
+        return n is not None and self._sent >= n
+
+    def _status(self) -> int:
+        st = (pr.STATUS["enabled"] if self.enabled else 0) | (pr.STATUS["watchdog"] if self.watchdog_tripped else 0)
+        if self.faults.status_after is not None and self._after(self.faults.status_after[0]):
+            st |= self.faults.status_after[1]
+        return st
+
     def _send_sample(self) -> None:
         f = self.faults
-        if f.stop_after is not None and self._sent >= f.stop_after:
+        if self._after(f.stop_after):
+            return
+        if self._after(f.close_after):
+            self._stop.set()
+            with contextlib.suppress(OSError):
+                os.close(self.master)
             return
         arm, pen = self._counts()
-        status = (pr.STATUS["enabled"] if self.enabled else 0) | (pr.STATUS["watchdog"] if self.watchdog_tripped else 0)
         cur = int(round(self.sim.x[4] / self.k_t * 1000)) if self.sim.rig.hardware.actuator != "ideal" else 0
         t_us = int(round(self.sim.k * self.dt * 1e6)) if self.sim.k >= 0 else 0
-        frame = bytearray(pr.encode(pr.SAMPLE, self._seq, pr.sample_payload(t_us, arm, pen, cur, status,
-                                                                            self._last_cmd_seq)))  # fmt: skip
+        if not self._after(f.freeze_echo_after):
+            self._echo = self._last_seq
+        payload = pr.sample_payload(t_us, arm, pen, cur, self._status(), self._echo, self.session)
+        frame = bytearray(pr.encode(pr.SAMPLE, self._seq, payload))
         self._seq += 1
         self._sent += 1
         n = self._sent
@@ -132,6 +169,8 @@ class RigEmulator:
         data = bytes(frame) * (2 if f.duplicate_every and n % f.duplicate_every == 0 else 1)
         try:
             os.write(self.master, data)
+        except BlockingIOError:  # the host does not read: the sample is lost, as on a real link
+            self.dropped_frames += 1
         except OSError:
             self._stop.set()
 
@@ -142,42 +181,81 @@ class RigEmulator:
         end = time.perf_counter() + timeout
         got = False
         while not self._stop.is_set():
-            left = end - time.perf_counter()
-            if left <= 0 and not got:
-                return False
+            left = end - time.perf_counter()  # late already: still read what has arrived, without waiting
             r, _, _ = select.select([self.master], [], [], max(left, 0.0))
             if not r:
                 return got
             try:
                 data = os.read(self.master, 4096)
+            except BlockingIOError:
+                return got
             except OSError:
                 self._stop.set()
                 return got
             for fr in self.parser.feed(data):
-                if fr.kind == pr.ZERO:  # the host (re)connects: answer at once with the present sample
-                    self._send_sample()
-                elif fr.kind == pr.COMMAND:
-                    mode, value, enable = pr.parse_command(fr.payload)
-                    u = self.k_t * value / 1000.0 if mode == pr.MODES["current"] else 0.0
-                    self.enabled = bool(enable) and mode != pr.MODES["off"]
-                    self.held = self.held and not self.enabled
-                    self.sim.write(u if self.enabled else 0.0)
-                    self.applied_seqs.append(fr.seq)
-                    self._last_cmd_seq = fr.seq
-                    self._t_last_cmd = time.perf_counter()
-                    self.watchdog_tripped = False
-                    got = True
+                got = self._frame(fr) or got
             if got and self.lockstep:
                 return True
         return got
 
+    def _frame(self, fr: pr.Frame) -> bool:
+        """The firmware's rule for one valid frame; True if it was a command applied."""
+        if fr.kind == pr.HELLO and len(fr.payload) == 2:
+            (sid,) = struct.unpack("<H", fr.payload)
+            if sid == self.session or sid == 0:  # a duplicate of the running session's HELLO
+                return False
+            self.session, self._last_seq, self.enabled, self.watchdog_tripped = sid, fr.seq, False, False
+            self.sessions.append(sid)
+            self.sim.write(0.0)
+            self.held = True  # the hand takes the pendulum: it hangs at rest for the host's ZERO
+            self.sim.x[1:4] = (np.pi, 0.0, 0.0)
+            self.sim.x[4:] = 0.0
+            self._t_last_cmd = time.perf_counter()
+            self._send_sample()
+            return False
+        if not self.session:
+            return False
+        if not 0 < ((fr.seq - self._last_seq) & 0xFFFF) < 0x8000:  # not newer: never applied
+            self.out_of_order += 1
+            return False
+        if fr.kind == pr.ZERO:
+            self._last_seq = fr.seq
+            self._offset = self._raw()
+            self.zeroed += 1
+            if self.held:  # then lifts it to x0 (relative to the arm's new zero) and holds it until enabled
+                self.sim.x[0] += self.x0[0]
+                self.sim.x[1:4] = self.x0[1:]
+            self._send_sample()
+            return False
+        if fr.kind != pr.COMMAND or len(fr.payload) != 4:
+            return False
+        mode, value, enable = pr.parse_command(fr.payload)
+        u = self.k_t * value / 1000.0 if mode == pr.MODES["current"] else 0.0
+        self.enabled = bool(enable) and mode == pr.MODES["current"] and not self._after(self.faults.refuse_enable_after)
+        self.held = self.held and not self.enabled
+        self.sim.write(u if self.enabled else 0.0)
+        self.applied_seqs.append(fr.seq)
+        self._last_seq = fr.seq
+        self._t_last_cmd = time.perf_counter()
+        self.watchdog_tripped = False
+        return True
+
     def _watchdog(self) -> None:
-        if time.perf_counter() - self._t_last_cmd > self.watchdog_s:
+        if self.session and time.perf_counter() - self._t_last_cmd > self.watchdog_s:
             self.watchdog_tripped = True
             self.enabled = False
             self.sim.write(0.0)
 
     def _run(self) -> None:
+        if self.process:  # a microcontroller has its CPU to itself: the first one, at real-time priority
+            from furutalab.hw.realtime import FIFO_PRIORITY, realtime
+
+            with realtime(cpu="first", priority=FIFO_PRIORITY + 1, quiet=True):
+                self._firmware()
+        else:
+            self._firmware()
+
+    def _firmware(self) -> None:
         self.sim.read()
         self._send_sample()
         t_next = time.perf_counter() + self.dt

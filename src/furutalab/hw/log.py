@@ -1,25 +1,34 @@
-"""Run logs: every sample streamed to CSV in blocks, and a summary JSON (docs/hardware.md, "Recordings").
+"""Run logs: every sample streamed to CSV by a writer thread, and a summary JSON (docs/hardware.md, "Recordings").
 
-The CSV is what ``furutalab identify --data`` reads: ``# key = value`` metadata lines, then a header that
-starts ``t,u,theta,phi`` (s, N m applied, rad, rad) and goes on with the commanded torque, the sensor filter's
-rates, the controller's signals, the safety flags and the timing. Rows are written in whole lines and flushed
-every ``block`` samples, so a crash or Ctrl-C loses at most the last block and the file still parses.
+The CSV is what ``furutalab identify --data`` reads: ``# key = value`` metadata lines, then a header that starts
+``t,u,theta,phi`` (s, N m applied, rad, rad) and goes on with the commanded torque, the sensor filter's rates, the
+controller's signals, the safety flags and the timing. The real-time loop only formats a row and puts it on a
+bounded queue; a writer thread writes the rows in whole lines and flushes them in batches (every 50 ms, at most
+``block`` rows a write; no ``fsync`` until :meth:`RunLog.close`), so a crash or Ctrl-C loses at most what the OS had
+not yet written, and the file still parses.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import queue
+import threading
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
 from furutalab._io import atomic_write_text
 
-__all__ = ["RunLog", "LOG_COLUMNS"]
+__all__ = ["RunLog", "LOG_COLUMNS", "QUEUE_ROWS"]
 
 #: the fixed columns, before the controller's signals
 LOG_COLUMNS = ("t", "u", "theta", "phi", "u_cmd", "current", "safety", "start_error_us", "compute_us", "missed")
+#: the writer's queue holds this many rows (a minute at 1 kHz); a full queue makes the loop wait (counted)
+QUEUE_ROWS = 65536
+#: the writer writes what has gathered this often [s]
+WRITE_EVERY_S = 0.05
 
 
 class RunLog:
@@ -29,29 +38,64 @@ class RunLog:
         self.path = Path(path)
         self.signals = tuple(signals)
         self.block = block
-        self._rows: list[str] = []
         self.rows = 0
+        self.waits = 0  # rows for which the loop had to wait for the writer
+        self._q: queue.Queue[str | None] = queue.Queue(QUEUE_ROWS)
         self._f: TextIO = open(self.path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115 - closed in close()
         for k, v in meta.items():
             self._f.write(f"# {k} = {v!r}\n")
         self._f.write(",".join((*LOG_COLUMNS, *self.signals)) + "\n")
         self._f.flush()
+        self.error: BaseException | None = None
+        self._priority: int | None = None
+        self._thread = threading.Thread(target=self._write, name="furutalab-log", daemon=True)
+        self._thread.start()
 
     def add(self, values: Sequence[float], signals: Sequence[float]) -> None:
-        self._rows.append(",".join(f"{v:.9g}" for v in (*values, *signals)) + "\n")
+        """Queue one row (formatted here, written by the writer thread)."""
+        row = ",".join(f"{v:.9g}" for v in (*values, *signals)) + "\n"
         self.rows += 1
-        if len(self._rows) >= self.block:
-            self.flush()
+        try:
+            self._q.put_nowait(row)
+        except queue.Full:
+            self.waits += 1
+            self._q.put(row)
 
-    def flush(self) -> None:
-        if self._rows:
-            self._f.write("".join(self._rows))
-            self._rows.clear()
-        self._f.flush()
-        os.fsync(self._f.fileno())
+    def boost(self, priority: int) -> None:
+        """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's): a writer
+        preempted while it holds the interpreter lock would stall the loop."""
+        self._priority = priority
+
+    def _write(self) -> None:
+        from furutalab.hw.realtime import fifo_thread
+
+        done, boosted = False, False
+        while not done:
+            if self._priority is not None and not boosted:
+                boosted = fifo_thread(self._priority)
+            rows = [self._q.get()]
+            while rows[-1] is not None and len(rows) < self.block:
+                try:
+                    rows.append(self._q.get_nowait())
+                except queue.Empty:
+                    break
+            done = rows[-1] is None
+            try:
+                self._f.write("".join(r for r in rows if r is not None))
+                self._f.flush()
+            except OSError as exc:  # reported in the summary by close()
+                self.error = exc
+            if not done and self._q.empty():
+                time.sleep(WRITE_EVERY_S)  # let rows gather: one write a batch, not a wake-up a row
 
     def close(self, summary: dict[str, Any]) -> Path:
-        """Flush the last block, close the CSV and write the summary JSON atomically; returns its path."""
-        self.flush()
+        """Write the queued rows, fsync and close the CSV, and write the summary JSON atomically; returns its
+        path."""
+        self._q.put(None)
+        self._thread.join()
+        self._f.flush()
+        os.fsync(self._f.fileno())
         self._f.close()
+        if self.error is not None:
+            summary = {**summary, "log_error": str(self.error)}
         return atomic_write_text(self.path.with_suffix(self.path.suffix + ".json"), json.dumps(summary, indent=2))

@@ -1,11 +1,17 @@
 """The fixed-rate loop that runs a controller on a device (docs/hardware.md, "The loop").
 
-Period ``k`` starts at the absolute deadline ``t0 + k dt`` on the monotonic clock: the loop sleeps until shortly
-before it, then spins. It reads the device, runs the safety checks, steps the controller (the same compiled
-object that ``simulate()`` runs; its sensor filter included), limits the command and writes it. It measures each
-period's start error and compute time. A period that starts more than half a period late is a deadline miss:
-the last command is held for it, it is counted, and ``max_misses`` misses in a row trip the loop watchdog. In
-lock-step mode (a simulated device with no wall clock) the loop does not sleep.
+Before the device is opened every compiled kernel is loaded and run once (the controller's first step included)
+and the log's writer thread is started. The device is then opened, checked (:meth:`Safety.startup`) and, for a
+balance-only start, the loop waits with the amplifier off until the pendulum is held near upright and still;
+only then is the amplifier enabled (never after a Ctrl-C). Period ``k`` starts at the absolute deadline
+``t0 + k dt`` on the monotonic clock: the loop sleeps until shortly before it, then spins. It reads the device
+(which never waits: a period without a new sample is a counted stale period), runs the safety checks, steps the
+controller (the same compiled object that ``simulate()`` runs), limits the command and writes it, and queues a
+log row. A period that starts more than half a period late is a deadline miss: the last command is held for it,
+it is counted, and ``max_misses`` misses in a row trip the loop watchdog. An I/O error is a trip. However the run
+ends, the amplifier is disabled with a zero command, a final zero-command row is logged, and the summary says why
+it ended; its sample count is the log's row count. In lock-step mode (a simulated device with no wall clock) the
+loop does not sleep.
 """
 
 from __future__ import annotations
@@ -21,14 +27,18 @@ from typing import Any
 
 import numpy as np
 
-from furutalab.hw.devices import Sample
+from furutalab.errors import ParameterError
+from furutalab.hw.devices import DeviceError, Sample
 from furutalab.hw.log import RunLog
+from furutalab.hw.realtime import realtime as realtime_measures
 from furutalab.hw.safety import FLAGS, Safety, SafetyConfig
 
-__all__ = ["RunResult", "run_loop", "SPIN_S"]
+__all__ = ["RunResult", "run_loop", "SPIN_S", "LINK_ERRORS"]
 
 #: the last stretch before a deadline is spun, not slept [s]
 SPIN_S = 0.3e-3
+#: what a device's read or write may raise when the link fails (pyserial's SerialException is an OSError)
+LINK_ERRORS = (OSError, DeviceError)
 
 
 @dataclass
@@ -52,10 +62,10 @@ def _wait(deadline: float) -> None:
         pass
 
 
-def _stats(a: list[float]) -> dict[str, float]:
-    if not a:
+def _stats(a: np.ndarray) -> dict[str, float]:
+    if not a.size:
         return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
-    v = np.abs(np.asarray(a)) * 1e6
+    v = np.abs(a) * 1e6
     return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)), "max": float(np.max(v))}
 
 
@@ -80,6 +90,165 @@ class _Signals:
             signal.signal(sig, h)
 
 
+def _warm(controller: Any, device: Any, open_loop: bool) -> None:
+    """Load and run every compiled kernel once before the device opens: the controller's first step, the
+    device's own kernels (a simulated device), the statistics."""
+    if not open_loop:
+        controller.step(0.0, np.array([0.0, 0.0]))
+        if getattr(controller, "signal_names", ()):
+            controller.signals()
+    controller.reset()
+    if hasattr(device, "warm"):
+        device.warm()
+    _stats(np.zeros(3))
+
+
+class _Run:
+    """The state of one run: the device, the controller, the guard, the log and the counters."""
+
+    def __init__(self, device: Any, controller: Any, guard: Safety, rlog: RunLog | None, n: int, lockstep: bool,
+                 excitation: np.ndarray | None, status: Callable[[str], None] | None) -> None:  # fmt: skip
+        self.dev, self.ctrl, self.guard, self.rlog, self.lockstep = device, controller, guard, rlog, lockstep
+        self.excitation, self.status = excitation, status
+        self.dt = guard.dt
+        self.names = tuple(getattr(controller, "signal_names", ()))
+        self.start_err = np.zeros(n + 1)
+        self.compute = np.zeros(n + 1)
+        self.k = 0  # periods run (= rows logged, the final row included)
+        self.k_next = 0  # the period after the last one run
+        self.misses = self.in_row = self.stale = self.skipped = self.longest = 0
+        self.u = 0.0
+        self.last: Sample = Sample(0.0, 0.0, np.pi, False)
+        self.keep: list[Sample] = []
+        self.y = np.zeros(2)
+
+    def read(self, t: float) -> Sample:
+        try:
+            s = self.dev.read()
+        except LINK_ERRORS as exc:
+            self.guard.trip_now(f"link: reading the device failed: {exc}", t)
+            ls = self.last
+            return Sample(ls.t, ls.theta, ls.phi, False, ls.current, ls.tach, ls.status)
+        self.last = s
+        return s
+
+    def write(self, u: float, t: float) -> None:
+        try:
+            self.dev.write(u)
+        except LINK_ERRORS as exc:
+            self.guard.trip_now(f"link: writing the device failed: {exc}", t)
+
+    def engage(self, timeout: float, interrupted: Callable[[], bool]) -> None:
+        """Wait, amplifier off, until the pendulum is held near upright and still; refuse after ``timeout``."""
+        c, t0 = self.guard.cfg, time.perf_counter()
+        for j in range(int(round(timeout / self.dt))):
+            if interrupted():
+                return
+            if not self.lockstep:
+                _wait(t0 + j * self.dt)
+            s = self.read(0.0)
+            if self.guard.trip is not None:
+                return
+            self.write(0.0, 0.0)
+            if self.guard.engage_ready(s):
+                return
+            if self.status and j % 250 == 0:
+                self.status(f"waiting: lift the pendulum to upright and hold it still (phi {s.phi:+.3f} rad)")
+        raise ParameterError(
+            f"start: the pendulum was not held upright and still within {timeout:g} s (within {c.engage_angle:g} rad "
+            f"of upright, moving less than {c.engage_motion:g} rad over {c.engage_still_s:g} s); lift it by hand, or "
+            "run with --swingup"
+        )
+
+    def period(self, k: int, late: float, skipped: int) -> bool:
+        """One period, ``skipped`` periods after the last one run; False when the run tripped."""
+        dt, g = self.dt, self.guard
+        missed = late > 0.5 * dt
+        self.misses += skipped + missed
+        self.skipped += skipped
+        self.longest = max(self.longest, skipped)
+        self.in_row = self.in_row + skipped + missed if (skipped or missed) else 0
+        tc = time.perf_counter()
+        s = self.read(k * dt)
+        self.stale += not s.fresh
+        g.check(s, k * dt, self.in_row)
+        if g.trip is None and missed:
+            u_c, flags = self.u, FLAGS["missed"]
+        elif g.trip is None:
+            u_c, flags = self._command(k, s), 0
+        else:
+            u_c, flags = 0.0, 0
+        u, f2 = g.limit(u_c, s, k * dt)
+        self.write(u, k * dt)
+        self.u = u
+        self.row(k, s, u, u_c, flags | f2, late, time.perf_counter() - tc, missed or skipped > 0)
+        return g.trip is None
+
+    def _command(self, k: int, s: Sample) -> float:
+        if self.excitation is not None:
+            return float(self.excitation[min(k, self.excitation.size - 1)])
+        self.y[0], self.y[1] = s.theta, s.phi
+        out = self.ctrl.step(k * self.dt, self.y)
+        return float(out) if np.ndim(out) == 0 else float(out[0])
+
+    def row(self, k: int, s: Sample, u: float, u_c: float, flags: int, late: float, ct: float, missed: bool) -> None:
+        self.start_err[self.k], self.compute[self.k] = late, ct
+        self.k += 1
+        self.k_next = k + 1
+        if self.lockstep and len(self.keep) < 100000 and not flags & FLAGS["final"]:
+            self.keep.append(s)
+        if self.rlog:
+            sig = self.ctrl.signals().values() if self.names else ()
+            flags |= 0 if s.fresh else FLAGS["stale"]
+            self.rlog.add((k * self.dt, u, s.theta, s.phi, u_c, s.current, flags, late * 1e6, ct * 1e6, float(missed)),
+                          tuple(sig))  # fmt: skip
+
+    def final(self) -> None:
+        """After the run: the amplifier off with a zero command, one more sample read, logged as the final row."""
+        t = self.k_next * self.dt
+        for step in (lambda: self.dev.write(0.0), self.dev.disable):
+            try:
+                step()
+            except Exception as exc:  # noqa: BLE001 - every step must be tried
+                print(f"furutalab: warning: during shutdown: {exc}", file=sys.stderr)
+        s = self.read(t)
+        self.row(
+            self.k_next, s, 0.0, 0.0, FLAGS["final"] | (FLAGS["tripped"] if self.guard.trip else 0), 0.0, 0.0, False
+        )
+
+    def show(self, k: int, s: Sample, u: float) -> None:
+        g, show = self.guard, self.status
+        assert show is not None
+        show(f"t {k * self.dt:6.2f} s  theta {s.theta:+.3f}  phi {s.phi:+.3f} rad  u {u:+.3f} N m  misses "
+             f"{self.misses}  stale {self.stale}  safety {'TRIP ' + g.trip if g.trip else 'ok'}")  # fmt: skip
+
+    def loop(self, n: int) -> None:
+        """Periods ``0 .. n-1`` on their deadlines. A loop that wakes more than a period late (the OS did not run
+        it) runs the present period, not each overdue one: the periods between are skipped and counted as missed
+        (their command held), so a stall costs its own length, not a burst of late periods after it."""
+        dt = self.dt
+        t0 = time.perf_counter() + (0.0 if self.lockstep else 2 * dt)
+        every = max(1, int(round(0.25 / dt)))
+        k = last = 0
+        while k < n:
+            skipped = 0
+            late = 0.0
+            if not self.lockstep:
+                _wait(t0 + k * dt)
+                late = time.perf_counter() - (t0 + k * dt)
+                if late >= dt:
+                    skipped = min(int(late / dt), n - 1 - k)
+                    k += skipped
+                    late -= skipped * dt
+            ok = self.period(k, late, skipped)
+            if self.status and (k - last >= every or not ok):
+                last = k
+                self.show(k, self.last, self.u)
+            if not ok:
+                return
+            k += 1
+
+
 def run_loop(
     device: Any,
     controller: Any,
@@ -93,107 +262,88 @@ def run_loop(
     meta: dict[str, float] | None = None,
     startup_samples: int = 50,
     on_start: Callable[[], None] | None = None,
+    realtime: bool | None = None,
 ) -> RunResult:
     """Run ``controller`` (or an open-loop ``excitation``, one torque per sample) on ``device`` for
-    ``duration`` s at the controller's rate under ``safety``; log every sample to ``log``."""
+    ``duration`` s at the controller's rate under ``safety``; log every sample to ``log``.
+
+    ``realtime`` (default: not ``lockstep``) applies :func:`furutalab.hw.realtime.realtime` for the run. A
+    refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time) raises
+    :class:`~furutalab.errors.ParameterError` after the device is closed; the log's summary says why.
+    """
     dt = float(controller.dt)
     n = int(round(duration / dt))
     guard = Safety(safety, dt)
-    names = tuple(getattr(controller, "signal_names", ()))
-    rlog = RunLog(log, names, {"dt": dt, **(meta or {})}) if log else None
-    start_err: list[float] = []
-    compute: list[float] = []
-    misses = in_row = 0
-    k = 0
-    u = 0.0
-    keep: list[Sample] = []
-    y = np.zeros(2)
-    signals = _Signals(guard).__enter__()  # first: a Ctrl-C during open() or start-up is a safe stop too
-    opened = False
+    open_loop = excitation is not None
+    signals = _Signals(guard).__enter__()  # first: a Ctrl-C during the warm-up, open() or start-up is a safe stop
     try:
-        device.open()
-        opened = True
-        first = device.startup_samples(startup_samples)
-        guard.startup(first)
-        if excitation is None:  # load the compiled controller now, not in the first period
-            controller.step(0.0, np.array([first[-1].theta, first[-1].phi]))
-        controller.reset()
-        device.enable()
-        if on_start:
-            on_start()
-        t0 = time.perf_counter() + (0.0 if lockstep else 2 * dt)
-        last_status = -1.0
-        for k in range(n):
-            deadline = t0 + k * dt
-            if not lockstep:
-                _wait(deadline)
-            late = 0.0 if lockstep else time.perf_counter() - deadline
-            missed = late > 0.5 * dt
-            misses += missed
-            in_row = in_row + 1 if missed else 0
-            tc = time.perf_counter()
-            s = device.read()
-            guard.check(s, k * dt, in_row)
-            if guard.trip is not None:
-                break
-            if missed:
-                u_c, flags = u, FLAGS["missed"]
-            else:
-                if excitation is not None:
-                    u_c = float(excitation[min(k, excitation.size - 1)])
-                else:
-                    y[0], y[1] = s.theta, s.phi
-                    out = controller.step(k * dt, y)
-                    u_c = float(out) if np.ndim(out) == 0 else float(out[0])
-                flags = 0
-            u, f2 = guard.limit(u_c, s, k * dt)
-            device.write(u)
-            ct = time.perf_counter() - tc
-            start_err.append(late)
-            compute.append(ct)
-            if lockstep and len(keep) < 100000:
-                keep.append(s)
-            if rlog:
-                sig = controller.signals().values() if names else ()
-                rlog.add(
-                    (k * dt, u, s.theta, s.phi, u_c, s.current, flags | f2 | (0 if s.fresh else FLAGS["stale"]),
-                     late * 1e6, ct * 1e6, float(missed)),
-                    tuple(sig),
-                )  # fmt: skip
-            if status and k * dt - last_status >= 0.25:
-                last_status = k * dt
-                status(
-                    f"t {k * dt:6.2f} s  theta {s.theta:+.3f}  phi {s.phi:+.3f} rad  u {u:+.3f} N m  "
-                    f"misses {misses}  safety {'TRIP ' + guard.trip if guard.trip else 'ok'}"
-                )
+        _warm(controller, device, open_loop)  # before the device is opened: no kernel loads while it streams
+    except BaseException:
+        signals.__exit__(None, None, None)
+        raise
+    rlog = RunLog(log, tuple(getattr(controller, "signal_names", ())), {"dt": dt, **(meta or {})}) if log else None
+    run = _Run(device, controller, guard, rlog, n, lockstep, excitation, status)
+    opened = engaged = False
+    refused: str | None = None
+    applied: dict[str, Any] = {}
+    try:
+        with realtime_measures(not lockstep if realtime is None else realtime) as applied:
+            if rlog and applied["sched_fifo"]:
+                rlog.boost(applied["sched_fifo"] - 1)
+            if guard.stop_requested is None:
+                device.open()
+                opened = True
+            mode = safety.start_mode(open_loop)
+            if opened:
+                guard.startup(device.startup_samples(startup_samples), still=mode == "rest")
+            if opened and mode == "upright":
+                run.engage(safety.engage_timeout, lambda: guard.stop_requested is not None)
+            if guard.stop_requested:
+                guard.trip_now(f"operator stop ({guard.stop_requested}) before the amplifier was enabled", 0.0)
+            if guard.trip is None:
+                controller.reset()
+                device.enable()
+                engaged = True
+                if on_start:
+                    on_start()
+                run.loop(n)
+    except ParameterError as exc:
+        refused = f"refused: {exc}"
+        raise
+    except BaseException as exc:
+        refused = f"error: {type(exc).__name__}: {exc}"
+        raise
     finally:
         if opened:
-            _shutdown(device)
+            run.final()
+            try:
+                device.close()
+            except Exception as exc:  # noqa: BLE001
+                print(f"furutalab: warning: during shutdown: {exc}", file=sys.stderr)
         signals.__exit__(None, None, None)
         summary = {
-            "samples": k + 1 if n else 0,
-            "duration_s": (k + 1) * dt if n else 0.0,
-            "trip": guard.trip,
+            "samples": run.k,
+            "duration_s": run.k_next * dt,
+            "ended": guard.trip or refused or "completed",
+            "trip": guard.trip or refused,
             "trip_time_s": guard.trip_t,
-            "deadline_misses": misses,
-            "start_error_us": _stats(start_err),
-            "compute_us": _stats(compute),
+            "engaged": engaged,
+            "deadline_misses": run.misses,
+            "skipped_periods": run.skipped,
+            "longest_skip_periods": run.longest,
+            "stale_periods": run.stale,
+            "start_error_us": _stats(run.start_err[: max(run.k - 1, 0)]),
+            "compute_us": _stats(run.compute[: max(run.k - 1, 0)]),
             "lockstep": lockstep,
+            "realtime": applied,
             "device": getattr(device, "name", type(device).__name__),
             "controller": getattr(controller, "name", type(controller).__name__),
             "device_counters": getattr(device, "counters", lambda: {})(),
         }
         path = None
         if rlog:
+            summary["log_rows"] = rlog.rows
+            summary["log_waits"] = rlog.waits
             rlog.close(summary)
             path = rlog.path
-    return RunResult(summary, path, keep)
-
-
-def _shutdown(device: Any) -> None:
-    """Command zero, disable the amplifier and close, whatever happens."""
-    for step in (lambda: device.write(0.0), device.disable, device.close):
-        try:
-            step()
-        except Exception as exc:  # noqa: BLE001 - every step must be tried
-            print(f"furutalab: warning: during shutdown: {exc}", file=sys.stderr)
+    return RunResult(summary, path, run.keep)

@@ -1,14 +1,22 @@
 """The serial rig protocol: framed, checksummed, sequenced binary messages (docs/hardware.md, "Protocol").
 
 A frame is ``A5 5A | len | type | seq (u16) | payload (len bytes) | crc (u16)``, little-endian, where the CRC is
-CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF) over ``len, type, seq, payload``. The firmware sends
-a :data:`SAMPLE` every period; the host answers with a :data:`COMMAND`. Each side counts what it rejects
-(bad CRC, bytes skipped while hunting for the sync bytes, sequence numbers that go backwards) and never acts on
-a rejected or stale frame.
+CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF, no reflection, no final xor; the standard library's
+``binascii.crc_hqx(data, 0xFFFF)``) over ``len, type, seq, payload``. The firmware sends a :data:`SAMPLE` every
+period; the host answers with a :data:`COMMAND`. Each side counts what it rejects (bad CRC, bytes skipped while
+hunting for the sync bytes, sequence numbers that are not newer than the last) and never acts on a rejected or
+stale frame.
+
+Sessions: the host starts each run with a :data:`HELLO` carrying a fresh 16-bit session id. It is the only frame
+the firmware accepts whatever its sequence number: it disables the amplifier, makes the HELLO's sequence number
+the last one applied (so the host's numbering may start again at 0 on a rig that stayed powered) and answers
+with a sample that carries the new session id. A HELLO with the session id already running is a duplicate and is
+ignored. Every later frame of the session (ZERO, COMMAND) must have a newer sequence number.
 """
 
 from __future__ import annotations
 
+import binascii
 import struct
 from dataclasses import dataclass, field
 
@@ -20,6 +28,8 @@ __all__ = [
     "SAMPLE",
     "COMMAND",
     "ZERO",
+    "HELLO",
+    "hello_payload",
     "sample_payload",
     "parse_sample",
     "command_payload",
@@ -29,7 +39,7 @@ __all__ = [
 ]
 
 SYNC = b"\xa5\x5a"
-COMMAND, ZERO, SAMPLE = 0x01, 0x02, 0x81
+COMMAND, ZERO, HELLO, SAMPLE = 0x01, 0x02, 0x03, 0x81
 #: command modes: what the signed 16-bit value means
 MODES = {"off": 0, "current": 1, "voltage": 2, "duty": 3}
 #: command value scale: mA, mV, or duty / 32767
@@ -37,23 +47,19 @@ MODES = {"off": 0, "current": 1, "voltage": 2, "duty": 3}
 STATUS = {"enabled": 1, "watchdog": 2, "fault": 4, "estop": 8, "stale_command": 16}
 MAX_PAYLOAD = 64
 
-_SAMPLE = struct.Struct("<IiihHH")  # t_us, arm counts, pendulum counts, current mA, status, last command seq
+_SAMPLE = struct.Struct("<IiihHHH")  # t_us, arm counts, pendulum counts, current mA, status, last command seq, session
 _COMMAND = struct.Struct("<BhB")  # mode, value, flags (bit 0: enable)
 
 
 def crc16(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE.
+    """CRC-16/CCITT-FALSE of ``data`` (``binascii.crc_hqx`` started at 0xFFFF; the firmware computes the same).
 
     Examples
     --------
-    >>> hex(crc16(b"123456789"))
+    >>> hex(crc16(b"123456789"))  # the catalogue's check value of CRC-16/CCITT-FALSE
     '0x29b1'
     """
-    for b in data:
-        crc ^= b << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    return binascii.crc_hqx(data, crc)
 
 
 def encode(kind: int, seq: int, payload: bytes) -> bytes:
@@ -73,7 +79,9 @@ class Frame:
 
 @dataclass
 class Parser:
-    """Incremental frame parser: feed bytes, get the valid frames; counts what it rejects."""
+    """Incremental frame parser: feed bytes, get the valid frames; counts what it rejects. With ``order`` (the
+    host's parser of samples) a frame whose sequence number is not newer than the last of its kind is dropped; the
+    firmware's side leaves that to its session rule."""
 
     buf: bytearray = field(default_factory=bytearray)
     crc_errors: int = 0
@@ -81,6 +89,7 @@ class Parser:
     out_of_order: int = 0
     frames: int = 0
     last_seq: dict[int, int] = field(default_factory=dict)
+    order: bool = True
 
     def feed(self, data: bytes) -> list[Frame]:
         self.buf += data
@@ -107,7 +116,7 @@ class Parser:
                 return out
             body = bytes(self.buf[2 : end - 2])
             (crc,) = struct.unpack("<H", self.buf[end - 2 : end])
-            if crc != crc16(body):
+            if crc != binascii.crc_hqx(body, 0xFFFF):
                 self.crc_errors += 1
                 self.skipped_bytes += 2
                 del self.buf[:2]
@@ -115,7 +124,7 @@ class Parser:
             del self.buf[:end]
             kind, seq = body[1], struct.unpack("<H", body[2:4])[0]
             last = self.last_seq.get(kind)
-            if last is not None and ((seq - last) & 0xFFFF) >= 0x8000 or last == seq:
+            if self.order and last is not None and (((seq - last) & 0xFFFF) >= 0x8000 or last == seq):
                 self.out_of_order += 1
                 continue
             self.last_seq[kind] = seq
@@ -131,13 +140,21 @@ class Parser:
         }
 
 
-def sample_payload(t_us: int, arm: int, pen: int, current_ma: int, status: int, cmd_seq: int) -> bytes:
-    return _SAMPLE.pack(t_us & 0xFFFFFFFF, arm, pen, max(-32768, min(32767, current_ma)), status, cmd_seq & 0xFFFF)
+def sample_payload(
+    t_us: int, arm: int, pen: int, current_ma: int, status: int, cmd_seq: int, session: int = 0
+) -> bytes:
+    return _SAMPLE.pack(t_us & 0xFFFFFFFF, arm, pen, max(-32768, min(32767, current_ma)), status, cmd_seq & 0xFFFF,
+                        session & 0xFFFF)  # fmt: skip
 
 
-def parse_sample(payload: bytes) -> tuple[int, int, int, int, int, int]:
-    """``(t_us, arm counts, pendulum counts, current mA, status, last command seq)``."""
+def parse_sample(payload: bytes) -> tuple[int, int, int, int, int, int, int]:
+    """``(t_us, arm counts, pendulum counts, current mA, status, last command seq, session id)``."""
     return _SAMPLE.unpack(payload)
+
+
+def hello_payload(session: int) -> bytes:
+    """A :data:`HELLO`'s payload: the session id (u16)."""
+    return struct.pack("<H", session & 0xFFFF)
 
 
 def command_payload(mode: int, value: int, enable: bool) -> bytes:

@@ -2,12 +2,14 @@
 "Safety").
 
 It sits between the controller and the device. Its checks, in order: a start-up check before the amplifier is
-enabled; then per sample the device watchdog (no fresh sample in ``watchdog_periods``), the loop watchdog
-(``max_misses`` deadline misses in a row), the arm's hard limit, a pendulum fall (when the run is balancing
-only), a stall (a command above ``stall_torque`` with the arm still for ``stall_time``), and an operator stop
-(SIGINT/SIGTERM). A trip zeroes the command at once, disables the amplifier and ends the run; its cause is
-logged. Between the arm's soft and hard limits a virtual spring pushes the arm back; every command is clipped to
-the torque limit and to the slew limit.
+enabled (and, for a balance-only start, the wait until the pendulum is held near upright and still: :meth:`Safety.
+engage_ready`); then per sample the device's fault bits (:data:`furutalab.hw.devices.FAULT_BITS`), the device
+watchdog (no fresh sample in ``watchdog_periods`` periods), the loop watchdog (``max_misses`` deadline misses in a
+row), the arm envelope (the arm, or where it would stop at full braking, past the hard limit), a pendulum fall
+(when the run is balancing only), a stall (a command above ``stall_torque`` with the arm still for
+``stall_time``), and an operator stop (SIGINT/SIGTERM). A trip zeroes the command at once, disables the
+amplifier and ends the run; its cause is logged. Every command is first clipped to the torque limit; then, past
+the arm's soft limit, a virtual spring may only take torque off towards the centre; then the slew limit.
 """
 
 from __future__ import annotations
@@ -20,11 +22,15 @@ import numpy as np
 
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
+from furutalab.hw.devices import FAULT_BITS, STATUS
 
-__all__ = ["SafetyConfig", "Safety", "FLAGS"]
+__all__ = ["SafetyConfig", "Safety", "FLAGS", "arm_decel"]
 
 #: bits of the per-sample safety flags in the log
-FLAGS = {"clipped": 1, "slew": 2, "spring": 4, "missed": 8, "stale": 16, "tripped": 32}
+FLAGS = {"clipped": 1, "slew": 2, "spring": 4, "missed": 8, "stale": 16, "tripped": 32, "final": 64}
+
+#: how many samples back the arm's speed is taken from, for its stopping distance
+_V_LAG = 10
 
 
 @dataclass(frozen=True)
@@ -39,12 +45,18 @@ class SafetyConfig:
     spring: float | None = None  # [N m/rad]; None: the torque limit over the soft-to-hard distance
     fall_angle: float = 0.8  # [rad] from upright
     on_fall: str = "stop"
-    watchdog_periods: int = 20
-    max_misses: int = 20
+    watchdog_periods: int = 20  # the device watchdog: this many periods in a row without a fresh sample
+    max_misses: int = 50  # the loop watchdog: this many periods in a row missed (late, or not run at all)
     stall_torque_fraction: float = 0.8
     stall_time: float = 2.0  # [s]
     stall_motion: float = 0.01  # [rad]: less arm motion than this over stall_time is a stall
     still_tolerance: float = 0.01  # [rad]: start-up: the pendulum's spread while it must hang still
+    arm_decel: float | None = None  # [rad/s^2]: the arm's deceleration at full torque; None: no stopping distance
+    start: str = "auto"  # "upright": wait until held upright and still; "rest": start at once; "auto": see below
+    engage_angle: float = 0.15  # [rad] from upright: a balance-only start engages inside this
+    engage_motion: float = 0.02  # [rad]: ... with the pendulum moving less than this over engage_still_s
+    engage_still_s: float = 0.1  # [s]
+    engage_timeout: float = 60.0  # [s]: give up waiting after this
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -55,6 +67,30 @@ class SafetyConfig:
             )
         if self.on_fall not in ("stop", "swingup"):
             raise ParameterError(f"SafetyConfig.on_fall must be 'stop' or 'swingup', got {self.on_fall!r}")
+        if self.start not in ("auto", "upright", "rest"):
+            raise ParameterError(f"SafetyConfig.start must be 'auto', 'upright' or 'rest', got {self.start!r}")
+        real_scalar("SafetyConfig.engage_timeout", self.engage_timeout, positive=True)
+
+    def start_mode(self, open_loop: bool) -> str:
+        """``"upright"`` or ``"rest"``: ``"auto"`` waits for an upright pendulum when the run balances only (no
+        swing-up, no open-loop excitation)."""
+        if self.start != "auto":
+            return self.start
+        return "upright" if self.on_fall == "stop" and not open_loop else "rest"
+
+
+def arm_decel(params: Any, torque_limit: float) -> float:
+    """The arm's deceleration at full torque [rad/s^2], ``torque_limit / (J_arm + m R^2)`` (the pendulum's mass at
+    the arm's tip; its swing is ignored): the stopping distance at speed ``v`` is ``v^2 / (2 a)``.
+
+    Examples
+    --------
+    >>> from furutalab.plant.params import PendulumParams
+    >>> p = PendulumParams.preset("paper")
+    >>> bool(abs(arm_decel(p, 1.0) * (p.J_arm + p.m * p.R**2) - 1.0) < 1e-12)
+    True
+    """
+    return float(torque_limit) / (params.J_arm + params.m * params.R**2)
 
 
 def _wrap(a: float) -> float:
@@ -80,10 +116,15 @@ class Safety:
         self._stall_t0: float | None = None
         self._stall_theta = 0.0
         self.stop_requested: str | None = None
+        self._theta_hist = [0.0] * _V_LAG
+        self._phi_hist: list[float] = []
+        self._n = 0
+        self._fault_bits = [(STATUS[k], v) for k, v in FAULT_BITS.items()]
 
-    def startup(self, samples: list[Any]) -> None:
-        """Before enabling: the encoders answer, the pendulum is still (hanging, or held upright), the arm is
-        inside its range. Raises :class:`ParameterError` with the reason."""
+    def startup(self, samples: list[Any], still: bool = True) -> None:
+        """Before enabling: the encoders answer, the pendulum is still (``still``: hanging, or held upright; a
+        balance-only start checks that in :meth:`engage_ready` instead), the arm is inside its range. Raises
+        :class:`ParameterError` with the reason."""
         fresh = [s for s in samples if s.fresh]
         if len(fresh) < max(1, len(samples) // 2):
             raise ParameterError(
@@ -91,7 +132,7 @@ class Safety:
             )
         ph = np.array([s.phi for s in fresh])
         th = np.array([s.theta for s in fresh])
-        if np.ptp(ph) > self.cfg.still_tolerance:
+        if still and np.ptp(ph) > self.cfg.still_tolerance:
             raise ParameterError(
                 f"start-up check: the pendulum moves ({np.ptp(ph):.3g} rad over {len(samples)} samples); let it "
                 "hang still (or hold it still) before starting"
@@ -101,20 +142,56 @@ class Safety:
                 f"start-up check: the arm is at {th[-1]:.3g} rad, outside its range +-{self.cfg.soft_angle:.3g} rad"
             )
 
+    def engage_ready(self, s: Any) -> bool:
+        """A balance-only start: True once the pendulum has been near upright (within ``engage_angle``) and nearly
+        still (moving less than ``engage_motion``) for ``engage_still_s``, on fresh samples, one a period."""
+        c = self.cfg
+        if not s.fresh:  # a lost sample neither counts nor restarts the wait
+            return False
+        if abs(_wrap(s.phi)) > c.engage_angle or abs(s.theta) >= c.soft_angle:
+            self._phi_hist.clear()
+            return False
+        self._phi_hist.append(_wrap(s.phi))
+        m = max(2, int(round(c.engage_still_s / self.dt)))
+        del self._phi_hist[:-m]
+        return len(self._phi_hist) == m and max(self._phi_hist) - min(self._phi_hist) < c.engage_motion
+
+    def trip_now(self, cause: str, t: float) -> None:
+        """Trip for a cause found outside the checks (an I/O error, a lost link)."""
+        self._trip(cause, t)
+
     def _trip(self, cause: str, t: float) -> None:
         if self.trip is None:
             self.trip, self.trip_t = cause, t
 
+    def _stop_at(self, theta: float) -> float:
+        """Where the arm would stop with full braking from its present speed (a difference over the last samples)."""
+        h = self._theta_hist
+        v = (theta - h[self._n % _V_LAG]) / (min(self._n, _V_LAG) * self.dt) if self._n else 0.0
+        h[self._n % _V_LAG] = theta
+        self._n += 1
+        if self.cfg.arm_decel is None or v * theta <= 0:  # not moving outwards
+            return theta
+        return theta + v * abs(v) / (2 * self.cfg.arm_decel)
+
     def check(self, s: Any, t: float, missed_in_row: int) -> None:
         """The trips that do not depend on the command."""
         c = self.cfg
+        for bit, why in self._fault_bits:
+            if s.status & bit:
+                self._trip(f"device: {why} (status 0x{s.status:x})", t)
         self.stale = 0 if s.fresh else self.stale + 1
         if self.stale >= c.watchdog_periods:
             self._trip(f"device watchdog: no fresh sample in {self.stale} periods", t)
         if missed_in_row >= c.max_misses:
             self._trip(f"loop watchdog: {missed_in_row} deadline misses in a row", t)
+        stop = self._stop_at(s.theta)
+        self.theta_stop = stop
         if abs(s.theta) >= c.hard_angle:
             self._trip(f"arm envelope: theta = {s.theta:.3f} rad past the hard limit {c.hard_angle:.3f} rad", t)
+        elif abs(stop) >= c.hard_angle:
+            self._trip(f"arm envelope: at theta = {s.theta:.3f} rad the arm cannot stop before the hard limit "
+                       f"{c.hard_angle:.3f} rad (it would stop at {stop:.3f} rad)", t)  # fmt: skip
         up = abs(_wrap(s.phi))
         if up < 0.35:
             self.caught = True
@@ -124,7 +201,8 @@ class Safety:
             self._trip(f"operator stop ({self.stop_requested})", t)
 
     def limit(self, u: float, s: Any, t: float) -> tuple[float, int]:
-        """The command after the virtual spring, the torque and slew limits, and the stall check; its flags."""
+        """The command after the torque limit, then the virtual spring (which only takes torque off towards the
+        centre, acting on where the arm would stop), then the slew limit; and the stall check. Its flags."""
         c, flags = self.cfg, 0
         if self.trip is not None:
             self.u_last = 0.0
@@ -133,13 +211,14 @@ class Safety:
             self._trip(f"the controller returned {u}", t)
             self.u_last = 0.0
             return 0.0, FLAGS["tripped"]
-        over = abs(s.theta) - c.soft_angle
-        if over > 0:
-            u -= _sign(s.theta) * self.k_spring * over
-            flags |= FLAGS["spring"]
         if abs(u) > c.torque_limit:
             u = max(-c.torque_limit, min(c.torque_limit, u))
             flags |= FLAGS["clipped"]
+        x = getattr(self, "theta_stop", s.theta)
+        over = max(abs(s.theta), abs(x) if x * s.theta >= 0 else 0.0) - c.soft_angle
+        if over > 0:
+            u = max(-c.torque_limit, min(c.torque_limit, u - _sign(s.theta) * self.k_spring * over))
+            flags |= FLAGS["spring"]
         du = u - self.u_last
         if abs(du) > self.slew:
             u = self.u_last + _sign(du) * self.slew

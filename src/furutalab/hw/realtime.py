@@ -1,0 +1,117 @@
+"""Real-time measures for the loop's thread where the OS allows them (docs/hardware.md, "Real time").
+
+:func:`realtime` asks for ``SCHED_FIFO`` scheduling (priority 10, for the calling thread only), locks the
+process's memory (``mlockall``), pins the thread to the last CPU and freezes and disables the garbage collector;
+it reports which of these were applied, warns once (one line) about those that were not, and undoes them all on
+exit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import gc
+import os
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = ["realtime", "FIFO_PRIORITY", "fifo_thread"]
+
+#: the SCHED_FIFO priority asked for (as ``chrt -f 10``)
+FIFO_PRIORITY = 10
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def _libc() -> Any:
+    name = ctypes.util.find_library("c")
+    return ctypes.CDLL(name, use_errno=True) if name else None
+
+
+def fifo_thread(priority: int) -> bool:
+    """Ask for ``SCHED_FIFO`` at ``priority`` for the calling thread only (a helper thread of the loop, e.g. the
+    log's writer, so that it is not preempted while it holds the interpreter lock the loop waits for); True if
+    granted."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError):
+        return False
+    return True
+
+
+def _fifo(priority: int) -> tuple[Any, str | None]:
+    if not hasattr(os, "sched_setscheduler"):
+        return None, "SCHED_FIFO (not on this OS)"
+    try:
+        old = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        return None, f"SCHED_FIFO ({exc.strerror})"
+    return old, None
+
+
+def _mlock(libc: Any) -> tuple[bool, str | None]:
+    if libc is None or not hasattr(libc, "mlockall"):
+        return False, "mlockall (no libc)"
+    if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) != 0:
+        return False, f"mlockall ({os.strerror(ctypes.get_errno())})"
+    return True, None
+
+
+def _pin(which: str) -> tuple[Any, str | None]:
+    if not hasattr(os, "sched_setaffinity"):
+        return None, "CPU affinity (not on this OS)"
+    try:
+        old = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {max(old) if which == "last" else min(old)})
+    except OSError as exc:
+        return None, f"CPU affinity ({exc.strerror})"
+    return old, None
+
+
+@contextlib.contextmanager
+def realtime(enabled: bool = True, *, cpu: str = "last", priority: int = FIFO_PRIORITY,
+             quiet: bool = False) -> Iterator[dict[str, Any]]:  # fmt: skip
+    """Apply the real-time measures for the ``with`` block; yields what was applied (for the run's summary).
+    ``cpu``: pin to the ``"last"`` or ``"first"`` CPU the process may use; ``quiet``: no warning.
+
+    Examples
+    --------
+    >>> with realtime(False) as applied:
+    ...     applied
+    {'sched_fifo': False, 'mlockall': False, 'cpu': None, 'gc': 'on'}
+    """
+    applied: dict[str, Any] = {"sched_fifo": False, "mlockall": False, "cpu": None, "gc": "on"}
+    if not enabled:
+        yield applied
+        return
+    libc = _libc()
+    fifo, e1 = _fifo(priority)
+    locked, e2 = _mlock(libc)
+    cpus, e3 = _pin(cpu)
+    gc_was = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    applied.update(sched_fifo=fifo is not None and priority, mlockall=locked, gc="frozen, disabled",
+                   cpu=os.sched_getaffinity(0).pop() if cpus else None)  # fmt: skip
+    missing = [e for e in (e1, e2, e3) if e]
+    if missing:
+        applied["not_applied"] = missing
+    if missing and not quiet:
+        print(f"furutalab: warning: real-time measures not applied: {'; '.join(missing)}; the loop's timing may "
+              "suffer", file=sys.stderr)  # fmt: skip
+    try:
+        yield applied
+    finally:
+        if gc_was:
+            gc.enable()
+        gc.unfreeze()
+        with contextlib.suppress(OSError):
+            if cpus:
+                os.sched_setaffinity(0, cpus)
+            if fifo is not None:
+                os.sched_setscheduler(0, fifo[0], fifo[1])
+        if locked:
+            libc.munlockall()
