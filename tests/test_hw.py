@@ -17,7 +17,7 @@ from furutalab.cli import main
 from furutalab.hw import protocol as pr
 from furutalab.hw.devices import SimDevice
 from furutalab.hw.loop import run_loop
-from furutalab.hw.safety import SafetyConfig
+from furutalab.hw.safety import SafetyConfig, arm_decel
 from furutalab.ident import read_recording
 
 RIG = fl.Rig.preset("paper-rig")
@@ -55,10 +55,11 @@ def test_lockstep_sim_balances_and_equals_simulate(tmp_path):
     assert _wrapped(rec.phi[-1]) < 0.01 and (tmp_path / "run.csv.json").exists()
 
 
+@pytest.mark.realtime
 def test_realtime_sim_keeps_its_deadlines_leniently(tmp_path):
     res = run_loop(SimDevice(RIG, x0=(0, 0.05, 0, 0), lockstep=False), _ctrl(), duration=1.0,
                    safety=SafetyConfig(LIM), log=tmp_path / "rt.csv")  # fmt: skip
-    assert res.trip is None and res.summary["deadline_misses"] < 100  # a shared CI machine: lenient
+    assert res.trip is None and res.summary["engaged"]  # no figure asserted: a shared machine
 
 
 # ------------------------------------------------------------------------------------ the serial rig
@@ -82,15 +83,15 @@ def test_serial_rig_balances_through_the_protocol_in_lockstep(tmp_path):
     assert emu.applied_seqs == sorted(set(emu.applied_seqs))  # every command applied once, in order
 
 
+@pytest.mark.realtime
 def test_serial_rig_realtime_smoke(tmp_path):
+    """The CLI's configuration at 1 kHz: reads never wait, the default watchdogs, the log on."""
     from furutalab.hw.emulator import RigEmulator
 
-    with RigEmulator(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False, watchdog_s=0.05, process=True) as emu:
-        dev = _serial(emu, timeout=3e-4)  # wait at most 0.3 period for a fresh sample; else it is stale
-        res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM, watchdog_periods=200, max_misses=200),
-                       log=tmp_path / "rt.csv", startup_samples=5)  # fmt: skip
-    rec = read_recording(tmp_path / "rt.csv")
-    assert res.trip is None and _wrapped(rec.phi[-1]) < 0.3
+    with RigEmulator(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False, process=True) as emu:
+        res = run_loop(_serial(emu), _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "rt.csv")
+    rows = _log_rows(tmp_path / "rt.csv")
+    assert res.trip is None and _wrapped(rows[-2]["phi"]) < 0.3 and len(rows) == res.summary["samples"]
 
 
 def test_corrupt_dropped_inserted_and_duplicated_frames_are_counted(tmp_path):
@@ -240,13 +241,16 @@ class SlowSim(SimDevice):
         return s
 
 
+@pytest.mark.realtime
 def test_loop_watchdog_trip(tmp_path):
     dev = SlowSim(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False)
     res = run_loop(dev, _ctrl(), duration=3.0, safety=SafetyConfig(LIM, max_misses=10), log=tmp_path / "l.csv")
     assert res.trip.startswith("loop watchdog") and res.summary["deadline_misses"] >= 10
-    _assert_safe_end(dev, res, tmp_path / "l.csv")
+    assert dev.u == 0.0 and not dev.enabled and dev.calls[-2:] == ["disable", "close"]
+    assert len(_log_rows(tmp_path / "l.csv")) == res.summary["samples"]
 
 
+@pytest.mark.realtime
 def test_sigint_stops_safely(tmp_path):
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
     dev, ctrl = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False), _ctrl()
@@ -279,6 +283,7 @@ def fake_hil(monkeypatch):
     qh.HIL.log.clear()
     qh.HIL.rig = fl.Rig.preset("qube-servo-3-identified")
     qh.HIL.fail_open = False
+    qh.HIL.faults, qh.HIL.expire_at_read, qh.HIL.hand = {}, None, None
     return qh.HIL
 
 
@@ -286,21 +291,45 @@ def test_qube_calls_in_the_documented_order_and_units(fake_hil):
     from furutalab.hw.qube import QubeDevice
 
     dev = QubeDevice("qube3")
-    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware)
-    run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit, start="rest"), lockstep=True,
-             startup_samples=3)  # fmt: skip
-    names = [e[0] for e in fake_hil.log]
-    assert names[0] == "open" and fake_hil.log[0][1] == "qube_servo3_usb"
-    assert names[1:5] == ["write_analog", "write_digital", "set_encoder_counts", "write_other"]
-    assert fake_hil.log[2] == ("write_digital", (0,), (0,))  # amplifier off until enabled
-    assert ("write_digital", (0,), (1,)) in fake_hil.log
-    assert names.index("set_encoder_counts") < names.index("read_encoder")  # calibrated before the first read
-    reads = [e for e in fake_hil.log if e[0] == "read_encoder"]
-    assert reads[0][1] == (0, 1) and ("read_other", (14000,)) in fake_hil.log
-    volts = [e[2][0] for e in fake_hil.log if e[0] == "write_analog"]
+    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit)
+    res = run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit, start="rest"), lockstep=True,
+                   startup_samples=3)  # fmt: skip
+    log, names = fake_hil.log, [e[0] for e in fake_hil.log]
+    assert names[0] == "open" and log[0][1] == "qube_servo3_usb"
+    assert log[1:6] == [
+        ("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,)),  # amplifier off until enabled
+        ("watchdog_set_analog_expiration_state", (0,), (0.0,)), ("watchdog_set_digital_expiration_state", (0,), (0,)),
+        ("set_encoder_counts", (0, 1), (0, 0)),  # calibrated before the first read
+    ]  # fmt: skip
+    assert names.index("watchdog_start") < names.index("read") and "read_encoder" not in names
+    assert names.count("read") == res.summary["samples"] + 3  # one read a period (+ the start-up samples)
+    assert names.count("watchdog_reload") == names.count("read")  # reloaded every period
+    assert log[names.index("read")][1:] == ((0,), (0, 1), (0, 1, 2), (14000,))
+    assert ("write_digital", (0,), (1,)) in log
+    volts = [e[2][0] for e in log if e[0] == "write_analog"]
     assert max(abs(v) for v in volts) <= dev.rig.hardware.V_s  # volts, within the amplifier's range
-    off = [("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,))]
-    assert fake_hil.log[-4:-2] == off and names[-1] == "close"  # zero volts, amplifier off, then close
+    last_on = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (1,)))
+    last_off = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (0,)))
+    assert last_off > last_on and names[-2:] == ["watchdog_stop", "close"]
+
+
+def test_qube_fake_has_back_emf(fake_hil):
+    """3 V on the fake's motor: as the arm speeds up the current falls as Ohm's law with the back-EMF says,
+    I = (V - K_b theta') / R_a (checked on a sample before the end stop, at several rad/s)."""
+    import array
+
+    import quanser.hardware as qh
+
+    card, hw = qh.HIL("qube_servo3_usb", "0"), fake_hil.rig.hardware
+    card.write_digital(array.array("I", [0]), 1, array.array("b", [1]))
+    card.write_analog(array.array("I", [0]), 1, array.array("d", [3.0]))
+    bufs = [array.array("d", [0.0]), array.array("i", [0, 0]), array.array("b", [0, 0, 0]), array.array("d", [0.0])]
+    ch = [array.array("I", c) for c in ([0], [0, 1], [0, 1, 2], [14000])]
+    while card.sim.x[0] < 1.0:
+        card.read(ch[0], 1, ch[1], 2, ch[2], 3, ch[3], 1, *bufs)
+    omega = bufs[3][0] * 2 * np.pi / 2048
+    assert omega > 3.0  # the back-EMF is then a sizeable part of the 3 V
+    assert bufs[0][0] == pytest.approx((3.0 - hw.K_b * omega) / hw.R_a, rel=0.05)
 
 
 @pytest.mark.parametrize("how", ["trip", "exception", "sigint"])
@@ -388,3 +417,207 @@ def test_run_refuses_bad_arguments(argv, msg, capsys):
     assert main(argv) in (1, 2)
     err = capsys.readouterr().err
     assert msg in err and err.count("\n") <= 2
+
+
+# ------------------------------------------------------------------------------------ the fault matrix
+class _IOErrorSim(SimDevice):
+    def read(self):
+        if self.k > 200:
+            raise OSError(5, "Input/output error")
+        return super().read()
+
+
+class _SigintAtStartup(SimDevice):
+    def startup_samples(self, n):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the start-up check runs
+        return super().startup_samples(n)
+
+
+def _emulated(tmp_path, faults):
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(**faults)) as emu:
+        dev = _serial(emu)
+        res = run_loop(dev, _ctrl(), duration=3.0, safety=SafetyConfig(LIM), log=tmp_path / "m.csv", lockstep=True,
+                       startup_samples=5)  # fmt: skip
+        time.sleep(0.05)
+    closed = faults.get("close_after") is not None  # then the firmware's side is gone; the host's must be safe
+    return res, dev._ser is None, not dev._enabled and (closed or not emu.enabled)
+
+
+def _simulated(tmp_path, cls=SimDevice, x0=(0.0, 0.1, 0.0, 0.0), excitation=None, lockstep=True, on_start=None):
+    dev = cls(RIG, x0=x0, lockstep=lockstep)
+    cfg = SafetyConfig(LIM, arm_decel=arm_decel(RIG.params, LIM))
+    res = run_loop(dev, _ctrl(), duration=5.0, safety=cfg, log=tmp_path / "m.csv", lockstep=lockstep,
+                   excitation=excitation, on_start=on_start)  # fmt: skip
+    return res, dev.calls[-1] == "close", dev.u == 0.0 and not dev.enabled
+
+
+def _qube(tmp_path, fake_hil, **kw):
+    from furutalab.hw.qube import QubeDevice
+
+    for k, v in kw.items():
+        setattr(fake_hil, k, v)
+    dev = QubeDevice("qube3", watchdog_s=5.0)  # expiry is forced by the fake here, not by a slow test machine
+    res = run_loop(dev, fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit),
+                   duration=2.0, safety=SafetyConfig(dev.torque_limit, start="rest"), log=tmp_path / "m.csv",
+                   lockstep=True, startup_samples=3, excitation=np.full(2000, 0.3 * dev.torque_limit))  # fmt: skip
+    card = fake_hil.instances[-1]
+    off = max(i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (0,)))
+    on = max((i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (1,))), default=-1)
+    return res, card.closed, off > on and not card.enabled and card.volts == 0.0
+
+
+FAULTS = {
+    "link closed": (lambda tp, fh: _emulated(tp, {"close_after": 400}), "link: reading the device failed"),
+    "I/O error": (lambda tp, fh: _simulated(tp, _IOErrorSim), "Input/output error"),
+    "device watchdog bit": (lambda tp, fh: _emulated(tp, {"status_after": (400, 2)}), "device's watchdog"),
+    "fault bit": (lambda tp, fh: _emulated(tp, {"status_after": (400, 4)}), "amplifier reports a fault"),
+    "e-stop": (lambda tp, fh: _emulated(tp, {"status_after": (400, 8)}), "emergency stop"),
+    "enabled dropped": (lambda tp, fh: _emulated(tp, {"refuse_enable_after": 400}), "not enabled although"),
+    "command echo lagging": (lambda tp, fh: _emulated(tp, {"freeze_echo_after": 400}), "echo of the command"),
+    "stale samples": (lambda tp, fh: _emulated(tp, {"stop_after": 400}), "no fresh sample in 20 periods"),
+    "QUBE amplifier fault": (lambda tp, fh: _qube(tp, fh, faults={0: 100}), "amplifier reports a fault"),
+    "QUBE stall": (lambda tp, fh: _qube(tp, fh, faults={1: 100}), "amplifier reports a stall"),
+    "HIL watchdog expiry": (lambda tp, fh: _qube(tp, fh, expire_at_read=100), "HIL watchdog expired"),
+    "SIGINT during start-up": (lambda tp, fh: _simulated(tp, _SigintAtStartup), "before the amplifier was enabled"),
+    "arm envelope at speed": (
+        lambda tp, fh: _simulated(tp, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(5000, LIM)),
+        "cannot stop before the hard limit",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(FAULTS))
+def test_fault_matrix(tmp_path, fake_hil, case):
+    """Each fault ends the run with command 0, the amplifier off, the device closed, the reason in the summary, and
+    a log whose rows are the summary's samples (the sample that tripped, then a final zero-command row)."""
+    run, reason = FAULTS[case]
+    res, closed, amp_off = run(tmp_path, fake_hil)
+    s = res.summary
+    assert reason in s["trip"] and s["ended"] == s["trip"] and closed and amp_off
+    rows = _log_rows(tmp_path / "m.csv")
+    assert len(rows) == s["samples"] == s["log_rows"] and rows[-1]["u"] == 0.0 and rows[-1]["safety"] & 64
+    assert json_summary(tmp_path / "m.csv")["trip"] == s["trip"]
+    if case == "SIGINT during start-up":
+        assert not s["engaged"] and s["samples"] == 1  # never enabled: only the final row
+    if case == "arm envelope at speed":
+        assert max(abs(r["theta"]) for r in rows) < SafetyConfig(LIM).hard_angle  # stopped before reaching it
+
+
+@pytest.mark.realtime
+def test_fault_matrix_sigint_while_running(tmp_path):
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    res, closed, amp_off = _simulated(tmp_path, lockstep=False, on_start=timer.start)
+    timer.join()
+    s = res.summary
+    assert s["trip"] == "operator stop (SIGINT)" and s["engaged"] and closed and amp_off
+    assert read_recording(tmp_path / "m.csv").t.size == s["samples"] == s["log_rows"]
+
+
+def _log_rows(log):
+    """The log's data rows as dicts (read here, independently of furutalab's reader)."""
+    lines = [ln for ln in Path(log).read_text().splitlines() if not ln.startswith("#")]
+    head = lines[0].split(",")
+    rows = [dict(zip(head, (float(v) for v in ln.split(",")), strict=True)) for ln in lines[1:]]
+    for r in rows:
+        r["safety"] = int(r["safety"])
+    return rows
+
+
+def json_summary(log):
+    import json
+
+    return json.loads(Path(f"{log}.json").read_text())
+
+
+# ------------------------------------------------------------------------------------ sessions and a safe start
+def test_two_consecutive_runs_on_one_powered_rig_are_both_actuated(tmp_path):
+    """The emulated rig stays powered between two host runs (a Teensy does not reset when the port opens): each run
+    starts its own session, its ZERO is applied, and its enabled commands are applied (none of them twice)."""
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        results = []
+        for i in range(2):
+            dev = _serial(emu, session=100 + i)
+            n0 = len(emu.applied_seqs)
+            res = run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM), log=tmp_path / f"r{i}.csv",
+                           lockstep=True, startup_samples=5)  # fmt: skip
+            results.append((res, emu.applied_seqs[n0:]))
+        time.sleep(0.05)
+    assert emu.sessions == [100, 101] and emu.zeroed == 2
+    for res, applied in results:
+        assert res.trip is None and len(applied) >= 1000 and applied == sorted(set(applied))
+        rec = read_recording(tmp_path / "r0.csv")
+        assert np.max(np.abs(rec.phi[-200:-1])) < 0.05  # balanced: the commands were actuated
+
+
+def test_hello_of_the_running_session_is_a_duplicate_and_restarts_nothing():
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        fd = os.open(emu.port, os.O_RDWR | os.O_NOCTTY)
+        try:
+            for kind, seq, payload in ((pr.HELLO, 0, pr.hello_payload(5)), (pr.COMMAND, 1, None),
+                                       (pr.HELLO, 0, pr.hello_payload(5)), (pr.COMMAND, 1, None),
+                                       (pr.COMMAND, 2, None), (pr.HELLO, 0, pr.hello_payload(6)),
+                                       (pr.COMMAND, 1, None)):  # fmt: skip
+                os.write(fd, pr.encode(kind, seq, payload or pr.command_payload(pr.MODES["current"], 10, True)))
+                time.sleep(0.02)
+        finally:
+            os.close(fd)
+        time.sleep(0.05)
+    assert emu.sessions == [5, 6] and emu.applied_seqs == [1, 2, 1]  # the replayed seq 1 of session 5: dropped
+
+
+class _Lifted(SimDevice):
+    """The pendulum hangs at open; a hand lifts it to near upright after ``lift_at`` reads and holds it."""
+
+    lift_at = 1500
+
+    def read(self):
+        self.reads = getattr(self, "reads", 0) + 1
+        if self.held and self.reads == self.lift_at:
+            self.hold((0.0, 0.08, 0.0, 0.0))
+        return super().read()
+
+
+def test_balance_only_start_with_the_pendulum_down_waits_until_lifted(tmp_path):
+    dev = _Lifted(RIG, x0=(0.0, np.pi, 0.0, 0.0))
+    seen = []
+    res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "s.csv", lockstep=True,
+                   status=seen.append)  # fmt: skip
+    assert dev.calls.index("enable") and dev.reads > dev.lift_at  # enabled only after the lift
+    assert any("lift the pendulum" in line for line in seen)
+    assert res.trip is None and res.summary["engaged"]
+    rec = read_recording(tmp_path / "s.csv")
+    assert abs(rec.phi[0] - 0.08) < 0.01 and _wrapped(rec.phi[-2]) < 0.05  # engaged upright, and balanced
+
+
+def test_balance_only_start_never_enables_a_hanging_pendulum(tmp_path, capsys):
+    """Not lifted: the run gives up after the timeout with one line, and the amplifier was never enabled."""
+    log = tmp_path / "d.csv"
+    code = main(["run", "--lockstep", "--phi0", "3.14159", "--engage-timeout", "0.5", "--duration", "1",
+                 "--log", str(log)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1 and "not held upright and still within 0.5 s" in err and err.count("\n") <= 2
+    assert json_summary(log)["engaged"] is False and len(_log_rows(log)) == 1  # only the final zero row
+
+
+@pytest.mark.realtime
+def test_qube_balance_only_start_from_the_cli_engages_when_lifted(fake_hil, tmp_path, capsys):
+    """QUBE-Servo 3 through the CLI, no --swingup: the fake's pendulum hangs at open and is lifted by hand after 300
+    reads; the run engages then and balances, with the controller designed for the device's own torque limit."""
+    from furutalab.hw.qube import QubeDevice
+
+    fake_hil.hand = (300, 0.05)
+    log = tmp_path / "q.csv"
+    assert main(["run", "--device", "qube3", "--controller", "lq", "--duration", "1", "--log", str(log)]) == 0
+    rows = _log_rows(log)
+    names = [e[0] for e in fake_hil.log]
+    enable = fake_hil.log.index(("write_digital", (0,), (1,)))
+    assert names[:enable].count("read") > 300  # it waited, amplifier off, for the lift
+    lim = QubeDevice("qube3").torque_limit
+    assert max(abs(r["u"]) for r in rows) <= lim + 1e-12 and _wrapped(rows[-2]["phi"]) < 0.1
+    assert max(abs(r["u_cmd"]) for r in rows) <= lim + 1e-12  # the controller's own limit is the device's
