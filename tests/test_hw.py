@@ -621,3 +621,95 @@ def test_qube_balance_only_start_from_the_cli_engages_when_lifted(fake_hil, tmp_
     lim = QubeDevice("qube3").torque_limit
     assert max(abs(r["u"]) for r in rows) <= lim + 1e-12 and _wrapped(rows[-2]["phi"]) < 0.1
     assert max(abs(r["u_cmd"]) for r in rows) <= lim + 1e-12  # the controller's own limit is the device's
+
+
+# ------------------------------------------------------------------------------------ the real firmware, run
+FIRMWARE = Path(__file__).parent.parent / "firmware" / "furuta_rig"
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    """furuta_rig.ino compiled for an Uno (avr-gcc, Debian's Arduino AVR core; the sketch with -Wall -Wextra
+    -Werror) and the simavr bridge that runs it with UART0 on a pty."""
+    import shutil
+    import subprocess
+
+    need = {"avr-g++": shutil.which("avr-g++"), "cc": shutil.which("cc"), "make": shutil.which("make"),
+            "Arduino AVR core (arduino-core-avr)": Path("/usr/share/arduino/hardware/arduino/avr/cores").is_dir(),
+            "simavr headers (libsimavr-dev)": Path("/usr/include/simavr/sim_avr.h").is_file()}  # fmt: skip
+    missing = [k for k, v in need.items() if not v]
+    if missing:
+        pytest.skip(f"building the firmware needs {', '.join(missing)} (Debian: gcc-avr avr-libc arduino-core-avr "
+                    "libsimavr-dev)")  # fmt: skip
+    build = tmp_path_factory.mktemp("fw")
+    out = subprocess.run(["make", "-C", str(FIRMWARE), f"BUILD={build}"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return build / "furuta_rig.elf", build / "furuta_rig_sim"
+
+
+@pytest.fixture
+def simavr_rig(firmware):
+    import subprocess
+
+    elf, sim = firmware
+    p = subprocess.Popen([str(sim), str(elf)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line = ""
+        while not line.startswith("pty "):  # simavr's own messages first
+            line = p.stdout.readline()
+            assert line, "the simavr bridge ended without a pty"
+        yield line.split()[1]
+    finally:
+        p.kill()
+        p.wait()
+
+
+def _exchange(dev, seconds, u, at_least=0):
+    """``seconds`` of one read and one command a millisecond (wall clock), and on until ``at_least`` samples came
+    (simavr on a busy machine runs the board slower than real time); the samples read."""
+    got, t0 = [], time.perf_counter()
+    while time.perf_counter() - t0 < seconds or (len(got) < at_least and time.perf_counter() - t0 < 60):
+        s = dev.read()
+        if s.fresh:
+            got.append(s)
+        dev.write(u)
+        time.sleep(1e-3)
+    return got
+
+
+@pytest.mark.realtime
+def test_the_compiled_firmware_under_simavr_talks_to_the_serial_device(simavr_rig):
+    """The real firmware on an emulated ATmega328P: SerialDevice's handshake (HELLO, ZERO) completes, 2 s of
+    frames are exchanged with the amplifier enabled, the firmware's own watchdog disables the output when the host
+    goes silent, and a second session on the still-powered board (numbered from 0 again) is actuated too."""
+    from furutalab.hw.devices import STATUS
+    from furutalab.hw.serial_rig import SerialDevice
+
+    for session in (11, 12):
+        dev = _serial_port(simavr_rig, SerialDevice, session)
+        dev.open()  # raises unless the firmware answered the HELLO and echoed the ZERO
+        try:
+            dev.enable()
+            got = _exchange(dev, 2.0, 0.1, at_least=50)
+            assert len(got) >= 50 and dev.counters()["crc_errors"] == 0
+            assert got[-1].status & STATUS["enabled"] and not got[-1].status & ~STATUS["enabled"]  # no fault bits
+            assert (got[-1].theta, got[-1].phi) == (0.0, np.pi)  # zeroed, encoders at rest
+            off = pr.command_payload(pr.MODES["off"], 0, False)  # a duplicate and an old command: never applied
+            for seq in (dev._sent, (dev._sent - 5) & 0xFFFF):
+                dev._ser.write(pr.encode(pr.COMMAND, seq, off))
+            late = _exchange(dev, 0.2, 0.1, at_least=5)
+            assert late and all(x.status & STATUS["enabled"] for x in late)
+            t0, s = time.perf_counter(), None
+            while time.perf_counter() - t0 < 30.0:  # silent host: the firmware's watchdog (50 ms of its clock)
+                time.sleep(0.02)
+                s = dev._fresh(0.0)
+                if s is not None and s.status & STATUS["watchdog"]:
+                    break
+            assert s is not None and s.status & STATUS["watchdog"] and not s.status & STATUS["enabled"]
+        finally:
+            dev.disable()
+            dev.close()
+
+
+def _serial_port(port, cls, session):
+    return cls(port, k_t=0.5, torque_limit=4.0, session=session)
