@@ -713,3 +713,40 @@ def test_the_compiled_firmware_under_simavr_talks_to_the_serial_device(simavr_ri
 
 def _serial_port(port, cls, session):
     return cls(port, k_t=0.5, torque_limit=4.0, session=session)
+
+
+# ------------------------------------------------------------------------------------ signals and exit codes
+def _cli_run(tmp_path, extra, wait_for):
+    import subprocess
+
+    log = tmp_path / "sig.csv"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent / "src")}
+    cmd = [sys.executable, "-m", "furutalab.cli"]
+    p = subprocess.Popen([*cmd, "run", "--duration", "60", "--log", str(log), *extra], stderr=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    for line in p.stderr:
+        if wait_for in line:
+            break
+    return p, log
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_cli_safely_with_its_exit_code(tmp_path, sig, code):
+    p, log = _cli_run(tmp_path, [], "Ctrl-C stops safely")  # the banner: the amplifier is enabled
+    time.sleep(0.3)
+    p.send_signal(sig)
+    out, _ = p.communicate(timeout=60)
+    s = json_summary(log)
+    assert p.returncode == code and s["trip"] == f"operator stop ({sig.name})" and s["engaged"]
+    assert len(_log_rows(log)) == s["samples"] and "TRIPPED - operator stop" in out
+
+
+@pytest.mark.realtime
+def test_ctrl_c_while_waiting_for_the_lift_never_enables(tmp_path):
+    p, log = _cli_run(tmp_path, ["--phi0", "3.14159", "--no-realtime"], "lift the pendulum")
+    time.sleep(0.3)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=60)
+    s = json_summary(log)
+    assert p.returncode == 130 and not s["engaged"] and "before the amplifier was enabled" in s["trip"]

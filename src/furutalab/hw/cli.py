@@ -113,9 +113,14 @@ def cmd_run(args: argparse.Namespace) -> int:
                           engage_timeout=args.engage_timeout)  # fmt: skip
     tty = sys.stderr.isatty()
 
+    told: list[str] = []
+
     def status(line: str) -> None:
         if tty:
             print("\r" + line, end="", file=sys.stderr, flush=True)
+        elif line.startswith("waiting") and not told:  # once, without a terminal too
+            told.append(line)
+            print(line.split(" (")[0], file=sys.stderr, flush=True)
 
     def banner() -> None:
         print(f"running {ctrl.name} on {args.device} ({name}) at {args.rate:g} Hz for {duration:g} s; Ctrl-C stops "
