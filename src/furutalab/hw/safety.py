@@ -2,14 +2,14 @@
 "Safety").
 
 It sits between the controller and the device. Its checks, in order: a start-up check before the amplifier is
-enabled (and, for a balance-only start, the wait until the pendulum is held near upright and still: :meth:`Safety.
-engage_ready`); then per sample the device's fault bits (:data:`furutalab.hw.devices.FAULT_BITS`), the device
-watchdog (no fresh sample in ``watchdog_periods`` periods), the loop watchdog (``max_misses`` deadline misses in a
-row), the arm envelope (the arm, or where it would stop at full braking, past the hard limit), a pendulum fall
-(when the run is balancing only), a stall (a command above ``stall_torque`` with the arm still for
-``stall_time``), and an operator stop (SIGINT/SIGTERM). A trip zeroes the command at once, disables the
-amplifier and ends the run; its cause is logged. Every command is first clipped to the torque limit; then, past
-the arm's soft limit, a virtual spring may only take torque off towards the centre; then the slew limit.
+enabled (and, for a balance-only start, the wait until the pendulum is held near upright and still:
+:meth:`Safety.engage_ready`); then per sample the device's fault bits (:data:`furutalab.hw.devices.FAULT_BITS`), the
+device watchdog (no fresh sample in ``watchdog_periods`` periods), the loop watchdog (``max_misses`` deadline misses
+in a row), the arm envelope (the arm, or where it would stop at full braking, past the hard limit), a pendulum fall
+(when the run is balancing only), a stall (a command above ``stall_torque`` with the arm still for ``stall_time``),
+and an operator stop (SIGINT/SIGTERM). A trip zeroes the command at once, disables the amplifier and ends the run;
+its cause is logged. Every command is first clipped to the torque limit; then, past the arm's soft limit, a virtual
+spring may only take torque off towards the centre; then the slew limit.
 """
 
 from __future__ import annotations
