@@ -69,6 +69,7 @@ PENDING = {
     "furutalab.hw.loop",
     "furutalab.hw.protocol",
     "furutalab.hw.qube",
+    "furutalab.hw.realtime",
     "furutalab.hw.safety",
     "furutalab.hw.serial_rig",
     # ident/ (#29)

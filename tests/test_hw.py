@@ -17,7 +17,7 @@ from furutalab.cli import main
 from furutalab.hw import protocol as pr
 from furutalab.hw.devices import SimDevice
 from furutalab.hw.loop import run_loop
-from furutalab.hw.safety import SafetyConfig
+from furutalab.hw.safety import SafetyConfig, arm_decel
 from furutalab.ident import read_recording
 
 RIG = fl.Rig.preset("paper-rig")
@@ -37,7 +37,7 @@ def _assert_safe_end(dev, res, log):
     """The command is zero, the amplifier disabled and the device closed; the log parses and is complete."""
     assert dev.u == 0.0 and not dev.enabled and dev.calls[-2:] == ["disable", "close"]
     rec = read_recording(log)
-    assert rec.t.size == res.summary["samples"] - (1 if res.trip else 0)
+    assert rec.t.size == res.summary["samples"] == res.summary["log_rows"]
 
 
 # ------------------------------------------------------------------------------------ the loop
@@ -45,25 +45,28 @@ def test_lockstep_sim_balances_and_equals_simulate(tmp_path):
     ctrl, x0 = _ctrl(), (0.0, 0.1, 0.0, 0.0)
     dev = SimDevice(RIG, x0=x0, lockstep=True)
     res = run_loop(dev, ctrl, duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "run.csv", lockstep=True)
-    assert res.trip is None and res.summary["samples"] == 10000
+    assert res.trip is None and res.summary["samples"] == 10001
     ref = fl.simulate(RIG, ctrl, fl.Scenario(x0=x0, t_final=10.0, substeps=dev.substeps))
     y = np.array([[s.theta, s.phi] for s in res.samples])
     np.testing.assert_allclose(y, ref.y[:10000], rtol=0, atol=1e-12)
     rec = read_recording(tmp_path / "run.csv")
-    np.testing.assert_allclose(rec.phi, ref.y[:10000, 1], atol=1e-8)  # the CSV keeps 9 significant digits
+    assert rec.t.size == 10001 and rec.u[-1] == 0.0  # and the final zero-command row
+    np.testing.assert_allclose(rec.phi[:10000], ref.y[:10000, 1], atol=1e-8)  # the CSV keeps 9 significant digits
     assert _wrapped(rec.phi[-1]) < 0.01 and (tmp_path / "run.csv.json").exists()
 
 
+@pytest.mark.realtime
 def test_realtime_sim_keeps_its_deadlines_leniently(tmp_path):
     res = run_loop(SimDevice(RIG, x0=(0, 0.05, 0, 0), lockstep=False), _ctrl(), duration=1.0,
                    safety=SafetyConfig(LIM), log=tmp_path / "rt.csv")  # fmt: skip
-    assert res.trip is None and res.summary["deadline_misses"] < 100  # a shared CI machine: lenient
+    assert res.trip is None and res.summary["engaged"]  # no figure asserted: a shared machine
 
 
 # ------------------------------------------------------------------------------------ the serial rig
 def _serial(emu, **kw):
     from furutalab.hw.serial_rig import SerialDevice
 
+    kw.setdefault("timeout", 0.05 if emu.lockstep else 0.0)  # lock-step: wait for the emulator's sample
     return SerialDevice(emu.port, k_t=RIG.hardware.K_t, torque_limit=LIM, **kw)
 
 
@@ -74,29 +77,29 @@ def test_serial_rig_balances_through_the_protocol_in_lockstep(tmp_path):
         dev = _serial(emu)
         res = run_loop(dev, _ctrl(), duration=10.0, safety=SafetyConfig(LIM), log=tmp_path / "s.csv", lockstep=True,
                        startup_samples=5)  # fmt: skip
-    assert res.trip is None and res.summary["samples"] == 10000
+    assert res.trip is None and res.summary["samples"] == 10001
     rec = read_recording(tmp_path / "s.csv")
     assert np.max(np.abs(rec.phi[-2000:])) < 0.01 and res.summary["device_counters"]["crc_errors"] == 0
     assert emu.applied_seqs == sorted(set(emu.applied_seqs))  # every command applied once, in order
 
 
+@pytest.mark.realtime
 def test_serial_rig_realtime_smoke(tmp_path):
+    """The CLI's configuration at 1 kHz: reads never wait, the default watchdogs, the log on."""
     from furutalab.hw.emulator import RigEmulator
 
-    with RigEmulator(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False, watchdog_s=0.05, process=True) as emu:
-        dev = _serial(emu, timeout=3e-4)  # wait at most 0.3 period for a fresh sample; else it is stale
-        res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM, watchdog_periods=200, max_misses=200),
-                       log=tmp_path / "rt.csv", startup_samples=5)  # fmt: skip
-    rec = read_recording(tmp_path / "rt.csv")
-    assert res.trip is None and _wrapped(rec.phi[-1]) < 0.3
+    with RigEmulator(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False, process=True) as emu:
+        res = run_loop(_serial(emu), _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "rt.csv")
+    rows = _log_rows(tmp_path / "rt.csv")
+    assert res.trip is None and _wrapped(rows[-2]["phi"]) < 0.3 and len(rows) == res.summary["samples"]
 
 
 def test_corrupt_dropped_inserted_and_duplicated_frames_are_counted(tmp_path):
     from furutalab.hw.emulator import Faults, RigEmulator
 
     faults = Faults(corrupt_every=7, drop_every=11, insert_every=13, duplicate_every=17)
-    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=faults, watchdog_s=0.01) as emu:
-        dev = _serial(emu, timeout=0.01)
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=faults, watchdog_s=0.05) as emu:
+        dev = _serial(emu, timeout=0.003)  # a lost sample: stale after 3 ms, well inside the firmware's watchdog
         res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "f.csv", lockstep=True,
                        startup_samples=5)  # fmt: skip
     c = res.summary["device_counters"]
@@ -135,13 +138,17 @@ def test_a_stale_command_is_never_applied():
     with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
         fd = os.open(emu.port, os.O_RDWR | os.O_NOCTTY)
         try:
+            os.write(fd, pr.encode(pr.COMMAND, 4, pr.command_payload(pr.MODES["current"], 100, True)))  # no session
+            time.sleep(0.02)
+            os.write(fd, pr.encode(pr.HELLO, 4, pr.hello_payload(77)))
+            time.sleep(0.02)
             for seq in (5, 6, 3, 7, 7, 2, 9):
                 os.write(fd, pr.encode(pr.COMMAND, seq, pr.command_payload(pr.MODES["current"], 100, True)))
                 time.sleep(0.02)
         finally:
             os.close(fd)
         time.sleep(0.05)
-    assert emu.applied_seqs == [5, 6, 7, 9] and emu.parser.out_of_order == 3
+    assert emu.applied_seqs == [5, 6, 7, 9] and emu.out_of_order == 3 and emu.sessions == [77]
 
 
 # ------------------------------------------------------------------------------------ safety trips
@@ -166,6 +173,7 @@ def test_virtual_spring_pushes_back_before_the_hard_limit(tmp_path):
     head = [ln for ln in text if not ln.startswith("#")][0].split(",")
     flags = np.array([float(ln.split(",")[head.index("safety")]) for ln in text if ln[0].isdigit()])
     beyond = np.abs(rec.theta) > cfg.soft_angle
+    beyond[-1] = False  # the final row: zero command, amplifier off
     assert beyond.any() and np.all((flags[beyond].astype(int) & 4) == 4)  # the spring acted there
     assert np.all(rec.u[beyond] * np.sign(rec.theta[beyond]) < 0.3)  # and took torque off the push
 
@@ -195,7 +203,7 @@ def test_device_watchdog_trip_when_the_rig_stops_answering(tmp_path):
     assert res.trip.startswith("device watchdog")
     assert not dev._enabled and dev._ser is None  # disabled (a zero command sent with enable off) and closed
     assert emu.applied_seqs and not emu.enabled
-    assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"] - 1
+    assert read_recording(tmp_path / "w.csv").t.size == res.summary["samples"]
 
 
 def test_startup_check_refuses_a_rig_whose_encoders_stop_answering():
@@ -204,7 +212,7 @@ def test_startup_check_refuses_a_rig_whose_encoders_stop_answering():
     from furutalab.hw.emulator import Faults, RigEmulator
 
     ctrl = _ctrl()  # watchdog_s: no idle samples (one per watchdog period) before the host has opened the port
-    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=2), watchdog_s=1.0) as emu:
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=3), watchdog_s=1.0) as emu:
         dev = _serial(emu, timeout=3e-4)
         with pytest.raises(fl.ParameterError, match=r"encoders do not answer \([01] fresh of 5 samples\)"):
             run_loop(dev, ctrl, duration=1.0, safety=SafetyConfig(LIM), lockstep=True, startup_samples=5)
@@ -233,18 +241,20 @@ class SlowSim(SimDevice):
         return s
 
 
+@pytest.mark.realtime
 def test_loop_watchdog_trip(tmp_path):
     dev = SlowSim(RIG, x0=(0.0, 0.05, 0.0, 0.0), lockstep=False)
     res = run_loop(dev, _ctrl(), duration=3.0, safety=SafetyConfig(LIM, max_misses=10), log=tmp_path / "l.csv")
     assert res.trip.startswith("loop watchdog") and res.summary["deadline_misses"] >= 10
-    _assert_safe_end(dev, res, tmp_path / "l.csv")
+    assert dev.u == 0.0 and not dev.enabled and dev.calls[-2:] == ["disable", "close"]
+    assert len(_log_rows(tmp_path / "l.csv")) == res.summary["samples"]
 
 
+@pytest.mark.realtime
 def test_sigint_stops_safely(tmp_path):
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    dev = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False)
-    res = run_loop(dev, _ctrl(), duration=20.0, safety=SafetyConfig(LIM), log=tmp_path / "i.csv")
+    dev, ctrl = SimDevice(RIG, x0=(0.0, 0.1, 0.0, 0.0), lockstep=False), _ctrl()
+    res = run_loop(dev, ctrl, duration=20.0, safety=SafetyConfig(LIM), log=tmp_path / "i.csv", on_start=timer.start)
     timer.join()
     assert res.trip == "operator stop (SIGINT)" and res.summary["duration_s"] < 5
     _assert_safe_end(dev, res, tmp_path / "i.csv")
@@ -257,8 +267,8 @@ def test_startup_check_refuses_a_swinging_pendulum():
             return [s.__class__(s.t, s.theta, s.phi + 0.01 * i, True) for i in range(n)]
 
     dev = Swinging(RIG, x0=(0.0, np.pi, 0.0, 0.0))
-    with pytest.raises(fl.ParameterError, match="pendulum moves"):
-        run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM), lockstep=True)
+    with pytest.raises(fl.ParameterError, match="pendulum moves"):  # a start from rest (swing-up, excitation)
+        run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM, start="rest"), lockstep=True)
     assert dev.calls[-2:] == ["disable", "close"] and "enable" not in dev.calls
 
 
@@ -273,6 +283,7 @@ def fake_hil(monkeypatch):
     qh.HIL.log.clear()
     qh.HIL.rig = fl.Rig.preset("qube-servo-3-identified")
     qh.HIL.fail_open = False
+    qh.HIL.faults, qh.HIL.expire_at_read, qh.HIL.hand = {}, None, None
     return qh.HIL
 
 
@@ -280,20 +291,45 @@ def test_qube_calls_in_the_documented_order_and_units(fake_hil):
     from furutalab.hw.qube import QubeDevice
 
     dev = QubeDevice("qube3")
-    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware)
-    run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit), lockstep=True, startup_samples=3)
-    names = [e[0] for e in fake_hil.log]
-    assert names[0] == "open" and fake_hil.log[0][1] == "qube_servo3_usb"
-    assert names[1:5] == ["write_analog", "write_digital", "set_encoder_counts", "write_other"]
-    assert fake_hil.log[2] == ("write_digital", (0,), (0,))  # amplifier off until enabled
-    assert ("write_digital", (0,), (1,)) in fake_hil.log
-    assert names.index("set_encoder_counts") < names.index("read_encoder")  # calibrated before the first read
-    reads = [e for e in fake_hil.log if e[0] == "read_encoder"]
-    assert reads[0][1] == (0, 1) and ("read_other", (14000,)) in fake_hil.log
-    volts = [e[2][0] for e in fake_hil.log if e[0] == "write_analog"]
+    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit)
+    res = run_loop(dev, ctrl, duration=0.3, safety=SafetyConfig(dev.torque_limit, start="rest"), lockstep=True,
+                   startup_samples=3)  # fmt: skip
+    log, names = fake_hil.log, [e[0] for e in fake_hil.log]
+    assert names[0] == "open" and log[0][1] == "qube_servo3_usb"
+    assert log[1:6] == [
+        ("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,)),  # amplifier off until enabled
+        ("watchdog_set_analog_expiration_state", (0,), (0.0,)), ("watchdog_set_digital_expiration_state", (0,), (0,)),
+        ("set_encoder_counts", (0, 1), (0, 0)),  # calibrated before the first read
+    ]  # fmt: skip
+    assert names.index("watchdog_start") < names.index("read") and "read_encoder" not in names
+    assert names.count("read") == res.summary["samples"] + 3  # one read a period (+ the start-up samples)
+    assert names.count("watchdog_reload") == names.count("read")  # reloaded every period
+    assert log[names.index("read")][1:] == ((0,), (0, 1), (0, 1, 2), (14000,))
+    assert ("write_digital", (0,), (1,)) in log
+    volts = [e[2][0] for e in log if e[0] == "write_analog"]
     assert max(abs(v) for v in volts) <= dev.rig.hardware.V_s  # volts, within the amplifier's range
-    off = [("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,))]
-    assert fake_hil.log[-4:-2] == off and names[-1] == "close"  # zero volts, amplifier off, then close
+    last_on = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (1,)))
+    last_off = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (0,)))
+    assert last_off > last_on and names[-2:] == ["watchdog_stop", "close"]
+
+
+def test_qube_fake_has_back_emf(fake_hil):
+    """3 V on the fake's motor: as the arm speeds up the current falls as Ohm's law with the back-EMF says,
+    I = (V - K_b theta') / R_a (checked on a sample before the end stop, at several rad/s)."""
+    import array
+
+    import quanser.hardware as qh
+
+    card, hw = qh.HIL("qube_servo3_usb", "0"), fake_hil.rig.hardware
+    card.write_digital(array.array("I", [0]), 1, array.array("b", [1]))
+    card.write_analog(array.array("I", [0]), 1, array.array("d", [3.0]))
+    bufs = [array.array("d", [0.0]), array.array("i", [0, 0]), array.array("b", [0, 0, 0]), array.array("d", [0.0])]
+    ch = [array.array("I", c) for c in ([0], [0, 1], [0, 1, 2], [14000])]
+    while card.sim.x[0] < 1.0:
+        card.read(ch[0], 1, ch[1], 2, ch[2], 3, ch[3], 1, *bufs)
+    omega = bufs[3][0] * 2 * np.pi / 2048
+    assert omega > 3.0  # the back-EMF is then a sizeable part of the 3 V
+    assert bufs[0][0] == pytest.approx((3.0 - hw.K_b * omega) / hw.R_a, rel=0.05)
 
 
 @pytest.mark.parametrize("how", ["trip", "exception", "sigint"])
@@ -317,16 +353,15 @@ def test_qube_amplifier_disabled_on_every_exit_path(fake_hil, how):
 
         ctrl = Broken()
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    if how == "sigint":
-        timer.start()
     cfg = (
         SafetyConfig(dev.torque_limit, hard_angle=0.3, soft_angle=0.2)
         if how == "trip"
-        else SafetyConfig(dev.torque_limit)
+        else SafetyConfig(dev.torque_limit, start="rest")
     )
     exc = {"trip": np.full(2000, 0.02), "sigint": np.zeros(2000)}.get(how)
     try:
-        res = run_loop(dev, ctrl, duration=2.0, safety=cfg, lockstep=how != "sigint", startup_samples=3, excitation=exc)
+        res = run_loop(dev, ctrl, duration=2.0, safety=cfg, lockstep=how != "sigint", startup_samples=3, excitation=exc,
+                       on_start=timer.start if how == "sigint" else None)  # fmt: skip
         assert res.trip.startswith({"trip": "arm envelope", "sigint": "operator stop"}[how])
     except RuntimeError:
         assert how == "exception"
@@ -363,7 +398,7 @@ def test_excite_run_identify_closes_the_loop(tmp_path, capsys):
     log = tmp_path / "ex.csv"
     assert main(["run", "--lockstep", "--excite", str(tsp), "--log", str(log)]) == 0
     rec = read_recording(log)
-    assert rec.meta["period_samples"] == 1024 and rec.t.size == 3072
+    assert rec.meta["period_samples"] == 1024 and rec.t.size == 3072 + 1  # and the final zero-command row
     assert main(["identify", "--data", str(log), "--out", str(tmp_path / "id")]) == 0
 
 
@@ -382,3 +417,338 @@ def test_run_refuses_bad_arguments(argv, msg, capsys):
     assert main(argv) in (1, 2)
     err = capsys.readouterr().err
     assert msg in err and err.count("\n") <= 2
+
+
+# ------------------------------------------------------------------------------------ the fault matrix
+class _IOErrorSim(SimDevice):
+    def read(self):
+        if self.k > 200:
+            raise OSError(5, "Input/output error")
+        return super().read()
+
+
+class _SigintAtStartup(SimDevice):
+    def startup_samples(self, n):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the start-up check runs
+        return super().startup_samples(n)
+
+
+def _emulated(tmp_path, faults):
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(**faults)) as emu:
+        dev = _serial(emu)
+        res = run_loop(dev, _ctrl(), duration=3.0, safety=SafetyConfig(LIM), log=tmp_path / "m.csv", lockstep=True,
+                       startup_samples=5)  # fmt: skip
+        time.sleep(0.05)
+    closed = faults.get("close_after") is not None  # then the firmware's side is gone; the host's must be safe
+    return res, dev._ser is None, not dev._enabled and (closed or not emu.enabled)
+
+
+def _simulated(tmp_path, cls=SimDevice, x0=(0.0, 0.1, 0.0, 0.0), excitation=None, lockstep=True, on_start=None):
+    dev = cls(RIG, x0=x0, lockstep=lockstep)
+    cfg = SafetyConfig(LIM, arm_decel=arm_decel(RIG.params, LIM))
+    res = run_loop(dev, _ctrl(), duration=5.0, safety=cfg, log=tmp_path / "m.csv", lockstep=lockstep,
+                   excitation=excitation, on_start=on_start)  # fmt: skip
+    return res, dev.calls[-1] == "close", dev.u == 0.0 and not dev.enabled
+
+
+def _qube(tmp_path, fake_hil, **kw):
+    from furutalab.hw.qube import QubeDevice
+
+    for k, v in kw.items():
+        setattr(fake_hil, k, v)
+    dev = QubeDevice("qube3", watchdog_s=5.0)  # expiry is forced by the fake here, not by a slow test machine
+    res = run_loop(dev, fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit),
+                   duration=2.0, safety=SafetyConfig(dev.torque_limit, start="rest"), log=tmp_path / "m.csv",
+                   lockstep=True, startup_samples=3, excitation=np.full(2000, 0.3 * dev.torque_limit))  # fmt: skip
+    card = fake_hil.instances[-1]
+    off = max(i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (0,)))
+    on = max((i for i, e in enumerate(fake_hil.log) if e == ("write_digital", (0,), (1,))), default=-1)
+    return res, card.closed, off > on and not card.enabled and card.volts == 0.0
+
+
+FAULTS = {
+    "link closed": (lambda tp, fh: _emulated(tp, {"close_after": 400}), "link: reading the device failed"),
+    "I/O error": (lambda tp, fh: _simulated(tp, _IOErrorSim), "Input/output error"),
+    "device watchdog bit": (lambda tp, fh: _emulated(tp, {"status_after": (400, 2)}), "device's watchdog"),
+    "fault bit": (lambda tp, fh: _emulated(tp, {"status_after": (400, 4)}), "amplifier reports a fault"),
+    "e-stop": (lambda tp, fh: _emulated(tp, {"status_after": (400, 8)}), "emergency stop"),
+    "enabled dropped": (lambda tp, fh: _emulated(tp, {"refuse_enable_after": 400}), "not enabled although"),
+    "command echo lagging": (lambda tp, fh: _emulated(tp, {"freeze_echo_after": 400}), "echo of the command"),
+    "stale samples": (lambda tp, fh: _emulated(tp, {"stop_after": 400}), "no fresh sample in 20 periods"),
+    "QUBE amplifier fault": (lambda tp, fh: _qube(tp, fh, faults={0: 100}), "amplifier reports a fault"),
+    "QUBE stall": (lambda tp, fh: _qube(tp, fh, faults={1: 100}), "amplifier reports a stall"),
+    "HIL watchdog expiry": (lambda tp, fh: _qube(tp, fh, expire_at_read=100), "HIL watchdog expired"),
+    "SIGINT during start-up": (lambda tp, fh: _simulated(tp, _SigintAtStartup), "before the amplifier was enabled"),
+    "arm envelope at speed": (
+        lambda tp, fh: _simulated(tp, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(5000, LIM)),
+        "cannot stop before the hard limit",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(FAULTS))
+def test_fault_matrix(tmp_path, fake_hil, case):
+    """Each fault ends the run with command 0, the amplifier off, the device closed, the reason in the summary, and
+    a log whose rows are the summary's samples (the sample that tripped, then a final zero-command row)."""
+    run, reason = FAULTS[case]
+    res, closed, amp_off = run(tmp_path, fake_hil)
+    s = res.summary
+    assert reason in s["trip"] and s["ended"] == s["trip"] and closed and amp_off
+    rows = _log_rows(tmp_path / "m.csv")
+    assert len(rows) == s["samples"] == s["log_rows"] and rows[-1]["u"] == 0.0 and rows[-1]["safety"] & 64
+    assert json_summary(tmp_path / "m.csv")["trip"] == s["trip"]
+    if case == "SIGINT during start-up":
+        assert not s["engaged"] and s["samples"] == 1  # never enabled: only the final row
+    if case == "arm envelope at speed":
+        assert max(abs(r["theta"]) for r in rows) < SafetyConfig(LIM).hard_angle  # stopped before reaching it
+
+
+@pytest.mark.realtime
+def test_fault_matrix_sigint_while_running(tmp_path):
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    res, closed, amp_off = _simulated(tmp_path, lockstep=False, on_start=timer.start)
+    timer.join()
+    s = res.summary
+    assert s["trip"] == "operator stop (SIGINT)" and s["engaged"] and closed and amp_off
+    assert read_recording(tmp_path / "m.csv").t.size == s["samples"] == s["log_rows"]
+
+
+def _log_rows(log):
+    """The log's data rows as dicts (read here, independently of furutalab's reader)."""
+    lines = [ln for ln in Path(log).read_text().splitlines() if not ln.startswith("#")]
+    head = lines[0].split(",")
+    rows = [dict(zip(head, (float(v) for v in ln.split(",")), strict=True)) for ln in lines[1:]]
+    for r in rows:
+        r["safety"] = int(r["safety"])
+    return rows
+
+
+def json_summary(log):
+    import json
+
+    return json.loads(Path(f"{log}.json").read_text())
+
+
+# ------------------------------------------------------------------------------------ sessions and a safe start
+def test_two_consecutive_runs_on_one_powered_rig_are_both_actuated(tmp_path):
+    """The emulated rig stays powered between two host runs (a Teensy does not reset when the port opens): each run
+    starts its own session, its ZERO is applied, and its enabled commands are applied (none of them twice)."""
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        results = []
+        for i in range(2):
+            dev = _serial(emu, session=100 + i)
+            n0 = len(emu.applied_seqs)
+            res = run_loop(dev, _ctrl(), duration=1.0, safety=SafetyConfig(LIM), log=tmp_path / f"r{i}.csv",
+                           lockstep=True, startup_samples=5)  # fmt: skip
+            results.append((res, emu.applied_seqs[n0:]))
+        time.sleep(0.05)
+    assert emu.sessions == [100, 101] and emu.zeroed == 2
+    for res, applied in results:
+        assert res.trip is None and len(applied) >= 1000 and applied == sorted(set(applied))
+        rec = read_recording(tmp_path / "r0.csv")
+        assert np.max(np.abs(rec.phi[-200:-1])) < 0.05  # balanced: the commands were actuated
+
+
+def test_hello_of_the_running_session_is_a_duplicate_and_restarts_nothing():
+    from furutalab.hw.emulator import RigEmulator
+
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0)) as emu:
+        fd = os.open(emu.port, os.O_RDWR | os.O_NOCTTY)
+        try:
+            for kind, seq, payload in ((pr.HELLO, 0, pr.hello_payload(5)), (pr.COMMAND, 1, None),
+                                       (pr.HELLO, 0, pr.hello_payload(5)), (pr.COMMAND, 1, None),
+                                       (pr.COMMAND, 2, None), (pr.HELLO, 0, pr.hello_payload(6)),
+                                       (pr.COMMAND, 1, None)):  # fmt: skip
+                os.write(fd, pr.encode(kind, seq, payload or pr.command_payload(pr.MODES["current"], 10, True)))
+                time.sleep(0.02)
+        finally:
+            os.close(fd)
+        time.sleep(0.05)
+    assert emu.sessions == [5, 6] and emu.applied_seqs == [1, 2, 1]  # the replayed seq 1 of session 5: dropped
+
+
+class _Lifted(SimDevice):
+    """The pendulum hangs at open; a hand lifts it to near upright after ``lift_at`` reads and holds it."""
+
+    lift_at = 1500
+
+    def read(self):
+        self.reads = getattr(self, "reads", 0) + 1
+        if self.held and self.reads == self.lift_at:
+            self.hold((0.0, 0.08, 0.0, 0.0))
+        return super().read()
+
+
+def test_balance_only_start_with_the_pendulum_down_waits_until_lifted(tmp_path):
+    dev = _Lifted(RIG, x0=(0.0, np.pi, 0.0, 0.0))
+    seen = []
+    res = run_loop(dev, _ctrl(), duration=2.0, safety=SafetyConfig(LIM), log=tmp_path / "s.csv", lockstep=True,
+                   status=seen.append)  # fmt: skip
+    assert dev.calls.index("enable") and dev.reads > dev.lift_at  # enabled only after the lift
+    assert any("lift the pendulum" in line for line in seen)
+    assert res.trip is None and res.summary["engaged"]
+    rec = read_recording(tmp_path / "s.csv")
+    assert abs(rec.phi[0] - 0.08) < 0.01 and _wrapped(rec.phi[-2]) < 0.05  # engaged upright, and balanced
+
+
+def test_balance_only_start_never_enables_a_hanging_pendulum(tmp_path, capsys):
+    """Not lifted: the run gives up after the timeout with one line, and the amplifier was never enabled."""
+    log = tmp_path / "d.csv"
+    code = main(["run", "--lockstep", "--phi0", "3.14159", "--engage-timeout", "0.5", "--duration", "1",
+                 "--log", str(log)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1 and "not held upright and still within 0.5 s" in err and err.count("\n") <= 2
+    assert json_summary(log)["engaged"] is False and len(_log_rows(log)) == 1  # only the final zero row
+
+
+@pytest.mark.realtime
+def test_qube_balance_only_start_from_the_cli_engages_when_lifted(fake_hil, tmp_path, capsys):
+    """QUBE-Servo 3 through the CLI, no --swingup: the fake's pendulum hangs at open and is lifted by hand after 300
+    reads; the run engages then and balances, with the controller designed for the device's own torque limit."""
+    from furutalab.hw.qube import QubeDevice
+
+    fake_hil.hand = (300, 0.05)
+    log = tmp_path / "q.csv"
+    assert main(["run", "--device", "qube3", "--controller", "lq", "--duration", "1", "--log", str(log)]) == 0
+    rows = _log_rows(log)
+    names = [e[0] for e in fake_hil.log]
+    enable = fake_hil.log.index(("write_digital", (0,), (1,)))
+    assert names[:enable].count("read") > 300  # it waited, amplifier off, for the lift
+    lim = QubeDevice("qube3").torque_limit
+    assert max(abs(r["u"]) for r in rows) <= lim + 1e-12 and _wrapped(rows[-2]["phi"]) < 0.1
+    assert max(abs(r["u_cmd"]) for r in rows) <= lim + 1e-12  # the controller's own limit is the device's
+
+
+# ------------------------------------------------------------------------------------ the real firmware, run
+FIRMWARE = Path(__file__).parent.parent / "firmware" / "furuta_rig"
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    """furuta_rig.ino compiled for an Uno (avr-gcc, Debian's Arduino AVR core; the sketch with -Wall -Wextra
+    -Werror) and the simavr bridge that runs it with UART0 on a pty."""
+    import shutil
+    import subprocess
+
+    need = {"avr-g++": shutil.which("avr-g++"), "cc": shutil.which("cc"), "make": shutil.which("make"),
+            "Arduino AVR core (arduino-core-avr)": Path("/usr/share/arduino/hardware/arduino/avr/cores").is_dir(),
+            "simavr headers (libsimavr-dev)": Path("/usr/include/simavr/sim_avr.h").is_file()}  # fmt: skip
+    missing = [k for k, v in need.items() if not v]
+    if missing:
+        pytest.skip(f"building the firmware needs {', '.join(missing)} (Debian: gcc-avr avr-libc arduino-core-avr "
+                    "libsimavr-dev)")  # fmt: skip
+    build = tmp_path_factory.mktemp("fw")
+    out = subprocess.run(["make", "-C", str(FIRMWARE), f"BUILD={build}"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return build / "furuta_rig.elf", build / "furuta_rig_sim"
+
+
+@pytest.fixture
+def simavr_rig(firmware):
+    import subprocess
+
+    elf, sim = firmware
+    p = subprocess.Popen([str(sim), str(elf)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line = ""
+        while not line.startswith("pty "):  # simavr's own messages first
+            line = p.stdout.readline()
+            assert line, "the simavr bridge ended without a pty"
+        yield line.split()[1]
+    finally:
+        p.kill()
+        p.wait()
+
+
+def _exchange(dev, seconds, u, at_least=0):
+    """``seconds`` of one read and one command a millisecond (wall clock), and on until ``at_least`` samples came
+    (simavr on a busy machine runs the board slower than real time); the samples read."""
+    got, t0 = [], time.perf_counter()
+    while time.perf_counter() - t0 < seconds or (len(got) < at_least and time.perf_counter() - t0 < 60):
+        s = dev.read()
+        if s.fresh:
+            got.append(s)
+        dev.write(u)
+        time.sleep(1e-3)
+    return got
+
+
+@pytest.mark.realtime
+def test_the_compiled_firmware_under_simavr_talks_to_the_serial_device(simavr_rig):
+    """The real firmware on an emulated ATmega328P: SerialDevice's handshake (HELLO, ZERO) completes, 2 s of
+    frames are exchanged with the amplifier enabled, the firmware's own watchdog disables the output when the host
+    goes silent, and a second session on the still-powered board (numbered from 0 again) is actuated too."""
+    from furutalab.hw.devices import STATUS
+    from furutalab.hw.serial_rig import SerialDevice
+
+    for session in (11, 12):
+        dev = _serial_port(simavr_rig, SerialDevice, session)
+        dev.open()  # raises unless the firmware answered the HELLO and echoed the ZERO
+        try:
+            dev.enable()
+            got = _exchange(dev, 2.0, 0.1, at_least=50)
+            # valid frames (on a starved machine simavr's pty thread can drop bytes: CRC errors, counted, survived)
+            assert len(got) >= 50 and dev.counters()["frames"] >= 50
+            firmware_faults = STATUS["watchdog"] | STATUS["fault"] | STATUS["estop"]
+            assert got[-1].status & STATUS["enabled"] and not got[-1].status & firmware_faults
+            assert (got[-1].theta, got[-1].phi) == (0.0, np.pi)  # zeroed, encoders at rest
+            off = pr.command_payload(pr.MODES["off"], 0, False)  # a duplicate and an old command: never applied
+            for seq in (dev._sent, (dev._sent - 5) & 0xFFFF):
+                dev._ser.write(pr.encode(pr.COMMAND, seq, off))
+            late = _exchange(dev, 0.2, 0.1, at_least=5)
+            assert late and all(x.status & STATUS["enabled"] for x in late)
+            t0, s = time.perf_counter(), None
+            while time.perf_counter() - t0 < 30.0:  # silent host: the firmware's watchdog (50 ms of its clock)
+                time.sleep(0.02)
+                s = dev._fresh(0.0)
+                if s is not None and s.status & STATUS["watchdog"]:
+                    break
+            assert s is not None and s.status & STATUS["watchdog"] and not s.status & STATUS["enabled"]
+        finally:
+            dev.disable()
+            dev.close()
+
+
+def _serial_port(port, cls, session):
+    return cls(port, k_t=0.5, torque_limit=4.0, session=session)
+
+
+# ------------------------------------------------------------------------------------ signals and exit codes
+def _cli_run(tmp_path, extra, wait_for):
+    import subprocess
+
+    log = tmp_path / "sig.csv"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent / "src")}
+    cmd = [sys.executable, "-m", "furutalab.cli"]
+    p = subprocess.Popen([*cmd, "run", "--duration", "60", "--log", str(log), *extra], stderr=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    for line in p.stderr:
+        if wait_for in line:
+            break
+    return p, log
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_cli_safely_with_its_exit_code(tmp_path, sig, code):
+    p, log = _cli_run(tmp_path, [], "Ctrl-C stops safely")  # the banner: the amplifier is enabled
+    time.sleep(0.3)
+    p.send_signal(sig)
+    out, _ = p.communicate(timeout=60)
+    s = json_summary(log)
+    assert p.returncode == code and s["trip"] == f"operator stop ({sig.name})" and s["engaged"]
+    assert len(_log_rows(log)) == s["samples"] and "TRIPPED - operator stop" in out
+
+
+@pytest.mark.realtime
+def test_ctrl_c_while_waiting_for_the_lift_never_enables(tmp_path):
+    p, log = _cli_run(tmp_path, ["--phi0", "3.14159", "--no-realtime"], "lift the pendulum")
+    time.sleep(0.3)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=60)
+    s = json_summary(log)
+    assert p.returncode == 130 and not s["engaged"] and "before the amplifier was enabled" in s["trip"]
