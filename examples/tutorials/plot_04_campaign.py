@@ -45,7 +45,7 @@ print("columns:", sorted(res)[:12], "...")
 
 fig, axes = plt.subplots(1, 3, figsize=(10, 3.4), sharey=True, layout="constrained")
 for ax, name in zip(axes, ["lq", "ofsmc", "ofsmc_do"], strict=True):
-    xs, ys, caught = roa_map(res, name)
+    xs, ys, caught, _runs = roa_map(res, name)  # the caught rate per start cell, and the runs in each
     ax.pcolormesh(xs, ys, caught, cmap="Greens", vmin=-0.3, vmax=1.0, shading="nearest")
     ax.contour(xs, ys, caught, levels=[0.5], colors="k", linewidths=1.0)
     ax.set_title(f"{name}: {100 * np.nanmean(caught):.0f} % caught")
