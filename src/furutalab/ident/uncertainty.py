@@ -25,7 +25,6 @@ __all__ = [
     "to_free",
     "from_free",
     "interval",
-    "Bounds",
 ]
 
 #: a parameter's physical bounds ``(lower, upper)``; either may be infinite
