@@ -160,7 +160,8 @@ def test_env_steps_the_same_plant_as_simulate(paper):
 
 def test_missing_gymnasium_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
-    monkeypatch.delitem(sys.modules, "furutalab.envs.core", raising=False)
+    for name in ("furutalab.envs.registry", "furutalab.envs.vector", "furutalab.envs.core"):
+        monkeypatch.delitem(sys.modules, name, raising=False)
     with pytest.raises(furutalab.MissingDependencyError, match=r"pip install 'furutalab\[gym\]'"):
         furutalab.envs.register_envs()
 

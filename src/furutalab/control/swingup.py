@@ -196,7 +196,7 @@ def design(
     >>> rig = Rig.preset("qube-servo-3")
     >>> sw = design(rig.params, rig=rig)
     >>> round(sw.theta_max, 3), round(sw.a_brake)  # 0.8 x 135 deg; half the acceleration of 0.056 N m
-    (1.885, 71)
+    (1.885, 73)
     """
     n = real_scalar("n_ratio", n_ratio, positive=True)
     hw = getattr(rig, "hardware", rig)

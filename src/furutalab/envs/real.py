@@ -2,15 +2,17 @@
 :class:`furutalab.hw.devices.Device` (the simulated device, the serial rig, the QUBE) behind the safety layer
 (docs/envs.md, "Sim-to-real").
 
-Every 1 ms period of an agent step reads the device, runs the safety layer's checks and limits on the command,
-writes it, and filters the encoder angles with the paper's sensor filter (the simulated rig's observation). A
-safety trip zeroes the command, disables the amplifier and ends the episode (``termination="safety"``, the cause
-in ``info["safety_trip"]``). Each reset closes and re-opens the device, which calibrates with the pendulum hanging
-at rest, and runs the safety layer's start-up check before enabling the amplifier.
+Every 1 ms period of an agent step (paced on the wall clock unless the device runs in lock-step) reads the
+device, runs the safety layer's checks and limits on the command, writes it, and filters the encoder angles with
+the paper's sensor filter (the simulated rig's observation). A safety trip zeroes the command, disables the
+amplifier and ends the episode (``termination="safety"``, the cause in ``info["safety_trip"]``). Each reset
+closes and re-opens the device, which calibrates with the pendulum hanging at rest, and runs the safety layer's
+start-up check before enabling the amplifier.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium
@@ -70,8 +72,14 @@ class FurutaRealEnv(gymnasium.Env):
         self._OUT, self._OBS = np.zeros((1, 3)), np.zeros((1, 6), dtype=np.float32)
         self._started = False
         self._open = False
+        self._paced = False
+        self._t0 = 0.0
 
     def _sample(self) -> Any:
+        if self._paced:  # a real-time device: each period on the wall clock, as the hardware loop runs them
+            wait = self._t0 + self._kk * PHYS_DT - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
         s = self.device.read()
         self.filt.step(self._kk * PHYS_DT, np.array([s.theta, s.phi]))
         g = self.filt.signals()
@@ -94,6 +102,8 @@ class FurutaRealEnv(gymnasium.Env):
         self.filt = BuiltinController("lpf", [lpf_block(100.0, 0.7, PHYS_DT)], dt=PHYS_DT, sensor="encoders")
         self.filt.reset()
         self._kk = 0
+        self._paced = not bool(getattr(dev, "lockstep", False))
+        self._t0 = time.perf_counter()
         dev.enable()
         self._last = self._sample()
         self._CNT[0, kn.C_K] = 0

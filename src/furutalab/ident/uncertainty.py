@@ -28,7 +28,7 @@ __all__ = [
 ]
 
 #: a parameter's physical bounds ``(lower, upper)``; either may be infinite
-Bounds = tuple[float, float]
+_Bounds = tuple[float, float]
 
 #: default number of bootstrap resamples
 N_BOOT = 2000
@@ -78,7 +78,7 @@ def block_resample(
     return out
 
 
-def to_free(x: NDArray[np.float64], bounds: Sequence[Bounds]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def to_free(x: NDArray[np.float64], bounds: Sequence[_Bounds]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Parameters (along the last axis) in coordinates without bounds, and ``dx/du`` there (0 at a bound)."""
     x = np.asarray(x, float)
     u, d = np.empty_like(x), np.empty_like(x)
@@ -96,7 +96,7 @@ def to_free(x: NDArray[np.float64], bounds: Sequence[Bounds]) -> tuple[NDArray[n
     return u, d
 
 
-def from_free(u: NDArray[np.float64], bounds: Sequence[Bounds]) -> NDArray[np.float64]:
+def from_free(u: NDArray[np.float64], bounds: Sequence[_Bounds]) -> NDArray[np.float64]:
     """The inverse of :func:`to_free` along the last axis."""
     out = np.empty_like(u)
     for i, (lo, hi) in enumerate(bounds):
@@ -116,7 +116,7 @@ def bootstrap_draws(
     J: NDArray[np.float64],
     r: NDArray[np.float64],
     x: NDArray[np.float64],
-    bounds: Sequence[Bounds],
+    bounds: Sequence[_Bounds],
     segments: Sequence[int] | None = None,
     *,
     n_boot: int = N_BOOT,
@@ -139,7 +139,7 @@ def bootstrap_draws(
 
 
 def shift_draws(
-    draws: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64], bounds: Sequence[Bounds]
+    draws: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64], bounds: Sequence[_Bounds]
 ) -> NDArray[np.float64]:
     """``draws`` moved by the first-order perturbations ``dx`` (one row per draw), added in the coordinates of
     :func:`to_free` so that the result stays inside ``bounds``."""
