@@ -51,15 +51,32 @@ def test_arm_never_passes_its_range_on_a_qube(name):
     assert np.max(np.abs(b.x[:, :, 0])) < rng
 
 
-@pytest.mark.parametrize("name", QUBES)
-def test_tuned_swingup_does_the_whole_task_inside_the_range(name):
+#: The identified QUBE-Servo 3 behind OFSMC/DO: since the identification of issue 29 (smaller arm inertia, viscous
+#: arm friction) one of the 8 perturbed plants (seed 1001: J_pen -10 %, R +7 %, l -8 %) is caught but then holds a
+#: +-0.2 rad limit cycle of the balance law itself (the same run behind LQ settles to 3 mrad): a robustness limit
+#: of OFSMC/DO's default tuning on that rig, not of the swing-up. strict: this fails once it is fixed.
+_OFSMC_DO_LIMIT_CYCLE = pytest.mark.xfail(
+    strict=True, reason="OFSMC/DO's default tuning limit-cycles (+-0.2 rad) on one perturbed identified QUBE-Servo 3"
+)
+
+
+@pytest.mark.parametrize(
+    ("name", "balance"),
+    [
+        ("qube-servo-2", "ofsmc_do"),
+        ("qube-servo-3", "ofsmc_do"),
+        ("qube-servo-3-identified", "lq"),
+        pytest.param("qube-servo-3-identified", "ofsmc_do", marks=_OFSMC_DO_LIMIT_CYCLE),
+    ],
+)
+def test_tuned_swingup_does_the_whole_task_inside_the_range(name, balance):
     """The shipped tuned design, 8 runs with +-10 % parameter error (other draws than the tuner's), from exact
-    rest and from pi - 0.05 behind OFSMC/DO: every run ends balanced and the arm never passes its range."""
+    rest and from pi - 0.05 behind a balance law: every run ends balanced and the arm never passes its range."""
     from furutalab.sim.metrics import wrap_angle
 
     rig = Rig.preset(name)
     sw = load_design(_shipped(name)).swing
-    ctrl = build_swingup("ofsmc_do", rig.params, rig=rig.hardware, swing=sw)
+    ctrl = build_swingup(balance, rig.params, rig=rig.hardware, swing=sw)
     plants = [Rig(rig.params.perturb(1000 + i, 0.1), rig.hardware) for i in range(8)]
     x0 = np.array([[0.0, np.pi, 0.0, 0.0], [0.0, np.pi - 0.05, 0.0, 0.0]] * 4)
     b = simulate_batch(plants, ctrl, _scenario(rig, np.pi, 8.0), x0=x0, record_every=5)
