@@ -164,3 +164,7 @@ def _canonical_reference(app, env, node, contnode):
 def setup(app):
     app.connect("autodoc-process-docstring", _escape_docstring)
     app.connect("missing-reference", _canonical_reference)
+
+# Optional dependencies the API pages document without needing them installed: the SB3 adapter
+# (furutalab[rl], which pulls in torch) is documented from a mocked stable_baselines3.
+autodoc_mock_imports = ["stable_baselines3"]
