@@ -107,6 +107,7 @@ PENDING = {
 CODES = {"GL08", "SS01", "GL06", "RT01", "YD01", "SS06"}
 
 _HAS_GYM = importlib.util.find_spec("gymnasium") is not None
+_HAS_SB3 = importlib.util.find_spec("stable_baselines3") is not None
 _NEEDS_GYM = ("furutalab.envs", "furutalab.gym_env")
 
 
@@ -116,6 +117,8 @@ def _public_module_names() -> list[str]:
         if any(part.startswith("_") for part in info.name.split(".")):
             continue
         if not _HAS_GYM and info.name.startswith(_NEEDS_GYM):
+            continue
+        if not _HAS_SB3 and info.name == "furutalab.envs.sb3":  # the [rl] extra (SB3 and torch)
             continue
         names.append(info.name)
     return sorted(names)
@@ -203,6 +206,7 @@ MODULES = _public_module_names()
 def test_modules_found_and_pending_names_are_modules() -> None:
     assert len(MODULES) > 40 and "furutalab.plant.model" in MODULES
     skipped = {n for n in PENDING if not _HAS_GYM and n.startswith(_NEEDS_GYM)}
+    skipped |= set() if _HAS_SB3 else {"furutalab.envs.sb3"}
     stale = sorted(PENDING - set(MODULES) - skipped)
     assert not stale, f"PENDING names modules that do not exist: {stale}"
 
