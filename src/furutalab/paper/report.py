@@ -130,8 +130,8 @@ def reproduce(
     """
     n = integer("seeds", seeds, minimum=1)
     d = Path(out)
-    output_dir(d)  # refuse a file or a foreign folder before the lock and the work
-    with _locked(d), output_dir(d) as tmp:
+    building = output_dir(d)  # refuses a file or a foreign folder here, before the lock and the work
+    with _locked(d), building as tmp:
         data = compute(tmp / "figures", seeds=min(n, 4) if quick else n, quick=quick, progress=progress)
         results_json = write_report(tmp, data)
     return results_json
