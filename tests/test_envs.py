@@ -56,14 +56,44 @@ def _turns_and_return(env, policy, seed=0):
     return total, turns, term
 
 
-@pytest.mark.parametrize("rig", [None, "paper-rig"])
+#: every rig the environments offer, with the agent rate the reference swing-up needs there (the QUBE-Servo's
+#: tuned swing-up loses the arm after the catch at 100 Hz: ControllerPolicy's docstring)
+PRESETS = [(None, 100), ("paper-rig", 100), ("qube-servo-2", 200), ("qube-servo-3", 200),
+           ("qube-servo-3-identified", 200)]  # fmt: skip
+
+
+def test_the_presets_listed_are_every_rig_the_environments_offer():
+    from furutalab.catalog import rig_names
+
+    assert sorted(r for r, _ in PRESETS if r) == sorted(rig_names())
+
+
+@pytest.mark.parametrize(("rig", "rate"), PRESETS)
 @pytest.mark.parametrize("env_id", ["furutalab/SwingUp-v2", "furutalab/SwingUpBalance-v2"])
-def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig):
-    env = gym.make(env_id, rig=rig)
+def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig, rate):
+    steps = round(gym.spec(env_id).max_episode_steps * rate / 100)
+    env = gym.make(env_id, rig=rig, agent_rate_hz=rate, max_episode_steps=steps)
     spin, turns, term = _turns_and_return(env, SpinningPolicy(env))
     assert turns > 5 and not term  # it spins for the whole episode, within the arm's range
     ref = [episode_return(env, ControllerPolicy(env, "lq", swingup=True), s)[0] for s in range(3)]
     assert spin < min(ref), (spin, ref)
+
+
+@pytest.mark.parametrize(("rig", "rate"), PRESETS)
+def test_the_reference_swing_up_policy_swings_up_and_balances_on_every_preset(rig, rate):
+    env = gym.make("furutalab/SwingUpBalance-v2", rig=rig, agent_rate_hz=rate, max_episode_steps=20 * rate)
+    pol = ControllerPolicy(env, "lq", swingup=True)
+    for seed in range(2):
+        obs, _ = env.reset(seed=seed)
+        pol.reset()
+        upright, done, info = 0, False, {}
+        while not done:
+            obs, _r, term, trunc, info = env.step(pol(obs))
+            x = env.unwrapped.state
+            upright += abs(np.angle(np.exp(1j * x[1]))) < 0.2 and abs(x[3]) < 2.0
+            done = term or trunc
+        assert not term and info["is_success"], (seed, info["termination"])  # within the arm's range throughout
+        assert upright > 0.8 * 20 * rate, (seed, upright)  # swung up within 4 s of the 20 s and held
 
 
 def test_every_reward_per_step_is_in_0_1_and_success_pays_the_rest_of_the_horizon():
@@ -325,6 +355,7 @@ def test_real_env_on_the_lockstep_sim_device_scores_as_the_simulated_rig_task():
     assert abs(real - np.mean([r for r, _ in sims])) < 0.05 * real  # the same task (the noise's draws differ)
 
 
+@pytest.mark.realtime  # the emulated rig runs on the wall clock: a starved machine trips the device watchdog first
 def test_real_env_on_the_emulated_serial_rig_ends_on_a_trip():
     pytest.importorskip("serial")
     from furutalab.envs.real import FurutaRealEnv

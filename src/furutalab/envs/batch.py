@@ -25,6 +25,8 @@ SUBSTEPS = 4
 #: slower at every size measured (16 to 4096 environments: its threads wait for each other when other processes
 #: hold the cores), so by default only batches beyond those measured go parallel; ``parallel=True`` forces it.
 PARALLEL_MIN = 8192
+#: rig environments per call of the compiled range kernel (and per task of the parallel kernel)
+RIG_CHUNK = 64
 
 
 @dataclass(frozen=True)
@@ -137,15 +139,15 @@ class Batch:
         from furutalab.control.blocks import n_registers
         from furutalab.control.controllers import BuiltinController, lpf_block
         from furutalab.plant.rig import NX_RIG, min_substeps, rig_vector
-        from furutalab.sim.engine import payload_arg
 
         n, hw = self.n, self.rig.hardware
+        if self.rig.payload is not None:
+            raise ParameterError(f"rig: the environments model rigs without payload, got {self.rig_name!r} with one")
         self.nsub = max(5, min_substeps(hw, PHYS_DT))
         self.XR = np.zeros((n, NX_RIG))
         self.PEND = np.zeros(n)
         rv = rig_vector(hw, 0, self.rig.payload, self.base)
         self.RV = np.tile(rv, (n, 1))
-        self.pay = payload_arg(rv)
         self.filt = BuiltinController("lpf", [lpf_block(100.0, 0.7, PHYS_DT)], dt=PHYS_DT, sensor="encoders")
         f = self.filt
         self.ST0 = f.state0.copy()
@@ -153,7 +155,6 @@ class Batch:
         self.SIG = np.zeros((n, max(len(f.signal_names), 1)))
         self.REG = np.zeros((n, n_registers(2)))
         self.Y = np.zeros((n, 2))
-        self.dist = np.zeros((self.nsub, 2))
 
     def seed(self, i: int, rng: np.random.Generator) -> None:
         """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator."""
@@ -225,6 +226,6 @@ class Batch:
             return
         f = self.filt
         fn = kn.step_rig_parallel if par else kn.step_rig
-        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, self.pay, PHYS_DT, self.nsub, self.nphys,
-           self.limit, self.ACT, t.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.dist,
-           f.codes, f.par, f.poff, self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y)  # fmt: skip
+        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, PHYS_DT, self.nsub, self.nphys, self.limit,
+           self.ACT, t.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, f.codes, f.par, f.poff,
+           self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y, RIG_CHUNK)  # fmt: skip

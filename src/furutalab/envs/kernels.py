@@ -20,9 +20,10 @@ from numba import prange
 
 from furutalab._jit import block_kernel, inline_kernel, kernel, parallel_kernel
 from furutalab.control.blocks import REG_Y0, controller_step
-from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R
-from furutalab.plant.rig import R_DELAY, dac, normal_pair, sense_noise
-from furutalab.sim.engine import DIVERGE_LIMIT, advance_rig
+from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, friction_tuple
+from furutalab.plant.rig import ACT_IDEAL, R_DELAY, R_MODE, R_NOISE, actuator_tuple, dac, normal_pair, sense_noise
+from furutalab.plant.rig_effects import R_EXTRA
+from furutalab.sim.engine import DIVERGE_LIMIT, params_tuple, rk4_rig_step
 from furutalab.sim.soa import W_CMIN, W_PAR, W_PH, W_PHD, W_TH, W_THD, W_UCMD, lanes_step
 
 __all__ = [
@@ -219,57 +220,82 @@ def reset_nominal(MASK, X, X0, hanging, SEN, CNT, OBS):  # pragma: no cover - co
 def _sense_filter(i, XR, RV, CNT, dt, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # pragma: no cover
     """Sample the encoders of rig environment ``i`` (quantised, noisy) and run the paper's sensor filter;
     the filtered ``[theta, phi, theta', phi']`` are then in ``REG[i, REG_Y0:]``."""
-    z0, z1 = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], CNT[i, C_KK])
+    z0, z1 = 0.0, 0.0
+    if RV[i, R_NOISE] > 0.0:
+        z0, z1 = normal_pair(CNT[i, C_KEY], CNT[i, C_EP], CNT[i, C_KK])
     sense_noise(XR[i], RV[i], z0, z1, Y[i])
     controller_step(CNT[i, C_KK] * dt, Y[i], codes, par, poff, ST[i], soff, SIG[i], goff, REG[i])
 
 
 @inline_kernel
-def _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
-             dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
-    """One agent step of rig environment ``i``: per 1 ms period the DAC, the computation delay, the rig's plant
-    (:func:`~furutalab.sim.engine.advance_rig`), the encoders and the sensor filter."""
+def _rig_one(i, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
+             codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
+    """One agent step of rig environment ``i`` (a rig without payload): per 1 ms period the DAC, the computation
+    delay, ``nsub`` sub-steps of :func:`~furutalab.sim.engine.rk4_rig_step` (the rig's plant; the state stays in
+    registers and nothing is allocated), the divergence test, the encoders and the sensor filter."""
+    P, F, A, rv = params_tuple(PV[i]), friction_tuple(PV[i]), actuator_tuple(RV[i]), RV[i]
+    extra = rv[R_EXTRA] > 0.5
+    ideal = rv[R_MODE] == ACT_IDEAL
+    x = XR[i]
+    th, ph, thd, phd, tau = x[0], x[1], x[2], x[3], x[4]
+    h = dt / nsub
     ok = True
     for _ in range(nphys):
-        q = dac(_torque(i, U, limit, ACT), RV[i])
+        q = dac(_torque(i, U, limit, ACT), rv)
         cmd = q
-        if RV[i, R_DELAY] > 0.5:
+        if rv[R_DELAY] > 0.5:
             cmd = PEND[i]
             PEND[i] = q
-        if pay is None:
-            ok, _c = advance_rig(XR[i], cmd, dist, 0, dt, nsub, PV[i], RV[i], None)
-        else:
-            ok, _c = advance_rig(XR[i], cmd, dist, 0, dt, nsub, PV[i], RV[i], RV[i])
+        if ideal:
+            tau = cmd
+        for _s in range(nsub):
+            th, ph, thd, phd, tau, _c = rk4_rig_step(th, ph, thd, phd, tau, h, cmd, 0.0, 0.0, P, F, A, rv, extra)
+        x[0], x[1], x[2], x[3], x[4] = th, ph, thd, phd, tau
         CNT[i, C_KK] += 1
+        for j in range(5):
+            ok = ok and abs(x[j]) <= DIVERGE_LIMIT  # NaN fails too
         if not ok:
             break
         _sense_filter(i, XR, RV, CNT, dt, codes, par, poff, ST, soff, SIG, goff, REG, Y)
     for j in range(4):
-        X[i, j] = XR[i, j]
+        X[i, j] = x[j]
     _finish(i, task, X, U, ok, theta_max, horizon, CNT, OUT)
     m = REG[i]
     _observe(i, m[REG_Y0], m[REG_Y0 + 1], m[REG_Y0 + 2], m[REG_Y0 + 3], SEN, CNT, OBS)
 
 
-@kernel
-def step_rig(LIVE, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT,
-             OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
-    """One agent step of every live rig environment (serial); ``pay`` is None for a rig without payload (the
-    payload model is then not compiled)."""
-    for i in range(XR.shape[0]):
+@block_kernel
+def _rig_range(lo, hi, LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+               OUT, OBS, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`_rig_one` for the live environments ``lo .. hi - 1``: a kernel of its own without reference counting
+    (the per-environment views are then free of atomic operations)."""
+    for i in range(lo, hi):
         if LIVE[i]:
-            _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
-                     OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y)  # fmt: skip
+            _rig_one(i, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT,
+                     OBS, codes, par, poff, ST, soff, SIG, goff, REG, Y)  # fmt: skip
+
+
+@kernel
+def step_rig(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
+             codes, par, poff, ST, soff, SIG, goff, REG, Y, chunk):  # fmt: skip  # pragma: no cover - compiled
+    """One agent step of every live rig environment (serial). ``U``: the actions in [-1, 1] of ``limit`` [N m];
+    writes ``OUT`` (reward, cause, success) and ``OBS``; ``chunk``: environments per call of the range kernel."""
+    n = XR.shape[0]
+    for b in range((n + chunk - 1) // chunk):
+        _rig_range(b * chunk, min(n, (b + 1) * chunk), LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT,
+                   task, theta_max, horizon, SEN, CNT, OUT, OBS, codes, par, poff, ST, soff, SIG, goff, REG,
+                   Y)  # fmt: skip
 
 
 @parallel_kernel
-def step_rig_parallel(LIVE, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN,
-                      CNT, OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y):  # fmt: skip
-    """:func:`step_rig` over the cores."""
-    for i in prange(XR.shape[0]):
-        if LIVE[i]:
-            _rig_one(i, XR, PEND, X, U, PV, RV, pay, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
-                     OUT, OBS, dist, codes, par, poff, ST, soff, SIG, goff, REG, Y)  # fmt: skip
+def step_rig_parallel(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
+                      OUT, OBS, codes, par, poff, ST, soff, SIG, goff, REG, Y, chunk):  # fmt: skip
+    """:func:`step_rig` with the chunks of ``chunk`` environments over the cores."""  # pragma: no cover - compiled
+    n = XR.shape[0]
+    for b in prange((n + chunk - 1) // chunk):
+        _rig_range(b * chunk, min(n, (b + 1) * chunk), LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT,
+                   task, theta_max, horizon, SEN, CNT, OUT, OBS, codes, par, poff, ST, soff, SIG, goff, REG,
+                   Y)  # fmt: skip
 
 
 @kernel

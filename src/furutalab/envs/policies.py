@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LQPolicy", "ControllerPolicy", "SpinningPolicy", "state_from_obs", "episode_return"]
+__all__ = ["LQPolicy", "ControllerPolicy", "SpinningPolicy", "state_from_obs", "episode_return", "shipped_swing"]
 
 
 def state_from_obs(obs: np.ndarray) -> np.ndarray:
@@ -34,15 +34,76 @@ class LQPolicy:
         return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
 
 
+def shipped_swing(rig: str, controller: str) -> Any:
+    """The swing-up design shipped for ``rig`` (``furutalab/data/designs/RIG--CONTROLLER.toml``, else the rig's
+    ``--lq`` file: :func:`furutalab.tune.design_file.load_design`), or None (then the design rule of
+    :func:`furutalab.control.swingup.design` applies).
+
+    Parameters
+    ----------
+    rig : str
+        A rig preset (``"qube-servo-3"``, ...).
+    controller : str
+        The balance controller (``"lq"``, ``"ofsmc_do"``, ...).
+
+    Returns
+    -------
+    SwingUpDesign or None
+        The tuned gains (docs/tuning.md).
+
+    Examples
+    --------
+    >>> round(shipped_swing("qube-servo-3", "ofsmc").a_max)  # the rig's lq file: no ofsmc file is shipped
+    135
+    >>> shipped_swing("no-such-rig", "lq") is None
+    True
+    """
+    from pathlib import Path
+
+    import furutalab.data
+    from furutalab.tune.design_file import load_design
+
+    folder = Path(furutalab.data.__file__).parent / "designs"
+    for name in (controller, "lq"):
+        f = folder / f"{rig}--{name}.toml"
+        if f.is_file():
+            return load_design(f).swing
+    return None
+
+
+def _rig_program(ctrl: Any, dt: float) -> Any:
+    """``ctrl`` without its sensor-filter front end, fed the full state: the rig environment's observation is
+    already the output of the rig's sensor filter (angles and rates), so the policy does not filter it again."""
+    from furutalab.control.blocks import BLK_LPF
+    from furutalab.control.controllers import BuiltinController
+
+    blocks = [b for b in ctrl.blocks if b.code != BLK_LPF]
+    return BuiltinController(ctrl.name, blocks, dt=dt, sensor="full-state", description=ctrl.description)
+
+
 class ControllerPolicy:
-    """A built-in controller as a policy at the agent's rate: ``name`` (``"ofsmc_do"``, ``"lq"``, ...) designed for
-    the environment's nominal model and torque limit with the agent's sample time, optionally behind the
-    energy swing-up supervisor. The design is the full-state one on the nominal model fed the observation's
-    (on a rig: filtered) rates, with the environment's torque limit for the balance law alone; the swing-up
-    supervisor takes the builder's default limit (``build_swingup`` has no torque-limit argument; the
-    environment clips to its own), so on the QUBE presets it does not swing up (docs/envs.md). The pendulum angle
-    is unwrapped across steps, as an encoder counts it; call
-    :meth:`reset` at the start of every episode."""
+    """A built-in controller as a policy at the agent's rate: ``name`` (``"ofsmc_do"``, ``"lq"``, ...), optionally
+    behind the energy swing-up supervisor (:func:`furutalab.control.swingup.build_swingup`), designed with the
+    agent's sample time.
+
+    On the nominal plant: the full-state design on the nominal model with the environment's torque limit, fed the
+    observed state. On a rig (``rig=...``): the library's design for that rig (:func:`furutalab.control.
+    controllers.build` with the rig, its actuator, torque limit and computation delay in whole agent samples;
+    the swing-up with the rig's shipped tuned design, :func:`shipped_swing`), without its own sensor filter:
+    the observation is the rig's filtered state. The tuned swing-up designs were tuned at 1 kHz: on the
+    QUBE-Servo presets the swing-up and catch need an agent rate of at least 200 Hz (at 100 Hz the arm leaves its
+    range after the catch; docs/envs.md). The pendulum angle is unwrapped across steps, as an encoder counts it;
+    call :meth:`reset` at the start of every episode.
+
+    Parameters
+    ----------
+    env : FurutaEnv or a wrapper of one
+        The environment the policy acts in.
+    name : str
+        The balance controller (:data:`furutalab.control.controllers.CONTROLLER_NAMES`).
+    swingup : bool
+        Behind the swing-up supervisor (from the hanging position).
+    """
 
     def __init__(self, env: Any, name: str = "ofsmc_do", *, swingup: bool = False) -> None:
         from furutalab.control.controllers import build
@@ -50,20 +111,29 @@ class ControllerPolicy:
 
         e = getattr(env, "unwrapped", env)
         dt = e.physics_steps_per_step * 1e-3
-        p = e.b.base
-        self.ctrl = build_swingup(name, p, dt=dt) if swingup else build(name, p, dt=dt, torque_limit=e.limit)
+        p, rig = e.b.base, e.b.rig
+        if rig is None:
+            self.ctrl = build_swingup(name, p, dt=dt) if swingup else build(name, p, dt=dt, torque_limit=e.limit)
+        else:
+            hw = rig.hardware
+            hw = hw.replace(delay_samples=round(hw.delay_samples / e.physics_steps_per_step))
+            sw = shipped_swing(e.b.rig_name, name) if swingup else None
+            c = build_swingup(name, p, rig=hw, swing=sw, dt=dt) if swingup else build(name, p, dt=dt, rig=hw)
+            self.ctrl = _rig_program(c, dt)
         self.full = self.ctrl.sensor == "full-state"
         self.dt, self.limit = dt, e.limit
         self.scale = 1.0 / e.limit if e.normalize else 1.0
         self.reset()
 
     def reset(self) -> None:
+        """Return the controller to its initial state (at the start of an episode)."""
         self.ctrl.reset()
         self.k = 0
         self._phi: float | None = None
         self._turns = 0.0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action for observation ``obs`` (in the environment's action units)."""
         x = state_from_obs(obs)
         if self._phi is not None:
             self._turns -= 2 * np.pi * np.round((x[1] - self._phi) / (2 * np.pi))
