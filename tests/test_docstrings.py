@@ -52,16 +52,6 @@ PENDING = {
     "furutalab.control.blocks",
     "furutalab.control.controllers",
     "furutalab.control.swingup",
-    # envs/ and gym_env.py (#31)
-    "furutalab.envs.core",
-    "furutalab.envs.kernels",
-    "furutalab.envs.policies",
-    "furutalab.envs.render",
-    "furutalab.envs.real",
-    "furutalab.envs.sb3",
-    "furutalab.envs.wrappers",
-    "furutalab.envs.batch",
-    "furutalab.envs.vector",
     # hw/ (#28)
     "furutalab.hw.devices",
     "furutalab.hw.emulator",

@@ -31,6 +31,22 @@ RIG_CHUNK = 64
 
 @dataclass(frozen=True)
 class Task:
+    """A task's fixed settings.
+
+    Parameters
+    ----------
+    name : str
+        ``"Balance"``, ``"SwingUp"`` or ``"SwingUpBalance"``.
+    code : int
+        Its code in the kernels (:data:`furutalab.envs.kernels.TASK_BALANCE` ...).
+    hanging : bool
+        Whether episodes start hanging (else near upright).
+    horizon_s : float
+        The episode's horizon [s].
+    default_rate_hz : float
+        The agent's default rate [Hz].
+    """
+
     name: str
     code: int
     hanging: bool
@@ -53,7 +69,25 @@ DR_FIELDS = PLANT_FIELDS + SENSOR_FIELDS + ACT_FIELDS + RIG_FIELDS
 
 
 def check_rate(agent_rate_hz: float | None, task: Task) -> int:
-    """Physics periods per agent step for ``agent_rate_hz`` (50 to 1000 Hz, dividing 1 kHz)."""
+    """Physics periods per agent step for an agent rate.
+
+    Parameters
+    ----------
+    agent_rate_hz : float or None
+        50 to 1000 Hz, dividing 1 kHz into whole 1 ms periods; None: the task's default.
+    task : Task
+        The task.
+
+    Returns
+    -------
+    int
+        The 1 ms periods per agent step.
+
+    Examples
+    --------
+    >>> check_rate(200, TASKS["Balance"]), check_rate(None, TASKS["Balance"])
+    (5, 10)
+    """
     rate = task.default_rate_hz if agent_rate_hz is None else float(agent_rate_hz)
     if not 50.0 <= rate <= 1000.0:
         raise ParameterError(f"agent_rate_hz must be in [50, 1000] Hz, got {rate:g}")
@@ -96,11 +130,29 @@ def _base(rig: str | None) -> tuple[PendulumParams, Any]:
 
 
 class Batch:
-    """``n`` environments of ``task`` on the nominal plant or on the rig preset ``rig``; see the module docstring.
+    """``n`` environments of one task on the nominal plant or on a rig preset; see the module docstring.
 
-    The per-environment arrays are public to the environments of this package; ``horizon`` [agent steps] is the
-    step at which SwingUp's success bonus and every task's ``is_success`` count (the registry's
-    ``max_episode_steps`` at the default rate)."""
+    The per-environment arrays (``X``, ``OBS``, ``OUT``, ``CNT``, ...: :mod:`furutalab.envs.kernels`) are public
+    to the environments of this package.
+
+    Parameters
+    ----------
+    task : {"Balance", "SwingUp", "SwingUpBalance"}
+        The task.
+    n : int
+        The number of environments.
+    rig : str, optional
+        A rig preset; None: the nominal plant.
+    agent_rate_hz : float, optional
+        The agent's rate (:func:`check_rate`).
+    domain_randomization : dict, optional
+        ``{field: (lo, hi)}`` of :data:`DR_FIELDS` (docs/envs.md).
+    horizon : int, optional
+        The step [agent steps] at which SwingUp's success bonus and every task's ``is_success`` count; default
+        the task's horizon at the agent rate (the registry's ``max_episode_steps`` at the default rate).
+    parallel : bool, optional
+        Step over the cores; None: from :data:`PARALLEL_MIN` environments on.
+    """
 
     def __init__(self, task: str, n: int, *, rig: str | None = None, agent_rate_hz: float | None = None,
                  domain_randomization: dict[str, Any] | None = None, horizon: int | None = None,
@@ -157,13 +209,34 @@ class Batch:
         self.Y = np.zeros((n, 2))
 
     def seed(self, i: int, rng: np.random.Generator) -> None:
-        """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator."""
+        """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator.
+
+        Parameters
+        ----------
+        i : int
+            The environment.
+        rng : numpy.random.Generator
+            Its generator.
+        """
         self.CNT[i, kn.C_KEY] = int(rng.integers(0, 2**62))
         self.CNT[i, kn.C_EP] = -1
         self.seeded[i] = True
 
     def draw(self, i: int, rng: np.random.Generator) -> dict[str, float]:
-        """Draw environment ``i``'s randomised plant, sensor and actuator (an empty dict without randomisation)."""
+        """Draw environment ``i``'s randomised plant, sensor and actuator.
+
+        Parameters
+        ----------
+        i : int
+            The environment.
+        rng : numpy.random.Generator
+            Its generator.
+
+        Returns
+        -------
+        dict
+            The drawn values by field (empty without randomisation).
+        """
         if not self.dr:
             return {}
         from furutalab.sim.engine import plant_array
@@ -205,7 +278,15 @@ class Batch:
         self.PV[i] = plant_array(p, hw.friction)
 
     def reset(self, mask: np.ndarray, x0: np.ndarray | None = None) -> None:
-        """Start new episodes in the masked environments (``x0[i]``, where finite, instead of the drawn start)."""
+        """Start new episodes in the masked environments.
+
+        Parameters
+        ----------
+        mask : ndarray of bool, shape (n,)
+            The environments to reset.
+        x0 : ndarray, shape (n, 4), optional
+            Start states; a row whose first entry is NaN keeps the drawn start.
+        """
         X0 = self._nan if x0 is None else x0
         if self.rig is None:
             kn.reset_nominal(mask, self.X, X0, self.task.hanging, self.SEN, self.CNT, self.OBS)
@@ -216,7 +297,13 @@ class Batch:
                     self.Y)  # fmt: skip
 
     def step(self, live: np.ndarray) -> None:
-        """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1])."""
+        """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1]).
+
+        Parameters
+        ----------
+        live : ndarray of bool, shape (n,)
+            The environments to step.
+        """
         par = self.parallel
         t = self.task
         if self.rig is None:

@@ -45,14 +45,48 @@ class ResetNeededError(FurutalabError, gymnasium.error.ResetNeeded):
 
 
 def observation_space() -> spaces.Box:
-    """The observation space of every task: ``[cos th, sin th, cos ph, sin ph, th', ph']``, rates within
-    ``+-RATE_MAX`` rad/s."""
+    """The observation space of every task.
+
+    Returns
+    -------
+    gymnasium.spaces.Box
+        ``[cos theta, sin theta, cos phi, sin phi, theta', phi']`` (float32), the rates within ``+-RATE_MAX``
+        rad/s.
+
+    Examples
+    --------
+    >>> observation_space().high
+    array([ 1.,  1.,  1.,  1., 50., 50.], dtype=float32)
+    """
     hi = np.array([1, 1, 1, 1, RATE_MAX, RATE_MAX], dtype=np.float32)
     return spaces.Box(-hi, hi, dtype=np.float32)
 
 
 def check_action(action: Any) -> float:
-    """The one number of an action (a scalar or shape ``(1,)``); a wrong shape or a non-finite value is refused."""
+    """The one number of an action; a wrong shape or a non-finite value is refused.
+
+    Parameters
+    ----------
+    action : float or array_like of shape (1,)
+        The agent's action.
+
+    Returns
+    -------
+    float
+        Its value.
+
+    Raises
+    ------
+    DimensionError
+        If it is not one number.
+    ParameterError
+        If it is NaN or infinite.
+
+    Examples
+    --------
+    >>> check_action(np.array([0.5], dtype=np.float32))
+    0.5
+    """
     if type(action) is np.ndarray and action.shape == (1,):
         v = float(action[0])
     else:
@@ -71,6 +105,7 @@ class FurutaEnv(gymnasium.Env):
     Parameters
     ----------
     task : {"Balance", "SwingUp", "SwingUpBalance"}
+        The task.
     rig : str, optional
         A rig preset (``"paper-rig"``, ``"qube-servo-3"``, ...); None: the nominal plant.
     agent_rate_hz : float, optional
@@ -80,6 +115,7 @@ class FurutaEnv(gymnasium.Env):
     domain_randomization : dict, optional
         ``{field: (lo, hi)}`` drawn at every reset (docs/envs.md, "Domain randomisation").
     render_mode : {None, "rgb_array", "human"}
+        What :meth:`render` does: return a frame, or show it in a window (every step).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100.0}
@@ -103,6 +139,7 @@ class FurutaEnv(gymnasium.Env):
 
     @property
     def task(self) -> str:
+        """The task's name."""
         return self.b.task.name
 
     @property
@@ -112,6 +149,7 @@ class FurutaEnv(gymnasium.Env):
 
     @property
     def physics_steps_per_step(self) -> int:
+        """The 1 ms physics periods per agent step."""
         return self.b.nphys
 
     @property
@@ -125,7 +163,22 @@ class FurutaEnv(gymnasium.Env):
         return self.b.X[0].copy()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
-        """Start an episode: draw the randomised plant, then the start state (``options["x0"]`` overrides it)."""
+        """Start an episode: draw the randomised plant, then the start state.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the environment's generator (the randomisation and the counter-based draws).
+        options : dict, optional
+            ``{"x0": [theta, phi, theta', phi']}`` overrides the drawn start [rad, rad/s].
+
+        Returns
+        -------
+        observation : ndarray, shape (6,)
+            The first observation.
+        info : dict
+            ``state`` (the true state) and, with randomisation, ``randomized`` (the drawn values).
+        """
         super().reset(seed=seed)
         b = self.b
         if seed is not None or not b.seeded[0]:
@@ -144,7 +197,26 @@ class FurutaEnv(gymnasium.Env):
         return b.OBS[0].copy(), info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        """Hold the action for ``physics_steps_per_step`` periods; the Gymnasium 1.x five-tuple."""
+        """Hold the action for ``physics_steps_per_step`` periods.
+
+        Parameters
+        ----------
+        action : array_like of shape (1,)
+            In ``[-1, 1]`` of the torque limit (or N m without normalised actions); clipped.
+
+        Returns
+        -------
+        observation : ndarray, shape (6,)
+            The next observation.
+        reward : float
+            In [0, 1] per step (SwingUp's success adds the steps left of the horizon).
+        terminated : bool
+            The episode ended (success, fall, arm limit, divergence).
+        truncated : bool
+            Always False here (Gymnasium's ``TimeLimit`` truncates).
+        info : dict
+            ``state``, ``is_success`` and ``termination`` (the cause, "" while running).
+        """
         if not self._started:
             raise ResetNeededError("call reset() before step()")
         v = check_action(action)
@@ -158,7 +230,13 @@ class FurutaEnv(gymnasium.Env):
         return b.OBS[0].copy(), float(b.OUT[0, 0]), cause != 0, False, info
 
     def render(self) -> Any:
-        """The frame (``rgb_array``) or a window update (``human``)."""
+        """Draw the current state.
+
+        Returns
+        -------
+        ndarray or None
+            The frame, ``(H, W, 3)`` uint8 (``rgb_array``); None (``human``: the window is updated).
+        """
         from furutalab.envs.render import draw, show
 
         if not self._started:

@@ -170,9 +170,45 @@ def _nominal_block(lo, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, the
 
 @kernel
 def step_nominal(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS, WS):
-    """One agent step of every live nominal environment (serial), in blocks of ``WS.shape[2]`` lanes (``WS``: a
-    work array per block, ``(blocks, N_W, lanes)``). ``U``: the actions in [-1, 1] of ``limit`` [N m]; writes
-    ``OUT`` (reward, cause, success) and ``OBS``."""  # pragma: no cover - compiled
+    """One agent step of every live nominal environment (serial), in SIMD lane blocks.
+
+    Parameters
+    ----------
+    LIVE : ndarray of bool, shape (n,)
+        The environments to step.
+    X : ndarray, shape (n, 4)
+        The true states [rad, rad/s], updated.
+    U : ndarray, shape (n,)
+        The actions, in [-1, 1] of ``limit``.
+    PV : ndarray, shape (n, PV_SIZE)
+        The plant vectors (:func:`furutalab.sim.engine.plant_array`).
+    dt : float
+        The physics period [s] (1 ms).
+    nsub : int
+        RK4 sub-steps per period.
+    nphys : int
+        Periods per agent step.
+    limit : float
+        The torque limit [N m] (action 1).
+    ACT : ndarray, shape (n, 2)
+        Each environment's actuator gain and torque limit [N m].
+    task : int
+        :data:`TASK_BALANCE`, :data:`TASK_SWINGUP` or :data:`TASK_SWINGUPBALANCE`.
+    theta_max : float
+        The arm limit [rad].
+    horizon : int
+        The task's horizon [agent steps].
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        Key, episode, agent step and physics step of each environment (updated).
+    OUT : ndarray, shape (n, 3)
+        Written: reward, termination cause (:data:`CAUSES`), success.
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the observations.
+    WS : ndarray, shape (blocks, N_W, lanes)
+        A work array per block of lanes (:data:`furutalab.sim.soa.N_W`).
+    """  # pragma: no cover - compiled
     L = WS.shape[2]
     for b in range(WS.shape[0]):
         _nominal_block(b * L, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
@@ -182,7 +218,45 @@ def step_nominal(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, h
 @parallel_kernel
 def step_nominal_parallel(LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
                           WS):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`step_nominal` with the blocks over the cores."""
+    """:func:`step_nominal` with the blocks over the cores.
+
+    Parameters
+    ----------
+    LIVE : ndarray of bool, shape (n,)
+        The environments to step.
+    X : ndarray, shape (n, 4)
+        The true states [rad, rad/s], updated.
+    U : ndarray, shape (n,)
+        The actions, in [-1, 1] of ``limit``.
+    PV : ndarray, shape (n, PV_SIZE)
+        The plant vectors (:func:`furutalab.sim.engine.plant_array`).
+    dt : float
+        The physics period [s] (1 ms).
+    nsub : int
+        RK4 sub-steps per period.
+    nphys : int
+        Periods per agent step.
+    limit : float
+        The torque limit [N m] (action 1).
+    ACT : ndarray, shape (n, 2)
+        Each environment's actuator gain and torque limit [N m].
+    task : int
+        :data:`TASK_BALANCE`, :data:`TASK_SWINGUP` or :data:`TASK_SWINGUPBALANCE`.
+    theta_max : float
+        The arm limit [rad].
+    horizon : int
+        The task's horizon [agent steps].
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        Key, episode, agent step and physics step of each environment (updated).
+    OUT : ndarray, shape (n, 3)
+        Written: reward, termination cause (:data:`CAUSES`), success.
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the observations.
+    WS : ndarray, shape (blocks, N_W, lanes)
+        A work array per block of lanes (:data:`furutalab.sim.soa.N_W`).
+    """
     L = WS.shape[2]
     for b in prange(WS.shape[0]):
         _nominal_block(b * L, L, LIVE, X, U, PV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
@@ -206,7 +280,25 @@ def _start(i, X, CNT, hanging):  # pragma: no cover - compiled
 
 @kernel
 def reset_nominal(MASK, X, X0, hanging, SEN, CNT, OBS):  # pragma: no cover - compiled
-    """Start a new episode in every masked environment: the drawn start, or ``X0[i]`` where it is finite."""
+    """Start a new episode in every masked environment: the drawn start, or ``X0[i]`` where it is finite.
+
+    Parameters
+    ----------
+    MASK : ndarray of bool, shape (n,)
+        The environments to reset.
+    X : ndarray, shape (n, 4)
+        The states, written [rad, rad/s].
+    X0 : ndarray, shape (n, 4)
+        Start states; rows starting with NaN keep the drawn start.
+    hanging : bool
+        Start hanging (else near upright).
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        The counters (the episode advances, the steps restart).
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the first observations.
+    """
     for i in range(X.shape[0]):
         if MASK[i]:
             _start(i, X, CNT, hanging)
@@ -278,8 +370,61 @@ def _rig_range(lo, hi, LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT
 @kernel
 def step_rig(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT, OUT, OBS,
              codes, par, poff, ST, soff, SIG, goff, REG, Y, chunk):  # fmt: skip  # pragma: no cover - compiled
-    """One agent step of every live rig environment (serial). ``U``: the actions in [-1, 1] of ``limit`` [N m];
-    writes ``OUT`` (reward, cause, success) and ``OBS``; ``chunk``: environments per call of the range kernel."""
+    """One agent step of every live rig environment (serial), for rigs without payload (every preset).
+
+    Parameters
+    ----------
+    LIVE : ndarray of bool, shape (n,)
+        The environments to step.
+    X : ndarray, shape (n, 4)
+        The true states [rad, rad/s], updated.
+    U : ndarray, shape (n,)
+        The actions, in [-1, 1] of ``limit``.
+    PV : ndarray, shape (n, PV_SIZE)
+        The plant vectors (:func:`furutalab.sim.engine.plant_array`).
+    dt : float
+        The physics period [s] (1 ms).
+    nsub : int
+        RK4 sub-steps per period.
+    nphys : int
+        Periods per agent step.
+    limit : float
+        The torque limit [N m] (action 1).
+    ACT : ndarray, shape (n, 2)
+        Each environment's actuator gain and torque limit [N m].
+    task : int
+        :data:`TASK_BALANCE`, :data:`TASK_SWINGUP` or :data:`TASK_SWINGUPBALANCE`.
+    theta_max : float
+        The arm limit [rad].
+    horizon : int
+        The task's horizon [agent steps].
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        Key, episode, agent step and physics step of each environment (updated).
+    OUT : ndarray, shape (n, 3)
+        Written: reward, termination cause (:data:`CAUSES`), success.
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the observations.
+    XR : ndarray, shape (n, NX_RIG)
+        The rig states (:data:`furutalab.plant.rig.NX_RIG`), updated.
+    PEND : ndarray, shape (n,)
+        The delayed commands.
+    RV : ndarray, shape (n, RIG_SIZE)
+        The rig vectors (:func:`furutalab.plant.rig.rig_vector`).
+    codes, par, poff, soff, goff : ndarray
+        The sensor filter's program (:class:`furutalab.control.controllers.BuiltinController`).
+    ST : ndarray, shape (n, n_state)
+        The filters' states.
+    SIG : ndarray, shape (n, n_signals)
+        The filters' signals.
+    REG : ndarray, shape (n, n_registers)
+        The filters' registers (the filtered state from ``REG_Y0``).
+    Y : ndarray, shape (n, 2)
+        The encoder samples.
+    chunk : int
+        Environments per call of the range kernel.
+    """
     n = XR.shape[0]
     for b in range((n + chunk - 1) // chunk):
         _rig_range(b * chunk, min(n, (b + 1) * chunk), LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT,
@@ -290,7 +435,61 @@ def step_rig(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, th
 @parallel_kernel
 def step_rig_parallel(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT, task, theta_max, horizon, SEN, CNT,
                       OUT, OBS, codes, par, poff, ST, soff, SIG, goff, REG, Y, chunk):  # fmt: skip
-    """:func:`step_rig` with the chunks of ``chunk`` environments over the cores."""  # pragma: no cover - compiled
+    """:func:`step_rig` with the chunks of ``chunk`` environments over the cores.
+
+    Parameters
+    ----------
+    LIVE : ndarray of bool, shape (n,)
+        The environments to step.
+    X : ndarray, shape (n, 4)
+        The true states [rad, rad/s], updated.
+    U : ndarray, shape (n,)
+        The actions, in [-1, 1] of ``limit``.
+    PV : ndarray, shape (n, PV_SIZE)
+        The plant vectors (:func:`furutalab.sim.engine.plant_array`).
+    dt : float
+        The physics period [s] (1 ms).
+    nsub : int
+        RK4 sub-steps per period.
+    nphys : int
+        Periods per agent step.
+    limit : float
+        The torque limit [N m] (action 1).
+    ACT : ndarray, shape (n, 2)
+        Each environment's actuator gain and torque limit [N m].
+    task : int
+        :data:`TASK_BALANCE`, :data:`TASK_SWINGUP` or :data:`TASK_SWINGUPBALANCE`.
+    theta_max : float
+        The arm limit [rad].
+    horizon : int
+        The task's horizon [agent steps].
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        Key, episode, agent step and physics step of each environment (updated).
+    OUT : ndarray, shape (n, 3)
+        Written: reward, termination cause (:data:`CAUSES`), success.
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the observations.
+    XR : ndarray, shape (n, NX_RIG)
+        The rig states (:data:`furutalab.plant.rig.NX_RIG`), updated.
+    PEND : ndarray, shape (n,)
+        The delayed commands.
+    RV : ndarray, shape (n, RIG_SIZE)
+        The rig vectors (:func:`furutalab.plant.rig.rig_vector`).
+    codes, par, poff, soff, goff : ndarray
+        The sensor filter's program (:class:`furutalab.control.controllers.BuiltinController`).
+    ST : ndarray, shape (n, n_state)
+        The filters' states.
+    SIG : ndarray, shape (n, n_signals)
+        The filters' signals.
+    REG : ndarray, shape (n, n_registers)
+        The filters' registers (the filtered state from ``REG_Y0``).
+    Y : ndarray, shape (n, 2)
+        The encoder samples.
+    chunk : int
+        Environments per task of the parallel loop.
+    """  # pragma: no cover - compiled
     n = XR.shape[0]
     for b in prange((n + chunk - 1) // chunk):
         _rig_range(b * chunk, min(n, (b + 1) * chunk), LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT,
@@ -301,8 +500,44 @@ def step_rig_parallel(LIVE, XR, PEND, X, U, PV, RV, dt, nsub, nphys, limit, ACT,
 @kernel
 def reset_rig(MASK, XR, PEND, X, X0, hanging, SEN, CNT, OBS, RV, dt, codes, par, poff, ST, ST0, soff, SIG, goff,
               REG, Y):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`reset_nominal` for rig environments: the rig state, the delayed command and the sensor filter
-    restart, and the first observation is the filter's start on the first encoder sample."""
+    """:func:`reset_nominal` for rig environments.
+
+    The rig state, the delayed command and the sensor filter restart, and the first observation is the filter's
+    start on the first encoder sample.
+
+    Parameters
+    ----------
+    MASK : ndarray of bool, shape (n,)
+        The environments to reset.
+    XR : ndarray, shape (n, NX_RIG)
+        The rig states, written.
+    PEND : ndarray, shape (n,)
+        The delayed commands, zeroed.
+    X : ndarray, shape (n, 4)
+        The states, written [rad, rad/s].
+    X0 : ndarray, shape (n, 4)
+        Start states; rows starting with NaN keep the drawn start.
+    hanging : bool
+        Start hanging (else near upright).
+    SEN : ndarray, shape (n, N_SEN)
+        The observations' extra noise and biases.
+    CNT : ndarray of int64, shape (n, 4)
+        The counters.
+    OBS : ndarray of float32, shape (n, 6)
+        Written: the first observations.
+    RV : ndarray, shape (n, RIG_SIZE)
+        The rig vectors.
+    dt : float
+        The physics period [s].
+    codes, par, poff, soff, goff : ndarray
+        The sensor filter's program.
+    ST : ndarray, shape (n, n_state)
+        The filters' states, restarted from ``ST0``.
+    ST0 : ndarray, shape (n_state,)
+        The filter's initial state.
+    SIG, REG, Y : ndarray
+        The filters' signals, registers and encoder samples (per environment).
+    """
     for i in range(XR.shape[0]):
         if MASK[i]:
             _start(i, X, CNT, hanging)
@@ -321,13 +556,48 @@ def reset_rig(MASK, XR, PEND, X, X0, hanging, SEN, CNT, OBS, RV, dt, codes, par,
 
 @kernel
 def measured_step(task, M, U, ok, theta_max, horizon, SEN, CNT, OUT, OBS):  # pragma: no cover - compiled
-    """Reward, cause, success and observation of environment 0 from its measured state ``M[0]`` (the real-device
-    environment, which has no true state)."""
+    """Reward, cause, success and observation of environment 0 from its measured state (the real device's).
+
+    Parameters
+    ----------
+    task : int
+        The task's code.
+    M : ndarray, shape (1, 4)
+        The measured (filtered) state [rad, rad/s].
+    U : ndarray, shape (1,)
+        The action, in [-1, 1].
+    ok : bool
+        False: the run diverged.
+    theta_max : float
+        The arm limit [rad].
+    horizon : int
+        The task's horizon [agent steps].
+    SEN : ndarray, shape (1, N_SEN)
+        The observation's extra noise and biases.
+    CNT : ndarray of int64, shape (1, 4)
+        The counters (the agent step advances).
+    OUT : ndarray, shape (1, 3)
+        Written: reward, termination cause, success.
+    OBS : ndarray of float32, shape (1, 6)
+        Written: the observation.
+    """
     _finish(0, task, M, U, ok, theta_max, horizon, CNT, OUT)
     _observe(0, M[0, 0], M[0, 1], M[0, 2], M[0, 3], SEN, CNT, OBS)
 
 
 @kernel
 def measured_observation(M, SEN, CNT, OBS):  # pragma: no cover - compiled
-    """The observation of environment 0 from its measured state ``M[0]``."""
+    """The observation of environment 0 from its measured state.
+
+    Parameters
+    ----------
+    M : ndarray, shape (1, 4)
+        The measured (filtered) state [rad, rad/s].
+    SEN : ndarray, shape (1, N_SEN)
+        The observation's extra noise and biases.
+    CNT : ndarray of int64, shape (1, 4)
+        The counters.
+    OBS : ndarray of float32, shape (1, 6)
+        Written: the observation.
+    """
     _observe(0, M[0, 0], M[0, 1], M[0, 2], M[0, 3], SEN, CNT, OBS)

@@ -10,14 +10,38 @@ __all__ = ["LQPolicy", "ControllerPolicy", "SpinningPolicy", "state_from_obs", "
 
 
 def state_from_obs(obs: np.ndarray) -> np.ndarray:
-    """``[theta, phi, theta', phi']`` from an observation ``[cos theta, sin theta, cos phi, sin phi, theta', phi']``."""
+    """The state ``[theta, phi, theta', phi']`` of an observation (the angles wrapped to (-pi, pi]).
+
+    Parameters
+    ----------
+    obs : array_like, shape (6,)
+        ``[cos theta, sin theta, cos phi, sin phi, theta', phi']``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        [rad, rad, rad/s, rad/s].
+
+    Examples
+    --------
+    >>> state_from_obs([1.0, 0.0, 0.0, 1.0, 0.5, -0.5])
+    array([ 0.        ,  1.57079633,  0.5       , -0.5       ])
+    """
     o = np.asarray(obs, dtype=np.float64)
     return np.array([np.arctan2(o[1], o[0]), np.arctan2(o[3], o[2]), o[4], o[5]])
 
 
 class LQPolicy:
-    """LQ balance as a policy: the discrete LQ design for the agent's sample time (the default weights for the
-    environment's torque limit), ``u = -K x``, in the env's action units."""
+    """LQ balance as a policy: ``u = -K x`` in the environment's action units.
+
+    The discrete LQ design for the agent's sample time on the nominal model, with the default weights for the
+    environment's torque limit.
+
+    Parameters
+    ----------
+    env : FurutaEnv or a wrapper of one
+        The environment the policy acts in.
+    """
 
     def __init__(self, env: Any) -> None:
         from furutalab import lq
@@ -30,14 +54,17 @@ class LQPolicy:
         self.limit = e.limit
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action for observation ``obs`` (in the environment's action units)."""
         u = -float(self.K @ state_from_obs(obs))
         return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
 
 
 def shipped_swing(rig: str, controller: str) -> Any:
-    """The swing-up design shipped for ``rig`` (``furutalab/data/designs/RIG--CONTROLLER.toml``, else the rig's
-    ``--lq`` file: :func:`furutalab.tune.design_file.load_design`), or None (then the design rule of
-    :func:`furutalab.control.swingup.design` applies).
+    """The swing-up design shipped for ``rig`` and ``controller``, or None.
+
+    ``furutalab/data/designs/RIG--CONTROLLER.toml``, else the rig's ``--lq`` file
+    (:func:`furutalab.tune.design_file.load_design`); None: the design rule of
+    :func:`furutalab.control.swingup.design` applies.
 
     Parameters
     ----------
@@ -82,9 +109,10 @@ def _rig_program(ctrl: Any, dt: float) -> Any:
 
 
 class ControllerPolicy:
-    """A built-in controller as a policy at the agent's rate: ``name`` (``"ofsmc_do"``, ``"lq"``, ...), optionally
-    behind the energy swing-up supervisor (:func:`furutalab.control.swingup.build_swingup`), designed with the
-    agent's sample time.
+    """A built-in controller as a policy at the agent's rate, optionally behind the swing-up supervisor.
+
+    ``name`` (``"ofsmc_do"``, ``"lq"``, ...) is designed with the agent's sample time, behind the energy swing-up
+    supervisor of :func:`furutalab.control.swingup.build_swingup` with ``swingup``.
 
     On the nominal plant: the full-state design on the nominal model with the environment's torque limit, fed the
     observed state. On a rig (``rig=...``): the library's design for that rig (:func:`furutalab.control.
@@ -145,9 +173,24 @@ class ControllerPolicy:
 
 
 def episode_return(env: Any, policy: Any, seed: int) -> tuple[float, bool]:
-    """Run one episode of ``policy`` (reset first when it has ``reset()``) from ``env.reset(seed=seed)`` until it
-    terminates or is truncated (``env`` needs a ``TimeLimit``: ``gymnasium.make``); returns its total reward and
-    whether it ended terminated."""
+    """Run one episode of a policy until it terminates or is truncated.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The environment, with a ``TimeLimit`` (``gymnasium.make``).
+    policy : callable
+        ``policy(obs) -> action``; its ``reset()``, if it has one, is called first.
+    seed : int
+        The episode's ``env.reset(seed=seed)``.
+
+    Returns
+    -------
+    total : float
+        The episode's return.
+    terminated : bool
+        Whether it ended terminated (not truncated).
+    """
     obs, _ = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
@@ -159,11 +202,25 @@ def episode_return(env: Any, policy: Any, seed: int) -> tuple[float, bool]:
 
 
 class SpinningPolicy:
-    """The policy a gamed swing-up reward pays for: pump the pendulum's energy (:func:`pendulum_energy
-    <furutalab.control.swingup.pendulum_energy>`, 0 upright) towards ``energy_ratio m g l`` above upright, so it
-    keeps spinning, with at most ``pump`` of the torque limit, the arm held near the centre by a PD term (``kp``,
-    ``kd`` of the torque limit per rad, rad/s). The rewards of docs/envs.md must score it below the reference
-    swing-up."""
+    """The policy a gamed swing-up reward pays for: it keeps the pendulum spinning.
+
+    It pumps the pendulum's energy (:func:`pendulum_energy <furutalab.control.swingup.pendulum_energy>`, 0
+    upright) towards ``energy_ratio m g l`` above upright, with the arm held near the centre by a PD term. The
+    rewards of docs/envs.md must score it below the reference swing-up.
+
+    Parameters
+    ----------
+    env : FurutaEnv or a wrapper of one
+        The environment the policy acts in.
+    energy_ratio : float
+        The energy aimed at, in ``m g l`` above upright.
+    gain : float
+        The energy law's gain [1/J, of the torque].
+    pump : float
+        The largest pumping torque, a fraction of the torque limit.
+    kp, kd : float
+        The arm's PD gains, fractions of the torque limit per rad and per rad/s.
+    """
 
     def __init__(self, env: Any, energy_ratio: float = 0.3, *, gain: float = 20.0, pump: float = 0.3,
                  kp: float = 1.0, kd: float = 0.05) -> None:  # fmt: skip
@@ -175,6 +232,7 @@ class SpinningPolicy:
         self.scale = 1.0 / e.limit if e.normalize else 1.0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action for observation ``obs`` (in the environment's action units)."""
         from furutalab.control.swingup import pendulum_energy
 
         th, ph, thd, phd = state_from_obs(obs)

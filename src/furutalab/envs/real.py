@@ -87,7 +87,22 @@ class FurutaRealEnv(gymnasium.Env):
         return s
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
-        """Re-open the device (calibrating it), run the start-up check, enable the amplifier."""
+        """Re-open the device (calibrating it), run the start-up check, enable the amplifier.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the environment's generator (:meth:`gymnasium.Env.reset`).
+        options : dict, optional
+            Not used (the device starts where it is).
+
+        Returns
+        -------
+        observation : ndarray, shape (6,)
+            The first observation (the filtered encoders).
+        info : dict
+            ``state``: the filtered measured state.
+        """
         from furutalab.control.controllers import BuiltinController, lpf_block
         from furutalab.hw.safety import Safety
 
@@ -112,7 +127,26 @@ class FurutaRealEnv(gymnasium.Env):
         return self._OBS[0].copy(), {"state": self._M[0].copy()}
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        """One agent step: ``physics_steps_per_step`` device periods with the action held behind the safety layer."""
+        """One agent step: ``physics_steps_per_step`` device periods with the action held behind the safety layer.
+
+        Parameters
+        ----------
+        action : array_like of shape (1,)
+            In ``[-1, 1]`` of the device's torque limit (or N m without normalised actions).
+
+        Returns
+        -------
+        observation : ndarray, shape (6,)
+            The next observation.
+        reward : float
+            As in the simulated task, from the measured state.
+        terminated : bool
+            The task ended, or the safety layer tripped (the amplifier is then disabled).
+        truncated : bool
+            Always False (:func:`make_real`'s ``TimeLimit`` truncates).
+        info : dict
+            ``state``, ``is_success``, ``termination`` (``"safety"`` on a trip) and ``safety_trip`` (its cause).
+        """
         if not self._started:
             raise ResetNeededError("call reset() before step()")
         v = check_action(action)
@@ -144,6 +178,7 @@ class FurutaRealEnv(gymnasium.Env):
 
     @property
     def physics_steps_per_step(self) -> int:
+        """The device's 1 ms periods per agent step."""
         return self.nphys
 
     def close(self) -> None:
@@ -154,6 +189,21 @@ class FurutaRealEnv(gymnasium.Env):
 
 
 def make_real(device: Any, task: str = "SwingUpBalance", **kwargs: Any) -> gymnasium.Env:
-    """``gymnasium.make("furutalab/Real-v1", device=..., task=...)`` with the task's ``TimeLimit``."""
+    """``gymnasium.make("furutalab/Real-v1", device=..., task=...)`` with the task's ``TimeLimit``.
+
+    Parameters
+    ----------
+    device : Device
+        An unopened :mod:`furutalab.hw` device.
+    task : {"Balance", "SwingUp", "SwingUpBalance"}
+        The task.
+    **kwargs : Any
+        The other keywords of :class:`FurutaRealEnv`.
+
+    Returns
+    -------
+    gymnasium.Env
+        The environment, truncated at the task's horizon.
+    """
     env = gymnasium.make("furutalab/Real-v1", device=device, task=task, **kwargs)
     return gymnasium.wrappers.TimeLimit(env, env.unwrapped.horizon)  # type: ignore[attr-defined]

@@ -16,7 +16,28 @@ _WINDOW: dict[str, Any] = {}
 
 
 def draw(x: np.ndarray, params: Any, size: tuple[int, int] = (480, 240)) -> np.ndarray:
-    """An RGB frame (H, W, 3) of state ``x``: left the view from above, right the view along the arm."""
+    """An RGB frame of the pendulum: left the view from above, right the view along the arm.
+
+    Parameters
+    ----------
+    x : array_like
+        The state ``[theta, phi, ...]`` [rad] (only the angles are drawn).
+    params : PendulumParams
+        The plant (its arm length ``R`` and pendulum ``l`` set the drawing).
+    size : tuple of int
+        The frame's width and height [pixels].
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3)
+        The frame (uint8).
+
+    Examples
+    --------
+    >>> from furutalab.plant.params import PendulumParams
+    >>> draw([0.0, 0.3, 0.0, 0.0], PendulumParams.preset("paper")).shape
+    (240, 480, 3)
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -45,7 +66,13 @@ def draw(x: np.ndarray, params: Any, size: tuple[int, int] = (480, 240)) -> np.n
 
 
 def show(frame: np.ndarray) -> None:
-    """Show a frame in a window (matplotlib's interactive backend)."""
+    """Show a frame in a window (matplotlib's interactive backend), replacing the last one.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3)
+        The frame (:func:`draw`).
+    """
     import matplotlib.pyplot as plt
 
     if "im" not in _WINDOW:
@@ -74,9 +101,30 @@ def _ffmpeg() -> str:
 
 def record(env: Any, policy: Any, path: str | Path, *, seed: int = 0, steps: int = 300, fps: float | None = None
            ) -> Path:  # fmt: skip
-    """Run ``policy(obs) -> action`` on an ``rgb_array`` env for up to ``steps`` and write the frames: a GIF, or an
-    MP4 (ffmpeg from the ``[gym]`` extra's imageio-ffmpeg). ``fps`` defaults to the env's ``render_fps`` (its agent
-    rate: the video plays in real time). The file is written aside and renamed into place."""
+    """Run a policy on an ``rgb_array`` environment and write its frames as a video.
+
+    The file is written aside and renamed into place.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        An environment with ``render_mode="rgb_array"``.
+    policy : callable
+        ``policy(obs) -> action``.
+    path : str or Path
+        A ``.gif``, or an ``.mp4`` (ffmpeg from the ``[gym]`` extra's imageio-ffmpeg, else one on the PATH).
+    seed : int
+        The episode's ``reset(seed=)``.
+    steps : int
+        At most this many steps (fewer if the episode ends).
+    fps : float, optional
+        Frames per second; default the env's ``render_fps`` (its agent rate: the video plays in real time).
+
+    Returns
+    -------
+    Path
+        The video written.
+    """
     import matplotlib
     from matplotlib.animation import FFMpegWriter, PillowWriter
     from matplotlib.figure import Figure

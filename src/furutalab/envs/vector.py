@@ -59,8 +59,26 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
     Sub-environment ``i`` equals ``FurutaEnv`` seeded ``seed + i`` under ``SyncVectorEnv`` bit for bit, ``info``
     included (a test checks it). ``max_episode_steps`` truncates (the registry's by default); ``autoreset_mode``
     is ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP``; ``render_mode="rgb_array"`` renders the first
-    ``render_envs`` sub-environments. ``parallel``: step over the cores (None: from
-    :data:`~furutalab.envs.batch.PARALLEL_MIN` environments on).
+    ``render_envs`` sub-environments.
+
+    Parameters
+    ----------
+    task : {"Balance", "SwingUp", "SwingUpBalance"}
+        The task.
+    num_envs : int
+        The number of sub-environments.
+    max_episode_steps : int, optional
+        Truncation [agent steps]; default the task's horizon.
+    autoreset_mode : AutoresetMode or str
+        ``NEXT_STEP`` or ``SAME_STEP``.
+    render_mode : {None, "rgb_array"}
+        With ``"rgb_array"``, :meth:`render` returns frames.
+    render_envs : int
+        How many sub-environments :meth:`render` draws.
+    rig, agent_rate_hz, normalize_actions, domain_randomization
+        As for :class:`~furutalab.envs.core.FurutaEnv`.
+    parallel : bool, optional
+        Step over the cores; None: from :data:`~furutalab.envs.batch.PARALLEL_MIN` environments on.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100.0}
@@ -101,10 +119,12 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
 
     @property
     def physics_steps_per_step(self) -> int:
+        """The 1 ms physics periods per agent step."""
         return self.b.nphys
 
     @property
     def limit(self) -> float:
+        """The torque limit [N m]."""
         return self.b.limit
 
     def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
@@ -140,9 +160,23 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
               ) -> tuple[Any, dict]:  # fmt: skip
-        """Reset every sub-environment, or those of ``options["reset_mask"]`` (a bool array of shape
-        ``(num_envs,)``); an int ``seed`` seeds sub-environment ``i`` with ``seed + i``; ``options["x0"]``
-        (``(num_envs, 4)``, rows of NaN keep the drawn start) sets the start states."""
+        """Reset every sub-environment, or those of a reset mask.
+
+        Parameters
+        ----------
+        seed : int or list, optional
+            An int seeds sub-environment ``i`` with ``seed + i``; a list gives one seed (or None) each.
+        options : dict, optional
+            ``reset_mask``: a bool array of shape ``(num_envs,)`` (the first reset resets all);
+            ``x0``: start states ``(num_envs, 4)``, rows of NaN keep the drawn start.
+
+        Returns
+        -------
+        observations : ndarray, shape (num_envs, 6)
+            The observations (of every sub-environment; the others' are unchanged).
+        info : dict
+            Gymnasium's vector info: ``state`` and, with randomisation, ``randomized``, each with its mask.
+        """
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
         if mask is None:
@@ -177,7 +211,25 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         return np.clip(a if self.normalize else a / self.b.limit, -1.0, 1.0)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict]:
-        """Step every sub-environment (see the class docstring for the autoreset modes)."""
+        """Step every sub-environment (see the class docstring for the autoreset modes).
+
+        Parameters
+        ----------
+        actions : array_like, shape (num_envs, 1) or (num_envs,)
+            Finite actions; clipped to the action space.
+
+        Returns
+        -------
+        observations : ndarray, shape (num_envs, 6)
+            The next observations.
+        rewards : ndarray, shape (num_envs,)
+            The rewards.
+        terminated, truncated : ndarray of bool, shape (num_envs,)
+            The episodes that ended.
+        info : dict
+            Gymnasium's vector info: ``state``, ``is_success``, ``termination`` (and ``final_obs``,
+            ``final_info`` in ``SAME_STEP`` mode).
+        """
         if not self._started:
             raise ResetNeededError("call reset() before step()")
         b, u = self.b, self._actions(actions)
@@ -220,7 +272,13 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         }  # fmt: skip
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """Frames of the first ``render_envs`` sub-environments (``render_mode="rgb_array"``)."""
+        """Frames of the first ``render_envs`` sub-environments (``render_mode="rgb_array"``).
+
+        Returns
+        -------
+        tuple of ndarray
+            One ``(H, W, 3)`` uint8 frame per sub-environment drawn.
+        """
         from furutalab.envs.render import draw
 
         if self.render_mode is None:
