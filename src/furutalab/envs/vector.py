@@ -200,15 +200,19 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         self._started = True
         return self.b.OBS.copy(), info
 
-    def _actions(self, actions: Any) -> np.ndarray:
+    def _actions(self, actions: Any) -> None:
+        """Check the actions and write them, in [-1, 1], into the batch's ``U`` (no temporary arrays)."""
         a = np.asarray(actions)
         if a.shape not in ((self.num_envs,), (self.num_envs, 1)) or not np.issubdtype(a.dtype, np.number):
             raise DimensionError(f"actions must have shape ({self.num_envs}, 1), got {a.shape} ({a.dtype})")
-        a = a.reshape(self.num_envs).astype(np.float64)
-        if not np.all(np.isfinite(a)):
-            j = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise ParameterError(f"actions must be finite, got {a[j]} for sub-environment {j}")
-        return np.clip(a if self.normalize else a / self.b.limit, -1.0, 1.0)
+        u = self.b.U
+        np.copyto(u, a.reshape(self.num_envs))  # in float64, as the single environment takes it
+        if not self.normalize:
+            np.divide(u, self.b.limit, out=u)
+        if not np.isfinite(u).all():
+            j = int(np.flatnonzero(~np.isfinite(u))[0])
+            raise ParameterError(f"actions must be finite, got {a.reshape(-1)[j]} for sub-environment {j}")
+        np.clip(u, -1.0, 1.0, out=u)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict]:
         """Step every sub-environment (see the class docstring for the autoreset modes).
@@ -232,13 +236,14 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
         """
         if not self._started:
             raise ResetNeededError("call reset() before step()")
-        b, u = self.b, self._actions(actions)
+        b = self.b
+        self._actions(actions)
         resets = self._autoreset.copy()
         info: dict[str, Any] = {}
         if resets.any():
             info = self._reset_envs(resets, None)
         live = ~resets
-        b.U[:] = np.where(live, u, 0.0)
+        b.U[resets] = 0.0
         b.step(live)
         obs = b.OBS.copy()
         cause = b.OUT[:, 1].astype(np.int64)
