@@ -196,6 +196,15 @@ def test_missing_gymnasium_names_the_extra(monkeypatch):
         furutalab.envs.register_envs()
 
 
+def test_importing_the_envs_registers_the_tasks_without_loading_the_compiled_core():
+    import subprocess
+
+    code = ("import sys, gymnasium, furutalab.envs; assert 'furutalab/SwingUpBalance-v2' in gymnasium.registry; "
+            "print(sorted(m for m in ('numba', 'scipy', 'furutalab.envs.kernels') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
 def test_the_old_gym_env_module_is_gone():
     with pytest.raises(ImportError):
         import furutalab.gym_env  # noqa: F401

@@ -5,17 +5,17 @@ single environment is a batch of one, the native vector environment a batch of `
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from furutalab.envs import kernels as kn
+from furutalab.envs.tasks import TASKS, Task
 from furutalab.errors import ParameterError
 from furutalab.plant.params import PendulumParams
 from furutalab.sim.soa import LANES, N_W
 
-__all__ = ["Task", "TASKS", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
+__all__ = ["TASK_CODES", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
 
 THETA_MAX = 0.75 * np.pi
 PHYS_DT = 1e-3
@@ -29,36 +29,8 @@ PARALLEL_MIN = 8192
 RIG_CHUNK = 64
 
 
-@dataclass(frozen=True)
-class Task:
-    """A task's fixed settings.
-
-    Parameters
-    ----------
-    name : str
-        ``"Balance"``, ``"SwingUp"`` or ``"SwingUpBalance"``.
-    code : int
-        Its code in the kernels (:data:`furutalab.envs.kernels.TASK_BALANCE` ...).
-    hanging : bool
-        Whether episodes start hanging (else near upright).
-    horizon_s : float
-        The episode's horizon [s].
-    default_rate_hz : float
-        The agent's default rate [Hz].
-    """
-
-    name: str
-    code: int
-    hanging: bool
-    horizon_s: float
-    default_rate_hz: float = 100.0
-
-
-TASKS = {
-    "Balance": Task("Balance", kn.TASK_BALANCE, False, 5.0),
-    "SwingUp": Task("SwingUp", kn.TASK_SWINGUP, True, 10.0),
-    "SwingUpBalance": Task("SwingUpBalance", kn.TASK_SWINGUPBALANCE, True, 20.0),
-}
+#: the tasks' codes in the kernels
+TASK_CODES = {"Balance": kn.TASK_BALANCE, "SwingUp": kn.TASK_SWINGUP, "SwingUpBalance": kn.TASK_SWINGUPBALANCE}
 
 PLANT_FIELDS = ("J_arm", "J_pen", "m", "R", "l", "c", "b_p")
 SENSOR_FIELDS = ("obs_noise", "rate_noise", "angle_bias", "rate_bias")
@@ -162,6 +134,7 @@ class Batch:
         if task not in TASKS:
             raise ParameterError(f"task must be one of {sorted(TASKS)}, got {task!r}")
         self.task = TASKS[task]
+        self.code = TASK_CODES[task]
         self.n = n
         self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
         self.rig_name = rig
@@ -305,14 +278,13 @@ class Batch:
             The environments to step.
         """
         par = self.parallel
-        t = self.task
         if self.rig is None:
             fn = kn.step_nominal_parallel if par else kn.step_nominal
-            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, t.code, THETA_MAX,
+            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, self.code, THETA_MAX,
                self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.WS)  # fmt: skip
             return
         f = self.filt
         fn = kn.step_rig_parallel if par else kn.step_rig
         fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, PHYS_DT, self.nsub, self.nphys, self.limit,
-           self.ACT, t.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, f.codes, f.par, f.poff,
+           self.ACT, self.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, f.codes, f.par, f.poff,
            self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y, RIG_CHUNK)  # fmt: skip

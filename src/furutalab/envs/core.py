@@ -33,11 +33,10 @@ from gymnasium import spaces
 
 from furutalab.envs.batch import Batch
 from furutalab.envs.kernels import CAUSES, RATE_MAX
+from furutalab.envs.tasks import VERSION
 from furutalab.errors import DimensionError, FurutalabError, ParameterError
 
 __all__ = ["FurutaEnv", "ResetNeededError", "observation_space", "check_action", "VERSION"]
-
-VERSION = "v2"
 
 
 class ResetNeededError(FurutalabError, gymnasium.error.ResetNeeded):

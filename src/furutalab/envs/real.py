@@ -20,8 +20,9 @@ import numpy as np
 from gymnasium import spaces
 
 from furutalab.envs import kernels as kn
-from furutalab.envs.batch import PHYS_DT, TASKS, THETA_MAX, check_rate
+from furutalab.envs.batch import PHYS_DT, TASK_CODES, THETA_MAX, check_rate
 from furutalab.envs.core import ResetNeededError, check_action, observation_space
+from furutalab.envs.tasks import TASKS
 from furutalab.errors import ParameterError
 
 __all__ = ["FurutaRealEnv", "make_real"]
@@ -55,7 +56,7 @@ class FurutaRealEnv(gymnasium.Env):
             raise ParameterError(f"device must be a furutalab.hw Device (open, read, write, ...), got {device!r}")
         if task not in TASKS:
             raise ParameterError(f"task must be one of {sorted(TASKS)}, got {task!r}")
-        self.device, self.t = device, TASKS[task]
+        self.device, self.t, self.code = device, TASKS[task], TASK_CODES[task]
         self.nphys = check_rate(agent_rate_hz, self.t)
         self.horizon = round(self.t.horizon_s * 1000.0 / self.nphys)
         self.limit = float(device.torque_limit)
@@ -163,7 +164,7 @@ class FurutaRealEnv(gymnasium.Env):
                 self.device.disable()
                 break
         self._last = s
-        kn.measured_step(self.t.code, self._M, self._U, True, THETA_MAX, self.horizon, self._SEN, self._CNT,
+        kn.measured_step(self.code, self._M, self._U, True, THETA_MAX, self.horizon, self._SEN, self._CNT,
                         self._OUT, self._OBS)  # fmt: skip
         cause = kn.CAUSE_SAFETY if sf.trip is not None else int(self._OUT[0, 1])
         info = {"state": self._M[0].copy(), "is_success": bool(self._OUT[0, 2]), "termination": kn.CAUSES[cause]}

@@ -11,15 +11,15 @@ from typing import Any
 
 import gymnasium
 
-from furutalab.envs.batch import TASKS
-from furutalab.envs.core import VERSION, FurutaEnv
-from furutalab.envs.vector import FurutaVectorEnv
+from furutalab.envs.tasks import TASKS, VERSION
 
 __all__ = ["register_envs"]
 
 
 def _single(task: str) -> Any:
-    def make(**kwargs: Any) -> FurutaEnv:
+    def make(**kwargs: Any) -> Any:
+        from furutalab.envs.core import FurutaEnv  # the compiled core loads with the first environment
+
         return FurutaEnv(task, **kwargs)
 
     return make
@@ -27,6 +27,8 @@ def _single(task: str) -> Any:
 
 def _vector(task: str) -> Any:
     def make(num_envs: int = 1, **kwargs: Any) -> Any:
+        from furutalab.envs.vector import FurutaVectorEnv
+
         return FurutaVectorEnv(task, num_envs, **kwargs)
 
     return make
