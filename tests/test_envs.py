@@ -188,6 +188,23 @@ def test_env_steps_the_same_plant_as_simulate(paper):
     np.testing.assert_allclose(info["state"], r.x[-1], atol=1e-12)
 
 
+def test_rig_env_steps_the_same_rig_plant_as_simulate():
+    from furutalab import Rig, Scenario, simulate
+    from furutalab.control.controllers import playback
+
+    rig = Rig.preset("paper-rig")
+    env = FurutaEnv("SwingUp", rig="paper-rig", agent_rate_hz=1000)
+    env.reset(seed=0, options={"x0": [0.0, 3.0, 0.0, 0.0]})
+    a = 0.15  # of the torque limit: through the DAC, the computation delay and the current loop on both sides
+    for _ in range(300):
+        *_, info = env.step(np.full(1, a, dtype=np.float32))
+    u = float(np.float32(a)) * env.unwrapped.limit
+    sc = Scenario(x0=(0, 3.0, 0, 0), t_final=0.3, fall_angle=None, substeps=env.unwrapped.b.nsub)
+    r = simulate(rig, playback(np.full(301, u)), sc)  # the engine's rig loop, not the environments' kernel
+    assert np.ptp(r.x[:, 0]) > 0.1  # the arm moved, against its Karnopp friction
+    np.testing.assert_allclose(info["state"], r.x[-1], atol=1e-10)  # equal here; 4 or 6 sub-steps: 3e-6 off
+
+
 def test_missing_gymnasium_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
     for name in ("furutalab.envs.registry", "furutalab.envs.vector", "furutalab.envs.core"):
