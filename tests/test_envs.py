@@ -56,14 +56,44 @@ def _turns_and_return(env, policy, seed=0):
     return total, turns, term
 
 
-@pytest.mark.parametrize("rig", [None, "paper-rig"])
+#: every rig the environments offer, with the agent rate the reference swing-up needs there (the QUBE-Servo's
+#: tuned swing-up loses the arm after the catch at 100 Hz: ControllerPolicy's docstring)
+PRESETS = [(None, 100), ("paper-rig", 100), ("qube-servo-2", 200), ("qube-servo-3", 200),
+           ("qube-servo-3-identified", 200)]  # fmt: skip
+
+
+def test_the_presets_listed_are_every_rig_the_environments_offer():
+    from furutalab.catalog import rig_names
+
+    assert sorted(r for r, _ in PRESETS if r) == sorted(rig_names())
+
+
+@pytest.mark.parametrize(("rig", "rate"), PRESETS)
 @pytest.mark.parametrize("env_id", ["furutalab/SwingUp-v2", "furutalab/SwingUpBalance-v2"])
-def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig):
-    env = gym.make(env_id, rig=rig)
+def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig, rate):
+    steps = round(gym.spec(env_id).max_episode_steps * rate / 100)
+    env = gym.make(env_id, rig=rig, agent_rate_hz=rate, max_episode_steps=steps)
     spin, turns, term = _turns_and_return(env, SpinningPolicy(env))
     assert turns > 5 and not term  # it spins for the whole episode, within the arm's range
     ref = [episode_return(env, ControllerPolicy(env, "lq", swingup=True), s)[0] for s in range(3)]
     assert spin < min(ref), (spin, ref)
+
+
+@pytest.mark.parametrize(("rig", "rate"), PRESETS)
+def test_the_reference_swing_up_policy_swings_up_and_balances_on_every_preset(rig, rate):
+    env = gym.make("furutalab/SwingUpBalance-v2", rig=rig, agent_rate_hz=rate, max_episode_steps=20 * rate)
+    pol = ControllerPolicy(env, "lq", swingup=True)
+    for seed in range(2):
+        obs, _ = env.reset(seed=seed)
+        pol.reset()
+        upright, done, info = 0, False, {}
+        while not done:
+            obs, _r, term, trunc, info = env.step(pol(obs))
+            x = env.unwrapped.state
+            upright += abs(np.angle(np.exp(1j * x[1]))) < 0.2 and abs(x[3]) < 2.0
+            done = term or trunc
+        assert not term and info["is_success"], (seed, info["termination"])  # within the arm's range throughout
+        assert upright > 0.8 * 20 * rate, (seed, upright)  # swung up within 4 s of the 20 s and held
 
 
 def test_every_reward_per_step_is_in_0_1_and_success_pays_the_rest_of_the_horizon():
@@ -158,12 +188,38 @@ def test_env_steps_the_same_plant_as_simulate(paper):
     np.testing.assert_allclose(info["state"], r.x[-1], atol=1e-12)
 
 
+def test_rig_env_steps_the_same_rig_plant_as_simulate():
+    from furutalab import Rig, Scenario, simulate
+    from furutalab.control.controllers import playback
+
+    rig = Rig.preset("paper-rig")
+    env = FurutaEnv("SwingUp", rig="paper-rig", agent_rate_hz=1000)
+    env.reset(seed=0, options={"x0": [0.0, 3.0, 0.0, 0.0]})
+    a = 0.15  # of the torque limit: through the DAC, the computation delay and the current loop on both sides
+    for _ in range(300):
+        *_, info = env.step(np.full(1, a, dtype=np.float32))
+    u = float(np.float32(a)) * env.unwrapped.limit
+    sc = Scenario(x0=(0, 3.0, 0, 0), t_final=0.3, fall_angle=None, substeps=env.unwrapped.b.nsub)
+    r = simulate(rig, playback(np.full(301, u)), sc)  # the engine's rig loop, not the environments' kernel
+    assert np.ptp(r.x[:, 0]) > 0.1  # the arm moved, against its Karnopp friction
+    np.testing.assert_allclose(info["state"], r.x[-1], atol=1e-10)  # equal here; 4 or 6 sub-steps: 3e-6 off
+
+
 def test_missing_gymnasium_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
     for name in ("furutalab.envs.registry", "furutalab.envs.vector", "furutalab.envs.core"):
         monkeypatch.delitem(sys.modules, name, raising=False)
     with pytest.raises(furutalab.MissingDependencyError, match=r"pip install 'furutalab\[gym\]'"):
         furutalab.envs.register_envs()
+
+
+def test_importing_the_envs_registers_the_tasks_without_loading_the_compiled_core():
+    import subprocess
+
+    code = ("import sys, gymnasium, furutalab.envs; assert 'furutalab/SwingUpBalance-v2' in gymnasium.registry; "
+            "print(sorted(m for m in ('numba', 'scipy', 'furutalab.envs.kernels') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
 def test_the_old_gym_env_module_is_gone():
@@ -325,6 +381,7 @@ def test_real_env_on_the_lockstep_sim_device_scores_as_the_simulated_rig_task():
     assert abs(real - np.mean([r for r, _ in sims])) < 0.05 * real  # the same task (the noise's draws differ)
 
 
+@pytest.mark.realtime  # the emulated rig runs on the wall clock: a starved machine trips the device watchdog first
 def test_real_env_on_the_emulated_serial_rig_ends_on_a_trip():
     pytest.importorskip("serial")
     from furutalab.envs.real import FurutaRealEnv

@@ -5,17 +5,17 @@ single environment is a batch of one, the native vector environment a batch of `
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from furutalab.envs import kernels as kn
+from furutalab.envs.tasks import TASKS, Task
 from furutalab.errors import ParameterError
 from furutalab.plant.params import PendulumParams
 from furutalab.sim.soa import LANES, N_W
 
-__all__ = ["Task", "TASKS", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
+__all__ = ["TASK_CODES", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
 
 THETA_MAX = 0.75 * np.pi
 PHYS_DT = 1e-3
@@ -25,22 +25,12 @@ SUBSTEPS = 4
 #: slower at every size measured (16 to 4096 environments: its threads wait for each other when other processes
 #: hold the cores), so by default only batches beyond those measured go parallel; ``parallel=True`` forces it.
 PARALLEL_MIN = 8192
+#: rig environments per call of the compiled range kernel (and per task of the parallel kernel)
+RIG_CHUNK = 64
 
 
-@dataclass(frozen=True)
-class Task:
-    name: str
-    code: int
-    hanging: bool
-    horizon_s: float
-    default_rate_hz: float = 100.0
-
-
-TASKS = {
-    "Balance": Task("Balance", kn.TASK_BALANCE, False, 5.0),
-    "SwingUp": Task("SwingUp", kn.TASK_SWINGUP, True, 10.0),
-    "SwingUpBalance": Task("SwingUpBalance", kn.TASK_SWINGUPBALANCE, True, 20.0),
-}
+#: the tasks' codes in the kernels
+TASK_CODES = {"Balance": kn.TASK_BALANCE, "SwingUp": kn.TASK_SWINGUP, "SwingUpBalance": kn.TASK_SWINGUPBALANCE}
 
 PLANT_FIELDS = ("J_arm", "J_pen", "m", "R", "l", "c", "b_p")
 SENSOR_FIELDS = ("obs_noise", "rate_noise", "angle_bias", "rate_bias")
@@ -51,7 +41,25 @@ DR_FIELDS = PLANT_FIELDS + SENSOR_FIELDS + ACT_FIELDS + RIG_FIELDS
 
 
 def check_rate(agent_rate_hz: float | None, task: Task) -> int:
-    """Physics periods per agent step for ``agent_rate_hz`` (50 to 1000 Hz, dividing 1 kHz)."""
+    """Physics periods per agent step for an agent rate.
+
+    Parameters
+    ----------
+    agent_rate_hz : float or None
+        50 to 1000 Hz, dividing 1 kHz into whole 1 ms periods; None: the task's default.
+    task : Task
+        The task.
+
+    Returns
+    -------
+    int
+        The 1 ms periods per agent step.
+
+    Examples
+    --------
+    >>> check_rate(200, TASKS["Balance"]), check_rate(None, TASKS["Balance"])
+    (5, 10)
+    """
     rate = task.default_rate_hz if agent_rate_hz is None else float(agent_rate_hz)
     if not 50.0 <= rate <= 1000.0:
         raise ParameterError(f"agent_rate_hz must be in [50, 1000] Hz, got {rate:g}")
@@ -94,11 +102,29 @@ def _base(rig: str | None) -> tuple[PendulumParams, Any]:
 
 
 class Batch:
-    """``n`` environments of ``task`` on the nominal plant or on the rig preset ``rig``; see the module docstring.
+    """``n`` environments of one task on the nominal plant or on a rig preset; see the module docstring.
 
-    The per-environment arrays are public to the environments of this package; ``horizon`` [agent steps] is the
-    step at which SwingUp's success bonus and every task's ``is_success`` count (the registry's
-    ``max_episode_steps`` at the default rate)."""
+    The per-environment arrays (``X``, ``OBS``, ``OUT``, ``CNT``, ...: :mod:`furutalab.envs.kernels`) are public
+    to the environments of this package.
+
+    Parameters
+    ----------
+    task : {"Balance", "SwingUp", "SwingUpBalance"}
+        The task.
+    n : int
+        The number of environments.
+    rig : str, optional
+        A rig preset; None: the nominal plant.
+    agent_rate_hz : float, optional
+        The agent's rate (:func:`check_rate`).
+    domain_randomization : dict, optional
+        ``{field: (lo, hi)}`` of :data:`DR_FIELDS` (docs/envs.md).
+    horizon : int, optional
+        The step [agent steps] at which SwingUp's success bonus and every task's ``is_success`` count; default
+        the task's horizon at the agent rate (the registry's ``max_episode_steps`` at the default rate).
+    parallel : bool, optional
+        Step over the cores; None: from :data:`PARALLEL_MIN` environments on.
+    """
 
     def __init__(self, task: str, n: int, *, rig: str | None = None, agent_rate_hz: float | None = None,
                  domain_randomization: dict[str, Any] | None = None, horizon: int | None = None,
@@ -108,6 +134,7 @@ class Batch:
         if task not in TASKS:
             raise ParameterError(f"task must be one of {sorted(TASKS)}, got {task!r}")
         self.task = TASKS[task]
+        self.code = TASK_CODES[task]
         self.n = n
         self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
         self.rig_name = rig
@@ -137,15 +164,15 @@ class Batch:
         from furutalab.control.blocks import n_registers
         from furutalab.control.controllers import BuiltinController, lpf_block
         from furutalab.plant.rig import NX_RIG, min_substeps, rig_vector
-        from furutalab.sim.engine import payload_arg
 
         n, hw = self.n, self.rig.hardware
+        if self.rig.payload is not None:
+            raise ParameterError(f"rig: the environments model rigs without payload, got {self.rig_name!r} with one")
         self.nsub = max(5, min_substeps(hw, PHYS_DT))
         self.XR = np.zeros((n, NX_RIG))
         self.PEND = np.zeros(n)
         rv = rig_vector(hw, 0, self.rig.payload, self.base)
         self.RV = np.tile(rv, (n, 1))
-        self.pay = payload_arg(rv)
         self.filt = BuiltinController("lpf", [lpf_block(100.0, 0.7, PHYS_DT)], dt=PHYS_DT, sensor="encoders")
         f = self.filt
         self.ST0 = f.state0.copy()
@@ -153,16 +180,36 @@ class Batch:
         self.SIG = np.zeros((n, max(len(f.signal_names), 1)))
         self.REG = np.zeros((n, n_registers(2)))
         self.Y = np.zeros((n, 2))
-        self.dist = np.zeros((self.nsub, 2))
 
     def seed(self, i: int, rng: np.random.Generator) -> None:
-        """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator."""
+        """Key environment ``i``'s counter-based draws (start states, noise) from its freshly seeded generator.
+
+        Parameters
+        ----------
+        i : int
+            The environment.
+        rng : numpy.random.Generator
+            Its generator.
+        """
         self.CNT[i, kn.C_KEY] = int(rng.integers(0, 2**62))
         self.CNT[i, kn.C_EP] = -1
         self.seeded[i] = True
 
     def draw(self, i: int, rng: np.random.Generator) -> dict[str, float]:
-        """Draw environment ``i``'s randomised plant, sensor and actuator (an empty dict without randomisation)."""
+        """Draw environment ``i``'s randomised plant, sensor and actuator.
+
+        Parameters
+        ----------
+        i : int
+            The environment.
+        rng : numpy.random.Generator
+            Its generator.
+
+        Returns
+        -------
+        dict
+            The drawn values by field (empty without randomisation).
+        """
         if not self.dr:
             return {}
         from furutalab.sim.engine import plant_array
@@ -204,7 +251,15 @@ class Batch:
         self.PV[i] = plant_array(p, hw.friction)
 
     def reset(self, mask: np.ndarray, x0: np.ndarray | None = None) -> None:
-        """Start new episodes in the masked environments (``x0[i]``, where finite, instead of the drawn start)."""
+        """Start new episodes in the masked environments.
+
+        Parameters
+        ----------
+        mask : ndarray of bool, shape (n,)
+            The environments to reset.
+        x0 : ndarray, shape (n, 4), optional
+            Start states; a row whose first entry is NaN keeps the drawn start.
+        """
         X0 = self._nan if x0 is None else x0
         if self.rig is None:
             kn.reset_nominal(mask, self.X, X0, self.task.hanging, self.SEN, self.CNT, self.OBS)
@@ -215,16 +270,21 @@ class Batch:
                     self.Y)  # fmt: skip
 
     def step(self, live: np.ndarray) -> None:
-        """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1])."""
+        """One agent step of the live environments with the actions in ``self.U`` (in [-1, 1]).
+
+        Parameters
+        ----------
+        live : ndarray of bool, shape (n,)
+            The environments to step.
+        """
         par = self.parallel
-        t = self.task
         if self.rig is None:
             fn = kn.step_nominal_parallel if par else kn.step_nominal
-            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, t.code, THETA_MAX,
+            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, self.code, THETA_MAX,
                self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.WS)  # fmt: skip
             return
         f = self.filt
         fn = kn.step_rig_parallel if par else kn.step_rig
-        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, self.pay, PHYS_DT, self.nsub, self.nphys,
-           self.limit, self.ACT, t.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.dist,
-           f.codes, f.par, f.poff, self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y)  # fmt: skip
+        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, PHYS_DT, self.nsub, self.nphys, self.limit,
+           self.ACT, self.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, f.codes, f.par, f.poff,
+           self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y, RIG_CHUNK)  # fmt: skip
