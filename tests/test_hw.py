@@ -195,7 +195,7 @@ def test_stall_trip(tmp_path):
 def test_device_watchdog_trip_when_the_rig_stops_answering(tmp_path):
     from furutalab.hw.emulator import Faults, RigEmulator
 
-    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=300), watchdog_s=0.01) as emu:
+    with RigEmulator(RIG, x0=(0.0, 0.1, 0.0, 0.0), faults=Faults(stop_after=300), watchdog_s=0.2) as emu:
         dev = _serial(emu, timeout=0.005)
         res = run_loop(dev, _ctrl(), duration=5.0, safety=SafetyConfig(LIM), log=tmp_path / "w.csv", lockstep=True,
                        startup_samples=5)  # fmt: skip
@@ -283,7 +283,9 @@ def fake_hil(monkeypatch):
     qh.HIL.log.clear()
     qh.HIL.rig = fl.Rig.preset("qube-servo-3-identified")
     qh.HIL.fail_open = False
-    qh.HIL.faults, qh.HIL.expire_at_read, qh.HIL.hand = {}, None, None
+    qh.HIL.faults, qh.HIL.expire_at_read, qh.HIL.hand, qh.HIL.arm0 = {}, None, None, 0.0
+    qh.HIL.no_tasks, qh.HIL.no_overwrite, qh.HIL.host_stall, qh.HIL.pendulum_channel = False, False, None, 1
+    qh.HIL.read_error_at = None
     return qh.HIL
 
 
@@ -296,21 +298,31 @@ def test_qube_calls_in_the_documented_order_and_units(fake_hil):
                    startup_samples=3)  # fmt: skip
     log, names = fake_hil.log, [e[0] for e in fake_hil.log]
     assert names[0] == "open" and log[0][1] == "qube_servo3_usb"
-    assert log[1:6] == [
+    assert log[1] == (
+        "set_card_specific_options",
+        "deadband_compensation=0.3;pwm_en=0;enc0_velocity=3;"
+        "enc1_velocity=3;min_diode_compensation=0.3;max_diode_compensation=1.5",
+    )  # Quanser's defaults
+    assert log[2:7] == [
         ("write_analog", (0,), (0.0,)), ("write_digital", (0,), (0,)),  # amplifier off until enabled
         ("watchdog_set_analog_expiration_state", (0,), (0.0,)), ("watchdog_set_digital_expiration_state", (0,), (0,)),
         ("set_encoder_counts", (0, 1), (0, 0)),  # calibrated before the first read
     ]  # fmt: skip
-    assert names.index("watchdog_start") < names.index("read") and "read_encoder" not in names
-    assert names.count("read") == res.summary["samples"] + 3  # one read a period (+ the start-up samples)
-    assert names.count("watchdog_reload") == names.count("read")  # reloaded every period
-    assert log[names.index("read")][1:] == ((0,), (0, 1), (0, 1, 2), (14000,))
+    task = log[names.index("task_create_reader")]
+    assert task == ("task_create_reader", 2, (0,), (0, 1), (0, 1, 2), (14000, 14001))  # one reader task for all
+    assert log[names.index("task_set_buffer_overflow_mode")][1] == 1  # OVERWRITE_ON_OVERFLOW
+    assert log[names.index("task_start")][1:3] == (0, 1000.0)  # HARDWARE_CLOCK_0 at the loop's rate
+    assert names.index("task_start") < names.index("watchdog_start") < names.index("task_read")
+    assert "read" not in names and "read_encoder" not in names
+    assert names.count("task_read") == res.summary["samples"] + 3  # one read a period (+ the start-up samples)
+    assert names.count("watchdog_reload") == names.count("task_read")  # reloaded every period
+    assert res.summary["clock"].startswith("hardware (HIL reader task on HARDWARE_CLOCK_0 at 1000 Hz, overwrite")
     assert ("write_digital", (0,), (1,)) in log
     volts = [e[2][0] for e in log if e[0] == "write_analog"]
     assert max(abs(v) for v in volts) <= dev.rig.hardware.V_s  # volts, within the amplifier's range
     last_on = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (1,)))
     last_off = max(i for i, e in enumerate(log) if e == ("write_digital", (0,), (0,)))
-    assert last_off > last_on and names[-2:] == ["watchdog_stop", "close"]
+    assert last_off > last_on and names[-4:] == ["task_stop", "task_delete", "watchdog_stop", "close"]
 
 
 def test_qube_fake_has_back_emf(fake_hil):
@@ -480,6 +492,8 @@ FAULTS = {
     "QUBE amplifier fault": (lambda tp, fh: _qube(tp, fh, faults={0: 100}), "amplifier reports a fault"),
     "QUBE stall": (lambda tp, fh: _qube(tp, fh, faults={1: 100}), "amplifier reports a stall"),
     "HIL watchdog expiry": (lambda tp, fh: _qube(tp, fh, expire_at_read=100), "HIL watchdog expired"),
+    "QUBE reader task overrun": (lambda tp, fh: _qube(tp, fh, host_stall=(100, 0.08)), "loop watchdog"),
+    "QUBE board unplugged": (lambda tp, fh: _qube(tp, fh, read_error_at=100), "QERR_BOARD_NOT_CONNECTED"),
     "SIGINT during start-up": (lambda tp, fh: _simulated(tp, _SigintAtStartup), "before the amplifier was enabled"),
     "arm envelope at speed": (
         lambda tp, fh: _simulated(tp, x0=(0.0, np.pi, 0.0, 0.0), excitation=np.full(5000, LIM)),
@@ -617,7 +631,7 @@ def test_qube_balance_only_start_from_the_cli_engages_when_lifted(fake_hil, tmp_
     rows = _log_rows(log)
     names = [e[0] for e in fake_hil.log]
     enable = fake_hil.log.index(("write_digital", (0,), (1,)))
-    assert names[:enable].count("read") > 300  # it waited, amplifier off, for the lift
+    assert names[:enable].count("task_read") > 300  # it waited, amplifier off, for the lift
     lim = QubeDevice("qube3").torque_limit
     assert max(abs(r["u"]) for r in rows) <= lim + 1e-12 and _wrapped(rows[-2]["phi"]) < 0.1
     assert max(abs(r["u_cmd"]) for r in rows) <= lim + 1e-12  # the controller's own limit is the device's
@@ -752,3 +766,183 @@ def test_ctrl_c_while_waiting_for_the_lift_never_enables(tmp_path):
     p.communicate(timeout=60)
     s = json_summary(log)
     assert p.returncode == 130 and not s["engaged"] and "before the amplifier was enabled" in s["trip"]
+
+
+# ------------------------------------------------------------------------------------ homing
+QUBE_RIG = fl.Rig.preset("qube-servo-3-identified")  # end stops at +-135 deg about the arm's middle
+STOP = QUBE_RIG.hardware.stops.angle
+
+
+def _home_cfg():
+    from furutalab.hw.homing import HomingConfig
+
+    return HomingConfig(speed=2.0)
+
+
+def _inertia(rig):
+    return rig.params.J_arm + rig.params.m * rig.params.R**2
+
+
+def test_home_through_the_serial_emulator_centres_the_arm_between_its_stops(tmp_path):
+    """The emulated rig's arm is 0.25 rad off the middle of its stops when the host zeroes its encoder (then the
+    emulated hand turns it 0.25 rad further): homing finds the stops at -0.25 -+ 135 deg in the encoder's frame,
+    and the run's arm zero is their middle (the emulated plant's own arm angle is ~0 after homing)."""
+    from furutalab.hw.emulator import RigEmulator
+
+    lim = QUBE_RIG.hardware.torque_limit
+    with RigEmulator(QUBE_RIG, x0=(0.25, np.pi, 0.0, 0.0), watchdog_s=0.5) as emu:  # a slow, loaded machine
+        dev = _serial(emu, timeout=0.2)
+        dev.torque_limit, dev.k_t = lim, QUBE_RIG.hardware.K_t
+        res = run_loop(dev, fl.build("lq", QUBE_RIG.params, rig=QUBE_RIG.hardware), duration=0.2,
+                       safety=SafetyConfig(lim, start="rest"), log=tmp_path / "h.csv", lockstep=True,
+                       excitation=np.zeros(200), home=_home_cfg(), inertia=_inertia(QUBE_RIG),
+                       startup_samples=5)  # fmt: skip
+        arm_abs = emu.sim.x[0]
+    h = res.summary["homing"]
+    assert res.trip is None and h["centre"] == pytest.approx(-0.25, abs=0.02)
+    assert h["low"] == pytest.approx(-0.25 - STOP, abs=0.02) and h["high"] == pytest.approx(-0.25 + STOP, abs=0.02)
+    assert abs(arm_abs) < 0.05  # centred on the plant
+    assert h["hard_angle"] == pytest.approx(STOP - 0.1, abs=0.02) and h["soft_angle"] < h["hard_angle"]
+    rec = read_recording(tmp_path / "h.csv")
+    assert np.max(np.abs(rec.theta)) < 0.05  # the log is in the homed frame: the arm at its new zero
+
+
+def test_home_on_the_fake_qube_and_the_run_uses_the_new_limits(fake_hil, tmp_path):
+    """The fake QUBE powers up 0.6 rad below the middle of its stops; after homing, an open-loop push trips the
+    arm envelope at the new hard limit (about the centre), not at the default one about the power-up position."""
+    from furutalab.hw.qube import QubeDevice
+
+    fake_hil.arm0 = -0.6
+    dev = QubeDevice("qube3", watchdog_s=5.0)
+    ctrl = fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit)
+    res = run_loop(dev, ctrl, duration=4.0, safety=SafetyConfig(dev.torque_limit, start="rest"),
+                   log=tmp_path / "q.csv", lockstep=True, startup_samples=3, home=_home_cfg(),
+                   inertia=_inertia(dev.rig), excitation=np.full(4000, 0.3 * dev.torque_limit))  # fmt: skip
+    h = res.summary["homing"]
+    assert h["centre"] == pytest.approx(0.6, abs=0.02) and h["high"] - h["low"] == pytest.approx(2 * STOP, abs=0.03)
+    assert res.trip.startswith("arm envelope")
+    rows = _log_rows(tmp_path / "q.csv")
+    assert max(r["theta"] for r in rows) < h["hard_angle"] + 0.05  # the homed frame's limit, about the centre
+    assert fake_hil.instances[-1].sim.x[0] < STOP  # never pushed into the stop during the run
+    assert fake_hil.log[-1] == ("close",) and not fake_hil.instances[-1].enabled
+
+
+def test_home_on_a_rig_without_end_stops_refuses_in_one_line(tmp_path, capsys):
+    log = tmp_path / "n.csv"
+    code = main(["run", "--lockstep", "--device", "sim:paper-rig", "--home", "--home-speed", "2", "--swingup",
+                 "--duration", "1", "--log", str(log)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1 and "no end stop found towards negative theta within the travel limit 5 rad" in err
+    assert err.count("\n") <= 2
+    s = json_summary(log)
+    assert not s["engaged"] and s["homing"] is None and len(_log_rows(log)) == 1
+
+
+def test_a_fault_during_homing_trips_with_the_amplifier_off(tmp_path):
+    from furutalab.hw.emulator import Faults, RigEmulator
+
+    lim = QUBE_RIG.hardware.torque_limit
+    with RigEmulator(QUBE_RIG, x0=(0.0, np.pi, 0.0, 0.0), faults=Faults(status_after=(500, 4))) as emu:
+        dev = _serial(emu)
+        res = run_loop(dev, fl.build("lq", QUBE_RIG.params, rig=QUBE_RIG.hardware), duration=1.0,
+                       safety=SafetyConfig(lim, start="rest"), log=tmp_path / "f.csv", lockstep=True,
+                       excitation=np.zeros(1000), home=_home_cfg(), inertia=_inertia(QUBE_RIG),
+                       startup_samples=5)  # fmt: skip
+        time.sleep(0.05)
+        enabled = emu.enabled
+    s = res.summary
+    assert "amplifier reports a fault" in s["trip"] and s["homing"] is None and not s["engaged"]
+    assert not enabled and not dev._enabled and dev._ser is None and len(_log_rows(tmp_path / "f.csv")) == 1
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["--home-speed", "0"], "--home-speed must be in (0, 5]"),
+        (["--home-travel", "99"], "--home-travel must be in [0.5, 2 pi]"),
+        (["--home-torque", "0.9"], "--home-torque must be in (0, 0.8)"),
+        (["--lockstep"], "--home on the simulated device needs --swingup"),
+    ],
+)
+def test_home_refuses_bad_options(argv, msg, capsys):
+    assert main(["run", "--home", "--log", "", *argv]) in (1, 2)
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") <= 2
+
+
+# ------------------------------------------------------------------------------------ the QUBE's card and clock
+def test_qube_reader_task_paces_the_loop_and_counts_overflows(fake_hil, tmp_path):
+    """The hardware clock: the loop runs at the card's rate (the fake's ticks), a host stall of 30 ms overwrites
+    samples in the task's buffer, and they are counted as skipped periods, not run late one after another."""
+    from furutalab.hw.qube import QubeDevice
+
+    fake_hil.host_stall = (400, 0.03)
+    dev = QubeDevice("qube3", watchdog_s=5.0)
+    res = run_loop(dev, fl.build("lq", dev.rig.params, rig=dev.rig.hardware, torque_limit=dev.torque_limit),
+                   duration=0.8, safety=SafetyConfig(dev.torque_limit, start="rest"), log=tmp_path / "c.csv",
+                   realtime=False, startup_samples=3, excitation=np.zeros(800))  # fmt: skip
+    s, card = res.summary, fake_hil.instances[-1]
+    assert res.trip is None and s["clock"].startswith("hardware") and s["device_counters"]["task_overflows"] >= 25
+    assert s["skipped_periods"] >= 25 and s["longest_skip_periods"] >= 25  # the stall, skipped in one go
+    assert s["samples"] + s["skipped_periods"] - 1 == 800  # every card period is either run or counted as skipped
+    assert card.task_reads == s["samples"] + 3  # one task_read a period, the final row's, and 3 at start-up
+
+
+@pytest.mark.parametrize("lacks", ["no_tasks", "no_overwrite"])
+def test_qube_without_reader_tasks_falls_back_to_the_host_clock_and_says_so(fake_hil, tmp_path, capsys, lacks):
+    setattr(fake_hil, lacks, True)
+    assert main(["run", "--device", "qube3", "--controller", "lq", "--swingup", "--duration", "0.2", "--log",
+                 str(tmp_path / "h.csv"), "--no-realtime"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    why = {"no_tasks": "has no hardware-clocked reader task", "no_overwrite": "cannot overwrite on overflow"}[lacks]
+    line = next(ln for ln in out.splitlines() if ln.startswith("clock: "))
+    assert line.startswith("clock: host (the qube3") and why in line
+    names = [e[0] for e in fake_hil.log]
+    assert "task_read" not in names and names.count("read") >= 50
+    assert json_summary(tmp_path / "h.csv")["clock"].startswith("host (")
+
+
+def test_qube_device_string_and_card_options_reach_the_hil_layer(fake_hil, tmp_path):
+    """Identifier, encoder counts and directions, the channels and the QUBE-Servo 3's options, as the fake card
+    sees them: the pendulum read on encoder 3 at 4096 counts, counted backwards, no current sense, no LED."""
+    from furutalab.hw.qube import QubeDevice, parse_qube
+
+    fake_hil.pendulum_channel = 3
+    kw = parse_qube("qube3:id=0@tcpip://localhost:18923,clock=host,counts=2048/4096,signs=1/-1,pendulum_encoder=3,"
+                    "current=none,led=none,stall_error=none,pendulum_tach=none")  # fmt: skip
+    dev = QubeDevice(card_options="deadband_compensation=0.5;enc1_velocity=10", watchdog_s=5.0, **kw)
+    dev.open()
+    try:
+        s = dev.startup_samples(2)[-1]
+    finally:
+        dev.close()
+    log = fake_hil.log
+    assert log[0] == ("open", "qube_servo3_usb", "0@tcpip://localhost:18923")
+    assert log[1][1].startswith("deadband_compensation=0.5;pwm_en=0;enc0_velocity=3;enc1_velocity=10;")
+    assert ("read", (), (0, 3), (0, 1), (14000,)) in log and "task_create_reader" not in [e[0] for e in log]
+    assert not any(e[0] == "write_other" for e in log)  # no LED
+    assert s.phi == np.pi and np.isnan(s.current) and dev.counts == (2048, 4096) and dev.signs == (1, -1)
+
+
+@pytest.mark.parametrize(
+    "extra, msg",
+    [
+        (["--device", "qube3:colour=red"], "unknown key 'colour'"),
+        (["--device", "qube3:clock=gps"], "clock must be 'hardware' or 'host'"),
+        (["--device", "qube3:counts=0"], "counts must be N or ARM/PEND, positive integers"),
+        (["--device", "qube3:signs=1/2"], "signs must be ARM/PEND, each 1 or -1"),
+        (["--device", "qube3:fault=1"], "fault, stall and stall_error must differ"),
+        (["--device", "qube3:pendulum_encoder=0"], "arm_encoder and pendulum_encoder are both 0"),
+        (["--device", "qube3:motor=none"], "motor must be a channel number >= 0, got 'none'"),
+        (["--device", "qube3:id"], "'id' is not KEY=VALUE"),
+        (["--device", "qube3", "--card-options", "pwm_en=1"], "pwm_en must be 0 (voltage mode"),
+        (["--device", "qube3", "--card-options", "turbo=1"], "'turbo=1' is not NAME=VALUE"),
+        (["--device", "qube3", "--card-options", "deadband_compensation=9"], "must be in [0, 2], got 9"),
+        (["--device", "qube2", "--card-options", "pwm_en=0"], "only the QUBE-Servo 3"),
+        (["--device", "sim", "--card-options", "pwm_en=0"], "--card-options is for the QUBE-Servo 3"),
+    ],
+)
+def test_qube_options_are_refused_in_one_line(extra, msg, capsys):
+    assert main(["run", "--duration", "1", "--log", "", *extra]) in (1, 2)
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") <= 2

@@ -42,17 +42,20 @@ def _serial_device(port: str, rig: Any, args: argparse.Namespace) -> Any:
 def _device(spec: str, rig: Any, dt: float, x0: Any, args: argparse.Namespace) -> Any:
     from furutalab.hw.devices import SimDevice
 
+    if args.card_options is not None and not spec.startswith("qube"):
+        raise UsageError("--card-options is for the QUBE-Servo 3 (--device qube3)")
     if spec.startswith("sim"):
         return SimDevice(rig, dt=dt, x0=x0, lockstep=args.lockstep, seed=args.seed, name=spec)
     if args.lockstep:
         raise UsageError("--lockstep is for the simulated device only")
     if spec.startswith("serial:"):
         return _serial_device(spec.split(":", 1)[1], rig, args)
-    if spec in ("qube2", "qube3"):
-        from furutalab.hw.qube import QubeDevice
+    if spec.split(":")[0] in ("qube2", "qube3"):
+        from furutalab.hw.qube import QubeDevice, parse_qube
 
-        return QubeDevice(spec, rig=rig)
-    raise UsageError(f"--device must be sim[:PRESET], serial:PORT, qube2 or qube3, got {spec!r}")
+        return QubeDevice(rig=rig, card_options=args.card_options, rate=1.0 / dt, **parse_qube(spec))
+    raise UsageError(f"--device must be sim[:PRESET], serial:PORT, qube2[:KEY=VALUE,...] or qube3[:KEY=VALUE,...], "
+                     f"got {spec!r}")  # fmt: skip
 
 
 def _rig_for(args: argparse.Namespace) -> Any:
@@ -61,14 +64,29 @@ def _rig_for(args: argparse.Namespace) -> Any:
     name = args.rig
     if args.device.startswith("sim:"):
         name = args.device.split(":", 1)[1] or name
-    elif args.device == "qube3":
+    elif args.device.split(":")[0] == "qube3":
         name = name or "qube-servo-3-identified"
-    elif args.device == "qube2":
+    elif args.device.split(":")[0] == "qube2":
         name = name or "qube-servo-2"
     name = name or "paper-rig"
     if name not in rig_names():
         raise UsageError(f"rig preset must be one of {rig_names()}, got {name!r}")
     return name, Rig.preset(name)
+
+
+def _homing(args: argparse.Namespace) -> Any:
+    """The :class:`~furutalab.hw.homing.HomingConfig` of ``--home`` (None without it), its options checked."""
+    if not args.home:
+        return None
+    from furutalab.hw.homing import HomingConfig
+
+    if not 0 < args.home_speed <= 5:
+        raise UsageError(f"--home-speed must be in (0, 5] rad/s, got {args.home_speed}")
+    if not 0.5 <= args.home_travel <= 2 * math.pi:
+        raise UsageError(f"--home-travel must be in [0.5, 2 pi] rad, got {args.home_travel}")
+    if not 0 < args.home_torque < 0.8:
+        raise UsageError(f"--home-torque must be in (0, 0.8) (a fraction of the torque limit), got {args.home_torque}")
+    return HomingConfig(speed=args.home_speed, travel=args.home_travel, torque_fraction=args.home_torque)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -87,6 +105,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not 0 < args.engage_timeout <= 3600:
         raise UsageError(f"--engage-timeout must be in (0, 3600] s, got {args.engage_timeout}")
     dt = 1.0 / args.rate
+    home = _homing(args)
     name, rig = _rig_for(args)
     excitation, meta, duration = None, {}, args.duration
     if args.excite:
@@ -97,6 +116,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise UsageError(f"--excite {args.excite!r} was made for dt = {rec.meta['dt']:g} s; run it at --rate "
                          f"{1 / rec.meta['dt']:g}")  # fmt: skip
         excitation, meta, duration = rec.u, dict(rec.meta), rec.u.size * dt
+    if home and args.device.startswith("sim") and not (args.swingup or excitation is not None):
+        raise UsageError("--home on the simulated device needs --swingup or --excite (homing starts with the pendulum "
+                         "hanging, and no simulated hand lifts it afterwards)")  # fmt: skip
     phi0 = math.pi if (args.swingup or excitation is not None) else args.phi0
     dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args)
     if args.swingup:
@@ -123,7 +145,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     res = run_loop(dev, ctrl, duration=duration, safety=safety, log=args.log, lockstep=args.lockstep,
                    excitation=excitation, status=status, meta=meta, on_start=banner,
-                   realtime=False if args.no_realtime else None)  # fmt: skip
+                   realtime=False if args.no_realtime else None, home=home,
+                   inertia=rig.params.J_arm + rig.params.m * rig.params.R**2)  # fmt: skip
     if tty:
         print(file=sys.stderr)
     s = res.summary
@@ -131,9 +154,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{s['samples']} samples, {s['duration_s']:.3f} s; deadline misses {s['deadline_misses']}; "
           f"start error p50/p99/max {se['p50']:.0f}/{se['p99']:.0f}/{se['max']:.0f} us; "
           f"compute p50/p99/max {cu['p50']:.0f}/{cu['p99']:.0f}/{cu['max']:.0f} us")  # fmt: skip
+    if s.get("homing"):
+        h = s["homing"]
+        print(f"homing: end stops at {h['low']:+.3f} and {h['high']:+.3f} rad; the arm's zero moved to "
+              f"{h['centre']:+.3f} rad; limits soft +-{h['soft_angle']:.3f}, "
+              f"hard +-{h['hard_angle']:.3f} rad")  # fmt: skip
     if s["device_counters"]:
         print("link: " + ", ".join(f"{k} {v}" for k, v in s["device_counters"].items()) +
               f"; stale periods {s['stale_periods']}")  # fmt: skip
+    if not args.lockstep:
+        print(f"clock: {s['clock']}")
     rt = s["realtime"]
     if rt:
         print(f"real time: SCHED_FIFO {rt['sched_fifo'] or 'no'}, mlockall {'yes' if rt['mlockall'] else 'no'}, "
@@ -177,7 +207,9 @@ def add_parsers(sub: Any) -> None:
     from furutalab.catalog import CONTROLLER_NAMES, rig_names
 
     pr = sub.add_parser("run", help="run a controller on a device (simulated rig in real time, serial rig, QUBE)")
-    pr.add_argument("--device", default="sim", help="sim[:PRESET] (default), serial:PORT, qube2, qube3")
+    pr.add_argument("--device", default="sim",
+                    help="sim[:PRESET] (default), serial:PORT, qube2[:KEY=VALUE,...], qube3[:KEY=VALUE,...] (keys: id, "
+                         "clock=hardware|host, counts, signs, and the HIL channels; docs/hardware.md)")  # fmt: skip
     pr.add_argument("--rig", choices=rig_names(), help="the rig the controller is designed for (default: the device's)")
     pr.add_argument("--controller", default="ofsmc_do", choices=CONTROLLER_NAMES)
     pr.add_argument("--swingup", action="store_true", help="start hanging and swing up (falls hand back to swing-up)")
@@ -196,6 +228,12 @@ def add_parsers(sub: Any) -> None:
         help="balance-only start: give up if the pendulum is not held upright and still by then [s]",
     )
     pr.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO, mlockall, CPU pinning")
+    ph = pr.add_argument_group("homing")
+    ph.add_argument("--home", action="store_true",
+                    help="before the run, find the arm's end stops and put its zero at their centre")  # fmt: skip
+    ph.add_argument("--home-speed", type=float, default=0.5, help="the arm's speed while homing [rad/s]")
+    ph.add_argument("--home-travel", type=float, default=5.0, help="the furthest homing looks for a stop [rad]")
+    ph.add_argument("--home-torque", type=float, default=0.3, help="homing's torque cap, a fraction of the limit")
     ps = pr.add_argument_group("serial rig")
     ps.add_argument("--baud", type=int, default=1_000_000, help="serial baud rate (USB CDC ignores it)")
     ps.add_argument("--counts", default="4096,4096", help="encoder counts per revolution, arm,pendulum")
@@ -206,6 +244,9 @@ def add_parsers(sub: Any) -> None:
         default=0.0,
         help="how long a read may wait for a fresh sample [s]; 0: never (a stale period instead)",
     )
+    pq = pr.add_argument_group("QUBE-Servo")
+    pq.add_argument("--card-options", help="QUBE-Servo 3 card-specific options NAME=VALUE;... (deadband_compensation, "
+                    "enc0_velocity, enc1_velocity, min_diode_compensation, max_diode_compensation)")  # fmt: skip
     pr.set_defaults(func=cmd_run)
     pp = sub.add_parser("plot", help="draw a run log (furutalab run --log)")
     pp.add_argument("log")

@@ -21,7 +21,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +69,12 @@ def _stats(a: np.ndarray) -> dict[str, float]:
     return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)), "max": float(np.max(v))}
 
 
+def _inertia(inertia: float | None) -> float:
+    if inertia is None:
+        raise ParameterError("run_loop(home=...) needs the arm's inertia (inertia=J_arm + m R^2)")
+    return float(inertia)
+
+
 class _Signals:
     """SIGINT/SIGTERM request a safe stop (the handlers are restored on exit)."""
 
@@ -103,6 +109,25 @@ def _warm(controller: Any, device: Any, open_loop: bool) -> None:
     _stats(np.zeros(3))
 
 
+class _Reads:
+    """The device as homing sees it: reads through the run (an I/O error is a trip), writes and enables direct."""
+
+    def __init__(self, run: _Run) -> None:
+        self.run = run
+
+    def read(self) -> Sample:
+        return self.run.read(0.0)
+
+    def write(self, u: float) -> None:
+        self.run.write(u, 0.0)
+
+    def enable(self) -> None:
+        self.run.dev.enable()
+
+    def disable(self) -> None:
+        self.run.dev.disable()
+
+
 class _Run:
     """The state of one run: the device, the controller, the guard, the log and the counters."""
 
@@ -121,6 +146,8 @@ class _Run:
         self.last: Sample = Sample(0.0, 0.0, np.pi, False)
         self.keep: list[Sample] = []
         self.y = np.zeros(2)
+        self.theta0 = 0.0  # the arm's zero in the device's frame (homing's centre)
+        self.clocked = bool(getattr(device, "clocked", False))  # updated once the device is open
 
     def read(self, t: float) -> Sample:
         try:
@@ -129,8 +156,46 @@ class _Run:
             self.guard.trip_now(f"link: reading the device failed: {exc}", t)
             ls = self.last
             return Sample(ls.t, ls.theta, ls.phi, False, ls.current, ls.tach, ls.status)
+        if self.theta0:
+            s = replace(s, theta=s.theta - self.theta0)
         self.last = s
         return s
+
+    def startup_samples(self, n: int) -> list[Sample]:
+        return [replace(s, theta=s.theta - self.theta0) for s in self.dev.startup_samples(n)]
+
+    def pace(self, j: int, t0: list[float]) -> None:
+        """Wait for period ``j`` of a phase before the run (engage, homing) that started at ``t0[0]``."""
+        if not self.lockstep:
+            if j == 0:
+                t0[0] = time.perf_counter()
+            _wait(t0[0] + j * self.dt)
+
+    def home(self, cfg: Any, inertia: float, still: bool) -> dict[str, float] | None:
+        """Homing (:class:`furutalab.hw.homing.Homing`): the arm's zero moves to the centre of its end stops and
+        the safety layer's limits inside them; the result, or None when the safety layer tripped."""
+        from furutalab.hw.homing import Homing
+
+        g, t0 = self.guard, [0.0]
+        start = self.dev.startup_samples(1)[0]
+        reach = abs(start.theta) + 2 * cfg.travel + 1.0  # homing's own travel limit applies, not the envelope
+        g.set_range(reach - 0.1, reach)
+
+        hist: list[float] = []  # the pendulum's last half second
+
+        def settled(dev: Any) -> bool:
+            hist.append(self.last.phi)
+            del hist[: -max(2, int(0.5 / self.dt))]
+            return not still or (len(hist) > 1 and max(hist) - min(hist) < g.cfg.still_tolerance)
+
+        h = Homing(_Reads(self), g, cfg, dt=self.dt, inertia=inertia, pace=lambda j: self.pace(j, t0),
+                   status=self.status)  # fmt: skip
+        res = h.run(start, settled)
+        if res is None:
+            return None
+        self.theta0 = res.centre
+        g.set_range(res.soft_angle, res.hard_angle)
+        return res.to_dict()
 
     def write(self, u: float, t: float) -> None:
         try:
@@ -160,8 +225,9 @@ class _Run:
             "run with --swingup"
         )
 
-    def period(self, k: int, late: float, skipped: int) -> bool:
-        """One period, ``skipped`` periods after the last one run; False when the run tripped."""
+    def period(self, k: int, late: float, skipped: int, s: Sample | None = None) -> bool:
+        """One period, ``skipped`` periods after the last one run (its sample ``s`` when already read); False when
+        the run tripped."""
         dt, g = self.dt, self.guard
         missed = late > 0.5 * dt
         self.misses += skipped + missed
@@ -169,7 +235,7 @@ class _Run:
         self.longest = max(self.longest, skipped)
         self.in_row = self.in_row + skipped + missed if (skipped or missed) else 0
         tc = time.perf_counter()
-        s = self.read(k * dt)
+        s = self.read(k * dt) if s is None else s
         self.stale += not s.fresh
         g.check(s, k * dt, self.in_row)
         if g.trip is None and missed:
@@ -230,17 +296,27 @@ class _Run:
         t0 = time.perf_counter() + (0.0 if self.lockstep else 2 * dt)
         every = max(1, int(round(0.25 / dt)))
         k = last = 0
+        tick0: int | None = None
         while k < n:
             skipped = 0
             late = 0.0
-            if not self.lockstep:
+            s = None
+            if self.clocked:  # the card's clock: the read waits for its next sample; overflowed ones are skipped
+                s = self.read(k * dt)
+                now, tick = time.perf_counter(), int(self.dev.tick)
+                if tick0 is None:
+                    tick0, t0 = tick - k, now - k * dt
+                skipped = min(max(tick - tick0 - k, 0), n - 1 - k)
+                k += skipped
+                late = now - (t0 + k * dt)
+            elif not self.lockstep:
                 _wait(t0 + k * dt)
                 late = time.perf_counter() - (t0 + k * dt)
                 if late >= dt:
                     skipped = min(int(late / dt), n - 1 - k)
                     k += skipped
                     late -= skipped * dt
-            ok = self.period(k, late, skipped)
+            ok = self.period(k, late, skipped, s)
             if self.status and (k - last >= every or not ok):
                 last = k
                 self.show(k, self.last, self.u)
@@ -263,13 +339,18 @@ def run_loop(
     startup_samples: int = 50,
     on_start: Callable[[], None] | None = None,
     realtime: bool | None = None,
+    home: Any = None,
+    inertia: float | None = None,
 ) -> RunResult:
     """Run ``controller`` (or an open-loop ``excitation``, one torque per sample) on ``device`` for
     ``duration`` s at the controller's rate under ``safety``; log every sample to ``log``.
 
     ``realtime`` (default: not ``lockstep``) applies :func:`furutalab.hw.realtime.realtime` for the run. A
     refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time) raises
-    :class:`~furutalab.errors.ParameterError` after the device is closed; the log's summary says why.
+    :class:`~furutalab.errors.ParameterError` after the device is closed; the log's summary says why. ``home``
+    (a :class:`~furutalab.hw.homing.HomingConfig`) homes the arm after the device opens, before the start-up
+    check: the arm's zero becomes the centre of its end stops and ``safety``'s arm limits are set inside them;
+    ``inertia`` is then the arm's effective inertia [kg m^2].
     """
     dt = float(controller.dt)
     n = int(round(duration / dt))
@@ -286,6 +367,7 @@ def run_loop(
     opened = engaged = False
     refused: str | None = None
     applied: dict[str, Any] = {}
+    homed: dict[str, float] | None = None
     try:
         with realtime_measures(not lockstep if realtime is None else realtime) as applied:
             if rlog and applied["sched_fifo"]:
@@ -294,12 +376,15 @@ def run_loop(
                 device.open()
                 opened = True
             mode = safety.start_mode(open_loop)
-            if opened:
-                guard.startup(device.startup_samples(startup_samples), still=mode == "rest")
-            if opened and mode == "upright":
+            if opened and home is not None and guard.stop_requested is None:
+                homed = run.home(home, _inertia(inertia), still=mode == "rest")
+            if opened and guard.trip is None:
+                guard.startup(run.startup_samples(startup_samples), still=mode == "rest")
+            if opened and mode == "upright" and guard.trip is None:
                 run.engage(safety.engage_timeout, lambda: guard.stop_requested is not None)
             if guard.stop_requested:
                 guard.trip_now(f"operator stop ({guard.stop_requested}) before the amplifier was enabled", 0.0)
+            run.clocked = bool(getattr(device, "clocked", False))
             if guard.trip is None:
                 controller.reset()
                 device.enable()
@@ -332,6 +417,7 @@ def run_loop(
             "skipped_periods": run.skipped,
             "longest_skip_periods": run.longest,
             "stale_periods": run.stale,
+            "longest_stale_periods": guard.longest_stale,
             "start_error_us": _stats(run.start_err[: max(run.k - 1, 0)]),
             "compute_us": _stats(run.compute[: max(run.k - 1, 0)]),
             "lockstep": lockstep,
@@ -339,6 +425,8 @@ def run_loop(
             "device": getattr(device, "name", type(device).__name__),
             "controller": getattr(controller, "name", type(controller).__name__),
             "device_counters": getattr(device, "counters", lambda: {})(),
+            "homing": homed,
+            "clock": "none (lock-step)" if lockstep and not run.clocked else getattr(device, "clock_source", "host"),
         }
         path = None
         if rlog:

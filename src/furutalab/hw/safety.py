@@ -15,7 +15,7 @@ spring may only take torque off towards the centre; then the slew limit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -112,6 +112,8 @@ class Safety:
         self.trip_t: float | None = None
         self.u_last = 0.0
         self.stale = 0
+        self.longest_stale = 0  # the longest run of stale periods so far
+        self._fresh_at: tuple[float, float] | None = None  # (loop time, device time) of the last fresh sample
         self.caught = False
         self._stall_t0: float | None = None
         self._stall_theta = 0.0
@@ -156,6 +158,25 @@ class Safety:
         del self._phi_hist[:-m]
         return len(self._phi_hist) == m and max(self._phi_hist) - min(self._phi_hist) < c.engage_motion
 
+    def _since(self) -> str:
+        """Where the last fresh sample was, for the device watchdog's trip: a device clock that stopped too (the
+        device, or its link, stalled) or one that ran on (the samples were lost)."""
+        if self._fresh_at is None:
+            return " (none yet)"
+        t_loop, t_dev = self._fresh_at
+        return f" (the last fresh one at loop time {t_loop:.3f} s, device time {t_dev:.3f} s)"
+
+    def set_range(self, soft_angle: float, hard_angle: float) -> None:
+        """New arm limits [rad] (homing sets them inside the end stops found, about the new zero); the arm's speed
+        history and the slew limit's last command start over."""
+        self.cfg = replace(self.cfg, soft_angle=soft_angle, hard_angle=hard_angle)
+        if self.cfg.spring is None:
+            self.k_spring = self.cfg.torque_limit / (hard_angle - soft_angle)
+        self._theta_hist = [0.0] * _V_LAG
+        self._n = 0
+        self.u_last = 0.0
+        self.__dict__.pop("theta_stop", None)
+
     def trip_now(self, cause: str, t: float) -> None:
         """Trip for a cause found outside the checks (an I/O error, a lost link)."""
         self._trip(cause, t)
@@ -181,8 +202,11 @@ class Safety:
             if s.status & bit:
                 self._trip(f"device: {why} (status 0x{s.status:x})", t)
         self.stale = 0 if s.fresh else self.stale + 1
+        self.longest_stale = max(self.longest_stale, self.stale)
+        if s.fresh:
+            self._fresh_at = (t, s.t)
         if self.stale >= c.watchdog_periods:
-            self._trip(f"device watchdog: no fresh sample in {self.stale} periods", t)
+            self._trip(f"device watchdog: no fresh sample in {self.stale} periods{self._since()}", t)
         if missed_in_row >= c.max_misses:
             self._trip(f"loop watchdog: {missed_in_row} deadline misses in a row", t)
         stop = self._stop_at(s.theta)
