@@ -62,16 +62,6 @@ PENDING = {
     "furutalab.envs.wrappers",
     "furutalab.envs.batch",
     "furutalab.envs.vector",
-    # hw/ (#28)
-    "furutalab.hw.devices",
-    "furutalab.hw.emulator",
-    "furutalab.hw.log",
-    "furutalab.hw.loop",
-    "furutalab.hw.protocol",
-    "furutalab.hw.qube",
-    "furutalab.hw.realtime",
-    "furutalab.hw.safety",
-    "furutalab.hw.serial_rig",
     # ident/ (#29)
     "furutalab.ident.checks",
     "furutalab.ident.compression",

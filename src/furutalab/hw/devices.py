@@ -43,7 +43,23 @@ class DeviceError(ParameterError):
 
 @dataclass(frozen=True)
 class Sample:
-    """One reading: time [s] on the device's clock, angles [rad], and what else the device has."""
+    """One reading of a device.
+
+    Parameters
+    ----------
+    t : float
+        Time on the device's clock [s].
+    theta, phi : float
+        The arm's and the pendulum's angles [rad] (``phi = 0`` upright).
+    fresh : bool
+        False: no new sample this period; the fields are the last sample's.
+    current : float
+        The motor current [A] (NaN: not measured).
+    tach : float
+        The arm's rate from a tachometer [rad/s] (NaN: none).
+    status : int
+        :data:`STATUS` bits.
+    """
 
     t: float
     theta: float
@@ -56,23 +72,91 @@ class Sample:
 
 @runtime_checkable
 class Device(Protocol):
-    """What the real-time loop drives."""
+    """What the real-time loop drives: a ``name``, a ``torque_limit`` [N m] and the methods below.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        A protocol is not instantiated; devices implement it (:class:`SimDevice`,
+        :class:`~furutalab.hw.serial_rig.SerialDevice`, :class:`~furutalab.hw.qube.QubeDevice`).
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> isinstance(SimDevice(fl.Rig.preset("paper-rig")), Device)
+    True
+    """
 
     name: str
     torque_limit: float
 
-    def open(self) -> None: ...
-    def close(self) -> None: ...
-    def read(self) -> Sample: ...
-    def write(self, u: float) -> None: ...
-    def startup_samples(self, n: int) -> list[Sample]: ...
-    def enable(self) -> None: ...
-    def disable(self) -> None: ...
+    def open(self) -> None:
+        """Connect and calibrate (with the pendulum hanging at rest: ``theta = 0``, ``phi = pi``), amplifier off."""
+
+    def close(self) -> None:
+        """Amplifier off, disconnect."""
+
+    def read(self) -> Sample:
+        """The newest sample, never waiting past the period (a missing one comes back with ``fresh=False``).
+
+        Returns
+        -------
+        Sample
+            The reading.
+        """
+
+    def write(self, u: float) -> None:
+        """Command the torque ``u``.
+
+        Parameters
+        ----------
+        u : float
+            [N m], converted by the device to its units.
+        """
+
+    def startup_samples(self, n: int) -> list[Sample]:
+        """Samples for the start-up check, the amplifier off (each may be awaited longer than a period).
+
+        Parameters
+        ----------
+        n : int
+            How many.
+
+        Returns
+        -------
+        list of Sample
+            The samples.
+        """
+
+    def enable(self) -> None:
+        """Enable the amplifier."""
+
+    def disable(self) -> None:
+        """Zero command, amplifier off."""
 
 
 class SimDevice:
     """Any rig preset as a device: the simulated rig's sensing, DAC, delay and plant step.
 
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig.
+    dt : float
+        The period [s].
+    x0 : array_like
+        The state ``(theta, phi, theta', phi')`` the simulated hand holds the rig at until first enabled.
+    substeps : int, optional
+        Integration substeps per period (default: the rig's minimum, at least 5).
+    seed : int
+        The rig's noise seed.
+    lockstep : bool
+        See below.
+    name : str
+        The device's name (the summary's ``device``).
+
+    Notes
+    -----
     ``lockstep=True`` advances the plant by exactly one period per :meth:`read` (after the first), with no wall
     clock, so that a run equals :func:`furutalab.simulate` on the same rig; ``lockstep=False`` advances it by the
     wall-clock time elapsed since the previous read, in whole periods (the command held meanwhile). Until the
@@ -100,6 +184,7 @@ class SimDevice:
         self.calls: list[str] = []
 
     def open(self) -> None:
+        """The plant at ``x0``, held; the compiled kernels loaded."""
         from furutalab.plant.rig import NX_RIG
 
         self.x = np.zeros(NX_RIG)
@@ -116,8 +201,13 @@ class SimDevice:
         self.warm()
 
     def hold(self, x: Any) -> None:
-        """The simulated hand places the rig at state ``x`` (theta, phi, theta', phi') and holds it there until the
-        amplifier is first enabled (e.g. it lifts the pendulum to upright)."""
+        """The simulated hand places the rig at a state and holds it there until the amplifier is first enabled.
+
+        Parameters
+        ----------
+        x : array_like
+            ``(theta, phi, theta', phi')``, e.g. the pendulum lifted to upright.
+        """
         if not self.held:
             raise DeviceError("the rig is no longer held: the amplifier was enabled")
         self.x0 = np.asarray(x, float)
@@ -150,6 +240,13 @@ class SimDevice:
         self.applied = self.u_cmd if self._rv[R_MODE] == ACT_IDEAL else self.x[4]
 
     def read(self) -> Sample:
+        """Advance the plant (one period in lock-step; the wall-clock periods elapsed otherwise) and sense it.
+
+        Returns
+        -------
+        Sample
+            The reading.
+        """
         from furutalab.plant.rig import sense
 
         if not self.is_open:
@@ -176,23 +273,46 @@ class SimDevice:
         return Sample(self.k * self.dt, float(y[0]), float(y[1]), True, float(cur), float(self.x[2]))
 
     def write(self, u: float) -> None:
+        """Hold the torque ``u`` [N m] from the next period on (applied only while enabled).
+
+        Parameters
+        ----------
+        u : float
+            [N m].
+        """
         self.u = float(u)
 
     def startup_samples(self, n: int) -> list[Sample]:
-        """The start-up check's samples: the present reading ``n`` times. The simulated hand holds the rig at
-        ``x0`` until the amplifier is enabled, so the run stays aligned with ``simulate()``."""
+        """The start-up check's samples: the present reading ``n`` times.
+
+        The simulated hand holds the rig at ``x0`` until the amplifier is enabled, so the run stays aligned with
+        ``simulate()``.
+
+        Parameters
+        ----------
+        n : int
+            How many.
+
+        Returns
+        -------
+        list of Sample
+            The samples.
+        """
         return [self.read() for _ in range(n)]
 
     def enable(self) -> None:
+        """Enable the amplifier (the hand lets go)."""
         self.enabled = True
         self.calls.append("enable")
 
     def disable(self) -> None:
+        """Zero command, amplifier off."""
         self.enabled = False
         self.u = 0.0
         self.calls.append("disable")
 
     def close(self) -> None:
+        """Disable and close."""
         self.disable()
         self.is_open = False
         self.calls.append("close")

@@ -35,7 +35,26 @@ __all__ = ["Faults", "RigEmulator"]
 
 @dataclass
 class Faults:
-    """Faults on the emulator's side of the link (every N-th frame; 0: never)."""
+    """Faults on the emulator's side of the link.
+
+    Parameters
+    ----------
+    corrupt_every, drop_every, insert_every, duplicate_every : int
+        Every N-th sample frame (0: never): flip a byte (its CRC then fails), drop a byte, insert a junk byte
+        before it, send it twice (the second is out of order).
+    stop_after : int, optional
+        Stop answering after this many samples.
+    latency_s : float
+        Delay each sample by this long [s].
+    status_after : (int, int), optional
+        ``(n, bits)``: from the n-th sample on, set these status bits.
+    refuse_enable_after : int, optional
+        From this many samples on, commands no longer enable the amplifier.
+    freeze_echo_after : int, optional
+        From this many samples on, the echoed command sequence number stops advancing.
+    close_after : int, optional
+        Close the link (the pty) after this many samples.
+    """
 
     corrupt_every: int = 0  # flip a byte of the frame (its CRC then fails)
     drop_every: int = 0  # drop a byte of the frame
@@ -50,7 +69,42 @@ class Faults:
 
 
 class RigEmulator:
-    """The emulated serial rig on a pty; :attr:`port` is the path the host opens."""
+    """The emulated serial rig on a pty; :attr:`port` is the path the host opens.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig behind the firmware (its encoders exact, no noise).
+    dt : float
+        The firmware's period [s].
+    x0 : array_like
+        Where the emulated hand holds the rig after the host's ZERO, until the host enables the amplifier.
+    counts : (int, int)
+        The encoders' counts per revolution.
+    lockstep : bool
+        One period per command received (deterministic, for tests); False: the firmware's own clock.
+    watchdog_s : float
+        The firmware's watchdog: no valid command this long [s] disables the amplifier.
+    faults : Faults, optional
+        What the link does wrong.
+    seed : int
+        The rig's noise seed.
+    process : bool
+        Run the firmware in a forked process (at a real-time priority, on the first CPU) rather than a thread.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> from furutalab.hw.serial_rig import SerialDevice
+    >>> rig = fl.Rig.preset("paper-rig")
+    >>> with RigEmulator(rig) as emu:
+    ...     dev = SerialDevice(emu.port, k_t=rig.hardware.K_t, torque_limit=1.0, timeout=0.05, session=7)
+    ...     dev.open()
+    ...     s = dev.read()
+    ...     dev.close()
+    >>> emu.sessions, emu.zeroed, s.fresh
+    ([7], 1, True)
+    """
 
     def __init__(
         self, rig: Any, *, dt: float = 1e-3, x0: Any = (0.0, np.pi, 0.0, 0.0), counts: tuple[int, int] = (4096, 4096),
@@ -92,8 +146,15 @@ class RigEmulator:
         self.thread: Any = None
 
     def start(self) -> RigEmulator:
-        """Run the firmware in a thread, or (``process=True``, for real-time runs: no shared interpreter lock
-        with the host's loop) in a forked process."""
+        """Run the firmware in a thread, or (``process=True``) in a forked process.
+
+        A process shares no interpreter lock with the host's loop (for real-time runs).
+
+        Returns
+        -------
+        RigEmulator
+            Itself.
+        """
         self.sim.open()
         self.sim.enable()
         if self.process:
@@ -106,6 +167,7 @@ class RigEmulator:
         return self
 
     def stop(self) -> None:
+        """Stop the firmware and close the pty."""
         self._stop.set()
         if self.process and self.thread is not None:
             self.thread.terminate()
@@ -247,10 +309,10 @@ class RigEmulator:
             self.sim.write(0.0)
 
     def _run(self) -> None:
-        if self.process:  # a microcontroller has its CPU to itself: the first one, at real-time priority
-            from furutalab.hw.realtime import FIFO_PRIORITY, realtime
+        if self.process:  # a microcontroller has its CPU to itself: the first one, at a real-time priority above
+            from furutalab.hw.realtime import FIFO_PRIORITY, realtime  # every host loop's (others' included)
 
-            with realtime(cpu="first", priority=FIFO_PRIORITY + 1, quiet=True):
+            with realtime(cpu="first", priority=FIFO_PRIORITY + 10, quiet=True):
                 self._firmware()
         else:
             self._firmware()

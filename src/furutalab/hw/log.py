@@ -32,7 +32,28 @@ WRITE_EVERY_S = 0.05
 
 
 class RunLog:
-    """A streamed CSV log of a run plus its summary JSON (``<log>.json``)."""
+    """A streamed CSV log of a run plus its summary JSON (``<log>.json``), written by a thread off the loop.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    signals : sequence of str
+        The controller's signal names (extra columns after the standard ones).
+    meta : dict
+        Written as ``# key = value`` header lines (``dt`` among them).
+    block : int
+        Rows the writer gathers before it writes (no fsync until :meth:`close`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> log = RunLog(d / "r.csv", (), {"dt": 0.001})
+    >>> log.add((0.0,) * 10, ())
+    >>> log.close({"samples": 1}).name, log.rows
+    ('r.csv.json', 1)
+    """
 
     def __init__(self, path: str | Path, signals: Sequence[str], meta: dict[str, float], block: int = 250) -> None:
         self.path = Path(path)
@@ -52,7 +73,15 @@ class RunLog:
         self._thread.start()
 
     def add(self, values: Sequence[float], signals: Sequence[float]) -> None:
-        """Queue one row (formatted here, written by the writer thread)."""
+        """Queue one row (formatted here, written by the writer thread).
+
+        Parameters
+        ----------
+        values : sequence of float
+            The standard columns, :data:`LOG_COLUMNS`.
+        signals : sequence of float
+            The controller's signals, in the order of ``signals``.
+        """
         row = ",".join(f"{v:.9g}" for v in (*values, *signals)) + "\n"
         self.rows += 1
         try:
@@ -62,8 +91,15 @@ class RunLog:
             self._q.put(row)
 
     def boost(self, priority: int) -> None:
-        """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's): a writer
-        preempted while it holds the interpreter lock would stall the loop."""
+        """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's).
+
+        A writer preempted while it holds the interpreter lock would stall the loop.
+
+        Parameters
+        ----------
+        priority : int
+            The ``SCHED_FIFO`` priority.
+        """
         self._priority = priority
 
     def _write(self) -> None:
@@ -89,8 +125,18 @@ class RunLog:
                 time.sleep(WRITE_EVERY_S)  # let rows gather: one write a batch, not a wake-up a row
 
     def close(self, summary: dict[str, Any]) -> Path:
-        """Write the queued rows, fsync and close the CSV, and write the summary JSON atomically; returns its
-        path."""
+        """Write the queued rows, fsync and close the CSV, and write the summary JSON atomically.
+
+        Parameters
+        ----------
+        summary : dict
+            The run's summary.
+
+        Returns
+        -------
+        Path
+            The summary JSON's path.
+        """
         self._q.put(None)
         self._thread.join()
         self._f.flush()

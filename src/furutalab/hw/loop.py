@@ -43,7 +43,19 @@ LINK_ERRORS = (OSError, DeviceError)
 
 @dataclass
 class RunResult:
-    """What a run did: its summary (as written to the summary JSON) and the log's path."""
+    """What a run did.
+
+    Parameters
+    ----------
+    summary : dict
+        As written to the summary JSON: ``samples`` (= the log's rows), ``ended``, ``trip``, ``engaged``,
+        deadline misses, stale and skipped periods, start-error and compute percentiles [us], ``realtime``,
+        ``clock``, ``homing``, the device's counters.
+    log : Path, optional
+        The CSV log.
+    samples : list of Sample
+        In lock-step mode, the samples read (up to 100000), for comparison with ``simulate()``.
+    """
 
     summary: dict[str, Any]
     log: Path | None = None
@@ -51,6 +63,7 @@ class RunResult:
 
     @property
     def trip(self) -> str | None:
+        """Why the run ended early (None: it completed)."""
         return self.summary.get("trip")
 
 
@@ -342,15 +355,63 @@ def run_loop(
     home: Any = None,
     inertia: float | None = None,
 ) -> RunResult:
-    """Run ``controller`` (or an open-loop ``excitation``, one torque per sample) on ``device`` for
-    ``duration`` s at the controller's rate under ``safety``; log every sample to ``log``.
+    """Run a controller (or an open-loop excitation) on a device at the controller's rate, safely, logged.
 
-    ``realtime`` (default: not ``lockstep``) applies :func:`furutalab.hw.realtime.realtime` for the run. A
-    refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time) raises
-    :class:`~furutalab.errors.ParameterError` after the device is closed; the log's summary says why. ``home``
-    (a :class:`~furutalab.hw.homing.HomingConfig`) homes the arm after the device opens, before the start-up
-    check: the arm's zero becomes the centre of its end stops and ``safety``'s arm limits are set inside them;
-    ``inertia`` is then the arm's effective inertia [kg m^2].
+    Parameters
+    ----------
+    device : Device
+        What to drive (:class:`~furutalab.hw.devices.Device`).
+    controller : Controller
+        Its ``dt`` is the period; stepped with ``(t, (theta, phi))``.
+    duration : float
+        [s].
+    safety : SafetyConfig
+        The safety layer's limits.
+    log : str or Path, optional
+        The CSV log (and ``LOG.json``, the summary).
+    lockstep : bool
+        No wall clock (a simulated device, a lock-step emulator): the loop does not sleep.
+    excitation : ndarray, optional
+        One torque per sample [N m], played open loop instead of the controller.
+    status : callable, optional
+        Gets a status line now and then.
+    meta : dict, optional
+        Extra ``# key = value`` lines for the log.
+    startup_samples : int
+        Samples for the start-up check.
+    on_start : callable, optional
+        Called once the amplifier is enabled.
+    realtime : bool, optional
+        Apply :func:`furutalab.hw.realtime.realtime` for the run (default: not ``lockstep``).
+    home : HomingConfig, optional
+        Home the arm after the device opens, before the start-up check
+        (:class:`~furutalab.hw.homing.HomingConfig`): the arm's zero becomes the centre of its end stops and
+        ``safety``'s arm limits are set inside them.
+    inertia : float, optional
+        The arm's effective inertia [kg m^2], ``J_arm + m R^2``; needed with ``home``.
+
+    Returns
+    -------
+    RunResult
+        The summary (why it ended, always) and the log's path.
+
+    Raises
+    ------
+    ParameterError
+        A refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time,
+        homing without end stops), after the device is closed; the log's summary says why.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> from furutalab.hw.devices import SimDevice
+    >>> from furutalab.hw.safety import SafetyConfig
+    >>> rig = fl.Rig.preset("paper-rig")
+    >>> ctrl = fl.build("lq", rig.params, rig=rig.hardware)
+    >>> dev = SimDevice(rig, x0=(0.0, 0.1, 0.0, 0.0))
+    >>> res = run_loop(dev, ctrl, duration=1.0, safety=SafetyConfig(rig.hardware.torque_limit), lockstep=True)
+    >>> res.summary["ended"], res.summary["samples"]
+    ('completed', 1001)
     """
     dt = float(controller.dt)
     n = int(round(duration / dt))

@@ -54,6 +54,18 @@ _COMMAND = struct.Struct("<BhB")  # mode, value, flags (bit 0: enable)
 def crc16(data: bytes, crc: int = 0xFFFF) -> int:
     """CRC-16/CCITT-FALSE of ``data`` (``binascii.crc_hqx`` started at 0xFFFF; the firmware computes the same).
 
+    Parameters
+    ----------
+    data : bytes
+        The bytes checked.
+    crc : int
+        The initial value (0xFFFF), or the CRC so far when continuing over more data.
+
+    Returns
+    -------
+    int
+        The 16-bit CRC.
+
     Examples
     --------
     >>> hex(crc16(b"123456789"))  # the catalogue's check value of CRC-16/CCITT-FALSE
@@ -63,7 +75,28 @@ def crc16(data: bytes, crc: int = 0xFFFF) -> int:
 
 
 def encode(kind: int, seq: int, payload: bytes) -> bytes:
-    """One frame (see the module docstring)."""
+    """One frame (see the module docstring).
+
+    Parameters
+    ----------
+    kind : int
+        :data:`COMMAND`, :data:`ZERO`, :data:`HELLO` or :data:`SAMPLE`.
+    seq : int
+        The sequence number (taken modulo 2^16).
+    payload : bytes
+        At most 64 bytes.
+
+    Returns
+    -------
+    bytes
+        ``A5 5A | len | type | seq | payload | crc``.
+
+    Examples
+    --------
+    >>> f = encode(ZERO, 7, b"")
+    >>> f[:2].hex(), len(f), Parser().feed(f)[0].seq
+    ('a55a', 8, 7)
+    """
     if len(payload) > MAX_PAYLOAD:
         raise ValueError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
     body = struct.pack("<BBH", len(payload), kind, seq & 0xFFFF) + payload
@@ -72,6 +105,18 @@ def encode(kind: int, seq: int, payload: bytes) -> bytes:
 
 @dataclass(frozen=True)
 class Frame:
+    """One valid frame.
+
+    Parameters
+    ----------
+    kind : int
+        Its type (:data:`SAMPLE`, ...).
+    seq : int
+        Its sequence number.
+    payload : bytes
+        Its payload.
+    """
+
     kind: int
     seq: int
     payload: bytes
@@ -79,9 +124,29 @@ class Frame:
 
 @dataclass
 class Parser:
-    """Incremental frame parser: feed bytes, get the valid frames; counts what it rejects. With ``order`` (the
-    host's parser of samples) a frame whose sequence number is not newer than the last of its kind is dropped; the
-    firmware's side leaves that to its session rule."""
+    """Incremental frame parser: feed bytes, get the valid frames; it counts what it rejects.
+
+    Parameters
+    ----------
+    buf : bytearray
+        Bytes received and not yet parsed.
+    crc_errors, skipped_bytes, out_of_order, frames : int
+        The counters: frames with a bad CRC, bytes skipped while hunting for the sync bytes, frames dropped for
+        a sequence number not newer than the last of their kind, valid frames passed on.
+    last_seq : dict
+        The last sequence number passed on, by kind.
+    order : bool
+        Drop a frame whose sequence number is not newer than the last of its kind (the host's parser of
+        samples); the firmware's side leaves that to its session rule.
+
+    Examples
+    --------
+    >>> p = Parser()
+    >>> good = encode(SAMPLE, 1, sample_payload(0, 0, 0, 0, 0, 0))
+    >>> bad = bytearray(good); bad[7] ^= 1
+    >>> [f.seq for f in p.feed(bytes(bad) + good + good)], p.crc_errors, p.out_of_order
+    ([1], 1, 1)
+    """
 
     buf: bytearray = field(default_factory=bytearray)
     crc_errors: int = 0
@@ -92,6 +157,18 @@ class Parser:
     order: bool = True
 
     def feed(self, data: bytes) -> list[Frame]:
+        """Parse ``data`` after what was fed before.
+
+        Parameters
+        ----------
+        data : bytes
+            The next bytes of the stream (any chunking).
+
+        Returns
+        -------
+        list of Frame
+            The valid frames completed by ``data``, in order.
+        """
         self.buf += data
         out: list[Frame] = []
         while True:
@@ -132,6 +209,13 @@ class Parser:
             out.append(Frame(kind, seq, body[4:]))
 
     def counters(self) -> dict[str, int]:
+        """The counters.
+
+        Returns
+        -------
+        dict
+            ``frames``, ``crc_errors``, ``skipped_bytes``, ``out_of_order``.
+        """
         return {
             "frames": self.frames,
             "crc_errors": self.crc_errors,
@@ -143,24 +227,106 @@ class Parser:
 def sample_payload(
     t_us: int, arm: int, pen: int, current_ma: int, status: int, cmd_seq: int, session: int = 0
 ) -> bytes:
+    """A :data:`SAMPLE`'s payload.
+
+    Parameters
+    ----------
+    t_us : int
+        The firmware's time [us] (modulo 2^32).
+    arm, pen : int
+        The encoders' counts since the last ZERO.
+    current_ma : int
+        The motor current [mA] (clipped to 16 bits).
+    status : int
+        The firmware's :data:`STATUS` bits.
+    cmd_seq : int
+        The sequence number of the last command applied (the echo).
+    session : int
+        The session id.
+
+    Returns
+    -------
+    bytes
+        18 bytes.
+
+    Examples
+    --------
+    >>> parse_sample(sample_payload(5, -3, 4, 99999, 1, 70000, 9))
+    (5, -3, 4, 32767, 1, 4464, 9)
+    """
     return _SAMPLE.pack(t_us & 0xFFFFFFFF, arm, pen, max(-32768, min(32767, current_ma)), status, cmd_seq & 0xFFFF,
                         session & 0xFFFF)  # fmt: skip
 
 
 def parse_sample(payload: bytes) -> tuple[int, int, int, int, int, int, int]:
-    """``(t_us, arm counts, pendulum counts, current mA, status, last command seq, session id)``."""
+    """A :data:`SAMPLE`'s fields.
+
+    Parameters
+    ----------
+    payload : bytes
+        The payload (:func:`sample_payload`).
+
+    Returns
+    -------
+    tuple of int
+        ``(t_us, arm counts, pendulum counts, current mA, status, last command seq, session id)``.
+    """
     return _SAMPLE.unpack(payload)
 
 
 def hello_payload(session: int) -> bytes:
-    """A :data:`HELLO`'s payload: the session id (u16)."""
+    """A :data:`HELLO`'s payload.
+
+    Parameters
+    ----------
+    session : int
+        The session id (1..65535).
+
+    Returns
+    -------
+    bytes
+        The id as a little-endian u16.
+    """
     return struct.pack("<H", session & 0xFFFF)
 
 
 def command_payload(mode: int, value: int, enable: bool) -> bytes:
+    """A :data:`COMMAND`'s payload.
+
+    Parameters
+    ----------
+    mode : int
+        One of :data:`MODES` (current: ``value`` in mA).
+    value : int
+        The command (clipped to +-32767).
+    enable : bool
+        The amplifier's enable.
+
+    Returns
+    -------
+    bytes
+        4 bytes.
+
+    Examples
+    --------
+    >>> parse_command(command_payload(MODES["current"], -40000, True))
+    (1, -32767, True)
+    """
     return _COMMAND.pack(mode, max(-32767, min(32767, value)), 1 if enable else 0)
 
 
 def parse_command(payload: bytes) -> tuple[int, int, bool]:
+    """A :data:`COMMAND`'s fields.
+
+    Parameters
+    ----------
+    payload : bytes
+        The payload (:func:`command_payload`).
+
+    Returns
+    -------
+    tuple
+        ``(mode, value, enable)``.
+    """
     mode, value, flags = _COMMAND.unpack(payload)
     return mode, value, bool(flags & 1)

@@ -53,7 +53,30 @@ TASK_BUFFER = 2
 
 @dataclass(frozen=True)
 class QubeChannels:
-    """The HIL channels of a QUBE-Servo (Quanser's numbering); ``None``: not read (or not written)."""
+    """The HIL channels of a QUBE-Servo (Quanser's numbering); ``None``: not read (or not written).
+
+    Parameters
+    ----------
+    motor : int
+        Analog output: the motor voltage [V].
+    enable : int
+        Digital output: the amplifier's enable.
+    arm_encoder, pendulum_encoder : int
+        Encoder inputs.
+    fault, stall, stall_error : int or None
+        Digital inputs: amplifier fault, stall detected, stall error (a stall for about 3 s).
+    current : int or None
+        Analog input: the motor current [A].
+    tach, pendulum_tach : int or None
+        Other inputs: the arm's and the pendulum's rates [counts/s] (the QUBE-Servo 3 has both, 14000 and 14001).
+    led : int or None
+        Other outputs ``led``, ``led + 1``, ``led + 2``: the LED's red, green, blue.
+
+    Examples
+    --------
+    >>> QubeChannels(current=None).check().current is None
+    True
+    """
 
     motor: int = 0  # analog output: the motor voltage [V]
     enable: int = 0  # digital output: the amplifier's enable
@@ -68,7 +91,18 @@ class QubeChannels:
     led: int | None = 11000  # other outputs led, led + 1, led + 2: red, green, blue
 
     def check(self) -> QubeChannels:
-        """Itself, after checking that no channel is negative and no input is read twice."""
+        """Check that no channel is negative and no input is read twice.
+
+        Returns
+        -------
+        QubeChannels
+            Itself.
+
+        Raises
+        ------
+        ParameterError
+            Naming the channel.
+        """
         for f in fields(self):
             v = getattr(self, f.name)
             if v is not None and (not isinstance(v, int) or v < 0):
@@ -101,8 +135,22 @@ def _const(qh: Any, group: str, name: str, default: int) -> int:
 
 
 def parse_card_options(text: str) -> str:
-    """The QUBE-Servo 3's card-specific options ``name=value;...`` checked against :data:`CARD_OPTIONS`, completed
-    with Quanser's defaults, in the form ``set_card_specific_options`` takes.
+    """The QUBE-Servo 3's card-specific options, checked against :data:`CARD_OPTIONS`.
+
+    Parameters
+    ----------
+    text : str
+        ``name=value;...`` (empty: Quanser's defaults).
+
+    Returns
+    -------
+    str
+        Every option, Quanser's defaults where not given, in the form ``set_card_specific_options`` takes.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, a value out of range (``pwm_en`` must stay 0), min above max diode compensation.
 
     Examples
     --------
@@ -140,6 +188,23 @@ _INT_KEYS = {f.name for f in fields(QubeChannels)}
 def parse_qube(spec: str) -> dict[str, Any]:
     """``qube2`` / ``qube3`` with optional ``:KEY=VALUE,...`` as :class:`QubeDevice`'s keyword arguments.
 
+    Parameters
+    ----------
+    spec : str
+        The ``--device`` string.
+
+    Returns
+    -------
+    dict
+        ``model``, ``channels`` and those of ``identifier``, ``clock``, ``counts``, ``signs`` given.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the key, the rule and what was given.
+
+    Notes
+    -----
     Keys: ``id`` (the board identifier, e.g. ``0`` or ``0@tcpip://localhost:18923`` for Quanser's virtual
     QUBE), ``clock`` (``hardware`` or ``host``), ``counts`` (``N`` or ``ARM/PEND`` counts per revolution),
     ``signs`` (``ARM/PEND``, each +1 or -1) and the channels of :class:`QubeChannels` (a number, or ``none``).
@@ -204,6 +269,32 @@ def _pair_of(model: str, key: str, val: str) -> tuple[int, int]:
 class QubeDevice:
     """A QUBE-Servo 2 (``"qube2"``) or 3 (``"qube3"``) as a :class:`~furutalab.hw.devices.Device`.
 
+    Parameters
+    ----------
+    model : str
+        ``"qube2"`` or ``"qube3"``.
+    rig : Rig, optional
+        The motor model and torque limit (below); default: the model's preset.
+    identifier : str
+        The board's (``"0"``, or ``"0@tcpip://localhost:18923"`` for a virtual QUBE).
+    signs : (int, int)
+        The encoders' directions (+1 or -1) relative to ``theta`` and ``phi``.
+    watchdog_s : float
+        The HIL watchdog's timeout [s].
+    counts : (int, int)
+        The encoders' counts per revolution.
+    channels : QubeChannels, optional
+        The HIL channels (default: Quanser's, with the pendulum's tachometer on the QUBE-Servo 3).
+    card_options : str, optional
+        The QUBE-Servo 3's card-specific options (:func:`parse_card_options`; None: Quanser's defaults).
+    clock : str
+        ``"hardware"``: the reader task on the card's clock (falling back to the host's); ``"host"``: immediate
+        reads.
+    rate : float
+        The reader task's sampling rate [Hz] (the loop's).
+
+    Notes
+    -----
     ``rig`` gives the motor model (``R_a``, ``K_t``, ``K_b``, ``V_s``) and the torque limit
     ``K_t min(I_max, V_s / R_a)``, the one the controller is designed for (``furutalab run`` builds it so) and the
     safety layer enforces; the QUBE-Servo 3's default is the identified preset ``qube-servo-3-identified``. Each
@@ -212,10 +303,7 @@ class QubeDevice:
     of the HIL watchdog: if the host stops (a hang, a kill) for ``watchdog_s``, the card itself sets the motor to
     0 V and the amplifier's enable low. The amplifier-fault and stall inputs and an expired watchdog are reported
     as the status bits ``fault``, ``stall`` and ``hil_watchdog`` of :data:`furutalab.hw.devices.STATUS`, which trip
-    the run. ``identifier`` is the board's (``"0"``, or ``"0@tcpip://localhost:18923"`` for a virtual QUBE);
-    ``counts`` and ``signs`` the encoders' counts per revolution and directions; ``channels`` a
-    :class:`QubeChannels`; ``card_options`` the QUBE-Servo 3's card-specific options (:func:`parse_card_options`;
-    None: Quanser's defaults); ``rate`` the reader task's sampling rate [Hz].
+    the run.
     """
 
     def __init__(
@@ -269,8 +357,16 @@ class QubeDevice:
                 for v in (c.fault, c.stall, c.stall_error) if v is not None]  # fmt: skip
 
     def open(self) -> None:
-        """Open the board, set its options, the motor to 0 V, the amplifier off, the HIL watchdog's expiration
-        states; zero the encoders; start the reader task (or fall back to the host's clock) and the watchdog."""
+        """Open the board: its options, 0 V, the amplifier off, the watchdog, the encoders zeroed, the reader task.
+
+        The HIL watchdog's expiration states are 0 V and the enable low; the reader task falls back to the host's
+        clock on a card without one.
+
+        Raises
+        ------
+        DeviceError
+            The board cannot be opened (or the SDK is missing).
+        """
         qh = self._qh = _hil()
         try:
             self.card = qh.HIL(BOARDS[self.model], self.identifier)
@@ -340,7 +436,18 @@ class QubeDevice:
             raise DeviceError(f"the {self.model}'s HIL read failed: {exc}") from None
 
     def read(self) -> Sample:
-        """One sample of every input (with the reader task: the card's next one, waited for)."""
+        """One sample of every input (with the reader task: the card's next one, waited for).
+
+        Returns
+        -------
+        Sample
+            Angles, current, the arm's tachometer rate, and the status bits (fault, stall, HIL watchdog).
+
+        Raises
+        ------
+        DeviceError
+            The HIL read failed (a lost board).
+        """
         from furutalab.hw.devices import STATUS
 
         self._read_inputs()
@@ -359,7 +466,13 @@ class QubeDevice:
         return Sample(t, float(th), float(ph), True, cur, float(tach), status)
 
     def write(self, u: float) -> None:
-        """The torque ``u`` [N m] as a voltage (back-EMF compensated from the tachometer), and the watchdog's reload."""
+        """The torque as a voltage (back-EMF compensated from the tachometer), and the watchdog's reload.
+
+        Parameters
+        ----------
+        u : float
+            [N m]; 0 V while disabled.
+        """
         hw = self.rig.hardware
         v = hw.R_a * float(u) / hw.K_t + hw.K_b * self._tach if self._enabled else 0.0
         self._write_voltage(float(np.clip(v, -hw.V_s, hw.V_s)))
@@ -367,7 +480,18 @@ class QubeDevice:
             self._expired = True
 
     def startup_samples(self, n: int) -> list[Sample]:
-        """``n`` samples a millisecond apart (the card's periods with the reader task), each followed by 0 V."""
+        """Samples a millisecond apart (the card's periods with the reader task), each followed by 0 V.
+
+        Parameters
+        ----------
+        n : int
+            How many.
+
+        Returns
+        -------
+        list of Sample
+            The samples.
+        """
         import time
 
         out = []
@@ -405,5 +529,11 @@ class QubeDevice:
             self.card = None
 
     def counters(self) -> dict[str, int]:
-        """The reader task's overflows: samples the host was too late for (none without the task)."""
+        """The reader task's counter.
+
+        Returns
+        -------
+        dict
+            ``task_overflows``: samples the host was too late for (empty without the task).
+        """
         return {"task_overflows": self._overflows} if self.clocked else {}

@@ -30,9 +30,21 @@ def _libc() -> Any:
 
 
 def fifo_thread(priority: int) -> bool:
-    """Ask for ``SCHED_FIFO`` at ``priority`` for the calling thread only (a helper thread of the loop, e.g. the
-    log's writer, so that it is not preempted while it holds the interpreter lock the loop waits for); True if
-    granted."""
+    """Ask for ``SCHED_FIFO`` at ``priority`` for the calling thread only.
+
+    For a helper thread of the loop, e.g. the log's writer, so that it is not preempted while it holds the
+    interpreter lock the loop waits for.
+
+    Parameters
+    ----------
+    priority : int
+        The ``SCHED_FIFO`` priority (1..99).
+
+    Returns
+    -------
+    bool
+        Whether it was granted.
+    """
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (OSError, AttributeError):
@@ -73,8 +85,24 @@ def _pin(which: str) -> tuple[Any, str | None]:
 @contextlib.contextmanager
 def realtime(enabled: bool = True, *, cpu: str = "last", priority: int = FIFO_PRIORITY,
              quiet: bool = False) -> Iterator[dict[str, Any]]:  # fmt: skip
-    """Apply the real-time measures for the ``with`` block; yields what was applied (for the run's summary).
-    ``cpu``: pin to the ``"last"`` or ``"first"`` CPU the process may use; ``quiet``: no warning.
+    """Apply the real-time measures for the ``with`` block: SCHED_FIFO, mlockall, CPU pinning, the GC frozen.
+
+    Parameters
+    ----------
+    enabled : bool
+        False: apply nothing.
+    cpu : str
+        Pin the calling thread to the ``"last"`` or the ``"first"`` CPU the process may use.
+    priority : int
+        The ``SCHED_FIFO`` priority asked for.
+    quiet : bool
+        No warning for the measures that could not be applied.
+
+    Yields
+    ------
+    dict
+        What was applied (for the run's summary): ``sched_fifo`` (the priority, or False), ``mlockall``,
+        ``cpu`` (the CPU, or None), ``gc``. Everything is undone when the block ends.
 
     Examples
     --------

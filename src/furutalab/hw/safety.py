@@ -35,8 +35,48 @@ _V_LAG = 10
 
 @dataclass(frozen=True)
 class SafetyConfig:
-    """Limits of the safety layer (SI units). ``on_fall``: ``"stop"`` trips when a caught pendulum falls past
-    ``fall_angle``; ``"swingup"`` leaves it to the controller's swing-up supervisor."""
+    """Limits of the safety layer (SI units).
+
+    Parameters
+    ----------
+    torque_limit : float
+        Every command is clipped to ``+-torque_limit`` [N m] first.
+    slew_rate : float, optional
+        [N m/s]; None: the torque limit per period (a full reversal in two periods).
+    soft_angle, hard_angle : float
+        The arm's limits [rad]: past ``soft_angle`` a virtual spring takes torque off towards the centre, at
+        ``hard_angle`` (or when the arm cannot stop before it) the run trips.
+    spring : float, optional
+        The virtual spring [N m/rad]; None: the torque limit over the soft-to-hard distance.
+    fall_angle : float
+        A caught pendulum this far from upright [rad] has fallen.
+    on_fall : str
+        ``"stop"``: a fall trips; ``"swingup"``: it is left to the controller's swing-up supervisor.
+    watchdog_periods : int
+        The device watchdog: this many periods in a row without a fresh sample trip.
+    max_misses : int
+        The loop watchdog: this many periods in a row missed (late, or not run at all) trip.
+    stall_torque_fraction, stall_time, stall_motion : float
+        A command above this fraction of the limit for ``stall_time`` [s] with the arm moving less than
+        ``stall_motion`` [rad] is a stall.
+    still_tolerance : float
+        Start-up: the pendulum's spread [rad] while it must hang (or be held) still.
+    arm_decel : float, optional
+        The arm's deceleration at full torque [rad/s^2] (:func:`arm_decel`), for the stopping distance; None: none.
+    start : str
+        ``"upright"``: wait until the pendulum is held upright and still; ``"rest"``: start at once; ``"auto"``:
+        :meth:`start_mode`.
+    engage_angle, engage_motion, engage_still_s, engage_timeout : float
+        A balance-only start engages once the pendulum is within ``engage_angle`` [rad] of upright, moving less
+        than ``engage_motion`` [rad] over ``engage_still_s`` [s]; it gives up after ``engage_timeout`` [s].
+    extra : dict
+        Free-form notes carried along (not used by the checks).
+
+    Examples
+    --------
+    >>> SafetyConfig(0.08).start_mode(open_loop=False), SafetyConfig(0.08, on_fall="swingup").start_mode(False)
+    ('upright', 'rest')
+    """
 
     torque_limit: float
     slew_rate: float | None = None  # [N m/s]; None: the torque limit per period (a full reversal in two periods)
@@ -72,16 +112,40 @@ class SafetyConfig:
         real_scalar("SafetyConfig.engage_timeout", self.engage_timeout, positive=True)
 
     def start_mode(self, open_loop: bool) -> str:
-        """``"upright"`` or ``"rest"``: ``"auto"`` waits for an upright pendulum when the run balances only (no
-        swing-up, no open-loop excitation)."""
+        """How a run starts: ``"auto"`` waits for an upright pendulum when the run balances only.
+
+        Parameters
+        ----------
+        open_loop : bool
+            The run plays an open-loop excitation (it starts at rest).
+
+        Returns
+        -------
+        str
+            ``"upright"`` (no swing-up, no excitation) or ``"rest"``.
+        """
         if self.start != "auto":
             return self.start
         return "upright" if self.on_fall == "stop" and not open_loop else "rest"
 
 
 def arm_decel(params: Any, torque_limit: float) -> float:
-    """The arm's deceleration at full torque [rad/s^2], ``torque_limit / (J_arm + m R^2)`` (the pendulum's mass at
-    the arm's tip; its swing is ignored): the stopping distance at speed ``v`` is ``v^2 / (2 a)``.
+    """The arm's deceleration at full torque, ``torque_limit / (J_arm + m R^2)``.
+
+    The pendulum's mass counts at the arm's tip; its swing is ignored. The stopping distance at speed ``v`` is
+    ``v^2 / (2 a)``.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The pendulum (``J_arm``, ``m``, ``R``).
+    torque_limit : float
+        [N m].
+
+    Returns
+    -------
+    float
+        [rad/s^2].
 
     Examples
     --------
@@ -102,7 +166,26 @@ def _sign(x: float) -> float:
 
 
 class Safety:
-    """The per-sample checks and command limits of a :class:`SafetyConfig` for sample time ``dt``."""
+    """The per-sample checks and command limits of a :class:`SafetyConfig`.
+
+    Parameters
+    ----------
+    cfg : SafetyConfig
+        The limits.
+    dt : float
+        The period [s].
+
+    Examples
+    --------
+    >>> from furutalab.hw.devices import Sample
+    >>> g = Safety(SafetyConfig(1.0), 1e-3)
+    >>> g.check(Sample(0.0, 0.0, 0.1), 0.0, 0)
+    >>> g.limit(5.0, Sample(0.0, 0.0, 0.1), 0.0)  # clipped, then slew-limited from 0
+    (1.0, 1)
+    >>> g.check(Sample(0.001, 2.3, 0.1), 0.001, 0)
+    >>> g.trip
+    'arm envelope: theta = 2.300 rad past the hard limit 2.256 rad'
+    """
 
     def __init__(self, cfg: SafetyConfig, dt: float) -> None:
         self.cfg, self.dt = cfg, dt
@@ -124,9 +207,21 @@ class Safety:
         self._fault_bits = [(STATUS[k], v) for k, v in FAULT_BITS.items()]
 
     def startup(self, samples: list[Any], still: bool = True) -> None:
-        """Before enabling: the encoders answer, the pendulum is still (``still``: hanging, or held upright; a
-        balance-only start checks that in :meth:`engage_ready` instead), the arm is inside its range. Raises
-        :class:`ParameterError` with the reason."""
+        """Before enabling: the encoders answer, the pendulum is still, the arm is inside its range.
+
+        Parameters
+        ----------
+        samples : list of Sample
+            The device's start-up samples.
+        still : bool
+            Check that the pendulum is still (hanging, or held); a balance-only start checks that in
+            :meth:`engage_ready` instead.
+
+        Raises
+        ------
+        ParameterError
+            With the reason.
+        """
         fresh = [s for s in samples if s.fresh]
         if len(fresh) < max(1, len(samples) // 2):
             raise ParameterError(
@@ -145,8 +240,19 @@ class Safety:
             )
 
     def engage_ready(self, s: Any) -> bool:
-        """A balance-only start: True once the pendulum has been near upright (within ``engage_angle``) and nearly
-        still (moving less than ``engage_motion``) for ``engage_still_s``, on fresh samples, one a period."""
+        """A balance-only start: whether the pendulum has been held near upright and nearly still long enough.
+
+        Parameters
+        ----------
+        s : Sample
+            This period's sample (one a period; a stale one neither counts nor restarts the wait).
+
+        Returns
+        -------
+        bool
+            True once within ``engage_angle`` of upright, moving less than ``engage_motion``, for
+            ``engage_still_s``.
+        """
         c = self.cfg
         if not s.fresh:  # a lost sample neither counts nor restarts the wait
             return False
@@ -167,8 +273,15 @@ class Safety:
         return f" (the last fresh one at loop time {t_loop:.3f} s, device time {t_dev:.3f} s)"
 
     def set_range(self, soft_angle: float, hard_angle: float) -> None:
-        """New arm limits [rad] (homing sets them inside the end stops found, about the new zero); the arm's speed
-        history and the slew limit's last command start over."""
+        """New arm limits; the arm's speed history and the slew limit's last command start over.
+
+        Homing sets them inside the end stops found, about the new zero.
+
+        Parameters
+        ----------
+        soft_angle, hard_angle : float
+            [rad].
+        """
         self.cfg = replace(self.cfg, soft_angle=soft_angle, hard_angle=hard_angle)
         if self.cfg.spring is None:
             self.k_spring = self.cfg.torque_limit / (hard_angle - soft_angle)
@@ -178,7 +291,15 @@ class Safety:
         self.__dict__.pop("theta_stop", None)
 
     def trip_now(self, cause: str, t: float) -> None:
-        """Trip for a cause found outside the checks (an I/O error, a lost link)."""
+        """Trip for a cause found outside the checks (an I/O error, a lost link); the first trip stands.
+
+        Parameters
+        ----------
+        cause : str
+            Why.
+        t : float
+            When [s].
+        """
         self._trip(cause, t)
 
     def _trip(self, cause: str, t: float) -> None:
@@ -196,7 +317,17 @@ class Safety:
         return theta + v * abs(v) / (2 * self.cfg.arm_decel)
 
     def check(self, s: Any, t: float, missed_in_row: int) -> None:
-        """The trips that do not depend on the command."""
+        """The trips that do not depend on the command: fault bits, watchdogs, the arm envelope, a fall, a stop.
+
+        Parameters
+        ----------
+        s : Sample
+            This period's sample.
+        t : float
+            The run's time [s].
+        missed_in_row : int
+            Periods missed in a row so far (the loop watchdog).
+        """
         c = self.cfg
         for bit, why in self._fault_bits:
             if s.status & bit:
@@ -225,8 +356,24 @@ class Safety:
             self._trip(f"operator stop ({self.stop_requested})", t)
 
     def limit(self, u: float, s: Any, t: float) -> tuple[float, int]:
-        """The command after the torque limit, then the virtual spring (which only takes torque off towards the
-        centre, acting on where the arm would stop), then the slew limit; and the stall check. Its flags."""
+        """The command after the torque limit, then the virtual spring, then the slew limit; and the stall check.
+
+        The spring only takes torque off towards the centre, acting on where the arm would stop.
+
+        Parameters
+        ----------
+        u : float
+            The controller's command [N m].
+        s : Sample
+            This period's sample.
+        t : float
+            The run's time [s].
+
+        Returns
+        -------
+        tuple
+            ``(u, flags)``: the command to write [N m] (0 once tripped) and its :data:`FLAGS`.
+        """
         c, flags = self.cfg, 0
         if self.trip is not None:
             self.u_last = 0.0

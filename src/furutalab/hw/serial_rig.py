@@ -67,6 +67,23 @@ class SerialDevice:
         sample already received is used. A lock-step test against the emulator waits.
     session : int or None
         The session id (1..65535) to start; None: a random one.
+    name : str, optional
+        The device's name (default ``serial:PORT``).
+
+    Examples
+    --------
+    A run's first steps against the firmware emulator:
+
+    >>> import furutalab as fl
+    >>> from furutalab.hw.emulator import RigEmulator
+    >>> rig = fl.Rig.preset("paper-rig")
+    >>> with RigEmulator(rig) as emu:
+    ...     dev = SerialDevice(emu.port, k_t=rig.hardware.K_t, torque_limit=1.0, timeout=0.05)
+    ...     dev.open()  # HELLO, then ZERO
+    ...     ok = all(s.fresh for s in dev.startup_samples(3))
+    ...     dev.close()
+    >>> ok, dev.counters()["crc_errors"]
+    (True, 0)
     """
 
     def __init__(
@@ -89,6 +106,13 @@ class SerialDevice:
         self._ser: Any = None
 
     def open(self) -> None:
+        """Open the port and start a session: HELLO, then ZERO (each confirmed by the firmware's samples).
+
+        Raises
+        ------
+        DeviceError
+            The port cannot be opened, or the firmware does not answer within :data:`HANDSHAKE_S`.
+        """
         serial = _serial()
         try:
             self._ser = serial.Serial(self.port, self.baud, timeout=0)
@@ -143,6 +167,18 @@ class SerialDevice:
         return Sample(t_us * 1e-6, float(th), float(ph), True, ma * 1e-3, float("nan"), int(status))
 
     def read(self) -> Sample:
+        """The newest valid sample received (waiting up to ``timeout``), else the last one marked stale.
+
+        Returns
+        -------
+        Sample
+            With the host-side status bits (echo lag, not enabled, session) added.
+
+        Raises
+        ------
+        DeviceError
+            The link is closed or fails.
+        """
         return self._read(self.timeout)
 
     def _read(self, timeout: float) -> Sample:
@@ -178,6 +214,18 @@ class SerialDevice:
         return newest
 
     def write(self, u: float) -> None:
+        """Send a COMMAND: ``u`` as a current [mA] with the amplifier enabled, or mode off while disabled.
+
+        Parameters
+        ----------
+        u : float
+            The torque [N m], clipped to ``torque_limit``.
+
+        Raises
+        ------
+        DeviceError
+            The link fails.
+        """
         ma = int(round(float(np.clip(u, -self.torque_limit, self.torque_limit)) / self.k_t * 1000))
         mode = pr.MODES["current"] if self._enabled else pr.MODES["off"]
         try:
@@ -188,8 +236,21 @@ class SerialDevice:
             self._enable_seq = self._sent
 
     def startup_samples(self, n: int) -> list[Sample]:
-        """``n`` samples for the start-up check, each awaited for up to :data:`STARTUP_WAIT_S` (not the real-time
-        :attr:`timeout`); a sample that does not come is returned stale, and the check then refuses the run."""
+        """``n`` samples for the start-up check, each awaited for up to :data:`STARTUP_WAIT_S`.
+
+        Not the real-time :attr:`timeout`: a sample that does not come is returned stale, and the check then
+        refuses the run.
+
+        Parameters
+        ----------
+        n : int
+            How many.
+
+        Returns
+        -------
+        list of Sample
+            The samples (a zero command sent after each).
+        """
         out = []
         for _ in range(n):
             out.append(self._read(max(self.timeout, STARTUP_WAIT_S)))
@@ -197,15 +258,18 @@ class SerialDevice:
         return out
 
     def enable(self) -> None:
+        """Enable the amplifier from the next command on."""
         self._enabled = True
 
     def disable(self) -> None:
+        """Send a zero command with the amplifier off."""
         self._enabled = False
         self._enable_seq = None
         if self._ser is not None:
             self.write(0.0)
 
     def close(self) -> None:
+        """Close the port."""
         if self._ser is not None:
             try:
                 self._ser.close()
@@ -213,4 +277,11 @@ class SerialDevice:
                 self._ser = None
 
     def counters(self) -> dict[str, int]:
+        """The link's counters.
+
+        Returns
+        -------
+        dict
+            The parser's (:meth:`furutalab.hw.protocol.Parser.counters`) and ``stale_reads``.
+        """
         return {**self.parser.counters(), "stale_reads": self.stale}
