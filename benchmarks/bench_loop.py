@@ -42,10 +42,13 @@ def _steal() -> int:
 
 def _report(label: str, res, log: Path, steal: int, load: float) -> None:
     s = res.summary
-    with warnings.catch_warnings():  # skipped periods make the time step non-uniform, as they should
-        warnings.simplefilter("ignore")
-        rec = read_recording(log)
-    tail = rec.phi[-min(rec.phi.size, 2000) :]
+    try:
+        with warnings.catch_warnings():  # skipped periods make the time step non-uniform, as they should
+            warnings.simplefilter("ignore")
+            phi = read_recording(log).phi
+    except fl.ParameterError:  # a run that tripped at once: too few rows for a recording
+        phi = np.array([np.pi])
+    tail = phi[-min(phi.size, 2000) :]
     up = np.abs(tail - 2 * np.pi * np.round(tail / (2 * np.pi)))
     balanced = s["trip"] is None and float(np.max(up)) < 0.1
     se = s["start_error_us"]
@@ -55,7 +58,7 @@ def _report(label: str, res, log: Path, steal: int, load: float) -> None:
     print(f"  start error p50/p99/max {se['p50']:.0f}/{se['p99']:.0f}/{se['max']:.0f} us; deadline misses "
           f"{s['deadline_misses']} ({100 * s['deadline_misses'] / n:.2f} %); stale periods "
           f"{s['stale_periods']} (longest run {s['longest_stale_periods']}); skipped periods "
-          f"{s['skipped_periods']} (longest stall {s['longest_skip_periods']} periods); log rows {rec.t.size}; "
+          f"{s['skipped_periods']} (longest stall {s['longest_skip_periods']} periods); log rows {s.get('log_rows')}; "
           f"CPU time stolen from this VM meanwhile {(_steal() - steal) * 10} ms")  # fmt: skip
     if s["device_counters"]:
         print("  link: " + ", ".join(f"{k} {v}" for k, v in s["device_counters"].items()))

@@ -783,6 +783,7 @@ def _inertia(rig):
     return rig.params.J_arm + rig.params.m * rig.params.R**2
 
 
+@pytest.mark.slow
 def test_home_through_the_serial_emulator_centres_the_arm_between_its_stops(tmp_path):
     """The emulated rig's arm is 0.25 rad off the middle of its stops when the host zeroes its encoder (then the
     emulated hand turns it 0.25 rad further): homing finds the stops at -0.25 -+ 135 deg in the encoder's frame,
@@ -871,6 +872,7 @@ def test_home_refuses_bad_options(argv, msg, capsys):
 
 
 # ------------------------------------------------------------------------------------ the QUBE's card and clock
+@pytest.mark.realtime
 def test_qube_reader_task_paces_the_loop_and_counts_overflows(fake_hil, tmp_path):
     """The hardware clock: the loop runs at the card's rate (the fake's ticks), a host stall of 30 ms overwrites
     samples in the task's buffer, and they are counted as skipped periods, not run late one after another."""

@@ -10,6 +10,7 @@ not yet written, and the file still parses.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -69,6 +70,7 @@ class RunLog:
         self._f.flush()
         self.error: BaseException | None = None
         self._priority: int | None = None
+        self._cpu: int | None = None
         self._thread = threading.Thread(target=self._write, name="furutalab-log", daemon=True)
         self._thread.start()
 
@@ -90,17 +92,21 @@ class RunLog:
             self.waits += 1
             self._q.put(row)
 
-    def boost(self, priority: int) -> None:
+    def boost(self, priority: int, cpu: int | None = None) -> None:
         """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's).
 
-        A writer preempted while it holds the interpreter lock would stall the loop.
+        A writer preempted while it holds the interpreter lock would stall the loop: on another CPU, another
+        process's real-time task could preempt it for as long as it computes. On the loop's own CPU it runs only
+        while the loop sleeps, and the loop, above it, takes the lock back at once.
 
         Parameters
         ----------
         priority : int
             The ``SCHED_FIFO`` priority.
+        cpu : int, optional
+            Pin the writer to this CPU (the loop's).
         """
-        self._priority = priority
+        self._priority, self._cpu = priority, cpu
 
     def _write(self) -> None:
         from furutalab.hw.realtime import fifo_thread
@@ -109,6 +115,9 @@ class RunLog:
         while not done:
             if self._priority is not None and not boosted:
                 boosted = fifo_thread(self._priority)
+                if self._cpu is not None:
+                    with contextlib.suppress(OSError, AttributeError):
+                        os.sched_setaffinity(0, {self._cpu})  # this thread only
             rows = [self._q.get()]
             while rows[-1] is not None and len(rows) < self.block:
                 try:

@@ -11,7 +11,10 @@ log row. A period that starts more than half a period late is a deadline miss: t
 it is counted, and ``max_misses`` misses in a row trip the loop watchdog. An I/O error is a trip. However the run
 ends, the amplifier is disabled with a zero command, a final zero-command row is logged, and the summary says why
 it ended; its sample count is the log's row count. In lock-step mode (a simulated device with no wall clock) the
-loop does not sleep.
+loop does not sleep. A device with a hardware clock (``device.clocked``: the QUBE's reader task) paces the loop
+itself: each read waits for the card's next sample, and samples the host was too late for (the card's sample
+index, ``device.tick``, jumped) are skipped periods. With ``home`` the arm is homed
+(:mod:`furutalab.hw.homing`) between the open and the start-up check.
 """
 
 from __future__ import annotations
@@ -432,7 +435,7 @@ def run_loop(
     try:
         with realtime_measures(not lockstep if realtime is None else realtime) as applied:
             if rlog and applied["sched_fifo"]:
-                rlog.boost(applied["sched_fifo"] - 1)
+                rlog.boost(applied["sched_fifo"] - 1, applied["cpu"])
             if guard.stop_requested is None:
                 device.open()
                 opened = True

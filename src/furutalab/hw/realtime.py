@@ -1,8 +1,8 @@
 """Real-time measures for the loop's thread where the OS allows them (docs/hardware.md, "Real time").
 
 :func:`realtime` asks for ``SCHED_FIFO`` scheduling (priority 10, for the calling thread only), locks the
-process's memory (``mlockall``), pins the thread to the last CPU and freezes and disables the garbage collector;
-it reports which of these were applied, warns once (one line) about those that were not, and undoes them all on
+process's memory (``mlockall``), pins the thread to the last CPU, freezes and disables the garbage collector,
+and shortens the interpreter's thread switch interval (:data:`SWITCH_S`); it reports which of these were applied, warns once (one line) about those that were not, and undoes them all on
 exit.
 """
 
@@ -17,10 +17,13 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["realtime", "FIFO_PRIORITY", "fifo_thread"]
+__all__ = ["realtime", "FIFO_PRIORITY", "SWITCH_S", "fifo_thread"]
 
 #: the SCHED_FIFO priority asked for (as ``chrt -f 10``)
 FIFO_PRIORITY = 10
+#: the interpreter's thread switch interval during a run [s] (CPython's default is 5 ms): how long the loop may wait
+#: for the interpreter lock held by the log's writer thread before the writer is asked to hand it over
+SWITCH_S = 1e-4
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
@@ -102,7 +105,7 @@ def realtime(enabled: bool = True, *, cpu: str = "last", priority: int = FIFO_PR
     ------
     dict
         What was applied (for the run's summary): ``sched_fifo`` (the priority, or False), ``mlockall``,
-        ``cpu`` (the CPU, or None), ``gc``. Everything is undone when the block ends.
+        ``cpu`` (the CPU, or None), ``gc``, ``gil_switch_us``. Everything is undone when the block ends.
 
     Examples
     --------
@@ -122,7 +125,10 @@ def realtime(enabled: bool = True, *, cpu: str = "last", priority: int = FIFO_PR
     gc.collect()
     gc.freeze()
     gc.disable()
+    switch_was = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_S)  # a thread holding the interpreter lock hands it over this soon
     applied.update(sched_fifo=fifo is not None and priority, mlockall=locked, gc="frozen, disabled",
+                   gil_switch_us=round(SWITCH_S * 1e6),
                    cpu=os.sched_getaffinity(0).pop() if cpus else None)  # fmt: skip
     missing = [e for e in (e1, e2, e3) if e]
     if missing:
@@ -133,6 +139,7 @@ def realtime(enabled: bool = True, *, cpu: str = "last", priority: int = FIFO_PR
     try:
         yield applied
     finally:
+        sys.setswitchinterval(switch_was)
         if gc_was:
             gc.enable()
         gc.unfreeze()
