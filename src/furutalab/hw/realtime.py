@@ -2,8 +2,8 @@
 
 :func:`realtime` asks for ``SCHED_FIFO`` scheduling (priority 10, for the calling thread only), locks the
 process's memory (``mlockall``), pins the thread to the last CPU, freezes and disables the garbage collector,
-and shortens the interpreter's thread switch interval (:data:`SWITCH_S`); it reports which of these were applied, warns once (one line) about those that were not, and undoes them all on
-exit.
+and shortens the interpreter's thread switch interval (:data:`SWITCH_S`); it reports which of these were
+applied, warns once (one line) about those that were not, and undoes them all on exit.
 """
 
 from __future__ import annotations
