@@ -948,3 +948,20 @@ def test_qube_options_are_refused_in_one_line(extra, msg, capsys):
     assert main(["run", "--duration", "1", "--log", "", *extra]) in (1, 2)
     err = capsys.readouterr().err
     assert msg in err and err.count("\n") <= 2
+
+
+@pytest.mark.realtime
+def test_home_from_the_cli_on_the_fake_qube_with_its_hardware_clock(fake_hil, tmp_path, capsys):
+    """furutalab run --home on the QUBE-Servo 3 (the fake's reader task paces homing and the run): the stops are
+    found about the power-up position's offset, the summary prints them, then the swing-up runs in the homed frame."""
+    fake_hil.arm0 = 0.4
+    log = tmp_path / "h.csv"
+    assert main(["run", "--device", "qube3", "--home", "--home-speed", "2", "--swingup", "--controller", "lq",
+                 "--duration", "0.5", "--log", str(log)]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    h = json_summary(log)["homing"]
+    assert "homing: end stops at" in out and "clock: hardware" in out
+    assert h["centre"] == pytest.approx(-0.4, abs=0.03) and h["high"] - h["low"] == pytest.approx(2 * STOP, abs=0.03)
+    rows = _log_rows(log)
+    assert abs(rows[0]["theta"]) < 0.05  # the run starts at the homed zero, the middle of the stops
+    assert max(abs(r["theta"]) for r in rows) < h["hard_angle"]

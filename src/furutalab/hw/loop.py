@@ -181,8 +181,9 @@ class _Run:
         return [replace(s, theta=s.theta - self.theta0) for s in self.dev.startup_samples(n)]
 
     def pace(self, j: int, t0: list[float]) -> None:
-        """Wait for period ``j`` of a phase before the run (engage, homing) that started at ``t0[0]``."""
-        if not self.lockstep:
+        """Wait for period ``j`` of a phase before the run (engage, homing) that started at ``t0[0]`` (a device
+        with a hardware clock paces itself)."""
+        if not (self.lockstep or self.clocked):
             if j == 0:
                 t0[0] = time.perf_counter()
             _wait(t0[0] + j * self.dt)
@@ -225,7 +226,7 @@ class _Run:
         for j in range(int(round(timeout / self.dt))):
             if interrupted():
                 return
-            if not self.lockstep:
+            if not (self.lockstep or self.clocked):
                 _wait(t0 + j * self.dt)
             s = self.read(0.0)
             if self.guard.trip is not None:
@@ -439,6 +440,7 @@ def run_loop(
             if guard.stop_requested is None:
                 device.open()
                 opened = True
+                run.clocked = bool(getattr(device, "clocked", False))
             mode = safety.start_mode(open_loop)
             if opened and home is not None and guard.stop_requested is None:
                 homed = run.home(home, _inertia(inertia), still=mode == "rest")
@@ -448,7 +450,6 @@ def run_loop(
                 run.engage(safety.engage_timeout, lambda: guard.stop_requested is not None)
             if guard.stop_requested:
                 guard.trip_now(f"operator stop ({guard.stop_requested}) before the amplifier was enabled", 0.0)
-            run.clocked = bool(getattr(device, "clocked", False))
             if guard.trip is None:
                 controller.reset()
                 device.enable()
