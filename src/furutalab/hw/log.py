@@ -10,6 +10,7 @@ not yet written, and the file still parses.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -32,7 +33,28 @@ WRITE_EVERY_S = 0.05
 
 
 class RunLog:
-    """A streamed CSV log of a run plus its summary JSON (``<log>.json``)."""
+    """A streamed CSV log of a run plus its summary JSON (``<log>.json``), written by a thread off the loop.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    signals : sequence of str
+        The controller's signal names (extra columns after the standard ones).
+    meta : dict
+        Written as ``# key = value`` header lines (``dt`` among them).
+    block : int
+        Rows the writer gathers before it writes (no fsync until :meth:`close`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> log = RunLog(d / "r.csv", (), {"dt": 0.001})
+    >>> log.add((0.0,) * 10, ())
+    >>> log.close({"samples": 1}).name, log.rows
+    ('r.csv.json', 1)
+    """
 
     def __init__(self, path: str | Path, signals: Sequence[str], meta: dict[str, float], block: int = 250) -> None:
         self.path = Path(path)
@@ -48,11 +70,20 @@ class RunLog:
         self._f.flush()
         self.error: BaseException | None = None
         self._priority: int | None = None
+        self._cpu: int | None = None
         self._thread = threading.Thread(target=self._write, name="furutalab-log", daemon=True)
         self._thread.start()
 
     def add(self, values: Sequence[float], signals: Sequence[float]) -> None:
-        """Queue one row (formatted here, written by the writer thread)."""
+        """Queue one row (formatted here, written by the writer thread).
+
+        Parameters
+        ----------
+        values : sequence of float
+            The standard columns, :data:`LOG_COLUMNS`.
+        signals : sequence of float
+            The controller's signals, in the order of ``signals``.
+        """
         row = ",".join(f"{v:.9g}" for v in (*values, *signals)) + "\n"
         self.rows += 1
         try:
@@ -61,10 +92,21 @@ class RunLog:
             self.waits += 1
             self._q.put(row)
 
-    def boost(self, priority: int) -> None:
-        """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's): a writer
-        preempted while it holds the interpreter lock would stall the loop."""
-        self._priority = priority
+    def boost(self, priority: int, cpu: int | None = None) -> None:
+        """Run the writer thread at ``SCHED_FIFO`` ``priority`` from its next batch on (below the loop's).
+
+        A writer preempted while it holds the interpreter lock would stall the loop: on another CPU, another
+        process's real-time task could preempt it for as long as it computes. On the loop's own CPU it runs only
+        while the loop sleeps, and the loop, above it, takes the lock back at once.
+
+        Parameters
+        ----------
+        priority : int
+            The ``SCHED_FIFO`` priority.
+        cpu : int, optional
+            Pin the writer to this CPU (the loop's).
+        """
+        self._priority, self._cpu = priority, cpu
 
     def _write(self) -> None:
         from furutalab.hw.realtime import fifo_thread
@@ -73,6 +115,9 @@ class RunLog:
         while not done:
             if self._priority is not None and not boosted:
                 boosted = fifo_thread(self._priority)
+                if self._cpu is not None:
+                    with contextlib.suppress(OSError, AttributeError):
+                        os.sched_setaffinity(0, {self._cpu})  # this thread only
             rows = [self._q.get()]
             while rows[-1] is not None and len(rows) < self.block:
                 try:
@@ -89,8 +134,18 @@ class RunLog:
                 time.sleep(WRITE_EVERY_S)  # let rows gather: one write a batch, not a wake-up a row
 
     def close(self, summary: dict[str, Any]) -> Path:
-        """Write the queued rows, fsync and close the CSV, and write the summary JSON atomically; returns its
-        path."""
+        """Write the queued rows, fsync and close the CSV, and write the summary JSON atomically.
+
+        Parameters
+        ----------
+        summary : dict
+            The run's summary.
+
+        Returns
+        -------
+        Path
+            The summary JSON's path.
+        """
         self._q.put(None)
         self._thread.join()
         self._f.flush()

@@ -11,7 +11,10 @@ log row. A period that starts more than half a period late is a deadline miss: t
 it is counted, and ``max_misses`` misses in a row trip the loop watchdog. An I/O error is a trip. However the run
 ends, the amplifier is disabled with a zero command, a final zero-command row is logged, and the summary says why
 it ended; its sample count is the log's row count. In lock-step mode (a simulated device with no wall clock) the
-loop does not sleep.
+loop does not sleep. A device with a hardware clock (``device.clocked``: the QUBE's reader task) paces the loop
+itself: each read waits for the card's next sample, and samples the host was too late for (the card's sample
+index, ``device.tick``, jumped) are skipped periods. With ``home`` the arm is homed
+(:mod:`furutalab.hw.homing`) between the open and the start-up check.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +46,19 @@ LINK_ERRORS = (OSError, DeviceError)
 
 @dataclass
 class RunResult:
-    """What a run did: its summary (as written to the summary JSON) and the log's path."""
+    """What a run did.
+
+    Parameters
+    ----------
+    summary : dict
+        As written to the summary JSON: ``samples`` (= the log's rows), ``ended``, ``trip``, ``engaged``,
+        deadline misses, stale and skipped periods, start-error and compute percentiles [us], ``realtime``,
+        ``clock``, ``homing``, the device's counters.
+    log : Path, optional
+        The CSV log.
+    samples : list of Sample
+        In lock-step mode, the samples read (up to 100000), for comparison with ``simulate()``.
+    """
 
     summary: dict[str, Any]
     log: Path | None = None
@@ -51,6 +66,7 @@ class RunResult:
 
     @property
     def trip(self) -> str | None:
+        """Why the run ended early (None: it completed)."""
         return self.summary.get("trip")
 
 
@@ -67,6 +83,12 @@ def _stats(a: np.ndarray) -> dict[str, float]:
         return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
     v = np.abs(a) * 1e6
     return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)), "max": float(np.max(v))}
+
+
+def _inertia(inertia: float | None) -> float:
+    if inertia is None:
+        raise ParameterError("run_loop(home=...) needs the arm's inertia (inertia=J_arm + m R^2)")
+    return float(inertia)
 
 
 class _Signals:
@@ -103,6 +125,25 @@ def _warm(controller: Any, device: Any, open_loop: bool) -> None:
     _stats(np.zeros(3))
 
 
+class _Reads:
+    """The device as homing sees it: reads through the run (an I/O error is a trip), writes and enables direct."""
+
+    def __init__(self, run: _Run) -> None:
+        self.run = run
+
+    def read(self) -> Sample:
+        return self.run.read(0.0)
+
+    def write(self, u: float) -> None:
+        self.run.write(u, 0.0)
+
+    def enable(self) -> None:
+        self.run.dev.enable()
+
+    def disable(self) -> None:
+        self.run.dev.disable()
+
+
 class _Run:
     """The state of one run: the device, the controller, the guard, the log and the counters."""
 
@@ -121,6 +162,8 @@ class _Run:
         self.last: Sample = Sample(0.0, 0.0, np.pi, False)
         self.keep: list[Sample] = []
         self.y = np.zeros(2)
+        self.theta0 = 0.0  # the arm's zero in the device's frame (homing's centre)
+        self.clocked = bool(getattr(device, "clocked", False))  # updated once the device is open
 
     def read(self, t: float) -> Sample:
         try:
@@ -129,8 +172,47 @@ class _Run:
             self.guard.trip_now(f"link: reading the device failed: {exc}", t)
             ls = self.last
             return Sample(ls.t, ls.theta, ls.phi, False, ls.current, ls.tach, ls.status)
+        if self.theta0:
+            s = replace(s, theta=s.theta - self.theta0)
         self.last = s
         return s
+
+    def startup_samples(self, n: int) -> list[Sample]:
+        return [replace(s, theta=s.theta - self.theta0) for s in self.dev.startup_samples(n)]
+
+    def pace(self, j: int, t0: list[float]) -> None:
+        """Wait for period ``j`` of a phase before the run (engage, homing) that started at ``t0[0]`` (a device
+        with a hardware clock paces itself)."""
+        if not (self.lockstep or self.clocked):
+            if j == 0:
+                t0[0] = time.perf_counter()
+            _wait(t0[0] + j * self.dt)
+
+    def home(self, cfg: Any, inertia: float, still: bool) -> dict[str, float] | None:
+        """Homing (:class:`furutalab.hw.homing.Homing`): the arm's zero moves to the centre of its end stops and
+        the safety layer's limits inside them; the result, or None when the safety layer tripped."""
+        from furutalab.hw.homing import Homing
+
+        g, t0 = self.guard, [0.0]
+        start = self.dev.startup_samples(1)[0]
+        reach = abs(start.theta) + 2 * cfg.travel + 1.0  # homing's own travel limit applies, not the envelope
+        g.set_range(reach - 0.1, reach)
+
+        hist: list[float] = []  # the pendulum's last half second
+
+        def settled(dev: Any) -> bool:
+            hist.append(self.last.phi)
+            del hist[: -max(2, int(0.5 / self.dt))]
+            return not still or (len(hist) > 1 and max(hist) - min(hist) < g.cfg.still_tolerance)
+
+        h = Homing(_Reads(self), g, cfg, dt=self.dt, inertia=inertia, pace=lambda j: self.pace(j, t0),
+                   status=self.status)  # fmt: skip
+        res = h.run(start, settled)
+        if res is None:
+            return None
+        self.theta0 = res.centre
+        g.set_range(res.soft_angle, res.hard_angle)
+        return res.to_dict()
 
     def write(self, u: float, t: float) -> None:
         try:
@@ -144,7 +226,7 @@ class _Run:
         for j in range(int(round(timeout / self.dt))):
             if interrupted():
                 return
-            if not self.lockstep:
+            if not (self.lockstep or self.clocked):
                 _wait(t0 + j * self.dt)
             s = self.read(0.0)
             if self.guard.trip is not None:
@@ -160,8 +242,9 @@ class _Run:
             "run with --swingup"
         )
 
-    def period(self, k: int, late: float, skipped: int) -> bool:
-        """One period, ``skipped`` periods after the last one run; False when the run tripped."""
+    def period(self, k: int, late: float, skipped: int, s: Sample | None = None) -> bool:
+        """One period, ``skipped`` periods after the last one run (its sample ``s`` when already read); False when
+        the run tripped."""
         dt, g = self.dt, self.guard
         missed = late > 0.5 * dt
         self.misses += skipped + missed
@@ -169,7 +252,7 @@ class _Run:
         self.longest = max(self.longest, skipped)
         self.in_row = self.in_row + skipped + missed if (skipped or missed) else 0
         tc = time.perf_counter()
-        s = self.read(k * dt)
+        s = self.read(k * dt) if s is None else s
         self.stale += not s.fresh
         g.check(s, k * dt, self.in_row)
         if g.trip is None and missed:
@@ -230,17 +313,27 @@ class _Run:
         t0 = time.perf_counter() + (0.0 if self.lockstep else 2 * dt)
         every = max(1, int(round(0.25 / dt)))
         k = last = 0
+        tick0: int | None = None
         while k < n:
             skipped = 0
             late = 0.0
-            if not self.lockstep:
+            s = None
+            if self.clocked:  # the card's clock: the read waits for its next sample; overflowed ones are skipped
+                s = self.read(k * dt)
+                now, tick = time.perf_counter(), int(self.dev.tick)
+                if tick0 is None:
+                    tick0, t0 = tick - k, now - k * dt
+                skipped = min(max(tick - tick0 - k, 0), n - 1 - k)
+                k += skipped
+                late = now - (t0 + k * dt)
+            elif not self.lockstep:
                 _wait(t0 + k * dt)
                 late = time.perf_counter() - (t0 + k * dt)
                 if late >= dt:
                     skipped = min(int(late / dt), n - 1 - k)
                     k += skipped
                     late -= skipped * dt
-            ok = self.period(k, late, skipped)
+            ok = self.period(k, late, skipped, s)
             if self.status and (k - last >= every or not ok):
                 last = k
                 self.show(k, self.last, self.u)
@@ -263,13 +356,66 @@ def run_loop(
     startup_samples: int = 50,
     on_start: Callable[[], None] | None = None,
     realtime: bool | None = None,
+    home: Any = None,
+    inertia: float | None = None,
 ) -> RunResult:
-    """Run ``controller`` (or an open-loop ``excitation``, one torque per sample) on ``device`` for
-    ``duration`` s at the controller's rate under ``safety``; log every sample to ``log``.
+    """Run a controller (or an open-loop excitation) on a device at the controller's rate, safely, logged.
 
-    ``realtime`` (default: not ``lockstep``) applies :func:`furutalab.hw.realtime.realtime` for the run. A
-    refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time) raises
-    :class:`~furutalab.errors.ParameterError` after the device is closed; the log's summary says why.
+    Parameters
+    ----------
+    device : Device
+        What to drive (:class:`~furutalab.hw.devices.Device`).
+    controller : Controller
+        Its ``dt`` is the period; stepped with ``(t, (theta, phi))``.
+    duration : float
+        [s].
+    safety : SafetyConfig
+        The safety layer's limits.
+    log : str or Path, optional
+        The CSV log (and ``LOG.json``, the summary).
+    lockstep : bool
+        No wall clock (a simulated device, a lock-step emulator): the loop does not sleep.
+    excitation : ndarray, optional
+        One torque per sample [N m], played open loop instead of the controller.
+    status : callable, optional
+        Gets a status line now and then.
+    meta : dict, optional
+        Extra ``# key = value`` lines for the log.
+    startup_samples : int
+        Samples for the start-up check.
+    on_start : callable, optional
+        Called once the amplifier is enabled.
+    realtime : bool, optional
+        Apply :func:`furutalab.hw.realtime.realtime` for the run (default: not ``lockstep``).
+    home : HomingConfig, optional
+        Home the arm after the device opens, before the start-up check
+        (:class:`~furutalab.hw.homing.HomingConfig`): the arm's zero becomes the centre of its end stops and
+        ``safety``'s arm limits are set inside them.
+    inertia : float, optional
+        The arm's effective inertia [kg m^2], ``J_arm + m R^2``; needed with ``home``.
+
+    Returns
+    -------
+    RunResult
+        The summary (why it ended, always) and the log's path.
+
+    Raises
+    ------
+    ParameterError
+        A refusal before the amplifier is enabled (the start-up check, a balance-only start not lifted in time,
+        homing without end stops), after the device is closed; the log's summary says why.
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> from furutalab.hw.devices import SimDevice
+    >>> from furutalab.hw.safety import SafetyConfig
+    >>> rig = fl.Rig.preset("paper-rig")
+    >>> ctrl = fl.build("lq", rig.params, rig=rig.hardware)
+    >>> dev = SimDevice(rig, x0=(0.0, 0.1, 0.0, 0.0))
+    >>> res = run_loop(dev, ctrl, duration=1.0, safety=SafetyConfig(rig.hardware.torque_limit), lockstep=True)
+    >>> res.summary["ended"], res.summary["samples"]
+    ('completed', 1001)
     """
     dt = float(controller.dt)
     n = int(round(duration / dt))
@@ -286,17 +432,21 @@ def run_loop(
     opened = engaged = False
     refused: str | None = None
     applied: dict[str, Any] = {}
+    homed: dict[str, float] | None = None
     try:
         with realtime_measures(not lockstep if realtime is None else realtime) as applied:
             if rlog and applied["sched_fifo"]:
-                rlog.boost(applied["sched_fifo"] - 1)
+                rlog.boost(applied["sched_fifo"] - 1, applied["cpu"])
             if guard.stop_requested is None:
                 device.open()
                 opened = True
+                run.clocked = bool(getattr(device, "clocked", False))
             mode = safety.start_mode(open_loop)
-            if opened:
-                guard.startup(device.startup_samples(startup_samples), still=mode == "rest")
-            if opened and mode == "upright":
+            if opened and home is not None and guard.stop_requested is None:
+                homed = run.home(home, _inertia(inertia), still=mode == "rest")
+            if opened and guard.trip is None:
+                guard.startup(run.startup_samples(startup_samples), still=mode == "rest")
+            if opened and mode == "upright" and guard.trip is None:
                 run.engage(safety.engage_timeout, lambda: guard.stop_requested is not None)
             if guard.stop_requested:
                 guard.trip_now(f"operator stop ({guard.stop_requested}) before the amplifier was enabled", 0.0)
@@ -332,6 +482,7 @@ def run_loop(
             "skipped_periods": run.skipped,
             "longest_skip_periods": run.longest,
             "stale_periods": run.stale,
+            "longest_stale_periods": guard.longest_stale,
             "start_error_us": _stats(run.start_err[: max(run.k - 1, 0)]),
             "compute_us": _stats(run.compute[: max(run.k - 1, 0)]),
             "lockstep": lockstep,
@@ -339,6 +490,8 @@ def run_loop(
             "device": getattr(device, "name", type(device).__name__),
             "controller": getattr(controller, "name", type(controller).__name__),
             "device_counters": getattr(device, "counters", lambda: {})(),
+            "homing": homed,
+            "clock": "none (lock-step)" if lockstep and not run.clocked else getattr(device, "clock_source", "host"),
         }
         path = None
         if rlog:
