@@ -65,7 +65,7 @@ def test_float64_step_equals_the_python_step_in_the_loop(name, on_rig, tmp_path)
     plant, ctrl, sc = _case(name, on_rig)
     lock = LockStep(_compiled(ctrl, tmp_path, "float64"), ctrl)
     r = simulate(plant, lock, sc)
-    assert lock.err <= 1e-12
+    assert lock.err == 0.0  # the swing-up's sine, cosine and tanh too: the C computes numerics.trig's bits
     assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
 
 
@@ -87,9 +87,11 @@ class Synced:
     def step(self, t, y):
         a = self.c.arrays()
         self.ref.state[:] = a["st"][: self.ref.state.size]
-        if "dst" in a:  # the observer's state is double in the C
+        if "dst" in a:  # the observers' states are double in the C, concatenated
+            d0 = 0
             for s0, n in self.dob:
-                self.ref.state[s0 : s0 + n] = a["dst"][s0 : s0 + n]
+                self.ref.state[s0 : s0 + n] = a["dst"][d0 : d0 + n]
+                d0 += n
         self.ref._reg[:] = a["reg"]
         u = self.c.step(t, y)
         self.err = max(self.err, abs(u - self.ref.step(t, y)))
@@ -156,6 +158,53 @@ def test_compiles_for_a_cortex_m4(tmp_path):
     r = subprocess.run([ARM, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", *flags, "-c", str(res.source),
                         "-o", str(tmp_path / "m4.o")], capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 0, r.stderr
+
+
+@needs_cc
+def test_swing_up_trig_is_bit_exact_over_wide_measurements(tmp_path):
+    """Random encoder angles far outside the swing-up's usual range (phi up to +-2000 rad, and the sensor
+    filter's rates from their jumps far beyond any real rate): the C step and the Python step agree bit for bit
+    (sincos_ and tanh_ over that range)."""
+    ctrl = build_swingup("ofsmc_do", PAPER)
+    c = _compiled(ctrl, tmp_path, "float64")
+    rng = np.random.default_rng(3)
+    for k in range(3000):
+        scale = 10.0 ** rng.integers(-3, 4)
+        y = rng.uniform(-1, 1, ctrl.n_measurements) * np.array([1.0, 2.0]) * scale
+        a, b = c.step(k * 1e-3, y), ctrl.step(k * 1e-3, y)
+        assert a == b or (np.isnan(a) and np.isnan(b)), (k, y, a, b)
+        if c.status or ctrl.status:
+            c.reset()
+            ctrl.reset()
+
+
+def test_trig_kernels_against_numpy():
+    from furutalab.numerics.trig import sincos_inline, tanh_inline
+
+    for x in np.concatenate([np.linspace(-1000, 1000, 2001), [0.0, 1e-300, 19.99, 20.0, 25.0, -25.0]]):
+        s, co = sincos_inline(x)
+        assert abs(s - np.sin(x)) <= 2 * np.spacing(1.0) * max(abs(np.sin(x)), 1e-300) + 1e-300
+        assert abs(co - np.cos(x)) <= 2 * np.spacing(1.0) * max(abs(np.cos(x)), 1e-300) + 1e-300
+        assert abs(tanh_inline(x / 50) - np.tanh(x / 50)) <= 2.3e-16
+    assert np.isnan(tanh_inline(np.nan)) and tanh_inline(np.inf) == 1.0 and tanh_inline(-np.inf) == -1.0
+
+
+CXX = shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
+needs_cxx = pytest.mark.skipif(CXX is None, reason="no C++ compiler (g++, clang++): the flops are counted in C++")
+
+
+@needs_cxx
+def test_flops_counted_from_the_program_equal_the_hand_count_of_lq(tmp_path):
+    """LQ on the paper's plant (full state, no sensor filter): state_fb (1 + ny mul, 2 ny + 1 add with the sum
+    into u, 1 compare for the re-seed) and the torque limit (2 compares); nothing else is floating point."""
+    from furutalab.codegen.flops import count_flops
+
+    ctrl = fl.build("lq", PAPER)
+    ny = ctrl.n_measurements
+    export_c(ctrl, tmp_path)
+    f = count_flops(tmp_path, ctrl, np.full((5, ny), 0.01))
+    want = {"add": 2 * ny + 1, "mul": ny + 1, "div": 0, "sqrt": 0, "compare": 3, "trig": 0, "floor/abs": 0}
+    assert {k: f["mean"][k] for k in want} == want and f["max"]["mul"] == ny + 1
 
 
 def test_cost_report_counts_what_the_step_does():
@@ -400,10 +449,8 @@ def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_pat
     m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
     assert m and int(m[2]) == n, run.output
     bad, err = int(m[1]), float(m[3])
-    if name == "swingup":  # sin, cos and tanh of newlib's libm differ from the host's (glibc) in the last bit
-        assert bad <= n // 100 and err <= (1e-12 if precision == "float64" else 1e-5), run.output
-    else:  # the arithmetic alone: exact
-        assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
+    # exact, the swing-up too: its sine, cosine and tanh are the export's own arithmetic, not newlib's libm
+    assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
     assert 50 < run.per_step < 100_000
     kinds = run.ops_per_step()
     if precision == "float32" and name in ("lq", "ofsmc"):  # no double arithmetic left without the observer

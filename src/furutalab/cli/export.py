@@ -34,6 +34,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UsageError(f"--dt must be in (0, 1) s, got {args.dt}")
     if args.vectors is not None and not 1 <= args.vectors <= 100_000:
         raise UsageError(f"--vectors must be in [1, 100000], got {args.vectors}")
+    if args.pil and not args.vectors:
+        raise UsageError("--pil needs --vectors N (the self-test replays the test vectors on the target)")
     from furutalab.codegen.c import check_prefix
     from furutalab.errors import ParameterError
 
@@ -68,7 +70,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         + " ".join(
             f"--{k.replace('_', '-')} {v}"
             for k, v in vars(args).items()
-            if k not in ("func", "command", "debug", "swingup") and v and not (k == "prefix" and v == "furuta_ctrl")
+            if k not in ("func", "command", "debug", "swingup", "pil")
+            and v
+            and not (k == "prefix" and v == "furuta_ctrl")
         )
         + (" --swingup" if args.swingup else "")
     )
@@ -78,18 +82,45 @@ def cmd_export(args: argparse.Namespace) -> int:
     c = res.cost
     print(f"wrote {res.header}")
     print(f"wrote {res.source}")
+    x0 = (0.0, math.pi - 0.05, 0.0, 0.0) if args.swingup else (0.0, 0.1, 0.0, 0.0)
     if args.vectors:
         from furutalab.codegen.pil import export_test_vectors
 
-        x0 = (0.0, math.pi - 0.05, 0.0, 0.0) if args.swingup else (0.0, 0.1, 0.0, 0.0)
         kw = {"precision": args.precision, "prefix": args.prefix, "x0": x0}
         print(f"wrote {export_test_vectors(ctrl, params, args.out, args.vectors, **kw)}")
-    calls = ", ".join(f"{k} {v}" for k, v in c["transcendental_calls"].items() if v) or "none"
-    print(
-        f"per step ({c['precision']}): about {c['flops']} flops, transcendental calls: {calls}; "
-        f"state {c['state_bytes']} B, constants {c['constant_bytes']} B"
-    )
+    _print_costs(ctrl, params, args, x0)
+    print(f"state {c['state_bytes']} B (sizeof), constants {c['constant_bytes']} B")
+    if args.pil:
+        from furutalab.codegen.pil import check_on_target
+        from furutalab.errors import ParameterError
+
+        try:
+            run = check_on_target(args.out, args.vectors, prefix=args.prefix)
+        except ParameterError as exc:
+            raise UsageError(f"--pil: {exc}") from None
+        print(
+            f"on the emulated Cortex-M4F (QEMU mps2-an386): {run.per_step:.0f} instructions per step; "
+            f"selftest: {run.mismatches} mismatches in {run.steps} steps, largest difference {run.max_error:.3g} N m"
+        )
+        return 0 if run.mismatches == 0 else 1
     return 0
+
+
+def _print_costs(ctrl: Any, params: Any, args: argparse.Namespace, x0: Any) -> None:
+    """The flops of one step by kind, counted from the generated program over closed-loop samples."""
+    from furutalab.codegen.flops import count_flops, cxx_compiler
+    from furutalab.codegen.pil import reference_vectors
+
+    if cxx_compiler() is None:
+        print("flops: not counted (no C++ compiler: install g++ or clang++, or set CXX)")
+        return
+    n = min(args.vectors or 300, 2000)
+    y = reference_vectors(ctrl, params, n, x0)[0]
+    f = count_flops(args.out, ctrl, y, prefix=args.prefix)
+    mean = ", ".join(f"{k} {v:.4g}" for k, v in f["mean"].items() if v)
+    most = ", ".join(f"{k} {v:.0f}" for k, v in f["max"].items() if v)
+    print(f"flops per step ({args.precision}, counted from {args.prefix}.c over {n} closed-loop samples): {mean}")
+    print(f"  largest in one step: {most}")
 
 
 def add_parsers(sub: Any) -> None:
@@ -119,5 +150,11 @@ def add_parsers(sub: Any) -> None:
         type=int,
         metavar="N",
         help="also write <prefix>_test.c: N closed-loop test vectors and <prefix>_selftest() (float32: needs cc)",
+    )
+    pe.add_argument(
+        "--pil",
+        action="store_true",
+        help="also run the export and its test vectors on an emulated Cortex-M4F (QEMU) and print its instructions "
+        "per step (needs --vectors, arm-none-eabi-gcc and qemu-system-arm)",
     )
     pe.set_defaults(func=cmd_export)

@@ -46,7 +46,7 @@ from furutalab.control.controllers import BuiltinController
 from furutalab.errors import ParameterError
 from furutalab.plant.model import PLANT_SIZE
 
-__all__ = ["ExportResult", "export_c", "cost", "compile_shared", "CompiledController", "PRECISIONS"]
+__all__ = ["ExportResult", "export_c", "cost", "dob_sizes", "compile_shared", "CompiledController", "PRECISIONS"]
 
 PRECISIONS = ("float64", "float32")
 PREFIX = "furuta_ctrl"
@@ -69,8 +69,47 @@ def _of_offsets(par: NDArray[np.float64], p0: int) -> list[int]:
     return [int(v) for v in p0 + OF_HEADER + np.concatenate([[0], np.cumsum(sizes)[:-1]])]
 
 
-def _calls(c: BuiltinController) -> tuple[list[str], list[list[int]]]:
+def _dob_tables(c: BuiltinController) -> tuple[dict[int, tuple[int, int]], NDArray[np.float64], NDArray[np.float64]]:
+    """The disturbance observers' coefficients and initial states, concatenated (a float32 export keeps only
+    these in double), and where each observer block starts in them: block index to (coefficient, state)."""
+    starts: dict[int, tuple[int, int]] = {}
+    par: list[NDArray[np.float64]] = []
+    st: list[NDArray[np.float64]] = []
+    for b, blk in enumerate(c.blocks):
+        if int(c.codes[b]) == BLK_DOB:
+            starts[b] = (sum(v.size for v in par), sum(v.size for v in st))
+            par.append(np.asarray(blk.par, dtype=np.float64))
+            st.append(np.asarray(blk.state0, dtype=np.float64))
+    return starts, np.concatenate([np.zeros(0), *par]), np.concatenate([np.zeros(0), *st])
+
+
+def dob_sizes(c: BuiltinController) -> tuple[int, int]:
+    """The number of coefficients and states the disturbance observers of ``c`` hold (a float32 export keeps
+    these, and only these, in double).
+
+    Parameters
+    ----------
+    c : BuiltinController
+        The controller.
+
+    Returns
+    -------
+    npar, nstate : int
+        Coefficients and states of its observer blocks (0, 0 without an observer).
+
+    Examples
+    --------
+    >>> import furutalab as fl
+    >>> dob_sizes(fl.build("lq", fl.PendulumParams.preset("paper")))
+    (0, 0)
+    """
+    _, par, st = _dob_tables(c)
+    return int(par.size), int(st.size)
+
+
+def _calls(c: BuiltinController, mixed: bool = False) -> tuple[list[str], list[list[int]]]:
     calls, offsets = [], []
+    dob = _dob_tables(c)[0] if mixed else {}
     for b, code in enumerate(c.codes):
         p0, s0, g0 = int(c.poff[b]), int(c.soff[b]), int(c.goff[b])
         if code == BLK_OFSMC:
@@ -90,6 +129,8 @@ def _calls(c: BuiltinController) -> tuple[list[str], list[list[int]]]:
                 BLK_VEL_PI: "vel_pi",
             }[int(code)]
             where = "DST" if code == BLK_DOB else "st"
+            if b in dob:  # the observer's own double tables
+                p0, s0 = dob[b]
             calls.append(f"blk_{name}({p0}, {where}, {s0}, sig, {g0}, reg)")
     return calls, offsets
 
@@ -100,6 +141,36 @@ def _f32(v: float) -> str:
     if "." not in t and "e" not in t and "inf" not in t:
         t += ".0"
     return t + "f"
+
+
+def _split_f32(v: float, bits: int, parts: int) -> list[float]:
+    """``v`` as a sum of ``parts`` float32 numbers, all but the last with ``bits`` significant bits (so that an
+    integer of ``24 - bits`` bits times each is exact in float)."""
+    out, rest = [], float(v)
+    for _ in range(parts - 1):
+        m, e = np.frexp(rest)
+        hi = float(np.ldexp(np.floor(m * 2.0**bits), int(e) - bits))
+        out.append(hi)
+        rest -= hi
+    return [*out, float(np.float32(rest))]
+
+
+def _trig_constants(single: bool) -> dict[str, dict[str, Any]]:
+    """The literals of the C sine, cosine and tanh (furutalab.numerics.trig's constants; in float32 the
+    polynomials rounded to float, the rounding constant 1.5 * 2^23 and pi/2 and ln 2 split for float)."""
+    from furutalab.numerics.trig import SINCOS_CONSTANTS as SC
+    from furutalab.numerics.trig import TANH_CONSTANTS as TC
+
+    lit = _f32 if single else (lambda v: repr(float(v)))
+    rnd = 1.5 * 2.0**23 if single else SC["round"]
+    pio2 = _split_f32(float(np.sum(np.array(SC["pio2"]))), 12, 3) if single else list(SC["pio2"])
+    ln2 = _split_f32(TC["ln2"][0] + TC["ln2"][1], 16, 2) if single else list(TC["ln2"])
+    x_max = "6000" if single else "1e6"  # |n| < 2^12 (float) or 2^20 (double), n = x / (pi/2)
+    trig = {"round": lit(rnd), "two_over_pi": lit(SC["two_over_pi"]), "pio2": [lit(v) for v in pio2],
+            "sin": [lit(v) for v in SC["sin"]], "cos": [lit(v) for v in SC["cos"]], "x_max": x_max}  # fmt: skip
+    th = {"clip": lit(TC["clip"]), "round": lit(rnd), "inv_ln2": lit(TC["inv_ln2"]), "ln2": [lit(v) for v in ln2],
+          "exp": [lit(v) for v in TC["exp"]]}  # fmt: skip
+    return {"trig": trig, "th": th}
 
 
 def _rows(values: NDArray[np.float64], single: bool, per_row: int = 4) -> list[str]:
@@ -200,11 +271,12 @@ def _render(
         keep_trailing_newline=True,
     )
     single = precision == "float32"
-    calls, offsets = _calls(c)
+    mixed = single and BLK_DOB in set(int(v) for v in c.codes)
+    calls, offsets = _calls(c, mixed)
     outputs, nu = _outputs(c)
     nst = max(int(c.state0.size), 1)
     par_rows, st_rows = _rows(c.par, single), _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), single)
-    mixed = single and BLK_DOB in set(int(v) for v in c.codes)
+    _, dpar, dst = _dob_tables(c)
     ctx = {
         "prefix": prefix,
         "PREFIX": prefix.upper(),
@@ -233,14 +305,17 @@ def _render(
         "signal_names": list(c.signal_names) or ["none"],
         "codes": sorted({int(v) for v in c.codes}),
         "mixed": mixed,
-        "par_rows_d": _rows(c.par, False),
-        "st_rows_d": _rows(np.resize(c.state0, nst) if c.state0.size else np.zeros(1), False),
+        "par_rows_d": _rows(dpar, False),
+        "st_rows_d": _rows(dst, False),
+        "npar_d": max(int(dpar.size), 1),
+        "nst_d": max(int(dst.size), 1),
         "plant_size": PLANT_SIZE,
         "apex_band": repr(float(APEX_BAND)),
         "calls": calls,
         "of_offsets": offsets,
         "outputs": outputs,
         "provenance": _provenance(c, provenance),
+        **_trig_constants(single),
     }
     return env.get_template("furuta_ctrl.h.j2").render(**ctx), env.get_template("furuta_ctrl.c.j2").render(**ctx)
 
@@ -375,14 +450,14 @@ def cost(controller: BuiltinController, precision: str = "float64") -> dict[str,
         for k, v in t.items():
             calls[k] += v
     nst = max(int(controller.state0.size), 1)
-    mixed = size == 4 and BLK_DOB in {int(v) for v in controller.codes}  # the observer's double copy
     npar = int(controller.par.size)
+    nd = sum(dob_sizes(controller)) if size == 4 else 0  # a float32 export's double observer tables
     return {
         "precision": precision,
         "flops": flops,
         "transcendental_calls": calls,
         "state_bytes": state_struct_size(controller, precision),
-        "constant_bytes": size * (npar + nst) + (8 * (npar + nst) if mixed else 0),
+        "constant_bytes": size * (npar + nst) + 8 * nd,
     }
 
 
@@ -399,7 +474,7 @@ def state_struct_size(controller: BuiltinController, precision: str = "float64")
         ("reg", real * n_registers(controller.n_measurements)),
     ]
     if precision == "float32" and BLK_DOB in {int(v) for v in controller.codes}:
-        members.append(("dst", ctypes.c_double * nst))
+        members.append(("dst", ctypes.c_double * max(dob_sizes(controller)[1], 1)))
     members.append(("fault", ctypes.c_int))
     layout = type("State", (ctypes.Structure,), {"_fields_": members})
     return int(ctypes.sizeof(layout))
@@ -452,6 +527,7 @@ class CompiledController:
             n_registers(controller.n_measurements),
         )
         self._mixed = precision == "float32" and BLK_DOB in set(int(v) for v in controller.codes)
+        self._ndst = max(dob_sizes(controller)[1], 1)
         self._nu = int(controller._u_index.size) or 1
         self._y = np.zeros(self.n_measurements, dtype=self._np)
         self._u = np.zeros(self._nu, dtype=self._np)
@@ -469,8 +545,9 @@ class CompiledController:
         self.status = 0
 
     def arrays(self) -> dict[str, NDArray[Any]]:
-        """Views of the C state struct: ``st``, ``sig``, ``reg`` (and ``dst``, the disturbance observer's double
-        state of a float32 export), in the layout of :class:`BuiltinController`'s state and registers."""
+        """Views of the C state struct: ``st``, ``sig``, ``reg`` (and ``dst``, the disturbance observers'
+        double states of a float32 export, concatenated: :func:`dob_sizes`), in the layout of
+        :class:`BuiltinController`'s state and registers."""
         raw = np.frombuffer(memoryview(self._state).cast("B"), dtype=np.uint8)
         nst, nsig, nreg = self._layout
         size = np.dtype(self._np).itemsize
@@ -481,7 +558,7 @@ class CompiledController:
             o += n * size
         if self._mixed:
             o = -(-o // 8) * 8
-            out["dst"] = raw[o : o + 8 * nst].view(np.float64)
+            out["dst"] = raw[o : o + 8 * self._ndst].view(np.float64)
         return out
 
     def step(self, t: float, y: Any) -> Any:

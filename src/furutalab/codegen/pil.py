@@ -35,6 +35,7 @@ __all__ = [
     "missing_tools",
     "export_test_vectors",
     "OP_KINDS",
+    "check_on_target",
 ]
 
 #: compiler flags of a Cortex-M4F with its single-precision FPU (hard-float calling convention)
@@ -286,6 +287,10 @@ class PilRun:
         Steps in that pass.
     ops : dict
         Floating-point operations in that pass by kind (:data:`OP_KINDS`).
+    mismatches : int
+        Samples the self-test found different from the test vectors (-1: not parsed, see :func:`check_on_target`).
+    max_error : float
+        The largest difference of a command from its test vector [N m] (NaN: not parsed).
     """
 
     returncode: int
@@ -293,6 +298,8 @@ class PilRun:
     instructions: int
     steps: int
     ops: dict[str, int]
+    mismatches: int = -1
+    max_error: float = float("nan")
 
     @property
     def per_step(self) -> float:
@@ -534,3 +541,43 @@ def export_test_vectors(
         status = np.array([r[1] for r in rows])
         source = "a host build of this float32 export"
     return write_test_vectors(out_dir, controller, y, u, status, precision=precision, prefix=prefix, source=source)
+
+
+def check_on_target(src_dir: str | Path, steps: int, *, prefix: str = "furuta_ctrl", timeout: float = 600.0) -> PilRun:
+    """Build the export and its test vectors for the Cortex-M4F, run it under QEMU, read the self-test's verdict.
+
+    :func:`build_m4` then :func:`run_m4`; the self-test's line (mismatches and the largest difference) is parsed
+    into the result.
+
+    Parameters
+    ----------
+    src_dir : path
+        Directory of the export and its ``<prefix>_test.c`` (:func:`export_test_vectors`).
+    steps : int
+        The number of test vectors.
+    prefix : str
+        The export's prefix.
+    timeout : float
+        Seconds before QEMU is stopped.
+
+    Returns
+    -------
+    PilRun
+        With ``mismatches`` and ``max_error`` set.
+
+    Raises
+    ------
+    ParameterError
+        A tool of :data:`M4_TOOLS` is missing, the build failed, or the target printed no verdict.
+    """
+    missing = missing_tools()
+    if missing:
+        raise ParameterError(
+            f"the processor-in-the-loop run needs {', '.join(missing)} (Debian: gcc-arm-none-eabi, "
+            "libnewlib-arm-none-eabi, qemu-system-arm)"
+        )
+    run = run_m4(build_m4(src_dir, prefix=prefix), steps, timeout=timeout)
+    m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
+    if not m:
+        raise ParameterError(f"the target printed no self-test verdict: {run.output.strip()[:500]!r}")
+    return PilRun(run.returncode, run.output, run.instructions, run.steps, run.ops, int(m[1]), float(m[3]))

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from furutalab._jit import exact_inline_kernel, exact_kernel, inline_kernel
 from furutalab.errors import DimensionError
+from furutalab.numerics.trig import sincos_inline, tanh_inline
 from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, PLANT_SIZE, terms
 
 # Register file shared by the blocks of one controller.
@@ -530,7 +531,7 @@ def _sw_accel(par, p0, E, E_ref, th, thd, phd, cp):  # pragma: no cover - compil
     barrier ``a_lo <= a <= a_hi`` with ``a_hi = k_v (sqrt(2 a_brake (theta_max - theta)) - theta')`` (and its
     mirror), so the arm can always brake before ``+-theta_max``."""
     eps = par[p0 + SW_EPS]
-    a = par[p0 + SW_KE] * (E - E_ref) * np.tanh((phd * cp + par[p0 + SW_KICK] * eps) / eps)
+    a = par[p0 + SW_KE] * (E - E_ref) * tanh_inline((phd * cp + par[p0 + SW_KICK] * eps) / eps)
     a = min(max(a, -par[p0 + SW_AMAX]), par[p0 + SW_AMAX]) - par[p0 + SW_KTH] * th - par[p0 + SW_KTHD] * thd
     v_lo, v_hi = _sw_brake(par, p0, th)
     kv = par[p0 + SW_KV]
@@ -578,7 +579,7 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     """
     pv = par[p0 : p0 + PLANT_SIZE]
     th, ph, thd, phd = y[REG_Y0 + 0], y[REG_Y0 + 1], y[REG_Y0 + 2], y[REG_Y0 + 3]
-    sp, cp = np.sin(ph), np.cos(ph)
+    sp, cp = sincos_inline(ph)  # the C export computes the same bits (numerics.trig)
     M11, M12, M22, r1, r2 = terms(sp, cp, thd, phd, 0.0, 0.0, pv[P_JARM], pv[P_JPEN], pv[P_M], pv[P_R], pv[P_L],
                                   pv[P_C], pv[P_G], pv[P_BP])  # fmt: skip
     mgl = pv[P_M] * pv[P_G] * pv[P_L]
