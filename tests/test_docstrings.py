@@ -46,8 +46,6 @@ PENDING = {
     "furutalab.campaign.report",
     "furutalab.campaign.run",
     "furutalab.campaign.spec",
-    # codegen/ (#30)
-    "furutalab.codegen.c",
     # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
     "furutalab.control.blocks",
     "furutalab.control.controllers",

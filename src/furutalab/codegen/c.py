@@ -54,7 +54,17 @@ PREFIX = "furuta_ctrl"
 
 @dataclass(frozen=True)
 class ExportResult:
-    """The files written and the per-step cost of the exported controller."""
+    """The files written and the per-step cost of the exported controller.
+
+    Attributes
+    ----------
+    header : Path
+        ``<prefix>.h``.
+    source : Path
+        ``<prefix>.c``.
+    cost : dict
+        :func:`cost` of the controller in the export's precision.
+    """
 
     header: Path
     source: Path
@@ -84,8 +94,9 @@ def _dob_tables(c: BuiltinController) -> tuple[dict[int, tuple[int, int]], NDArr
 
 
 def dob_sizes(c: BuiltinController) -> tuple[int, int]:
-    """The number of coefficients and states the disturbance observers of ``c`` hold (a float32 export keeps
-    these, and only these, in double).
+    """Return the number of coefficients and states of the disturbance observers of ``c``.
+
+    A float32 export keeps these, and only these, in double.
 
     Parameters
     ----------
@@ -342,8 +353,10 @@ def export_c(
     command: str = "furutalab.codegen.export_c(controller, out_dir, ...) from Python",
     prefix: str = PREFIX,
 ) -> ExportResult:
-    """Write ``<prefix>.h`` and ``<prefix>.c`` for ``controller`` into ``out_dir`` (each file replaced
-    atomically). The files depend only on the design, the options and the furutalab version (no timestamp).
+    """Write ``<prefix>.h`` and ``<prefix>.c`` for ``controller`` into ``out_dir``.
+
+    Each file is replaced atomically. The files depend only on the design, the options and the furutalab version
+    (no timestamp).
 
     Parameters
     ----------
@@ -362,6 +375,17 @@ def export_c(
     prefix : str
         The C name of the files, functions, types and macros (``<prefix>_step``, ``<PREFIX>_DT``, ...), so that
         two exported controllers link into one firmware.
+
+    Returns
+    -------
+    ExportResult
+        The two files and the controller's :func:`cost`.
+
+    Raises
+    ------
+    ParameterError
+        Not a built-in controller, an unknown precision, another sample time, a bad prefix, a non-finite
+        coefficient, or an ``out_dir`` that cannot be written.
 
     Examples
     --------
@@ -430,10 +454,28 @@ def _block_cost(code: int, par: NDArray[np.float64], p0: int) -> tuple[int, dict
 
 
 def cost(controller: BuiltinController, precision: str = "float64") -> dict[str, Any]:
-    """Per-step cost of a controller on a target: floating-point operations (counted from the C source of each
-    block), transcendental calls, the bytes of state (``sizeof`` the state struct, :func:`state_struct_size`)
-    and of constants (the coefficient and initial-state tables). Measured instruction counts and code sizes on a
-    Cortex-M4F: :mod:`furutalab.codegen.pil`, docs/codegen.md.
+    """Per-step cost of a controller on a target, from its blocks' formulas and its tables.
+
+    The floating-point operations here are each block's formula written out once (the add, sub, mul, div,
+    compare and clip of its C source, one each, loops at their sizes): a static figure. The operations the
+    generated program really executes, by kind and step, are counted by :func:`furutalab.codegen.flops.count_flops`
+    (``furutalab export`` prints those); instruction counts and code sizes on a Cortex-M4F by
+    :mod:`furutalab.codegen.pil` (docs/codegen.md).
+
+    Parameters
+    ----------
+    controller : BuiltinController
+        The controller.
+    precision : {"float64", "float32"}
+        The export's precision.
+
+    Returns
+    -------
+    dict
+        ``precision``; ``flops`` (the static figure above); ``transcendental_calls`` (sin, cos, tanh, sqrt,
+        floor: calls per step, the sine, cosine and tanh being the export's own arithmetic); ``state_bytes``
+        (``sizeof`` the state struct, :func:`state_struct_size`); ``constant_bytes`` (the coefficient and
+        initial-state tables, and in float32 the observers' double tables).
 
     Examples
     --------
@@ -487,8 +529,31 @@ WARN_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 def compile_shared(
     src_dir: str | Path, *, cc: str | None = None, flags: tuple[str, ...] = ("-O2",), prefix: str = PREFIX
 ) -> Path:
-    """Compile the exported controller into a shared library (for ctypes) with the warning flags of
-    :data:`WARN_FLAGS`; raises :class:`ParameterError` with the compiler's message if it fails."""
+    """Compile the exported controller into a shared library (for ctypes).
+
+    With the warning flags of :data:`WARN_FLAGS` (warnings are errors) and ``-lm``.
+
+    Parameters
+    ----------
+    src_dir : path
+        Directory of the export; the library is written there.
+    cc : str, optional
+        The C compiler (default: ``$CC``, else ``cc`` or ``gcc`` on ``PATH``).
+    flags : tuple of str
+        More flags (optimisation, ``-march``, ...).
+    prefix : str
+        The export's prefix.
+
+    Returns
+    -------
+    Path
+        ``lib<prefix>.so``.
+
+    Raises
+    ------
+    ParameterError
+        No compiler, or the compiler failed (its message included).
+    """
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise ParameterError("no C compiler found (install gcc, or set CC)")
@@ -502,9 +567,22 @@ def compile_shared(
 
 
 class CompiledController:
-    """An exported, compiled controller driven through ctypes: ``reset()`` and ``step(t, y)`` as any
-    furutalab controller, so :func:`furutalab.simulate` can run it in the loop; ``status`` is what the C step
-    returned last (the codes of :attr:`BuiltinController.status`)."""
+    """An exported, compiled controller driven through ctypes.
+
+    ``reset()`` and ``step(t, y)`` as any furutalab controller, so :func:`furutalab.simulate` can run it in the
+    loop; ``status`` is what the C step returned last (the codes of :attr:`BuiltinController.status`).
+
+    Parameters
+    ----------
+    lib : path
+        The shared library (:func:`compile_shared`).
+    controller : BuiltinController
+        The exported controller (for its layout, sample time and sensor).
+    precision : {"float64", "float32"}
+        The export's precision.
+    prefix : str
+        The export's prefix.
+    """
 
     def __init__(
         self, lib: str | Path, controller: BuiltinController, precision: str = "float64", prefix: str = PREFIX
@@ -541,13 +619,20 @@ class CompiledController:
         self.reset()
 
     def reset(self) -> None:
+        """Return the C controller to its initial state and clear a latched fault (``<prefix>_reset``)."""
         self._reset(self._state)
         self.status = 0
 
     def arrays(self) -> dict[str, NDArray[Any]]:
-        """Views of the C state struct: ``st``, ``sig``, ``reg`` (and ``dst``, the disturbance observers'
-        double states of a float32 export, concatenated: :func:`dob_sizes`), in the layout of
-        :class:`BuiltinController`'s state and registers."""
+        """Return views of the C state struct.
+
+        Returns
+        -------
+        dict
+            ``st``, ``sig``, ``reg`` in the layout of :class:`BuiltinController`'s state, signals and registers
+            (and ``dst``, the disturbance observers' double states of a float32 export, concatenated:
+            :func:`dob_sizes`).
+        """
         raw = np.frombuffer(memoryview(self._state).cast("B"), dtype=np.uint8)
         nst, nsig, nreg = self._layout
         size = np.dtype(self._np).itemsize
@@ -562,6 +647,20 @@ class CompiledController:
         return out
 
     def step(self, t: float, y: Any) -> Any:
+        """One sample of the C step (``<prefix>_step``); its status in :attr:`status`.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        y : array_like
+            The measurement (``controller.n_measurements`` numbers) [rad, rad/s].
+
+        Returns
+        -------
+        float or ndarray
+            The command [N m] (an array for a multi-input design); 0 while a fault is latched.
+        """
         with np.errstate(over="ignore"):  # a huge measurement becomes an infinity in float32: a fault
             self._y[:] = y
         self.status = int(self._step(self._state, t, self._y.ctypes.data, self._u.ctypes.data))

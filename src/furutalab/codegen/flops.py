@@ -79,9 +79,9 @@ def count_flops(
     >>> ctrl = fl.build("lq", fl.PendulumParams.preset("paper"))
     >>> d = tempfile.mkdtemp()
     >>> _ = export_c(ctrl, d)
-    >>> f = count_flops(d, ctrl, [[0.0, 0.1]] * 3)  # doctest: +SKIP
-    >>> f["mean"]["mul"], f["mean"]["div"]  # doctest: +SKIP
-    (4.0, 0.0)
+    >>> f = count_flops(d, ctrl, [[0.0, 0.1, 0.0, 0.0]] * 3)
+    >>> f["mean"]["mul"], f["mean"]["div"]
+    (5.0, 0.0)
     """
     import jinja2
 

@@ -49,9 +49,11 @@ _C6 = -1.13596475577881948265e-11
 
 @exact_inline_kernel
 def sincos_inline(x):  # pragma: no cover - compiled
-    """Return ``(sin x, cos x)`` computed with the *caller's* arithmetic flags (compiled kernel, inlined at
-    numba-IR level): strict IEEE in the controller blocks, so that the C the code generator writes from
-    :data:`SINCOS_CONSTANTS` (furutalab.codegen) computes the same bits; the loops' fast math elsewhere.
+    """Return ``(sin x, cos x)`` computed with the caller's arithmetic flags.
+
+    A compiled kernel inlined at numba-IR level: strict IEEE in the controller blocks, so that the C the code
+    generator writes from :data:`SINCOS_CONSTANTS` (furutalab.codegen) computes the same bits; the loops' fast
+    math elsewhere.
 
     Parameters
     ----------
@@ -88,8 +90,10 @@ def sincos_inline(x):  # pragma: no cover - compiled
 
 @scalar_kernel
 def sincos(x):  # pragma: no cover - compiled
-    """Return ``(sin x, cos x)``, branch-free, so that loops over runs vectorise (compiled scalar kernel with
-    its own fast-math flags: :func:`sincos_inline` compiled once, wherever it is called from).
+    """Return ``(sin x, cos x)``, branch-free, so that loops over runs vectorise.
+
+    A compiled scalar kernel with its own fast-math flags: :func:`sincos_inline` compiled once, wherever it is
+    called from.
 
     Parameters
     ----------
@@ -206,8 +210,10 @@ _TANH_CLIP = 20.0
 
 @exact_inline_kernel
 def tanh_inline(x):  # pragma: no cover - compiled
-    """``tanh x`` as plain arithmetic, with the caller's arithmetic flags (inlined at numba-IR level), so that
-    the C of :mod:`furutalab.codegen` computes the same bits on every C library.
+    """Return ``tanh x`` as plain arithmetic, with the caller's arithmetic flags.
+
+    Inlined at numba-IR level, so that the C of :mod:`furutalab.codegen` computes the same bits on every C
+    library.
 
     ``tanh |x| = 1 - 2 / (e^(2|x|) + 1)`` with ``|x|`` clipped at 20; ``e^t = 2^k e^r``, ``k = round(t / ln 2)``,
     ``r = t - k ln 2`` (ln 2 in two parts) and ``e^r`` from fdlibm's ``__ieee754_exp`` polynomial, ``2^k`` built
