@@ -525,3 +525,48 @@ def test_cmake_build_runs_the_selftest_on_the_host(tmp_path, capsys):
         assert r.returncode == 0, r.stdout + r.stderr
     out = subprocess.run([str(build / "furuta_ctrl_selftest")], capture_output=True, text=True)
     assert out.returncode == 0 and "0 mismatches" in out.stdout
+
+
+AVR_CORE = Path("/usr/share/arduino/hardware/arduino/avr")
+_UNO_NEED = {"avr-g++": shutil.which("avr-g++"), "make": shutil.which("make"), "arduino-core-avr": AVR_CORE.is_dir()}
+needs_uno = pytest.mark.skipif(
+    not all(_UNO_NEED.values()),
+    reason=f"{', '.join(k for k, v in _UNO_NEED.items() if not v)} missing (Debian: gcc-avr avr-libc arduino-core-avr)",
+)
+
+
+def _uno_build(tmp_path, name, *target, vectors=None):
+    gen, build = tmp_path / f"gen-{name}", tmp_path / f"uno-{name}"
+    argv = ["export", "--controller", name, "--rig", "paper-rig", "--precision", "float32", "--out", str(gen)]
+    assert main(argv + (["--vectors", str(vectors)] if vectors else [])) == 0
+    r = subprocess.run(["make", "-C", str(FIRMWARE), f"GEN={gen}", f"BUILD={build}", *target],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return build, r.stdout
+
+
+@needs_uno
+def test_sketch_builds_for_an_uno_with_strict_warnings(tmp_path):
+    """The sketch with a float32 OFSMC export, built as the IDE builds it for an Uno, the sketch and the export's
+    C under -Wall -Wextra -Werror; it fits the ATmega328P (32 KB flash less the boot loader, 2 KB RAM)."""
+    build, out = _uno_build(tmp_path, "ofsmc")
+    line = next(ln for ln in out.splitlines() if ln.endswith("exported_controller.elf") and ln.split()[0].isdigit())
+    text, data, bss = (int(v) for v in line.split()[:3])
+    assert text + data < 32256 and data + bss < 2048, out
+    assert (build / "exported_controller.hex").stat().st_size > 0
+
+
+SIMAVR = shutil.which("simavr")
+
+
+@needs_uno
+@pytest.mark.skipif(SIMAVR is None or shutil.which("avr-gcc") is None, reason="simavr or avr-gcc is not installed")
+@pytest.mark.parametrize("name", ["lq", "ofsmc"])
+def test_selftest_on_a_simulated_uno_is_bit_exact(name, tmp_path):
+    """The float32 export's test vectors (from a host build) replayed on an emulated ATmega328P (simavr): avr-libc's
+    soft float gives the same bits as the host's IEEE single precision."""
+    build, _ = _uno_build(tmp_path, name, "selftest", vectors=100)
+    r = subprocess.run([SIMAVR, "-m", "atmega328p", "-f", "16000000", str(build / "selftest.elf")],
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    m = re.search(r"selftest: (\d+) mismatches, largest difference (-?\d+) nN m", r.stdout + r.stderr)
+    assert m and int(m[1]) == 0 and int(m[2]) == 0, r.stdout + r.stderr

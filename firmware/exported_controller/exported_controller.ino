@@ -23,9 +23,11 @@
 extern "C" {
 #include "furuta_ctrl.h"
 }
-#include <Encoder.h>  // PJRC's quadrature encoder library
 #if defined(__AVR__)
+#include <avr/interrupt.h>
 #include <avr/wdt.h>
+#else
+#include <Encoder.h>  // PJRC's quadrature encoder library
 #endif
 
 static const float COUNTS_PER_REV = 4096.0f;
@@ -39,7 +41,47 @@ static const unsigned long PERIOD_US = (unsigned long)(FURUTA_CTRL_DT * 1e6f + 0
 enum Mode { DISARMED, RUNNING, TRIPPED };
 enum Trip { TRIP_NONE, TRIP_ARM_LIMIT, TRIP_FAULT, TRIP_DEADLINE, TRIP_WATCHDOG };
 
+#if defined(__AVR__)
+// Quadrature decoding (x4) in interrupts, no library: the arm on INT0/INT1 (pins 2, 3), the pendulum on the
+// pin-change interrupt of pins 4, 5 (PCINT20/21); each edge steps the count by the table of (last AB, new AB).
+struct Quadrature {
+  volatile long count;
+  uint8_t last;
+};
+static Quadrature q_arm = {0, 0}, q_pend = {0, 0};
+static const int8_t QDEC[16] = {0, -1, 1, 0, 1, 0, 0, -1, -1, 0, 0, 1, 0, 1, -1, 0};
+static inline void quad_edge(Quadrature &q, uint8_t ab) {
+  q.count += QDEC[(q.last << 2) | ab];
+  q.last = ab;
+}
+static void arm_edge() { quad_edge(q_arm, (uint8_t)((PIND >> 2) & 3)); }
+ISR(PCINT2_vect) { quad_edge(q_pend, (uint8_t)((PIND >> 4) & 3)); }
+static long counts(Quadrature &q) {
+  noInterrupts();
+  long c = q.count;
+  interrupts();
+  return c;
+}
+static void encoders_begin() {
+  for (int pin = 2; pin <= 5; pin++) pinMode(pin, INPUT_PULLUP);
+  q_arm.last = (uint8_t)((PIND >> 2) & 3);
+  q_pend.last = (uint8_t)((PIND >> 4) & 3);
+  attachInterrupt(digitalPinToInterrupt(2), arm_edge, CHANGE);
+  attachInterrupt(digitalPinToInterrupt(3), arm_edge, CHANGE);
+  PCMSK2 |= _BV(PCINT20) | _BV(PCINT21);
+  PCICR |= _BV(PCIE2);
+}
+static long arm_counts() { return counts(q_arm); }
+static long pend_counts() { return counts(q_pend); }
+#else
 static Encoder arm(2, 3), pend(4, 5);
+static void encoders_begin() {
+  arm.write(0);
+  pend.write(0);
+}
+static long arm_counts() { return arm.read(); }
+static long pend_counts() { return pend.read(); }
+#endif
 static furuta_ctrl_state ctrl;
 static volatile Mode mode = DISARMED;
 static volatile Trip trip = TRIP_NONE;
@@ -112,8 +154,7 @@ void setup() {
   pinMode(PIN_DIR, OUTPUT);
   pinMode(PIN_LED, OUTPUT);
   pinMode(PIN_ARM, INPUT_PULLUP);
-  arm.write(0);
-  pend.write(0);  // the pendulum hangs at rest now
+  encoders_begin();  // zero: the pendulum hangs at rest now
   furuta_ctrl_init(&ctrl);
   clock_begin();
 }
@@ -146,8 +187,8 @@ void loop() {
     return;
   }
   furuta_ctrl_real y[FURUTA_CTRL_NY], u[FURUTA_CTRL_NU];
-  y[0] = 2.0f * (float)M_PI * (float)arm.read() / COUNTS_PER_REV;
-  y[1] = (float)M_PI + 2.0f * (float)M_PI * (float)pend.read() / COUNTS_PER_REV;  // phi = pi hanging
+  y[0] = 2.0f * (float)M_PI * (float)arm_counts() / COUNTS_PER_REV;
+  y[1] = (float)M_PI + 2.0f * (float)M_PI * (float)pend_counts() / COUNTS_PER_REV;  // phi = pi hanging
   if (y[0] > ARM_LIMIT || y[0] < -ARM_LIMIT) {
     do_trip(TRIP_ARM_LIMIT);
     return;
