@@ -102,10 +102,12 @@ class Synced:
 @pytest.mark.parametrize("on_rig", [False, True], ids=["nominal", "rig"])
 @pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
 def test_float32_step_balances_within_a_millinewton_metre(name, on_rig, tmp_path):
+    """The float32 C in the closed loop balances (and swings up); each of its steps is within 2e-4 N m of the
+    float64 Python step from the same state (docs/codegen.md: measured 4e-7 LQ, 3.5e-5 OFSMC/DO, 1e-4 swing-up)."""
     plant, ctrl, sc = _case(name, on_rig)
     sync = Synced(_compiled(ctrl, tmp_path, "float32"), ctrl)
     r = simulate(plant, sync, sc)
-    assert sync.err <= 1e-3
+    assert sync.err <= 2e-4
     assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
 
 
@@ -217,6 +219,21 @@ def test_cost_report_counts_what_the_step_does():
     assert s["flops"] > c["flops"]
 
 
+def test_float32_export_keeps_only_the_observer_in_double(tmp_path):
+    """The float32 observer's double tables are its own 27 coefficients and 11 states, not a copy of the whole
+    table: constants 4 (npar + nst) + 8 (27 + 11) bytes, and the C's double table has 27 entries."""
+    from furutalab.codegen.c import dob_sizes
+
+    ctrl = fl.build("ofsmc_do", RIG.params, rig=RIG.hardware)
+    nd = dob_sizes(ctrl)
+    assert nd == (27, 11) and ctrl.par.size > 100
+    c32 = cost(ctrl, "float32")
+    assert c32["constant_bytes"] == 4 * (ctrl.par.size + ctrl.state0.size) + 8 * sum(nd)
+    src = export_c(ctrl, tmp_path, precision="float32").source.read_text()
+    assert "static const double PARD[27]" in src and "static const double ST0D[11]" in src
+    assert dob_sizes(fl.build("lq", PAPER)) == (0, 0)
+
+
 def test_bad_export_requests(tmp_path):
     ctrl = fl.build("lq", PAPER)
     with pytest.raises(ParameterError, match="designed for dt"):
@@ -237,6 +254,7 @@ def test_bad_export_requests(tmp_path):
         (["export", "--controller", "pid", "--out", "x"], "invalid choice"),
         (["export", "--controller", "lq", "--dt", "0", "--out", "x"], "--dt"),
         (["export", "--controller", "lq", "--out", "/proc/nope"], "cannot be written"),
+        (["export", "--controller", "lq", "--out", "x", "--pil"], "--pil needs --vectors"),
     ],
 )
 def test_export_cli_refuses(argv, msg, capsys):
@@ -249,7 +267,14 @@ def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
     out = tmp_path / "gen"
     assert main(["export", "--controller", "ofsmc_do", "--rig", "paper-rig", "--swingup", "--out", str(out)]) == 0
     first = (out / "furuta_ctrl.c").read_text()
-    assert "flops" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    if CXX:  # counted from the generated program, by kind
+        m = re.search(
+            r"flops per step \(float64, counted from furuta_ctrl.c over 300 closed-loop samples\): (.*)", printed
+        )
+        assert m, printed
+        kinds = dict(kv.rsplit(" ", 1) for kv in m[1].split(", "))
+        assert float(kinds["mul"]) > 100 and float(kinds["trig"]) == 2 and float(kinds["sqrt"]) == 4, printed
     assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
     assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left
@@ -570,3 +595,38 @@ def test_selftest_on_a_simulated_uno_is_bit_exact(name, tmp_path):
                        capture_output=True, text=True, timeout=300)  # fmt: skip
     m = re.search(r"selftest: (\d+) mismatches, largest difference (-?\d+) nN m", r.stdout + r.stderr)
     assert m and int(m[1]) == 0 and int(m[2]) == 0, r.stdout + r.stderr
+
+
+@pytest.mark.slow
+@needs_cxx
+@needs_pil
+@pytest.mark.parametrize("name", ["ofsmc_do", "swingup"])
+def test_flops_counted_on_the_host_agree_with_the_target(name, tmp_path):
+    """The host's count of the generated program against the double operations the Cortex-M4F executes (each a
+    soft-float call there, counted under QEMU): the compiler only removes operations (common subexpressions,
+    x * 2 as x + x), so the target never does more; on the OFSMC/DO, which has none to share, within 3 %."""
+    from furutalab.codegen.flops import count_flops
+
+    plant, ctrl, sc = _case(name, True)
+    export_c(ctrl, tmp_path)
+    y, u, status = pil.reference_vectors(ctrl, plant, 100, sc.x0, substeps=5)
+    host = count_flops(tmp_path, ctrl, y)["mean"]
+    pil.write_test_vectors(tmp_path, ctrl, y, u, status)
+    run = pil.check_on_target(tmp_path, 100)
+    target = run.ops_per_step()
+    assert run.mismatches == 0
+    for h, t in (("add", "f64 add/sub"), ("mul", "f64 mul"), ("div", "f64 div")):
+        assert target[t] <= host[h] + 1e-9, (h, host, target)
+        if name == "ofsmc_do":
+            assert target[t] >= 0.97 * host[h], (h, host, target)
+
+
+@pytest.mark.slow
+@needs_cxx
+@needs_pil
+def test_export_cli_runs_the_pil_and_prints_its_instructions(tmp_path, capsys):
+    argv = ["export", "--controller", "lq", "--rig", "paper-rig", "--vectors", "50", "--pil", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"Cortex-M4F \(QEMU mps2-an386\): (\d+) instructions per step; selftest: 0 mismatches in 50", out)
+    assert m and 100 < int(m[1]) < 20_000 and "flops per step" in out, out
