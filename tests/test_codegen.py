@@ -65,7 +65,7 @@ def test_float64_step_equals_the_python_step_in_the_loop(name, on_rig, tmp_path)
     plant, ctrl, sc = _case(name, on_rig)
     lock = LockStep(_compiled(ctrl, tmp_path, "float64"), ctrl)
     r = simulate(plant, lock, sc)
-    assert lock.err <= 1e-12
+    assert lock.err == 0.0  # the swing-up's sine, cosine and tanh too: the C computes numerics.trig's bits
     assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
 
 
@@ -87,9 +87,11 @@ class Synced:
     def step(self, t, y):
         a = self.c.arrays()
         self.ref.state[:] = a["st"][: self.ref.state.size]
-        if "dst" in a:  # the observer's state is double in the C
+        if "dst" in a:  # the observers' states are double in the C, concatenated
+            d0 = 0
             for s0, n in self.dob:
-                self.ref.state[s0 : s0 + n] = a["dst"][s0 : s0 + n]
+                self.ref.state[s0 : s0 + n] = a["dst"][d0 : d0 + n]
+                d0 += n
         self.ref._reg[:] = a["reg"]
         u = self.c.step(t, y)
         self.err = max(self.err, abs(u - self.ref.step(t, y)))
@@ -100,10 +102,12 @@ class Synced:
 @pytest.mark.parametrize("on_rig", [False, True], ids=["nominal", "rig"])
 @pytest.mark.parametrize("name", ["lq", "ofsmc", "ofsmc_do", "swingup"])
 def test_float32_step_balances_within_a_millinewton_metre(name, on_rig, tmp_path):
+    """The float32 C in the closed loop balances (and swings up); each of its steps is within 2e-4 N m of the
+    float64 Python step from the same state (docs/codegen.md: measured 4e-7 LQ, 3.5e-5 OFSMC/DO, 1e-4 swing-up)."""
     plant, ctrl, sc = _case(name, on_rig)
     sync = Synced(_compiled(ctrl, tmp_path, "float32"), ctrl)
     r = simulate(plant, sync, sc)
-    assert sync.err <= 1e-3
+    assert sync.err <= 2e-4
     assert r.status == "ok" and abs(r.x[-1, 1] - np.round(r.x[-1, 1] / (2 * np.pi)) * 2 * np.pi) < 0.05
 
 
@@ -158,6 +162,53 @@ def test_compiles_for_a_cortex_m4(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
+@needs_cc
+def test_swing_up_trig_is_bit_exact_over_wide_measurements(tmp_path):
+    """Random encoder angles far outside the swing-up's usual range (phi up to +-2000 rad, and the sensor
+    filter's rates from their jumps far beyond any real rate): the C step and the Python step agree bit for bit
+    (sincos_ and tanh_ over that range)."""
+    ctrl = build_swingup("ofsmc_do", PAPER)
+    c = _compiled(ctrl, tmp_path, "float64")
+    rng = np.random.default_rng(3)
+    for k in range(3000):
+        scale = 10.0 ** rng.integers(-3, 4)
+        y = rng.uniform(-1, 1, ctrl.n_measurements) * np.array([1.0, 2.0]) * scale
+        a, b = c.step(k * 1e-3, y), ctrl.step(k * 1e-3, y)
+        assert a == b or (np.isnan(a) and np.isnan(b)), (k, y, a, b)
+        if c.status or ctrl.status:
+            c.reset()
+            ctrl.reset()
+
+
+def test_trig_kernels_against_numpy():
+    from furutalab.numerics.trig import sincos_inline, tanh_inline
+
+    for x in np.concatenate([np.linspace(-1000, 1000, 2001), [0.0, 1e-300, 19.99, 20.0, 25.0, -25.0]]):
+        s, co = sincos_inline(x)
+        assert abs(s - np.sin(x)) <= 2 * np.spacing(1.0) * max(abs(np.sin(x)), 1e-300) + 1e-300
+        assert abs(co - np.cos(x)) <= 2 * np.spacing(1.0) * max(abs(np.cos(x)), 1e-300) + 1e-300
+        assert abs(tanh_inline(x / 50) - np.tanh(x / 50)) <= 2.3e-16
+    assert np.isnan(tanh_inline(np.nan)) and tanh_inline(np.inf) == 1.0 and tanh_inline(-np.inf) == -1.0
+
+
+CXX = shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
+needs_cxx = pytest.mark.skipif(CXX is None, reason="no C++ compiler (g++, clang++): the flops are counted in C++")
+
+
+@needs_cxx
+def test_flops_counted_from_the_program_equal_the_hand_count_of_lq(tmp_path):
+    """LQ on the paper's plant (full state, no sensor filter): state_fb (1 + ny mul, 2 ny + 1 add with the sum
+    into u, 1 compare for the re-seed) and the torque limit (2 compares); nothing else is floating point."""
+    from furutalab.codegen.flops import count_flops
+
+    ctrl = fl.build("lq", PAPER)
+    ny = ctrl.n_measurements
+    export_c(ctrl, tmp_path)
+    f = count_flops(tmp_path, ctrl, np.full((5, ny), 0.01))
+    want = {"add": 2 * ny + 1, "mul": ny + 1, "div": 0, "sqrt": 0, "compare": 3, "trig": 0, "floor/abs": 0}
+    assert {k: f["mean"][k] for k in want} == want and f["max"]["mul"] == ny + 1
+
+
 def test_cost_report_counts_what_the_step_does():
     c = cost(fl.build("ofsmc_do", PAPER))
     assert c["transcendental_calls"] == {"sin": 0, "cos": 0, "tanh": 0, "sqrt": 2, "floor": 0}
@@ -166,6 +217,21 @@ def test_cost_report_counts_what_the_step_does():
     s = cost(build_swingup("ofsmc_do", PAPER), "float32")
     assert s["transcendental_calls"]["sin"] == 1 and s["constant_bytes"] % 4 == 0
     assert s["flops"] > c["flops"]
+
+
+def test_float32_export_keeps_only_the_observer_in_double(tmp_path):
+    """The float32 observer's double tables are its own 27 coefficients and 11 states, not a copy of the whole
+    table: constants 4 (npar + nst) + 8 (27 + 11) bytes, and the C's double table has 27 entries."""
+    from furutalab.codegen.c import dob_sizes
+
+    ctrl = fl.build("ofsmc_do", RIG.params, rig=RIG.hardware)
+    nd = dob_sizes(ctrl)
+    assert nd == (27, 11) and ctrl.par.size > 100
+    c32 = cost(ctrl, "float32")
+    assert c32["constant_bytes"] == 4 * (ctrl.par.size + ctrl.state0.size) + 8 * sum(nd)
+    src = export_c(ctrl, tmp_path, precision="float32").source.read_text()
+    assert "static const double PARD[27]" in src and "static const double ST0D[11]" in src
+    assert dob_sizes(fl.build("lq", PAPER)) == (0, 0)
 
 
 def test_bad_export_requests(tmp_path):
@@ -188,6 +254,7 @@ def test_bad_export_requests(tmp_path):
         (["export", "--controller", "pid", "--out", "x"], "invalid choice"),
         (["export", "--controller", "lq", "--dt", "0", "--out", "x"], "--dt"),
         (["export", "--controller", "lq", "--out", "/proc/nope"], "cannot be written"),
+        (["export", "--controller", "lq", "--out", "x", "--pil"], "--pil needs --vectors"),
     ],
 )
 def test_export_cli_refuses(argv, msg, capsys):
@@ -200,7 +267,14 @@ def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
     out = tmp_path / "gen"
     assert main(["export", "--controller", "ofsmc_do", "--rig", "paper-rig", "--swingup", "--out", str(out)]) == 0
     first = (out / "furuta_ctrl.c").read_text()
-    assert "flops" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    if CXX:  # counted from the generated program, by kind
+        m = re.search(
+            r"flops per step \(float64, counted from furuta_ctrl.c over 300 closed-loop samples\): (.*)", printed
+        )
+        assert m, printed
+        kinds = dict(kv.rsplit(" ", 1) for kv in m[1].split(", "))
+        assert float(kinds["mul"]) > 100 and float(kinds["trig"]) == 2 and float(kinds["sqrt"]) == 4, printed
     assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
     assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left
@@ -400,10 +474,8 @@ def test_processor_in_the_loop_on_an_emulated_cortex_m4(name, precision, tmp_pat
     m = re.search(r"selftest: (\d+) mismatches in (\d+) steps, largest difference (\S+) N m", run.output)
     assert m and int(m[2]) == n, run.output
     bad, err = int(m[1]), float(m[3])
-    if name == "swingup":  # sin, cos and tanh of newlib's libm differ from the host's (glibc) in the last bit
-        assert bad <= n // 100 and err <= (1e-12 if precision == "float64" else 1e-5), run.output
-    else:  # the arithmetic alone: exact
-        assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
+    # exact, the swing-up too: its sine, cosine and tanh are the export's own arithmetic, not newlib's libm
+    assert bad == 0 and err == 0.0 and run.returncode == 0, run.output
     assert 50 < run.per_step < 100_000
     kinds = run.ops_per_step()
     if precision == "float32" and name in ("lq", "ofsmc"):  # no double arithmetic left without the observer
@@ -478,3 +550,83 @@ def test_cmake_build_runs_the_selftest_on_the_host(tmp_path, capsys):
         assert r.returncode == 0, r.stdout + r.stderr
     out = subprocess.run([str(build / "furuta_ctrl_selftest")], capture_output=True, text=True)
     assert out.returncode == 0 and "0 mismatches" in out.stdout
+
+
+AVR_CORE = Path("/usr/share/arduino/hardware/arduino/avr")
+_UNO_NEED = {"avr-g++": shutil.which("avr-g++"), "make": shutil.which("make"), "arduino-core-avr": AVR_CORE.is_dir()}
+needs_uno = pytest.mark.skipif(
+    not all(_UNO_NEED.values()),
+    reason=f"{', '.join(k for k, v in _UNO_NEED.items() if not v)} missing (Debian: gcc-avr avr-libc arduino-core-avr)",
+)
+
+
+def _uno_build(tmp_path, name, *target, vectors=None):
+    gen, build = tmp_path / f"gen-{name}", tmp_path / f"uno-{name}"
+    argv = ["export", "--controller", name, "--rig", "paper-rig", "--precision", "float32", "--out", str(gen)]
+    assert main(argv + (["--vectors", str(vectors)] if vectors else [])) == 0
+    r = subprocess.run(["make", "-C", str(FIRMWARE), f"GEN={gen}", f"BUILD={build}", *target],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return build, r.stdout
+
+
+@needs_uno
+def test_sketch_builds_for_an_uno_with_strict_warnings(tmp_path):
+    """The sketch with a float32 OFSMC export, built as the IDE builds it for an Uno, the sketch and the export's
+    C under -Wall -Wextra -Werror; it fits the ATmega328P (32 KB flash less the boot loader, 2 KB RAM)."""
+    build, out = _uno_build(tmp_path, "ofsmc")
+    line = next(ln for ln in out.splitlines() if ln.endswith("exported_controller.elf") and ln.split()[0].isdigit())
+    text, data, bss = (int(v) for v in line.split()[:3])
+    assert text + data < 32256 and data + bss < 2048, out
+    assert (build / "exported_controller.hex").stat().st_size > 0
+
+
+SIMAVR = shutil.which("simavr")
+
+
+@needs_uno
+@pytest.mark.skipif(SIMAVR is None or shutil.which("avr-gcc") is None, reason="simavr or avr-gcc is not installed")
+@pytest.mark.parametrize("name", ["lq", "ofsmc"])
+def test_selftest_on_a_simulated_uno_is_bit_exact(name, tmp_path):
+    """The float32 export's test vectors (from a host build) replayed on an emulated ATmega328P (simavr): avr-libc's
+    soft float gives the same bits as the host's IEEE single precision."""
+    build, _ = _uno_build(tmp_path, name, "selftest", vectors=100)
+    r = subprocess.run([SIMAVR, "-m", "atmega328p", "-f", "16000000", str(build / "selftest.elf")],
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    m = re.search(r"selftest: (\d+) mismatches, largest difference (-?\d+) nN m", r.stdout + r.stderr)
+    assert m and int(m[1]) == 0 and int(m[2]) == 0, r.stdout + r.stderr
+
+
+@pytest.mark.slow
+@needs_cxx
+@needs_pil
+@pytest.mark.parametrize("name", ["ofsmc_do", "swingup"])
+def test_flops_counted_on_the_host_agree_with_the_target(name, tmp_path):
+    """The host's count of the generated program against the double operations the Cortex-M4F executes (each a
+    soft-float call there, counted under QEMU): the compiler only removes operations (common subexpressions,
+    x * 2 as x + x), so the target never does more; on the OFSMC/DO, which has none to share, within 3 %."""
+    from furutalab.codegen.flops import count_flops
+
+    plant, ctrl, sc = _case(name, True)
+    export_c(ctrl, tmp_path)
+    y, u, status = pil.reference_vectors(ctrl, plant, 100, sc.x0, substeps=5)
+    host = count_flops(tmp_path, ctrl, y)["mean"]
+    pil.write_test_vectors(tmp_path, ctrl, y, u, status)
+    run = pil.check_on_target(tmp_path, 100)
+    target = run.ops_per_step()
+    assert run.mismatches == 0
+    for h, t in (("add", "f64 add/sub"), ("mul", "f64 mul"), ("div", "f64 div")):
+        assert target[t] <= host[h] + 1e-9, (h, host, target)
+        if name == "ofsmc_do":
+            assert target[t] >= 0.97 * host[h], (h, host, target)
+
+
+@pytest.mark.slow
+@needs_cxx
+@needs_pil
+def test_export_cli_runs_the_pil_and_prints_its_instructions(tmp_path, capsys):
+    argv = ["export", "--controller", "lq", "--rig", "paper-rig", "--vectors", "50", "--pil", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"Cortex-M4F \(QEMU mps2-an386\): (\d+) instructions per step; selftest: 0 mismatches in 50", out)
+    assert m and 100 < int(m[1]) < 20_000 and "flops per step" in out, out
