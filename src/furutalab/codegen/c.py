@@ -35,12 +35,12 @@ from furutalab.control.blocks import (
     BLK_TABLE,
     BLK_VEL_PI,
     OF_EXT,
-    OF_HEADER,
     OF_M,
     OF_NW,
     OF_P,
+    OFSMC_MATRICES,
     n_registers,
-    ofsmc_sizes,
+    ofsmc_layout,
 )
 from furutalab.control.controllers import BuiltinController
 from furutalab.errors import ParameterError
@@ -62,11 +62,10 @@ class ExportResult:
 
 
 def _of_offsets(par: NDArray[np.float64], p0: int) -> list[int]:
-    """Start of each OFSMC matrix in the parameter vector (as the compiled block computes them)."""
+    """Start of each OFSMC matrix in the parameter vector (from the block's declared layout)."""
     m, p, nw = int(par[p0 + OF_M]), int(par[p0 + OF_P]), int(par[p0 + OF_NW])
-    pa = p + m if par[p0 + OF_EXT] > 0.5 else p
-    sizes = ofsmc_sizes.py_func(m, p, nw, pa)
-    return [int(v) for v in p0 + OF_HEADER + np.concatenate([[0], np.cumsum(sizes)[:-1]])]
+    lay = ofsmc_layout(m, p, nw, par[p0 + OF_EXT] > 0.5)
+    return [p0 + lay.offset(name) for name in OFSMC_MATRICES]
 
 
 def _calls(c: BuiltinController) -> tuple[list[str], list[list[int]]]:

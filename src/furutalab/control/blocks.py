@@ -13,27 +13,66 @@ import numpy as np
 from numpy.typing import NDArray
 
 from furutalab._jit import exact_inline_kernel, exact_kernel, inline_kernel
-from furutalab.errors import DimensionError
+from furutalab.numerics.layout import Layout
+from furutalab.plant.layouts import PLANT
 from furutalab.plant.model import P_BP, P_C, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, PLANT_SIZE, terms
 
-# Register file shared by the blocks of one controller.
-# REG_U: torque command being built; REG_UAPP: the final (software-saturated) command of the last
-# sample; REG_VEL: the arm-rate estimate of the balance law (for friction compensation); REG_Y0..: the
-# working measurement the blocks read, the last slots of the register file: [theta, phi, theta_dot, phi_dot]
-# for the pendulum (a front-end filter may overwrite it with filtered angles and velocity estimates), or all
-# p outputs of a general system (the register file then has REG_Y0 + p slots, see n_registers).
-REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT = 0, 1, 2, 3, 4
-# swing-up supervisor: mode (0 swing-up, 1 balance), the swing-up torque, a one-sample request to re-seed
-# the balance law at the catch, and the DOB suppression (1 = off, faded to 0 after the catch)
-REG_MODE, REG_USW, REG_RESEED, REG_DOB_OFF = 10, 11, 12, 13
-REG_Y0 = 14
+#: The register file shared by the blocks of one controller. ``u``: the torque command being built; ``t``: the
+#: time; ``u_applied``: the final (software-saturated) command of the last sample; ``vel``: the arm-rate estimate
+#: of the balance law (for friction compensation); ``d_hat``: the DOB's estimate; ``spare``: unused (kept, so the
+#: offsets stay those of the C export); the swing-up supervisor's ``mode`` (0 swing-up, 1 balance), its torque
+#: ``u_swing``, a one-sample request ``reseed`` to re-seed the balance law at the catch, and ``dob_off``, the DOB
+#: suppression (1 = off, faded to 0 after the catch); last, ``y``: the working measurement the blocks read,
+#: [theta, phi, theta_dot, phi_dot] for the pendulum (a front-end filter may overwrite it with filtered angles and
+#: velocity estimates), or all p outputs of a general system (then ``y`` has p entries, see :func:`registers`).
+REGISTERS = Layout(
+    "register file",
+    (("u", 1), ("t", 1), ("u_applied", 1), ("vel", 1), ("d_hat", 1), ("spare", 5), ("mode", 1), ("u_swing", 1),
+     ("reseed", 1), ("dob_off", 1), ("y", 4)),
+)  # fmt: skip
+REG_U, REG_T, REG_UAPP, REG_VEL, REG_DHAT = REGISTERS.offsets("u", "t", "u_applied", "vel", "d_hat")
+REG_MODE, REG_USW, REG_RESEED, REG_DOB_OFF = REGISTERS.offsets("mode", "u_swing", "reseed", "dob_off")
+REG_Y0 = REGISTERS.offset("y")
 #: size of the register file of a pendulum controller (four working-measurement slots)
-N_REG = REG_Y0 + 4
+N_REG = REGISTERS.size
+
+
+def registers(n_measurements: int) -> Layout:
+    """The register file of a controller that reads ``n_measurements`` outputs (at least four ``y`` slots).
+
+    Parameters
+    ----------
+    n_measurements : int
+        Number of measured outputs.
+
+    Returns
+    -------
+    Layout
+        :data:`REGISTERS` with ``y`` of ``max(4, n_measurements)`` entries.
+
+    Examples
+    --------
+    >>> from furutalab.control.blocks import N_REG, registers
+    >>> registers(2).size == N_REG, registers(6).field_size("y")
+    (True, 6)
+    """
+    return Layout("register file", (*REGISTERS.fields[:-1], ("y", max(4, int(n_measurements)))))
 
 
 def n_registers(n_measurements: int) -> int:
-    """Size of the register file of a controller that reads ``n_measurements`` outputs."""
-    return REG_Y0 + max(4, int(n_measurements))
+    """Size of the register file of a controller that reads ``n_measurements`` outputs.
+
+    Parameters
+    ----------
+    n_measurements : int
+        Number of measured outputs.
+
+    Returns
+    -------
+    int
+        ``registers(n_measurements).size``.
+    """
+    return registers(n_measurements).size
 
 
 BLK_STATE_FB, BLK_SAT, BLK_OFSMC, BLK_DOB, BLK_FC, BLK_LPF, BLK_SWING, BLK_SELECT = 1, 2, 3, 4, 5, 6, 7, 8
@@ -45,8 +84,11 @@ BLK_TABLE, BLK_VEL_PI = 9, 10
 
 #: OFSMC header (scalars), then the matrices of OFSMC_MATRICES, row-major, with the sizes of `ofsmc_sizes`
 OFSMC_HEADER = ("m", "p", "nw", "ext", "dt", "rho0", "rho_k1", "delta", "zlim", "start", "zdelay", "vel")
-OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = range(12)
-OF_HEADER = len(OFSMC_HEADER)
+OFSMC_HEAD = Layout.scalars("OFSMC header", OFSMC_HEADER)
+OF_M, OF_P, OF_NW, OF_EXT, OF_DT, OF_RHO0, OF_RHOK1, OF_DELTA, OF_ZLIM, OF_START, OF_ZDELAY, OF_VEL = (
+    OFSMC_HEAD.offsets(*OFSMC_HEADER)
+)
+OF_HEADER = OFSMC_HEAD.size
 OFSMC_MATRICES = ("Ad", "B0", "B1", "W0", "Gw", "Gy", "Sw", "Sy", "P", "Linv", "Z0", "vw", "vy", "Wx")
 #: (m, p, nw) of every built-in pendulum design, with the dynamic extension: one torque, the two encoder angles, a
 #: compensator of order n - p = 2. The block runs these with the sizes as compile-time constants (docs/simulation.md,
@@ -103,12 +145,13 @@ SWING_FIELDS = (
 )
 #: entries of each swing-up field: scalars, then the catch region's 4 x 4 Lyapunov matrix P (row-major)
 SWING_SIZES = (1,) * (len(SWING_FIELDS) - 1) + (16,)
+#: the swing-up block's parameters: the design model's plant vector (:data:`furutalab.plant.layouts.PLANT`), then
+#: :data:`SWING_FIELDS`
+SWING = Layout("swing-up parameters", (("plant", PLANT), *zip(SWING_FIELDS, SWING_SIZES, strict=True)))
 SW_KE, SW_AMAX, SW_EREF, SW_KTH, SW_KTHD, SW_EPS, SW_CANG, SW_CEN, SW_FANG, SW_CLIP, SW_FADE, SW_DT, SW_LIM, SW_RATE = (
-    PLANT_SIZE + i for i in range(14)
+    SWING.offsets(*SWING_FIELDS[:14])
 )
-SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_KAPEX, SW_P = (
-    PLANT_SIZE + 14 + i for i in range(9)
-)
+SW_KICK, SW_THMAX, SW_ABRK, SW_KV, SW_BEMF, SW_CCATCH, SW_CFALL, SW_KAPEX, SW_P = SWING.offsets(*SWING_FIELDS[14:])
 #: the swing-up block's state: mode, phi offset, fade time, theta offset, the energy target's apex correction, and
 #: the sign of phi' last seen beyond the apex detector's dead band
 SWING_STATE = 6
@@ -119,6 +162,7 @@ APEX_BAND = 10.0
 
 #: DOB: header, then the filter polynomials (in z^-1) of DOB_ARRAYS with the sizes of `dob_sizes`
 DOB_HEADER = ("ny", "nu", "delay")
+DOB_HEAD = Layout.scalars("DOB header", DOB_HEADER)
 DOB_ARRAYS = ("b_theta", "b_phi", "a_y", "b_u", "a_u")
 #: (ny, nu) of the built-in Q filter (third order, torque path of the fifth order), run with constant sizes
 DOB_PENDULUM = (3, 5)
@@ -133,42 +177,224 @@ def dob_sizes(ny, nu):  # pragma: no cover - compiled
 #: sensor filter: per axis [angle_f, rate_f] = C z + D u, z+ = A z + B u; z_ss = (I - A)^-1 B; replace_angles
 LPF_FIELDS = ("A", "B", "C", "D", "z_ss", "replace_angles")
 LPF_SIZES = (4, 2, 4, 2, 2, 1)
-LPF_A, LPF_B, LPF_C, LPF_D, LPF_ZSS, LPF_REPLACE = (sum(LPF_SIZES[:i]) for i in range(len(LPF_SIZES)))
+LPF = Layout("sensor filter parameters", tuple(zip(LPF_FIELDS, LPF_SIZES, strict=True)))
+LPF_A, LPF_B, LPF_C, LPF_D, LPF_ZSS, LPF_REPLACE = LPF.offsets(*LPF_FIELDS)
+
+#: the blocks with a fixed number of parameters: the software torque limit [N m], the friction compensator's
+#: ``T_c_hat`` [N m] and ramp width ``v_c`` [rad/s], the selector (one unused entry)
+SAT = Layout.scalars("torque limit parameters", ("limit",))
+FC = Layout.scalars("friction compensation parameters", ("T_c_hat", "v_c"))
+SELECT = Layout.scalars("selector parameters", ("unused",))
+
+
+def ofsmc_layout(m: int, p: int, nw: int, ext: bool) -> Layout:
+    """The OFSMC block's parameters for a design of ``m`` inputs, ``p`` outputs and compensator order ``nw``.
+
+    Parameters
+    ----------
+    m, p, nw : int
+        Inputs, measured outputs, compensator order.
+    ext : bool
+        Whether the design has the dynamic extension (then ``pa = p + m`` channels feed the compensator).
+
+    Returns
+    -------
+    Layout
+        ``header`` (:data:`OFSMC_HEAD`), then :data:`OFSMC_MATRICES` with the sizes of :func:`ofsmc_sizes`, the
+        offsets the block's kernel computes.
+
+    Examples
+    --------
+    >>> from furutalab.control.blocks import OF_HEADER, ofsmc_layout
+    >>> lay = ofsmc_layout(1, 2, 2, True)
+    >>> lay.offset("Ad") == OF_HEADER, lay.field_size("B0")  # nw x (p + m)
+    (True, 6)
+    """
+    pa = p + m if ext else p
+    sizes = ofsmc_sizes.py_func(m, p, nw, pa)
+    return Layout("OFSMC parameters", (("header", OFSMC_HEAD), *zip(OFSMC_MATRICES, sizes, strict=True)))
+
+
+def dob_layout(ny: int, nu: int) -> Layout:
+    """The DOB block's parameters for Q filters of order ``ny`` (angle paths) and ``nu`` (torque path).
+
+    Parameters
+    ----------
+    ny, nu : int
+        The filters' orders.
+
+    Returns
+    -------
+    Layout
+        ``header`` (:data:`DOB_HEADER`), then :data:`DOB_ARRAYS` with the sizes of :func:`dob_sizes`.
+
+    Examples
+    --------
+    >>> from furutalab.control.blocks import dob_layout
+    >>> dob_layout(3, 5).size  # 3 header entries, 3 x 4 angle-path and 2 x 6 torque-path coefficients
+    27
+    """
+    sizes = dob_sizes.py_func(int(ny), int(nu))
+    return Layout("DOB parameters", (("header", DOB_HEAD), *zip(DOB_ARRAYS, sizes, strict=True)))
+
+
+def state_fb_layout(ny: int) -> Layout:
+    """The state-feedback block's parameters: ``ny``, the gain ``K``, the reference ``y_ref`` and ``k_prev``.
+
+    Parameters
+    ----------
+    ny : int
+        Number of fed-back measurements.
+
+    Returns
+    -------
+    Layout
+        ``(("ny", 1), ("K", ny), ("y_ref", ny), ("k_prev", 1))``.
+
+    Examples
+    --------
+    >>> from furutalab.control.blocks import state_fb_layout
+    >>> state_fb_layout(4).offsets("K", "y_ref", "k_prev")
+    (1, 5, 9)
+    """
+    return Layout("state feedback parameters", (("ny", 1), ("K", ny), ("y_ref", ny), ("k_prev", 1)))
+
+
+def table_layout(n: int) -> Layout:
+    """The torque table's parameters: its length ``n``, then the ``n`` torques [N m].
+
+    Parameters
+    ----------
+    n : int
+        Number of entries.
+
+    Returns
+    -------
+    Layout
+        ``(("n", 1), ("u", n))``.
+    """
+    return Layout("torque table parameters", (("n", 1), ("u", n)))
+
+
+def vel_pi_layout(n_levels: int) -> Layout:
+    """The velocity PI loop's parameters: ``k_p``, ``T_i`` [s], ``dt`` [s], ``hold`` [s], ``n_levels``, the levels.
+
+    Parameters
+    ----------
+    n_levels : int
+        Number of set points of the staircase.
+
+    Returns
+    -------
+    Layout
+        The scalars, then ``("levels", n_levels)`` [rad/s].
+    """
+    head = tuple((n, 1) for n in ("k_p", "T_i", "dt", "hold", "n_levels"))
+    return Layout("velocity PI parameters", (*head, ("levels", n_levels)))
+
+
+#: the built-in full-state LQ (four states): where the state-feedback block and the engine's LQ loop
+#: (``furutalab.sim.engine.lq_chain``) read the gain, the reference and the delay gain
+SFB4 = state_fb_layout(4)
+SFB_K, SFB_REF, SFB_KPREV = SFB4.offsets("K", "y_ref", "k_prev")
 
 
 def pack(names: tuple[str, ...], values: dict[str, Any], sizes: tuple[int, ...] | None = None) -> NDArray[np.float64]:
-    """Concatenate ``values`` in the declared order of ``names``; with ``sizes``, check every entry's size."""
-    missing = sorted(set(names) - set(values))
-    extra = sorted(set(values) - set(names))
-    if missing or extra:
-        raise DimensionError(f"block parameters: missing {missing}, unexpected {extra}")
-    parts = [np.asarray(values[n], dtype=np.float64).ravel() for n in names]
-    if sizes is not None:
-        for n, a, s in zip(names, parts, sizes, strict=True):
-            if a.size != s:
-                raise DimensionError(f"block parameter {n!r} must have {s} entries, got {a.size}")
-    return np.concatenate(parts) if parts else np.zeros(0)
+    """Concatenate ``values`` in the declared order of ``names``; with ``sizes``, check every entry's size.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The fields, in order.
+    values : dict
+        A value per field.
+    sizes : tuple of int, optional
+        Each field's number of entries; without it any size is taken.
+
+    Returns
+    -------
+    ndarray
+        The values, flattened and concatenated.
+
+    Raises
+    ------
+    DimensionError
+        If a field is missing or unexpected, or has the wrong size.
+    """
+    if sizes is None:
+        sizes = tuple(np.asarray(values[n]).size if n in values else 1 for n in names)
+    return Layout("block parameters", tuple(zip(names, sizes, strict=True))).pack(values)
 
 
 def pack_ofsmc(header: dict[str, float], matrices: dict[str, Any]) -> NDArray[np.float64]:
-    """The OFSMC parameter vector: :data:`OFSMC_HEADER` then :data:`OFSMC_MATRICES` (sizes checked)."""
-    m, p, nw = int(header["m"]), int(header["p"]), int(header["nw"])
-    pa = p + m if header["ext"] > 0.5 else p
-    sizes = ofsmc_sizes.py_func(m, p, nw, pa)
-    return np.concatenate([pack(OFSMC_HEADER, header), pack(OFSMC_MATRICES, matrices, sizes)])
+    """The OFSMC parameter vector: :data:`OFSMC_HEADER` then :data:`OFSMC_MATRICES` (:func:`ofsmc_layout`).
+
+    Parameters
+    ----------
+    header : dict of str to float
+        The fields of :data:`OFSMC_HEADER`.
+    matrices : dict of str to array_like
+        The matrices of :data:`OFSMC_MATRICES`, of the sizes of :func:`ofsmc_sizes`.
+
+    Returns
+    -------
+    ndarray
+        The block's parameters.
+
+    Raises
+    ------
+    DimensionError
+        If a field is missing or unexpected, or a matrix has the wrong size.
+    """
+    lay = ofsmc_layout(int(header["m"]), int(header["p"]), int(header["nw"]), header["ext"] > 0.5)
+    return lay.pack({"header": OFSMC_HEAD.pack(header), **matrices})
 
 
 def pack_dob(header: dict[str, float], arrays: dict[str, Any]) -> NDArray[np.float64]:
-    """The DOB parameter vector: :data:`DOB_HEADER` then :data:`DOB_ARRAYS` (sizes checked)."""
-    sizes = dob_sizes.py_func(int(header["ny"]), int(header["nu"]))
-    return np.concatenate([pack(DOB_HEADER, header), pack(DOB_ARRAYS, arrays, sizes)])
+    """The DOB parameter vector: :data:`DOB_HEADER` then :data:`DOB_ARRAYS` (:func:`dob_layout`).
+
+    Parameters
+    ----------
+    header : dict of str to float
+        ``ny``, ``nu`` (the filters' orders) and ``delay`` (0 or 1 sample).
+    arrays : dict of str to array_like
+        The filter polynomials of :data:`DOB_ARRAYS`.
+
+    Returns
+    -------
+    ndarray
+        The block's parameters.
+
+    Raises
+    ------
+    DimensionError
+        If a field is missing or unexpected, or an array has the wrong size.
+    """
+    lay = dob_layout(int(header["ny"]), int(header["nu"]))
+    return lay.pack({"header": DOB_HEAD.pack(header), **arrays})
 
 
 def pack_swing(plant: NDArray[np.float64], fields: dict[str, float]) -> NDArray[np.float64]:
-    """The swing-up parameter vector: the design model's plant vector, then :data:`SWING_FIELDS`."""
-    if plant.size != PLANT_SIZE:
-        raise DimensionError(f"the plant vector must have {PLANT_SIZE} entries, got {plant.size}")
-    return np.concatenate([plant, pack(SWING_FIELDS, fields, SWING_SIZES)])
+    """The swing-up parameter vector (:data:`SWING`): the design model's plant vector, then :data:`SWING_FIELDS`.
+
+    Parameters
+    ----------
+    plant : ndarray, shape (PLANT_SIZE,)
+        The design model's plant vector (:func:`furutalab.plant.model.plant_vector`).
+    fields : dict
+        The fields of :data:`SWING_FIELDS` (``P``: the catch region's 4 x 4 matrix).
+
+    Returns
+    -------
+    ndarray
+        The block's parameters (``SWING.size`` entries).
+
+    Raises
+    ------
+    DimensionError
+        If the plant vector or a field has the wrong size, or a field is missing or unexpected.
+    """
+    return SWING.pack({"plant": plant, **fields})
 
 
 # --------------------------------------------------------------------------------------------- blocks
@@ -182,9 +408,9 @@ def _blk_state_fb(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compi
     ny = int(par[p0])
     if reg[REG_RESEED] > 0.5:
         st[s0] = reg[REG_UAPP]  # bumpless hand-over: the delayed command is the torque now on its way
-    acc = -par[p0 + 1 + 2 * ny] * st[s0]
+    acc = -par[p0 + SFB_K + 2 * ny] * st[s0]
     for i in range(ny):
-        acc -= par[p0 + 1 + i] * (y[REG_Y0 + i] - par[p0 + 1 + ny + i])
+        acc -= par[p0 + SFB_K + i] * (y[REG_Y0 + i] - par[p0 + SFB_K + ny + i])
     st[s0] = acc
     sig[g0] = acc
     reg[REG_U] += acc

@@ -31,17 +31,21 @@ from furutalab.control.blocks import (
     BLK_STATE_FB,
     BLK_TABLE,
     BLK_VEL_PI,
-    LPF_FIELDS,
-    LPF_SIZES,
+    FC,
+    LPF,
     OFSMC_MATRICES,
+    SAT,
     controller_step,
     n_registers,
-    pack,
     pack_dob,
     pack_ofsmc,
+    state_fb_layout,
+    table_layout,
+    vel_pi_layout,
 )
 from furutalab.control.lq import LQDesign
 from furutalab.errors import DimensionError, ParameterError
+from furutalab.numerics.layout import Layout
 
 if TYPE_CHECKING:
     from furutalab.control.dob import DOBDesign
@@ -55,6 +59,7 @@ __all__ = [
     "Block",
     "BuiltinController",
     "build_lq",
+    "program_layout",
     "controller_step",
     "SENSORS",
     "STATUS_OK",
@@ -88,6 +93,31 @@ class Block:
     par: NDArray[np.float64]
     state0: NDArray[np.float64]
     signals: tuple[str, ...]
+
+
+def program_layout(name: str, sizes: Sequence[int]) -> Layout:
+    """The layout of a program's concatenated block vectors: block ``i``'s as field ``"i"``, then a ``"spare"``
+    entry (so that no vector is empty).
+
+    Parameters
+    ----------
+    name : str
+        What the vector is (``"controller parameters"``, ``"controller state"``).
+    sizes : sequence of int
+        Each block's number of entries, in program order.
+
+    Returns
+    -------
+    Layout
+        The fields ``"0"``, ``"1"``, ... and ``"spare"``; their offsets are the program's ``poff`` / ``soff``.
+
+    Examples
+    --------
+    >>> from furutalab.control.controllers import program_layout
+    >>> program_layout("controller parameters", [10, 1]).offsets("0", "1", "spare")
+    (0, 10, 11)
+    """
+    return Layout(name, (*((str(i), int(n)) for i, n in enumerate(sizes)), ("spare", 1)))
 
 
 class BuiltinController:
@@ -127,10 +157,13 @@ class BuiltinController:
         self.description = dict(description or {})
         self.blocks = tuple(blocks)
         self.codes = np.array([b.code for b in self.blocks], dtype=np.int64)
-        self.par = np.concatenate([b.par for b in self.blocks] + [np.zeros(1)])
-        self.poff = np.cumsum([0] + [b.par.size for b in self.blocks])[:-1].astype(np.int64)
-        self.state0 = np.concatenate([b.state0 for b in self.blocks] + [np.zeros(1)])
-        self.soff = np.cumsum([0] + [b.state0.size for b in self.blocks])[:-1].astype(np.int64)
+        #: the program's parameter and state vectors: each block's at its place, then one spare entry
+        self.par_layout = program_layout("controller parameters", [b.par.size for b in self.blocks])
+        self.state_layout = program_layout("controller state", [b.state0.size for b in self.blocks])
+        self.par = self.par_layout.pack({str(i): b.par for i, b in enumerate(self.blocks)}, fill=0.0)
+        self.poff = np.array([self.par_layout.offset(str(i)) for i in range(len(self.blocks))], dtype=np.int64)
+        self.state0 = self.state_layout.pack({str(i): b.state0 for i, b in enumerate(self.blocks)}, fill=0.0)
+        self.soff = np.array([self.state_layout.offset(str(i)) for i in range(len(self.blocks))], dtype=np.int64)
         names: list[str] = []
         for b in self.blocks:
             names.extend(b.signals)
@@ -218,7 +251,7 @@ def lpf_block(omega_n: float = 100.0, zeta: float = 0.7, dt: float = 1e-3, *, re
     Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), Ts, method="bilinear")
     zss = np.linalg.solve(np.eye(2) - Ad, Bd)[:, 0]
     values = {"A": Ad, "B": Bd, "C": Cd, "D": Dd, "z_ss": zss, "replace_angles": float(replace_angles)}
-    par = pack(LPF_FIELDS, values, LPF_SIZES)
+    par = LPF.pack(values)
     return Block(BLK_LPF, par, np.zeros(5), ("theta_f", "phi_f", "theta_dot_f", "phi_dot_f"))
 
 
@@ -228,7 +261,7 @@ def playback(u: ArrayLike, *, dt: float = 1e-3, name: str = "playback") -> Built
     a = np.asarray(u, dtype=np.float64).ravel()
     if a.size == 0 or not np.all(np.isfinite(a)):
         raise ParameterError(f"u must be a non-empty finite sequence, got {a.size} values")
-    blk = Block(BLK_TABLE, np.concatenate([[a.size], a]), np.zeros(1), ("u_table",))
+    blk = Block(BLK_TABLE, table_layout(a.size).pack({"n": a.size, "u": a}), np.zeros(1), ("u_table",))
     return BuiltinController(name, [blk], dt=dt, sensor="encoders")
 
 
@@ -238,7 +271,7 @@ def velocity_staircase(
     """PI velocity control on the sensor filter's arm rate through a staircase of set points [rad/s], each
     held ``hold`` s (docs/identification.md: K_p = 1 N m s/rad, T_i = 0.2 s)."""
     lv = np.asarray(levels, dtype=np.float64).ravel()
-    par = np.concatenate([[kp, ti, dt, hold, lv.size], lv])
+    par = vel_pi_layout(lv.size).pack({"k_p": kp, "T_i": ti, "dt": dt, "hold": hold, "n_levels": lv.size, "levels": lv})
     blocks = [lpf_block(100.0, 0.7, dt), Block(BLK_VEL_PI, par, np.zeros(2), ("v_ref", "v_hat"))]
     return BuiltinController("velocity_staircase", blocks, dt=dt, sensor="encoders")
 
@@ -253,8 +286,13 @@ def _dob_block(dob: Any) -> Block:
     return Block(BLK_DOB, par.astype(np.float64), st0, ("d_hat",))
 
 
+def _state_fb(K: NDArray[np.float64], ref: NDArray[np.float64], k_prev: float) -> NDArray[np.float64]:
+    """The state-feedback block's parameters (:func:`furutalab.control.blocks.state_fb_layout`)."""
+    return state_fb_layout(K.size).pack({"ny": K.size, "K": K, "y_ref": ref, "k_prev": k_prev})
+
+
 def _fc_block(fc: Any) -> Block:
-    return Block(BLK_FC, np.array([fc.T_c_hat, fc.v_c], dtype=np.float64), np.zeros(0), ("u_fc",))
+    return Block(BLK_FC, FC.pack({"T_c_hat": fc.T_c_hat, "v_c": fc.v_c}), np.zeros(0), ("u_fc",))
 
 
 def assemble(
@@ -282,7 +320,7 @@ def assemble(
     if friction_comp is not None:
         blocks.append(_fc_block(friction_comp))
         desc["friction_comp"] = friction_comp.to_dict()
-    blocks.append(Block(BLK_SAT, np.array([lim]), np.zeros(0), ("u_sat",)))
+    blocks.append(Block(BLK_SAT, SAT.pack({"limit": lim}), np.zeros(0), ("u_sat",)))
     desc["torque_limit"] = lim
     return BuiltinController(name, blocks, dt=dt, sensor=sensor, description=desc, n_measurements=n_measurements)
 
@@ -332,7 +370,7 @@ def build_lq(
     if K.size != 4:
         raise DimensionError(f"lq_design.K must have 4 entries for the pendulum, got {K.size}")
     ref = np.zeros(4) if x_ref is None else array("x_ref", x_ref, (4,))
-    fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, ref, [0.0]]), np.zeros(1), ("u_fb",))
+    fb = Block(BLK_STATE_FB, _state_fb(K, ref, 0.0), np.zeros(1), ("u_fb",))
     desc = {
         "law": "LQ state feedback",
         "kind": lq_design.kind,
@@ -715,7 +753,7 @@ def _build(
     front = lpf_block(100.0, 0.7, dt, replace_angles=filtered)
     if "naive" in mods:
         K = lq_design(lin, Q, R).K.ravel()  # the continuous gain, as if the loop were continuous and undelayed
-        fb = Block(BLK_STATE_FB, np.concatenate([[4.0], K, np.zeros(4), [0.0]]), np.zeros(1), ("u_fb",))
+        fb = Block(BLK_STATE_FB, _state_fb(K, np.zeros(4), 0.0), np.zeros(1), ("u_fb",))
         desc = {"law": "continuous LQ gain on the sensor filter's angles and rates, no delay compensation",
                 "kind": "continuous", "K": K.tolist()}  # fmt: skip
         return assemble(name, [front, fb], dt=dt, sensor="encoders", torque_limit=lim, description=desc)
@@ -733,9 +771,7 @@ def _build(
         )
     d = lq_design(lin, Q, R, dt=dt, delay=bool(delay))
     K = d.K.ravel()
-    fb = Block(
-        BLK_STATE_FB, np.concatenate([[4.0], K[:4], np.zeros(4), [K[4] if delay else 0.0]]), np.zeros(1), ("u_fb",)
-    )
+    fb = Block(BLK_STATE_FB, _state_fb(K[:4], np.zeros(4), K[4] if delay else 0.0), np.zeros(1), ("u_fb",))
     desc = {
         "law": "LQ on the sensor filter's angles and rates",
         "kind": d.kind,

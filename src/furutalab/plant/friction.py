@@ -22,6 +22,7 @@ import numpy as np
 
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
+from furutalab.plant.layouts import PLANT
 
 __all__ = ["ArmFriction", "FrictionCompensator"]
 
@@ -66,16 +67,28 @@ class ArmFriction:
         real_scalar("ArmFriction.v_stick", self.v_stick, positive=True)
         real_scalar("ArmFriction.tau_stick", self.tau_stick, positive=True)
 
-    def write(self, pv: np.ndarray) -> None:
-        """Write the friction slots of a plant vector (see :mod:`furutalab.plant.model`)."""
-        from furutalab.plant.model import P_FRIC_KIND, P_TAUSTICK, P_TC, P_TS, P_VEPS, P_VSTICK
+    def plant_fields(self) -> dict[str, float]:
+        """The friction fields of the plant vector (:data:`furutalab.plant.layouts.PLANT`), by name.
 
-        pv[P_FRIC_KIND] = KINDS.index(self.kind)
-        pv[P_TC] = self.T_c
-        pv[P_TS] = float(self.T_s)  # type: ignore[arg-type]
-        pv[P_VEPS] = self.v_eps
-        pv[P_VSTICK] = self.v_stick
-        pv[P_TAUSTICK] = self.tau_stick
+        Returns
+        -------
+        dict of str to float
+            ``fric_kind`` (0 none, 1 tanh, 2 Karnopp), ``T_c``, ``T_s`` [N m], ``v_eps``, ``v_stick`` [rad/s],
+            ``tau_stick`` [s].
+        """
+        return {
+            "fric_kind": float(KINDS.index(self.kind)),
+            "T_c": self.T_c,
+            "T_s": float(self.T_s),  # type: ignore[arg-type]
+            "v_eps": self.v_eps,
+            "v_stick": self.v_stick,
+            "tau_stick": self.tau_stick,
+        }
+
+    def write(self, pv: np.ndarray) -> None:
+        """Write the friction slots of a plant vector in place (:meth:`plant_fields` at their declared offsets)."""
+        for name, value in self.plant_fields().items():
+            pv[PLANT.offset(name)] = value
 
     def torque(self, v: Any) -> np.ndarray:
         """Sliding friction curve ``T_c sgn(v)`` (tanh-smoothed for ``"tanh"``) [N m] (Fig. 3, without c v)."""

@@ -6,7 +6,7 @@ input ``u`` = arm torque [N m]. External torques may act on both axes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Literal
 
 import numpy as np
@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from furutalab._jit import inline_kernel, kernel, scalar_kernel
 from furutalab._validate import array
 from furutalab.errors import ParameterError
+from furutalab.plant.layouts import PLANT
 from furutalab.plant.params import PendulumParams
 
 __all__ = [
@@ -40,10 +41,12 @@ __all__ = [
 THETA, PHI, THETA_DOT, PHI_DOT = 0, 1, 2, 3
 N_STATES = 4
 
-# Layout of the plant parameter vector used by the compiled kernels.
-P_JARM, P_JPEN, P_M, P_R, P_L, P_C, P_G, P_BP = range(8)
-P_FRIC_KIND, P_TC, P_TS, P_VEPS, P_VSTICK, P_TAUSTICK = range(8, 14)
-PLANT_SIZE = 14
+# Offsets of the plant vector the compiled kernels read, from its declaration (furutalab.plant.layouts.PLANT).
+P_JARM, P_JPEN, P_M, P_R, P_L, P_C, P_G, P_BP = PLANT.offsets("J_arm", "J_pen", "m", "R", "l", "c", "g", "b_p")
+P_FRIC_KIND, P_TC, P_TS, P_VEPS, P_VSTICK, P_TAUSTICK = PLANT.offsets(
+    "fric_kind", "T_c", "T_s", "v_eps", "v_stick", "tau_stick"
+)
+PLANT_SIZE = PLANT.size
 FRIC_NONE, FRIC_TANH, FRIC_KARNOPP = 0, 1, 2
 
 
@@ -71,11 +74,8 @@ def plant_vector(params: PendulumParams, friction: Any = None) -> NDArray[np.flo
     >>> v.shape, bool((v[:8] == p.to_array()).all()), float(v[8:].sum())
     ((14,), True, 0.0)
     """
-    p = np.zeros(PLANT_SIZE)
-    p[:8] = params.to_array()
-    if friction is not None:
-        friction.write(p)
-    return p
+    mech = {f.name: getattr(params, f.name) for f in fields(params)}
+    return PLANT.pack({**mech, **({} if friction is None else friction.plant_fields())}, fill=0.0)
 
 
 @inline_kernel

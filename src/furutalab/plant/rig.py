@@ -43,17 +43,17 @@ from furutalab.errors import ParameterError
 from furutalab.numerics.trig import log_normal, sincos
 from furutalab.plant.friction import ArmFriction
 from furutalab.plant.identified import IDENTIFIED, identified_data
+from furutalab.plant.layouts import PAYLOAD, RIG
 from furutalab.plant.model import P_BP, P_C, P_FRIC_KIND, P_G, P_JARM, P_JPEN, P_L, P_M, P_R, P_TC, P_VEPS
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig_effects import (
-    N_EFFECTS,
     Cable,
     DeadBand,
     EndStops,
     PendulumFriction,
     deadband,
+    effect_fields,
     precompensate,
-    write_effects,
 )
 
 __all__ = [
@@ -71,10 +71,13 @@ __all__ = [
 ACTUATORS = ("ideal", "current", "voltage")
 ACT_IDEAL, ACT_CURRENT, ACT_VOLTAGE = 0, 1, 2
 
-# rig parameter vector layout
-R_MODE, R_KT, R_RA, R_LA, R_IMAX, R_VS, R_TAUI, R_DAC, R_ENC_TH, R_ENC_PH, R_NOISE, R_DELAY, R_KB, R_SEED = range(14)
-R_PAY, R_MF, R_LF, R_MS, R_LS, R_BS = range(14, 20)
-RIG_SIZE = 20 + N_EFFECTS  # then the real-rig effects (furutalab.plant.rig_effects)
+# offsets of the rig vector, from its declaration (furutalab.plant.layouts.RIG)
+R_MODE, R_KT, R_RA, R_LA, R_IMAX, R_VS, R_TAUI, R_DAC, R_ENC_TH, R_ENC_PH, R_NOISE, R_DELAY, R_KB, R_SEED = (
+    RIG.offsets("mode", "K_t", "R_a", "L_a", "I_max", "V_s", "tau_current", "dac_step", "enc_theta", "enc_phi",
+                "noise", "delay", "K_b", "seed")
+)  # fmt: skip
+R_PAY, R_MF, R_LF, R_MS, R_LS, R_BS = RIG.offsets(*(f"payload.{n}" for n in PAYLOAD.names))
+RIG_SIZE = RIG.size  # the last N_EFFECTS entries: the real-rig effects (furutalab.plant.rig_effects)
 #: rig state layout: [theta, phi, theta', phi', tau_motor, psi, psi']
 NX_RIG = 7
 
@@ -303,8 +306,37 @@ class WaterTip:
         x, a, h = self.xi, self.radius, self.depth
         return float(self.mass * 2 * a * np.tanh(x * h / a) / (x * (x * x - 1) * h))
 
+    def fields(self, params: PendulumParams) -> dict[str, float]:
+        """The payload fields of a rig vector (:data:`furutalab.plant.layouts.PAYLOAD`), by name.
+
+        Parameters
+        ----------
+        params : PendulumParams
+            The pendulum (its ``l`` places the tip at ``2 l``, its ``g`` sets the slosh length).
+
+        Returns
+        -------
+        dict of str to float
+            The flag ``on`` (1), the fixed mass [kg] and its distance [m], the slosh mass [kg], its pendulum's
+            length [m] and damping [N m s/rad].
+
+        Examples
+        --------
+        >>> from furutalab import PendulumParams
+        >>> from furutalab.plant.rig import WaterTip
+        >>> f = WaterTip().fields(PendulumParams.preset("paper"))
+        >>> round(1e3 * (f["m_fixed"] + f["m_slosh"]), 6)  # the tip's whole mass [g]
+        60.0
+        """
+        w = self.omega(params.g)
+        ms = self.slosh_mass()
+        Ls = params.g / w**2
+        b = 2 * self.zeta * w * ms * Ls**2
+        return {"on": 1.0, "m_fixed": self.mass - ms, "l_fixed": 2 * params.l, "m_slosh": ms, "l_slosh": Ls,
+                "b_slosh": b}  # fmt: skip
+
     def write(self, v: np.ndarray, params: PendulumParams) -> None:
-        """Fill the payload slots of a rig vector: fixed tip mass, slosh mass, slosh length and damping.
+        """Fill the payload slots of a rig vector in place (:meth:`fields` at their declared place).
 
         Parameters
         ----------
@@ -313,15 +345,7 @@ class WaterTip:
         params : PendulumParams
             The pendulum (its ``l`` places the tip at ``2 l``, its ``g`` sets the slosh length).
         """
-        w = self.omega(params.g)
-        ms = self.slosh_mass()
-        Ls = params.g / w**2
-        v[R_PAY] = 1.0
-        v[R_MF] = self.mass - ms
-        v[R_LF] = 2 * params.l
-        v[R_MS] = ms
-        v[R_LS] = Ls
-        v[R_BS] = 2 * self.zeta * w * ms * Ls**2
+        v[RIG.slice("payload")] = PAYLOAD.pack(self.fields(params))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the fields as a JSON-ready dict.
@@ -542,25 +566,21 @@ def rig_vector(
     >>> rig_vector(RigParams(), seed=0).shape == (RIG_SIZE,)
     True
     """
-    v = np.zeros(RIG_SIZE)
-    if payload is not None:
-        if params is None:
-            raise ParameterError("a payload needs the pendulum parameters")
-        payload.write(v, params)
-    v[R_MODE] = ACTUATORS.index(rig.actuator)
-    v[R_KT], v[R_KB], v[R_RA], v[R_LA] = rig.K_t, rig.K_b, rig.R_a, rig.L_a
-    v[R_IMAX], v[R_VS], v[R_TAUI] = rig.I_max, rig.V_s, rig.tau_current
-    v[R_DAC] = 0.0 if rig.dac_bits is None else 2.0 * rig.torque_limit / 2**rig.dac_bits
-    if rig.encoder_counts is not None:
-        v[R_ENC_TH] = 2 * np.pi / rig.encoder_counts[0]  # type: ignore[index]
-        v[R_ENC_PH] = 2 * np.pi / rig.encoder_counts[1]  # type: ignore[index]
-    v[R_NOISE] = rig.noise_std
-    v[R_DELAY] = rig.delay_samples
-    v[R_SEED] = float(seed)
+    if payload is not None and params is None:
+        raise ParameterError("a payload needs the pendulum parameters")
     if params is None and rig.stops is not None:
         raise ParameterError("end stops need the pendulum parameters (the arm's effective inertia)")
-    write_effects(v, rig, 0.0 if params is None else params.E - params.F**2 / params.G)
-    return v
+    enc = (0.0, 0.0) if rig.encoder_counts is None else tuple(2 * np.pi / c for c in rig.encoder_counts)  # type: ignore[union-attr]
+    values = {
+        "mode": ACTUATORS.index(rig.actuator), "K_t": rig.K_t, "R_a": rig.R_a, "L_a": rig.L_a, "I_max": rig.I_max,
+        "V_s": rig.V_s, "tau_current": rig.tau_current,
+        "dac_step": 0.0 if rig.dac_bits is None else 2.0 * rig.torque_limit / 2**rig.dac_bits,
+        "enc_theta": enc[0], "enc_phi": enc[1], "noise": rig.noise_std, "delay": rig.delay_samples, "K_b": rig.K_b,
+        "seed": float(seed),
+        "payload": PAYLOAD.pack({} if payload is None else payload.fields(params), fill=0.0),  # type: ignore[arg-type]
+        "effects": effect_fields(rig, 0.0 if params is None else params.E - params.F**2 / params.G),
+    }  # fmt: skip
+    return RIG.pack(values)
 
 
 # ----------------------------------------------------------------------------- compiled pieces
@@ -784,20 +804,19 @@ def payload_energy(params: PendulumParams, tip: WaterTip, x: np.ndarray) -> np.n
     """
     from furutalab.plant.model import energy
 
-    v = np.zeros(RIG_SIZE)
-    tip.write(v, params)
+    v = tip.fields(params)
     th_d, ph, ph_d, ps, ps_d = x[:, 2], x[:, 1], x[:, 3], x[:, 5], x[:, 6]
     E = np.asarray(energy(params, x[:, :4]))
-    Lf, Ls, R = v[R_LF], v[R_LS], params.R
+    Lf, Ls, R = v["l_fixed"], v["l_slosh"], params.R
     pts = [
-        (v[R_MF], Lf * np.sin(ph), Lf * np.cos(ph), Lf * np.cos(ph) * ph_d, -Lf * np.sin(ph) * ph_d),
+        (v["m_fixed"], Lf * np.sin(ph), Lf * np.cos(ph), Lf * np.cos(ph) * ph_d, -Lf * np.sin(ph) * ph_d),
     ]
     L = Lf + Ls
     a = L * np.sin(ph) - Ls * np.sin(ph + ps)
     b = L * np.cos(ph) - Ls * np.cos(ph + ps)
     ad = L * np.cos(ph) * ph_d - Ls * np.cos(ph + ps) * (ph_d + ps_d)
     bd = -L * np.sin(ph) * ph_d + Ls * np.sin(ph + ps) * (ph_d + ps_d)
-    pts.append((v[R_MS], a, b, ad, bd))
+    pts.append((v["m_slosh"], a, b, ad, bd))
     for m, a_, b_, ad_, bd_ in pts:
         vr, vt, vz = -a_ * th_d, R * th_d + ad_, bd_
         E = E + 0.5 * m * (vr**2 + vt**2 + vz**2) + m * params.g * b_

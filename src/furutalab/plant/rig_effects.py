@@ -27,12 +27,15 @@ from scipy.optimize import brentq
 from furutalab._jit import inline_kernel, scalar_kernel
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
+from furutalab.plant.layouts import EFFECTS, RIG
 
 __all__ = ["Cable", "EndStops", "PendulumFriction", "DeadBand", "restitution_zeta", "contact_restitution"]
 
-# slots of the rig vector (after the actuator and payload slots of furutalab.plant.rig)
-R_EXTRA, R_KCAB, R_THREST, R_STOP, R_KSTOP, R_DSTOP, R_TCP, R_VEPSP, R_DBW, R_DBC = range(20, 30)
-N_EFFECTS = 10
+# offsets of the effects in the rig vector, from its declaration (furutalab.plant.layouts.RIG, field "effects")
+R_EXTRA, R_KCAB, R_THREST, R_STOP, R_KSTOP, R_DSTOP, R_TCP, R_VEPSP, R_DBW, R_DBC = RIG.offsets(
+    *(f"effects.{n}" for n in EFFECTS.names)
+)
+N_EFFECTS = EFFECTS.size
 
 
 @dataclass(frozen=True)
@@ -155,18 +158,22 @@ class DeadBand:
         return {"width": self.width, "compensation": self.compensation}
 
 
-def write_effects(v: np.ndarray, hw: Any, inertia: float) -> None:
-    """Fill the effect slots of a rig vector from a :class:`~furutalab.plant.rig.RigParams`; ``inertia`` is
-    the arm's effective inertia for the stops' damping [kg m^2]."""
+def effect_fields(hw: Any, inertia: float) -> np.ndarray:
+    """The effects part of a rig vector (:data:`furutalab.plant.layouts.EFFECTS`) for a
+    :class:`~furutalab.plant.rig.RigParams`; ``inertia`` is the arm's effective inertia for the stops' damping
+    [kg m^2]. Absent effects are zeros; the flag ``on`` is 1 when a joint effect (cable, stops, pendulum
+    friction) is on."""
+    f: dict[str, float] = {}
     if hw.cable is not None:
-        v[R_KCAB], v[R_THREST] = hw.cable.stiffness, hw.cable.rest
+        f["k_cable"], f["theta_rest"] = hw.cable.stiffness, hw.cable.rest
     if hw.stops is not None:
-        v[R_STOP], v[R_KSTOP], v[R_DSTOP] = hw.stops.angle, hw.stops.stiffness, hw.stops.damping(inertia)
+        f["stop"], f["k_stop"], f["d_stop"] = hw.stops.angle, hw.stops.stiffness, hw.stops.damping(inertia)
     if hw.pendulum_friction is not None:
-        v[R_TCP], v[R_VEPSP] = hw.pendulum_friction.T_c, hw.pendulum_friction.v_eps
+        f["T_pen"], f["v_eps_pen"] = hw.pendulum_friction.T_c, hw.pendulum_friction.v_eps
     if hw.deadband is not None:
-        v[R_DBW], v[R_DBC] = hw.deadband.width, hw.deadband.compensation
-    v[R_EXTRA] = float(v[R_KCAB] != 0.0 or v[R_STOP] > 0.0 or v[R_TCP] > 0.0)
+        f["db_width"], f["db_comp"] = hw.deadband.width, hw.deadband.compensation
+    f["on"] = float(f.get("k_cable", 0.0) != 0.0 or f.get("stop", 0.0) > 0.0 or f.get("T_pen", 0.0) > 0.0)
+    return EFFECTS.pack(f, fill=0.0)
 
 
 # ----------------------------------------------------------------------------- compiled pieces

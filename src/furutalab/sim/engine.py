@@ -14,9 +14,20 @@ from numba import prange
 from numpy.typing import NDArray
 
 from furutalab._jit import inline_kernel, kernel, parallel_kernel, scalar_kernel
-from furutalab.control.blocks import BLK_SAT, BLK_STATE_FB, N_REG, REG_UAPP, controller_step
+from furutalab.control.blocks import (
+    BLK_SAT,
+    BLK_STATE_FB,
+    N_REG,
+    REG_UAPP,
+    SFB_K,
+    SFB_KPREV,
+    SFB_REF,
+    controller_step,
+)
 from furutalab.errors import DimensionError, ParameterError
+from furutalab.numerics.layout import Layout
 from furutalab.numerics.trig import sincos
+from furutalab.plant.layouts import PLANT
 from furutalab.plant.model import (
     FRIC_NONE,
     P_BP,
@@ -28,7 +39,6 @@ from furutalab.plant.model import (
     P_L,
     P_M,
     P_R,
-    PLANT_SIZE,
     LinearModel,
     accel,
     accel_friction,
@@ -54,12 +64,11 @@ from furutalab.plant.rig_effects import R_EXTRA, joint_torques
 
 __all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
 
-# Plant vector: nonlinear parameters (model.PLANT_SIZE), then the plant kind and a linear model.
-PK_KIND = PLANT_SIZE
-PK_A = PK_KIND + 1
-PK_BD = PK_A + 16
-PK_XEQ = PK_BD + 8
-PV_SIZE = PK_XEQ + 4
+#: The engine's plant vector: the nonlinear parameters (:data:`furutalab.plant.layouts.PLANT`), then the plant kind
+#: (0 nonlinear, 1 linear) and a linear model's ``A`` (4 x 4), ``Bd`` (4 x 2) and equilibrium ``x_eq``
+PLANT_ARRAY = Layout("engine plant vector", (("plant", PLANT), ("kind", 1), ("A", 16), ("Bd", 8), ("x_eq", 4)))
+PK_KIND, PK_A, PK_BD, PK_XEQ = PLANT_ARRAY.offsets("kind", "A", "Bd", "x_eq")
+PV_SIZE = PLANT_ARRAY.size
 KIND_NONLINEAR, KIND_LINEAR = 0, 1
 
 SENSOR_FULL, SENSOR_ENCODERS = 0, 1
@@ -98,22 +107,15 @@ def plant_array(plant: PendulumParams | LinearModel, friction: object = None) ->
     >>> plant_array(p).shape == plant_array(linearize(p)).shape == (PV_SIZE,)
     True
     """
-    pv = np.zeros(PV_SIZE)
     if isinstance(plant, PendulumParams):
-        pv[:PLANT_SIZE] = plant_vector(plant, friction)
-        pv[PK_KIND] = KIND_NONLINEAR
-    elif isinstance(plant, LinearModel):
+        return PLANT_ARRAY.pack({"plant": plant_vector(plant, friction), "kind": KIND_NONLINEAR}, fill=0.0)
+    if isinstance(plant, LinearModel):
         if friction is not None:
             raise ParameterError("Coulomb friction needs the nonlinear plant (PendulumParams), not a LinearModel")
         if plant.A.shape != (4, 4):
             raise DimensionError(f"a linear plant must have 4 states, got A of shape {plant.A.shape}")
-        pv[PK_KIND] = KIND_LINEAR
-        pv[PK_A:PK_BD] = plant.A.ravel()
-        pv[PK_BD:PK_XEQ] = plant.Bd.ravel()
-        pv[PK_XEQ:PV_SIZE] = plant.x_eq
-    else:
-        raise ParameterError(f"plant must be PendulumParams or LinearModel, got {type(plant).__name__}")
-    return pv
+        return PLANT_ARRAY.pack({"kind": KIND_LINEAR, "A": plant.A, "Bd": plant.Bd, "x_eq": plant.x_eq}, fill=0.0)
+    raise ParameterError(f"plant must be PendulumParams or LinearModel, got {type(plant).__name__}")
 
 
 @inline_kernel
@@ -522,11 +524,11 @@ def lq_chain(th, ph, thd, phd, par, poff, st, soff):  # pragma: no cover - compi
     Returns ``(u_fb, u_sat)``; updates the block's state (its last output) as the block does.
     """
     p0 = poff[0]
-    acc = -par[p0 + 9] * st[soff[0]]
-    acc -= par[p0 + 1] * (th - par[p0 + 5])
-    acc -= par[p0 + 2] * (ph - par[p0 + 6])
-    acc -= par[p0 + 3] * (thd - par[p0 + 7])
-    acc -= par[p0 + 4] * (phd - par[p0 + 8])
+    acc = -par[p0 + SFB_KPREV] * st[soff[0]]
+    acc -= par[p0 + SFB_K] * (th - par[p0 + SFB_REF])
+    acc -= par[p0 + SFB_K + 1] * (ph - par[p0 + SFB_REF + 1])
+    acc -= par[p0 + SFB_K + 2] * (thd - par[p0 + SFB_REF + 2])
+    acc -= par[p0 + SFB_K + 3] * (phd - par[p0 + SFB_REF + 3])
     st[soff[0]] = acc
     lim = par[poff[1]]
     return acc, min(max(acc, -lim), lim)
