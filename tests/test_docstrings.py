@@ -48,9 +48,7 @@ PENDING = {
     "furutalab.campaign.spec",
     # codegen/ (#30)
     "furutalab.codegen.c",
-    # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
-    "furutalab.control.blocks",
-    "furutalab.control.controllers",
+    # control/swingup.py (#27)
     "furutalab.control.swingup",
     # envs/ and gym_env.py (#31)
     "furutalab.envs.core",
@@ -93,14 +91,8 @@ PENDING = {
     "furutalab.ident.realfits",
     "furutalab.ident.recording",
     "furutalab.ident.replay",
-    # plant/identified.py, plant/rig_effects.py (#29); plant/rig.py: its noise kernels (normal_noise) are being
-    # reworked with the rig noise seeding (#26), everything else in it is documented
+    # plant/identified.py (#29)
     "furutalab.plant.identified",
-    "furutalab.plant.rig_effects",
-    "furutalab.plant.rig",
-    # plant/friction.py: its functions and classes are documented, four methods not yet (ArmFriction.write,
-    # .torque, .to_dict, FrictionCompensator.to_dict); outside this branch's list of modules
-    "furutalab.plant.friction",
 }
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)

@@ -98,7 +98,26 @@ OF_PENDULUM = (1, 2, 2)
 
 @inline_kernel
 def ofsmc_sizes(m, p, nw, pa):  # pragma: no cover - compiled
-    """Sizes of the OFSMC matrices, in the order of :data:`OFSMC_MATRICES` (``pa = p + m`` with extension)."""
+    """Sizes of the OFSMC matrices, in the order of :data:`OFSMC_MATRICES`.
+
+    Parameters
+    ----------
+    m, p, nw : int
+        Inputs, measured outputs, compensator order.
+    pa : int
+        Channels feeding the compensator: ``p + m`` with the dynamic extension, else ``p``.
+
+    Returns
+    -------
+    tuple of int
+        The number of entries of each matrix (row-major).
+
+    Examples
+    --------
+    >>> from furutalab.control.blocks import ofsmc_sizes
+    >>> ofsmc_sizes.py_func(1, 2, 2, 3)[:3]  # Ad (nw x nw), B0 and B1 (nw x pa)
+    (4, 6, 6)
+    """
     return (
         nw * nw,
         nw * pa,
@@ -170,7 +189,18 @@ DOB_PENDULUM = (3, 5)
 
 @inline_kernel
 def dob_sizes(ny, nu):  # pragma: no cover - compiled
-    """Sizes of :data:`DOB_ARRAYS`: the angle paths share one denominator of order ny, the torque path order nu."""
+    """Sizes of :data:`DOB_ARRAYS`: the angle paths share one denominator of order ny, the torque path order nu.
+
+    Parameters
+    ----------
+    ny, nu : int
+        Orders of the angle paths' and the torque path's filters.
+
+    Returns
+    -------
+    tuple of int
+        ``(ny + 1, ny + 1, ny + 1, nu + 1, nu + 1)`` coefficients.
+    """
     return (ny + 1, ny + 1, ny + 1, nu + 1, nu + 1)
 
 
@@ -894,10 +924,38 @@ def _blk_select(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compile
 
 @exact_inline_kernel
 def controller_step(t, y, codes, par, poff, st, soff, sig, goff, reg):  # pragma: no cover - compiled
-    """Run every block of one controller for one sample; returns the torque command [N m].
+    """Run every block of one controller for one sample.
 
     The blocks read (and a front-end filter rewrites) the working measurement ``reg[REG_Y0:]``, a copy of
-    ``y`` padded with zeros to four entries; ``reg`` holds ``n_registers(y.size)`` slots.
+    ``y`` padded with zeros to four entries; ``reg`` holds ``n_registers(y.size)`` slots (:func:`registers`).
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (written to the register ``t``).
+    y : ndarray
+        The measurement (two angles [rad], the state, or a general system's outputs).
+    codes : ndarray of int64
+        The blocks' codes (``BLK_*``), run in order.
+    par : ndarray
+        The blocks' parameters, concatenated (each block's in its layout).
+    poff : ndarray of int64
+        Offset of each block's parameters in ``par``.
+    st : ndarray
+        The blocks' states, updated in place.
+    soff : ndarray of int64
+        Offset of each block's state in ``st``.
+    sig : ndarray
+        The blocks' signals, written.
+    goff : ndarray of int64
+        Offset of each block's signals in ``sig``.
+    reg : ndarray
+        The register file (:data:`REGISTERS`), scratch.
+
+    Returns
+    -------
+    float
+        The torque command ``reg[REG_U]`` [N m].
     """
     reg[REG_U] = 0.0
     reg[REG_T] = t

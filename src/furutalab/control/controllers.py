@@ -75,19 +75,50 @@ STATUS_OK, FAULT_MEASUREMENT, FAULT_STATE = 0, 1, 2
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`furutalab.sim.simulate` needs from a controller."""
+    """What :func:`furutalab.sim.simulate` needs from a controller: ``reset()`` and ``step(t, y)``.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Whatever the implementing class takes.
+    """
 
     def reset(self) -> None:
         """Return to the initial state."""
 
     def step(self, t: float, y: NDArray[np.float64]) -> float:
-        """Return the torque command [N m] at time ``t`` [s] for measurement ``y``."""
+        """Return the torque command [N m] at time ``t`` [s] for measurement ``y``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        y : ndarray
+            The measurement (the encoder angles [rad], or the state for a full-state controller).
+
+        Returns
+        -------
+        float
+            The torque command [N m].
+        """
 
 
 # ------------------------------------------------------------------------------------ Python side
 @dataclass(frozen=True)
 class Block:
-    """One compiled block: its code, parameters, initial state and signal names."""
+    """One compiled block: its code, parameters, initial state and signal names.
+
+    Parameters
+    ----------
+    code : int
+        The block's code (``BLK_*`` of :mod:`furutalab.control.blocks`).
+    par : ndarray
+        Its parameters, in its layout (e.g. :data:`furutalab.control.blocks.LPF`).
+    state0 : ndarray
+        Its initial state.
+    signals : tuple of str
+        The names of the signals it logs.
+    """
 
     code: int
     par: NDArray[np.float64]
@@ -96,8 +127,9 @@ class Block:
 
 
 def program_layout(name: str, sizes: Sequence[int]) -> Layout:
-    """The layout of a program's concatenated block vectors: block ``i``'s as field ``"i"``, then a ``"spare"``
-    entry (so that no vector is empty).
+    """The layout of a program's concatenated block vectors.
+
+    Block ``i``'s vector is field ``"i"``; a last ``"spare"`` entry keeps the vector non-empty.
 
     Parameters
     ----------
@@ -137,6 +169,8 @@ class BuiltinController:
         (``n_measurements`` of them; such a controller is stepped by hand, not in the pendulum engine).
     description : dict
         JSON-ready design summary stored in result metadata.
+    n_measurements : int, optional
+        Number of measured outputs (needed for ``sensor="outputs"``; 2 or 4 otherwise).
     """
 
     def __init__(
@@ -187,13 +221,30 @@ class BuiltinController:
         self.status = STATUS_OK
 
     def step(self, t: float, y: ArrayLike) -> Any:
-        """Command for measurement ``y`` at time ``t`` [s] (one sample): the torque [N m] as a float, or, for a
-        multi-input OFSMC design, the input vector (its signals ``u[0]``, ``u[1]``, ...).
+        """Run one sample: the command for measurement ``y`` at time ``t``.
 
         A non-finite measurement, or a step that leaves a non-finite number in the state or the command, latches
         a fault: the command is 0 from that sample on and :attr:`status` is
         :data:`FAULT_MEASUREMENT` or :data:`FAULT_STATE` until :meth:`reset` (the exported C step returns the same
-        code, docs/codegen.md)."""
+        code, docs/codegen.md).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        y : array_like, shape (n_measurements,)
+            The measurement (encoder angles [rad], the state, or the outputs of a general system).
+
+        Returns
+        -------
+        float or ndarray
+            The torque [N m]; for a multi-input OFSMC design, the input vector (its signals ``u[0]``, ...).
+
+        Raises
+        ------
+        ParameterError, DimensionError
+            If ``y`` is not ``n_measurements`` real numbers.
+        """
         try:
             ys = np.asarray(y, dtype=np.float64)
         except (TypeError, ValueError):
@@ -225,7 +276,13 @@ class BuiltinController:
         return out
 
     def signals(self) -> dict[str, float]:
-        """The named internal signals of the last :meth:`step`."""
+        """The named internal signals of the last :meth:`step`.
+
+        Returns
+        -------
+        dict of str to float
+            Signal name to value.
+        """
         return {n: float(v) for n, v in zip(self.signal_names, self._sig, strict=False)}
 
     def __repr__(self) -> str:
@@ -351,6 +408,13 @@ def build_lq(
         Add the disturbance observer (LQ/DO).
     friction_comp : FrictionCompensator, optional
         Add Coulomb friction compensation driven by the (true) arm rate.
+    name : str, optional
+        The controller's label (default ``"lq"``, with the modifiers' suffixes).
+
+    Returns
+    -------
+    BuiltinController
+        State feedback, the optional DOB and friction compensation, the software torque limit.
 
     Examples
     --------

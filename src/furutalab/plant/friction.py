@@ -86,12 +86,35 @@ class ArmFriction:
         }
 
     def write(self, pv: np.ndarray) -> None:
-        """Write the friction slots of a plant vector in place (:meth:`plant_fields` at their declared offsets)."""
+        """Write the friction slots of a plant vector in place (:meth:`plant_fields` at their declared offsets).
+
+        Parameters
+        ----------
+        pv : ndarray, shape (PLANT_SIZE,)
+            A plant vector (:func:`furutalab.plant.model.plant_vector`), written in place.
+        """
         for name, value in self.plant_fields().items():
             pv[PLANT.offset(name)] = value
 
     def torque(self, v: Any) -> np.ndarray:
-        """Sliding friction curve ``T_c sgn(v)`` (tanh-smoothed for ``"tanh"``) [N m] (Fig. 3, without c v)."""
+        """Sliding friction curve ``T_c sgn(v)`` (tanh-smoothed for ``"tanh"``) [N m] (Fig. 3, without c v).
+
+        Parameters
+        ----------
+        v : array_like
+            Arm rates [rad/s].
+
+        Returns
+        -------
+        ndarray
+            The friction torques [N m] (zeros for ``"none"``).
+
+        Examples
+        --------
+        >>> from furutalab.plant.friction import ArmFriction
+        >>> ArmFriction("karnopp", T_c=0.1).torque([-1.0, 0.0, 2.0]).tolist()
+        [-0.1, 0.0, 0.1]
+        """
         vv = np.asarray(v, dtype=np.float64)
         if self.kind == "none":
             return np.zeros_like(vv)
@@ -100,6 +123,13 @@ class ArmFriction:
         return self.T_c * np.sign(vv)
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the fields as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to float
+            Field name to value.
+        """
         return {
             "kind": self.kind,
             "T_c": self.T_c,
@@ -135,4 +165,11 @@ class FrictionCompensator:
         real_scalar("FrictionCompensator.v_c", self.v_c, positive=True)
 
     def to_dict(self) -> dict[str, Any]:
+        """Return the fields as a JSON-ready dict.
+
+        Returns
+        -------
+        dict of str to float
+            Field name to value.
+        """
         return {"T_c_hat": self.T_c_hat, "v_c": self.v_c}

@@ -487,10 +487,29 @@ DATA_PRESETS = DATA_RIG_NAMES
 
 
 def apply_values(rig: Rig, values: dict[str, float]) -> Rig:
-    """``rig`` with identified values put in: ``J_pen``, ``b_p``, ``J_arm``, ``c`` (PendulumParams),
-    ``T_pen`` (pendulum dry friction), ``k_cable`` and ``theta_rest`` (cable), ``T_arm`` and ``v_arm`` (arm
-    friction ``T tanh(v / v_arm)``, or its slope ``c_arm = T_arm / v_arm`` and ``v_arm``), ``stop_angle``,
-    ``k_stop``, ``restitution`` (end stops), ``R_m`` and ``k_m`` (motor); other names are ignored."""
+    """Return ``rig`` with identified values put in.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig to change.
+    values : dict of str to float
+        ``J_pen``, ``b_p``, ``J_arm``, ``c`` (PendulumParams), ``T_pen`` (pendulum dry friction), ``k_cable`` and
+        ``theta_rest`` (cable), ``T_arm`` and ``v_arm`` (arm friction ``T tanh(v / v_arm)``, or its slope
+        ``c_arm = T_arm / v_arm`` and ``v_arm``), ``stop_angle``, ``k_stop``, ``restitution`` (end stops),
+        ``R_m`` and ``k_m`` (motor) [SI units]; other names are ignored.
+
+    Returns
+    -------
+    Rig
+        The changed rig (the payload kept).
+
+    Examples
+    --------
+    >>> from furutalab.plant.rig import Rig, apply_values
+    >>> apply_values(Rig.preset("qube-servo-3"), {"k_cable": 0.01}).hardware.cable.stiffness
+    0.01
+    """
     p, hw = rig.params, rig.hardware
     pk = {k: values[k] for k in ("J_pen", "b_p", "J_arm", "c") if k in values}
     p = p.replace(**pk)
@@ -614,6 +633,22 @@ def normal_pair(seed, run, k):  # pragma: no cover - compiled
 @kernel
 def normal_noise(seed, run, k, channel):  # pragma: no cover - compiled
     """Channel ``channel`` (0 or 1) of :func:`normal_pair`: the sensor noise of one encoder at one sample.
+
+    Parameters
+    ----------
+    seed : int
+        The noise seed (the rig vector's ``seed`` field).
+    run : int
+        The run's noise counter.
+    k : int
+        The sample.
+    channel : {0, 1}
+        The encoder: 0 arm, 1 pendulum.
+
+    Returns
+    -------
+    float
+        A standard normal sample.
 
     Examples
     --------
