@@ -9,6 +9,8 @@ wrapped.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import prange
 from numpy.typing import NDArray
@@ -62,7 +64,21 @@ from furutalab.plant.rig import (
 )
 from furutalab.plant.rig_effects import R_EXTRA, joint_torques
 
-__all__ = ["plant_array", "run_one", "run_batch", "advance", "STATUS_NAMES"]
+__all__ = [
+    "plant_array",
+    "run_one",
+    "run_batch",
+    "advance",
+    "STATUS_NAMES",
+    "NominalPlant",
+    "RigPlant",
+    "Schedule",
+    "Program",
+    "Records",
+    "BatchPlant",
+    "BatchRig",
+    "BatchProgram",
+]
 
 #: The engine's plant vector: the nonlinear parameters (:data:`furutalab.plant.layouts.PLANT`), then the plant kind
 #: (0 nonlinear, 1 linear) and a linear model's ``A`` (4 x 4), ``Bd`` (4 x 2) and equilibrium ``x_eq``
@@ -75,6 +91,202 @@ SENSOR_FULL, SENSOR_ENCODERS = 0, 1
 STATUS_OK, STATUS_FELL, STATUS_DIVERGED = 0, 1, 2
 STATUS_NAMES = ("ok", "fell", "diverged")
 DIVERGE_LIMIT = 1e6
+
+
+# ------------------------------------------------------------------------ the loops' arguments, in bundles
+# numba passes a NamedTuple of scalars and arrays as one argument, typed field by field (no copy, no boxing); the
+# loops read its fields by name. A batch loop takes the per-run arrays stacked and builds each run's bundles.
+class NominalPlant(NamedTuple):
+    """The nominal plant of a loop, its input limit and its sensor.
+
+    Parameters
+    ----------
+    pv : ndarray, shape (PV_SIZE,)
+        Plant vector of :func:`plant_array`.
+    torque_limit : float
+        Torque limit at the plant input [N m].
+    sensor : int
+        ``SENSOR_FULL`` (the controller measures the state) or ``SENSOR_ENCODERS`` (the two angles).
+    """
+
+    pv: NDArray[np.float64]
+    torque_limit: float
+    sensor: int
+
+
+class RigPlant(NamedTuple):
+    """A rig plant and the key of its sensor noise.
+
+    Parameters
+    ----------
+    pv : ndarray, shape (PV_SIZE,)
+        Plant vector of :func:`plant_array`.
+    rv : ndarray, shape (RIG_SIZE,)
+        Rig vector of :func:`furutalab.plant.rig.rig_vector` (its ``seed`` field keys the noise).
+    noise_run : int
+        The run's noise counter (:func:`furutalab.plant.rig.normal_pair`).
+    """
+
+    pv: NDArray[np.float64]
+    rv: NDArray[np.float64]
+    noise_run: int
+
+
+class Schedule(NamedTuple):
+    """A run's time line, disturbances, fall test and record spacing.
+
+    Parameters
+    ----------
+    n_steps : int
+        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
+    dt : float
+        Control period [s].
+    nsub : int
+        RK4 sub-steps per period.
+    dist : ndarray, shape (n_rows, 2)
+        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
+        (:func:`furutalab.plant.disturbances.tabulate`).
+    fall_angle : float
+        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
+    rec : int
+        Record every ``rec``-th sample.
+    """
+
+    n_steps: int
+    dt: float
+    nsub: int
+    dist: NDArray[np.float64]
+    fall_angle: float
+    rec: int
+
+
+class Program(NamedTuple):
+    """A controller program (:class:`furutalab.control.controllers.BuiltinController`) and its scratch space.
+
+    Parameters
+    ----------
+    codes : ndarray of int64
+        The blocks' codes (:mod:`furutalab.control.blocks`).
+    par : ndarray
+        The blocks' parameters, concatenated (``BuiltinController.par_layout``).
+    poff : ndarray of int64
+        Offset of each block's parameters in ``par``.
+    st : ndarray
+        The blocks' states, updated in place.
+    soff : ndarray of int64
+        Offset of each block's state in ``st``.
+    goff : ndarray of int64
+        Offset of each block's signals in ``sig``.
+    reg : ndarray
+        The register file (:data:`furutalab.control.blocks.REGISTERS`), scratch.
+    sig : ndarray
+        The blocks' signals of the current sample, scratch.
+    """
+
+    codes: NDArray[np.int64]
+    par: NDArray[np.float64]
+    poff: NDArray[np.int64]
+    st: NDArray[np.float64]
+    soff: NDArray[np.int64]
+    goff: NDArray[np.int64]
+    reg: NDArray[np.float64]
+    sig: NDArray[np.float64]
+
+
+class Records(NamedTuple):
+    """What a loop records every ``rec`` samples, filled in place; a batch stacks them over runs (axis 0).
+
+    Parameters
+    ----------
+    X : ndarray, shape (n_rec, 4)
+        States [rad, rad/s]; NaN after a divergence (as are the others).
+    Y : ndarray, shape (n_rec, ny)
+        Measurements.
+    U : ndarray, shape (n_rec,)
+        The applied torque (the amplifier command on a rig) [N m].
+    S : ndarray, shape (n_rec, n_signals)
+        The blocks' signals.
+    TA : ndarray, shape (n_rec,)
+        A rig's motor torque [N m] (an empty array for the nominal plant).
+    PSI : ndarray, shape (n_rec,)
+        A rig's slosh angle [rad] (an empty array for the nominal plant).
+    """
+
+    X: NDArray[np.float64]
+    Y: NDArray[np.float64]
+    U: NDArray[np.float64]
+    S: NDArray[np.float64]
+    TA: NDArray[np.float64]
+    PSI: NDArray[np.float64]
+
+
+class BatchPlant(NamedTuple):
+    """The nominal plants of a batch.
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4)
+        Initial states of the ``R`` runs [rad, rad/s].
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run (:func:`plant_array`).
+    torque_limit : float
+        Torque limit at the plant input [N m], for every run.
+    sensor : int
+        The sensor code of every run (as in :class:`NominalPlant`).
+    """
+
+    X0: NDArray[np.float64]
+    PV: NDArray[np.float64]
+    torque_limit: float
+    sensor: int
+
+
+class BatchRig(NamedTuple):
+    """The rigs of a batch.
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (R, 4) or (R, 6)
+        Initial states (with the payload's slosh angle and rate) [rad, rad/s].
+    PV : ndarray, shape (R, PV_SIZE)
+        One plant vector per run.
+    rv : ndarray, shape (RIG_SIZE,)
+        The rig vector shared by the runs.
+    NK : ndarray of int64, shape (R, 2)
+        Each run's noise key ``(seed, counter)``.
+    """
+
+    X0: NDArray[np.float64]
+    PV: NDArray[np.float64]
+    rv: NDArray[np.float64]
+    NK: NDArray[np.int64]
+
+
+class BatchProgram(NamedTuple):
+    """One controller program for every run of a batch, with each run's parameters and initial state.
+
+    Parameters
+    ----------
+    codes : ndarray of int64
+        The blocks' codes.
+    PAR : ndarray, shape (R, n_par)
+        Each run's controller parameters.
+    poff : ndarray of int64
+        Offset of each block's parameters in a row of ``PAR``.
+    ST0 : ndarray, shape (R, n_state)
+        Each run's initial controller state.
+    soff : ndarray of int64
+        Offset of each block's state in a row of ``ST0``.
+    goff : ndarray of int64
+        Offset of each block's recorded signals.
+    """
+
+    codes: NDArray[np.int64]
+    PAR: NDArray[np.float64]
+    poff: NDArray[np.int64]
+    ST0: NDArray[np.float64]
+    soff: NDArray[np.int64]
+    goff: NDArray[np.int64]
 
 
 def plant_array(plant: PendulumParams | LinearModel, friction: object = None) -> np.ndarray:
@@ -383,93 +595,41 @@ def fill_diverged(first, X, Y, U, S):  # pragma: no cover - compiled
 
 
 @kernel
-def run_one(
-    x,
-    pv,
-    k_from,
-    k_to,
-    status,
-    n_steps,
-    dt,
-    nsub,
-    dist,
-    tlim,
-    sensor,
-    fall_angle,
-    codes,
-    par,
-    poff,
-    st,
-    soff,
-    goff,
-    reg,
-    sig,
-    rec,
-    X,
-    Y,
-    U,
-    S,
-):  # pragma: no cover - compiled
-    """Run samples ``k_from .. k_to - 1`` of one closed-loop run of ``n_steps`` periods; return the status.
+def run_one(x, plant, sched, prog, out, k_from, k_to, status):  # pragma: no cover - compiled
+    """Run samples ``k_from .. k_to - 1`` of one closed-loop run of ``sched.n_steps`` periods; return the status.
 
     ``x`` is the state at sample ``k_from`` and is advanced in place; ``status`` is the run's status so far.
-    Fills the records ``X, Y, U, S`` every ``rec`` samples. A caller runs a long simulation in spans (so
-    that an interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. For the nonlinear plant
-    without Coulomb friction, callers take :func:`run_one_fast` (the same arithmetic, the state in registers);
-    the choice is made in Python, so that a first run compiles only the loop it needs (docs/simulation.md).
+    Fills the records ``out`` every ``sched.rec`` samples. A caller runs a long simulation in spans (so that an
+    interrupt is honoured between them) or in one span ``0 .. n_steps + 1``. For the nonlinear plant without
+    Coulomb friction, callers take :func:`run_one_fast` (the same arithmetic, the state in registers); the choice
+    is made in Python, so that a first run compiles only the loop it needs (docs/simulation.md).
 
     Parameters
     ----------
     x : ndarray, shape (4,)
         State at sample ``k_from`` [rad, rad/s], advanced in place.
-    pv : ndarray, shape (PV_SIZE,)
-        Plant vector of :func:`plant_array`.
+    plant : NominalPlant
+        The plant vector, the torque limit at the plant input [N m], the sensor code.
+    sched : Schedule
+        Periods, sample time, sub-steps, disturbance table, fall angle, record spacing.
+    prog : Program
+        The controller program; its state, registers and signal row are updated in place.
+    out : Records
+        Records, filled in place (NaN after a divergence); ``TA`` and ``PSI`` are not used.
     k_from, k_to : int
         The span of samples to run.
     status : int
         The run's status code so far (index into :data:`STATUS_NAMES`).
-    n_steps : int
-        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
-    dt : float
-        Control period [s].
-    nsub : int
-        RK4 sub-steps per period.
-    dist : ndarray, shape (n_rows, 2)
-        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
-        (:func:`furutalab.plant.disturbances.tabulate`).
-    tlim : float
-        Torque limit at the plant input [N m].
-    sensor : int
-        0: the controller measures the full state; 1: the encoder angles only.
-    fall_angle : float
-        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
-    codes : ndarray of int64
-        The controller program's block codes (:mod:`furutalab.control.blocks`).
-    par : ndarray
-        The blocks' parameters, concatenated.
-    poff : ndarray of int64
-        Offset of each block's parameters in ``par``.
-    st : ndarray
-        The blocks' states, updated in place.
-    soff : ndarray of int64
-        Offset of each block's state in ``st``.
-    goff : ndarray of int64
-        Offset of each block's recorded signals in ``sig``.
-    reg : ndarray
-        The program's registers (``N_REG`` slots), scratch.
-    sig : ndarray
-        The blocks' signals of the current sample, scratch.
-    rec : int
-        Record every ``rec``-th sample.
-    X, Y, U, S : ndarray
-        Records, filled in place: states (n_rec, 4) [rad, rad/s], measurements (n_rec, 2 or 4), applied torque
-        (n_rec,) [N m], signals (n_rec, n_signals); NaN after a divergence.
 
     Returns
     -------
     int
         The status code after the span: 0 ok, 1 fell, 2 diverged (:data:`STATUS_NAMES`).
     """
+    pv, tlim, sensor = plant.pv, plant.torque_limit, plant.sensor
+    n_steps, dt, nsub, dist, fall_angle, rec = sched
+    codes, par, poff, st, soff, goff, reg, sig = prog
+    X, Y, U, S = out.X, out.Y, out.U, out.S
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
@@ -535,38 +695,31 @@ def lq_chain(th, ph, thd, phd, par, poff, st, soff):  # pragma: no cover - compi
 
 
 @kernel
-def run_one_fast(
-    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
-    reg, sig, rec, X, Y, U, S,
-):  # fmt: skip  # pragma: no cover - compiled
+def run_one_fast(x, plant, sched, prog, out, k_from, k_to, status):  # pragma: no cover - compiled
     """:func:`run_one` for the nonlinear plant with viscous friction only: the state in registers, records by a
     countdown; the program runs in the interpreter (for the built-in LQ, :func:`run_one_lq`)."""
-    return _run_one_fast(x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par,
-                         poff, st, soff, goff, reg, sig, rec, X, Y, U, S, False)  # fmt: skip
+    return _run_one_fast(x, plant, sched, prog, out, k_from, k_to, status, False)
 
 
 @kernel
-def run_one_lq(
-    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
-    reg, sig, rec, X, Y, U, S,
-):  # fmt: skip  # pragma: no cover - compiled
+def run_one_lq(x, plant, sched, prog, out, k_from, k_to, status):  # pragma: no cover - compiled
     """:func:`run_one_fast` for the built-in LQ program (:func:`is_lq_chain`), inlined (:func:`lq_chain`).
 
     A kernel of its own, so that the first LQ run compiles no controller block and no interpreter: the loop is
     inlined here with the program kind a constant, and the branch not taken is removed before typing (with a
     run-time flag, or a literal argument of an out-of-line loop, numba types every branch first).
     """
-    return _run_one_fast(x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par,
-                         poff, st, soff, goff, reg, sig, rec, X, Y, U, S, True)  # fmt: skip
+    return _run_one_fast(x, plant, sched, prog, out, k_from, k_to, status, True)
 
 
 @inline_kernel
-def _run_one_fast(
-    x, pv, k_from, k_to, status, n_steps, dt, nsub, dist, tlim, sensor, fall_angle, codes, par, poff, st, soff, goff,
-    reg, sig, rec, X, Y, U, S, lq,
-):  # fmt: skip  # pragma: no cover - compiled
+def _run_one_fast(x, plant, sched, prog, out, k_from, k_to, status, lq):  # pragma: no cover - compiled
     """The loop of :func:`run_one_fast` and :func:`run_one_lq`, inlined into each (numba IR): there ``lq`` is a
     constant and the branch not taken is pruned before typing."""
+    pv, tlim, sensor = plant.pv, plant.torque_limit, plant.sensor
+    n_steps, dt, nsub, dist, fall_angle, rec = sched
+    codes, par, poff, st, soff, goff, reg, sig = prog
+    X, Y, U, S = out.X, out.Y, out.U, out.S
     ny = 4 if sensor == SENSOR_FULL else 2
     y = np.empty(ny)
     h = dt / nsub
@@ -620,107 +773,40 @@ def _finite(v):  # pragma: no cover - compiled
 
 
 @parallel_kernel
-def run_batch(
-    X0,
-    PV,
-    n_steps,
-    dt,
-    nsub,
-    dist,
-    tlim,
-    sensor,
-    fall_angle,
-    codes,
-    PAR,
-    poff,
-    ST0,
-    soff,
-    goff,
-    rec,
-    X,
-    Y,
-    U,
-    S,
-    status,
-):  # pragma: no cover - compiled
+def run_batch(plants, sched, progs, out, status):  # pragma: no cover - compiled
     """Run many independent closed loops in parallel (one plant vector, controller parameters and x0 per run).
 
     Each run is :func:`run_one` over its whole span; compiled with ``parallel=True`` (docs/simulation.md).
 
     Parameters
     ----------
-    X0 : ndarray, shape (R, 4)
-        Initial states of the ``R`` runs [rad, rad/s].
-    PV : ndarray, shape (R, PV_SIZE)
-        One plant vector per run (:func:`plant_array`).
-    n_steps : int
-        Periods in the run; records hold ``n_steps + 1`` samples (divided by ``rec``).
-    dt : float
-        Control period [s].
-    nsub : int
-        RK4 sub-steps per period.
-    dist : ndarray, shape (n_rows, 2)
-        Average disturbance torques on [arm, pendulum] [N m] per sub-step, row ``k * nsub + j``
-        (:func:`furutalab.plant.disturbances.tabulate`).
-    tlim : float
-        Torque limit at the plant input [N m].
-    sensor : int
-        0: the controller measures the full state; 1: the encoder angles only.
-    fall_angle : float
-        A run whose ``|wrap(phi)|`` exceeds it [rad] is marked fallen (<= 0: never).
-    codes : ndarray of int64
-        The controller program's block codes (:mod:`furutalab.control.blocks`).
-    PAR : ndarray, shape (R, n_par)
-        Each run's controller parameters (the blocks' parameters, concatenated).
-    poff : ndarray of int64
-        Offset of each block's parameters in a row of ``PAR``.
-    ST0 : ndarray, shape (R, n_state)
-        Each run's initial controller state.
-    soff : ndarray of int64
-        Offset of each block's state in a row of ``ST0``.
-    goff : ndarray of int64
-        Offset of each block's recorded signals.
-    rec : int
-        Record every ``rec``-th sample.
-    X, Y, U, S : ndarray
-        Records per run, filled in place: states (R, n_rec, 4) [rad, rad/s], measurements (R, n_rec, ny),
-        applied torque (R, n_rec) [N m], signals (R, n_rec, n_signals); NaN after a divergence.
+    plants : BatchPlant
+        Initial states ``X0`` (R, 4) [rad, rad/s] and plant vectors ``PV`` (R, PV_SIZE) of the ``R`` runs
+        (:func:`plant_array`); the torque limit [N m] and sensor code of all.
+    sched : Schedule
+        Periods, sample time, sub-steps, disturbance table, fall angle, record spacing, shared by the runs.
+    progs : BatchProgram
+        The controller program, with each run's parameters ``PAR`` (R, n_par) and initial state ``ST0``.
+    out : Records
+        Records per run, filled in place: ``X`` (R, n_rec, 4), ``Y`` (R, n_rec, ny), ``U`` (R, n_rec), ``S``
+        (R, n_rec, n_signals); NaN after a divergence. ``TA`` and ``PSI`` are not used.
     status : ndarray of int64, shape (R,)
         Written with each run's status code (index into :data:`STATUS_NAMES`).
     """
+    # every bundle is taken apart before the parallel loop and rebuilt in its body: a NamedTuple that crosses
+    # into the loop body (numba's gufunc of the prange) is mistyped by the parfor lowering (numba 0.61-0.68)
+    X0, PV, tlim, sensor = plants
+    n_steps, dt, nsub, dist, fall_angle, rec = sched
+    codes, PAR, poff, ST0, soff, goff = progs
+    X, Y, U, S, TA, PSI = out
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
     for r in prange(R):
-        st = ST0[r].copy()
-        reg = np.zeros(N_REG)
-        sig = np.zeros(nsig)
-        status[r] = run_one(
-            X0[r].copy(),
-            PV[r],
-            0,
-            n_steps + 1,
-            STATUS_OK,
-            n_steps,
-            dt,
-            nsub,
-            dist,
-            tlim,
-            sensor,
-            fall_angle,
-            codes,
-            PAR[r],
-            poff,
-            st,
-            soff,
-            goff,
-            reg,
-            sig,
-            rec,
-            X[r],
-            Y[r],
-            U[r],
-            S[r],
-        )
+        prog = Program(codes, PAR[r], poff, ST0[r].copy(), soff, goff, np.zeros(N_REG), np.zeros(nsig))
+        plant = NominalPlant(PV[r], tlim, sensor)
+        sch = Schedule(n_steps, dt, nsub, dist, fall_angle, rec)
+        records = Records(X[r], Y[r], U[r], S[r], TA, PSI)
+        status[r] = run_one(X0[r].copy(), plant, sch, prog, records, 0, n_steps + 1, STATUS_OK)
 
 
 # ------------------------------------------------------------------------------- the rig loop
@@ -893,43 +979,19 @@ def rig_state(x0):  # pragma: no cover - compiled
 
 
 @kernel
-def run_rig_one(
-    x,
-    pending,
-    pv,
-    rv,
-    run,
-    k_from,
-    k_to,
-    status,
-    n_steps,
-    dt,
-    nsub,
-    dist,
-    fall_angle,
-    codes,
-    par,
-    poff,
-    st,
-    soff,
-    goff,
-    reg,
-    sig,
-    rec,
-    X,
-    Y,
-    U,
-    S,
-    TA,
-    PSI,
-    payload,
-):  # pragma: no cover - compiled
+def run_rig_one(x, pending, rig, sched, prog, out, k_from, k_to, status, payload):  # pragma: no cover - compiled
     """One closed-loop run on the rig: sense (quantise, noise), control, DAC, delay, actuator + plant.
 
     Samples ``k_from .. k_to - 1``, as :func:`run_one`: ``x`` is the rig state (:func:`rig_state`) at ``k_from``;
-    ``pending[0]`` the command on its way through a one-sample delay; both are advanced in place. Records the
-    motor torque in ``TA`` and the slosh angle in ``PSI``. ``payload``: :func:`payload_arg`.
+    ``pending[0]`` the command on its way through a one-sample delay; both are advanced in place. ``rig`` is a
+    :class:`RigPlant`, ``sched``, ``prog`` and ``out`` as for :func:`run_one`; records also the motor torque in
+    ``out.TA`` and the slosh angle in ``out.PSI``. ``payload``: :func:`payload_arg` (an argument of its own, so
+    that numba prunes the payload's model before typing when it is None).
     """
+    pv, rv, run = rig
+    n_steps, dt, nsub, dist, fall_angle, rec = sched
+    codes, par, poff, st, soff, goff, reg, sig = prog
+    X, Y, U, S, TA, PSI = out
     y = np.empty(2)
     nsig = S.shape[1]
     b = np.empty((5, NX_RIG))
@@ -971,71 +1033,24 @@ def run_rig_one(
 
 
 @parallel_kernel
-def run_rig_batch(
-    X0,
-    PV,
-    rv,
-    NK,
-    n_steps,
-    dt,
-    nsub,
-    dist,
-    fall_angle,
-    codes,
-    PAR,
-    poff,
-    ST0,
-    soff,
-    goff,
-    rec,
-    X,
-    Y,
-    U,
-    S,
-    TA,
-    PSI,
-    status,
-    payload,
-):  # pragma: no cover - compiled
-    """Many rig runs in parallel; run ``r`` draws its own noise, keyed by ``NK[r] = (seed, counter)``
+def run_rig_batch(rigs, sched, progs, out, status, payload):  # pragma: no cover - compiled
+    """Many rig runs in parallel; run ``r`` draws its own noise, keyed by ``rigs.NK[r] = (seed, counter)``
     (:func:`furutalab.plant.rig.normal_pair`: counter-based, so independent of the order and the threads).
+    ``rigs`` is a :class:`BatchRig`, ``progs`` a :class:`BatchProgram`, ``out`` the stacked :class:`Records`;
     ``payload``: :func:`payload_arg`."""
+    X0, PV, rv, NK = rigs  # taken apart before the parallel loop and rebuilt in its body, as in run_batch
+    n_steps, dt, nsub, dist, fall_angle, rec = sched
+    codes, PAR, poff, ST0, soff, goff = progs
+    X, Y, U, S, TA, PSI = out
     R = X0.shape[0]
     nsig = max(S.shape[2], 1)
     for r in prange(R):
-        st = ST0[r].copy()
-        reg = np.zeros(N_REG)
-        sig = np.zeros(nsig)
+        prog = Program(codes, PAR[r], poff, ST0[r].copy(), soff, goff, np.zeros(N_REG), np.zeros(nsig))
         rvr = rv.copy()
         rvr[R_SEED] = float(NK[r, 0])
+        sch = Schedule(n_steps, dt, nsub, dist, fall_angle, rec)
+        records = Records(X[r], Y[r], U[r], S[r], TA[r], PSI[r])
         status[r] = run_rig_one(
-            rig_state(X0[r]),
-            np.zeros(1),
-            PV[r],
-            rvr,
-            NK[r, 1],
-            0,
-            n_steps + 1,
-            STATUS_OK,
-            n_steps,
-            dt,
-            nsub,
-            dist,
-            fall_angle,
-            codes,
-            PAR[r],
-            poff,
-            st,
-            soff,
-            goff,
-            reg,
-            sig,
-            rec,
-            X[r],
-            Y[r],
-            U[r],
-            S[r],
-            TA[r],
-            PSI[r],
-            payload,
-        )
+            rig_state(X0[r]), np.zeros(1), RigPlant(PV[r], rvr, NK[r, 1]), sch, prog, records, 0, n_steps + 1,
+            STATUS_OK, payload,
+        )  # fmt: skip

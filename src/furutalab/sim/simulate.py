@@ -26,6 +26,14 @@ from furutalab.sim.engine import (
     STATUS_DIVERGED,
     STATUS_NAMES,
     STATUS_OK,
+    BatchPlant,
+    BatchProgram,
+    BatchRig,
+    NominalPlant,
+    Program,
+    Records,
+    RigPlant,
+    Schedule,
     advance,
     is_lq_chain,
     plant_array,
@@ -123,6 +131,20 @@ def _fall(scenario: Scenario) -> float:
     return -1.0 if scenario.fall_angle is None else float(scenario.fall_angle)
 
 
+def _schedule(sc: Scenario, dist: NDArray[np.float64], rec: int = 1) -> Schedule:
+    """The compiled loops' time line for ``sc`` and its disturbance table (ints and floats, as compiled for)."""
+    return Schedule(int(sc.n_steps), float(sc.dt), int(sc.substeps), dist, _fall(sc), int(rec))
+
+
+def _program(c: BuiltinController, reg: NDArray[np.float64], sig: NDArray[np.float64]) -> Program:
+    """The compiled loops' bundle of a built-in controller (its state array is updated in place)."""
+    return Program(c.codes, c.par, c.poff, c.state, c.soff, c.goff, reg, sig)
+
+
+#: the records a nominal loop leaves unused (a rig's motor torque and slosh angle)
+_NO_RECORD = np.empty(0)
+
+
 def simulate(
     plant: Plant, controller: Any, scenario: Scenario | None = None, *, friction: ArmFriction | None = None
 ) -> SimResult:
@@ -181,13 +203,12 @@ def simulate(
         c, names = controller, controller.signal_names
         S = np.empty((n + 1, len(names)))
         sig, reg, x = np.zeros(max(len(names), 1)), np.zeros(N_REG), x0.copy()
-        head: tuple[Any, ...] = (x, pv)
-        tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, float(sc.torque_limit), scode, _fall(sc), c.codes)
-        tail += (c.par, c.poff, c.state, c.soff, c.goff, reg, sig, 1, X, Y, U, S)
+        bundles = (NominalPlant(pv, float(sc.torque_limit), scode), _schedule(sc, dist), _program(c, reg, sig))
+        out = Records(X, Y, U, S, _NO_RECORD, _NO_RECORD)
         loop = run_one
         if _is_fast(pv):
             loop = run_one_lq if is_lq_chain(c.codes, c.par, c.poff, scode) else run_one_fast
-        status = _in_spans(lambda k0, k1, code: loop(*head, k0, k1, code, *tail), n)
+        status = _in_spans(lambda k0, k1, code: loop(x, *bundles, out, k0, k1, code), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_python(pv, controller, sc, dist, scode, X, Y, U)
@@ -290,10 +311,9 @@ def _simulate_rig(rig: Rig, controller: Any, sc: Scenario, friction: ArmFriction
         S = np.empty((n + 1, len(names)))
         x, pend = rig_state(np.array(sc.x0)), np.zeros(1)
         reg, sig = np.zeros(N_REG), np.zeros(max(len(names), 1))
-        head: tuple[Any, ...] = (x, pend, pv, rv, 0)
-        tail: tuple[Any, ...] = (n, sc.dt, sc.substeps, dist, _fall(sc), c.codes, c.par, c.poff, c.state, c.soff)
-        tail += (c.goff, reg, sig, 1, X, Y, U, S, TA, PSI, payload_arg(rv))
-        status = _in_spans(lambda k0, k1, code: run_rig_one(*head, k0, k1, code, *tail), n)
+        bundles = (RigPlant(pv, rv, 0), _schedule(sc, dist), _program(c, reg, sig), Records(X, Y, U, S, TA, PSI))
+        payload = payload_arg(rv)
+        status = _in_spans(lambda k0, k1, code: run_rig_one(x, pend, *bundles, k0, k1, code, payload), n)
         signals = {nm: S[:, i].copy() for i, nm in enumerate(names)}
     else:
         status, signals = _simulate_rig_python(rig, controller, sc, pv, rv, dist, X, Y, U, TA, PSI)
@@ -470,6 +490,7 @@ def simulate_batch(
     signals: dict[str, NDArray[Any]] = {}
     common = (n, sc.dt, sc.substeps, sc.disturbance_table())
     blocks = (ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff, rec, X, Y, U, S)
+    sched = _schedule(sc, common[3], rec)
     if rigs:
         from furutalab.plant.model import FRIC_KARNOPP
         from furutalab.sim import soa_rig
@@ -485,7 +506,10 @@ def simulate_batch(
             if law == FRIC_KARNOPP:
                 soa_rig.run_rig_batch_karnopp(*head, status[lo:hi], LANES)
             else:
-                run_rig_batch(*head, PSI[lo:hi], status[lo:hi], payload_arg(rv))
+                rigs_b = BatchRig(X0b[lo:hi], PV[lo:hi], rv, NK[lo:hi])
+                out = Records(X[lo:hi], Y[lo:hi], U[lo:hi], S[lo:hi], TA[lo:hi], PSI[lo:hi])
+                run_rig_batch(rigs_b, sched, _batch_program(ref, PAR[lo:hi], ST0[lo:hi]), out, status[lo:hi],
+                              payload_arg(rv))  # fmt: skip
         signals["tau_motor"] = TA
         if rigs[0].payload is not None:
             signals["psi"] = PSI
@@ -499,7 +523,9 @@ def simulate_batch(
             if soa:
                 soa_loop(*args, status[lo:hi], LANES)
             else:
-                run_batch(*args, status[lo:hi])
+                plants_b = BatchPlant(X0b[lo:hi], PV[lo:hi], float(sc.torque_limit), scode)
+                out = Records(X[lo:hi], Y[lo:hi], U[lo:hi], S[lo:hi], _NO_RECORD, _NO_RECORD)
+                run_batch(plants_b, sched, _batch_program(ref, PAR[lo:hi], ST0[lo:hi]), out, status[lo:hi])
     plist_full = tuple(plist * runs if len(plist) == 1 else plist)
     return BatchResult(
         t=np.arange(nrec) * sc.dt * rec,
@@ -581,6 +607,11 @@ def _rows(arrays: tuple[Any, ...], lo: int, hi: int) -> tuple[Any, ...]:
     """The per-run arrays of a batch call sliced to runs lo..hi-1 (shared ones passed through)."""
     codes, PAR, poff, ST0, soff, goff, rec, X, Y, U, S = arrays
     return codes, PAR[lo:hi], poff, ST0[lo:hi], soff, goff, rec, X[lo:hi], Y[lo:hi], U[lo:hi], S[lo:hi]
+
+
+def _batch_program(ref: BuiltinController, PAR: NDArray[np.float64], ST0: NDArray[np.float64]) -> BatchProgram:
+    """The batch loops' bundle of one program with each run's parameters and initial state."""
+    return BatchProgram(ref.codes, PAR, ref.poff, ST0, ref.soff, ref.goff)
 
 
 def _run_chunks(runs: int, n_steps: int) -> list[tuple[int, int]]:
