@@ -33,7 +33,7 @@ def quarc_files(args: argparse.Namespace) -> dict[str, str | Path]:
 
 def cmd_identify_quarc(args: argparse.Namespace) -> int:
     """``furutalab identify --quarc KIND=FILE ... | --example``: fit, replay, write the preset JSON."""
-    from furutalab._io import atomic_write_text
+    from furutalab._io import staged_files
     from furutalab.ident.qube import identify_qube, replay_all, save_identification
     from furutalab.ident.report import identification_report
     from furutalab.plant.rig import Rig
@@ -48,11 +48,12 @@ def cmd_identify_quarc(args: argparse.Namespace) -> int:
     for d in reps.values():
         for r in d.values():
             print("  " + r.summary().replace("\n", "\n  "))
-    out.mkdir(parents=True, exist_ok=True)
-    print(f"wrote {save_identification(res, out / 'identification.json')}")
-    print(f"wrote {save_identification(res, out / 'preset.json', preset=True)}")
     data = {k: {n: r.to_dict() for n, r in d.items()} for k, d in reps.items()}
-    print(f"wrote {atomic_write_text(out / 'replay.json', json.dumps(data, indent=2))}")
+    with staged_files() as st:  # the three files replace their old versions together, or none does
+        save_identification(res, st.path(out / "identification.json", "--out"))
+        save_identification(res, st.path(out / "preset.json", "--out"), preset=True)
+        st.write_text(out / "replay.json", json.dumps(data, indent=2))
+    print("\n".join(f"wrote {p}" for p in st.committed))
     return 0
 
 
@@ -158,16 +159,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
     res = ident.identify_rig(rig, seed=args.seed, kind=args.kind)
     print(f"identification on the simulated rig {args.rig!r} (seed {args.seed}):")
     print(res.table())
-    for name, rec in res.recordings.items():
-        print(f"wrote {ident.write_recording(out / f'ident_{name}.csv', rec)}")
     data = {k: e.to_dict() for k, e in res.estimates.items()}
     data["params"] = res.params.to_dict()
-    atomic_write_text(out / "identification.json", json.dumps(data, indent=2))
-    plot_identification(
-        res, path=out / "identification.png", title=f"Signal-compression identification on {args.rig!r}"
-    )
-    print(f"wrote {out / 'identification.json'}")
-    print(f"wrote {out / 'identification.png'}")
+    from furutalab._io import staged_files
+
+    with staged_files() as st:  # the recordings, the JSON and the figure replace their old versions together
+        for name, rec in res.recordings.items():
+            ident.write_recording(st.path(out / f"ident_{name}.csv", "--out"), rec)
+        st.write_text(out / "identification.json", json.dumps(data, indent=2))
+        title = f"Signal-compression identification on {args.rig!r}"
+        plot_identification(res, path=st.path(out / "identification.png", "--out"), title=title)
+    print("\n".join(f"wrote {p}" for p in st.committed))
     return 0
 
 
