@@ -13,6 +13,9 @@ runs against the range.
 
 Run:  .venv/bin/python benchmarks/bench_every_rig.py [--runs 20] [--t-final 10] [--rigs qube-servo-3 ...]
           [--designs src/furutalab/data/designs]
+
+With ``--designs``, a rig's ``RIG--CONTROLLER.toml`` gives the swing-up and (if tuned, ``[balance]``) the balance
+law, in every task; else ``RIG--lq.toml`` gives the swing-up, behind the balance law's design rules.
 """
 
 from __future__ import annotations
@@ -25,51 +28,26 @@ from pathlib import Path
 
 import numpy as np
 
-from furutalab import Scenario, simulate_batch
-from furutalab.control.controllers import build
-from furutalab.control.swingup import DEFAULT_ARM_RANGE, SwingUpDesign, arm_range, build_swingup
-from furutalab.plant.rig import Rig, min_substeps
-from furutalab.sim.metrics import wrap_angle
+from furutalab.control.swingup import SwingUpDesign
+from furutalab.control.tuned import BalanceDesign
+from furutalab.plant.rig import Rig
 from furutalab.tune.design_file import load_design
-
-RIGS = ("paper-rig", "qube-servo-2", "qube-servo-3", "qube-servo-3-identified")
-CONTROLLERS = ("lq", "ofsmc", "ofsmc_do")
-TASKS = {"balance 0.2": (0.2, False), "swing rest": (np.pi, True), "swing pi-0.05": (np.pi - 0.05, True)}
+from furutalab.tune.matrix import CONTROLLERS, RIGS, TASKS, cell
 
 
-def tuned_swing(designs: Path | None, name: str, kind: str) -> tuple[SwingUpDesign | None, str]:
+def tuned(designs: Path | None, name: str, kind: str) -> tuple[SwingUpDesign | None, BalanceDesign | None, str]:
     """The swing-up design of a tuned design file in ``designs`` for (rig, controller), else the one tuned with
-    lq on that rig, else None (the default design rule); and its label."""
+    lq on that rig, else None (the default design rule); the file's tuned balance law if it was tuned for
+    ``kind``; and a label."""
     if designs is None:
-        return None, "default"
+        return None, None, "default"
     for k in (kind, "lq"):
         f = designs / f"{name}--{k}.toml"
         if f.is_file():
-            return load_design(f).swing, f"tuned ({k})"
-    return None, "default"
-
-
-def cell(name: str, rig: Rig, kind: str, phi0: float, swing: bool, runs: int, t_final: float, seed: int,
-         sw: SwingUpDesign | None = None) -> dict:  # fmt: skip
-    """Success rate, catch times and arm excursion of one cell."""
-    p = rig.params
-    ctrl = build_swingup(kind, p, rig=rig.hardware, swing=sw) if swing else build(kind, p, rig=rig.hardware)
-    plants = [Rig(p.perturb(seed * 1000 + i, 0.1), rig.hardware, rig.payload) for i in range(runs)]
-    sub = max(min_substeps(rig.hardware, 1e-3), 5)
-    sc = Scenario(x0=(0.0, phi0, 0.0, 0.0), t_final=t_final, substeps=sub, fall_angle=None, seed=seed)
-    b = simulate_batch(plants, ctrl, sc, record_every=10)
-    last = b.t >= t_final - 1.0
-    up = np.all(np.abs(wrap_angle(b.x[:, last, 1])) < 0.1, axis=1)
-    th_max = np.max(np.abs(b.x[:, :, 0]), axis=1)
-    rng = arm_range(rig, DEFAULT_ARM_RANGE)
-    ok = up & (th_max < rng) & np.array([s == "ok" for s in b.status])
-    catch = np.full(runs, np.nan)
-    if swing:
-        mode = b.signals["mode"]
-        for i in range(runs):
-            hit = np.nonzero(mode[i] > 0.5)[0]
-            catch[i] = b.t[hit[0]] if hit.size else np.nan
-    return {"success": float(np.mean(ok)), "catch": catch, "theta_max": float(np.max(th_max)), "range": rng}
+            d = load_design(f)
+            bal = d.balance if k == kind else None
+            return d.swing, bal, f"tuned ({k}{', balance too' if bal is not None else ''})"
+    return None, None, "default"
 
 
 def main() -> None:
@@ -92,16 +70,17 @@ def main() -> None:
     for name in args.rigs:
         rig = Rig.preset(name)
         for kind in args.controllers:
-            sw, label = tuned_swing(args.designs, name, kind)
+            sw, bal, label = tuned(args.designs, name, kind)
             for task, (phi0, swing) in TASKS.items():
-                r = cell(name, rig, kind, phi0, swing, args.runs, args.t_final, args.seed, sw)
+                r = cell(rig, kind, phi0, swing, runs=args.runs, t_final=args.t_final, seed=args.seed, sw=sw, bal=bal,
+                         shipped=False)
                 c = r["catch"]
                 cs = "       -" if not swing else "   never"
                 if swing and np.any(np.isfinite(c)):
                     cs = f"{np.nanmedian(c):8.2f}"
                 print(
                     f"{name:26s} {kind:10s} {task:14s} {100 * r['success']:7.0f}% {cs} "
-                    f"{r['theta_max']:8.2f} {r['range']:6.2f}  {label if swing else ''}",
+                    f"{r['theta_max']:8.2f} {r['range']:6.2f}  {label if swing or bal else ''}",
                     flush=True,
                 )
     print(f"total {time.perf_counter() - t0:.0f} s")

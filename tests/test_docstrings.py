@@ -48,10 +48,9 @@ PENDING = {
     "furutalab.campaign.spec",
     # codegen/ (#30)
     "furutalab.codegen.c",
-    # control/blocks.py, control/controllers.py (shared), control/swingup.py (#27)
+    # control/blocks.py, control/controllers.py (shared)
     "furutalab.control.blocks",
     "furutalab.control.controllers",
-    "furutalab.control.swingup",
     # envs/ and gym_env.py (#31)
     "furutalab.envs.core",
     "furutalab.envs.kernels",
@@ -81,10 +80,6 @@ PENDING = {
     "furutalab.ident.uncertainty",
     "furutalab.ident.validation",
     "furutalab.plant.rig_linear",
-    # tune/ (#27)
-    "furutalab.tune.design_file",
-    "furutalab.tune.objective",
-    "furutalab.tune.search",
     "furutalab.ident.experiments",
     "furutalab.ident.fits",
     "furutalab.ident.oe",

@@ -51,37 +51,61 @@ def test_arm_never_passes_its_range_on_a_qube(name):
     assert np.max(np.abs(b.x[:, :, 0])) < rng
 
 
-#: The identified QUBE-Servo 3 behind OFSMC/DO: since the identification of issue 29 (smaller arm inertia, viscous
-#: arm friction) one of the 8 perturbed plants (seed 1001: J_pen -10 %, R +7 %, l -8 %) is caught but then holds a
-#: +-0.2 rad limit cycle of the balance law itself (the same run behind LQ settles to 3 mrad): a robustness limit
-#: of OFSMC/DO's default tuning on that rig, not of the swing-up. strict: this fails once it is fixed.
-_OFSMC_DO_LIMIT_CYCLE = pytest.mark.xfail(
-    strict=True, reason="OFSMC/DO's default tuning limit-cycles (+-0.2 rad) on one perturbed identified QUBE-Servo 3"
-)
-
-
 @pytest.mark.parametrize(
-    ("name", "balance"),
+    ("name", "balance", "source"),
     [
-        ("qube-servo-2", "ofsmc_do"),
-        ("qube-servo-3", "ofsmc_do"),
-        ("qube-servo-3-identified", "lq"),
-        pytest.param("qube-servo-3-identified", "ofsmc_do", marks=_OFSMC_DO_LIMIT_CYCLE),
+        ("qube-servo-2", "ofsmc_do", "qube-servo-2--lq.toml"),
+        ("qube-servo-3", "ofsmc_do", "qube-servo-3--lq.toml"),
+        ("qube-servo-3-identified", "lq", "qube-servo-3-identified--lq.toml"),
+        ("qube-servo-3-identified", "ofsmc_do", "qube-servo-3-identified--ofsmc_do.toml"),
     ],
 )
-def test_tuned_swingup_does_the_whole_task_inside_the_range(name, balance):
-    """The shipped tuned design, 8 runs with +-10 % parameter error (other draws than the tuner's), from exact
-    rest and from pi - 0.05 behind a balance law: every run ends balanced and the arm never passes its range."""
+def test_tuned_swingup_does_the_whole_task_inside_the_range(name, balance, source):
+    """The shipped tuned design (build_swingup's default on a preset), 8 runs with +-10 % parameter error (other
+    draws than the tuner's), from exact rest and from pi - 0.05 behind a balance law: every run ends balanced and
+    the arm never passes its range. The identified QUBE-Servo 3 behind OFSMC/DO needs its tuned balance law: with
+    the paper's Q filter one of these plants (seed 1001) limit-cycles at +-0.2 rad (the next test)."""
     from furutalab.sim.metrics import wrap_angle
 
     rig = Rig.preset(name)
-    sw = load_design(_shipped(name)).swing
-    ctrl = build_swingup(balance, rig.params, rig=rig.hardware, swing=sw)
+    ctrl = build_swingup(balance, rig.params, rig=rig.hardware)
+    assert ctrl.description["swingup"]["source"] == f"shipped design {source}"
     plants = [Rig(rig.params.perturb(1000 + i, 0.1), rig.hardware) for i in range(8)]
     x0 = np.array([[0.0, np.pi, 0.0, 0.0], [0.0, np.pi - 0.05, 0.0, 0.0]] * 4)
     b = simulate_batch(plants, ctrl, _scenario(rig, np.pi, 8.0), x0=x0, record_every=5)
     assert np.max(np.abs(b.x[:, :, 0])) < arm_range(rig, DEFAULT_ARM_RANGE)
     assert np.max(np.abs(wrap_angle(b.x[:, -200:, 1]))) < 0.1
+
+
+def test_the_limit_cycle_is_an_unstable_sampled_loop_and_the_tuned_balance_law_certifies_the_box():
+    """OFSMC/DO with the paper's Q filter (alpha 0.3, beta 46) on the identified QUBE-Servo 3 and the perturbed
+    plant of seed 1001: the sampled loop (linearised with the rig's cable, back-EMF and delay) has an eigenvalue
+    outside the unit circle, and its frequency is the simulated limit cycle's; the shipped tuned balance law is
+    stable on that plant and on every corner of the +-10 % box (the tuner's certificate)."""
+    from furutalab.control.analysis import sampled_loop_matrix
+    from furutalab.sim.metrics import wrap_angle
+    from furutalab.tune.balance import box_vertices, stability_degree
+
+    rig = Rig.preset("qube-servo-3-identified")
+    bad = rig.params.perturb(1001, 0.1)
+    rule = build("ofsmc_do", rig.params, rig=rig.hardware)
+    z = np.linalg.eigvals(sampled_loop_matrix(bad, rule, hardware=rig.hardware))
+    k = np.argmax(np.abs(z))
+    f_eig = abs(np.angle(z[k])) / (2 * np.pi * rule.dt)
+    assert abs(z[k]) > 1.0 and 3.0 < f_eig < 9.0
+    r = simulate(Rig(bad, rig.hardware), rule, _scenario(rig, 0.2, 8.0))
+    phi = wrap_angle(r.x[-4000:, 1])
+    assert np.max(np.abs(phi)) > 0.1  # the limit cycle
+    spec = np.abs(np.fft.rfft(phi - phi.mean()))
+    f_sim = np.fft.rfftfreq(phi.size, r.t[1] - r.t[0])[np.argmax(spec)]
+    assert f_sim == pytest.approx(f_eig, rel=0.15)
+    d = load_design(_shipped("qube-servo-3-identified", "ofsmc_do"))
+    assert d.balance is not None and d.objective["balance_sigma_worst"] < 0
+    tuned = build("ofsmc_do", rig.params, rig=rig.hardware, **d.balance.options(rig.hardware.torque_limit))
+    assert stability_degree(bad, tuned, rig.hardware) < 0
+    assert max(stability_degree(v.params, tuned, rig.hardware) for v in box_vertices(rig, 0.1)) < 0
+    r = simulate(Rig(bad, rig.hardware), tuned, _scenario(rig, 0.2, 8.0))
+    assert np.max(np.abs(wrap_angle(r.x[-2000:, 1]))) < 0.02
 
 
 def test_actuator_limit_is_the_voltage_drive_with_back_emf():
@@ -139,6 +163,16 @@ SMALL = {"generations": 1, "popsize": 2, "task": Task(runs=4, t_final=4.0), "pro
 
 
 @pytest.mark.slow
+def test_tune_balance_is_reproducible_and_certified():
+    a = tune("qube-servo-3-identified", "ofsmc_do", what="balance", seed=2, **SMALL)
+    b = tune("qube-servo-3-identified", "ofsmc_do", what="balance", seed=2, **SMALL)
+    assert a.balance == b.balance and a.objective == b.objective and a.swing is None
+    o = a.objective
+    assert o["balance_total"] <= o["balance_untuned_total"] and o["balance_sigma_nominal"] < 0
+    assert a.provenance["tuned"] == "balance" and "balance_search_space" in a.provenance
+
+
+@pytest.mark.slow
 def test_tune_is_reproducible_and_improves_on_the_untuned_design():
     a = tune("qube-servo-3", "lq", seed=3, **SMALL)
     b = tune("qube-servo-3", "lq", seed=3, **SMALL)
@@ -163,6 +197,79 @@ def test_design_file_round_trips_into_simulate(tmp_path):
     from furutalab.sim.simulate import SimResult
 
     assert np.array_equal(SimResult.load(out).x, r1.x)
+
+
+def test_balance_design_round_trips_and_builds_the_tuned_law(tmp_path):
+    from furutalab.control.tuned import BalanceDesign
+
+    bal = BalanceDesign(q_phi=3.0, rho=0.5, delta=2.0, q_alpha=1.0, q_beta=25.0)
+    d = Design("qube-servo-3-identified", "ofsmc_do", None, {"balance_total": 0.1}, {"seed": 1}, bal)
+    back = load_design(save_design(d, tmp_path / "b.toml"))
+    assert back == d
+    c = back.build()
+    assert c.description["dob"]["q_params"] == {"alpha": 1.0, "beta": 25.0}
+    rig = Rig.preset("qube-servo-3-identified")
+    lim = rig.hardware.torque_limit
+    assert c.description["rho0"] == pytest.approx(0.5 * 5.0 / 4.0 * lim)
+    with pytest.raises(ParameterError, match=r"\[balance\] must hold fields of BalanceDesign"):
+        (tmp_path / "x.toml").write_text(
+            (tmp_path / "b.toml").read_text(encoding="utf-8").replace("q_beta", "beta"), encoding="utf-8"
+        )
+        load_design(tmp_path / "x.toml")
+
+
+def test_build_swingup_says_where_its_design_came_from():
+    rig = Rig.preset("qube-servo-3-identified")
+    c = build_swingup("ofsmc_do", rig.params, rig=rig.hardware)
+    assert c.description["balance_source"] == "shipped design qube-servo-3-identified--ofsmc_do.toml"
+    bal = load_design(_shipped("qube-servo-3-identified", "ofsmc_do")).balance
+    assert c.description["dob"]["q_params"] == {"alpha": bal.q_alpha, "beta": bal.q_beta}
+    rule = build_swingup("ofsmc_do", rig.params, rig=rig.hardware, shipped=False)
+    assert rule.description["swingup"]["source"] == rule.description["balance_source"] == "design rule"
+    assert rule.description["dob"]["q_params"] == {"alpha": 0.3, "beta": 46.0}
+    other = Rig(rig.params.perturb(0, 0.1), rig.hardware)  # no preset: the rule
+    assert build_swingup("lq", other.params, rig=other.hardware).description["swingup"]["source"] == "design rule"
+    paper = Rig.preset("paper-rig")  # a design tuned behind lq gives ofsmc its swing-up only
+    c = build_swingup("ofsmc", paper.params, rig=paper.hardware)
+    assert c.description["swingup"]["source"] == "shipped design paper-rig--lq.toml"
+    assert c.description["balance_source"] == "design rule"
+
+
+def test_run_lockstep_and_campaign_take_a_design(tmp_path):
+    import json
+
+    from furutalab.campaign.batch import controller_of
+    from furutalab.campaign.spec import load_spec
+
+    path = _shipped("qube-servo-3-identified", "ofsmc_do")
+    log = tmp_path / "run.csv"
+    argv = ["run", "--device", "sim:qube-servo-3-identified", "--controller", "ofsmc_do", "--swingup", "--lockstep",
+            "--duration", "3", "--design", str(path), "--log", str(log)]  # fmt: skip
+    assert main(argv) == 0
+    meta = json.loads(log.with_name(log.name + ".json").read_text(encoding="utf-8"))
+    assert meta["controller"] == "swingup_ofsmc_do" and meta["ended"] == "completed"
+    cols = log.read_text(encoding="utf-8").splitlines()[1].split(",")
+    last = np.loadtxt(log, delimiter=",", skiprows=2)[-1]
+    phi = last[cols.index("phi")]
+    assert last[cols.index("mode")] == 1 and abs(np.angle(np.exp(1j * phi))) < 0.1  # swung up and caught
+    assert main([*argv[:5], "lq", *argv[6:]]) == 2  # the design is ofsmc_do's
+    bal_file = tmp_path / "bal.toml"
+    d = load_design(path)
+    save_design(Design(d.rig, d.controller, None, {}, d.provenance, d.balance), bal_file)
+    spec = tmp_path / "s.toml"
+    spec.write_text('plant = "qube-servo-3-identified"\nt_final = 1.0\ncontrollers = ["ofsmc_do", '
+                    '{name = "ofsmc_do", label = "tuned", design = "bal.toml"}]\n', encoding="utf-8")  # fmt: skip
+    s = load_spec(spec)
+    assert controller_of(s, 0).description["dob"]["q_params"] == {"alpha": 0.3, "beta": 46.0}
+    assert controller_of(s, 1).description["dob"]["q_params"] == {"alpha": d.balance.q_alpha, "beta": d.balance.q_beta}
+    s2 = load_spec(spec, design=bal_file)  # --design: every ofsmc_do entry
+    assert controller_of(s2, 0).description["dob"]["q_params"]["beta"] == d.balance.q_beta
+    with pytest.raises(ParameterError, match="does not run"):
+        load_spec(spec, design=_shipped("qube-servo-3-identified", "lq"))
+    spec.write_text('plant = "qube-servo-3"\ncontrollers = [{name = "ofsmc_do", design = "bal.toml"}]\n',
+                    encoding="utf-8")  # fmt: skip
+    with pytest.raises(ParameterError, match=r"controllers\[0\]\.design .* on plant 'qube-servo-3'"):
+        load_spec(spec)
 
 
 def test_design_file_errors_are_one_line(tmp_path):
@@ -193,12 +300,12 @@ def test_evaluate_scores_a_failed_design_as_failed():
     assert o["success"] == 0.0 and o["catch_time_s"] == 2.0 and o["total"] >= 10.0
 
 
-def _shipped(name):
+def _shipped(name, controller="lq"):
     from pathlib import Path
 
     import furutalab
 
-    return Path(furutalab.__file__).parent / "data" / "designs" / f"{name}--lq.toml"
+    return Path(furutalab.__file__).parent / "data" / "designs" / f"{name}--{controller}.toml"
 
 
 class _LockStep:

@@ -172,3 +172,25 @@ def test_reproduce_is_deterministic(report, tmp_path):
     assert (tmp_path / "again" / "claims.csv").read_bytes() == (out / "claims.csv").read_bytes()
     for fig in sorted((out / "figures").glob("*.png")):
         assert (tmp_path / "again" / "figures" / fig.name).read_bytes() == fig.read_bytes(), fig.name
+
+
+def test_every_rig_section_is_computed_at_report_time(report):
+    """The "Every rig" matrix: every rig x controller x task, computed (success rates are fractions of the runs,
+    the arm's excursion a measured number), and rendered on the page."""
+    from furutalab.paper.report import EVERY_RIG_RUNS
+    from furutalab.tune.matrix import CONTROLLERS, RIGS, TASKS
+
+    out, res = report
+    rows = res["every_rig"]
+    assert [(r["rig"], r["controller"], r["task"]) for r in rows] == [
+        (g, c, t) for g in RIGS for c in CONTROLLERS for t in TASKS
+    ]
+    n = EVERY_RIG_RUNS[True]
+    for r in rows:
+        assert round(r["success"] * n) == pytest.approx(r["success"] * n) and 0 < r["theta_max"]
+        if r["task"] == "balance 0.2":
+            assert r["catch_median_s"] is None
+        elif r["success"] > 0:  # a successful swing-up was caught
+            assert 0 < r["catch_median_s"] < 8.0
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert 'id="every-rig"' in page and "shipped design qube-servo-3-identified--ofsmc_do.toml" in page

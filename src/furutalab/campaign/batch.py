@@ -37,6 +37,7 @@ def run_seeds(seed: int, lo: int, hi: int) -> np.ndarray:
 def _controller(spec_json: str, index: int) -> Any:
     from furutalab.control.blocks import BLK_SAT
     from furutalab.control.controllers import build
+    from furutalab.control.tuned import parse_balance
     from furutalab.plant.params import PendulumParams
     from furutalab.plant.rig import Rig
 
@@ -46,7 +47,10 @@ def _controller(spec_json: str, index: int) -> Any:
         ctrl = build(c["name"], PendulumParams.preset("paper"), dt=spec.dt, torque_limit=c.get("torque_limit"))
     else:
         rig = Rig.preset(spec.plant)
-        ctrl = build(c["name"], rig.params, dt=spec.dt, rig=rig.hardware, torque_limit=c.get("torque_limit"))
+        opts = {}
+        if "balance" in c:  # a tuned balance law (a design file's, docs/tuning.md)
+            opts = parse_balance(c["balance"], c["design"]).options(c.get("torque_limit", rig.hardware.torque_limit))
+        ctrl = build(c["name"], rig.params, dt=spec.dt, rig=rig.hardware, torque_limit=c.get("torque_limit"), **opts)
     sat = c.get("saturation", True)
     if sat is not True:  # the design's weights stay; only the software limit changes (false: none)
         for b, code in enumerate(ctrl.codes):

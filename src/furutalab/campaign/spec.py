@@ -150,7 +150,9 @@ def _controllers(raw: Any) -> tuple[dict[str, Any], ...]:
         c = {"name": c} if isinstance(c, str) else c
         if not isinstance(c, dict) or "name" not in c:
             raise _fail(f"controllers[{i}] must be a name or a table with 'name', got {c!r}")
-        _table(f"controllers[{i}]", c, {"name", "torque_limit", "label", "saturation"})
+        _table(f"controllers[{i}]", c, {"name", "torque_limit", "label", "saturation", "design", "balance"})
+        if "design" in c or "balance" in c:
+            _design_entry(f"controllers[{i}]", c)
         if c["name"] not in CONTROLLER_NAMES:
             raise _fail(f"controller {c['name']!r} does not exist; the built-in ones are {list(CONTROLLER_NAMES)}")
         sat = c.get("saturation", True)
@@ -316,11 +318,65 @@ def count_runs(spec: Spec) -> int:
     return math.prod(_factors(spec).values())
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and validate a TOML campaign spec."""
+def _design_entry(where: str, c: dict[str, Any]) -> None:
+    """A controller entry's tuned balance law: ``design`` (the file's name, read by :func:`load_spec`) with
+    the ``balance`` table it holds."""
+    from furutalab.control.tuned import parse_balance
+
+    if not isinstance(c.get("design"), str) or "balance" not in c:
+        raise _fail(f"{where}.design must be a design file's path, read by load_spec (which adds its [balance] "
+                    f"table), got design = {c.get('design')!r} and balance = {c.get('balance')!r}")  # fmt: skip
+    parse_balance(c["balance"], f"{where}.balance")
+
+
+def _read_design(where: str, entry: dict[str, Any], plant: Any, base: Path) -> dict[str, Any]:
+    """``entry`` with its design file's [balance] table inlined (the workers need not read the file)."""
     from furutalab._io import read_toml
 
-    return parse_spec(read_toml(path, "campaign spec"), Path(path).stem)
+    path = Path(entry["design"])
+    path = path if path.is_absolute() else base / path
+    d = read_toml(path, f"{where}.design")
+    head = d.get("design", {})
+    if (head.get("rig"), head.get("controller")) != (plant, entry.get("name")) or "balance" not in d:
+        raise _fail(f"{where}.design {str(path)!r} must be a tuned balance law ([balance], furutalab tune --tune "
+                    f"balance) for {entry.get('name')!r} on plant {plant!r}, got {head.get('controller')!r} on "
+                    f"{head.get('rig')!r}{'' if 'balance' in d else ' without [balance]'}")  # fmt: skip
+    return {**entry, "design": str(path), "balance": d["balance"]}
+
+
+def load_spec(path: str | Path, design: str | Path | None = None) -> Spec:
+    """Read and validate a TOML campaign spec.
+
+    Parameters
+    ----------
+    path : str or Path
+        The spec. A controller entry's ``design = "FILE"`` (relative to the spec's folder) gives that entry the
+        tuned balance law of a design file (its ``[balance]`` table, inlined: the workers do not read files).
+    design : str or Path, optional
+        A design file for every entry named as its controller (``furutalab campaign --design``).
+
+    Returns
+    -------
+    Spec
+        The validated spec.
+    """
+    from furutalab._io import read_toml
+
+    data = read_toml(path, "campaign spec")
+    raw = data.get("controllers")
+    if isinstance(raw, list) and (design is not None or any(isinstance(c, dict) and "design" in c for c in raw)):
+        entries = [{"name": c} if isinstance(c, str) else c for c in raw]
+        if design is not None:
+            name = read_toml(design, "--design").get("design", {}).get("controller")
+            if not any(isinstance(c, dict) and c.get("name") == name for c in entries):
+                raise _fail(f"--design {str(design)!r} is for controller {name!r}, which the spec does not run")
+            entries = [{**c, "design": str(Path(design).resolve())} if c.get("name") == name else c for c in entries]
+        base = Path(path).resolve().parent
+        plant = data.get("plant", "nominal")
+        data = {**data, "controllers": [
+            _read_design(f"controllers[{i}]", c, plant, base) if isinstance(c, dict) and "design" in c
+            and "balance" not in c else c for i, c in enumerate(entries)]}  # fmt: skip
+    return parse_spec(data, Path(path).stem)
 
 
 def group_values(spec: Spec) -> tuple[tuple[float, ...], ...]:

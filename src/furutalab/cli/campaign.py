@@ -13,7 +13,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from furutalab.campaign.run import run_campaign
     from furutalab.campaign.spec import load_spec
 
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, design=args.design)
     out = args.out or f"out/campaigns/{spec.name}"
     s = run_campaign(spec, out, resume=args.resume, dask=args.dask, progress=not args.no_progress)
     print(f"{spec.name}: {s['runs']} runs in {s['chunks']} chunks ({s['ran']} run now) -> {out}")
@@ -52,6 +52,8 @@ def add_parsers(sub: Any) -> None:
     pc = sub.add_parser("campaign", help="a robustness campaign from a TOML spec (examples/campaigns/)")
     pc.add_argument("spec")
     pc.add_argument("--out", help="output directory (default out/campaigns/NAME)")
+    pc.add_argument("--design", help="a tuned balance law (furutalab tune --tune balance) for the spec's entries "
+                    "of its controller")  # fmt: skip
     pc.add_argument("--resume", action="store_true", help="run the chunks not yet (verified) written")
     pc.add_argument("--dask", help="local:N (a LocalCluster of N processes) or tcp://HOST:PORT")
     pc.add_argument("--no-progress", action="store_true")

@@ -71,6 +71,19 @@ def _rig_for(args: argparse.Namespace) -> Any:
     return name, Rig.preset(name)
 
 
+def _design_controller(args: argparse.Namespace, rig_name: str, dt: float, torque_limit: float) -> Any:
+    """``--design``'s controller, checked against the run's rig, ``--controller`` and ``--swingup``."""
+    from furutalab.tune.design_file import load_design
+
+    d = load_design(args.design)
+    if (d.rig, d.controller, d.swing is not None) != (rig_name, args.controller, bool(args.swingup)):
+        raise UsageError(
+            f"--design {args.design!r} is {d.controller!r} on {d.rig!r}{' with --swingup' if d.swing else ''}: "
+            f"give those (the run is {args.controller!r} on {rig_name!r}{' with --swingup' if args.swingup else ''})"
+        )
+    return d.build(dt=dt, torque_limit=None if d.swing is not None else torque_limit)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from furutalab.control.controllers import build
     from furutalab.control.swingup import build_swingup
@@ -99,7 +112,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         excitation, meta, duration = rec.u, dict(rec.meta), rec.u.size * dt
     phi0 = math.pi if (args.swingup or excitation is not None) else args.phi0
     dev = _device(args.device, rig, dt, (0.0, phi0, 0.0, 0.0), args)
-    if args.swingup:
+    if args.design:  # a tuned design (furutalab tune) for the device's rig
+        ctrl = _design_controller(args, name, dt, dev.torque_limit)
+    elif args.swingup:
         ctrl = build_swingup(args.controller, rig.params, rig=rig.hardware, dt=dt)
     else:  # designed for the limit the device and the safety layer enforce (a QUBE's is its voltage's)
         ctrl = build(args.controller, rig.params, rig=rig.hardware, dt=dt, torque_limit=dev.torque_limit)
@@ -181,6 +196,7 @@ def add_parsers(sub: Any) -> None:
     pr.add_argument("--rig", choices=rig_names(), help="the rig the controller is designed for (default: the device's)")
     pr.add_argument("--controller", default="ofsmc_do", choices=CONTROLLER_NAMES)
     pr.add_argument("--swingup", action="store_true", help="start hanging and swing up (falls hand back to swing-up)")
+    pr.add_argument("--design", help="a tuned design file (furutalab tune --out) for the device's rig")
     pr.add_argument("--duration", type=float, default=30.0, help="[s]")
     pr.add_argument("--rate", type=float, default=1000.0, help="loop rate [Hz]")
     pr.add_argument("--log", default="run.csv", help="CSV log (and LOG.json summary); '' for none")

@@ -1,8 +1,9 @@
-"""``furutalab tune``: automatic swing-up design for a rig, written as a design file (docs/tuning.md)."""
+"""``furutalab tune``: automatic swing-up and balance design for a rig, written as a design file (docs/tuning.md)."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from typing import Any
 
 from furutalab.errors import UsageError
@@ -15,8 +16,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from furutalab.tune.objective import Task
     from furutalab.tune.search import tune
 
-    if not args.swingup:
-        raise UsageError("tune needs --swingup: it tunes the swing-up gains and catch region (docs/tuning.md)")
+    if args.tune != "balance" and not args.swingup:
+        raise UsageError(f"--tune {args.tune} needs --swingup (it tunes the swing-up gains and catch region); "
+                         "--tune balance tunes the balance law alone (docs/tuning.md)")  # fmt: skip
     for flag, value, lo, hi in (
         ("--generations", args.generations, 1, 1000),
         ("--popsize", args.popsize, 2, 100),
@@ -29,15 +31,45 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from furutalab._io import check_file_target
 
     check_file_target("--out", args.out)
-    task = Task(runs=args.runs, t_final=args.t_final)
-    d = tune(args.rig, args.controller, seed=args.seed, generations=args.generations, popsize=args.popsize,
-             task=task, progress=not args.no_progress)  # fmt: skip
+    base = _base_design(args)
+    if not all(abs(v) <= 4.0 for v in args.also_from):
+        raise UsageError(f"--also-from must be angles in [-4, 4] rad, got {args.also_from}")
+    task = Task(runs=args.runs, t_final=args.t_final, extra_starts=tuple(args.also_from))
+    d = tune(args.rig, args.controller, what=args.tune, base=base, seed=args.seed, generations=args.generations,
+             popsize=args.popsize, task=task, progress=not args.no_progress)  # fmt: skip
+    if base is not None:
+        d.provenance["base"] = str(args.base)
+    if not args.swingup:
+        d = replace(d, swing=None)
     out = save_design(d, args.out)
     o = d.objective
-    print(f"{args.controller} on {args.rig}: objective {o['untuned_total']:.4g} -> {o['total']:.4g} "
-          f"(success {o['untuned_success']:.2f} -> {o['success']:.2f}, catch {o['catch_time_s']:.2f} s, "
-          f"arm {o['arm_excursion']:.2f} of its range) -> {out}")  # fmt: skip
+    if "balance_total" in o:
+        print(f"{args.controller}'s balance on {args.rig}: objective {o['balance_untuned_total']:.4g} -> "
+              f"{o['balance_total']:.4g} (worst stability degree over the parameter box "
+              f"{o['balance_untuned_sigma_worst']:.3g} -> {o['balance_sigma_worst']:.3g} 1/s)")  # fmt: skip
+    if "total" in o:
+        print(f"{args.controller} on {args.rig}: objective {o['untuned_total']:.4g} -> {o['total']:.4g} "
+              f"(success {o['untuned_success']:.2f} -> {o['success']:.2f}, catch {o['catch_time_s']:.2f} s, "
+              f"arm {o['arm_excursion']:.2f} of its range)")  # fmt: skip
+    print(f"-> {out}")
     return 0
+
+
+def _base_design(args: argparse.Namespace) -> Any:
+    """``--base``, loaded and checked against ``--rig``, ``--controller`` and ``--tune``."""
+    from furutalab.tune.design_file import load_design
+
+    if args.base is None:
+        if args.tune == "balance" and args.swingup:
+            raise UsageError("--tune balance --swingup needs --base DESIGN with the swing-up to keep")
+        return None
+    b = load_design(args.base)
+    if (b.rig, b.controller) != (args.rig, args.controller):
+        raise UsageError(f"--base must be a design for --rig {args.rig} and --controller {args.controller}, "
+                         f"got one for {b.rig} and {b.controller}: {args.base}")  # fmt: skip
+    if args.tune == "balance" and args.swingup and b.swing is None:
+        raise UsageError(f"--tune balance --swingup needs a --base design with a swing-up, got {args.base}")
+    return b
 
 
 def add_parsers(sub: Any) -> None:
@@ -53,12 +85,17 @@ def add_parsers(sub: Any) -> None:
     pt = sub.add_parser("tune", help="tune a controller's swing-up for a rig (differential evolution)")
     pt.add_argument("--rig", required=True, choices=rig_names())
     pt.add_argument("--controller", default="lq", choices=CONTROLLER_NAMES, help="the balance law")
-    pt.add_argument("--swingup", action="store_true", help="tune the swing-up and catch (required)")
+    pt.add_argument("--swingup", action="store_true", help="the design swings up (needed to tune the swing-up)")
+    pt.add_argument("--tune", default="swingup", choices=("swingup", "balance", "both"),
+                    help="what to tune: the swing-up and catch, the balance law, or both (balance first)")
+    pt.add_argument("--base", help="a design file whose untuned part is kept and whose tuned part is the start")
     pt.add_argument("--out", default="design.toml", help="design file to write (default design.toml)")
     pt.add_argument("--seed", type=int, default=0)
     pt.add_argument("--generations", type=int, default=10, help="differential-evolution generations")
     pt.add_argument("--popsize", type=int, default=4, help="population per search dimension")
     pt.add_argument("--runs", type=int, default=8, help="runs per evaluation (+-10 %% parameter error each)")
     pt.add_argument("--t-final", type=float, default=6.0, help="run length of an evaluation [s]")
+    pt.add_argument("--also-from", type=float, nargs="*", default=[],
+                    help="swing-up: also start runs from these pendulum angles [rad] (e.g. 3.0916 = pi - 0.05)")
     pt.add_argument("--no-progress", action="store_true")
     pt.set_defaults(func=cmd_tune)

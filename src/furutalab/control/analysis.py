@@ -25,8 +25,14 @@ from furutalab.plant.params import PendulumParams
 __all__ = ["sampled_loop_matrix", "spectral_radius", "Margins", "margins"]
 
 
-def _discrete_plant(params: PendulumParams, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    lin = linearize(params)
+def _discrete_plant(params: PendulumParams, dt: float, hardware: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    if hardware is None:
+        lin = linearize(params)
+    else:
+        from furutalab.plant.rig import Rig
+        from furutalab.plant.rig_linear import linearize_rig
+
+        lin = linearize_rig(Rig(params, hardware))
     M = np.zeros((5, 5))
     M[:4, :4] = lin.A
     M[:4, 4:] = lin.B
@@ -41,6 +47,7 @@ def sampled_loop_matrix(
     gain: float = 1.0,
     extra_delay: int = 0,
     eps: float = 1e-9,
+    hardware: Any = None,
 ) -> NDArray[np.float64]:
     """Jacobian of one sample of the closed loop ``[x, controller state, registers, delay line]``.
 
@@ -58,6 +65,9 @@ def sampled_loop_matrix(
         Samples of extra delay between the controller and the plant.
     eps : float
         Perturbation size; small enough that the smoothed unit vector stays linear.
+    hardware : RigParams, optional
+        A rig's hardware: the plant is then linearised with its cable, small-signal damping and back-EMF
+        (:func:`furutalab.plant.rig_linear.linearize_rig`) and its computation delay is added to ``extra_delay``.
 
     Returns
     -------
@@ -82,8 +92,8 @@ def sampled_loop_matrix(
     if not isinstance(controller, BuiltinController):
         raise ParameterError(f"controller must be a BuiltinController, got {type(controller).__name__}")
     k = real_scalar("gain", gain)
-    d = integer("extra_delay", extra_delay, minimum=0)
-    Ad, Bd = _discrete_plant(params, controller.dt)
+    d = integer("extra_delay", extra_delay, minimum=0) + (0 if hardware is None else int(hardware.delay_samples))
+    Ad, Bd = _discrete_plant(params, controller.dt, hardware)
     ns, nr = controller.state.size, controller._reg.size
     full = controller.sensor == "full-state"
     controller.reset()

@@ -567,7 +567,8 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     linearisation of Eq. (1) (the plant's own kernel on the design model); the command adds the back-EMF
     compensation ``b_emf theta'`` of a voltage-driven motor and is saturated at the actuator's limit. Catches
     when the balance law's Lyapunov level ``V(x) = x^T P x`` (at the wrapped phi and the arm error clipped to
-    +-theta_clip) is below c_catch, |wrap(phi)| < catch_angle and |E| / (2 m g l) < catch_energy; falls back
+    +-theta_clip) is below c_catch, |wrap(phi)| < catch_angle, |E| / (2 m g l) < catch_energy and the arm's rate
+    is inside the barrier's braking curve (else the catch would fall back at once, every other sample); falls back
     when V > c_fall or |wrap(phi)| > fall_angle, or when the arm's rate leaves the barrier's braking curve (the
     arm would pass its range: the swing-up's barrier then brakes it). In balance mode it rewrites the working
     phi to its wrapped value for the balance law behind it and shifts theta by an offset that holds the arm error within
@@ -591,11 +592,12 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     reg[REG_RESEED] = 0.0
     mode = st[s0]
     clip = par[p0 + SW_CLIP]
+    v_lo, v_hi = _sw_brake(par, p0, th)
     if mode < 0.5:
         the = min(max(th, -clip), clip)
         v = _sw_level(par, p0, the, wrapped, thd, phd)
         near = abs(wrapped) < par[p0 + SW_CANG] and abs(E) / (2.0 * mgl) < par[p0 + SW_CEN]
-        if near and v < par[p0 + SW_CCATCH]:
+        if near and v < par[p0 + SW_CCATCH] and v_lo <= thd <= v_hi:  # not while the barrier must brake the arm
             mode = 1.0
             st[s0 + 1] = ph - wrapped
             st[s0 + 2] = 0.0
@@ -604,7 +606,6 @@ def _blk_swing(par, p0, st, s0, sig, g0, y, reg):  # pragma: no cover - compiled
     else:
         the = min(max(th - st[s0 + 3], -clip), clip)
         v = _sw_level(par, p0, the, wrapped, thd, phd)
-        v_lo, v_hi = _sw_brake(par, p0, th)
         if abs(wrapped) > par[p0 + SW_FANG] or v > par[p0 + SW_CFALL] or thd > v_hi or thd < v_lo:
             mode = 0.0  # knocked over, or the arm would pass its range: the swing-up's barrier brakes it
     _sw_apex(par, p0, st, s0, phd, cp, mgl, mode)

@@ -583,6 +583,8 @@ def build(
     dob_options: dict[str, Any] | None = None,
     rig: RigParams | Rig | None = None,
     rig_angles: str = "filtered",
+    weights: tuple[ArrayLike, float] | None = None,
+    ofsmc_options: dict[str, Any] | None = None,
 ) -> BuiltinController:
     """Design and build a named controller with its default tuning for the nominal ``params``.
 
@@ -625,6 +627,13 @@ def build(
     rig_angles : {"filtered", "raw"}
         On a rig, whether the OFSMC (and its DOB) see the filtered or the raw encoder angles (the rates
         always come from the filter).
+    weights : (Q, R), optional
+        LQ weights (``Q`` 4 x 4 or its diagonal, ``R`` > 0) instead of
+        :func:`furutalab.control.lq.default_weights`: the LQ gain, and for ``ofsmc*`` the sliding poles (the
+        closed-loop poles of that LQ design); a tuned design's (docs/tuning.md).
+    ofsmc_options : dict, optional
+        Keyword arguments for :func:`furutalab.control.ofsmc.design_pendulum` (``rho``, ``delta``,
+        ``compensator_poles``, ...).
 
     Examples
     --------
@@ -662,13 +671,27 @@ def build(
             f"T_c_hat must be below the torque limit {lim_fc:g} N m (compensation would saturate), got {tc:g} N m"
         )
     try:
-        return _build(name, params, dt, torque_limit, tc, dob_options, rig, rig_angles)
+        return _build(name, params, dt, torque_limit, tc, dob_options, rig, rig_angles, _weights(weights),
+                      dict(ofsmc_options or {}))  # fmt: skip
     except DesignError as exc:
         lim = torque_limit if torque_limit is not None else (4.0 if rig is None else rig.torque_limit)
         raise DesignError(
             f"cannot design {name!r} for torque_limit = {lim:g} N m and dt = {dt:g} s: {exc} "
             "(the default weights scale with the torque limit; give one near the actuator's)"
         ) from exc
+
+
+def _weights(weights: Any) -> tuple[np.ndarray, float] | None:
+    """``build``'s ``weights`` checked: ``(Q, R)`` with ``Q`` 4 x 4 (or its diagonal) and ``R`` > 0."""
+    if weights is None:
+        return None
+    try:
+        Q, R = weights
+    except (TypeError, ValueError):
+        raise ParameterError(f"weights must be a pair (Q, R), got {weights!r}") from None
+    q = np.asarray(Q, dtype=np.float64)
+    q = np.diag(q) if q.shape == (4,) else array("weights Q", q, (4, 4))
+    return q, real_scalar("weights R", R, positive=True)
 
 
 def _build(
@@ -680,6 +703,8 @@ def _build(
     dob_options: dict[str, Any] | None,
     rig: Any,
     rig_angles: str,
+    weights: tuple[np.ndarray, float] | None = None,
+    ofsmc_options: dict[str, Any] | None = None,
 ) -> BuiltinController:
     """:func:`build` after its arguments are checked."""
     from furutalab.control.dob import design as dob_design
@@ -703,12 +728,14 @@ def _build(
         opts = {"angles": "lpf-matched" if filtered else "raw", "delay": delay, **(dob_options or {})}
         dob = dob_design(params, dt=dt, **opts)
     lin = linearize(params)
-    Q, R = default_weights(lim)
+    Q, R = default_weights(lim) if weights is None else weights
+    sm = dict(ofsmc_options or {})
+    if weights is not None and base == "ofsmc":
+        sm.setdefault("sliding_poles", lq_design(lin, Q, R).poles)
     if rig is None:
         if base == "ofsmc":
-            return build_ofsmc(
-                design_pendulum(params, torque_limit=lim), dt=dt, torque_limit=lim, dob=dob, friction_comp=fc, name=name
-            )
+            design = design_pendulum(params, torque_limit=lim, **sm)
+            return build_ofsmc(design, dt=dt, torque_limit=lim, dob=dob, friction_comp=fc, name=name)
         if "siso" in mods:
             Q, R = siso_weights(lim)
         return build_lq(lq_design(lin, Q, R), torque_limit=lim, dt=dt, dob=dob, friction_comp=fc, name=name)
@@ -721,7 +748,7 @@ def _build(
         return assemble(name, [front, fb], dt=dt, sensor="encoders", torque_limit=lim, description=desc)
     if base == "ofsmc":
         return build_ofsmc(
-            design_pendulum(params, torque_limit=lim),
+            design_pendulum(params, torque_limit=lim, **sm),
             dt=dt,
             torque_limit=lim,
             dob=dob,

@@ -14,7 +14,7 @@ switch; the balance law is seeded at the catch from the filter's rates, and the 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,7 @@ from furutalab.control.blocks import (
     pack_swing,
 )
 from furutalab.control.controllers import Block, BuiltinController, build, lpf_block
+from furutalab.control.tuned import BalanceDesign, parse_balance, preset_name, shipped_design
 from furutalab.errors import ParameterError
 from furutalab.plant.model import plant_vector
 from furutalab.plant.params import PendulumParams
@@ -44,6 +45,7 @@ __all__ = [
     "actuator_limit",
     "catch_region",
     "guaranteed_accel",
+    "parse_swing",
 ]
 
 
@@ -59,13 +61,16 @@ class SwingUpDesign:
         Arm acceleration limit of the energy term [rad/s^2]; ``n = R a_max / g`` is Astrom & Furuta's ratio.
     E_ref : float
         Target energy [J] (0: upright at rest).
-    k_theta, k_theta_dot : float
-        The weak arm PD [1/s^2, 1/s] that keeps theta bounded.
+    k_theta : float
+        Position gain of the weak arm PD that keeps theta bounded [1/s^2].
+    k_theta_dot : float
+        Rate gain of the arm PD [1/s].
     eps : float
         Width of the tanh that replaces sgn(phi' cos phi) [rad/s].
-    catch_angle, catch_energy : float
-        Caps on the catch region: catch only when also ``|wrap(phi)| < catch_angle`` [rad] and
-        ``|E| / (2 m g l) < catch_energy``.
+    catch_angle : float
+        Cap on the catch region: catch only when also ``|wrap(phi)| < catch_angle`` [rad].
+    catch_energy : float
+        Cap on the catch region: catch only when also ``|E| / (2 m g l) < catch_energy`` [-].
     fall_angle : float
         Fall back to swing-up also when ``|wrap(phi)| > fall_angle`` [rad].
     theta_clip : float
@@ -88,10 +93,12 @@ class SwingUpDesign:
         Gain of the energy target's apex correction [-]: at each apex of the swing in the upper half-plane the
         target rises by ``k_apex m g l (1 - cos phi)``, the energy still missing (docs/swingup.md). 0 (off) by the
         default rule, which keeps the paper rig's tested behaviour; the tuned designs use 0.5.
-    catch_level, fall_level : float
-        The catch region ``x^T P x < catch_level c_lin`` and the fall-back ``x^T P x > fall_level c_lin``, in
-        units of ``c_lin``, the largest level of the balance law's LQ Lyapunov function on which the LQ torque
-        stays within the actuator's limit (:func:`catch_region`).
+    catch_level : float
+        The catch region ``x^T P x < catch_level c_lin``, in units of ``c_lin``, the largest level of the balance
+        law's LQ Lyapunov function on which the LQ torque stays within the actuator's limit
+        (:func:`catch_region`) [-].
+    fall_level : float
+        The fall-back to swing-up ``x^T P x > fall_level c_lin`` [-].
     """
 
     k_E: float
@@ -150,12 +157,34 @@ BRAKE_FRACTION = 0.5
 
 
 def actuator_limit(rig: Any, torque_limit: float) -> tuple[float, float]:
-    """The torque the swing-up may command on ``rig`` (its hardware or None) and the back-EMF compensation gain.
+    """The torque the swing-up may command on ``rig`` and the back-EMF compensation gain.
 
     A voltage-driven motor (the QUBE-Servo) turns a command ``u`` into ``V = R_a u / K_t`` clipped to ``+-V_s``,
     and gives ``K_t (V - K_b theta') / R_a``: the command that reaches a torque ``tau`` is ``tau + b_emf theta'``
     with ``b_emf = K_t K_b / R_a`` [N m s/rad], and commands past ``K_t V_s / R_a`` [N m] are wasted. Other
     actuators: ``(torque_limit, 0)``.
+
+    Parameters
+    ----------
+    rig : Rig, RigParams or None
+        The rig (or its hardware); None for the nominal plant.
+    torque_limit : float
+        The controller's torque limit [N m].
+
+    Returns
+    -------
+    limit : float
+        The largest torque that reaches the plant [N m].
+    b_emf : float
+        The back-EMF gain ``K_t K_b / R_a`` [N m s/rad] (0 for a torque-driven actuator).
+
+    Examples
+    --------
+    >>> from furutalab import Rig
+    >>> from furutalab.control.swingup import actuator_limit
+    >>> hw = Rig.preset("qube-servo-3").hardware
+    >>> round(actuator_limit(hw, hw.torque_limit)[0], 4)  # K_t V_s / R_a, below K_t I_max
+    0.0563
     """
     hw = getattr(rig, "hardware", rig)
     lim = real_scalar("torque_limit", torque_limit, positive=True)
@@ -165,9 +194,30 @@ def actuator_limit(rig: Any, torque_limit: float) -> tuple[float, float]:
 
 
 def guaranteed_accel(params: PendulumParams, torque: float) -> float:
-    """Arm acceleration [rad/s^2] that ``torque`` [N m] gives in any pendulum state, by the arm row of Eq. (1)
-    under collocated linearisation: ``tau = (M11 - M12^2 / M22) a + M12 r2 / M22 - r1``; the effective inertia is
-    at most ``E + m l^2`` and the gravity coupling at most ``m l R m g l / (2 G)`` (velocity terms neglected)."""
+    """Arm acceleration that ``torque`` gives in any pendulum state (velocity terms neglected).
+
+    By the arm row of Eq. (1) under collocated linearisation, ``tau = (M11 - M12^2 / M22) a + M12 r2 / M22 - r1``;
+    the effective inertia is at most ``E + m l^2`` and the gravity coupling at most ``m l R m g l / (2 G)``.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The plant.
+    torque : float
+        The torque available [N m].
+
+    Returns
+    -------
+    float
+        The acceleration [rad/s^2] (at least that of 10 % of ``torque`` on the effective inertia).
+
+    Examples
+    --------
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.control.swingup import guaranteed_accel
+    >>> guaranteed_accel(PendulumParams.preset("paper"), 4.0) > 0
+    True
+    """
     p = params
     coupling = p.m * p.l * p.R * p.m * p.g * p.l / (2.0 * p.G)
     return max(torque - coupling, 0.1 * torque) / (p.E + p.m * p.l**2)
@@ -183,6 +233,26 @@ def design(
 ) -> SwingUpDesign:
     """Default swing-up gains for ``params`` (on ``rig``, a Rig or its hardware, if given).
 
+    Parameters
+    ----------
+    params : PendulumParams
+        The nominal plant.
+    rig : Rig or RigParams, optional
+        The rig: its actuator limit, back-EMF and arm range.
+    torque_limit : float
+        The torque limit [N m] without a rig.
+    n_ratio : float
+        Astrom & Furuta's ratio ``n = R a_max / g`` [-].
+    **overrides : float
+        Any field of :class:`SwingUpDesign`.
+
+    Returns
+    -------
+    SwingUpDesign
+        The design.
+
+    Notes
+    -----
     ``a_max = n g / R`` and ``k_E = K_E_NORMALISED / (2 m g l)``: for the paper's plant a_max = 14.9 rad/s^2,
     k_E = 200 (rad/s^2)/J (docs/swingup.md). The barrier: ``theta_max`` is :data:`ARM_MARGIN` of the arm's
     range (:func:`arm_range`, default :data:`DEFAULT_ARM_RANGE`), ``a_brake`` :data:`BRAKE_FRACTION` of
@@ -211,7 +281,9 @@ def design(
     return SwingUpDesign(**base)
 
 
-def catch_region(params: PendulumParams, torque_limit: float) -> tuple[np.ndarray, float]:
+def catch_region(
+    params: PendulumParams, torque_limit: float, weights: tuple[np.ndarray, float] | None = None
+) -> tuple[np.ndarray, float]:
     """The balance law's region of attraction as a Lyapunov level set: ``(P, c_lin)``.
 
     ``P`` is the Riccati solution of the continuous LQ design (:func:`furutalab.control.lq.default_weights` for
@@ -224,6 +296,23 @@ def catch_region(params: PendulumParams, torque_limit: float) -> tuple[np.ndarra
     The supervisor tests the pendulum's state only: the returned ``P`` is the shadow of the level set on the
     ``(phi, phi')`` plane, the Schur complement ``P_pp - P_pa P_aa^-1 P_ap`` (zero on the arm's rows), since the
     supervisor shifts the arm's reference at the catch and the arm's rate is the balance law's to remove.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The nominal plant.
+    torque_limit : float
+        The actuator's limit [N m].
+    weights : (Q, R), optional
+        LQ weights instead of :func:`furutalab.control.lq.default_weights` (a tuned balance law's,
+        :class:`furutalab.control.tuned.BalanceDesign`).
+
+    Returns
+    -------
+    P : ndarray, shape (4, 4)
+        The level set's shadow on the pendulum's states (zero on the arm's rows).
+    c_lin : float
+        The level, in the units of ``x^T P x``.
 
     Examples
     --------
@@ -239,7 +328,7 @@ def catch_region(params: PendulumParams, torque_limit: float) -> tuple[np.ndarra
     from furutalab.plant.model import linearize
 
     lim = real_scalar("torque_limit", torque_limit, positive=True)
-    d = lq_design(linearize(params), *default_weights(lim))
+    d = lq_design(linearize(params), *(default_weights(lim) if weights is None else weights))
     K = d.K.reshape(1, 4)
     Pinv = np.linalg.inv(d.P)
     c = min(lim**2 / float((K @ Pinv @ K.T)[0, 0]), PHI_LINEAR**2 / float(Pinv[1, 1]))
@@ -251,13 +340,56 @@ def catch_region(params: PendulumParams, torque_limit: float) -> tuple[np.ndarra
 
 
 def pendulum_energy(params: PendulumParams, phi: Any, phi_dot: Any) -> np.ndarray:
-    """``E = G phi'^2 / 2 + m g l (cos phi - 1)`` [J], the pendulum's energy of the swing-up law."""
+    """The pendulum's energy of the swing-up law, ``E = G phi'^2 / 2 + m g l (cos phi - 1)``.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The plant.
+    phi : array_like
+        Pendulum angle from upright [rad].
+    phi_dot : array_like
+        Pendulum rate [rad/s].
+
+    Returns
+    -------
+    ndarray
+        ``E`` [J]: 0 upright at rest, ``-2 m g l`` hanging at rest.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import PendulumParams
+    >>> from furutalab.control.swingup import pendulum_energy
+    >>> p = PendulumParams.preset("paper")
+    >>> bool(np.isclose(pendulum_energy(p, np.pi, 0.0), -2 * p.m * p.g * p.l))
+    True
+    """
     return 0.5 * params.G * np.asarray(phi_dot) ** 2 + params.m * params.g * params.l * (np.cos(phi) - 1.0)
 
 
 def arm_range(rig: Any, default: float) -> float:
-    """The arm's range ``theta_max`` [rad] on ``rig`` (a :class:`~furutalab.plant.rig.Rig` or its hardware): the
-    end stops' angle where the rig models them, else ``default``."""
+    """The arm's range ``theta_max`` on ``rig``: its end stops' angle where it models them, else ``default``.
+
+    Parameters
+    ----------
+    rig : Rig or RigParams
+        The rig or its hardware.
+    default : float
+        The range without end stops [rad] (:data:`DEFAULT_ARM_RANGE`: the QUBE's +-135 deg).
+
+    Returns
+    -------
+    float
+        The range [rad].
+
+    Examples
+    --------
+    >>> from furutalab import Rig
+    >>> from furutalab.control.swingup import arm_range
+    >>> round(arm_range(Rig.preset("qube-servo-3-identified"), 3.0), 3)  # its end stops: 135 deg
+    2.356
+    """
     hw = getattr(rig, "hardware", rig)
     stops = getattr(hw, "stops", None)
     return float(stops.angle) if stops is not None else real_scalar("default", default, positive=True)
@@ -272,6 +404,53 @@ def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float, b_
     return Block(BLK_SWING, par, np.zeros(SWING_STATE), ("mode", "energy", "u_swing"))
 
 
+def _sources(balance: str, params: PendulumParams, hw: Any, swing: SwingUpDesign | None,
+             bal: BalanceDesign | None, shipped: bool) -> tuple[Any, Any, str, str]:  # fmt: skip
+    """The swing-up and balance designs ``build_swingup`` uses, and where each came from."""
+    src, bsrc = ("given" if swing is not None else "design rule"), ("given" if bal is not None else "design rule")
+    if swing is not None or bal is not None or not shipped:
+        return swing, bal, src, bsrc
+    name = preset_name(params, hw)
+    found = None if name is None else shipped_design(name, balance)
+    if found is None:
+        return None, None, src, bsrc
+    path, data = found
+    sw = parse_swing(data.get("swingup"), str(path))
+    label = f"shipped design {path.name}"
+    if data.get("design", {}).get("controller") == balance and "balance" in data:
+        return sw, parse_balance(data["balance"], str(path)), label, label
+    return sw, None, label, bsrc
+
+
+def parse_swing(table: Any, where: str) -> SwingUpDesign:
+    """A ``[swingup]`` table of a design file as a :class:`SwingUpDesign`.
+
+    Parameters
+    ----------
+    table : dict
+        The table (field names to numbers).
+    where : str
+        What to name in an error (the file).
+
+    Returns
+    -------
+    SwingUpDesign
+        The design.
+
+    Raises
+    ------
+    ParameterError
+        One line naming ``where`` for a table that is not one, or an unknown field.
+    """
+    names = {f.name for f in fields(SwingUpDesign)}
+    if not isinstance(table, dict) or set(table) - names:
+        raise ParameterError(
+            f"{where}: [swingup] must hold fields of SwingUpDesign {sorted(names)}, "
+            f"got {sorted(table) if isinstance(table, dict) else table!r}"
+        )
+    return SwingUpDesign(**{k: float(v) for k, v in table.items()})
+
+
 def build_swingup(
     balance: str,
     params: PendulumParams,
@@ -279,6 +458,8 @@ def build_swingup(
     rig: Any = None,
     swing: SwingUpDesign | None = None,
     dt: float = 1e-3,
+    balance_design: BalanceDesign | None = None,
+    shipped: bool = True,
 ) -> BuiltinController:
     """Swing-up plus a balance controller (``"lq"``, ``"ofsmc"``, ``"ofsmc_do"``, ...) behind a supervisor.
 
@@ -287,12 +468,44 @@ def build_swingup(
     (on the unwrapped angles, every sample), swing-up and supervisor, balance law, friction compensation,
     output selection, torque limit. Logged: ``mode`` (0 swing-up, 1 balance), ``energy``, ``u_swing`` and the
     balance law's own signals.
+
+    Parameters
+    ----------
+    balance : str
+        The balance law (a name of :data:`furutalab.catalog.CONTROLLER_NAMES`).
+    params : PendulumParams
+        The nominal plant the controller is designed for.
+    rig : Rig or RigParams, optional
+        The rig (its hardware): sensor filter, delay, actuator limit and back-EMF, arm range.
+    swing : SwingUpDesign, optional
+        The swing-up gains and catch region. Without it (and without ``balance_design``), on a rig preset
+        (``params`` and ``rig`` exactly a preset's) with a shipped tuned design
+        (:func:`furutalab.control.tuned.shipped_design`) and ``shipped`` True, that design is used, its balance
+        law's parameters too when it was tuned for ``balance``; else the rule :func:`design`.
+    dt : float
+        Sample time [s].
+    balance_design : BalanceDesign, optional
+        Tuned parameters of the balance law (:class:`furutalab.control.tuned.BalanceDesign`); default its
+        design rules.
+    shipped : bool
+        False: never use a shipped design (the rules, as the paper's figures do).
+
+    Returns
+    -------
+    BuiltinController
+        Named ``swingup_<balance>``; ``description["swingup"]["source"]`` says where the swing-up came from
+        (``"given"``, ``"design rule"`` or ``"shipped design RIG--CONTROLLER.toml"``) and
+        ``description["balance_source"]`` where the balance law's parameters came from.
+
     """
-    bal = build(balance, params, dt=dt, rig=rig)
     hw = getattr(rig, "hardware", rig)
+    swing, balance_design, source, bal_source = _sources(balance, params, hw, swing, balance_design, shipped)
+    lim_bal = hw.torque_limit if hw is not None else 4.0
+    opts = {} if balance_design is None else balance_design.options(lim_bal)
+    bal = build(balance, params, dt=dt, rig=rig, **opts)
     lim, b_emf = actuator_limit(hw, float(bal.description["torque_limit"]))
     sw = design(params, rig=hw, torque_limit=lim) if swing is None else swing
-    P, c_lin = catch_region(params, lim)
+    P, c_lin = catch_region(params, lim, None if balance_design is None else balance_design.options(lim)["weights"])
     blocks = list(bal.blocks)
     front = [b for b in blocks if b.code == BLK_LPF]
     if not front and bal.sensor != "full-state":  # encoders only: the rates come from the sensor filter
@@ -310,7 +523,8 @@ def build_swingup(
         + [Block(BLK_SELECT, np.zeros(1), np.zeros(0), ())]
         + sat
     )
-    desc = {**bal.description, "swingup": {**asdict(sw), "torque_limit": lim, "b_emf": b_emf, "c_lin": c_lin}}
+    swing_desc = {**asdict(sw), "torque_limit": lim, "b_emf": b_emf, "c_lin": c_lin, "source": source}
+    desc = {**bal.description, "balance_source": bal_source, "swingup": swing_desc}
     return BuiltinController(
         f"swingup_{balance}", program, dt=dt, sensor=bal.sensor, description=desc, n_measurements=bal.n_measurements
     )

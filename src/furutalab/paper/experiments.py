@@ -504,7 +504,7 @@ def run_experiment(
         if exp.swingup:
             from furutalab.control.swingup import build_swingup
 
-            ctrl = build_swingup(kind, p, rig=None if rig is None else rig.hardware, dt=sc.dt)
+            ctrl = build_swingup(kind, p, rig=None if rig is None else rig.hardware, dt=sc.dt, shipped=False)
         elif rig is None:
             ctrl = build(kind, p, dt=sc.dt, torque_limit=sc.torque_limit)
         else:

@@ -146,12 +146,14 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
     from furutalab.paper.claims import evaluate_both
     from furutalab.paper.experiments import run_experiment
     from furutalab.plant.rig import Rig
+    from furutalab.tune.matrix import every_rig
     from furutalab.viz.animate import animate
     from furutalab.viz.plots import plot_identification
 
     t_start = time.perf_counter()
     figs.mkdir(parents=True, exist_ok=True)
-    steps = ["identification", "real data", *SCENARIO_ORDER, "paper's setup", "robustness", "animation", "certificates"]
+    steps = ["identification", "real data", *SCENARIO_ORDER, "paper's setup", "robustness", "every rig", "animation",
+             "certificates"]  # fmt: skip
     bar = tqdm(total=len(steps), disable=not progress, unit="step", leave=False)
     ident = identify_rig(Rig.preset("paper-rig"), seed=0)
     title = "Table 1 and Fig. 3: signal-compression identification on the simulated rig"
@@ -170,6 +172,9 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
     bar.set_description("robustness")
     robust = _robustness(figs, quick)
     bar.update()
+    bar.set_description("every rig")
+    every = every_rig(runs=EVERY_RIG_RUNS[quick], t_final=8.0)
+    bar.update()
     sw = results["fig09_swingup"].results["ofsmc_do"]
     animate(sw, figs / "swingup.gif", fps=8 if quick else 12, speed=1.0, dpi=55 if quick else 65)
     bar.update()
@@ -185,10 +190,25 @@ def compute(figs: Path, *, seeds: int, quick: bool, progress: bool) -> dict[str,
         "results": results,
         "paper_results": paper,
         "robustness": robust,
+        "every_rig": every,
         "claims": evaluate_both(results, paper),
         **certs,
         "run_time_s": time.perf_counter() - t_start,
     }
+
+
+#: runs per cell of the "Every rig" matrix: (full report, --quick) [chosen: a small budget, computed at report time]
+EVERY_RIG_RUNS = {False: 10, True: 3}
+
+
+def _every_rig_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
+    out = []
+    for r in rows:
+        c = r["catch_median_s"]
+        out.append([r["rig"], r["controller"], r["task"], f"{100 * r['success']:.0f} %",
+                    "–" if not np.isfinite(c) else f"{c:.2f} s", f"{r['theta_max']:.2f} / {r['range']:.2f}",
+                    r["source"]])  # fmt: skip
+    return out
 
 
 def _robustness(figs: Path, quick: bool) -> dict[str, Any]:
@@ -339,6 +359,7 @@ def results_document(data: dict[str, Any]) -> dict[str, Any]:
         ],
         "setups": {"ours": "as built (docs/claims.md)", "paper": DIFFERENCE},
         "robustness": data["robustness"],
+        "every_rig": [{k: _finite(v) for k, v in r.items()} for r in data["every_rig"]],
         "certificates": {
             "sliding_poles": [[z.real, z.imag] for z in des.sliding_poles],
             "compensator_poles": [[z.real, z.imag] for z in des.compensator_poles],
@@ -472,6 +493,8 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
         ],
         radius_rows=[[c, f"± {100 * r:.0f} %"] for c, r in data["robustness"]["radius"].items()],
         robust_skipped=data["robustness"].get("skipped", ""),
+        every_rows=_every_rig_rows(data["every_rig"]),
+        every_runs=EVERY_RIG_RUNS[data["quick"]],
         images=images,
         claims=claims,
         errata=_errata(data),

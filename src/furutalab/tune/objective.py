@@ -36,31 +36,103 @@ UPRIGHT_BAND = 0.1
 
 @dataclass(frozen=True)
 class Task:
-    """What one evaluation runs: ``runs`` loops of ``t_final`` s from ``phi0`` with +-``spread`` parameter error;
-    the parameter draws come from ``seed``."""
+    """What one evaluation runs.
+
+    Parameters
+    ----------
+    runs : int
+        Closed loops per evaluation.
+    t_final : float
+        Their length [s].
+    phi0 : float
+        The pendulum's start angle [rad] (the arm at rest).
+    spread : float
+        Relative half-width of each run's random parameter error [-].
+    seed : int
+        Seed of the parameter draws and of the noise.
+    extra_starts : tuple of float
+        More start angles [rad]: the runs take ``(phi0, *extra_starts)`` in turn.
+    """
 
     runs: int = 8
     t_final: float = 6.0
     phi0: float = float(np.pi)
     spread: float = 0.1
     seed: int = 0
+    extra_starts: tuple[float, ...] = ()
+
+    def starts(self) -> np.ndarray:
+        """The start states of the runs.
+
+        Returns
+        -------
+        ndarray, shape (runs, 4)
+            Run ``i`` from the ``i``-th of ``(phi0, *extra_starts)`` in turn, the arm at rest.
+        """
+        phis = (self.phi0, *self.extra_starts)
+        return np.array([[0.0, phis[i % len(phis)], 0.0, 0.0] for i in range(self.runs)])
 
     def plants(self, rig: Rig) -> list[Rig]:
-        """The perturbed rigs of the task (the same for every evaluation)."""
+        """The perturbed rigs of the task (the same for every evaluation).
+
+        Parameters
+        ----------
+        rig : Rig
+            The nominal rig.
+
+        Returns
+        -------
+        list of Rig
+            One per run.
+        """
         return [Rig(rig.params.perturb(self.seed * 100003 + i, self.spread), rig.hardware, rig.payload)
                 for i in range(self.runs)]  # fmt: skip
 
     def scenario(self, rig: Rig) -> Scenario:
+        """The scenario of the runs on ``rig``.
+
+        Parameters
+        ----------
+        rig : Rig
+            The rig (its RK4 sub-steps).
+
+        Returns
+        -------
+        Scenario
+            ``t_final`` s from ``phi0``, no fall status, the task's seed.
+        """
         sub = max(min_substeps(rig.hardware, 1e-3), 5)
         return Scenario(x0=(0.0, self.phi0, 0.0, 0.0), t_final=self.t_final, substeps=sub, fall_angle=None,
                         seed=self.seed)  # fmt: skip
 
 
-def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig] | None = None) -> dict[str, float]:
-    """The objective's breakdown for the swing-up design ``swing`` with balance law ``controller`` on ``rig``."""
-    ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=swing)
+def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig] | None = None,
+             balance: Any = None) -> dict[str, float]:  # fmt: skip
+    """The swing-up objective's breakdown (module docstring).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig preset.
+    controller : str
+        The balance law behind the catch.
+    swing : SwingUpDesign
+        The candidate swing-up.
+    task : Task
+        The runs.
+    plants : list of Rig, optional
+        The perturbed rigs (default ``task.plants(rig)``).
+    balance : BalanceDesign, optional
+        The balance law's tuned parameters (default its design rules).
+
+    Returns
+    -------
+    dict of str to float
+        ``success``, ``catch_time_s``, ``arm_excursion`` (of the range), ``u_rms_nm`` and ``total``.
+    """
+    ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=swing, balance_design=balance, shipped=False)
     sc = task.scenario(rig)
-    b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, record_every=10)
+    b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, x0=task.starts(), record_every=10)
     last = b.t >= task.t_final - 1.0
     up = np.all(np.abs(wrap_angle(b.x[:, last, 1])) < UPRIGHT_BAND, axis=1)
     rng = arm_range(rig, DEFAULT_ARM_RANGE)

@@ -1,0 +1,198 @@
+"""Tuned balance laws and the shipped tuned designs (docs/tuning.md).
+
+A :class:`BalanceDesign` holds the balance law's tuned parameters in units that carry over between rigs: factors on
+the default LQ weights (:func:`furutalab.control.lq.default_weights`, which also give the OFSMC's sliding poles),
+factors on the OFSMC's default ``rho`` and ``delta`` (:func:`furutalab.control.ofsmc.design_pendulum`), and the
+DOB's Q filter of Eq. (32), ``(alpha, beta)``. :meth:`BalanceDesign.options` turns it into the keyword arguments
+of :func:`furutalab.control.controllers.build`.
+
+The shipped designs (made by ``furutalab tune``, each with its provenance) are the files
+``furutalab/data/designs/RIG--CONTROLLER.toml``; :func:`shipped_design` finds the one for a rig preset, which
+:func:`furutalab.control.swingup.build_swingup` uses when it is given no swing-up design.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from furutalab._io import read_toml
+from furutalab._validate import real_scalar
+from furutalab.errors import ParameterError
+
+__all__ = ["BalanceDesign", "DESIGNS_DIR", "preset_name", "shipped_design", "parse_balance"]
+
+#: where the shipped tuned designs live: ``RIG--CONTROLLER.toml``
+DESIGNS_DIR = Path(__file__).resolve().parent.parent / "data" / "designs"
+
+
+@dataclass(frozen=True)
+class BalanceDesign:
+    """A balance law's tuned parameters, relative to the design rules (docs/tuning.md).
+
+    Attributes
+    ----------
+    q_theta : float
+        Factor on the default LQ weight of the arm angle [-].
+    q_phi : float
+        Factor on the default LQ weight of the pendulum angle [-].
+    q_theta_dot : float
+        Factor on the default LQ weight of the arm rate [-].
+    q_phi_dot : float
+        Factor on the default LQ weight of the pendulum rate [-].
+    r : float
+        Factor on the default LQ input weight ``R`` [-].
+    rho : float
+        Factor on the OFSMC's default unit-vector gain (scaled with the torque limit) [-].
+    delta : float
+        Factor on the OFSMC's default smoothing of the unit vector (Eq. 29) [-].
+    q_alpha : float
+        Shape ``alpha`` of the DOB's Q filter, Eq. (32) [-] (the paper: 0.3; 1 is the binomial filter).
+    q_beta : float
+        Bandwidth ``beta`` of the DOB's Q filter, Eq. (32) [rad/s] (the paper: 46).
+
+    Examples
+    --------
+    >>> from furutalab.control.tuned import BalanceDesign
+    >>> opts = BalanceDesign(q_beta=25.0, q_alpha=1.0).options(0.08)
+    >>> sorted(opts), float(opts["weights"][1])  # R: the default for 0.08 N m
+    (['dob_options', 'ofsmc_options', 'weights'], 12500.0)
+    """
+
+    q_theta: float = 1.0
+    q_phi: float = 1.0
+    q_theta_dot: float = 1.0
+    q_phi_dot: float = 1.0
+    r: float = 1.0
+    rho: float = 1.0
+    delta: float = 1.0
+    q_alpha: float = 0.3
+    q_beta: float = 46.0
+
+    def __post_init__(self) -> None:
+        for k, v in asdict(self).items():
+            real_scalar(f"BalanceDesign.{k}", v, positive=True)
+
+    def options(self, torque_limit: float) -> dict[str, Any]:
+        """The keyword arguments of :func:`furutalab.control.controllers.build` for this design.
+
+        Parameters
+        ----------
+        torque_limit : float
+            The torque limit [N m] the default weights, ``rho`` and ``delta`` are scaled for.
+
+        Returns
+        -------
+        dict
+            ``weights`` ``(Q, R)``, ``ofsmc_options`` (``rho`` [N m/s], ``delta`` [N m]) and ``dob_options``
+            (``q``, the Q filter of Eq. 32).
+        """
+        from furutalab.control.dob import q_filter_modified
+        from furutalab.control.lq import default_weights
+        from furutalab.control.ofsmc import PENDULUM_DELTA_PER_NM, PENDULUM_RHO_PER_NM
+
+        lim = real_scalar("torque_limit", torque_limit, positive=True)
+        Q, R = default_weights(lim)
+        q = np.diag(Q) * np.array([self.q_theta, self.q_phi, self.q_theta_dot, self.q_phi_dot])
+        return {
+            "weights": (np.diag(q), float(R * self.r)),
+            "ofsmc_options": {"rho": PENDULUM_RHO_PER_NM * lim * self.rho,
+                              "delta": PENDULUM_DELTA_PER_NM * lim * self.delta},  # fmt: skip
+            "dob_options": {"q": q_filter_modified(self.q_alpha, self.q_beta)},
+        }
+
+
+def parse_balance(table: Any, where: str) -> BalanceDesign:
+    """A ``[balance]`` table of a design file as a :class:`BalanceDesign`.
+
+    Parameters
+    ----------
+    table : dict
+        The table (field names to numbers).
+    where : str
+        What to name in an error (the file).
+
+    Returns
+    -------
+    BalanceDesign
+        The design.
+
+    Raises
+    ------
+    ParameterError
+        One line naming ``where`` for a table that is not one, or an unknown field.
+    """
+    names = {f.name for f in fields(BalanceDesign)}
+    if not isinstance(table, dict) or set(table) - names:
+        raise ParameterError(
+            f"{where}: [balance] must hold fields of BalanceDesign {sorted(names)}, "
+            f"got {sorted(table) if isinstance(table, dict) else table!r}"
+        )
+    return BalanceDesign(**{k: float(v) for k, v in table.items()})
+
+
+def preset_name(params: Any, hardware: Any) -> str | None:
+    """The name of the rig preset whose parameters and hardware are exactly ``params`` and ``hardware``.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The mechanical parameters.
+    hardware : RigParams or None
+        The rig's hardware.
+
+    Returns
+    -------
+    str or None
+        The preset's name; None for any other rig (a perturbed, loaded or edited one) or no hardware.
+
+    Examples
+    --------
+    >>> from furutalab import Rig
+    >>> from furutalab.control.tuned import preset_name
+    >>> rig = Rig.preset("qube-servo-2")
+    >>> preset_name(rig.params, rig.hardware), preset_name(rig.params.perturb(0, 0.1), rig.hardware)
+    ('qube-servo-2', None)
+    """
+    from furutalab.plant.rig import Rig, rig_names
+
+    if hardware is None:
+        return None
+    for name in rig_names():
+        r = Rig.preset(name)
+        if r.params == params and r.hardware == hardware:
+            return name
+    return None
+
+
+def shipped_design(rig: str, controller: str) -> tuple[Path, dict[str, Any]] | None:
+    """The shipped tuned design for the rig preset ``rig`` behind ``controller``.
+
+    Parameters
+    ----------
+    rig : str
+        The rig preset's name.
+    controller : str
+        The balance law.
+
+    Returns
+    -------
+    (Path, dict) or None
+        The file ``RIG--CONTROLLER.toml``, else the rig's ``RIG--lq.toml`` (a swing-up tuned behind LQ), with
+        its parsed TOML; None if the rig has neither.
+
+    Examples
+    --------
+    >>> from furutalab.control.tuned import shipped_design
+    >>> path, data = shipped_design("qube-servo-3", "ofsmc")
+    >>> path.name, data["design"]["controller"]
+    ('qube-servo-3--lq.toml', 'lq')
+    """
+    for k in dict.fromkeys((controller, "lq")):
+        path = DESIGNS_DIR / f"{rig}--{k}.toml"
+        if path.is_file():
+            return path, read_toml(path, "design file")
+    return None
