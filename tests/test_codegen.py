@@ -26,7 +26,10 @@ RIG = fl.Rig.preset("paper-rig")
 
 def _case(name, on_rig):
     if name == "swingup":
-        ctrl = build_swingup("ofsmc_do", RIG.params if on_rig else PAPER, rig=RIG.hardware if on_rig else None)
+        # the design rule, not the rig's shipped tuned design (build_swingup's default on a preset): the figures
+        # below were measured with it
+        ctrl = build_swingup("ofsmc_do", RIG.params if on_rig else PAPER, rig=RIG.hardware if on_rig else None,
+                             shipped=False)  # fmt: skip
         sc = Scenario(x0=(0.0, np.pi - 0.05, 0.0, 0.0), t_final=10.0, fall_angle=None)
     else:
         ctrl = fl.build(name, RIG.params, rig=RIG.hardware) if on_rig else fl.build(name, PAPER)

@@ -278,6 +278,12 @@ def test_design_file_errors_are_one_line(tmp_path):
     with pytest.raises(ParameterError, match="rig must be one of"):
         load_design(bad)
     assert main(["tune", "--rig", "qube-servo-3", "--out", str(tmp_path / "x.toml")]) == 2
+    out = ["--out", str(tmp_path / "x.toml")]
+    assert main(["tune", "--rig", "qube-servo-3", "--tune", "balance", "--swingup", *out]) == 2  # no --base
+    base = ["--base", str(_shipped("qube-servo-3"))]
+    assert main(["tune", "--rig", "qube-servo-3", "--controller", "ofsmc", "--tune", "balance", *base, *out]) == 2
+    assert main(["tune", "--rig", "qube-servo-3", "--swingup", "--also-from", "9", *out]) == 2
+    assert not (tmp_path / "x.toml").exists()
 
 
 def test_shipped_tuned_designs_carry_their_provenance():

@@ -187,7 +187,7 @@ def test_every_rig_section_is_computed_at_report_time(report):
     ]
     n = EVERY_RIG_RUNS[True]
     for r in rows:
-        assert round(r["success"] * n) == pytest.approx(r["success"] * n) and 0 < r["theta_max"]
+        assert round(r["success"] * n) == pytest.approx(r["success"] * n) and r["theta_max"] > 0
         if r["task"] == "balance 0.2":
             assert r["catch_median_s"] is None
         elif r["success"] > 0:  # a successful swing-up was caught
