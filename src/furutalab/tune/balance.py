@@ -9,9 +9,9 @@ A candidate :class:`~furutalab.control.tuned.BalanceDesign` is scored on the rig
   corner of the task's parameter box (:func:`box_vertices`), where ``sigma`` above ``-SIGMA_REQUIRED`` is
   penalised;
 * the batch engine's runs from ``phi0`` on the perturbed plants (quantisation, friction, end stops, the voltage
-  drive): success (the last second within 0.1 rad of upright), the residual ``|phi|`` and the torque's RMS:
+  drive): success (the last second within 0.1 rad of upright), the residual ``|phi|`` and the torque's RMS::
 
-      J = W_FAIL (1 - success) + W_CERT mean(max(sigma_i + SIGMA_REQUIRED, 0)) / SIGMA_REQUIRED
+      J = 10 (1 - success) + W_CERT mean(max(sigma_i + SIGMA_REQUIRED, 0)) / SIGMA_REQUIRED
           + mean |phi| (last second) / 0.1 + u_rms / torque_limit
 """
 

@@ -65,7 +65,7 @@ def cell(rig: Rig, kind: str, phi0: float, swing: bool, *, runs: int = 20, t_fin
     -------
     dict
         ``success`` (fraction), ``catch`` (first switch to balance per run [s], NaN if never or a balance task),
-        ``theta_max`` (largest max |theta| [rad]), ``range`` (the arm's range [rad]) and ``source`` (where the
+        ``theta_max`` (the largest ``max |theta|`` [rad]), ``range`` (the arm's range [rad]) and ``source`` (where the
         design came from).
     """
     p = rig.params

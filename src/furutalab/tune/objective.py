@@ -2,7 +2,7 @@
 
 One evaluation runs ``runs`` closed loops on the rig, each with its own +-``spread`` random error on every
 mechanical parameter (the controller is designed on the nominal ones) and its own sensor-noise stream, from the
-task's start (exact rest for a swing-up), and scores them:
+task's start (exact rest for a swing-up), and scores them::
 
     J = W_FAIL (1 - success) + catch_time / t_final + W_ARM mean(max(|theta|max / range - ARM_MARGIN, 0))
         + u_rms / torque_limit
