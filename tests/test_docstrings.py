@@ -46,8 +46,6 @@ PENDING = {
     "furutalab.campaign.report",
     "furutalab.campaign.run",
     "furutalab.campaign.spec",
-    # control/swingup.py (#27)
-    "furutalab.control.swingup",
     # ident/ (#29)
     "furutalab.ident.checks",
     "furutalab.ident.compression",
@@ -57,10 +55,6 @@ PENDING = {
     "furutalab.ident.uncertainty",
     "furutalab.ident.validation",
     "furutalab.plant.rig_linear",
-    # tune/ (#27)
-    "furutalab.tune.design_file",
-    "furutalab.tune.objective",
-    "furutalab.tune.search",
     "furutalab.ident.experiments",
     "furutalab.ident.fits",
     "furutalab.ident.oe",
