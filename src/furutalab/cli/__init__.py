@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from furutalab._version import __version__
-from furutalab.cli import campaign, export, hw, ident, model, paper, tune, warmup
+from furutalab.cli import bringup, campaign, export, hw, ident, model, paper, tune, warmup
 from furutalab.cli.common import Parser
 from furutalab.errors import FurutalabError, UsageError
 
@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"furutalab {__version__}")
     ap.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for group in (model, paper, ident, export, hw, campaign, tune, warmup):
+    for group in (model, paper, ident, export, hw, campaign, tune, warmup, bringup):
         group.add_parsers(sub)
     return ap
 

@@ -1,0 +1,161 @@
+"""furutalab bringup: the emulated unknown rig, the resumable steps, the argument checks, and one bring-up end to
+end checked against the rig's hidden truth (drawn here again from the seed, independently of the bring-up)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furutalab.bringup.steps import Step, StepCheckError, run_steps
+from furutalab.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# ------------------------------------------------------------------------------------ the unknown rig
+def test_drawn_rig_is_within_the_spread_and_reproducible():
+    from furutalab.hw.unknown_rig import draw_rig, truth_values
+    from furutalab.plant.rig import Rig
+
+    base = truth_values(draw_rig(0, spread=0.0))
+    for seed in range(5):
+        t = truth_values(draw_rig(seed))
+        for k in ("J_arm", "J_pen", "c", "b_p", "k_cable", "R_m", "k_m"):
+            assert 0.8 - 1e-12 <= t[k] / base[k] <= 1.2 + 1e-12, k
+        assert t == truth_values(draw_rig(seed))
+    assert truth_values(draw_rig(1)) != truth_values(draw_rig(2))
+    p = draw_rig(3).params
+    q = Rig.preset("qube-servo-3").params
+    assert (p.m, p.R, p.l, p.g) == (q.m, q.R, q.l, q.g)  # measured with a scale and a ruler: not drawn
+
+
+# ------------------------------------------------------------------------------------ resumable steps
+def _count(name, calls, ok=True):
+    def run(folder, done):
+        calls.append(name)
+        (folder / f"{name}.txt").write_text(name)
+        return {"ok": ok, "check": f"{name} is broken"}
+
+    return run
+
+
+def test_resume_skips_done_steps_and_reruns_changed_ones(tmp_path):
+    calls = []
+    steps = [Step("a", _count("a", calls), {"x": 1}), Step("b", _count("b", calls))]
+    run_steps(tmp_path, steps, say=lambda s: None)
+    run_steps(tmp_path, steps, say=lambda s: None)
+    assert calls == ["a", "b"]
+    steps[0] = Step("a", _count("a", calls), {"x": 2})  # a changed option reruns it and every step after it
+    run_steps(tmp_path, steps, say=lambda s: None)
+    assert calls == ["a", "b", "a", "b"]
+    assert json.loads((tmp_path / "01-a" / "step.json").read_text())["options"] == {"x": 2}
+
+
+def test_a_failed_check_stops_with_one_line_and_is_rerun(tmp_path):
+    calls = []
+    steps = [Step("a", _count("a", calls)), Step("b", _count("b", calls, ok=False)), Step("c", _count("c", calls))]
+    with pytest.raises(StepCheckError, match="step 'b' failed: b is broken") as e:
+        run_steps(tmp_path, steps, say=lambda s: None)
+    assert "\n" not in str(e.value) and calls == ["a", "b"]
+    assert json.loads((tmp_path / "02-b" / "step.json").read_text())["ok"] is False
+    with pytest.raises(StepCheckError):
+        run_steps(tmp_path, steps, say=lambda s: None)
+    assert calls == ["a", "b", "b"]
+
+
+def test_a_foreign_directory_is_refused(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep")
+    from furutalab.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="did not write"):
+        run_steps(tmp_path, [Step("a", _count("a", []))], say=lambda s: None)
+
+
+SLOW_STEPS = """
+import signal, sys, time
+from furutalab.bringup.steps import Step, run_steps
+def term(signum, frame):  # as the command line takes SIGTERM (furutalab.cli.main)
+    raise KeyboardInterrupt
+signal.signal(signal.SIGTERM, term)
+def quick(folder, done):
+    (folder / "a.txt").write_text("a")
+    return {"ok": True, "check": "a is broken"}
+def slow(folder, done):
+    (folder / "half.txt").write_text("half")
+    print("in b", flush=True)
+    time.sleep(60)
+    return {}
+run_steps(sys.argv[1], [Step("a", quick), Step("b", slow)], say=lambda s: None)
+"""
+
+
+def test_sigterm_mid_step_keeps_done_steps_and_leaves_no_half_step(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    p = subprocess.Popen([sys.executable, "-c", SLOW_STEPS, str(tmp_path)], stdout=subprocess.PIPE, text=True,
+                         env=env)  # fmt: skip
+    assert p.stdout is not None and p.stdout.readline().strip() == "in b"
+    p.send_signal(signal.SIGTERM)
+    p.wait(timeout=30)
+    names = sorted(x.name for x in tmp_path.iterdir())
+    assert "01-a" in names and (tmp_path / "01-a" / "step.json").is_file()
+    assert not any(n.startswith("02-b") or n.startswith(".02-b") for n in names), names
+    run_steps(tmp_path, [Step("a", _count("a", calls := [])), Step("b", _count("b", calls))], say=lambda s: None)
+    assert calls == ["b"]  # the rerun resumes at the interrupted step
+
+
+# ------------------------------------------------------------------------------------ arguments
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--device", "emulated:x"], "integer seed"),
+        (["--device", "emulated:1:nope"], "preset"),
+        (["--device", "tcp:1"], "--device must be"),
+        (["--device", "emulated:1", "--seconds", "5"], "--seconds"),
+        (["--device", "serial:/dev/null", "--yes"], "--yes runs unattended only"),
+        (["--device", "serial:/dev/null"], "stdin is not a terminal"),
+        (["--device", "emulated:1"], "give --yes"),
+        (["--device", "emulated:1", "--controller", "pid"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_give_one_line_before_any_work(argv, match, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sys, "stdin", open(os.devnull))  # noqa: SIM115 - not a terminal
+    out = tmp_path / "b"
+    code = main(["bringup", *argv, "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and match in err and len(err.splitlines()) <= 2, err
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------------------ end to end
+@pytest.mark.slow
+@pytest.mark.realtime
+def test_bringup_of_an_emulated_unknown_qube_end_to_end(tmp_path):
+    """bringup --yes completes on seed 1 around qube-servo-3 (small budget); the identified intervals are then
+    checked against the hidden truth, drawn again here from the seed; the swing-up caught and held 10 s in real
+    time; the export passed its vectors. A rerun skips every step."""
+    from furutalab.hw.unknown_rig import draw_rig, truth_values
+
+    out = tmp_path / "bringup"
+    argv = ["bringup", "--device", "emulated:1", "--out", str(out), "--yes", "--budget", "small", "--seconds", "15"]
+    assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    truth = truth_values(draw_rig(1, "qube-servo-3"))
+    iv = summary["identify"]["result"]["intervals"]
+    pairs = {"J_pen": "J_pen", "b_p": "b_p", "k/E": "k/E", "theta_rest": "theta_rest", "c_arm/E": "c/E",
+             "c/E": "c/E"}  # fmt: skip
+    checked = {k: iv[k]["lo"] <= truth[t] <= iv[k]["hi"] for k, t in pairs.items() if k in iv}
+    assert {"J_pen", "b_p", "k/E", "theta_rest"} <= set(checked)
+    assert all(checked.values()), (checked, iv, truth)
+    run = summary["run"]["result"]["swingup"]
+    assert run["trip"] is None and run["held_s"] >= 10.0 - 1e-9
+    assert summary["export"]["result"]["pass"] and summary["export"]["result"]["host_mismatches"] == 0
+    page = (out / "07-report" / "report.html").read_text()
+    assert "data:image/png;base64," in page and "<script" not in page
+    assert main(argv) == 0  # resumed: every step is done already
+    assert all(v["skipped"] for v in json.loads((out / "summary.json").read_text()).values())
+    assert np.isfinite(run["catch_time_s"])
