@@ -39,12 +39,6 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 # removed from here by the lead after merging. A module listed here must still have an undocumented object
 # (test_pending_modules_still_have_gaps): once it passes, its entry must go.
 PENDING = {
-    # bringup/ (#32): new; Parameters/Returns sections still to be written
-    "furutalab.bringup.device",
-    "furutalab.bringup.pipeline",
-    "furutalab.bringup.report",
-    "furutalab.bringup.steps",
-    "furutalab.hw.unknown_rig",
     # campaign/ (#26)
     "furutalab.campaign.analysis",
     "furutalab.campaign.batch",

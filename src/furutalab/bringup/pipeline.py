@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from furutalab.bringup.device import Rig2Device, catch_summary, quarc_file, record, wrap
+from furutalab.bringup.device import RigLink, catch_summary, quarc_file, record
 from furutalab.bringup.rigs import identified_rig
 from furutalab.bringup.steps import Step, run_steps
 
@@ -49,22 +49,38 @@ RADIUS_PARAMS = ("J_arm", "J_pen", "c", "b_p")
 
 @dataclass(frozen=True)
 class Budget:
-    """The compute of the tuning and the certification: differential-evolution generations and population,
-    runs per evaluation, the radius's Monte-Carlo samples and its target success probability."""
+    """The compute of the tuning and the certification.
+
+    Parameters
+    ----------
+    generations, popsize : int
+        Differential-evolution generations and population per dimension (:func:`~furutalab.tune.search.tune`).
+    runs : int
+        Closed loops per evaluation of the tuner's objective (:class:`~furutalab.tune.objective.Task`).
+    spread : float
+        Their relative parameter error (:class:`~furutalab.tune.objective.Task`): the design is tuned to swing up
+        a rig off the identified one by this much.
+    radius_samples : int
+        Monte-Carlo trials per step of the radius's bisection.
+    radius_target : float
+        The success probability the radius certifies (with 95 % confidence).
+    """
 
     generations: int
     popsize: int
     runs: int
+    spread: float
     radius_samples: int
     radius_target: float
 
 
-#: ``small``: a test's; ``standard``: a lab's
-BUDGETS = {"small": Budget(1, 2, 4, 60, 0.95), "standard": Budget(10, 4, 8, 300, 0.99)}
+#: ``small``: a test's; ``standard``: a lab's (the tuner's own defaults, its spread widened to the assumed
+#: datasheet tolerance)
+BUDGETS = {"small": Budget(2, 3, 8, DATASHEET_TOLERANCE, 60, 0.95),
+           "standard": Budget(10, 4, 16, DATASHEET_TOLERANCE, 300, 0.99)}  # fmt: skip
 
 
-# ------------------------------------------------------------------------------------ 1. connect
-def _connect(rig: Rig2Device) -> Any:
+def _connect(rig: RigLink) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         lim = rig.torque_limit
         u = np.zeros(1000)
@@ -72,7 +88,7 @@ def _connect(rig: Rig2Device) -> Any:
         r = record(rig, "hang", 1.0, folder / "connect.csv", x0=(0.0, np.pi, 0.0, 0.0), torque=u)
         s, c = r["summary"], r["columns"]
         moved = float(c["theta"][60] - c["theta"][0])
-        hanging = float(np.abs(wrap(c["phi"][0] - np.pi)))
+        hanging = abs(math.remainder(float(c["phi"][0]) - math.pi, 2 * math.pi))
         out = {"trip": s["trip"], "stale_periods": s["stale_periods"], "arm_moved_rad": moved,
                "pendulum_from_hanging_rad": hanging, "device": s["device"], "counters": s["device_counters"],
                "homing": "not run: the arm's end stops are found by the identification instead"}  # fmt: skip
@@ -90,7 +106,7 @@ def _connect(rig: Rig2Device) -> Any:
 
 
 # ------------------------------------------------------------------------------------ 2. record
-def _record(rig: Rig2Device, free_s: float, cable_s: float) -> Any:
+def _record(rig: RigLink, free_s: float, cable_s: float) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         a = record(rig, "free-oscillation", free_s, folder / "free_oscillation_log.csv",
                    x0=(0.0, np.pi + 0.1, 0.0, 0.0))  # fmt: skip
@@ -178,7 +194,7 @@ def _tune(base: str, controller: str, budget: Budget, seed: int) -> Any:
         needed = _needed(ident, rig)
         with registered(IDENTIFIED_NAME, rig) as name:
             d = tune(name, controller, seed=seed, generations=budget.generations, popsize=budget.popsize,
-                     task=Task(runs=budget.runs), progress=False)  # fmt: skip
+                     task=Task(runs=budget.runs, spread=budget.spread), progress=False)  # fmt: skip
             save_design(d, folder / "design.toml")
             spec = {"name": "bringup-margin", "plant": name, "t_final": 3.0, "controllers": [controller],
                     "initial": {"phi": {"uniform": [-0.1, 0.1]}, "phi_dot": {"uniform": [-0.3, 0.3]}},
@@ -221,7 +237,7 @@ def _summary(res: Any, log: Path) -> dict[str, Any]:
             "stale_periods": s["stale_periods"], **catch_summary(c["t"][:-1], c["phi"][:-1])}  # fmt: skip
 
 
-def _run(rig_dev: Rig2Device, base: str, controller: str, seconds: float, device_kw: dict[str, Any]) -> Any:
+def _run(rig_dev: RigLink, base: str, controller: str, seconds: float, device_kw: dict[str, Any]) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         from furutalab.control.controllers import build
         from furutalab.control.swingup import build_swingup
@@ -318,9 +334,34 @@ def _report(meta: dict[str, Any]) -> Any:
     return run
 
 
-def steps(rig: Rig2Device, *, base: str, controller: str = "lq", seconds: float = 20.0, budget: str = "standard",
+def steps(rig: RigLink, *, base: str, controller: str = "lq", seconds: float = 20.0, budget: str = "standard",
           seed: int = 0, free_s: float = 15.0, cable_s: float = 4.0, vectors: int = 300) -> list[Step]:  # fmt: skip
-    """The bring-up's steps for the rig reached through ``rig``, whose datasheet preset is ``base``."""
+    """The bring-up's steps.
+
+    Parameters
+    ----------
+    rig : RigLink
+        The rig.
+    base : str
+        Its datasheet preset (what the identification starts from).
+    controller : {"lq", "ofsmc_do"}
+        The balance law.
+    seconds : float
+        Length of the swing-up run [s].
+    budget : {"small", "standard"}
+        A key of :data:`BUDGETS`.
+    seed : int
+        Seed of the tuner and the certification.
+    free_s, cable_s : float
+        Lengths of the free oscillation and of the cable return [s].
+    vectors : int
+        Test vectors of the export.
+
+    Returns
+    -------
+    list of Step
+        connect, record, identify, tune, run, export, report.
+    """
     b = BUDGETS[budget]
     dev = {"device": rig.name, "base": base}
     meta = {**dev, "controller": controller, "seconds": seconds, "budget": budget}
@@ -335,9 +376,29 @@ def steps(rig: Rig2Device, *, base: str, controller: str = "lq", seconds: float 
     ]
 
 
-def bringup(out: str | Path, rig: Rig2Device, **kw: Any) -> dict[str, Any]:
-    """Run (or resume) the bring-up of ``rig`` into ``out``; keywords as :func:`steps`. Returns the steps'
-    results by name (:func:`furutalab.bringup.steps.run_steps`); writes ``summary.json`` beside them."""
+def bringup(out: str | Path, rig: RigLink, **kw: Any) -> dict[str, Any]:
+    """Run (or resume) a bring-up.
+
+    Parameters
+    ----------
+    out : path
+        The bring-up directory (:func:`~furutalab.bringup.steps.run_steps`).
+    rig : RigLink
+        The rig.
+    **kw
+        As :func:`steps`.
+
+    Returns
+    -------
+    dict
+        The steps' results by name (:func:`~furutalab.bringup.steps.run_steps`); also written to
+        ``out/summary.json``.
+
+    Raises
+    ------
+    StepCheckError
+        When a step's check fails: one line saying what failed and what to check.
+    """
     from furutalab._io import atomic_write_text
 
     done = run_steps(out, steps(rig, **kw))

@@ -19,7 +19,22 @@ def _png(path: Path) -> str:
 
 
 def figures(done: dict[str, Any], base: str) -> dict[str, str]:
-    """The report's figures as ``data:`` URIs: the twin replay of each recording, and each run's log."""
+    """The report's figures as ``data:`` URIs (PNG).
+
+    Parameters
+    ----------
+    done : dict
+        The steps done (:func:`~furutalab.bringup.steps.run_steps`); at least record and identify.
+    base : str
+        The datasheet preset.
+
+    Returns
+    -------
+    dict
+        ``free-oscillation`` and ``cable-return`` (the recording replayed on the datasheet rig and on the
+        identified twin, :func:`~furutalab.viz.plots.plot_replays`), and ``balance`` and ``swingup`` (the runs'
+        logs, :func:`~furutalab.hw.plot.plot_log`) once the run step is done.
+    """
     from furutalab.bringup.rigs import identified_rig
     from furutalab.hw.plot import plot_log
     from furutalab.ident.quarc import read_quarc
@@ -46,7 +61,22 @@ def figures(done: dict[str, Any], base: str) -> dict[str, str]:
 
 
 def write_report(path: str | Path, done: dict[str, Any], meta: dict[str, Any]) -> Path:
-    """Render the report of the steps ``done`` (:func:`furutalab.bringup.steps.run_steps`) to ``path``."""
+    """Render the bring-up's report.
+
+    Parameters
+    ----------
+    path : path
+        The HTML file (written atomically).
+    done : dict
+        The steps done (:func:`~furutalab.bringup.steps.run_steps`).
+    meta : dict
+        ``device``, ``base``, ``controller``, ``budget``, ``seconds``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("furutalab.bringup", "templates"), autoescape=True,

@@ -34,9 +34,20 @@ class StepCheckError(FurutalabError):
 
 @dataclass(frozen=True)
 class Step:
-    """One step: its name, its options (part of its inputs' digest), and ``run(folder, done) -> result``, where
-    ``done`` maps the names of the steps before it to their results and folders. The result dict's ``"ok"``
-    (default True) is the step's check; ``"check"`` says what failed and what to check."""
+    """One step of a sequence.
+
+    Parameters
+    ----------
+    name : str
+        The step's name (its folder is ``NN-name``).
+    run : callable
+        ``run(folder, done) -> result``: writes the step's artefacts into ``folder`` and returns its results (a
+        JSON-ready dict); ``done`` maps the names of the steps before it to ``{"result", "folder", "skipped",
+        "seconds"}``. The result's ``"ok"`` (default True) is the step's check, ``"check"`` says what failed and
+        what to check, ``"line"`` is the one-line report of a step that passed.
+    options : dict
+        The step's options (JSON-ready): part of its inputs' digest.
+    """
 
     name: str
     run: Callable[[Path, dict[str, Any]], dict[str, Any]]
@@ -44,12 +55,44 @@ class Step:
 
 
 def step_dir(out: Path, index: int, step: Step) -> Path:
-    """The folder of the ``index``-th step (from 1): ``NN-name``."""
+    """The folder of a step.
+
+    Parameters
+    ----------
+    out : path
+        The sequence's directory.
+    index : int
+        The step's place, from 1.
+    step : Step
+        The step.
+
+    Returns
+    -------
+    Path
+        ``out / "NN-name"``.
+
+    Examples
+    --------
+    >>> step_dir(Path("b"), 3, Step("identify", lambda f, d: {})).as_posix()
+    'b/03-identify'
+    """
     return Path(out) / f"{index:02d}-{step.name}"
 
 
 def load_step(folder: Path) -> dict[str, Any] | None:
-    """The step manifest in ``folder``, or None when there is none (or it does not parse)."""
+    """Read a step's manifest.
+
+    Parameters
+    ----------
+    folder : path
+        The step's folder.
+
+    Returns
+    -------
+    dict or None
+        The manifest (``step``, ``inputs``, ``ok``, ``seconds``, ``options``, ``result``), or None when there is
+        none or it does not parse.
+    """
     try:
         data = json.loads((Path(folder) / STEP_FILE).read_text())
     except (OSError, ValueError):
@@ -73,8 +116,38 @@ def _check_out(out: Path) -> None:
 def run_steps(out: str | Path, steps: list[Step], *, say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run ``steps`` in order into ``out``, skipping those already done with the same inputs.
 
-    Returns ``{name: {"result": ..., "folder": Path, "skipped": bool, "seconds": float}}``. Raises
-    :class:`StepCheckError` at the first step whose check fails (its folder kept, marked failed).
+    Parameters
+    ----------
+    out : path
+        The sequence's directory: new, empty, or one a sequence wrote (a non-empty directory furutalab did not
+        write is refused).
+    steps : list of Step
+        The steps.
+    say : callable
+        Where the one-line progress reports go.
+
+    Returns
+    -------
+    dict
+        ``{name: {"result": dict, "folder": Path, "skipped": bool, "seconds": float}}``.
+
+    Raises
+    ------
+    StepCheckError
+        At the first step whose check fails (its folder kept, marked failed).
+    ParameterError
+        If ``out`` is a file or a directory furutalab did not write.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> done = run_steps(d, [Step("a", lambda f, done: {"line": "fine"})], say=print)
+    [1/1] a ...
+    [1/1] a: fine (0.0 s)
+    >>> done = run_steps(d, [Step("a", lambda f, done: {"line": "fine"})], say=lambda s: None)
+    >>> done["a"]["skipped"]
+    True
     """
     d = Path(out)
     _check_out(d)

@@ -56,8 +56,25 @@ def _effects(base: Any) -> Any:
 
 
 def truth_values(rig: Any) -> dict[str, float]:
-    """The values of a rig that an identification may estimate (the names of :data:`furutalab.ident.qube.FIELDS`
-    and ``E = J_arm + m R^2`` and the cable's and friction's ratios to it)."""
+    """The values of a rig that an identification may estimate, by the identification's names.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+
+    Returns
+    -------
+    dict
+        ``J_arm``, ``J_pen``, ``c``, ``b_p``, ``E = J_arm + m R^2``, ``R_m``, ``k_m``, ``T_arm``, the cable's
+        ``k_cable`` and ``theta_rest``, and the ratios ``k/E`` and ``c/E`` the cable return identifies.
+
+    Examples
+    --------
+    >>> v = truth_values(draw_rig(0, spread=0.0))
+    >>> bool(abs(v["k/E"] * v["E"] - v["k_cable"]) < 1e-15)
+    True
+    """
     p, hw = rig.params, rig.hardware
     v = {"J_arm": p.J_arm, "J_pen": p.J_pen, "c": p.c, "b_p": p.b_p, "E": p.E, "R_m": hw.R_a, "k_m": hw.K_t}
     if hw.cable is not None:
@@ -68,8 +85,28 @@ def truth_values(rig: Any) -> dict[str, float]:
 
 
 def draw_rig(seed: int, preset: str = "qube-servo-3", spread: float = SPREAD) -> Any:
-    """The hidden rig of ``seed``: ``preset`` with the real-rig effects on and the parameters of the module's
-    list each off by an independent uniform relative error in ``[-spread, spread]``.
+    """The hidden rig of a seed: a preset with the real-rig effects on and its parameters drawn around it.
+
+    Parameters
+    ----------
+    seed : int
+        The draw's seed (:func:`numpy.random.default_rng`).
+    preset : str
+        The rig preset it is drawn around.
+    spread : float
+        The relative errors are independent and uniform in ``[-spread, spread]``, in [0, 1).
+
+    Returns
+    -------
+    Rig
+        The preset with a cable and end stops (the identified QUBE-Servo 3's, the cable scaled to the arm, where
+        it has none) and ``J_arm``, ``J_pen``, ``c``, ``b_p``, the arm's Coulomb friction, the cable's stiffness
+        and rest angle, the motor's resistance and torque constant each off by its drawn error.
+
+    Raises
+    ------
+    ParameterError
+        If ``spread`` is outside [0, 1) or ``preset`` is not a preset.
 
     Examples
     --------
@@ -109,6 +146,13 @@ class UnknownRigEmulator(RigEmulator):
     disconnected (``"cable-return"``) with no motor current (commands are not applied). Before each session the
     hand brings the arm back to the middle of its range. The hand's orders cross into the firmware's process
     through shared memory, so ``process=True`` works.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig it plays (:func:`draw_rig`).
+    **kw
+        The emulator's keywords (``lockstep``, ``process``, ``dt``, ...); ``counts`` defaults to the rig's encoders.
     """
 
     def __init__(self, rig: Any, **kw: Any) -> None:
@@ -134,6 +178,7 @@ class UnknownRigEmulator(RigEmulator):
     # the active simulated rig: the base class reads and writes self.sim
     @property
     def sim(self) -> Any:
+        """The simulated rig in the hand's present configuration (a :class:`~furutalab.hw.devices.SimDevice`)."""
         return self._sims[self._mode if self._mode in self._sims else HANDS["hang"]]
 
     @sim.setter
@@ -154,13 +199,29 @@ class UnknownRigEmulator(RigEmulator):
         self._held = bool(value)
 
     def hand(self, action: str, x0: Any = (0.0, np.pi, 0.0, 0.0), hold_s: float = 0.0) -> None:
-        """What the hand does at the host's next session: ``action`` (a key of :data:`HANDS`), to state ``x0``,
-        holding it ``hold_s`` s after the amplifier is enabled."""
+        """Tell the hand what to do at the host's next session.
+
+        Parameters
+        ----------
+        action : str
+            A key of :data:`HANDS`.
+        x0 : sequence of 4 floats
+            The state the hand sets after the host's ZERO (arm angle from that zero) [rad, rad/s].
+        hold_s : float
+            For a cable return: how long the hand holds the arm after the amplifier is enabled [s].
+        """
         if action not in HANDS:
             raise ParameterError(f"hand action must be one of {sorted(HANDS)}, got {action!r}")
         self._order[:] = [float(HANDS[action]), *map(float, x0), float(hold_s)]
 
     def start(self) -> UnknownRigEmulator:
+        """Start the firmware (every simulated configuration opened first).
+
+        Returns
+        -------
+        UnknownRigEmulator
+            ``self``.
+        """
         for s in self._sims.values():
             s.open()
             s.enable()
