@@ -16,7 +16,17 @@ import tempfile
 from pathlib import Path
 
 #: identified name -> the truth's name (the cable fit's friction slope c_arm/E is the viscous c/E at low speed)
-PAIRS = {"J_pen": "J_pen", "b_p": "b_p", "k/E": "k/E", "theta_rest": "theta_rest", "c_arm/E": "c/E", "c/E": "c/E"}
+PAIRS = {
+    "J_pen": "J_pen",
+    "b_p": "b_p",
+    "G": "G",
+    "mgl/G": "mgl/G",
+    "b_p/G": "b_p/G",
+    "k/E": "k/E",
+    "theta_rest": "theta_rest",
+    "c_arm/E": "c/E",
+    "c/E": "c/E",
+}
 
 
 def one(seed: int, preset: str, budget: str, out: Path) -> dict:
@@ -60,6 +70,8 @@ def main() -> int:
             preset, seed = item.rsplit(":", 1)
             row = one(int(seed), preset, args.budget, Path(tmp) / item.replace(":", "-"))
             rows.append(row)
+            if row["exit"] in (130, 143):  # interrupted (Ctrl-C, SIGTERM): stop here
+                break
             print(json.dumps(row), file=sys.stderr, flush=True)
     print(f"\nbringup --yes --budget {args.budget} --seconds 15, one emulated unknown rig per row")
     for r in rows:

@@ -146,8 +146,8 @@ def test_bringup_of_an_emulated_unknown_qube_end_to_end(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     truth = truth_values(draw_rig(1, "qube-servo-3"))
     iv = summary["identify"]["result"]["intervals"]
-    pairs = {"J_pen": "J_pen", "b_p": "b_p", "k/E": "k/E", "theta_rest": "theta_rest", "c_arm/E": "c/E",
-             "c/E": "c/E"}  # fmt: skip
+    pairs = {"J_pen": "J_pen", "b_p": "b_p", "G": "G", "mgl/G": "mgl/G", "b_p/G": "b_p/G", "k/E": "k/E",
+             "theta_rest": "theta_rest", "c_arm/E": "c/E", "c/E": "c/E"}  # fmt: skip
     checked = {k: iv[k]["lo"] <= truth[t] <= iv[k]["hi"] for k, t in pairs.items() if k in iv}
     assert {"J_pen", "b_p", "k/E", "theta_rest"} <= set(checked)
     assert all(checked.values()), (checked, iv, truth)

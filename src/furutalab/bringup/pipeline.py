@@ -91,7 +91,7 @@ def _connect(rig: RigLink) -> Any:
         hanging = abs(math.remainder(float(c["phi"][0]) - math.pi, 2 * math.pi))
         out = {"trip": s["trip"], "stale_periods": s["stale_periods"], "arm_moved_rad": moved,
                "pendulum_from_hanging_rad": hanging, "device": s["device"], "counters": s["device_counters"],
-               "homing": "not run: the arm's end stops are found by the identification instead"}  # fmt: skip
+               "homing": "not run: the end stops are not located (the safety layer's arm limits apply)"}  # fmt: skip
         if s["trip"]:
             return {**out, "ok": False, "check": f"the device tripped ({s['trip']}); check the wiring and power"}
         if moved <= 0:

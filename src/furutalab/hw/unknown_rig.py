@@ -67,7 +67,8 @@ def truth_values(rig: Any) -> dict[str, float]:
     -------
     dict
         ``J_arm``, ``J_pen``, ``c``, ``b_p``, ``E = J_arm + m R^2``, ``R_m``, ``k_m``, ``T_arm``, the cable's
-        ``k_cable`` and ``theta_rest``, and the ratios ``k/E`` and ``c/E`` the cable return identifies.
+        ``k_cable`` and ``theta_rest``, the ratios ``k/E``, ``c/E`` and ``T_arm/E`` the cable return identifies,
+        and ``G = J_pen + m l^2``, ``mgl/G`` and ``b_p/G`` the free oscillation identifies.
 
     Examples
     --------
@@ -81,6 +82,9 @@ def truth_values(rig: Any) -> dict[str, float]:
         v.update(k_cable=hw.cable.stiffness, theta_rest=hw.cable.rest, **{"k/E": hw.cable.stiffness / p.E})
     v["c/E"] = p.c / p.E
     v["T_arm"] = hw.friction.T_c if hw.friction is not None else 0.0
+    v["T_arm/E"] = v["T_arm"] / p.E
+    G = p.J_pen + p.m * p.l**2  # the hanging pendulum's inertia about its pivot
+    v.update(G=G, **{"mgl/G": p.m * p.g * p.l / G, "b_p/G": p.b_p / G})
     return {k: float(x) for k, x in v.items()}
 
 
