@@ -34,6 +34,36 @@ def test_drawn_rig_is_within_the_spread_and_reproducible():
     assert (p.m, p.R, p.l, p.g) == (q.m, q.R, q.l, q.g)  # measured with a scale and a ruler: not drawn
 
 
+def _hand_run(emu, action, x0, u, hold_s=0.0):
+    from furutalab.control.controllers import playback
+    from furutalab.hw.loop import run_loop
+    from furutalab.hw.safety import SafetyConfig
+    from furutalab.hw.serial_rig import SerialDevice
+
+    emu.hand(action, x0, hold_s)
+    dev = SerialDevice(emu.port, k_t=emu.k_t, torque_limit=0.07, counts=emu.counts, timeout=0.05)
+    res = run_loop(dev, playback(u), duration=u.size * 1e-3, safety=SafetyConfig(0.07, start="rest"), excitation=u,
+                   lockstep=True, startup_samples=5)  # fmt: skip
+    return res
+
+
+def test_emulated_hand_holds_the_arm_and_disconnects_the_motor():
+    """Lock-step: with the arm held the pendulum swings and the arm stays put although a torque is commanded;
+    with the motor disconnected a torque does nothing and the cable brings the released arm back."""
+    from furutalab.hw.unknown_rig import UnknownRigEmulator, draw_rig
+
+    u = np.full(1500, 0.05)
+    with UnknownRigEmulator(draw_rig(4), lockstep=True) as emu:
+        free = _hand_run(emu, "free-oscillation", (0.0, np.pi + 0.1, 0.0, 0.0), u)
+        th, ph = np.array([s.theta for s in free.samples]), np.array([s.phi for s in free.samples])
+        assert free.trip is None and np.ptp(th) == 0.0 and np.ptp(ph) > 0.15  # the swing: +-0.1 rad
+        cable = _hand_run(emu, "cable-return", (1.2, np.pi, 0.0, 0.0), u)
+        th = np.array([s.theta for s in cable.samples])
+        assert cable.trip is None and abs(th[0] - 1.2) < 2e-3 and th[-1] < 0.6  # pulled back, not pushed on
+        driven = _hand_run(emu, "hang", (0.0, np.pi, 0.0, 0.0), np.full(100, 0.01))
+        assert driven.trip is None and driven.samples[-1].theta > 0.01  # connected again: the torque turns it
+
+
 # ------------------------------------------------------------------------------------ resumable steps
 def _count(name, calls, ok=True):
     def run(folder, done):
