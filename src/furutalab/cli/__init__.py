@@ -1,5 +1,5 @@
 """Command line: ``furutalab reproduce | info | simulate | experiment | dob-analysis | animate | identify | excite |
-validate | export | run | plot | campaign | campaign-report | warmup``.
+validate | export | run | plot | campaign | campaign-report | tune | warmup | bringup``.
 
 Every command is a thin shell over the API: a module per command group (:mod:`furutalab.cli.model`,
 :mod:`~furutalab.cli.paper`, :mod:`~furutalab.cli.ident`, :mod:`~furutalab.cli.export`, :mod:`~furutalab.cli.hw`,
