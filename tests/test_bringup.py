@@ -150,6 +150,8 @@ def test_sigterm_mid_step_keeps_done_steps_and_leaves_no_half_step(tmp_path):
         (["--device", "serial:/dev/null"], "stdin is not a terminal"),
         (["--device", "emulated:1"], "give --yes"),
         (["--device", "emulated:1", "--controller", "pid"], "invalid choice"),
+        (["--device", "serial:/dev/null", "--signs", "1,2"], "--signs must be two integers A,P, each +1 or -1"),
+        (["--device", "emulated:1", "--yes", "--counts", "2048,2048"], "are for a serial rig"),
     ],
 )
 def test_bad_arguments_give_one_line_before_any_work(argv, match, tmp_path, capsys, monkeypatch):

@@ -19,8 +19,8 @@ import numpy as np
 
 from furutalab._io import atomic_write_text
 
-__all__ = ["RigLink", "record", "quarc_file", "catch_summary", "serial_rig", "operator_hand", "Emulated",
-           "HAND_STEPS"]  # fmt: skip
+__all__ = ["RigLink", "record", "quarc_file", "catch_summary", "serial_rig", "operator_hand", "confirmed",
+           "Emulated", "HAND_STEPS"]  # fmt: skip
 
 #: the hand steps: what the operator is asked to do before each run
 HAND_STEPS = {
@@ -222,6 +222,29 @@ def operator_hand(ask: Callable[[str], object] = input) -> Hand:
         ask(f"hand step: {HAND_STEPS[step]}; press Enter when ready")
 
     return hand
+
+
+def confirmed(rig: RigLink, ask: Hand) -> RigLink:
+    """``rig`` with each hand step first confirmed by the operator (``ask``, e.g. :func:`operator_hand`).
+
+    Parameters
+    ----------
+    rig : RigLink
+        The rig (e.g. an emulated one, whose hand does the steps).
+    ask : callable
+        The operator's confirmation, a :data:`Hand`.
+
+    Returns
+    -------
+    RigLink
+        The same rig, its hand asking first.
+    """
+
+    def hand(step: str, x0: tuple[float, float, float, float], hold_s: float) -> None:
+        ask(step, x0, hold_s)
+        rig.hand(step, x0, hold_s)
+
+    return RigLink(rig.make, hand, rig.name, rig.torque_limit)
 
 
 class Emulated:

@@ -45,24 +45,27 @@ def _check(args: argparse.Namespace) -> tuple[int, str] | None:
     if emulated is None and not sys.stdin.isatty():
         raise UsageError("bringup asks the operator for each hand step, but stdin is not a terminal; run it from a "
                          "terminal")  # fmt: skip
+    if emulated is not None and (args.counts or args.signs != "1,1"):
+        raise UsageError("--counts and --signs are for a serial rig; the emulated rig has the preset's encoders")
     if emulated is not None and not args.yes and not sys.stdin.isatty():
         raise UsageError("stdin is not a terminal: give --yes to run the emulated rig unattended")
     return emulated
 
 
-def _counts(text: str) -> tuple[int, int]:
+def _pair(flag: str, text: str, ok: Any, rule: str) -> tuple[int, int]:
     try:
         a, p = (int(v) for v in text.split(","))
     except ValueError:
-        raise UsageError(f"--counts must be two integers A,P, got {text!r}") from None
-    if a < 4 or p < 4:
-        raise UsageError(f"--counts must be two integers >= 4, got {text!r}")
+        raise UsageError(f"{flag} must be two integers A,P (arm, pendulum), got {text!r}") from None
+    if not (ok(a) and ok(p)):
+        raise UsageError(f"{flag} must be two integers A,P, each {rule}, got {text!r}")
     return a, p
 
 
 def cmd_bringup(args: argparse.Namespace) -> int:
+    counts = _pair("--counts", args.counts, lambda v: v >= 4, ">= 4") if args.counts else None
+    signs = _pair("--signs", args.signs, lambda v: v in (1, -1), "+1 or -1")
     emulated = _check(args)
-    counts = _counts(args.counts) if args.counts else None
     from furutalab.bringup import device
     from furutalab.bringup.pipeline import bringup
     from furutalab.plant.rig import Rig
@@ -73,6 +76,8 @@ def cmd_bringup(args: argparse.Namespace) -> int:
         if args.rig and args.rig != preset:
             raise UsageError(f"--rig {args.rig!r} differs from the emulated rig's preset {preset!r}")
         with device.Emulated(seed, preset) as rig:
+            if not args.yes:  # the operator confirms each hand step the emulated hand then does
+                rig = device.confirmed(rig, device.operator_hand())
             done = bringup(args.out, rig, base=preset, **kw)
     else:
         base_name = args.rig or "qube-servo-3"
@@ -80,7 +85,7 @@ def cmd_bringup(args: argparse.Namespace) -> int:
         hand = device.operator_hand()  # --yes was refused for a real rig above
         enc = base.hardware.encoder_counts
         counts = counts or (enc if isinstance(enc, tuple) else (4096, 4096))
-        rig = device.serial_rig(args.device[7:], base, counts=counts, signs=(1, 1), hand=hand)
+        rig = device.serial_rig(args.device[7:], base, counts=counts, signs=signs, hand=hand)
         done = bringup(args.out, rig, base=base_name, **kw)
     print(f"bring-up complete: {args.out}/{len(done):02d}-report/report.html")
     return 0
@@ -104,4 +109,5 @@ def add_parsers(sub: Any) -> None:
     pb.add_argument("--budget", choices=["small", "standard"], default="standard", help="tuning and certification")
     pb.add_argument("--seed", type=int, default=0, help="seed of the tuner and the campaign")
     pb.add_argument("--counts", help="serial rig: encoder counts per revolution A,P (default: the preset's)")
+    pb.add_argument("--signs", default="1,1", help="serial rig: encoder directions (+1 or -1) A,P")
     pb.set_defaults(func=cmd_bringup)
