@@ -41,7 +41,7 @@ def _hand_run(emu, action, x0, u, hold_s=0.0):
     from furutalab.hw.serial_rig import SerialDevice
 
     emu.hand(action, x0, hold_s)
-    dev = SerialDevice(emu.port, k_t=emu.k_t, torque_limit=0.07, counts=emu.counts, timeout=0.05)
+    dev = SerialDevice(emu.port, k_t=emu.k_t, torque_limit=0.07, counts=emu.counts, timeout=0.5)
     res = run_loop(dev, playback(u), duration=u.size * 1e-3, safety=SafetyConfig(0.07, start="rest"), excitation=u,
                    lockstep=True, startup_samples=5)  # fmt: skip
     return res
@@ -53,7 +53,7 @@ def test_emulated_hand_holds_the_arm_and_disconnects_the_motor():
     from furutalab.hw.unknown_rig import UnknownRigEmulator, draw_rig
 
     u = np.full(1500, 0.05)
-    with UnknownRigEmulator(draw_rig(4), lockstep=True) as emu:
+    with UnknownRigEmulator(draw_rig(4), lockstep=True, watchdog_s=2.0) as emu:  # lock-step: not on the clock
         free = _hand_run(emu, "free-oscillation", (0.0, np.pi + 0.1, 0.0, 0.0), u)
         th, ph = np.array([s.theta for s in free.samples]), np.array([s.phi for s in free.samples])
         assert free.trip is None and np.ptp(th) == 0.0 and np.ptp(ph) > 0.15  # the swing: +-0.1 rad

@@ -43,9 +43,11 @@ def identified_rig(base: str, values: dict[str, float]) -> Any:
 
 
 def design_rig(base: str, values: dict[str, float]) -> Any:
-    """The rig the controller is designed for: :func:`identified_rig`, and where it has no end stops, stops at the
-    safety layer's hard arm limit (:class:`~furutalab.hw.safety.SafetyConfig`), so that the swing-up's arm barrier
-    and the tuner keep the arm inside the range the safety layer allows (the bring-up does not home the stops).
+    """The rig the controller is designed for: the identified rig, with end stops if it has none.
+
+    Where the identification found no end stops (the bring-up does not home), the stops are put at the safety
+    layer's hard arm limit (:class:`~furutalab.hw.safety.SafetyConfig`), so that the swing-up's arm barrier and the
+    tuner keep the arm inside the range the safety layer allows.
 
     Parameters
     ----------
