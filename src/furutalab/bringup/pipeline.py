@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from furutalab.bringup.device import RigLink, catch_summary, quarc_file, record
-from furutalab.bringup.rigs import design_rig
+from furutalab.bringup.rigs import identified_rig
 from furutalab.bringup.steps import Step, run_steps
 
 __all__ = ["Budget", "BUDGETS", "bringup", "steps", "MIN_FIT", "MIN_HELD_OUT", "DATASHEET_TOLERANCE", "HOLD_S",
@@ -190,7 +190,7 @@ def _tune(base: str, controller: str, budget: Budget, seed: int) -> Any:
         from furutalab.tune.search import tune
 
         ident = done["identify"]["result"]
-        rig = design_rig(base, ident["values"])
+        rig = identified_rig(base, ident["values"])
         needed = _needed(ident, rig)
         with registered(IDENTIFIED_NAME, rig) as name:
             d = tune(name, controller, seed=seed, generations=budget.generations, popsize=budget.popsize,
@@ -244,7 +244,7 @@ def _run(rig_dev: RigLink, base: str, controller: str, seconds: float, device_kw
         from furutalab.hw.loop import run_loop
         from furutalab.hw.safety import SafetyConfig, arm_decel
 
-        rig = design_rig(base, done["identify"]["result"]["values"])
+        rig = identified_rig(base, done["identify"]["result"]["values"])
         dt, lim = 1e-3, rig_dev.torque_limit
         decel = arm_decel(rig.params, lim)
         bal = build(controller, rig.params, rig=rig.hardware, dt=dt, torque_limit=lim)
@@ -285,7 +285,7 @@ def _export(base: str, controller: str, vectors: int) -> Any:
         from furutalab.codegen.c import CompiledController, compile_shared
         from furutalab.control.swingup import build_swingup
 
-        rig = design_rig(base, done["identify"]["result"]["values"])
+        rig = identified_rig(base, done["identify"]["result"]["values"])
         ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=_swing_design(done["tune"]["result"]),
                              dt=1e-3)  # fmt: skip
         c_dir = folder / "c"

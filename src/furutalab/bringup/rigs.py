@@ -14,7 +14,7 @@ from typing import Any
 
 from furutalab.errors import ParameterError
 
-__all__ = ["registered", "identified_rig", "design_rig"]
+__all__ = ["registered", "identified_rig"]
 
 
 def identified_rig(base: str, values: dict[str, float]) -> Any:
@@ -40,41 +40,6 @@ def identified_rig(base: str, values: dict[str, float]) -> Any:
     from furutalab.plant.rig import Rig, apply_values
 
     return apply_values(Rig.preset(base), values)
-
-
-def design_rig(base: str, values: dict[str, float]) -> Any:
-    """The rig the controller is designed for: the identified rig, with end stops if it has none.
-
-    Where the identification found no end stops (the bring-up does not home), the stops are put at the safety
-    layer's hard arm limit (:class:`~furutalab.hw.safety.SafetyConfig`), so that the swing-up's arm barrier and the
-    tuner keep the arm inside the range the safety layer allows.
-
-    Parameters
-    ----------
-    base : str
-        A rig preset's name.
-    values : dict
-        Identified values by preset field name.
-
-    Returns
-    -------
-    Rig
-        The rig to design for.
-
-    Examples
-    --------
-    >>> from furutalab.hw.safety import SafetyConfig
-    >>> design_rig("qube-servo-3", {}).hardware.stops.angle == SafetyConfig(1.0).hard_angle
-    True
-    """
-    from furutalab.hw.safety import SafetyConfig
-    from furutalab.plant.rig import Rig
-    from furutalab.plant.rig_effects import EndStops
-
-    rig = identified_rig(base, values)
-    if rig.hardware.stops is not None:
-        return rig
-    return Rig(rig.params, rig.hardware.replace(stops=EndStops(SafetyConfig(1.0).hard_angle)), rig.payload)
 
 
 @contextlib.contextmanager
