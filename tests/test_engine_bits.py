@@ -1,10 +1,13 @@
 """The compiled loops give the same bits as before their arguments became bundles (issue 25).
 
 The digests below were recorded by running this file's cases (``python tests/test_engine_bits.py``) on the
-engine with positional arguments (commit 103ffe3), on this machine's numba and CPU. The loops' arithmetic was
-not to change with the way their arguments are passed, so every case must give exactly those bits: states,
-measurements, torques, every logged signal and the status. A different numba or CPU may round differently (fast
-math lets LLVM contract into FMA where it sees fit), so there the comparison is skipped with the reason.
+engine with positional arguments (commit 103ffe3), on this machine's numba and CPU. The two swing-up cases were
+recorded again on the positional engine after the swing-up block itself changed (its trig became the engine's
+own kernels, and the catch waits for the arm's rate to be inside the braking curve), before the bundles were
+merged. The loops' arithmetic was not to change with the way their arguments are passed, so every case must give
+exactly those bits: states, measurements, torques, every logged signal and the status. A different numba or CPU
+may round differently (fast math lets LLVM contract into FMA where it sees fit), so there the comparison is
+skipped with the reason.
 """
 
 from __future__ import annotations
@@ -123,12 +126,12 @@ EXPECTED: dict[str, str] = {
     "simulate karnopp ofsmc_do_fc (run_one)": "f3827119a7cb1aa203592cad",
     "simulate linear lq (run_one)": "1cbfc9726868c8df7500cbdc",
     "simulate python controller (advance)": "35cdd2d3bd3d600ee176c853",
-    "simulate nominal swing-up": "5dddf0187fabe122cb56c3b5",
+    "simulate nominal swing-up": "38a855ce2187f33f28638e91",
     "simulate paper rig lq": "ed0dbecbee170f708db00662",
     "simulate paper rig ofsmc_do": "d2d66ef4ae0201054d930a2c",
     "simulate paper rig water tip": "1e758875268297f49c3c2946",
     "simulate qube-3 identified": "bc1d4a3006eebb8321244ff0",
-    "simulate qube-2 swing-up": "60faafb2e73f4104e9b6c403",
+    "simulate qube-2 swing-up": "e0cca86ab1ca013229591b64",
     "batch nominal karnopp (run_batch)": "b71bdb2174eea3bbc6696435",
     "batch linear lq (run_batch)": "a670311bf0ea2115464ba682",
     "batch qube-3 identified (run_rig_batch)": "893733aaab196726987c4bbd",
