@@ -277,7 +277,8 @@ def test_export_cli_writes_both_files_and_replaces_them(tmp_path, capsys):
         )
         assert m, printed
         kinds = dict(kv.rsplit(" ", 1) for kv in m[1].split(", "))
-        assert float(kinds["mul"]) > 100 and float(kinds["trig"]) == 2 and float(kinds["sqrt"]) == 4, printed
+        # sqrt: OFSMC's two norms, and the braking curve's two roots, taken by the barrier and again by the catch
+        assert float(kinds["mul"]) > 100 and float(kinds["trig"]) == 2 and float(kinds["sqrt"]) == 6, printed
     assert main(["export", "--controller", "lq", "--precision", "float32", "--out", str(out)]) == 0
     assert (out / "furuta_ctrl.c").read_text() != first and "float" in (out / "furuta_ctrl.h").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["furuta_ctrl.c", "furuta_ctrl.h"]  # no temporary files left

@@ -62,9 +62,8 @@ class LQPolicy:
 def shipped_swing(rig: str, controller: str) -> Any:
     """The swing-up design shipped for ``rig`` and ``controller``, or None.
 
-    ``furutalab/data/designs/RIG--CONTROLLER.toml``, else the rig's ``--lq`` file
-    (:func:`furutalab.tune.design_file.load_design`); None: the design rule of
-    :func:`furutalab.control.swingup.design` applies.
+    Found by :func:`furutalab.control.tuned.shipped_design` (``furutalab/data/designs/RIG--CONTROLLER.toml``,
+    else the rig's ``--lq`` file); None: the design rule of :func:`furutalab.control.swingup.design` applies.
 
     Parameters
     ----------
@@ -80,22 +79,22 @@ def shipped_swing(rig: str, controller: str) -> Any:
 
     Examples
     --------
-    >>> round(shipped_swing("qube-servo-3", "ofsmc").a_max)  # the rig's lq file: no ofsmc file is shipped
-    135
+    >>> from furutalab.control.tuned import DESIGNS_DIR
+    >>> from furutalab.tune.design_file import load_design
+    >>> sw = shipped_swing("qube-servo-3", "ofsmc")  # the rig's lq file: no ofsmc file is shipped
+    >>> sw == load_design(DESIGNS_DIR / "qube-servo-3--lq.toml").swing
+    True
     >>> shipped_swing("no-such-rig", "lq") is None
     True
     """
-    from pathlib import Path
+    from furutalab.control.swingup import parse_swing
+    from furutalab.control.tuned import shipped_design
 
-    import furutalab.data
-    from furutalab.tune.design_file import load_design
-
-    folder = Path(furutalab.data.__file__).parent / "designs"
-    for name in (controller, "lq"):
-        f = folder / f"{rig}--{name}.toml"
-        if f.is_file():
-            return load_design(f).swing
-    return None
+    found = shipped_design(rig, controller)
+    if found is None:
+        return None
+    path, data = found
+    return parse_swing(data.get("swingup"), str(path))
 
 
 def _rig_program(ctrl: Any, dt: float) -> Any:
