@@ -42,10 +42,8 @@ PENDING = {
     # campaign/ (#26)
     "furutalab.campaign.analysis",
     "furutalab.campaign.batch",
-    "furutalab.campaign.store",
     "furutalab.campaign.report",
     "furutalab.campaign.run",
-    "furutalab.campaign.spec",
     # ident/ (#29)
     "furutalab.ident.checks",
     "furutalab.ident.compression",

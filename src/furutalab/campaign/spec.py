@@ -121,7 +121,50 @@ def _grid(where: str, v: Any) -> NDArray[np.float64] | None:
 
 @dataclass(frozen=True)
 class Spec:
-    """A validated campaign spec (the parsed TOML, kept as data: it travels to workers as is)."""
+    """A validated campaign spec (the parsed TOML, kept as data: it travels to workers as is).
+
+    Build it with :func:`parse_spec` or :func:`load_spec`, which check every value; the fields are the checked
+    values with their defaults filled in.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML as given (after :func:`load_spec` inlined design files); the fingerprint and the workers
+        use it.
+    name : str
+        The campaign's name (the spec file's stem unless the spec sets ``name``).
+    controllers : tuple of dict
+        One entry per controller: ``name``, ``label`` (unique; defaults to the name, ``@limit`` appended when a
+        ``torque_limit`` is set) and the optional ``torque_limit`` [N m], ``saturation`` (false or a limit [N m]),
+        ``design`` and ``balance``.
+    plant : str
+        ``"nominal"`` (the paper's nonlinear model), ``"linear"`` (Eq. 2 about upright) or a rig preset's name.
+    t_final : float
+        The length of every run [s], a whole number of samples ``dt``.
+    dt : float
+        The controller's sample time [s].
+    substeps : int
+        Integrator steps per sample.
+    chunk : int
+        The most runs a chunk holds (the unit written and resumed).
+    seed : int
+        The seed of the random draws and of the runs' rig sensor noise, in [0, 2**21).
+    samples : int
+        Random draws per grid point (0 when the spec has no random entry).
+    initial : dict, optional
+        The start states (keys of :data:`STATES`) [rad, rad/s]: a number, ``{grid = [lo, hi, n]}``,
+        ``{values = [...]}`` or ``{uniform = [lo, hi]}``.
+    uncertainty : dict, optional
+        Relative parameter errors (keys of :data:`PARAMS`): ``{relative = r}``, ``{normal = s}``,
+        ``{grid = [lo, hi, n]}`` or ``{values = [...]}``.
+    disturbances : tuple of dict, optional
+        The disturbance families (``type`` tap or step, ``axis``, ``t_start`` [s], ``impulse`` [N m s] or
+        ``amplitude`` [N m], ...).
+    success_band : float, optional
+        A run is caught when it ends with ``|phi| <`` this [rad] (and at rest).
+    arm_band : float, optional
+        A caught run also ends with ``|theta| <`` this [rad].
+    """
 
     data: dict[str, Any]
     name: str
@@ -263,7 +306,38 @@ def parse_spec(data: dict[str, Any], where: str = "spec") -> Spec:
     """Validate a parsed TOML spec; every problem is one line naming the key, the rule and the value.
 
     The number of runs and the memory of the expansion are checked here too (:func:`count_runs`), before
-    anything is expanded."""
+    anything is expanded.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML (top-level keys ``name``, ``plant``, ``t_final``, ``dt``, ``substeps``, ``chunk``,
+        ``seed``, ``samples``, ``controllers``, ``initial``, ``uncertainty``, ``disturbances``, ``friction``,
+        ``success``, ``description``).
+    where : str, optional
+        The campaign's name when ``data`` has no ``name`` (:func:`load_spec` passes the file's stem).
+
+    Returns
+    -------
+    Spec
+        The validated spec, defaults filled in.
+
+    Raises
+    ------
+    ParameterError
+        An unknown key, a value of the wrong type or out of range, random entries with ``samples = 0``, or an
+        expansion larger than :data:`MAX_EXPAND_BYTES`.
+
+    Examples
+    --------
+    >>> spec = parse_spec({"controllers": ["lq"], "plant": "linear", "initial": {"phi": {"grid": [-0.2, 0.2, 3]}}})
+    >>> spec.name, spec.plant, spec.t_final, spec.dt, spec.controllers
+    ('spec', 'linear', 5.0, 0.001, ({'label': 'lq', 'name': 'lq'},))
+    >>> parse_spec({"controllers": ["lq"], "t_final": -1})
+    Traceback (most recent call last):
+    ...
+    furutalab.errors.ParameterError: campaign spec: t_final must be > 0, got -1
+    """
     _table("the spec", data, _TOP)
     plant = _plant(data)
     t_final, dt, substeps = _timing(data)
@@ -314,7 +388,25 @@ def _count_text(spec: Spec) -> str:
 
 
 def count_runs(spec: Spec) -> int:
-    """The number of runs of ``spec``, from the spec alone (Python integers: no overflow, nothing allocated)."""
+    """The number of runs of ``spec``, from the spec alone (Python integers: no overflow, nothing allocated).
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+
+    Returns
+    -------
+    int
+        controllers x disturbance groups x start grid points x parameter grid points x ``max(samples, 1)``.
+
+    Examples
+    --------
+    >>> spec = parse_spec({"controllers": ["lq", "ofsmc"], "samples": 10,
+    ...                    "initial": {"phi": {"grid": [-0.2, 0.2, 3]}, "theta": {"uniform": [-0.1, 0.1]}}})
+    >>> count_runs(spec)
+    60
+    """
     return math.prod(_factors(spec).values())
 
 
@@ -380,8 +472,29 @@ def load_spec(path: str | Path, design: str | Path | None = None) -> Spec:
 
 
 def group_values(spec: Spec) -> tuple[tuple[float, ...], ...]:
-    """The disturbance families' values (one per disturbance), then the Coulomb T_c when the spec has a
-    ``[friction]`` table: every combination is a group, run in chunks of its own."""
+    """The disturbance groups of ``spec``: every combination of its disturbance values and friction levels.
+
+    Each group is run in chunks of its own.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+
+    Returns
+    -------
+    tuple of tuple of float
+        One tuple per group: the value of each disturbance in spec order (a tap's impulse [N m s], a step's
+        amplitude [N m]), then the Coulomb friction ``T_c`` [N m] when the spec has a ``[friction]`` table.
+        ``((),)`` (one empty group) for a spec with neither.
+
+    Examples
+    --------
+    >>> spec = parse_spec({"controllers": ["lq"], "friction": {"T_c": {"values": [0.0, 0.002]}},
+    ...                    "disturbances": [{"type": "tap", "impulse": {"values": [0.0, 0.01]}}]})
+    >>> [tuple(float(v) for v in g) for g in group_values(spec)]
+    [(0.0, 0.0), (0.0, 0.002), (0.01, 0.0), (0.01, 0.002)]
+    """
     vals: list[Any] = [
         _grid("d", d.get("impulse" if d["type"] == "tap" else "amplitude", 0.0)) for d in spec.disturbances
     ]
@@ -392,7 +505,23 @@ def group_values(spec: Spec) -> tuple[tuple[float, ...], ...]:
 
 @dataclass(frozen=True)
 class Runs:
-    """The expanded runs: per run its controller, disturbance group, initial state and parameter errors."""
+    """The expanded runs: per run its controller, disturbance group, initial state and parameter errors.
+
+    Made by :func:`expand`; row ``i`` of every array is run ``i``.
+
+    Parameters
+    ----------
+    controller : ndarray of int, shape (n,)
+        Per run the index of its entry in ``spec.controllers``.
+    group : ndarray of int, shape (n,)
+        Per run the index of its disturbance group in ``groups``.
+    x0 : ndarray of float, shape (n, 4)
+        Per run its start state in the order of :data:`STATES` [rad, rad, rad/s, rad/s].
+    errors : ndarray of float, shape (n, 7)
+        Per run the relative parameter errors in the order of :data:`PARAMS` (0: nominal).
+    groups : tuple of tuple of float
+        The disturbance groups' values (:func:`group_values`).
+    """
 
     controller: NDArray[np.int64]
     group: NDArray[np.int64]  # index into `groups` (disturbance values)
@@ -402,6 +531,7 @@ class Runs:
 
     @property
     def n(self) -> int:
+        """The number of runs."""
         return int(self.controller.size)
 
 
@@ -409,7 +539,29 @@ def expand(spec: Spec) -> Runs:
     """All runs of ``spec``: controllers x disturbance values x state grids x parameter grids x samples.
 
     States in the order of :data:`STATES`, parameters in that of :data:`PARAMS`, whatever the order of the spec's
-    keys; random draws in that order too, one array per entry."""
+    keys; random draws in that order too, one array per entry, from ``numpy.random.default_rng(spec.seed)``.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign (validated, so its size is known to fit in memory).
+
+    Returns
+    -------
+    Runs
+        :func:`count_runs` runs, ordered by controller, then group, then start and parameter grid point, then
+        sample.
+
+    Examples
+    --------
+    >>> spec = parse_spec({"controllers": ["lq"], "plant": "linear",
+    ...                    "initial": {"phi": {"grid": [-0.2, 0.2, 3]}, "phi_dot": {"values": [0.0, 1.0]}}})
+    >>> runs = expand(spec)
+    >>> runs.n, runs.x0.shape, runs.errors.shape
+    (6, (6, 4), (6, 7))
+    >>> runs.x0[:3].tolist()
+    [[0.0, -0.2, 0.0, 0.0], [0.0, -0.2, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]]
+    """
     initial = {k: spec.initial[k] for k in STATES if k in spec.initial}
     unc = {k: spec.uncertainty[k] for k in PARAMS if k in spec.uncertainty}
     grids = {k: _grid(f"initial.{k}", v) for k, v in initial.items()}

@@ -40,8 +40,33 @@ def _canonical(v: Any) -> Any:
 
 
 def fingerprint(spec: Spec, runs: Runs) -> str:
-    """SHA-256 of the canonical campaign: the spec's run-defining content (key order, 3 vs 3.0, name, description
-    and chunk size aside) and the expanded runs' arrays."""
+    """The SHA-256 of the canonical campaign: what defines its runs, and the expanded runs' arrays.
+
+    The spec's key order, ``3`` vs ``3.0``, its name, description and chunk size do not change it.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+    runs : Runs
+        Its expansion (:func:`furutalab.campaign.spec.expand`).
+
+    Returns
+    -------
+    str
+        The first 24 hexadecimal digits of the digest.
+
+    Examples
+    --------
+    >>> from furutalab.campaign.spec import expand, parse_spec
+    >>> a = parse_spec({"controllers": ["lq"], "initial": {"phi": {"grid": [-0.2, 0.2, 3]}}, "t_final": 3})
+    >>> b = parse_spec({"t_final": 3.0, "initial": {"phi": {"grid": [-0.2, 0.2, 3]}}, "controllers": ["lq"],
+    ...                 "name": "renamed", "chunk": 2})
+    >>> fingerprint(a, expand(a)) == fingerprint(b, expand(b))
+    True
+    >>> len(fingerprint(a, expand(a)))
+    24
+    """
     body = {k: v for k, v in spec.data.items() if k not in _IGNORED}
     body["controllers"] = [{k: c[k] for k in sorted(c)} for c in spec.controllers]  # names -> full entries
     h = hashlib.sha256(json.dumps(_canonical(body), sort_keys=True).encode())
@@ -51,7 +76,28 @@ def fingerprint(spec: Spec, runs: Runs) -> str:
 
 
 def chunks(spec: Spec, runs: Runs) -> list[tuple[int, int]]:
-    """``[lo, hi)`` run ranges: each within one (controller, disturbance) block, at most ``spec.chunk`` long."""
+    """The chunks' run ranges: each within one (controller, disturbance group) block, at most ``spec.chunk`` long.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign (its ``chunk`` size).
+    runs : Runs
+        Its expansion.
+
+    Returns
+    -------
+    list of tuple of int
+        ``(lo, hi)`` per chunk, the runs ``lo .. hi - 1``, in run order, covering every run once.
+
+    Examples
+    --------
+    >>> from furutalab.campaign.spec import expand, parse_spec
+    >>> spec = parse_spec({"controllers": ["lq", "ofsmc"], "initial": {"phi": {"grid": [-0.2, 0.2, 3]}},
+    ...                    "chunk": 2})
+    >>> chunks(spec, expand(spec))
+    [(0, 2), (2, 3), (3, 5), (5, 6)]
+    """
     out = []
     key = runs.controller * len(runs.groups) + runs.group
     edges = np.nonzero(np.diff(key))[0] + 1
@@ -98,8 +144,35 @@ def _verdict(cdir: Path, i: int, lo: int, hi: int, fp: str) -> str:
 
 
 def prepare(out: Path, spec: Spec, runs: Runs, parts: list[tuple[int, int]], resume: bool) -> list[int]:
-    """Check ``out`` against this campaign, write ``spec.json`` and ``campaign.json``, and return the chunks to
-    run. Call it only once the spec is validated and the executor is up: nothing is written before."""
+    """Check ``out`` against this campaign, write ``spec.json`` and ``campaign.json``, and list the chunks to run.
+
+    Call it only once the spec is validated and the executor is up: nothing is written before. Chunks with a
+    manifest but a missing, truncated or corrupt Parquet file, and leftover temporary files, are redone.
+
+    Parameters
+    ----------
+    out : Path
+        The campaign directory (created if absent).
+    spec : Spec
+        The campaign.
+    runs : Runs
+        Its expansion.
+    parts : list of tuple of int
+        Its chunks' run ranges (:func:`chunks`).
+    resume : bool
+        Whether ``out`` may already hold results of this campaign (``--resume``).
+
+    Returns
+    -------
+    list of int
+        The indices into ``parts`` of the chunks not yet done (all of them for a new directory).
+
+    Raises
+    ------
+    ParameterError
+        ``out`` holds another campaign, another chunk layout, chunks of another furutalab version, chunks this
+        campaign does not have, or results of this campaign without ``resume``.
+    """
     fp = fingerprint(spec, runs)
     cdir, meta = out / CHUNK_DIR, out / "campaign.json"
     files = _chunk_files(cdir) if cdir.is_dir() else []
@@ -134,8 +207,28 @@ def prepare(out: Path, spec: Spec, runs: Runs, parts: list[tuple[int, int]], res
 
 
 def write_chunk(out: Path, i: int, lo: int, hi: int, data: bytes, fp: str) -> None:
-    """Chunk ``i``'s Parquet bytes, then its manifest (both atomic: a kill between them leaves a chunk without
-    manifest, which is recomputed)."""
+    """Write chunk ``i``'s Parquet bytes, then its manifest, into ``out/chunks``.
+
+    Both writes are atomic: a kill between them leaves a chunk without manifest, which is recomputed.
+
+    Parameters
+    ----------
+    out : Path
+        The campaign directory.
+    i : int
+        The chunk's index.
+    lo, hi : int
+        Its run range ``lo .. hi - 1``.
+    data : bytes
+        Its results as Parquet (:func:`furutalab.campaign.batch.run_chunk`).
+    fp : str
+        The campaign's fingerprint (:func:`fingerprint`).
+
+    Raises
+    ------
+    ParameterError
+        The Parquet file does not hold ``hi - lo`` rows (the manifest is then not written).
+    """
     import pyarrow.parquet as pq
 
     cdir = out / CHUNK_DIR
@@ -149,7 +242,24 @@ def write_chunk(out: Path, i: int, lo: int, hi: int, data: bytes, fp: str) -> No
 
 
 def campaign_status(out: str | Path) -> dict[str, Any]:
-    """Which chunks of the campaign in ``out`` are done (manifest, version and checksum verified)."""
+    """Which chunks of the campaign in ``out`` are done (manifest, version and checksum verified).
+
+    Parameters
+    ----------
+    out : str or Path
+        The campaign directory.
+
+    Returns
+    -------
+    dict
+        ``name``, ``runs`` (total), ``chunks`` (total), ``done`` (the finished chunks' indices), ``runs_done``,
+        ``complete`` (bool) and ``fingerprint``.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` is not a campaign directory, or holds chunks of another campaign or version.
+    """
     d = Path(out)
     if not (d / "campaign.json").exists():
         raise ParameterError(f"{str(d)!r} is not a campaign directory (no campaign.json)")
@@ -165,13 +275,48 @@ def campaign_status(out: str | Path) -> dict[str, Any]:
 
 
 def done_chunks(out: Path) -> list[Path]:
-    """The verified finished chunks' Parquet files."""
+    """The verified finished chunks' Parquet files.
+
+    Parameters
+    ----------
+    out : Path
+        The campaign directory.
+
+    Returns
+    -------
+    list of Path
+        ``out/chunks/chunk-NNNNN.parquet`` of every done chunk, in chunk order.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`campaign_status`.
+    """
     st = campaign_status(out)
     return [out / CHUNK_DIR / f"chunk-{i:05d}.parquet" for i in st["done"]]
 
 
 def load_results(out: str | Path) -> dict[str, np.ndarray]:
-    """Every verified finished chunk of a campaign directory, concatenated: column name -> array."""
+    """Every verified finished chunk of a campaign directory, concatenated.
+
+    Parameters
+    ----------
+    out : str or Path
+        The campaign directory.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Column name -> one value per finished run: ``run``, ``seed``, ``controller`` (label),
+        ``controller_index``, ``group``, the disturbance values ``distI_impulse_Nms`` / ``distI_amplitude_Nm``,
+        ``T_c``, the starts ``theta0`` ... ``phi_dot0``, the parameter errors ``d_J_arm`` ... ``d_b_p``, and the
+        metrics of :func:`furutalab.campaign.batch.metrics`.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` is not a campaign directory or holds no finished chunk.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -183,5 +328,21 @@ def load_results(out: str | Path) -> dict[str, np.ndarray]:
 
 
 def load_spec_of(out: str | Path) -> Spec:
-    """The validated spec a campaign directory was run with."""
+    """The validated spec a campaign directory was run with.
+
+    Parameters
+    ----------
+    out : str or Path
+        The campaign directory.
+
+    Returns
+    -------
+    Spec
+        Its ``spec.json``, validated again.
+
+    Raises
+    ------
+    ParameterError
+        ``spec.json`` is missing, not valid JSON or not a valid spec.
+    """
     return parse_spec(_read_json(Path(out) / "spec.json", "campaign spec"))
