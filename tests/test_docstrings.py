@@ -39,11 +39,6 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 # removed from here by the lead after merging. A module listed here must still have an undocumented object
 # (test_pending_modules_still_have_gaps): once it passes, its entry must go.
 PENDING = {
-    # campaign/ (#26)
-    "furutalab.campaign.analysis",
-    "furutalab.campaign.batch",
-    "furutalab.campaign.report",
-    "furutalab.campaign.run",
     # ident/ (#29)
     "furutalab.ident.checks",
     "furutalab.ident.compression",

@@ -19,6 +19,20 @@ __all__ = ["wilson", "clopper_pearson_lower", "success_rates", "roa_map", "plot_
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """Wilson score interval of a proportion ``k / n`` (95 % for z = 1.96).
 
+    Parameters
+    ----------
+    k : int
+        Successes.
+    n : int
+        Trials.
+    z : float, optional
+        The normal quantile of the two-sided confidence (1.96: 95 %).
+
+    Returns
+    -------
+    lo, hi : float
+        The interval's bounds, within [0, 1] (both NaN for ``n = 0``).
+
     Examples
     --------
     >>> lo, hi = wilson(99, 100)
@@ -35,8 +49,24 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 def clopper_pearson_lower(k: int, n: int, confidence: float = 0.95) -> float:
-    """The one-sided Clopper-Pearson lower bound of a success probability after ``k`` successes in ``n`` trials:
-    the p below which ``k`` or more successes have probability ``1 - confidence`` (a beta quantile; exact).
+    """The one-sided Clopper-Pearson lower bound of a success probability after ``k`` successes in ``n`` trials.
+
+    It is the p below which ``k`` or more successes have probability ``1 - confidence``: the beta quantile
+    ``Beta(k, n - k + 1)`` at ``1 - confidence`` (exact, not an approximation).
+
+    Parameters
+    ----------
+    k : int
+        Successes, in 0..n.
+    n : int
+        Trials.
+    confidence : float, optional
+        The one-sided confidence level, in (0, 1).
+
+    Returns
+    -------
+    float
+        The lower bound (0 for ``k = 0``).
 
     Examples
     --------
@@ -51,8 +81,33 @@ def clopper_pearson_lower(k: int, n: int, confidence: float = 0.95) -> float:
 
 
 def success_rates(res: dict[str, np.ndarray], *, random: bool = True) -> dict[str, dict[str, Any]]:
-    """Per controller: runs, caught, fell, neither, the rate, and (``random``: runs drawn at random) its Wilson
-    95 % interval; a deterministic grid's rate is exact over the grid and gets no interval."""
+    """Per controller: runs, caught, fell, neither, the caught rate and (random runs only) its Wilson interval.
+
+    A deterministic grid's rate is exact over the grid and gets no interval.
+
+    Parameters
+    ----------
+    res : dict of str to ndarray
+        Campaign results (:func:`furutalab.campaign.store.load_results`): at least the columns ``controller``,
+        ``caught`` and ``outcome`` (or, for older results, ``status``).
+    random : bool, optional
+        Whether the runs are random draws (then the rate is an estimate and gets its 95 % Wilson interval).
+
+    Returns
+    -------
+    dict of str to dict
+        Controller label -> ``runs``, ``caught``, ``fell``, ``neither`` (counts), ``rate`` (caught / runs) and
+        ``ci_lo``, ``ci_hi`` (the interval; NaN unless ``random``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = {"controller": np.array(["lq"] * 4), "caught": np.array([True, True, True, False]),
+    ...        "outcome": np.array(["caught", "caught", "caught", "fell"])}
+    >>> r = success_rates(res, random=False)["lq"]
+    >>> r["runs"], r["caught"], r["fell"], r["neither"], r["rate"]
+    (4, 3, 1, 0, 0.75)
+    """
     out = {}
     outcome = res.get("outcome")
     for c in sorted(set(res["controller"])):
@@ -68,8 +123,39 @@ def success_rates(res: dict[str, np.ndarray], *, random: bool = True) -> dict[st
 def roa_map(
     res: dict[str, np.ndarray], controller: str, x: str = "phi0", y: str = "phi_dot0"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The caught rate per cell of one controller over two gridded start states: (xs, ys, rate[ny, nx], runs[ny,
-    nx]); every run whose start falls in a cell counts (other states, groups and plants are aggregated)."""
+    """The caught rate per cell of one controller over two gridded start states.
+
+    Every run whose start falls in a cell counts (other states, groups and plants are aggregated).
+
+    Parameters
+    ----------
+    res : dict of str to ndarray
+        Campaign results (:func:`furutalab.campaign.store.load_results`).
+    controller : str
+        The controller's label.
+    x, y : str, optional
+        The start-state columns of the map's axes (``theta0``, ``phi0``, ``theta_dot0`` or ``phi_dot0``).
+
+    Returns
+    -------
+    xs : ndarray, shape (nx,)
+        The distinct values of ``x`` (sorted) [rad or rad/s].
+    ys : ndarray, shape (ny,)
+        Those of ``y``.
+    rate : ndarray, shape (ny, nx)
+        The caught fraction per cell (NaN for a cell without runs).
+    runs : ndarray, shape (ny, nx)
+        The number of runs per cell.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = {"controller": np.array(["lq"] * 4), "phi0": np.array([0.1, 0.1, 0.2, 0.2]),
+    ...        "phi_dot0": np.array([0.0, 0.0, 0.0, 1.0]), "caught": np.array([True, False, True, False])}
+    >>> xs, ys, rate, runs = roa_map(res, "lq")
+    >>> xs.tolist(), ys.tolist(), rate.tolist(), runs.tolist()
+    ([0.1, 0.2], [0.0, 1.0], [[0.5, 1.0], [nan, 0.0]], [[2.0, 1.0], [0.0, 1.0]])
+    """
     w = res["controller"] == controller
     xs, ys = np.unique(res[x][w]), np.unique(res[y][w])
     ix, iy = np.searchsorted(xs, res[x][w]), np.searchsorted(ys, res[y][w])
@@ -88,9 +174,34 @@ def plot_roa(
     res: dict[str, np.ndarray], path: str | Path, *, x: str = "phi0", y: str = "phi_dot0", title: str = "",
     level_sets: dict[str, tuple[np.ndarray, float]] | None = None,
 ) -> Path:  # fmt: skip
-    """One panel per controller: the caught rate per start cell (runs sharing a cell aggregated), the boundary at
-    0.5, a colour bar, and where given (``level_sets[label] = (P2, c)``: a 2x2 quadratic form in (x, y) and its
-    level, :func:`lq_level_set`) the certified set ``{v' P2 v <= c}`` dashed red."""
+    """Plot the region of attraction: one panel per controller, the caught rate per start cell (:func:`roa_map`).
+
+    Each panel shows the boundary at 0.5, a colour bar and, where given, the certified set ``{v' P2 v <= c}``
+    dashed red.
+
+    Parameters
+    ----------
+    res : dict of str to ndarray
+        Campaign results (:func:`furutalab.campaign.store.load_results`).
+    path : str or Path
+        The image file (format from the suffix; written atomically).
+    x, y : str, optional
+        The start-state columns of the axes.
+    title : str, optional
+        The figure's title (none when empty).
+    level_sets : dict, optional
+        Controller label -> ``(P2, c)``: a 2x2 quadratic form in (x, y) and its level (:func:`lq_level_set`).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ParameterError
+        ``path`` is a directory or its parent is a file.
+    """
     from furutalab.viz.plots import new_figure, save_figure
 
     ctrls = sorted(set(res["controller"]))
@@ -116,11 +227,40 @@ def plot_roa(
 
 
 def lq_level_set(spec: Spec, index: int, axes: tuple[str, str]) -> tuple[np.ndarray, float] | None:
-    """The LQ certificate of a controller entry where it applies, as its slice in the map's plane: on the linear
-    plant (Eq. 2) without disturbances, an ``lq`` entry with a torque limit ``u`` has the invariant set
-    ``{x' P x <= c}``, ``c = u^2 / (K P^-1 K')`` (P the Riccati solution), inside which the command never saturates
-    and ``V = x' P x`` decreases (docs/campaigns.md, "Checked against theory"). Returns the 2x2 block of P on
-    ``axes`` and c, or None when it does not apply (another plant or controller, the other states not 0)."""
+    """The LQ certificate of a controller entry where it applies, as its slice in the map's plane.
+
+    On the linear plant (Eq. 2) without disturbances, an ``lq`` entry with a torque limit ``u`` has the invariant
+    set ``{x' P x <= c}``, ``c = u^2 / (K P^-1 K')`` (P the Riccati solution), inside which the command never
+    saturates and ``V = x' P x`` decreases (docs/campaigns.md, "Checked against theory").
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+    index : int
+        The entry's index in ``spec.controllers``.
+    axes : tuple of str
+        The map's two states (names of :data:`furutalab.campaign.spec.STATES`;
+        :func:`furutalab.campaign.report.map_axes`).
+
+    Returns
+    -------
+    tuple of (ndarray, float) or None
+        The 2x2 block of P on ``axes`` and c; None when the certificate does not apply (another plant or
+        controller, disturbances, no saturation, or the other start states not 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq", "ofsmc"], "plant": "linear",
+    ...                    "initial": {"phi": {"grid": [-0.2, 0.2, 3]}, "phi_dot": {"grid": [-1.0, 1.0, 3]}}})
+    >>> P2, c = lq_level_set(spec, 0, ("phi", "phi_dot"))
+    >>> P2.shape, bool(c > 0), bool(np.all(np.linalg.eigvalsh(P2) > 0))
+    ((2, 2), True, True)
+    >>> lq_level_set(spec, 1, ("phi", "phi_dot")) is None  # no certificate for the sliding-mode controller
+    True
+    """
     c = spec.controllers[index]
     others = [s for s in STATES if s not in axes]
     if spec.plant != "linear" or c["name"] != "lq" or spec.disturbances or c.get("saturation", True) is False:
@@ -161,8 +301,29 @@ def _range(v: Any) -> tuple[float, float] | None:
 
 
 def radius_starts(spec: Spec) -> np.ndarray:
-    """The radius search's fixed starts: the spec's fixed states, and each state it grids or draws at the two
-    points 3/8 and 5/8 along its range (a product over such states; +-0.3 rad for a [-1.2, 1.2] range)."""
+    """The fixed starts of the uncertainty-radius search (:func:`uncertainty_radius`).
+
+    The spec's fixed states, and each state it grids or draws at the two points 3/8 and 5/8 along its range
+    (+-0.3 rad for a [-1.2, 1.2] range); a product over such states.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+
+    Returns
+    -------
+    ndarray, shape (2**m, 4)
+        The starts in the order of :data:`furutalab.campaign.spec.STATES` [rad, rad, rad/s, rad/s], m the number
+        of states the spec grids or draws.
+
+    Examples
+    --------
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq"], "initial": {"phi": {"grid": [-1.2, 1.2, 9]}, "theta": 0.5}})
+    >>> radius_starts(spec).round(6).tolist()
+    [[0.5, -0.3, 0.0, 0.0], [0.5, 0.3, 0.0, 0.0]]
+    """
     axes = []
     for s in STATES:
         v = spec.initial.get(s, 0.0)
@@ -220,16 +381,58 @@ def uncertainty_radius(
     spec_data: dict[str, Any], controller: int | str, *, target: float = 0.99, confidence: float = 0.95,
     samples: int = 300, tol: float = 0.03, r_max: float = 0.9,
 ) -> dict[str, Any]:  # fmt: skip
-    """The uncertainty radius of one controller entry (an index into the spec's controllers, or its label): the
-    largest ``r`` found by bisection at which independent uniform relative errors ``U(-r, r)`` on the named
-    parameters leave a success probability ``>= target`` with ``confidence`` (one-sided Clopper-Pearson).
+    """The uncertainty radius of one controller entry: how large uniform relative parameter errors it tolerates.
+
+    It is the largest ``r`` found by bisection at which independent uniform relative errors ``U(-r, r)`` on the
+    named parameters leave a success probability ``>= target`` with ``confidence`` (one-sided Clopper-Pearson).
 
     Each step runs ``samples`` trials of the campaign's own problem (its plant or rig, friction, disturbance
     groups, run length and noise): trial i draws its plant's unit errors once (``default_rng(seed)``, the same
     draws at every r: common random numbers) and runs from start ``i mod S`` of :func:`radius_starts` in group
     ``(i div S) mod G``. The parameters are the spec's ``[uncertainty]`` ones, or all of them, less those whose
-    nominal value is 0. A step stops early once it has too many failures to pass. Returns the radius, the counts
-    at it and just above it, and a one-line statement.
+    nominal value is 0. A step stops early once it has too many failures to pass.
+
+    Parameters
+    ----------
+    spec_data : dict
+        The campaign's ``Spec.data``.
+    controller : int or str
+        The entry: an index into the spec's controllers, or its label.
+    target : float, optional
+        The success probability to show, in (0, 1).
+    confidence : float, optional
+        The one-sided confidence of that statement, in (0, 1).
+    samples : int, optional
+        Trials per bisection step; at least ``log(1 - confidence) / log(target)`` (299 for the defaults).
+    tol : float, optional
+        The bisection stops when the radius is known to within this (a fraction).
+    r_max : float, optional
+        The largest radius tried (a fraction; below 1, so that every parameter stays > 0).
+
+    Returns
+    -------
+    dict
+        ``controller`` (label), ``index``, ``entry``, ``parameters`` (the names varied), ``distribution``,
+        ``starts``, ``groups``, ``samples``, ``target``, ``confidence``, ``tol``, ``radius`` (0 when the entry
+        fails already without error), ``at`` and ``above`` (the steps at the radius and just above it, each
+        ``r``, ``k`` caught of ``n`` run, ``lower`` bound and ``passes``; ``above`` None when ``r_max`` passes),
+        ``capped`` (``r_max`` passed), ``steps`` (every step) and ``statement`` (one line).
+
+    Raises
+    ------
+    ParameterError
+        ``samples`` too few for ``target`` and ``confidence`` (or those outside (0, 1)), an unknown controller
+        label, or an invalid spec.
+
+    Examples
+    --------
+    A small search (30 trials a step show a success >= 0.9 at 95 % confidence only if none fails):
+
+    >>> spec = {"controllers": ["lq"], "t_final": 1.0, "initial": {"phi": 0.05},
+    ...         "uncertainty": {"m": {"relative": 0.1}}, "samples": 10}
+    >>> r = uncertainty_radius(spec, "lq", target=0.9, samples=30, r_max=0.5, tol=0.1)
+    >>> r["parameters"], r["radius"], r["capped"], [(s["r"], s["k"], s["n"]) for s in r["steps"]]
+    (['m'], 0.5, True, [(0.0, 30, 30), (0.5, 30, 30)])
     """
     need = math.ceil(math.log(1.0 - confidence) / math.log(target)) if 0 < target < 1 and 0 < confidence < 1 else 0
     if need < 1 or samples < need:
@@ -299,9 +502,35 @@ def _statement(label: str, names: list[str], ok: dict[str, Any], bad: dict[str, 
 
 
 def run_cost(m: dict[str, np.ndarray], t_final: float, fall_angle: float | None) -> np.ndarray:
-    """The worst-case search's continuous cost per run: a run that stays up costs its peak |phi| over the fall
-    angle (0..1), one that falls 1 + the fraction of the run it spent fallen (1..2); plus 0.1 x the arm's peak
-    excursion over pi (at most 0.1). Continuous at the fall, since a run that just falls falls late."""
+    """The worst-case search's continuous cost per run (higher is worse).
+
+    A run that stays up costs its peak ``|phi|`` over the fall angle (0..1), one that falls 1 + the fraction of
+    the run it spent fallen (1..2); plus 0.1 x the arm's peak excursion over pi (at most 0.1). Continuous at the
+    fall, since a run that just falls falls late.
+
+    Parameters
+    ----------
+    m : dict of str to ndarray
+        The runs' metrics (:func:`furutalab.campaign.batch.metrics`): ``outcome``, ``phi_peak_rad``,
+        ``t_fall_s`` and ``theta_peak_rad``.
+    t_final : float
+        The run length [s].
+    fall_angle : float or None
+        The scenario's fall angle [rad] (None, as on the linear plant: pi / 2).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The cost per run, in [0, 2.1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = {"outcome": np.array(["caught", "fell"]), "phi_peak_rad": np.array([0.3, 2.0]),
+    ...      "t_fall_s": np.array([np.nan, 1.0]), "theta_peak_rad": np.array([0.0, np.pi])}
+    >>> run_cost(m, 4.0, 0.6).tolist()  # up at half the fall angle; fell after a quarter of the run
+    [0.5, 1.85]
+    """
     fall = math.pi / 2 if fall_angle is None else fall_angle
     fell = m["outcome"] == "fell"
     up = np.minimum(np.nan_to_num(m["phi_peak_rad"], nan=fall) / fall, 1.0)
@@ -336,12 +565,49 @@ def _search_box(spec: Spec) -> list[tuple[str, float, float]]:
 def worst_case(
     spec_data: dict[str, Any], controller: int | str, *, maxiter: int = 10, popsize: int = 8,
 ) -> dict[str, Any]:  # fmt: skip
-    """The campaign's worst case for one controller entry: :func:`scipy.optimize.differential_evolution`
-    maximising :func:`run_cost` over the spec's uncertainty box and start ranges (:func:`_search_box`), each
+    """The campaign's worst case for one controller entry, found by differential evolution.
+
+    :func:`scipy.optimize.differential_evolution` maximises :func:`run_cost` over the spec's uncertainty box
+    (relative: +-r, normal: +-3 sigma clipped at -0.9, grid or values: their range) and start ranges, each
     candidate run in every disturbance group of the spec (its cost the worst group's), on the spec's plant or rig
     with its friction and with one noise seed for all candidates; seeded by the spec's seed, so reproducible and,
-    as dimensions come in a fixed order, independent of key order. Returns the worst plant errors, start, group,
-    cost, outcome and the worst run's trace, and the nominal cost (no error, the box's centre start)."""
+    as dimensions come in a fixed order, independent of key order.
+
+    Parameters
+    ----------
+    spec_data : dict
+        The campaign's ``Spec.data``.
+    controller : int or str
+        The entry: an index into the spec's controllers, or its label.
+    maxiter : int, optional
+        Differential evolution's generations.
+    popsize : int, optional
+        Its population per dimension.
+
+    Returns
+    -------
+    dict
+        ``controller`` (label), ``index``, ``entry``, ``dimensions`` (``name``, ``lo``, ``hi`` each), the worst
+        case's ``errors`` (parameter -> relative error, nonzero ones), ``start`` (state -> value) and ``group``
+        (its disturbance values), its ``cost``, ``outcome`` and ``fell``, the ``nominal_cost`` (no error, the
+        box's centre start), ``evaluations`` (candidates run, each in every group), ``seed``, ``noise_seed`` and
+        ``trace`` (the worst run's ``t`` [s], ``theta``, ``phi`` [rad] and ``u`` [N m], lists).
+
+    Raises
+    ------
+    ParameterError
+        An unknown controller label or an invalid spec.
+
+    Examples
+    --------
+    >>> spec = {"controllers": ["lq"], "plant": "linear", "t_final": 0.5,
+    ...         "initial": {"phi": {"grid": [-0.1, 0.1, 3]}}}
+    >>> w = worst_case(spec, 0, maxiter=2, popsize=4)
+    >>> [d["name"] for d in w["dimensions"]], w["nominal_cost"]  # upright and nominal: nothing moves
+    (['phi0'], 0.0)
+    >>> round(abs(w["start"]["phi"]), 1)  # the linear plant's response grows with |phi(0)|: worst at the edge
+    0.1
+    """
     from scipy.optimize import differential_evolution
 
     spec = parse_spec(spec_data)

@@ -22,8 +22,22 @@ OUTCOMES = ("caught", "fell", "neither")
 
 
 def run_seeds(seed: int, lo: int, hi: int) -> np.ndarray:
-    """The rig sensor-noise seeds of runs ``lo .. hi - 1`` of a campaign with ``seed``: ``seed * 2**32 + run``,
-    distinct for every (campaign seed, run id); ``simulate(rig, ctrl, scenario.replace(seed=s))`` replays a run.
+    """The rig sensor-noise seeds of runs ``lo .. hi - 1`` of a campaign: ``seed * 2**32 + run``.
+
+    They are distinct for every (campaign seed, run id); ``simulate(rig, ctrl, scenario.replace(seed=s))``
+    replays a run.
+
+    Parameters
+    ----------
+    seed : int
+        The campaign's seed (``Spec.seed``, in [0, 2**21)).
+    lo, hi : int
+        The run ids ``lo .. hi - 1``.
+
+    Returns
+    -------
+    ndarray of int64, shape (hi - lo,)
+        One seed per run.
 
     Examples
     --------
@@ -60,7 +74,23 @@ def _controller(spec_json: str, index: int) -> Any:
 
 
 def controller_of(spec: Spec, index: int) -> Any:
-    """The built controller of ``spec.controllers[index]`` (designed on the spec's plant; cached per process)."""
+    """The built controller of ``spec.controllers[index]`` (designed on the spec's plant; cached per process).
+
+    On the ``nominal`` and ``linear`` plants it is designed for the paper's parameters, on a rig preset for that
+    rig (with the entry's tuned balance law, if any); a ``saturation`` entry replaces the software torque limit.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+    index : int
+        The entry's index in ``spec.controllers``.
+
+    Returns
+    -------
+    furutalab.control.controllers.BuiltinController
+        The controller, shared by every call with the same spec content and index in this process.
+    """
     return _controller(json.dumps(spec.data, sort_keys=True), index)
 
 
@@ -117,9 +147,47 @@ def simulate_runs(
     *,
     record_every: int | None = None,
 ) -> tuple[Any, Any]:
-    """Simulate runs of ``spec``: one controller entry and disturbance group, per run its start ``x0`` (n, 4),
-    relative parameter errors (n, 7) and noise seed. Returns the :class:`furutalab.sim.simulate.BatchResult` and
-    the scenario."""
+    """Simulate runs of ``spec`` for one controller entry and disturbance group, through the batch engine.
+
+    Each run has its own start, relative parameter errors (its plant or rig is the spec's with those errors) and
+    noise seed; the plant, friction, disturbances, run length and saturation are the spec's.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+    controller : int
+        The entry's index in ``spec.controllers``.
+    group : int
+        The disturbance group's index in :func:`furutalab.campaign.spec.group_values`.
+    x0 : ndarray, shape (n, 4)
+        The start states in the order of :data:`furutalab.campaign.spec.STATES` [rad, rad, rad/s, rad/s].
+    errors : ndarray, shape (n, 7)
+        The relative parameter errors in the order of :data:`furutalab.campaign.spec.PARAMS`.
+    seeds : ndarray of int, shape (n,)
+        The rig sensor-noise seeds (:func:`run_seeds`).
+    record_every : int, optional
+        Record every this many samples; by default about 200 records per run.
+
+    Returns
+    -------
+    b : furutalab.sim.results.BatchResult
+        The runs' records (``b.t`` (m,) [s], ``b.x`` (n, m, 4), ``b.u`` (n, m) [N m], ``b.status`` (n,)).
+    sc : furutalab.sim.simulate.Scenario
+        The scenario they ran (no fall angle on the linear plant).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq"], "plant": "linear", "t_final": 0.5})
+    >>> x0 = np.array([[0.0, 0.1, 0.0, 0.0], [0.0, 0.3, 0.0, 0.0]])
+    >>> b, sc = simulate_runs(spec, 0, 0, x0, np.zeros((2, 7)), run_seeds(0, 0, 2))
+    >>> b.x.shape, b.u.shape, sc.n_steps
+    ((2, 251, 4), (2, 251), 500)
+    >>> metrics(spec, b, sc)["outcome"].tolist()  # the 0.3 rad start has not settled after 0.5 s
+    ['caught', 'neither']
+    """
     from furutalab.sim.simulate import simulate_batch
 
     values = group_values(spec)[group]
@@ -146,7 +214,30 @@ def _settling(t: np.ndarray, phi: np.ndarray, band: float) -> np.ndarray:
 
 
 def metrics(spec: Spec, b: Any, sc: Any) -> dict[str, np.ndarray]:
-    """Per-run metrics of a batch (the Parquet schema's result columns, docs/campaigns.md, "Results")."""
+    """Per-run metrics of a batch (the Parquet schema's result columns, docs/campaigns.md, "Results").
+
+    A run is ``caught`` when it ran to the end (status ``ok``) with ``|phi| < spec.success_band``,
+    ``|theta| < spec.arm_band`` and both rates below ``20 * spec.success_band`` at the end; it ``fell`` when its
+    status is ``fell`` or ``diverged``; otherwise its outcome is ``neither``.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign (its success bands).
+    b : furutalab.sim.results.BatchResult
+        The runs (:func:`simulate_runs`).
+    sc : furutalab.sim.simulate.Scenario
+        The scenario they ran (its ``dt`` and ``fall_angle``).
+
+    Returns
+    -------
+    dict of str to ndarray
+        One value per run: ``status`` (str), ``outcome`` (one of :data:`OUTCOMES`), ``caught`` (bool),
+        ``t_fall_s`` (when ``|phi|`` first passed the fall angle, NaN unless it fell) [s], ``settle_s`` (from when
+        ``|phi|`` stays within the band, NaN if never) [s], ``phi_peak_rad``, ``phi_p2p_rad``, ``theta_peak_rad``,
+        ``phi_end_rad``, ``theta_end_rad`` [rad], ``phi_dot_end_rad_s``, ``theta_dot_end_rad_s`` [rad/s],
+        ``u_peak_Nm`` [N m] and ``effort_N2m2s`` (the integral of u^2 over the records) [N^2 m^2 s].
+    """
     from furutalab.sim.metrics import wrap_angle
 
     phi = wrap_angle(b.x[:, :, 1])
@@ -192,8 +283,33 @@ def run_chunk(
     spec_data: dict[str, Any], lo: int, controller: int, group: int, x0: np.ndarray, errors: np.ndarray,
     threads: int = 0,
 ) -> bytes:  # fmt: skip
-    """Run one chunk (its runs' starts and parameter errors; its first run's id ``lo``) and return its results as
-    Parquet bytes; ``threads`` > 0 sets the compiled engine's threads for it (one per Dask worker process)."""
+    """Run one chunk of a campaign and return its results as Parquet bytes (what a Dask worker runs).
+
+    Parameters
+    ----------
+    spec_data : dict
+        The campaign's ``Spec.data`` (validated again here: it is what travels to the worker).
+    lo : int
+        The chunk's first run id (its runs are ``lo .. lo + n - 1``; their noise seeds follow, :func:`run_seeds`).
+    controller : int
+        The chunk's controller entry index.
+    group : int
+        The chunk's disturbance group index.
+    x0 : ndarray, shape (n, 4)
+        The runs' start states [rad, rad, rad/s, rad/s].
+    errors : ndarray, shape (n, 7)
+        The runs' relative parameter errors.
+    threads : int, optional
+        When > 0, the number of threads the compiled engine uses (one per Dask worker process); 0 leaves it.
+
+    Returns
+    -------
+    bytes
+        A zstd-compressed Parquet table of n rows: ``run``, ``seed``, ``controller`` (label),
+        ``controller_index``, ``group``, the group's disturbance values ``distI_impulse_Nms`` (tap) or
+        ``distI_amplitude_Nm`` (step) and ``T_c`` [N m], the starts ``theta0``, ``phi0``, ``theta_dot0``,
+        ``phi_dot0``, the errors ``d_J_arm`` ... ``d_b_p``, and the columns of :func:`metrics`.
+    """
     import io
 
     import pyarrow as pa

@@ -18,7 +18,26 @@ __all__ = ["campaign_report", "gridded_states", "map_axes"]
 
 
 def gridded_states(spec: Spec) -> list[str]:
-    """The start states a spec grids over (more than one value: a grid or values; random draws are not cells)."""
+    """The start states a spec grids over (more than one value: a grid or values; random draws are not cells).
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+
+    Returns
+    -------
+    list of str
+        Those states, in the order of :data:`furutalab.campaign.spec.STATES`.
+
+    Examples
+    --------
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq"], "samples": 2, "initial": {"phi_dot": {"values": [0.0, 1.0]},
+    ...                    "theta": {"uniform": [-0.1, 0.1]}, "phi": {"grid": [-0.2, 0.2, 5]}}})
+    >>> gridded_states(spec)
+    ['phi', 'phi_dot']
+    """
     out = []
     for k, v in spec.initial.items():
         if not isinstance(v, dict):
@@ -29,8 +48,27 @@ def gridded_states(spec: Spec) -> list[str]:
 
 
 def map_axes(spec: Spec) -> tuple[str, str] | None:
-    """The two gridded states a map is drawn over: (phi, phi_dot) when both are gridded, else the first two in
-    the order theta, phi, theta_dot, phi_dot; None with fewer than two."""
+    """The two gridded states a region-of-attraction map is drawn over.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+
+    Returns
+    -------
+    tuple of str or None
+        ``("phi", "phi_dot")`` when both are gridded (:func:`gridded_states`), else the first two gridded ones in
+        the order theta, phi, theta_dot, phi_dot; None with fewer than two.
+
+    Examples
+    --------
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq"], "initial": {"theta": {"values": [0.0, 0.5]},
+    ...                    "theta_dot": {"grid": [-1.0, 1.0, 3]}, "phi": 0.1}})
+    >>> map_axes(spec)
+    ('theta', 'theta_dot')
+    """
     g = gridded_states(spec)
     if "phi" in g and "phi_dot" in g:
         return ("phi", "phi_dot")
@@ -64,8 +102,37 @@ def _trace_plot(worst: list[dict[str, Any]], path: Path) -> Path:
 
 
 def campaign_report(out: str | Path, *, radius: bool = False, worst: bool = False) -> tuple[Path, dict[str, Any]]:
-    """Write ``DIR/report.html`` and ``DIR/analysis.json`` for a campaign; returns the page and the data (with
-    ``status``: which chunks are done, and ``complete``)."""
+    """Write ``DIR/report.html`` and ``DIR/analysis.json`` for a campaign from its finished chunks.
+
+    The page holds the success rates (:func:`furutalab.campaign.analysis.success_rates`), the region-of-attraction
+    map over :func:`map_axes` with the LQ certificates where they apply, and on request the uncertainty radius and
+    the worst case of each controller entry; a campaign not yet complete is reported as such.
+
+    Parameters
+    ----------
+    out : str or Path
+        The campaign directory.
+    radius : bool, optional
+        Compute each entry's uncertainty radius (:func:`furutalab.campaign.analysis.uncertainty_radius`; it runs
+        new simulations).
+    worst : bool, optional
+        Search each entry's worst case (:func:`furutalab.campaign.analysis.worst_case`; it runs new
+        simulations) and also write ``DIR/worst_traces.json``.
+
+    Returns
+    -------
+    page : Path
+        ``DIR/report.html`` (self-contained: the figures are inlined).
+    data : dict
+        What ``analysis.json`` holds: ``status`` (:func:`furutalab.campaign.store.campaign_status`),
+        ``complete``, ``random`` (whether the runs are random draws), ``rates``, ``radius`` (label -> result) and
+        ``worst_cases`` (without their traces).
+
+    Raises
+    ------
+    ParameterError
+        ``out`` is not a campaign directory or holds no finished chunk.
+    """
     d = Path(out)
     status = campaign_status(d)
     spec = load_spec_of(d)

@@ -30,9 +30,21 @@ def _arrow() -> None:
 
 
 def warm(spec_data: dict[str, Any]) -> str:
-    """Compile (or load from the kernel cache) the kernels a chunk of this spec needs, and build its controllers:
-    one run of every controller (in the first and the last disturbance group) on this process. Returns the
-    furutalab version."""
+    """Compile (or load from the kernel cache) the kernels a chunk of this spec needs, and build its controllers.
+
+    It runs one run of every controller entry, in the first and the last disturbance group, on this process
+    (each Dask worker runs it before any chunk is queued on it).
+
+    Parameters
+    ----------
+    spec_data : dict
+        The campaign's ``Spec.data``.
+
+    Returns
+    -------
+    str
+        This process's furutalab version (the campaign refuses workers of another version).
+    """
     spec = parse_spec(spec_data)
     x0, groups = np.zeros((1, 4)), len(group_values(spec))
     for c in range(len(spec.controllers)):
@@ -45,9 +57,55 @@ def run_campaign(
     spec: Spec, out: str | Path, *, resume: bool = False, dask: str | None = None, progress: bool = True,
     retries: int = 2,
 ) -> dict[str, Any]:  # fmt: skip
-    """Run every chunk of ``spec`` not yet (verified) in ``out``, locally or on a Dask cluster; returns a summary.
+    """Run every chunk of ``spec`` not yet (verified) in ``out``, locally or on a Dask cluster.
 
-    ``campaign.json`` is written only once the executor is up (the cluster joined, the kernels compiled)."""
+    ``campaign.json`` is written only once the executor is up (the cluster joined, the kernels compiled); each
+    chunk is written atomically with its manifest as it completes (:func:`furutalab.campaign.store.write_chunk`),
+    so an interrupted campaign loses only the chunks in flight and ``resume=True`` finishes it.
+
+    Parameters
+    ----------
+    spec : Spec
+        The campaign.
+    out : str or Path
+        The campaign directory.
+    resume : bool, optional
+        Finish a campaign ``out`` already holds results of (else that is refused).
+    dask : str, optional
+        ``"local:N"`` (a local cluster of N worker processes, 1..256) or ``"tcp://HOST:PORT"`` (a running
+        scheduler); None runs the chunks in this process.
+    progress : bool, optional
+        Show a progress bar of the chunks (tqdm, on stderr).
+    retries : int, optional
+        How often Dask resubmits a chunk whose worker was lost.
+
+    Returns
+    -------
+    dict
+        ``runs`` (the campaign's runs), ``chunks`` (its chunks) and ``ran`` (the chunks run by this call).
+
+    Raises
+    ------
+    MissingDependencyError
+        pyarrow (or, with ``dask``, dask.distributed) is not installed.
+    ParameterError
+        A malformed ``dask`` address, or ``out`` holds another campaign (:func:`furutalab.campaign.store.prepare`).
+    SimulationError
+        The scheduler cannot be reached, no worker joined within :data:`WORKER_TIMEOUT_S`, or a worker runs
+        another furutalab version.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from furutalab.campaign.spec import parse_spec
+    >>> spec = parse_spec({"controllers": ["lq"], "plant": "linear", "t_final": 1.0, "chunk": 2,
+    ...                    "initial": {"phi": {"values": [0.05, 0.1, 0.15]}}})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     summary = run_campaign(spec, tmp, progress=False)
+    ...     res = load_results(tmp)
+    >>> summary, res["phi0"].tolist(), res["caught"].tolist()
+    ({'runs': 3, 'chunks': 2, 'ran': 2}, [0.05, 0.1, 0.15], [True, True, True])
+    """
     from tqdm import tqdm
 
     _arrow()

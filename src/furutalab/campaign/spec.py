@@ -150,7 +150,8 @@ class Spec:
     seed : int
         The seed of the random draws and of the runs' rig sensor noise, in [0, 2**21).
     samples : int
-        Random draws per grid point (0 when the spec has no random entry).
+        Random draws per grid point (at least 1 when the spec has a random entry; without one, every run is
+        repeated ``max(samples, 1)`` times).
     initial : dict, optional
         The start states (keys of :data:`STATES`) [rad, rad/s]: a number, ``{grid = [lo, hi, n]}``,
         ``{values = [...]}`` or ``{uniform = [lo, hi]}``.
