@@ -73,14 +73,7 @@ PENDING = {
     "furutalab.hw.safety",
     "furutalab.hw.serial_rig",
     # ident/ (#29)
-    "furutalab.ident.checks",
     "furutalab.ident.compression",
-    "furutalab.ident.pulsefits",
-    "furutalab.ident.report",
-    "furutalab.ident.splits",
-    "furutalab.ident.uncertainty",
-    "furutalab.ident.validation",
-    "furutalab.plant.rig_linear",
     # tune/ (#27)
     "furutalab.tune.design_file",
     "furutalab.tune.objective",
@@ -89,13 +82,11 @@ PENDING = {
     "furutalab.ident.fits",
     "furutalab.ident.oe",
     "furutalab.ident.quarc",
-    "furutalab.ident.qube",
     "furutalab.ident.realfits",
     "furutalab.ident.recording",
     "furutalab.ident.replay",
     # plant/identified.py, plant/rig_effects.py (#29); plant/rig.py: its noise kernels (normal_noise) are being
     # reworked with the rig noise seeding (#26), everything else in it is documented
-    "furutalab.plant.identified",
     "furutalab.plant.rig_effects",
     "furutalab.plant.rig",
     # plant/friction.py: its functions and classes are documented, four methods not yet (ArmFriction.write,

@@ -314,3 +314,13 @@ def test_replay_starts_from_the_fitted_state_by_default():
     assert fitted.fit["alpha"] > raw.fit["alpha"] + 3  # the encoder hides the first count and the rest offset
     with pytest.raises(ParameterError, match="start must be"):
         replay(rec, rig, start="zero")
+
+
+def test_report_validation_rows_come_from_the_identification(shipped):
+    from furutalab.paper.report import _validation_rows  # noqa: PLC2701 - the report's own table builder
+
+    rows, checks = _validation_rows({"ident": shipped})
+    assert [r[0] for r in rows] == list(KINDS)
+    v = shipped.fits["free-oscillation"].validation["free-oscillation"]
+    assert rows[0][2] == f"{v['fit_in_sample']:.1f} %" and "not white" in rows[0][4]
+    assert any(c.startswith("cable return vs pulse") and "FAILS" in c for c in checks)

@@ -46,6 +46,11 @@ def test_results_json_shape(report):
         fits = [r["fit_percent"] for r in by_rig.values()]
         ch = "alpha" if kind == "free-oscillation" else "theta"
         assert fits[1][ch] > fits[0][ch], kind  # the identified twin beats the datasheet on every recording
+    # the validation table, computed at report time: every recording in and out of sample, whiteness
+    assert set(real["validation"]) == set(real["replays"])
+    for v in real["validation"].values():
+        assert {"fit_in_sample", "fit_held_out", "ljung_box"} <= set(v)
+    assert "cable return vs pulse" in real["checks"] and "cross-recording fit %" in real["checks"]
 
 
 def test_claims_cover_every_figure_and_csv(report):

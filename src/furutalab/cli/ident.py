@@ -171,11 +171,58 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_excite_design(args: argparse.Namespace) -> int:
+    """``furutalab excite --rig R --for arm|motor|pendulum --out F``: the D-optimal voltage multisine."""
+    import numpy as np
+
+    from furutalab._io import atomic_write_text
+    from furutalab.ident.design import design_excitation, expected_widths
+    from furutalab.plant.rig import Rig
+
+    for flag in ("duration", "arm_range"):
+        v = getattr(args, flag)
+        if not (np.isfinite(v) and v > 0):
+            raise UsageError(f"--{flag.replace('_', '-')} must be a positive number, got {v}")
+    if args.v_max is not None and not (np.isfinite(args.v_max) and args.v_max > 0):
+        raise UsageError(f"--v-max must be a positive number of volts, got {args.v_max}")
+    if not 1e-4 <= args.dt <= 0.05 or args.duration / args.dt > 2**20:
+        raise UsageError(f"--dt must be in [1e-4, 0.05] s with at most 2^20 samples, got {args.dt}")
+    rig = Rig.preset(args.rig)
+    if rig.hardware.actuator != "voltage":
+        raise UsageError(f"--for designs a voltage excitation: --rig {args.rig!r} is not voltage-driven")
+    if args.v_max is not None and args.v_max > rig.hardware.V_s:
+        raise UsageError(f"--v-max must stay within the amplifier's {rig.hardware.V_s:g} V, got {args.v_max:g}")
+    exc = design_excitation(
+        rig, args.target, duration=args.duration, dt=args.dt, v_max=args.v_max, arm_range=args.arm_range
+    )
+    t = np.arange(exc.volts.size) * exc.dt
+    lines = ["# furutalab excite --for " + args.target, f"# rig = {args.rig}", f"# dt = {exc.dt:.9g}"]
+    on = exc.amplitudes > 1e-6
+    lines += [
+        f"# line_hz = {f:.6g}, amplitude_v = {a:.6g}" for f, a in zip(exc.freqs[on], exc.amplitudes[on], strict=True)
+    ]
+    lines.append("t,Vm")
+    lines += [f"{ti:.6f},{vi:.6f}" for ti, vi in zip(t, exc.volts, strict=True)]
+    print(
+        f"wrote {atomic_write_text(args.out, chr(10).join(lines) + chr(10))}: {exc.volts.size} samples, "
+        f"peak {np.max(np.abs(exc.volts)):.3g} V, {int(np.sum(exc.amplitudes > 1e-6))} lines"
+    )
+    w = expected_widths(rig, exc.volts, exc.dt, args.target)
+    print(
+        "expected 95 % half-widths on the simulated rig (white sensor noise; relative): "
+        + ", ".join(f"{k} {100 * v:.3g} %" for k, v in w.items())
+    )
+    return 0
+
+
 def cmd_excite(args: argparse.Namespace) -> int:
     import numpy as np
 
     from furutalab import ident
     from furutalab.plant.rig import Rig
+
+    if args.target:
+        return cmd_excite_design(args)
 
     for flag in ("dt", "f_lo", "f_hi", "peak", "bias"):
         v = getattr(args, flag)
@@ -262,5 +309,15 @@ def add_parsers(sub: Any) -> None:
     pex.add_argument("--bias", type=float, default=0.0, help="constant bias torque [N m] (T_c + c v0)")
     pex.add_argument("--kind", default="log", choices=["lin", "log"])
     pex.add_argument("--rig", default="paper-rig", choices=rig_names(), help="the rig it is for (its torque limit)")
+    pex.add_argument(
+        "--for",
+        dest="target",
+        choices=["arm", "motor", "pendulum"],
+        help="a D-optimal voltage multisine for what this recording should identify (a voltage-driven --rig); "
+        "writes t,Vm",
+    )
+    pex.add_argument("--duration", type=float, default=4.464, help="with --for: the record length [s]")
+    pex.add_argument("--v-max", type=float, help="with --for: the voltage peak [V] (default 0.7 x the supply)")
+    pex.add_argument("--arm-range", type=float, default=1.2, help="with --for: the arm's largest excursion [rad]")
     pex.set_defaults(func=cmd_excite)
     add_validate(sub)

@@ -108,6 +108,18 @@ def _pulse(rec: QuarcRecording, rig: Rig) -> None:
 def check_recording(rec: QuarcRecording, rig: Rig) -> None:
     """Refuse a recording that is not of its kind, or not in SI units, for ``rig`` (the module's rules).
 
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording, as read.
+    rig : Rig
+        The rig it was recorded on (its datasheet preset: amplifier, current limit, pendulum period).
+
+    Raises
+    ------
+    ParameterError
+        One line naming the column, the rule and the likely fix.
+
     Examples
     --------
     >>> from furutalab.data import qube_servo_3

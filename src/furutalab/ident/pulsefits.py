@@ -49,15 +49,30 @@ from furutalab.ident.replay import channels as sim_channels
 from furutalab.ident.splits import QUBE_TOLERANCE, Tolerance, datasheet_draws, derive
 from furutalab.ident.validation import consistency
 from furutalab.plant.params import PendulumParams
-from furutalab.plant.rig import Rig, RigParams
+from furutalab.plant.rig import Rig
 from furutalab.plant.rig_effects import EndStops
 
 __all__ = ["fit_pulse", "fit_arm", "flight_window"]
 
 
 def flight_window(rec: QuarcRecording) -> tuple[Window, int, int]:
-    """The pulse's flight from rest to just before the stop, and the indices of the contact's start and of the
-    peak."""
+    """The pulse's flight from rest to just before the stop.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A voltage pulse.
+
+    Returns
+    -------
+    tuple
+        The flight's :class:`~furutalab.ident.replay.Window`, the index of the contact's start and of the peak.
+
+    Raises
+    ------
+    ParameterError
+        The arm never reaches the stop (it stays below 90 degrees) or the recording ends at the peak.
+    """
     th = rec.data["theta"]
     i_pk = int(np.argmax(np.abs(th)))
     if abs(th[i_pk]) < 0.5 * np.pi or i_pk + 20 > th.size:
@@ -70,24 +85,37 @@ def flight_window(rec: QuarcRecording) -> tuple[Window, int, int]:
 
 
 def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:
-    """The end-stop contact alone: the arm (its effective inertia ``E - F^2/G``, the pendulum's share of an
-    impulsive torque) from the recorded angle and speed just before the stop into the stop and back out."""
-    from furutalab.ident.configs import arm_only
+    """The end-stop contact alone, on the whole rig (arm, pendulum, motor at the recorded voltage, cable,
+    friction), from the recorded angle and speed just before the stop into the stop and back out.
 
+    The pendulum, which is not logged, is started where the rig's own flight from rest puts it at the contact
+    (an impulsive contact would see only the arm's effective inertia ``E - F^2/G``; the QUBE's lasts several
+    samples, over which the pendulum's coupling and the back-EMF braking matter: without them the stiffness
+    came out 3.5 times low on the simulated rig)."""
     p = rig.params
     J_eff = p.E - p.F**2 / p.G
     th = rec.data["theta"]
     t = rec.t[i_on:i_end] - rec.t[i_on]
     v0 = float((th[i_on] - th[i_on - 3]) / (rec.t[i_on] - rec.t[i_on - 3]))
-    arm = Rig(arm_only(p.replace(J_arm=J_eff, c=0.0)), RigParams.ideal())
+    free = Rig(p, rig.hardware.replace(stops=None), rig.payload)
+    fl = simulate_kind(
+        "voltage-pulse",
+        free,
+        float(rec.t[i_on] - rec.t[0]),
+        rec.dt,
+        start_state(rec, Window(0, 1)),
+        rec.data["Vm"][: i_on + 1],
+    )
+    phi_on, phid_on = float(fl.x[i_on, 1]), float(fl.x[i_on, 3])
+    volts = rec.data["Vm"][i_on:i_end]
     y = Window(i_on, i_end).take(rec, "theta")
     peak = float(np.max(y))
 
     def resid(v: dict[str, float]) -> NDArray[np.float64]:
-        hw = arm.hardware.replace(stops=EndStops(v["stop_angle"], v["k_stop"], v["restitution"]))
-        x0 = (v["theta_on"], 0.0, v["v_on"], 0.0)
-        r = simulate_kind("cable-return", Rig(arm.params, hw), float(t[-1]), rec.dt, x0)
-        return (sim_channels("cable-return", r, hw)["theta"][: t.size] - y) / COUNT
+        hw = free.hardware.replace(stops=EndStops(v["stop_angle"], v["k_stop"], v["restitution"]))
+        x0 = (v["theta_on"], phi_on, v["v_on"], phid_on)
+        r = simulate_kind("voltage-pulse", Rig(p, hw), float(t[-1]), rec.dt, x0, volts)
+        return (sim_channels("voltage-pulse", r, hw)["theta"][: t.size] - y) / COUNT
 
     k0 = J_eff * (v0 / COUNT) ** 2 / 16
     pos = (0.0, np.inf)
@@ -98,7 +126,7 @@ def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:
         Param("theta_on", float(y[0]), float(y[0]) - COUNT, float(y[0]) + COUNT, unit="rad"),
         Param("v_on", v0, 0.5 * v0, 1.5 * v0, unit="rad/s", physical=pos),
     ]
-    return fit_output_error(resid, params, method="end-stop contact, output error (arm's effective inertia)")
+    return fit_output_error(resid, params, method="end-stop contact, output error (whole rig)")
 
 
 def _base_ratios(rig: Rig) -> dict[str, float]:
@@ -180,8 +208,31 @@ def _pulse_fits(
 def fit_pulse(
     rec: QuarcRecording, base: Rig, cable: KindFit | None = None, *, tolerance: Tolerance = QUBE_TOLERANCE
 ) -> KindFit:
-    """Fit a voltage pulse into the end stop (the module's steps 1, 2, 5, 6), with the cable and arm friction
-    ratios of ``cable`` (a :func:`~furutalab.ident.realfits.fit_cable` result) or, without one, of ``base``."""
+    """Fit a voltage pulse into the end stop (the module's steps 1, 2, 5, 6).
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The voltage pulse.
+    base : Rig
+        The datasheet rig (with the pendulum already identified).
+    cable : KindFit, optional
+        A :func:`~furutalab.ident.realfits.fit_cable` result whose cable and arm friction ratios to use (and
+        check); without one, ``base``'s.
+    tolerance : Tolerance
+        The datasheet values' uncertainty, carried into the splits.
+
+    Returns
+    -------
+    KindFit
+        The motor, the flight's ``E``, the contact, the splits, the consistency check (with ``cable``) and the
+        validation.
+
+    Raises
+    ------
+    ParameterError
+        ``rec`` is not a voltage pulse.
+    """
     if rec.kind != "voltage-pulse":
         raise ParameterError(f"the arm's inertia needs a voltage-pulse recording, got {rec.kind!r}")
     part = None if cable is None else cable.parts["cable return"]
@@ -253,12 +304,40 @@ def fit_arm(
     *,
     friction: str = "auto",
     tolerance: Tolerance = QUBE_TOLERANCE,
+    validate: bool = True,
 ) -> KindFit:
-    """The arm from a cable return and a voltage pulse, each fitted for what it identifies (the module's
-    steps); the consistency check between them and each one's prediction of the other."""
+    """The arm from a cable return and a voltage pulse, each fitted for what it identifies.
+
+    The module's steps; the consistency check between them and each one's prediction of the other.
+
+    Parameters
+    ----------
+    cable : QuarcRecording
+        The cable return.
+    pulse : QuarcRecording
+        The voltage pulse.
+    base : Rig
+        The datasheet rig (with the pendulum already identified).
+    friction : str
+        The arm friction law (:data:`~furutalab.ident.realfits.ARM_FRICTION_MODELS`) or ``"auto"``.
+    tolerance : Tolerance
+        The datasheet values' uncertainty.
+    validate : bool
+        ``False`` (a given ``friction`` only) skips the cable return's held-out fit.
+
+    Returns
+    -------
+    KindFit
+        Both recordings' parts, the splits, the checks and the validation.
+
+    Raises
+    ------
+    ParameterError
+        ``cable`` is not a cable return, or ``pulse`` not a voltage pulse.
+    """
     if cable.kind != "cable-return":
         raise ParameterError(f"fit_arm needs a cable-return recording first, got {cable.kind!r}")
-    c = fit_cable(cable, base, friction=friction)
+    c = fit_cable(cable, base, friction=friction, validate=validate)
     p = fit_pulse(pulse, base, c, tolerance=tolerance)
     values = {**c.preset, **p.preset}
     prov = {**c.provenance, **p.provenance}

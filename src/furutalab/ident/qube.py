@@ -18,12 +18,13 @@ from furutalab._io import atomic_write_text
 from furutalab.errors import ParameterError
 from furutalab.ident.checks import check_recording
 from furutalab.ident.pulsefits import fit_arm, fit_pulse
-from furutalab.ident.quarc import read_quarc
+from furutalab.ident.quarc import QuarcRecording, read_quarc
 from furutalab.ident.realfits import KindFit, apply, fit_cable, fit_pendulum
 from furutalab.ident.replay import replay
+from furutalab.ident.splits import QUBE_TOLERANCE, Tolerance
 from furutalab.plant.rig import Rig
 
-__all__ = ["QubeIdentification", "identify_qube", "save_identification", "replay_all", "KINDS"]
+__all__ = ["QubeIdentification", "identify_qube", "identify_recordings", "save_identification", "replay_all", "KINDS"]
 
 KINDS = ("free-oscillation", "cable-return", "voltage-pulse")
 
@@ -48,7 +49,19 @@ FIELDS = (
 
 @dataclass(frozen=True)
 class QubeIdentification:
-    """The fits, the identified rig, and each field's provenance."""
+    """The fits, the identified rig, and each field's provenance.
+
+    Parameters
+    ----------
+    fits : dict of str to KindFit
+        ``"free-oscillation"`` and ``"arm"`` (whichever the recordings allow).
+    rig : Rig
+        The datasheet rig with the identified values put in.
+    provenance : dict of str to str
+        Where each preset field came from.
+    values : dict of str to float
+        The identified preset values (SI units).
+    """
 
     fits: dict[str, KindFit]
     rig: Rig
@@ -56,6 +69,13 @@ class QubeIdentification:
     values: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The identification as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            ``values``, ``provenance``, ``rig`` and every fit's ``to_dict``.
+        """
         return {
             "values": self.values,
             "provenance": self.provenance,
@@ -64,8 +84,33 @@ class QubeIdentification:
         }
 
 
-def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str = "auto") -> QubeIdentification:
-    """Identify ``base`` (a datasheet preset) from recordings ``{kind: path}`` of :data:`KINDS`.
+def identify_qube(
+    files: Mapping[str, str | Path], base: Rig, *, friction: str = "auto", tolerance: Tolerance = QUBE_TOLERANCE
+) -> QubeIdentification:
+    """Identify ``base`` (a datasheet preset) from recording files of :data:`KINDS`.
+
+    The files are read, then identified by :func:`identify_recordings`.
+
+    Parameters
+    ----------
+    files : mapping of str to path
+        ``{kind: path}``.
+    base : Rig
+        The datasheet preset.
+    friction : str
+        The pendulum bearing's friction law, or ``"auto"`` (chosen by held-out fit).
+    tolerance : Tolerance
+        The datasheet values' uncertainty, carried into the splits.
+
+    Returns
+    -------
+    QubeIdentification
+        The fits, the identified rig and the provenance.
+
+    Raises
+    ------
+    ParameterError
+        An unknown kind, no file, or a recording refused by :func:`~furutalab.ident.checks.check_recording`.
 
     Examples
     --------
@@ -79,19 +124,84 @@ def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str =
     if unknown or not files:
         raise ParameterError(f"files must map some of {list(KINDS)} to recordings, got {sorted(files)}")
     recs = {k: read_quarc(v, k) for k, v in files.items()}
+    return identify_recordings(recs, base, friction=friction, tolerance=tolerance)
+
+
+def identify_recordings(
+    recs: Mapping[str, QuarcRecording],
+    base: Rig,
+    *,
+    friction: str = "auto",
+    tolerance: Tolerance = QUBE_TOLERANCE,
+    arm_friction: str = "auto",
+    validate: bool = True,
+) -> QubeIdentification:
+    """Identify ``base`` from recordings already read (what :func:`identify_qube` does after reading).
+
+    Parameters
+    ----------
+    recs : mapping of str to QuarcRecording
+        ``{kind: recording}`` of :data:`KINDS`.
+    base : Rig
+        The datasheet preset.
+    friction : str
+        The pendulum bearing's friction law, or ``"auto"`` (chosen by held-out fit).
+    tolerance : Tolerance
+        The datasheet values' uncertainty carried into the splits (:data:`~furutalab.ident.splits.EXACT` for
+        a simulated rig, whose datasheet is its truth).
+    arm_friction : str
+        The arm's friction law, or ``"auto"``.
+    validate : bool
+        ``False`` (given laws only) skips the held-out fits and the validation of the free oscillation and the
+        cable return.
+
+    Returns
+    -------
+    QubeIdentification
+        The fits, the identified rig and the provenance.
+
+    Raises
+    ------
+    ParameterError
+        An unknown kind, no recording, or a recording refused by
+        :func:`~furutalab.ident.checks.check_recording`.
+
+    Examples
+    --------
+    >>> from furutalab.ident.synthetic import synthetic_recordings
+    >>> from furutalab.ident.splits import EXACT
+    >>> truth = Rig.preset("qube-servo-3-identified")
+    >>> recs = synthetic_recordings(truth, 0)
+    >>> found = identify_recordings({"free-oscillation": recs["free-oscillation"]}, truth, tolerance=EXACT)
+    >>> lo, hi = found.fits["free-oscillation"].derived["J_pen"].ci95
+    >>> bool(lo < truth.params.J_pen < hi)
+    True
+    """
+    unknown = sorted(set(recs) - set(KINDS))
+    if unknown or not recs:
+        raise ParameterError(f"recordings must map some of {list(KINDS)} to recordings, got {sorted(recs)}")
     for rec in recs.values():  # every file checked before any fit
         check_recording(rec, base)
     fits: dict[str, KindFit] = {}
     rig = base
     if "free-oscillation" in recs:
-        fits["free-oscillation"] = fit_pendulum(recs["free-oscillation"], rig, friction=friction)
+        fits["free-oscillation"] = fit_pendulum(
+            recs["free-oscillation"], rig, friction=friction, tolerance=tolerance, validate=validate
+        )
         rig = apply(rig, fits["free-oscillation"].values())
     if "cable-return" in recs and "voltage-pulse" in recs:
-        fits["arm"] = fit_arm(recs["cable-return"], recs["voltage-pulse"], rig)
+        fits["arm"] = fit_arm(
+            recs["cable-return"],
+            recs["voltage-pulse"],
+            rig,
+            friction=arm_friction,
+            tolerance=tolerance,
+            validate=validate,
+        )
     elif "cable-return" in recs:
-        fits["arm"] = fit_cable(recs["cable-return"], rig)
+        fits["arm"] = fit_cable(recs["cable-return"], rig, friction=arm_friction, validate=validate)
     elif "voltage-pulse" in recs:
-        fits["arm"] = fit_pulse(recs["voltage-pulse"], rig)
+        fits["arm"] = fit_pulse(recs["voltage-pulse"], rig, tolerance=tolerance)
     if "arm" in fits:
         rig = apply(rig, fits["arm"].values())
     values: dict[str, float] = {}
@@ -110,14 +220,41 @@ def identify_qube(files: Mapping[str, str | Path], base: Rig, *, friction: str =
 
 
 def save_identification(ident: QubeIdentification, path: str | Path, *, preset: bool = False) -> Path:
-    """Write the identification as JSON (atomically); ``preset``: only the values and their provenance, the
-    form :mod:`furutalab.plant.identified` reads."""
+    """Write the identification as JSON (atomically).
+
+    Parameters
+    ----------
+    ident : QubeIdentification
+        The identification.
+    path : str or Path
+        The file to write.
+    preset : bool
+        Only the values and their provenance, the form :mod:`furutalab.plant.identified` reads.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     data = {"values": ident.values, "provenance": ident.provenance} if preset else ident.to_dict()
     return atomic_write_text(path, json.dumps(data, indent=2, default=float) + "\n")
 
 
 def replay_all(files: Mapping[str, str | Path], rigs: dict[str, Rig]) -> dict[str, dict[str, Any]]:
-    """Replay each recording on each named rig: ``{kind: {rig name: Replay}}``."""
+    """Replay each recording on each named rig.
+
+    Parameters
+    ----------
+    files : mapping of str to path
+        ``{kind: path}``.
+    rigs : dict of str to Rig
+        ``{name: rig}``.
+
+    Returns
+    -------
+    dict
+        ``{kind: {rig name: Replay}}``.
+    """
     out: dict[str, dict[str, Any]] = {}
     for kind, path in files.items():
         rec = read_quarc(path, kind)

@@ -66,6 +66,7 @@ __all__ = [
     "first_part",
     "release_params",
     "release_state",
+    "resolution_limited",
     "arm_to_rig",
     "FRICTION_MODELS",
     "ARM_FRICTION_MODELS",
@@ -202,7 +203,8 @@ def select(
     held_out: bool = True,
 ) -> tuple[str, OEFit, OEFit, dict[str, float]]:
     """Fit each candidate model ``{name: (parameter lists to start from, fixed values)}`` to the first part of
-    ``w``, score it by its fit % on the held-out rest (the first channel); refit the best to all of ``w``.
+    ``w``, score it by its fit % on the held-out rest (the first channel; the least held-out squared error wins,
+    which ranks as the fit % does and stays defined when the rest never moves); refit the best to all of ``w``.
     Returns the name, the full fit, the first part's fit and every candidate's held-out fit %. Without
     ``held_out`` (one candidate only), the full fit alone, which is also returned as the first part's."""
     if not held_out:
@@ -217,14 +219,15 @@ def select(
     main = next(iter(channels))
     y = w.take(rec, main)
     cut = est.i1 - w.i0
-    halves, scores = {}, {}
+    halves, scores, errors = {}, {}, {}
     for name, (starts, fixed) in candidates.items():
         m = f"{method} ({name})"
         fits = [fit_output_error(weighted(rec, predict, channels, est), ps, fixed=fixed, method=m) for ps in starts]
         halves[name] = min(fits, key=lambda f: f.rss)
         sim = predict(point(halves[name]), w)[main]
         scores[name] = fit_percent(y[cut:], sim[cut:])
-    best = max(scores, key=scores.__getitem__)
+        errors[name] = float(np.sum((y[cut:] - sim[cut:]) ** 2))
+    best = min(errors, key=errors.__getitem__)  # the fit % ranks alike, and stays defined on a still rest
     starts, fixed = candidates[best]
     resid = weighted(rec, predict, channels, w)
     fulls = [  # from the first part's fit and from every start: the whole recording may have several minima
@@ -477,6 +480,7 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validat
     best, full, first, scores = select(
         rec, predict, {"theta": COUNT}, cands, w, "cable return, output error", held_out=validate
     )
+    full = resolution_limited(full, "theta_rest")
     values = arm_to_rig(base.params)(point(full))
     values.pop("J_arm")
     src = rec.path.rsplit("/", 1)[-1]
@@ -492,6 +496,38 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validat
         provenance=prov,
         validation={rec.kind: validate_fit(rec, predict, full, first, w, "theta")} if validate else {},
     )
+
+
+def resolution_limited(f: OEFit, name: str, step: float = COUNT, seed: int = 4) -> OEFit:
+    """``f`` with an encoder's resolution added to the draws of ``name``, a still angle.
+
+    An arm that settles stays on one count, and where in the count it rests is not in the data: the rounding
+    error of a still angle is one fixed number, not the random error the block bootstrap resamples (on the
+    simulated rig the bootstrap interval of the rest angle, a fifth of a count wide, covered the truth in half
+    the seeds). The draws get an independent uniform error of one count, ``U(-step/2, step/2)``.
+
+    Parameters
+    ----------
+    f : OEFit
+        The fit.
+    name : str
+        The free parameter that is a still angle [rad].
+    step : float
+        The encoder's count [rad].
+    seed : int
+        Random seed.
+
+    Returns
+    -------
+    OEFit
+        The fit with the widened draws (and their covariance).
+    """
+    if name not in f.names:
+        return f
+    i = f.names.index(name)
+    draws = f.draws.copy()
+    draws[:, i] += np.random.default_rng(seed).uniform(-step / 2, step / 2, draws.shape[0])
+    return dataclasses.replace(f, draws=draws, cov=np.atleast_2d(np.cov(draws.T)))
 
 
 # ------------------------------------------------------------------------------------ motor

@@ -59,8 +59,23 @@ def _row(e: Estimate, bounds: tuple[float, float], source: str) -> str:
 
 
 def fit_table(name: str, f: KindFit) -> str:
-    """One fit's parameters: first what the recordings identify (by the part that fits them), then the
-    physical splits and the assumptions they rest on."""
+    """One fit's parameters as text.
+
+    First what the recordings identify (by the part that fits them), then the physical splits and the
+    assumptions they rest on.
+
+    Parameters
+    ----------
+    name : str
+        The fit's name (a recording kind, or ``"arm"``).
+    f : KindFit
+        The fit.
+
+    Returns
+    -------
+    str
+        The table: estimate, 95 % interval, unit, physical bounds and source per parameter.
+    """
     head = f"{name}: {f.model}"
     if f.scores:
         head += "  (held-out fit % " + ", ".join(f"{k} {v:.1f}" for k, v in f.scores.items()) + ")"
@@ -94,7 +109,18 @@ def _check(name: str, c: dict[str, Any]) -> str:
 
 
 def validation_table(fits: dict[str, KindFit]) -> str:
-    """Every recording's in-sample and held-out fit %, Ljung-Box whiteness and residual-input correlation."""
+    """Every recording's in-sample and held-out fit %, Ljung-Box whiteness and residual-input correlation.
+
+    Parameters
+    ----------
+    fits : dict of str to KindFit
+        The fits (their ``validation``).
+
+    Returns
+    -------
+    str
+        One row per validated recording.
+    """
     rows = [
         f"  {'recording':17s} {'channel':7s} {'in-sample':>9s} {'held-out':>9s} {'from':>7s} {'Ljung-Box p':>11s}"
         f"  {'max |xcorr(r, u)| (95 % band)':30s}"
@@ -111,11 +137,31 @@ def validation_table(fits: dict[str, KindFit]) -> str:
 
 
 def identification_report(fits: dict[str, KindFit]) -> str:
-    """The whole report: each fit's table, the checks, the validation table."""
+    """The whole report: each fit's table, the checks, the validation table.
+
+    Parameters
+    ----------
+    fits : dict of str to KindFit
+        The fits, as :func:`furutalab.ident.qube.identify_qube` returns them.
+
+    Returns
+    -------
+    str
+        The report.
+    """
     out = [fit_table(k, f) for k, f in fits.items()]
     checks = [_check(n, c) for f in fits.values() for n, c in f.checks.items()]
     if checks:
         out.append("checks:\n" + "\n".join(checks))
+    if any("pass" in c and not c["pass"] for f in fits.values() for c in f.checks.values()):
+        out.append(
+            "  a failed check is model-structure error (the two recordings' arm motions are not one linear cable "
+            "and one friction law); it is reported, not absorbed into the intervals (docs/identification.md)"
+        )
     out.append("validation (fit % = 100 (1 - NRMSE); held out: the recording's second half, from the time shown):")
     out.append(validation_table(fits))
+    out.append(
+        "  Ljung-Box rejects whiteness on encoder data even for the right model (the rounding of a smooth motion "
+        "is a slowly varying error); the held-out and cross-recording fits are the informative checks"
+    )
     return "\n".join(out)

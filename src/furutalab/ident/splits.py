@@ -32,8 +32,19 @@ __all__ = ["Tolerance", "QUBE_TOLERANCE", "EXACT", "datasheet_draws", "split", "
 
 @dataclass(frozen=True)
 class Tolerance:
-    """95 % half-widths of the datasheet values: pendulum mass ``m`` [kg], its centre-of-mass distance ``l``
-    [m], the arm length ``R`` [m] and the local gravity ``g`` [m/s^2]."""
+    """95 % half-widths of the datasheet values.
+
+    Parameters
+    ----------
+    m : float
+        Pendulum mass [kg].
+    l : float
+        Its centre-of-mass distance [m].
+    R : float
+        The arm length [m].
+    g : float
+        The local gravity [m/s^2].
+    """
 
     m: float
     l: float  # noqa: E741 - the paper's symbol
@@ -49,7 +60,30 @@ EXACT = Tolerance(0.0, 0.0, 0.0, 0.0)
 
 
 def datasheet_draws(p: PendulumParams, tol: Tolerance, n: int, seed: int = 1) -> dict[str, NDArray[np.float64]]:
-    """``n`` draws of ``m``, ``l``, ``R``, ``g`` about ``p``'s values, normal with ``tol`` as 95 % half-widths."""
+    """``n`` draws of ``m``, ``l``, ``R``, ``g`` about ``p``'s values, normal with ``tol`` as 95 % half-widths.
+
+    Parameters
+    ----------
+    p : PendulumParams
+        The datasheet values.
+    tol : Tolerance
+        Their 95 % half-widths.
+    n : int
+        Draws.
+    seed : int
+        Random seed.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``m``, ``l``, ``R``, ``g``: ``n`` draws each.
+
+    Examples
+    --------
+    >>> d = datasheet_draws(PendulumParams.preset("paper"), EXACT, 3)
+    >>> sorted(d), d["m"].shape
+    (['R', 'g', 'l', 'm'], (3,))
+    """
     rng = np.random.default_rng(seed)
     return {k: getattr(p, k) + getattr(tol, k) / 1.96 * rng.standard_normal(n) for k in ("m", "l", "R", "g")}
 
@@ -62,8 +96,27 @@ def split(
     *,
     lower: float = 0.0,
 ) -> Estimate:
-    """An :class:`Estimate` of a split from its draws: the point ``value`` and the percentile interval of the
-    draws above the physical ``lower`` bound (how many fell below is stated in the method when any did)."""
+    """An :class:`Estimate` of a split from its draws.
+
+    Parameters
+    ----------
+    name : str
+        The quantity.
+    draws : ndarray
+        Its draws.
+    value : float
+        Its point estimate.
+    method : str
+        How it was derived.
+    lower : float
+        The physical lower bound.
+
+    Returns
+    -------
+    Estimate
+        The point ``value`` and the percentile interval of the draws above ``lower`` (how many fell below is
+        stated in the method when any did).
+    """
     ok = draws[draws > lower]
     cut = 1.0 - ok.size / max(draws.size, 1)
     if cut > 0:
@@ -77,7 +130,29 @@ def derive(
     point: dict[str, float],
     draws: dict[str, NDArray[np.float64]],
 ) -> dict[str, Estimate]:
-    """Apply each ``{name: (f, how)}`` to the point values and to the draws (``f`` takes keyword arrays)."""
+    """Apply each ``{name: (f, how)}`` to the point values and to the draws.
+
+    Parameters
+    ----------
+    formulas : dict
+        ``{name: (f, how)}``: ``f`` takes keyword arrays (the keys of ``point``), ``how`` says what it assumes.
+    point : dict of str to float
+        The point values.
+    draws : dict of str to ndarray
+        The draws of the same names.
+
+    Returns
+    -------
+    dict of str to Estimate
+        One :func:`split` per formula.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> e = derive({"y": (lambda x, **_: 2 * x, "y = 2 x")}, {"x": 1.0}, {"x": 1 + 0.01 * np.arange(-50, 51)})
+    >>> e["y"].value, tuple(round(v, 2) for v in e["y"].ci95)
+    (2.0, (1.05, 2.95))
+    """
     out = {}
     for name, (f, how) in formulas.items():
         out[name] = split(name, np.asarray(f(**draws), float), float(f(**point)), how)

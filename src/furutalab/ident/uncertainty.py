@@ -35,8 +35,20 @@ N_BOOT = 2000
 
 
 def block_length(r: NDArray[np.float64]) -> int:
-    """The block length for a residual sequence: the first lag at which its autocorrelation is no longer
-    significant (``|rho_k| < 2 / sqrt(n)``), at most a fifth of the sequence.
+    """The block length for a residual sequence.
+
+    The first lag at which its autocorrelation is no longer significant (``|rho_k| < 2 / sqrt(n)``), at most a
+    fifth of the sequence.
+
+    Parameters
+    ----------
+    r : ndarray
+        The residuals.
+
+    Returns
+    -------
+    int
+        The block length [samples].
 
     Examples
     --------
@@ -62,8 +74,30 @@ def block_length(r: NDArray[np.float64]) -> int:
 def block_resample(
     r: NDArray[np.float64], segments: Sequence[int], n_boot: int, rng: np.random.Generator
 ) -> NDArray[np.float64]:
-    """``n_boot`` moving-block resamples of ``r`` (centred), each of its ``segments`` (lengths that add up to
-    ``r.size``: one per recording) resampled from its own blocks; shape ``(n_boot, r.size)``."""
+    """``n_boot`` moving-block resamples of ``r`` (centred), each segment from its own blocks.
+
+    Parameters
+    ----------
+    r : ndarray
+        The residuals.
+    segments : sequence of int
+        Lengths that add up to ``r.size``, one per recording.
+    n_boot : int
+        Resamples.
+    rng : numpy.random.Generator
+        The random generator.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(n_boot, r.size)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block_resample(np.arange(10.0), [5, 5], 3, np.random.default_rng(0)).shape
+    (3, 10)
+    """
     out = np.empty((n_boot, r.size))
     start = 0
     for n in segments:
@@ -79,7 +113,29 @@ def block_resample(
 
 
 def to_free(x: NDArray[np.float64], bounds: Sequence[_Bounds]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Parameters (along the last axis) in coordinates without bounds, and ``dx/du`` there (0 at a bound)."""
+    """Parameters (along the last axis) in coordinates without bounds, and ``dx/du`` there (0 at a bound).
+
+    Parameters
+    ----------
+    x : ndarray
+        Parameters along the last axis.
+    bounds : sequence of (float, float)
+        Each parameter's ``(lower, upper)``; either may be infinite.
+
+    Returns
+    -------
+    u : ndarray
+        ``logit`` for a doubly bounded parameter, ``log`` for a one-sided one, the value otherwise.
+    dxdu : ndarray
+        The derivative of ``x`` with respect to ``u``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> u, d = to_free(np.array([1.0, 0.5]), [(0.0, np.inf), (0.0, 1.0)])
+    >>> u.tolist(), d.tolist()
+    ([0.0, 0.0], [1.0, 0.25])
+    """
     x = np.asarray(x, float)
     u, d = np.empty_like(x), np.empty_like(x)
     for i, (lo, hi) in enumerate(bounds):
@@ -97,7 +153,26 @@ def to_free(x: NDArray[np.float64], bounds: Sequence[_Bounds]) -> tuple[NDArray[
 
 
 def from_free(u: NDArray[np.float64], bounds: Sequence[_Bounds]) -> NDArray[np.float64]:
-    """The inverse of :func:`to_free` along the last axis."""
+    """The inverse of :func:`to_free` along the last axis.
+
+    Parameters
+    ----------
+    u : ndarray
+        Free coordinates.
+    bounds : sequence of (float, float)
+        Each parameter's bounds.
+
+    Returns
+    -------
+    ndarray
+        The parameters.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from_free(np.array([0.0, 0.0]), [(0.0, np.inf), (0.0, 1.0)]).tolist()
+    [1.0, 0.5]
+    """
     out = np.empty_like(u)
     for i, (lo, hi) in enumerate(bounds):
         ui = u[..., i]
@@ -122,9 +197,33 @@ def bootstrap_draws(
     n_boot: int = N_BOOT,
     seed: int = 0,
 ) -> NDArray[np.float64]:
-    """Parameter draws ``(n_boot, p)`` from a residual block bootstrap of a least-squares fit: ``J`` the
-    residual's Jacobian at ``x``, ``r`` the residuals. A parameter at a bound is perturbed linearly and clipped
-    to it (a one-sided interval); the others in the coordinates of :func:`to_free`."""
+    """Parameter draws from a residual block bootstrap of a least-squares fit.
+
+    A parameter at a bound is perturbed linearly and clipped to it (a one-sided interval); the others in the
+    coordinates of :func:`to_free`.
+
+    Parameters
+    ----------
+    J : ndarray
+        The residual's Jacobian at ``x``, ``(n, p)``.
+    r : ndarray
+        The residuals, ``(n,)``.
+    x : ndarray
+        The solution, ``(p,)``.
+    bounds : sequence of (float, float)
+        The parameters' physical bounds.
+    segments : sequence of int, optional
+        The recordings' lengths in ``r`` (default: one).
+    n_boot : int
+        Draws.
+    seed : int
+        Random seed.
+
+    Returns
+    -------
+    ndarray
+        ``(n_boot, p)`` draws inside ``bounds``.
+    """
     u, d = to_free(np.asarray(x, float), bounds)
     at_bound = np.abs(d) < 1e-9 * np.maximum(np.abs(x), 1e-300)
     scale = np.where(at_bound, 1.0, d)
@@ -135,14 +234,31 @@ def bootstrap_draws(
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
     lin = np.clip(x + du, lo, hi)
-    return np.where(at_bound, lin, draws)
+    # a parameter so close to its bound that the free coordinate overflows is perturbed linearly too
+    return np.where(at_bound | ~np.isfinite(draws), lin, draws)
 
 
 def shift_draws(
     draws: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64], bounds: Sequence[_Bounds]
 ) -> NDArray[np.float64]:
-    """``draws`` moved by the first-order perturbations ``dx`` (one row per draw), added in the coordinates of
-    :func:`to_free` so that the result stays inside ``bounds``."""
+    """``draws`` moved by first-order perturbations, inside ``bounds``.
+
+    Parameters
+    ----------
+    draws : ndarray
+        ``(n, p)`` draws.
+    x : ndarray
+        The point they scatter about.
+    dx : ndarray
+        ``(n, p)`` perturbations, added in the coordinates of :func:`to_free` (at ``x``).
+    bounds : sequence of (float, float)
+        The physical bounds.
+
+    Returns
+    -------
+    ndarray
+        The moved draws.
+    """
     u, _ = to_free(draws, bounds)
     _, d = to_free(np.asarray(x, float), bounds)
     safe = np.where(np.abs(d) > 0, d, 1.0)
@@ -154,6 +270,18 @@ def shift_draws(
 
 def interval(draws: NDArray[np.float64], level: float = 0.95) -> tuple[float, float]:
     """The central ``level`` percentile interval of one parameter's draws.
+
+    Parameters
+    ----------
+    draws : ndarray
+        The draws.
+    level : float
+        The interval's probability.
+
+    Returns
+    -------
+    tuple of float
+        Its lower and upper ends.
 
     Examples
     --------

@@ -35,7 +35,19 @@ def _acf(x: NDArray[np.float64], y: NDArray[np.float64], lags: int) -> NDArray[n
 
 
 def ljung_box(r: NDArray[np.float64], lags: int = LAGS) -> dict[str, float]:
-    """The Ljung-Box test of residuals ``r``: ``{"Q", "p", "lags"}``; ``p`` below 0.05 rejects whiteness.
+    """The Ljung-Box test of residuals ``r``; ``p`` below 0.05 rejects whiteness.
+
+    Parameters
+    ----------
+    r : ndarray
+        The residuals, in time order.
+    lags : int
+        Lags summed.
+
+    Returns
+    -------
+    dict
+        ``Q`` (the statistic), ``p`` (its chi-square tail probability) and ``lags``.
 
     Examples
     --------
@@ -52,8 +64,34 @@ def ljung_box(r: NDArray[np.float64], lags: int = LAGS) -> dict[str, float]:
 
 
 def cross_correlation(r: NDArray[np.float64], u: NDArray[np.float64], lags: int = LAGS) -> dict[str, float]:
-    """The largest residual-input cross-correlation ``|rho_ru(tau)|``, ``tau = 0 .. lags`` (the residual at
-    ``k + tau`` against the input at ``k``), its lag, and the 95 % band ``1.96 / sqrt(n)``."""
+    """The largest residual-input cross-correlation ``|rho_ru(tau)|``, its lag, and its 95 % band.
+
+    ``tau = 0 .. lags``: the residual at ``k + tau`` against the input at ``k``; the band ``1.96 / sqrt(n)`` is
+    that of an input independent of the residuals.
+
+    Parameters
+    ----------
+    r : ndarray
+        The residuals.
+    u : ndarray
+        The input, as long as ``r``.
+    lags : int
+        The largest lag tried.
+
+    Returns
+    -------
+    dict
+        ``max``, ``lag`` and ``band``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.random.default_rng(0)
+    >>> u = g.standard_normal(4000)
+    >>> c = cross_correlation(np.roll(u, 3), u)
+    >>> int(c["lag"]), c["max"] > c["band"]
+    (3, True)
+    """
     rho = np.abs(_acf(r, u, lags))
     k = int(np.argmax(rho))
     return {"max": float(rho[k]), "lag": float(k), "band": float(1.96 / np.sqrt(len(r)))}
@@ -62,8 +100,20 @@ def cross_correlation(r: NDArray[np.float64], u: NDArray[np.float64], lags: int 
 def consistency(
     a: dict[str, NDArray[np.float64]], b: dict[str, NDArray[np.float64]], names: Sequence[str]
 ) -> dict[str, Any]:
-    """Whether two independent fits agree on the ``names`` they share, from their draws (``{name: draws}``,
-    centred on each fit's estimate): ``{"pass", "sigmas", "p", "chi2", "dof", "per_name"}``.
+    """Whether two independent fits agree on the ``names`` they share, from their draws.
+
+    Parameters
+    ----------
+    a, b : dict of str to ndarray
+        Each fit's draws, ``{name: draws}``, centred on its estimate.
+    names : sequence of str
+        The shared names.
+
+    Returns
+    -------
+    dict
+        ``pass`` (p > 0.05), ``sigmas`` (the equivalent normal deviation), ``p``, ``chi2``, ``dof`` and
+        ``per_name`` (each name's difference over its standard deviation).
 
     Examples
     --------

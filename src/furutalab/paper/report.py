@@ -267,6 +267,36 @@ def _real_rows(real: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     return est_rows, rep_rows
 
 
+def _validation_rows(real: dict[str, Any]) -> tuple[list[list[str]], list[str]]:
+    """The validation of every recording (computed with the identification, at report time), and the checks
+    between the recordings (consistency, cross-recording prediction) as sentences."""
+    rows, checks = [], []
+    for f in real["ident"].fits.values():
+        for kind, v in f.validation.items():
+            xc = v.get("input_xcorr")
+            x = "no input" if xc is None else f"{xc['max']:.2f} at lag {xc['lag']:.0f} (band {xc['band']:.2f})"
+            lb = v["ljung_box"]["p"]
+            rows.append(
+                [
+                    kind,
+                    v["channel"],
+                    f"{v['fit_in_sample']:.1f} %",
+                    f"{v['fit_held_out']:.1f} %",
+                    f"{lb:.2g}" + (" (not white)" if lb < 0.05 else ""),
+                    x,
+                ]
+            )
+        for name, c in f.checks.items():
+            if "pass" in c:
+                checks.append(
+                    f"{name} on {', '.join(c['names'])}: {'passes' if c['pass'] else 'FAILS'} "
+                    f"({c['sigmas']:.1f} sigma, p = {c['p']:.2g})"
+                )
+            else:
+                checks.append(f"{name}: " + ", ".join(f"{k} {v:.1f}" for k, v in c.items()))
+    return rows, checks
+
+
 def _certificates() -> dict[str, Any]:
     """The design certificates and the errata numbers, computed on Table 1."""
     from furutalab.control import dob, ofsmc
@@ -329,6 +359,8 @@ def results_document(data: dict[str, Any]) -> dict[str, Any]:
             "identified": data["real"]["ident"].values,
             "provenance": data["real"]["ident"].provenance,
             "replays": {k: {n: r.to_dict() for n, r in d.items()} for k, d in data["real"]["replays"].items()},
+            "validation": {k: v for f in data["real"]["ident"].fits.values() for k, v in f.validation.items()},
+            "checks": {k: c for f in data["real"]["ident"].fits.values() for k, c in f.checks.items()},
         },
         "claims": [
             {
@@ -464,6 +496,8 @@ def render_html(data: dict[str, Any], doc: dict[str, Any]) -> str:
         ident_rows=_ident_rows(data["ident"]),
         real_est=_real_rows(data["real"])[0],
         real_rep=_real_rows(data["real"])[1],
+        real_val=_validation_rows(data["real"])[0],
+        real_checks=_validation_rows(data["real"])[1],
         real_rigs=list(next(iter(data["real"]["replays"].values()))),
         roa_rows=[
             [plant, c, f"{r['rate'] * 100:.1f} %", f"[{r['ci_lo'] * 100:.1f}, {r['ci_hi'] * 100:.1f}] %"]

@@ -52,6 +52,16 @@ def identified_data(name: str) -> dict[str, Any]:
 def provenance(name: str) -> dict[str, str]:
     """Where each field of an identified preset came from (file and experiment, datasheet, or assumed).
 
+    Parameters
+    ----------
+    name : str
+        A key of :data:`IDENTIFIED`.
+
+    Returns
+    -------
+    dict of str to str
+        Parameter name -> its provenance.
+
     Examples
     --------
     >>> provenance("qube-servo-3-identified")["m"]

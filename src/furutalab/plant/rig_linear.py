@@ -27,9 +27,34 @@ __all__ = ["linearize_rig", "small_signal_damping"]
 
 
 def small_signal_damping(rig: Rig, *, actuator: bool = True) -> tuple[float, float]:
-    """The arm's and the pendulum's small-signal damping from the rig's hardware [N m s/rad] (beyond the
-    ``c`` and ``b_p`` of its params): the friction laws' slopes at zero speed and, with ``actuator``, a
-    voltage amplifier's back-EMF ``K_t K_b / R_a``."""
+    """The arm's and the pendulum's small-signal damping from the rig's hardware [N m s/rad].
+
+    Beyond the ``c`` and ``b_p`` of its params: the friction laws' slopes at zero speed and, with
+    ``actuator``, a voltage amplifier's back-EMF ``K_t K_b / R_a``.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+    actuator : bool
+        Include the back-EMF damping of a voltage amplifier.
+
+    Returns
+    -------
+    tuple of float
+        The arm's and the pendulum's damping [N m s/rad].
+
+    Raises
+    ------
+    ParameterError
+        The arm friction is a Karnopp law (no slope at zero speed).
+
+    Examples
+    --------
+    >>> arm, pen = small_signal_damping(Rig.preset("qube-servo-3"))
+    >>> round(arm, 6), pen  # the back-EMF's k_m^2 / R_m alone
+    (0.000237, 0.0)
+    """
     hw = rig.hardware
     arm = pen = 0.0
     if hw.friction is not None and hw.friction.kind == "tanh":
@@ -47,8 +72,23 @@ def small_signal_damping(rig: Rig, *, actuator: bool = True) -> tuple[float, flo
 
 
 def linearize_rig(rig: Rig, about: Literal["upright", "hanging"] = "upright", *, actuator: bool = True) -> LinearModel:
-    """Linearise ``rig`` about the upright or hanging equilibrium with its cable spring and small-signal
-    damping (the module's list); ``actuator=False`` leaves out the back-EMF (for a model that adds it itself).
+    """Linearise ``rig`` about an equilibrium with its cable spring and small-signal damping.
+
+    The terms of the module's list are added to :func:`~furutalab.plant.model.linearize`'s Eq. (1) model.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+    about : {"upright", "hanging"}
+        The equilibrium.
+    actuator : bool
+        Include the back-EMF damping (``False`` for a model that adds it itself).
+
+    Returns
+    -------
+    LinearModel
+        ``A``, ``B``, ``Bd`` and the equilibrium ``x_eq`` (the arm at the cable's rest angle).
 
     Examples
     --------

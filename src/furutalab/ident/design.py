@@ -1,0 +1,353 @@
+"""D-optimal excitation for identifying a rig (docs/identification.md, "Excitation design").
+
+The excitation is a voltage multisine ``V(t) = sum_k a_k sin(2 pi f_k t + phi_k)`` on the harmonics of the
+record length in a band, with Schroeder phases (a low crest factor). Its amplitudes maximise ``log det`` of the
+Fisher information of the combinations the recording identifies (:data:`TARGETS`), computed on the rig's
+linearisation about the hanging rest (:func:`furutalab.plant.rig_linear.linearize_rig`: the cable spring, the
+small-signal friction, the back-EMF): for a steady multisine the information is a sum over its lines,
+
+    ``F(a) = sum_k a_k^2 (N / 2) Re(S_k^H W S_k)``,
+
+with ``S_k`` the sensitivities of the measured channels' frequency responses to the logarithms of the
+parameters at ``f_k`` (finite differences), ``W`` the channels' inverse noise variances (an encoder count's
+rounding ``COUNT^2 / 12``; the current sensor's :data:`~furutalab.ident.synthetic.CURRENT_NOISE`) and ``N``
+the samples. ``log det F`` is concave in the lines' powers ``a_k^2 / 2``, and so are the mean-square limits on
+the voltage, ``sum a_k^2 / 2 <= (V_max / CREST)^2``, and on the arm's excursion from the cable's rest,
+``sum a_k^2 |H_theta(f_k)|^2 / 2 <= (arm_range / CREST)^2``: a convex problem, solved by
+:func:`scipy.optimize.minimize` (SLSQP). The signal, with Schroeder phases, is then scaled so that its voltage
+peak and its linear arm excursion meet ``V_max`` and ``arm_range``.
+
+:func:`expected_widths` then simulates the designed signal on the (nonlinear) rig and computes the 95 %
+interval half-widths ``1.96 sqrt(diag F^-1)`` from the simulated sensitivities, the same way for any signal
+(the shipped pulse included), so designs are compared on the rig, not on the model they were designed on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from furutalab.errors import ParameterError
+from furutalab.ident.replay import COUNT
+from furutalab.ident.synthetic import CURRENT_NOISE
+from furutalab.plant.rig import Rig, apply_values
+
+__all__ = [
+    "TARGETS",
+    "Excitation",
+    "combinations",
+    "rig_with",
+    "frequency_responses",
+    "line_information",
+    "design_excitation",
+    "expected_widths",
+]
+
+#: what each experiment identifies (the log-parameters of its Fisher information) and the channels it logs
+TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "arm": (("E", "k/E", "c/E"), ("theta", "Im")),
+    "motor": (("R_m", "k_m"), ("theta", "Im")),
+    "pendulum": (("mgl/G", "b_p/G"), ("theta", "alpha")),
+}
+#: the crest factor (peak / rms) the power budget assumes for a Schroeder-phased multisine
+CREST = 1.8
+#: channel noise standard deviations: encoder rounding, the current sensor
+NOISE = {"theta": COUNT / np.sqrt(12), "alpha": COUNT / np.sqrt(12), "Im": CURRENT_NOISE}
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """A designed excitation.
+
+    Parameters
+    ----------
+    target : str
+        A key of :data:`TARGETS`.
+    dt : float
+        Sample time [s].
+    volts : ndarray
+        The voltage to play, one value per sample [V].
+    freqs : ndarray
+        The multisine's lines [Hz].
+    amplitudes : ndarray
+        Their amplitudes [V].
+    logdet : float
+        ``log det`` of the designed Fisher information (on the linear model).
+    info : dict
+        The limits used and what the design reached.
+    """
+
+    target: str
+    dt: float
+    volts: NDArray[np.float64]
+    freqs: NDArray[np.float64]
+    amplitudes: NDArray[np.float64]
+    logdet: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def combinations(rig: Rig) -> dict[str, float]:
+    """The combinations of :data:`TARGETS` on ``rig``.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+
+    Returns
+    -------
+    dict of str to float
+        ``E``, ``k/E``, ``c/E``, ``R_m``, ``k_m``, ``mgl/G``, ``b_p/G``.
+
+    Examples
+    --------
+    >>> v = combinations(Rig.preset("qube-servo-3-identified"))
+    >>> round(v["k/E"], 2)
+    9.84
+    """
+    p, hw = rig.params, rig.hardware
+    k = hw.cable.stiffness if hw.cable is not None else 0.0
+    return {
+        "E": p.E,
+        "k/E": k / p.E,
+        "c/E": p.c / p.E,
+        "R_m": hw.R_a,
+        "k_m": hw.K_t,
+        "mgl/G": p.m * p.g * p.l / p.G,
+        "b_p/G": p.b_p / p.G,
+    }
+
+
+def rig_with(rig: Rig, values: dict[str, float]) -> Rig:
+    """``rig`` with some combinations of :func:`combinations` set (the others kept).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+    values : dict of str to float
+        Combinations to set.
+
+    Returns
+    -------
+    Rig
+        The rig with the physical values that give them (its ``m``, ``l``, ``R``, ``g`` kept).
+    """
+    p, hw = rig.params, rig.hardware
+    v = {**combinations(rig), **values}
+    G = p.m * p.g * p.l / v["mgl/G"]
+    E = v["E"]
+    out = {"J_arm": E - p.m * p.R**2, "c": v["c/E"] * E, "J_pen": G - p.m * p.l**2, "b_p": v["b_p/G"] * G}
+    out.update({"R_m": v["R_m"], "k_m": v["k_m"]})
+    if hw.cable is not None:
+        out.update({"k_cable": v["k/E"] * E, "theta_rest": hw.cable.rest})
+    return apply_values(rig, out)
+
+
+def frequency_responses(rig: Rig, f: NDArray[np.float64]) -> dict[str, NDArray[np.complex128]]:
+    """The channels' frequency responses to the voltage on the rig's linearisation about the hanging rest.
+
+    Parameters
+    ----------
+    rig : Rig
+        A voltage-driven rig.
+    f : ndarray
+        Frequencies [Hz].
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``theta``, ``alpha`` [rad/V] and ``Im`` [A/V], complex, one value per frequency.
+    """
+    from furutalab.plant.rig_linear import linearize_rig
+
+    hw = rig.hardware
+    lin = linearize_rig(rig, "hanging")
+    s = 2j * np.pi * f
+    gain = hw.K_t / hw.R_a  # the command is the standstill torque K_t V / R_a
+    X = np.array([np.linalg.solve(sk * np.eye(4) - lin.A, lin.B[:, 0]) * gain for sk in s])  # (nf, 4)
+    return {"theta": X[:, 0], "alpha": X[:, 1], "Im": (1.0 - hw.K_b * X[:, 2]) / hw.R_a}
+
+
+def line_information(rig: Rig, target: str, f: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """Per line, the Fisher information of a unit-amplitude sine on the target's log-parameters.
+
+    Parameters
+    ----------
+    rig : Rig
+        A voltage-driven rig.
+    target : str
+        A key of :data:`TARGETS`.
+    f : ndarray
+        The lines [Hz].
+    n : int
+        Samples in the record.
+
+    Returns
+    -------
+    ndarray
+        ``(len(f), p, p)``.
+    """
+    names, chans = TARGETS[target]
+    v0 = combinations(rig)
+    H0 = frequency_responses(rig, f)
+    out = np.zeros((f.size, len(names), len(names)))
+    for c in chans:
+        S = np.empty((f.size, len(names)), complex)
+        for j, name in enumerate(names):
+            h = 1e-4
+            S[:, j] = (frequency_responses(rig_with(rig, {name: v0[name] * np.exp(h)}), f)[c] - H0[c]) / h
+        out += (n / 2) * np.real(np.einsum("ki,kj->kij", S.conj(), S)) / NOISE[c] ** 2
+    return out
+
+
+def design_excitation(
+    rig: Rig,
+    target: str,
+    *,
+    duration: float = 4.464,
+    dt: float = 0.002,
+    band: tuple[float, float] = (0.1, 10.0),
+    lines: int = 24,
+    v_max: float | None = None,
+    arm_range: float = 1.2,
+) -> Excitation:
+    """The D-optimal multisine for ``target`` on ``rig`` within the voltage and arm-range limits.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig (a voltage-driven one: its linearisation and amplifier).
+    target : str
+        A key of :data:`TARGETS`.
+    duration : float
+        The record length [s] (one period of the multisine; default the shipped pulse's).
+    dt : float
+        Sample time [s].
+    band : tuple of float
+        The lines' band [Hz].
+    lines : int
+        How many harmonics of ``1/duration`` to use (log-spaced in the band).
+    v_max : float, optional
+        The voltage peak [V] (default 0.7 of the amplifier's supply).
+    arm_range : float
+        The largest excursion of the arm from the cable's rest [rad] (inside the end stops).
+
+    Returns
+    -------
+    Excitation
+        The signal, its lines and amplitudes, and the design's ``log det``.
+
+    Raises
+    ------
+    ParameterError
+        An unknown target, a rig that is not voltage-driven, or limits that are not positive.
+
+    Examples
+    --------
+    >>> exc = design_excitation(Rig.preset("qube-servo-3-identified"), "arm", lines=12)
+    >>> bool(np.max(np.abs(exc.volts)) <= 7.0 + 1e-9), exc.volts.size
+    (True, 2232)
+    """
+    if target not in TARGETS:
+        raise ParameterError(f"target must be one of {sorted(TARGETS)}, got {target!r}")
+    if rig.hardware.actuator != "voltage":
+        raise ParameterError(
+            f"the excitation design needs a voltage-driven rig, got actuator {rig.hardware.actuator!r}"
+        )
+    v_max = 0.7 * rig.hardware.V_s if v_max is None else v_max
+    if not (v_max > 0 and arm_range > 0 and duration > 0 and 0 < dt < duration and 0 < band[0] < band[1]):
+        raise ParameterError(
+            f"v_max, arm_range, duration, dt and the band must be positive (band rising, dt < duration), got "
+            f"v_max={v_max}, arm_range={arm_range}, duration={duration}, dt={dt}, band={band}"
+        )
+    n = int(round(duration / dt))
+    f0 = 1.0 / (n * dt)
+    k = np.unique(np.round(np.geomspace(max(band[0] / f0, 1), band[1] / f0, lines)).astype(int))
+    f = k * f0
+    Fk = line_information(rig, target, f, n)
+    gain = np.abs(frequency_responses(rig, f)["theta"])
+    p = Fk.shape[1]
+    scale = float(np.trace(Fk.sum(axis=0))) / p
+
+    def neg_logdet(q: NDArray[np.float64]) -> float:  # q: each line's power a_k^2 / 2
+        F = np.einsum("k,kij->ij", 2 * q, Fk) / scale + 1e-9 * np.eye(p)
+        sign, ld = np.linalg.slogdet(F)
+        return float(-ld) if sign > 0 else 1e12
+
+    # mean-square limits (convex in the powers), the peaks then met by scaling: Schroeder phases keep the crest
+    # factor near CREST, so a power budget of (limit / CREST)^2 leaves the peaks about at their limits
+    cons = [
+        {"type": "ineq", "fun": lambda q: (v_max / CREST) ** 2 - np.sum(q)},
+        {"type": "ineq", "fun": lambda q: (arm_range / CREST) ** 2 - gain**2 @ q},
+    ]
+    q0 = np.full(f.size, min((v_max / CREST) ** 2, (arm_range / CREST) ** 2 / float(np.sum(gain**2))) / f.size)
+    res = minimize(neg_logdet, q0, method="SLSQP", bounds=[(0.0, None)] * f.size, constraints=cons)
+    a = np.sqrt(2 * np.clip(res.x, 0.0, None))
+    t = np.arange(n) * dt
+    phase = -np.pi * np.arange(1, f.size + 1) * np.arange(f.size) / f.size  # Schroeder
+    volts = np.sum(a[:, None] * np.sin(2 * np.pi * f[:, None] * t + phase[:, None]), axis=0)
+    H = frequency_responses(rig, f)["theta"]
+    arm = np.sum((a * np.abs(H))[:, None] * np.sin(2 * np.pi * f[:, None] * t + (phase + np.angle(H))[:, None]), axis=0)
+    k_scale = min(
+        1.0, v_max / max(float(np.max(np.abs(volts))), 1e-300), arm_range / max(float(np.max(np.abs(arm))), 1e-300)
+    )
+    volts, a = volts * k_scale, a * k_scale
+    info = {"v_max": v_max, "arm_range": arm_range, "band_hz": list(band), "optimiser": str(res.message)}
+    ld = -neg_logdet(a**2 / 2) + p * np.log(scale)
+    return Excitation(target, dt, volts, f, a, float(ld), info)
+
+
+def expected_widths(
+    rig: Rig, volts: NDArray[np.float64], dt: float, target: str, *, window: tuple[int, int] | None = None
+) -> dict[str, float]:
+    """The 95 % interval half-widths, relative to the values, that a recording of ``volts`` on ``rig`` gives.
+
+    The Fisher information from the simulated rig's sensitivities (finite differences of the log-parameters,
+    with its stops, cable and friction), the channels' noise of :data:`NOISE`, independent samples.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig.
+    volts : ndarray
+        The voltage played [V].
+    dt : float
+        Sample time [s].
+    target : str
+        A key of :data:`TARGETS`.
+    window : tuple of int, optional
+        Only samples ``i0 .. i1 - 1`` are fitted (default all).
+
+    Returns
+    -------
+    dict of str to float
+        Per parameter of the target, ``1.96 sqrt((F^-1)_ii)`` (a relative half-width).
+    """
+    from furutalab.ident.replay import channels, simulate_kind
+
+    names, chans = TARGETS[target]
+    i0, i1 = window or (0, volts.size)
+    x0 = (rig.hardware.cable.rest if rig.hardware.cable is not None else 0.0, np.pi, 0.0, 0.0)
+
+    def run(r: Rig) -> dict[str, NDArray[np.float64]]:
+        out = simulate_kind("voltage-pulse", r, (volts.size - 1) * dt, dt, x0, volts)
+        ch = channels("voltage-pulse", out, r.hardware)
+        ch["alpha"] = out.x[:, 1] - np.pi
+        return {c: ch[c][i0:i1] for c in chans}
+
+    v0 = combinations(rig)
+    y0 = run(rig)
+    h = 1e-4
+    S = np.column_stack(
+        [
+            np.concatenate([(run(rig_with(rig, {nm: v0[nm] * np.exp(h)}))[c] - y0[c]) / h / NOISE[c] for c in chans])
+            for nm in names
+        ]
+    )
+    cov = np.linalg.pinv(S.T @ S)
+    return {nm: float(1.96 * np.sqrt(max(cov[i, i], 0.0))) for i, nm in enumerate(names)}
