@@ -85,9 +85,8 @@ PENDING = {
     "furutalab.ident.realfits",
     "furutalab.ident.recording",
     "furutalab.ident.replay",
-    # plant/identified.py, plant/rig_effects.py (#29); plant/rig.py: its noise kernels (normal_noise) are being
+    # plant/rig.py: its noise kernels (normal_noise) are being
     # reworked with the rig noise seeding (#26), everything else in it is documented
-    "furutalab.plant.rig_effects",
     "furutalab.plant.rig",
     # plant/friction.py: its functions and classes are documented, four methods not yet (ArmFriction.write,
     # .torque, .to_dict, FrictionCompensator.to_dict); outside this branch's list of modules

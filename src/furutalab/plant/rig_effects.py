@@ -55,16 +55,37 @@ class Cable:
         real_scalar("Cable.rest", self.rest)
 
     def to_dict(self) -> dict[str, Any]:
+        """The effect as a JSON-ready dict of its fields.
+
+        Returns
+        -------
+        dict
+            Field name -> value (SI units).
+        """
         return {"stiffness": self.stiffness, "rest": self.rest}
 
 
 def contact_restitution(zeta: float) -> float:
-    """Coefficient of restitution of a linear spring-damper contact that can only push (damping ratio
-    ``zeta`` < 1).
+    """Coefficient of restitution of a push-only linear spring-damper contact.
 
     In units of the contact's natural frequency the penetration is ``delta = exp(-zeta t) sin(w_d t) / w_d`` for
     unit impact speed; the contact torque ``delta + 2 zeta delta'`` first reaches zero at
     ``w_d t* = pi - atan2(2 zeta w_d, 1 - 2 zeta^2)``, where the arm leaves with speed ``-delta'(t*)``.
+
+    Parameters
+    ----------
+    zeta : float
+        The contact's damping ratio, below 1.
+
+    Returns
+    -------
+    float
+        The restitution, the ratio of the leaving to the arriving speed.
+
+    Examples
+    --------
+    >>> contact_restitution(0.0)
+    1.0
     """
     wd = np.sqrt(1.0 - zeta * zeta)
     th = np.pi - np.arctan2(2.0 * zeta * wd, 1.0 - 2.0 * zeta * zeta)
@@ -76,8 +97,19 @@ MIN_RESTITUTION = 0.15
 
 
 def restitution_zeta(e: float) -> float:
-    """Damping ratio of the push-only linear spring-damper contact with restitution ``e``
-    (:func:`contact_restitution` inverted; ``MIN_RESTITUTION <= e <= 1``).
+    """Damping ratio of the push-only linear spring-damper contact with restitution ``e``.
+
+    :func:`contact_restitution` inverted.
+
+    Parameters
+    ----------
+    e : float
+        The restitution, ``MIN_RESTITUTION <= e <= 1``.
+
+    Returns
+    -------
+    float
+        The damping ratio ``zeta``.
 
     Examples
     --------
@@ -118,16 +150,42 @@ class EndStops:
             raise ParameterError(f"EndStops.restitution must be in [{MIN_RESTITUTION}, 1], got {e:g}")
 
     def damping(self, inertia: float) -> float:
-        """``d_s = 2 zeta sqrt(k_s J_eff)`` [N m s/rad] for the arm's effective inertia ``J_eff`` [kg m^2]."""
+        """The contact's damping ``d_s = 2 zeta sqrt(k_s J_eff)`` [N m s/rad].
+
+        Parameters
+        ----------
+        inertia : float
+            The arm's effective inertia ``J_eff`` [kg m^2].
+
+        Returns
+        -------
+        float
+            ``d_s`` [N m s/rad], with ``zeta`` from :func:`restitution_zeta`.
+        """
         return 2.0 * restitution_zeta(self.restitution) * float(np.sqrt(self.stiffness * inertia))
 
     def to_dict(self) -> dict[str, Any]:
+        """The effect as a JSON-ready dict of its fields.
+
+        Returns
+        -------
+        dict
+            Field name -> value (SI units).
+        """
         return {"angle": self.angle, "stiffness": self.stiffness, "restitution": self.restitution}
 
 
 @dataclass(frozen=True)
 class PendulumFriction:
-    """Dry (Coulomb) friction in the pendulum bearing, ``T_c tanh(phi' / v_eps)`` [N m]."""
+    """Dry (Coulomb) friction in the pendulum bearing, ``T_c tanh(phi' / v_eps)`` [N m].
+
+    Parameters
+    ----------
+    T_c : float
+        The dry friction torque [N m], >= 0.
+    v_eps : float
+        The speed scale of the smoothed sign [rad/s], > 0.
+    """
 
     T_c: float
     v_eps: float = 0.01
@@ -137,12 +195,27 @@ class PendulumFriction:
         real_scalar("PendulumFriction.v_eps", self.v_eps, positive=True)
 
     def to_dict(self) -> dict[str, Any]:
+        """The effect as a JSON-ready dict of its fields.
+
+        Returns
+        -------
+        dict
+            Field name -> value (SI units).
+        """
         return {"T_c": self.T_c, "v_eps": self.v_eps}
 
 
 @dataclass(frozen=True)
 class DeadBand:
-    """The amplifier's dead band [N m of command] and the host's compensation of it [N m]."""
+    """The amplifier's dead band and the host's compensation of it.
+
+    Parameters
+    ----------
+    width : float
+        Commands with ``|u| <= width`` give no output [N m of command], >= 0.
+    compensation : float
+        Added as ``sgn(u) compensation`` to every non-zero command by the host [N m], >= 0.
+    """
 
     width: float
     compensation: float = 0.0
@@ -152,6 +225,13 @@ class DeadBand:
         real_scalar("DeadBand.compensation", self.compensation, nonnegative=True)
 
     def to_dict(self) -> dict[str, Any]:
+        """The effect as a JSON-ready dict of its fields.
+
+        Returns
+        -------
+        dict
+            Field name -> value (SI units).
+        """
         return {"width": self.width, "compensation": self.compensation}
 
 
