@@ -40,24 +40,14 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 # (test_pending_modules_still_have_gaps): once it passes, its entry must go.
 PENDING = {
     # ident/ (#29)
-    "furutalab.ident.checks",
     "furutalab.ident.compression",
-    "furutalab.ident.pulsefits",
-    "furutalab.ident.report",
-    "furutalab.ident.splits",
-    "furutalab.ident.uncertainty",
-    "furutalab.ident.validation",
-    "furutalab.plant.rig_linear",
     "furutalab.ident.experiments",
     "furutalab.ident.fits",
     "furutalab.ident.oe",
     "furutalab.ident.quarc",
-    "furutalab.ident.qube",
     "furutalab.ident.realfits",
     "furutalab.ident.recording",
     "furutalab.ident.replay",
-    # plant/identified.py (#29)
-    "furutalab.plant.identified",
 }
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
