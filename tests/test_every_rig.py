@@ -351,3 +351,44 @@ def test_exported_tuned_design_swings_up_from_rest_like_python(tmp_path, precisi
     assert lock.err <= (1e-12 if precision == "float64" else 1e-3)
     assert np.max(np.abs(r.x[-500:, 1] - np.round(r.x[-500:, 1] / (2 * np.pi)) * 2 * np.pi)) < 0.1
     assert main(["export", "--controller", "ofsmc", "--design", str(path), "--out", str(out)]) == 2
+
+
+def _safety_trips(rig, b):
+    """Each run's trajectory replayed sample by sample through the hardware safety layer (its own speed estimate),
+    with the rig's torque limit: the trip cause, or None."""
+    from furutalab.hw.devices import Sample
+    from furutalab.hw.safety import Safety, SafetyConfig, arm_decel
+
+    lim = rig.hardware.torque_limit
+    out = []
+    for x in b.x:
+        g = Safety(SafetyConfig(lim, on_fall="swingup", arm_decel=arm_decel(rig.params, lim)), float(b.t[1] - b.t[0]))
+        for k in range(len(b.t)):
+            g.check(Sample(float(b.t[k]), float(x[k, 0]), float(x[k, 1])), float(b.t[k]), 0)
+            if g.trip:
+                break
+        out.append(g.trip)
+    return out
+
+
+def test_evaluate_fails_a_run_the_safety_layers_envelope_would_trip():
+    """A barrier braking twice as hard as it can, from 0.88 of the range: the arm turns inside its range (the
+    angle criterion passes every run), but so fast near the limit that the safety layer trips."""
+    from dataclasses import replace
+
+    import furutalab.tune.objective as ob
+
+    rig = Rig.preset("qube-servo-3-identified")
+    d = load_design(_shipped("qube-servo-3-identified"))
+    sw = replace(d.swing, theta_max=0.88 * arm_range(rig, DEFAULT_ARM_RANGE), a_brake=2.0 * d.swing.a_brake)
+    task = Task(runs=4, t_final=3.0)
+    ctrl = build_swingup("lq", rig.params, rig=rig.hardware, swing=sw, shipped=False)
+    b = simulate_batch(task.plants(rig), ctrl, task.scenario(rig), x0=task.starts(), record_every=1)
+    trips = _safety_trips(rig, b)
+    tripped = np.array([t is not None for t in trips])
+    assert tripped.any() and all(t.startswith("arm envelope") for t in trips if t)
+    assert np.max(np.abs(b.x[:, :, 0])) < arm_range(rig, DEFAULT_ARM_RANGE)  # the angle alone passes
+    assert np.array_equal(ob.envelope_tripped(rig, b.x), tripped)
+    o = evaluate(rig, "lq", sw, task)
+    assert o["envelope_trips"] == np.mean(tripped) and o["success"] <= 1.0 - np.mean(tripped)
+    assert o["total"] >= ob.W_FAIL * np.mean(tripped)

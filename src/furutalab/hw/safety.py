@@ -23,8 +23,9 @@ import numpy as np
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
 from furutalab.hw.devices import FAULT_BITS, STATUS
+from furutalab.sim.metrics import ENVELOPE_MARGIN, arm_decel, past_envelope, stop_point
 
-__all__ = ["SafetyConfig", "Safety", "FLAGS", "arm_decel"]
+__all__ = ["SafetyConfig", "Safety", "FLAGS", "arm_decel"]  # arm_decel: furutalab.sim.metrics's
 
 #: bits of the per-sample safety flags in the log
 FLAGS = {"clipped": 1, "slew": 2, "spring": 4, "missed": 8, "stale": 16, "tripped": 32, "final": 64}
@@ -81,7 +82,7 @@ class SafetyConfig:
     torque_limit: float
     slew_rate: float | None = None  # [N m/s]; None: the torque limit per period (a full reversal in two periods)
     soft_angle: float = 0.75 * np.pi - 0.35  # [rad]: the virtual spring starts here
-    hard_angle: float = 0.75 * np.pi - 0.1  # [rad]: trip
+    hard_angle: float = 0.75 * np.pi - ENVELOPE_MARGIN  # [rad]: trip
     spring: float | None = None  # [N m/rad]; None: the torque limit over the soft-to-hard distance
     fall_angle: float = 0.8  # [rad] from upright
     on_fall: str = "stop"
@@ -127,34 +128,6 @@ class SafetyConfig:
         if self.start != "auto":
             return self.start
         return "upright" if self.on_fall == "stop" and not open_loop else "rest"
-
-
-def arm_decel(params: Any, torque_limit: float) -> float:
-    """The arm's deceleration at full torque, ``torque_limit / (J_arm + m R^2)``.
-
-    The pendulum's mass counts at the arm's tip; its swing is ignored. The stopping distance at speed ``v`` is
-    ``v^2 / (2 a)``.
-
-    Parameters
-    ----------
-    params : PendulumParams
-        The pendulum (``J_arm``, ``m``, ``R``).
-    torque_limit : float
-        [N m].
-
-    Returns
-    -------
-    float
-        [rad/s^2].
-
-    Examples
-    --------
-    >>> from furutalab.plant.params import PendulumParams
-    >>> p = PendulumParams.preset("paper")
-    >>> bool(abs(arm_decel(p, 1.0) * (p.J_arm + p.m * p.R**2) - 1.0) < 1e-12)
-    True
-    """
-    return float(torque_limit) / (params.J_arm + params.m * params.R**2)
 
 
 def _wrap(a: float) -> float:
@@ -204,6 +177,7 @@ class Safety:
         self._theta_hist = [0.0] * _V_LAG
         self._phi_hist: list[float] = []
         self._n = 0
+        self._v = 0.0  # the arm's speed estimate [rad/s]
         self._fault_bits = [(STATUS[k], v) for k, v in FAULT_BITS.items()]
 
     def startup(self, samples: list[Any], still: bool = True) -> None:
@@ -312,9 +286,8 @@ class Safety:
         v = (theta - h[self._n % _V_LAG]) / (min(self._n, _V_LAG) * self.dt) if self._n else 0.0
         h[self._n % _V_LAG] = theta
         self._n += 1
-        if self.cfg.arm_decel is None or v * theta <= 0:  # not moving outwards
-            return theta
-        return theta + v * abs(v) / (2 * self.cfg.arm_decel)
+        self._v = v
+        return theta if self.cfg.arm_decel is None else stop_point(theta, v, self.cfg.arm_decel)
 
     def check(self, s: Any, t: float, missed_in_row: int) -> None:
         """The trips that do not depend on the command: fault bits, watchdogs, the arm envelope, a fall, a stop.
@@ -342,10 +315,10 @@ class Safety:
             self._trip(f"loop watchdog: {missed_in_row} deadline misses in a row", t)
         stop = self._stop_at(s.theta)
         self.theta_stop = stop
-        if abs(s.theta) >= c.hard_angle:
-            self._trip(f"arm envelope: theta = {s.theta:.3f} rad past the hard limit {c.hard_angle:.3f} rad", t)
-        elif abs(stop) >= c.hard_angle:
-            self._trip(f"arm envelope: at theta = {s.theta:.3f} rad the arm cannot stop before the hard limit "
+        if past_envelope(s.theta, self._v, c.arm_decel, c.hard_angle):
+            self._trip(f"arm envelope: theta = {s.theta:.3f} rad past the hard limit {c.hard_angle:.3f} rad"
+                       if abs(s.theta) >= c.hard_angle else
+                       f"arm envelope: at theta = {s.theta:.3f} rad the arm cannot stop before the hard limit "
                        f"{c.hard_angle:.3f} rad (it would stop at {stop:.3f} rad)", t)  # fmt: skip
         up = abs(_wrap(s.phi))
         if up < 0.35:

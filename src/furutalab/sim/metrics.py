@@ -48,6 +48,10 @@ __all__ = [
     "wrap_angle",
     "fell",
     "summarize",
+    "ENVELOPE_MARGIN",
+    "arm_decel",
+    "stop_point",
+    "past_envelope",
 ]
 
 
@@ -312,6 +316,95 @@ def fell(phi: ArrayLike, angle: float = np.pi / 2) -> bool:
     (True, False)
     """
     return bool(np.any(np.abs(wrap_angle(_signal("phi", phi))) > angle))
+
+
+#: the safety layer's hard arm limit sits this far inside the arm's range (its end stops) [rad]
+ENVELOPE_MARGIN = 0.1
+
+
+def arm_decel(params: Any, torque_limit: float) -> float:
+    """The arm's deceleration at full torque, ``torque_limit / (J_arm + m R^2)``.
+
+    The pendulum's mass counts at the arm's tip; its swing is ignored. The stopping distance at speed ``v`` is
+    ``v^2 / (2 a)`` (:func:`stop_point`).
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The pendulum (``J_arm``, ``m``, ``R``).
+    torque_limit : float
+        [N m].
+
+    Returns
+    -------
+    float
+        [rad/s^2].
+
+    Examples
+    --------
+    >>> from furutalab.plant.params import PendulumParams
+    >>> p = PendulumParams.preset("paper")
+    >>> bool(abs(arm_decel(p, 1.0) * (p.J_arm + p.m * p.R**2) - 1.0) < 1e-12)
+    True
+    """
+    return float(torque_limit) / (params.J_arm + params.m * params.R**2)
+
+
+def stop_point(theta: Any, v: Any, decel: float) -> Any:
+    """Where the arm would stop braking at ``decel`` from angle ``theta`` at speed ``v``.
+
+    ``theta + v|v| / (2 a)`` when it moves outwards (``v theta > 0``), else ``theta``.
+
+    The safety layer's envelope test (:class:`furutalab.hw.safety.Safety`) and the tuner's (``furutalab.tune``)
+    both use it; floats give a float (no numpy on the real-time path), arrays an array.
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        The arm's angle [rad].
+    v : float or ndarray
+        Its speed [rad/s].
+    decel : float
+        The deceleration at full torque [rad/s^2] (:func:`arm_decel`).
+
+    Returns
+    -------
+    float or ndarray
+        [rad].
+
+    Examples
+    --------
+    >>> stop_point(1.0, 2.0, 4.0), stop_point(1.0, -2.0, 4.0), stop_point(-1.0, -2.0, 4.0)
+    (1.5, 1.0, -1.5)
+    """
+    return theta + (v * theta > 0) * v * abs(v) / (2 * decel)
+
+
+def past_envelope(theta: Any, v: Any, decel: float | None, hard_angle: float) -> Any:
+    """The safety layer's envelope verdict: the arm is at or past ``hard_angle``, or cannot stop before it.
+
+    Parameters
+    ----------
+    theta, v : float or ndarray
+        The arm's angle [rad] and speed [rad/s].
+    decel : float or None
+        The deceleration at full torque [rad/s^2]; None: the angle alone counts.
+    hard_angle : float
+        The hard limit [rad].
+
+    Returns
+    -------
+    bool or ndarray of bool
+        True where the safety layer trips.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> past_envelope(np.array([2.3, 1.0, 1.0, 1.0]), np.array([0.0, 12.0, -12.0, 1.0]), 50.0, 2.256)
+    array([ True,  True, False, False])
+    """
+    stop = theta if decel is None else stop_point(theta, v, decel)
+    return (abs(theta) >= hard_angle) | (abs(stop) >= hard_angle)
 
 
 #: the trajectory metrics of :func:`summarize` (NaN for a diverged run)

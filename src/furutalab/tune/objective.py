@@ -7,7 +7,9 @@ task's start (exact rest for a swing-up), and scores them::
     J = W_FAIL (1 - success) + catch_time / t_final + W_ARM mean(max(|theta|max / range - ARM_MARGIN, 0))
         + u_rms / torque_limit
 
-A run succeeds when it ends balanced (the last second within 0.1 rad of upright) with the arm inside its range;
+A run succeeds when it ends balanced (the last second within 0.1 rad of upright) with the arm inside its range
+and never where the safety layer's envelope test trips (:func:`envelope_tripped`: the arm past, or unable to stop
+at full torque before, the hard limit :data:`~furutalab.sim.metrics.ENVELOPE_MARGIN` inside the range);
 ``catch_time`` is the first switch to balance (``t_final`` if never); ``u_rms`` the torque's RMS over the last
 second, where the noise drives it. Lower is better.
 """
@@ -21,10 +23,10 @@ import numpy as np
 
 from furutalab.control.swingup import ARM_MARGIN, DEFAULT_ARM_RANGE, arm_range, build_swingup
 from furutalab.plant.rig import Rig, min_substeps
-from furutalab.sim.metrics import wrap_angle
+from furutalab.sim.metrics import ENVELOPE_MARGIN, arm_decel, past_envelope, wrap_angle
 from furutalab.sim.simulate import Scenario, simulate_batch
 
-__all__ = ["Task", "evaluate", "W_FAIL", "W_ARM"]
+__all__ = ["Task", "evaluate", "envelope_tripped", "W_FAIL", "W_ARM"]
 
 #: weight of a failed run [chosen: one failure costs more than any catch time]
 W_FAIL = 10.0
@@ -106,6 +108,41 @@ class Task:
                         seed=self.seed)  # fmt: skip
 
 
+def envelope_tripped(rig: Rig, x: np.ndarray) -> np.ndarray:
+    """Whether the safety layer's envelope test (:class:`furutalab.hw.safety.Safety`) would trip on each run.
+
+    The test of :func:`~furutalab.sim.metrics.past_envelope` with the rig's torque limit (``K_t I_max``), the
+    braking of :func:`~furutalab.sim.metrics.arm_decel` on the nominal parameters (as the safety layer has them)
+    and the hard limit :data:`~furutalab.sim.metrics.ENVELOPE_MARGIN` inside the arm's range; on the simulated
+    arm speed (the safety layer estimates it over its last samples).
+
+    Parameters
+    ----------
+    rig : Rig
+        The nominal rig.
+    x : ndarray, shape (runs, N, 4)
+        The runs' states.
+
+    Returns
+    -------
+    ndarray of bool, shape (runs,)
+        True where the run would have tripped.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import Rig
+    >>> rig = Rig.preset("qube-servo-3")
+    >>> x = np.zeros((2, 3, 4))
+    >>> x[1, 1, 0], x[1, 1, 2] = 1.5, 60.0  # fast outwards at 1.5 rad: it cannot stop before 2.26 rad
+    >>> envelope_tripped(rig, x).tolist()
+    [False, True]
+    """
+    decel = arm_decel(rig.params, rig.hardware.torque_limit)
+    hard = arm_range(rig, DEFAULT_ARM_RANGE) - ENVELOPE_MARGIN
+    return np.asarray(np.any(past_envelope(x[..., 0], x[..., 2], decel, hard), axis=-1))
+
+
 def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig] | None = None,
              balance: Any = None) -> dict[str, float]:  # fmt: skip
     """The swing-up objective's breakdown (module docstring).
@@ -128,16 +165,18 @@ def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig
     Returns
     -------
     dict of str to float
-        ``success``, ``catch_time_s``, ``arm_excursion`` (of the range), ``u_rms_nm`` and ``total``.
+        ``success``, ``catch_time_s``, ``arm_excursion`` (of the range), ``u_rms_nm``, ``envelope_trips`` (the
+        fraction of runs :func:`envelope_tripped`) and ``total``.
     """
     ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=swing, balance_design=balance, shipped=False)
     sc = task.scenario(rig)
-    b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, x0=task.starts(), record_every=10)
+    b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, x0=task.starts(), record_every=1)
     last = b.t >= task.t_final - 1.0
     up = np.all(np.abs(wrap_angle(b.x[:, last, 1])) < UPRIGHT_BAND, axis=1)
     rng = arm_range(rig, DEFAULT_ARM_RANGE)
     th = np.max(np.abs(b.x[:, :, 0]), axis=1) / rng
-    ok = up & (th < 1.0) & np.array([s == "ok" for s in b.status])
+    tripped = envelope_tripped(rig, b.x)
+    ok = up & (th < 1.0) & ~tripped & np.array([s == "ok" for s in b.status])
     mode = b.signals["mode"]
     caught = mode > 0.5
     first = np.where(caught.any(axis=1), b.t[np.argmax(caught, axis=1)], task.t_final)
@@ -148,6 +187,7 @@ def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig
         "catch_time_s": float(np.mean(first)),
         "arm_excursion": float(np.max(th)),
         "u_rms_nm": u_rms,
+        "envelope_trips": float(np.mean(tripped)),
     }
     arm_pen = float(np.mean(np.maximum(th - ARM_MARGIN, 0.0)))
     out["total"] = W_FAIL * (1 - out["success"]) + out["catch_time_s"] / task.t_final + W_ARM * arm_pen + u_rms / lim
