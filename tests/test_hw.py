@@ -965,3 +965,20 @@ def test_home_from_the_cli_on_the_fake_qube_with_its_hardware_clock(fake_hil, tm
     rows = _log_rows(log)
     assert abs(rows[0]["theta"]) < 0.05  # the run starts at the homed zero, the middle of the stops
     assert max(abs(r["theta"]) for r in rows) < h["hard_angle"]
+
+
+def test_the_stopping_distance_counts_the_periods_missed_in_between():
+    """The arm at a steady 10 rad/s, sampled each ms with a 37 ms gap (a missed deadline): its stopping point is
+    theta + v^2 / (2 a) from the true speed, far inside the limit; a speed taken over the checks alone (ten in
+    10 ms) would read about 47 rad/s across the gap and trip (issue 32's "would stop at 4.2 rad")."""
+    from furutalab.hw.devices import Sample
+    from furutalab.hw.safety import Safety
+
+    v, a, dt = 10.0, 380.0, 1e-3
+    g = Safety(SafetyConfig(LIM, arm_decel=a), dt)
+    times = [k * dt for k in range(30)] + [0.029 + 0.037 + k * dt for k in range(30)]
+    for k, t in enumerate(times):
+        g.check(Sample(t, v * t, np.pi), t, 0)  # from rest at 0, as a run starts
+        assert g.trip is None, g.trip
+        if k >= 10:  # a full history
+            assert g.theta_stop == pytest.approx(v * t + v**2 / (2 * a), abs=1e-9)

@@ -175,6 +175,7 @@ class Safety:
         self._stall_theta = 0.0
         self.stop_requested: str | None = None
         self._theta_hist = [0.0] * _V_LAG
+        self._t_hist = [0.0] * _V_LAG  # the run times [s] of the checks in _theta_hist
         self._phi_hist: list[float] = []
         self._n = 0
         self._v = 0.0  # the arm's speed estimate [rad/s]
@@ -260,6 +261,7 @@ class Safety:
         if self.cfg.spring is None:
             self.k_spring = self.cfg.torque_limit / (hard_angle - soft_angle)
         self._theta_hist = [0.0] * _V_LAG
+        self._t_hist = [0.0] * _V_LAG
         self._n = 0
         self.u_last = 0.0
         self.__dict__.pop("theta_stop", None)
@@ -280,11 +282,13 @@ class Safety:
         if self.trip is None:
             self.trip, self.trip_t = cause, t
 
-    def _stop_at(self, theta: float) -> float:
-        """Where the arm would stop with full braking from its present speed (a difference over the last samples)."""
-        h = self._theta_hist
-        v = (theta - h[self._n % _V_LAG]) / (min(self._n, _V_LAG) * self.dt) if self._n else 0.0
-        h[self._n % _V_LAG] = theta
+    def _stop_at(self, theta: float, t: float) -> float:
+        """Where the arm would stop with full braking from its present speed: a difference over the last checks,
+        over the time that passed (periods skipped or missed in between count)."""
+        h, ht, i = self._theta_hist, self._t_hist, self._n % _V_LAG
+        span = t - ht[i] if self._n >= _V_LAG else 0.0
+        v = (theta - h[i]) / (span if span > 0 else min(self._n, _V_LAG) * self.dt) if self._n else 0.0
+        h[i], ht[i] = theta, t
         self._n += 1
         self._v = v
         return theta if self.cfg.arm_decel is None else stop_point(theta, v, self.cfg.arm_decel)
@@ -313,7 +317,7 @@ class Safety:
             self._trip(f"device watchdog: no fresh sample in {self.stale} periods{self._since()}", t)
         if missed_in_row >= c.max_misses:
             self._trip(f"loop watchdog: {missed_in_row} deadline misses in a row", t)
-        stop = self._stop_at(s.theta)
+        stop = self._stop_at(s.theta, t)
         self.theta_stop = stop
         if past_envelope(s.theta, self._v, c.arm_decel, c.hard_angle):
             self._trip(f"arm envelope: theta = {s.theta:.3f} rad past the hard limit {c.hard_angle:.3f} rad"
