@@ -982,3 +982,18 @@ def test_the_stopping_distance_counts_the_periods_missed_in_between():
         assert g.trip is None, g.trip
         if k >= 10:  # a full history
             assert g.theta_stop == pytest.approx(v * t + v**2 / (2 * a), abs=1e-9)
+
+
+def test_an_arm_at_rest_away_from_zero_reads_no_speed_from_the_first_check():
+    """A run that starts with the arm at rest at 1.5 rad (a power-up position, or a frame moved by homing): the
+    stopping point is the arm's angle from the first check on. A speed history seeded with zeros would read
+    1.5 rad per period at the start and trip the envelope at once."""
+    from furutalab.hw.devices import Sample
+    from furutalab.hw.safety import Safety
+
+    dt = 1e-3
+    g = Safety(SafetyConfig(LIM, arm_decel=380.0), dt)
+    for k in range(15):
+        g.check(Sample(k * dt, 1.5, np.pi), k * dt, 0)
+        assert g.trip is None, g.trip
+        assert g.theta_stop == pytest.approx(1.5, abs=1e-12)

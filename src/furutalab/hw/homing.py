@@ -21,6 +21,7 @@ from typing import Any
 
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
+from furutalab.sim.metrics import ENVELOPE_MARGIN
 
 __all__ = ["HomingConfig", "HomeResult", "Homing"]
 
@@ -59,7 +60,7 @@ class HomingConfig:
     stall_rate: float = 0.05
     stall_time: float = 0.3
     timeout: float = 30.0
-    margin: float = 0.1
+    margin: float = ENVELOPE_MARGIN  # the hard limit this far inside the range, as everywhere (sim.metrics)
     soft_margin: float = 0.35
     time_constant: float = 0.05
     pendulum_damping: float = 3.0

@@ -286,8 +286,9 @@ class Safety:
         """Where the arm would stop with full braking from its present speed: a difference over the last checks,
         over the time that passed (periods skipped or missed in between count)."""
         h, ht, i = self._theta_hist, self._t_hist, self._n % _V_LAG
-        span = t - ht[i] if self._n >= _V_LAG else 0.0
-        v = (theta - h[i]) / (span if span > 0 else min(self._n, _V_LAG) * self.dt) if self._n else 0.0
+        j = i if self._n >= _V_LAG else 0  # the oldest check kept (before _V_LAG checks: the first one)
+        span = t - ht[j]
+        v = (theta - h[j]) / (span if span > 0 else max(self._n - j, 1) * self.dt) if self._n else 0.0
         h[i], ht[i] = theta, t
         self._n += 1
         self._v = v
