@@ -25,7 +25,14 @@ class TSP:
         ``X(k)`` of one period (FFT of ``u``).
     excited : ndarray of bool
         The bins used for the FRF (inside the band, taper gain >= 0.1).
-    dt, band, kind, periods : as designed
+    dt : float
+        Sample time [s].
+    band : tuple of float
+        ``(f_lo, f_hi)``, the excited band [Hz].
+    kind : {"lin", "log"}
+        How the group delay sweeps the band (see :func:`tsp`).
+    periods : int
+        Number of repetitions of ``u`` in the whole excitation.
     """
 
     u: NDArray[np.float64]
@@ -38,10 +45,23 @@ class TSP:
 
     @property
     def n(self) -> int:
+        """Samples per period, ``u.size``."""
         return self.u.size
 
     def signal(self, bias: float = 0.0) -> NDArray[np.float64]:
-        """The whole excitation: ``periods`` repetitions plus a constant ``bias`` [N m]."""
+        """The whole excitation: ``periods`` repetitions plus a constant ``bias`` [N m].
+
+        Parameters
+        ----------
+        bias : float
+            Constant torque added to every sample [N m] (keeps the arm turning one way, so Coulomb
+            friction stays at DC; docs/identification.md section 2).
+
+        Returns
+        -------
+        ndarray, shape (periods * n,)
+            Torque samples [N m], one every ``dt``.
+        """
         return np.tile(self.u, self.periods) + bias
 
 
@@ -78,6 +98,18 @@ def tsp(
         Relative width of the raised-cosine band edges.
     stretch : float
         Fraction of the period over which the group delay sweeps.
+
+    Returns
+    -------
+    TSP
+        One period ``u`` scaled to ``peak``, its spectrum and the excited bins (inside the band, taper gain
+        >= 0.1).
+
+    Raises
+    ------
+    ParameterError
+        When ``n < 64``, ``dt`` or ``peak`` is not positive, ``periods < 2``, the band is not
+        ``0 < f_lo < f_hi < 1 / (2 dt)``, or ``kind`` is neither ``"lin"`` nor ``"log"``.
 
     Examples
     --------
@@ -134,6 +166,7 @@ class FRF:
     impulse : ndarray
         The compressed impulse response (IFFT of G on the excited bins) [rad/(N m s)].
     dt : float
+        Sample time [s].
     """
 
     f: NDArray[Any]
@@ -156,7 +189,48 @@ def compress(
     """Synchronous averaging over periods with linear-trend removal, then ``G = Y/U`` on the excited bins.
 
     ``u`` and ``y`` hold ``periods * n`` samples (the applied torque and the arm angle); the first ``discard``
-    periods are dropped (transient). The arm's steady drift (the bias speed) is removed as a linear trend.
+    periods are dropped (transient). The arm's steady drift (the bias speed) is removed as a linear trend
+    estimated from the period-to-period difference (exact for a periodic signal plus a line), the periods are
+    averaged synchronously, and ``H(k) = Theta(k) / U(k)`` is formed on the excited bins
+    (docs/identification.md section 2).
+
+    Parameters
+    ----------
+    u : ndarray, shape (>= periods * n,)
+        Applied torque [N m]; samples past ``periods * n`` are ignored.
+    y : ndarray, shape (>= periods * n,)
+        Arm angle [rad], sampled with ``u``.
+    n : int
+        Samples per period (>= 8).
+    periods : int
+        Periods recorded (>= ``discard + 2``, so that at least two are averaged).
+    dt : float
+        Sample time [s].
+    excited : ndarray of bool, shape (n // 2 + 1,), optional
+        The rfft bins to use (e.g. :attr:`TSP.excited`). By default the bins where the averaged torque
+        spectrum exceeds 10 % of its maximum, DC excluded.
+    discard : int
+        Leading periods dropped as transient.
+
+    Returns
+    -------
+    FRF
+        ``G`` [rad/(N m)] and its standard error on the excited bins, their frequencies [Hz], and the
+        compressed impulse response (length ``n``) [rad/(N m s)].
+
+    Raises
+    ------
+    ParameterError
+        When ``n`` or ``periods`` is out of range, or ``u`` or ``y`` holds fewer than ``periods * n`` samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from furutalab import ident
+    >>> exc = ident.tsp(256, 1e-2, band=(0.5, 20.0), periods=4)
+    >>> frf = ident.compress(exc.signal(), 2.0 * exc.signal(), exc.n, exc.periods, exc.dt, excited=exc.excited)
+    >>> bool(np.allclose(frf.G, 2.0)), frf.impulse.shape
+    (True, (256,))
     """
     N = integer("n", n, minimum=8)
     P = integer("periods", periods, minimum=discard + 2)
