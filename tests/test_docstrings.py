@@ -43,7 +43,6 @@ PENDING = {
     "furutalab.ident.experiments",
     "furutalab.ident.fits",
     "furutalab.ident.oe",
-    "furutalab.ident.quarc",
     "furutalab.ident.realfits",
     "furutalab.ident.recording",
     "furutalab.ident.replay",

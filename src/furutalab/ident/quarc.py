@@ -25,7 +25,18 @@ __all__ = ["Layout", "LAYOUTS", "QuarcRecording", "read_quarc", "angle_unit"]
 
 @dataclass(frozen=True)
 class Layout:
-    """The columns of one kind of QUARC recording: ``(name, unit)`` pairs in file order, and what was done."""
+    """The columns of one kind of QUARC recording: ``(name, unit)`` pairs in file order, and what was done.
+
+    Attributes
+    ----------
+    kind : str
+        The experiment's name, a key of :data:`LAYOUTS` (e.g. ``"voltage-pulse"``).
+    columns : tuple of (str, str)
+        ``(name, unit)`` per CSV column in file order, time first. Units are ``"s"``, ``"V"``, ``"A"``,
+        ``"rad/s"``, or ``"angle"`` (degrees or radians, decided on reading).
+    description : str
+        What was done on the rig to record it.
+    """
 
     kind: str
     columns: tuple[tuple[str, str], ...]
@@ -33,6 +44,7 @@ class Layout:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The column names in file order."""
         return tuple(c for c, _ in self.columns)
 
 
@@ -62,7 +74,20 @@ COUNTS = 2048
 
 @dataclass(frozen=True)
 class QuarcRecording:
-    """A QUARC recording in SI units: time ``t`` [s] and the layout's columns (angles in rad)."""
+    """A QUARC recording in SI units: time ``t`` [s] and the layout's columns (angles in rad).
+
+    Attributes
+    ----------
+    kind : str
+        The layout it was read with (a key of :data:`LAYOUTS`).
+    path : str
+        The file it was read from.
+    t : ndarray, shape (N,)
+        Time from the first sample [s] (starts at 0).
+    data : dict of str to ndarray
+        The layout's other columns by name, each shape (N,), in SI units (angles in rad, rates in rad/s,
+        voltage in V, current in A).
+    """
 
     kind: str
     path: str
@@ -76,8 +101,21 @@ class QuarcRecording:
 
 
 def angle_unit(values: NDArray[np.float64], counts: int = COUNTS) -> str | None:
-    """``"deg"`` or ``"rad"`` from the smallest non-zero step of an encoder angle column, or None when the
-    column never moves or its steps fit neither unit.
+    """Tell the unit of an encoder angle column, ``"deg"`` or ``"rad"``, from its smallest non-zero step.
+
+    The step must be one encoder count, ``360 / counts`` degrees or ``2 pi / counts`` radians, within 2 %.
+
+    Parameters
+    ----------
+    values : array_like, shape (N,)
+        The angle column as recorded.
+    counts : int
+        Encoder counts per revolution.
+
+    Returns
+    -------
+    {"deg", "rad"} or None
+        The unit, or None when the column never moves or its steps fit neither unit.
 
     Examples
     --------
@@ -144,9 +182,28 @@ def read_quarc(path: str | Path, kind: str, *, unit: str | None = None) -> Quarc
     path : path
         The CSV file, as QUARC wrote it.
     kind : {"free-oscillation", "cable-return", "voltage-pulse"}
+        The experiment, which fixes the columns (:data:`LAYOUTS`).
     unit : {"deg", "rad"} or None
-        The unit of the angle columns. None: the layout's usual unit, checked against the encoder steps
-        (a stated unit that the steps contradict is refused).
+        The unit of the angle columns. None: the unit the encoder steps show (:func:`angle_unit`; rad, with a
+        warning, when they show none); a stated unit that the steps contradict is refused.
+
+    Returns
+    -------
+    QuarcRecording
+        Time from 0 [s] and the layout's columns in SI units (angles in rad).
+
+    Raises
+    ------
+    ParameterError
+        When ``kind`` or ``unit`` is unknown, the file is missing, not UTF-8 text or empty, a row has another
+        number of columns than the layout or a value that is not a finite number, there are fewer than 16
+        data rows, time does not increase or its step varies by more than 20 % (mixed rates), or ``unit``
+        contradicts the encoder steps.
+
+    Warns
+    -----
+    UserWarning
+        When an angle column's steps match no encoder count, or it moves faster than 100 rad/s.
 
     Examples
     --------
