@@ -44,7 +44,6 @@ PENDING = {
     "furutalab.ident.fits",
     "furutalab.ident.oe",
     "furutalab.ident.realfits",
-    "furutalab.ident.recording",
     "furutalab.ident.replay",
 }
 

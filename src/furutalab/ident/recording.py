@@ -20,8 +20,22 @@ from furutalab.ident.fits import Estimate
 # ------------------------------------------------------------------------------------ data files
 @dataclass(frozen=True)
 class Recording:
-    """A recorded experiment: time [s], torque command [N m], arm and pendulum angles [rad], and metadata
-    (the excitation's period, periods, actuator lag, computation delay)."""
+    """A recorded experiment: time [s], torque command [N m], arm and pendulum angles [rad], and metadata.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Time [s], increasing.
+    u : ndarray, shape (N,)
+        Torque command [N m].
+    theta : ndarray, shape (N,)
+        Arm angle [rad].
+    phi : ndarray, shape (N,)
+        Pendulum angle [rad].
+    meta : dict of str to float
+        The ``# key = value`` settings of the file, e.g. ``dt`` [s], ``period_samples``, ``periods``,
+        ``actuator_lag_s`` [s], ``delay_samples``.
+    """
 
     t: NDArray[np.float64]
     u: NDArray[np.float64]
@@ -34,7 +48,31 @@ COLUMNS = ("t", "u", "theta", "phi")
 
 
 def write_recording(path: str | Path, rec: Recording) -> Path:
-    """CSV: ``# key = value`` metadata lines, then the header ``t,u,theta,phi`` (SI units: s, N m, rad, rad)."""
+    """Write a recording as CSV, atomically: ``# key = value`` metadata lines, then ``t,u,theta,phi`` columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write (replaced atomically if it exists).
+    rec : Recording
+        The data, in SI units (s, N m, rad, rad); written with 12 significant digits.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from pathlib import Path
+    >>> t = np.arange(32) * 1e-3
+    >>> rec = Recording(t, np.sin(t), 0.5 * t, 0 * t, {"dt": 1e-3})
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     back = read_recording(write_recording(Path(d) / "r.csv", rec))
+    >>> bool(np.allclose(back.theta, rec.theta)), back.meta
+    (True, {'dt': 0.001})
+    """
     buf = io.StringIO()
     for k, v in rec.meta.items():
         buf.write(f"# {k} = {v!r}\n")
@@ -52,7 +90,24 @@ _INT_KEYS = {"period_samples": (16, 10**7), "periods": (1, 10**4), "delay_sample
 
 
 def read_text_file(p: Path) -> str:
-    """The file as text: UTF-8 (a byte-order mark is accepted); UTF-16, other encodings and binary files refused."""
+    """The file as text: UTF-8 (a byte-order mark is accepted); UTF-16, other encodings and binary files refused.
+
+    Parameters
+    ----------
+    p : Path
+        The data file.
+
+    Returns
+    -------
+    str
+        Its decoded text.
+
+    Raises
+    ------
+    ParameterError
+        When the file does not exist, is a directory, is UTF-16 or binary (a NUL byte in its first 4 KiB),
+        or is not valid UTF-8.
+    """
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
@@ -94,8 +149,37 @@ def _check_meta(p: Path, meta: dict[str, float], rows: int) -> None:
 
 
 def read_recording(path: str | Path) -> Recording:
-    """Read a recording (see :func:`write_recording`); bad files raise :class:`ParameterError` naming the row and
-    column, and suspicious magnitudes warn (a time column in ms, angles in degrees, torque in mN m)."""
+    """Read and validate a recording written by :func:`write_recording` (or by hand in the same format).
+
+    Bad files raise :class:`ParameterError` naming the line and column; suspicious magnitudes warn (a time
+    column in ms, angles in degrees, torque in mN m). Extra columns are ignored.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file: optional ``# key = value`` lines, a header naming at least ``t, u, theta, phi``, then
+        rows in SI units (s, N m, rad, rad).
+
+    Returns
+    -------
+    Recording
+        The four columns and the numeric metadata.
+
+    Raises
+    ------
+    ParameterError
+        When the file cannot be read as UTF-8 text (:func:`read_text_file`), the header is missing or lacks a
+        column, a value is not a finite number, there are fewer than 16 rows, time does not increase, its
+        median step disagrees with ``# dt``, or a metadata value is out of range (``dt`` <= 0,
+        ``actuator_lag_s`` outside [0, 1) s, ``period_samples``/``periods``/``delay_samples`` not whole or out
+        of range, or more periods than rows).
+
+    Warns
+    -----
+    UserWarning
+        When the time step varies by more than 50 %, the median step is >= 0.5 (ms?), ``|u|`` exceeds 200
+        (mN m?), or an angle moves by more than 1 per sample or faster than :data:`MAX_RATE` (degrees?).
+    """
     p = Path(path)
     text = read_text_file(p)
     meta: dict[str, float] = {}
@@ -178,7 +262,19 @@ def read_recording(path: str | Path) -> Recording:
 
 
 def estimates_summary(estimates: Sequence[Estimate]) -> str:
-    """A text table of estimates (with the true values and errors where known)."""
+    """A text table of estimates (with the true values and errors where known).
+
+    Parameters
+    ----------
+    estimates : sequence of Estimate
+        The estimates, one row each in this order.
+
+    Returns
+    -------
+    str
+        A header line and one line per estimate: name, value, 95 % interval, true value and relative error [%]
+        when ``true`` is set, and the method.
+    """
     lines = [f"{'parameter':10s} {'estimate':>12s} {'95% CI':>27s} {'true':>12s} {'error':>8s}  method"]
     for e in estimates:
         err = f"{(e.value / e.true - 1) * 100:+.2f} %" if e.true else ""
