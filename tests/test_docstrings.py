@@ -41,7 +41,6 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 PENDING = {
     # ident/ (#29)
     "furutalab.ident.experiments",
-    "furutalab.ident.fits",
     "furutalab.ident.oe",
     "furutalab.ident.realfits",
     "furutalab.ident.replay",

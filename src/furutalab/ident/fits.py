@@ -18,7 +18,25 @@ from furutalab.plant.params import PendulumParams
 # ------------------------------------------------------------------------------------ fits
 @dataclass(frozen=True)
 class Estimate:
-    """A fitted parameter: ``value``, its 95 % confidence interval, and the fit it came from."""
+    """A fitted parameter: ``value``, its 95 % confidence interval, and the fit it came from.
+
+    Attributes
+    ----------
+    name : str
+        The :class:`~furutalab.plant.params.PendulumParams` field it estimates (e.g. ``"J_arm"``, ``"c"``,
+        ``"T_c"``, ``"J_pen"``, ``"b_p"``).
+    value : float
+        The estimate, in the field's SI unit.
+    ci95 : tuple of float
+        ``(low, high)``, the 95 % confidence interval (``value -/+ 1.96`` standard deviations), same unit.
+    method : str
+        The fit it came from (e.g. ``"FRF output-error"``, ``"friction staircase"``).
+    residual_rms : float
+        RMS of the fit's residuals (normalised by the standard errors for the FRF fit, [N m] for the
+        staircase).
+    true : float or None
+        The true value when known (a simulated rig), else None.
+    """
 
     name: str
     value: float
@@ -28,6 +46,13 @@ class Estimate:
     true: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The estimate as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            Keys ``estimate``, ``ci95`` (a two-element list), ``method``, ``residual_rms``, ``true``.
+        """
         return {
             "estimate": self.value,
             "ci95": list(self.ci95),
@@ -48,7 +73,37 @@ def _ci(res: Any, dof: int) -> NDArray[np.float64]:
 def arm_model(
     J: float, c: float, f: NDArray[np.float64], dt: float, *, lag: float = 0.0, delay: int = 0
 ) -> NDArray[np.complex128]:
-    """Frequency response of the ZOH-sampled ``1/(J s^2 + c s)`` times ``1/(lag s + 1)`` and ``z^-delay``."""
+    """Frequency response of the ZOH-sampled ``1/(J s^2 + c s)`` times ``1/(lag s + 1)`` and ``z^-delay``.
+
+    The model of the arm with the pendulum removed, torque to angle (docs/identification.md section 3).
+
+    Parameters
+    ----------
+    J : float
+        Arm inertia about the motor axis [kg m^2].
+    c : float
+        Viscous friction of the arm [N m s/rad].
+    f : ndarray, shape (K,)
+        Frequencies [Hz].
+    dt : float
+        Sample time of the zero-order hold [s].
+    lag : float
+        Time constant of the first-order actuator lag [s] (0: none).
+    delay : int
+        Computation delay [samples].
+
+    Returns
+    -------
+    ndarray of complex, shape (K,)
+        ``G(exp(2 pi j f dt))`` [rad/(N m)].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> G = arm_model(1e-3, 1e-3, np.array([0.1]), 1e-3)
+    >>> bool(np.isclose(G[0], 1 / (1e-3 * (0.2j * np.pi) ** 2 + 1e-3 * 0.2j * np.pi), rtol=1e-3))
+    True
+    """
     num = np.array([1.0])
     den = np.polymul([J, c, 0.0], [lag, 1.0]) if lag > 0 else np.array([J, c, 0.0])
     nz, dz, _ = cont2discrete((num, den), dt, method="zoh")
@@ -65,8 +120,33 @@ def fit_arm_frf(
     start: tuple[float, float] | None = None,
     true: tuple[float, float] | None = None,
 ) -> tuple[Estimate, Estimate, NDArray[np.float64]]:
-    """Output-error fit of ``J_arm`` and ``c`` to an arm FRF (pendulum removed); returns both estimates and the
-    normalised residuals ``(G_model - G) / se``."""
+    """Output-error fit of ``J_arm`` and ``c`` to an arm FRF (pendulum removed).
+
+    Weighted nonlinear least squares in frequency (scipy ``least_squares``) of :func:`arm_model` against
+    ``frf.G``, each bin weighted by its standard error (docs/identification.md section 3).
+
+    Parameters
+    ----------
+    frf : FRF
+        The measured arm response (:func:`~furutalab.ident.compression.compress`).
+    lag : float
+        Known actuator lag time constant [s].
+    delay : int
+        Known computation delay [samples].
+    start : tuple of float, optional
+        Initial ``(J_arm [kg m^2], c [N m s/rad])``. By default a Levy-type linear fit of ``1/G``.
+    true : tuple of float, optional
+        True ``(J_arm, c)`` to carry into the estimates (a simulated rig).
+
+    Returns
+    -------
+    J_arm : Estimate
+        Arm inertia [kg m^2] with its 95 % interval from the Jacobian.
+    c : Estimate
+        Viscous friction [N m s/rad].
+    residuals : ndarray, shape (2 K,)
+        Normalised residuals ``(G_model - G) / se``, real parts then imaginary parts.
+    """
     G, se = frf.G, np.maximum(frf.se, 1e-12 * np.abs(frf.G))
     if start is None:  # Levy-type linear start: 1/G = J s^2 + c s (biased by noise, only a start)
         s = 2j * np.pi * frf.f
@@ -100,7 +180,34 @@ def fit_arm_frf(
 def fit_staircase(
     v: NDArray[np.float64], tau: NDArray[np.float64], *, true: tuple[float, float] | None = None
 ) -> tuple[Estimate, Estimate, NDArray[np.float64]]:
-    """Least squares ``tau = T_c sgn(v) + c v`` over the staircase levels (Fig. 3)."""
+    """Least squares ``tau = T_c sgn(v) + c v`` over the staircase levels (Fig. 3).
+
+    Parameters
+    ----------
+    v : array_like, shape (L,)
+        Steady arm speed of each level [rad/s].
+    tau : array_like, shape (L,)
+        Mean torque holding that speed [N m].
+    true : tuple of float, optional
+        True ``(T_c, c)`` to carry into the estimates (a simulated rig).
+
+    Returns
+    -------
+    T_c : Estimate
+        Coulomb friction [N m] with its 95 % interval.
+    c : Estimate
+        Viscous friction [N m s/rad].
+    residuals : ndarray, shape (L,)
+        ``tau - T_c sgn(v) - c v`` [N m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v = np.array([-2.0, -1.0, 1.0, 2.0])
+    >>> T_c, c, r = fit_staircase(v, 0.01 * np.sign(v) + 0.002 * v)
+    >>> round(T_c.value, 6), round(c.value, 6)
+    (0.01, 0.002)
+    """
     vv, tt = np.asarray(v, float), np.asarray(tau, float)
     A = np.column_stack([np.sign(vv), vv])
     x, *_ = np.linalg.lstsq(A, tt, rcond=None)
@@ -125,7 +232,25 @@ def fit_staircase(
 
 
 def identify_params(estimates: dict[str, Estimate], known: PendulumParams) -> PendulumParams:
-    """Assemble a :class:`PendulumParams` from the fitted J_arm, c, J_pen, b_p and the measured m, R, l, g."""
+    """Assemble a :class:`PendulumParams` from the fitted J_arm, c, J_pen, b_p and the measured m, R, l, g.
+
+    Parameters
+    ----------
+    estimates : dict of str to Estimate
+        Must hold ``J_arm``, ``c``, ``J_pen`` and ``b_p``; other entries are ignored.
+    known : PendulumParams
+        The parameters measured directly (masses, lengths, gravity); the four fitted fields are replaced.
+
+    Returns
+    -------
+    PendulumParams
+        ``known`` with the fitted values.
+
+    Raises
+    ------
+    ParameterError
+        When one of the four estimates is missing.
+    """
     need = ("J_arm", "c", "J_pen", "b_p")
     missing = [k for k in need if k not in estimates]
     if missing:
