@@ -27,9 +27,36 @@ def run_staircase(
     ti: float = 0.2,
     seed: int = 0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], Recording]:
-    """Friction staircase (docs/identification.md), pendulum removed: a PI velocity loop (K_p [N m s/rad], T_i [s])
-    holds each level for ``hold`` s; returns the speed (the slope of the measured arm angle) and the mean torque
-    over the last half of each level (:func:`staircase_from_recording`), and the recording."""
+    """Run the friction staircase (Fig. 3) on a simulated rig with the pendulum removed.
+
+    A PI velocity loop holds each speed level for ``hold`` s at 1 kHz (docs/identification.md section 4); the
+    speed (the slope of the measured arm angle) and the mean torque over the last half of each level come from
+    :func:`staircase_from_recording`, the same estimator as for a recording file.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`): its parameters and hardware effects.
+    levels : sequence of float
+        Speed set points, in order [rad/s].
+    hold : float
+        Time per level [s].
+    kp : float
+        Proportional gain of the velocity loop [N m s/rad].
+    ti : float
+        Integral time of the velocity loop [s].
+    seed : int
+        Seed of the simulated sensor noise.
+
+    Returns
+    -------
+    v : ndarray, shape (len(levels),)
+        Measured speed per level [rad/s].
+    tau : ndarray, shape (len(levels),)
+        Mean torque command per level [N m].
+    recording : Recording
+        The commands and encoder angles, with metadata ``dt``, ``hold_s`` and ``levels``.
+    """
     from furutalab.control.controllers import velocity_staircase
     from furutalab.plant.rig import Rig
     from furutalab.sim.simulate import Scenario, simulate
@@ -52,8 +79,25 @@ def run_staircase(
 
 
 def staircase_from_recording(rec: Recording) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Per-level mean speed (slope of theta over the second half of each level) and mean torque from a
-    staircase recording (metadata ``hold_s`` and ``levels``)."""
+    """Per-level speed and mean torque from a friction staircase recording.
+
+    Parameters
+    ----------
+    rec : Recording
+        The staircase, with metadata ``hold_s`` (time per level [s]) and ``levels`` (their number).
+
+    Returns
+    -------
+    v : ndarray, shape (levels,)
+        Speed per level [rad/s]: the slope of a line through theta over the second half of the level.
+    tau : ndarray, shape (levels,)
+        Mean torque command over the same window [N m].
+
+    Raises
+    ------
+    ParameterError
+        When ``hold_s`` or ``levels`` is missing, or a level's second half holds fewer than 3 samples.
+    """
     try:
         hold, n = float(rec.meta["hold_s"]), int(rec.meta["levels"])
     except KeyError as exc:
@@ -84,8 +128,26 @@ def _commands(result: Any, rig: Any) -> NDArray[np.float64]:
 
 
 def run_tsp(rig: Any, excitation: TSP, *, bias: float, seed: int = 0) -> Recording:
-    """Apply a TSP (plus a constant bias torque) to the rig with the pendulum removed; returns the recording
-    (the commands, and the encoder angles) with the excitation's settings as metadata."""
+    """Apply a TSP plus a constant bias torque to a simulated rig with the pendulum removed.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`): its parameters and hardware effects.
+    excitation : TSP
+        The excitation (:func:`~furutalab.ident.compression.tsp`), played at its ``dt``.
+    bias : float
+        Constant torque added to it [N m], so the arm turns one way (docs/identification.md section 2).
+    seed : int
+        Seed of the simulated sensor noise.
+
+    Returns
+    -------
+    Recording
+        ``periods * n`` samples of the torque commands (as logged before the computation delay) and the
+        encoder angles, with metadata ``dt``, ``period_samples``, ``periods``, ``band_lo_hz``, ``band_hi_hz``,
+        ``bias_nm``, ``actuator_lag_s`` and ``delay_samples``.
+    """
     from furutalab.plant.rig import Rig
     from furutalab.sim.simulate import Scenario, simulate
 
@@ -121,7 +183,24 @@ def run_tsp(rig: Any, excitation: TSP, *, bias: float, seed: int = 0) -> Recordi
 
 
 def run_free_oscillation(rig: Any, *, delta0: float = 0.1, t_final: float = 20.0, seed: int = 0) -> Recording:
-    """Release the hanging pendulum from ``delta0`` rad with the arm locked; record the encoders."""
+    """Release the hanging pendulum from ``delta0`` rad with the arm locked; record the encoders.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`): its parameters and hardware effects.
+    delta0 : float
+        Initial angle from the hanging rest [rad].
+    t_final : float
+        Length of the recording [s].
+    seed : int
+        Seed of the simulated sensor noise.
+
+    Returns
+    -------
+    Recording
+        Zero torque, the arm and pendulum angles [rad] (phi near pi: hanging) at 1 kHz, metadata ``dt``.
+    """
     from furutalab.plant.rig import Rig
     from furutalab.sim.simulate import Scenario, simulate
 
@@ -139,7 +218,27 @@ def run_free_oscillation(rig: Any, *, delta0: float = 0.1, t_final: float = 20.0
 
 
 def frf_from_recording(rec: Recording, *, excitation: TSP | None = None) -> FRF:
-    """Compress a TSP recording (settings from its metadata)."""
+    """Compress a TSP recording into the arm's FRF (settings from its metadata).
+
+    Parameters
+    ----------
+    rec : Recording
+        A TSP recording with metadata ``period_samples``, ``periods`` and ``dt``.
+    excitation : TSP, optional
+        The excitation played, whose excited bins are used; by default they are found from the torque's
+        spectrum (:func:`~furutalab.ident.compression.compress`).
+
+    Returns
+    -------
+    FRF
+        Arm angle over torque [rad/(N m)] on the excited bins.
+
+    Raises
+    ------
+    ParameterError
+        When a setting is missing, the torque or arm angle is constant, or the settings do not give two
+        periods of at least 16 samples within the recording.
+    """
     try:
         n, periods, dt = int(rec.meta["period_samples"]), int(rec.meta["periods"]), float(rec.meta["dt"])
     except KeyError as exc:
@@ -163,7 +262,25 @@ def frf_from_recording(rec: Recording, *, excitation: TSP | None = None) -> FRF:
 
 @dataclass(frozen=True)
 class Identification:
-    """Results of :func:`identify_rig`: estimates by name, the recordings, the FRF and the staircase."""
+    """Results of :func:`identify_rig`: estimates by name, the recordings, the FRF and the staircase.
+
+    Attributes
+    ----------
+    estimates : dict of str to Estimate
+        ``J_arm``, ``c`` (from the FRF), ``T_c``, ``c_staircase`` (from the staircase), ``J_pen``, ``b_p``.
+    frf : FRF
+        The compressed arm response.
+    staircase : tuple of ndarray
+        ``(v [rad/s], tau [N m])`` per staircase level.
+    recordings : dict of str to Recording
+        ``"staircase"``, ``"tsp"`` and ``"free_oscillation"``.
+    params : PendulumParams
+        The rig's parameters with the fitted ``J_arm``, ``c``, ``J_pen``, ``b_p``.
+    lag : float
+        Actuator lag used in the FRF fit [s].
+    delay : int
+        Computation delay used in the FRF fit [samples].
+    """
 
     estimates: dict[str, Estimate]
     frf: FRF
@@ -174,11 +291,41 @@ class Identification:
     delay: int
 
     def table(self) -> str:
+        """The estimates as a text table.
+
+        Returns
+        -------
+        str
+            :func:`~furutalab.ident.recording.estimates_summary` of all estimates.
+        """
         return estimates_summary(list(self.estimates.values()))
 
 
 def identify_frf(rec: Recording, *, true: tuple[float, float] | None = None) -> tuple[Estimate, Estimate, FRF]:
-    """J_arm and c from a TSP recording (its metadata gives the actuator lag and delay)."""
+    """J_arm and c from a TSP recording (its metadata gives the actuator lag and delay).
+
+    Parameters
+    ----------
+    rec : Recording
+        A TSP recording (see :func:`frf_from_recording`); ``actuator_lag_s`` [s] and ``delay_samples``
+        default to 0 when absent.
+    true : tuple of float, optional
+        True ``(J_arm, c)`` to carry into the estimates.
+
+    Returns
+    -------
+    J_arm : Estimate
+        Arm inertia [kg m^2].
+    c : Estimate
+        Viscous arm friction [N m s/rad].
+    frf : FRF
+        The compressed response the fit used.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`frf_from_recording`.
+    """
     frf = frf_from_recording(rec)
     lag = float(rec.meta.get("actuator_lag_s", 0.0))
     delay = int(rec.meta.get("delay_samples", 0))
@@ -189,9 +336,28 @@ def identify_frf(rec: Recording, *, true: tuple[float, float] | None = None) -> 
 def fit_pendulum_viscous(
     rec: Recording, rig: Any, *, true: tuple[float, float] | None = None
 ) -> tuple[Estimate, Estimate]:
-    """``J_pen`` and ``b_p`` from a free-oscillation recording of furutalab's format (arm locked), by output
-    error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing; the simulated
-    rig's m, l, g are exact)."""
+    """``J_pen`` and ``b_p`` from a free-oscillation recording of furutalab's format (arm locked).
+
+    By output error through the simulated rig (:func:`furutalab.ident.realfits.fit_pendulum`, viscous bearing;
+    the simulated rig's m, l, g are exact).
+
+    Parameters
+    ----------
+    rec : Recording
+        The free oscillation (:func:`run_free_oscillation`); its pendulum angle is taken from the nearest
+        multiple of pi to its median.
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`): its parameters and hardware effects.
+    true : tuple of float, optional
+        True ``(J_pen, b_p)`` to carry into the estimates.
+
+    Returns
+    -------
+    J_pen : Estimate
+        Pendulum inertia about its pivot [kg m^2].
+    b_p : Estimate
+        Viscous bearing friction [N m s/rad].
+    """
     import dataclasses
 
     from furutalab.ident.realfits import fit_pendulum, free_oscillation_recording
@@ -205,8 +371,28 @@ def fit_pendulum_viscous(
 
 
 def identify_rig(rig: Any, *, seed: int = 0, kind: Literal["lin", "log"] = "log", v0: float = 3.0) -> Identification:
-    """The whole procedure on a (simulated) rig: staircase -> T_c, c; TSP with bias -> J_arm, c; free
-    oscillation -> J_pen, b_p. Estimates carry the true values of the simulated rig for comparison."""
+    """Identify a simulated rig: staircase -> T_c, c; TSP with bias -> J_arm, c; free oscillation -> J_pen, b_p.
+
+    The paper's signal compression identification (Table 1, Fig. 3) as docs/identification.md describes it.
+    Estimates carry the true values of the simulated rig for comparison.
+
+    Parameters
+    ----------
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`): its parameters and hardware effects.
+    seed : int
+        Seed of the staircase's noise; the TSP and free oscillation use ``seed + 1`` and ``seed + 2``.
+    kind : {"lin", "log"}
+        The TSP's group delay (:func:`~furutalab.ident.compression.tsp`; peak 0.5 N m for ``"lin"``, 1 N m
+        for ``"log"``).
+    v0 : float
+        Arm speed the bias torque ``T_c + c v0`` holds during the TSP [rad/s].
+
+    Returns
+    -------
+    Identification
+        The six estimates, the identified parameters, the FRF, the staircase and the three recordings.
+    """
     p = rig.params
     fr = rig.hardware.friction
     T_true = None if fr is None else fr.T_c
