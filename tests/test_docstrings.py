@@ -40,7 +40,6 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 # (test_pending_modules_still_have_gaps): once it passes, its entry must go.
 PENDING = {
     # ident/ (#29)
-    "furutalab.ident.oe",
     "furutalab.ident.realfits",
     "furutalab.ident.replay",
 }

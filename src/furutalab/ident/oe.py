@@ -39,7 +39,25 @@ MAX_CONDITION = 1e5
 
 @dataclass(frozen=True)
 class Param:
-    """A parameter of an output-error fit: start value, bounds, and the datasheet value it falls back to."""
+    """A parameter of an output-error fit: start value, bounds, and the datasheet value it falls back to.
+
+    Attributes
+    ----------
+    name : str
+        The name ``resid`` looks it up by (e.g. a :class:`~furutalab.plant.params.PendulumParams` field).
+    start : float
+        Initial value (clipped into ``[lower, upper]``), in the parameter's unit.
+    lower : float
+        Lower bound of the search.
+    upper : float
+        Upper bound of the search.
+    datasheet : float or None
+        The value it is fixed at when the recording cannot separate it from others; None: never fixed.
+    unit : str
+        Its unit, for reports (e.g. ``"kg m^2"``).
+    physical : tuple of float
+        The physical bounds of the quantity ``(low, high)``; the bootstrap draws stay inside them.
+    """
 
     name: str
     start: float
@@ -53,7 +71,35 @@ class Param:
 
 @dataclass(frozen=True)
 class OEFit:
-    """The result of :func:`fit_output_error`."""
+    """The result of :func:`fit_output_error`.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The free parameters (those not fixed), in the order of ``x``.
+    x : ndarray, shape (p,)
+        Their estimates.
+    cov : ndarray, shape (p, p)
+        Their covariance, from the bootstrap draws.
+    residuals : ndarray, shape (n,)
+        ``resid`` at the solution (weighted simulated minus recorded).
+    kappa : float
+        The residuals' integrated autocorrelation ``1 + 2 sum rho_k`` (:func:`autocorrelation_factor`).
+    condition : float
+        Condition number of the column-scaled Jacobian at the solution.
+    fixed : dict of str to float
+        Parameters held fixed: those passed as fixed and those fixed at their datasheet value.
+    notes : tuple of str
+        What the identifiability checks found and did, one sentence each.
+    method : str
+        Name of the fit, carried into the estimates.
+    unidentified : tuple of str
+        The parameters fixed at their datasheet value because the data could not separate them.
+    draws : ndarray, shape (n_boot, p)
+        Block-bootstrap draws of the free parameters.
+    physical : tuple of tuple of float
+        The physical bounds of the free parameters.
+    """
 
     names: tuple[str, ...]
     x: NDArray[np.float64]
@@ -72,17 +118,43 @@ class OEFit:
 
     @property
     def correlation(self) -> NDArray[np.float64]:
+        """The correlation matrix of the free parameters, shape (p, p)."""
         sd = np.sqrt(np.maximum(np.diag(self.cov), 1e-300))
         return self.cov / np.outer(sd, sd)
 
     @property
     def rss(self) -> float:
+        """The residual sum of squares at the solution."""
         return float(self.residuals @ self.residuals)
 
     def value(self, name: str) -> float:
+        """The value of a parameter, free or fixed.
+
+        Parameters
+        ----------
+        name : str
+            The parameter.
+
+        Returns
+        -------
+        float
+            Its estimate, or the value it was fixed at.
+        """
         return float(self.fixed[name]) if name in self.fixed else float(self.x[self.names.index(name)])
 
     def estimates(self, true: dict[str, float] | None = None) -> dict[str, Estimate]:
+        """The free parameters as estimates with their 95 % bootstrap percentile intervals.
+
+        Parameters
+        ----------
+        true : dict of str to float, optional
+            True values to carry into the estimates, by name.
+
+        Returns
+        -------
+        dict of str to Estimate
+            One per free parameter, keyed by name; ``residual_rms`` is that of ``residuals``.
+        """
         rms = float(np.sqrt(np.mean(self.residuals**2)))
         out = {}
         for i, n in enumerate(self.names):
@@ -91,17 +163,44 @@ class OEFit:
         return out
 
     def draw(self, name: str) -> NDArray[np.float64]:
-        """The bootstrap draws of one parameter (a fixed one repeated)."""
+        """The bootstrap draws of one parameter (a fixed one repeated).
+
+        Parameters
+        ----------
+        name : str
+            The parameter, free or fixed.
+
+        Returns
+        -------
+        ndarray, shape (n_boot,)
+            Its draws.
+        """
         if name in self.fixed:
             return np.full(self.draws.shape[0], float(self.fixed[name]))
         return self.draws[:, self.names.index(name)]
 
     def bic(self) -> float:
-        """Bayesian information criterion on the effective sample size ``n / kappa``."""
+        """Bayesian information criterion on the effective sample size ``n / kappa``.
+
+        Returns
+        -------
+        float
+            ``m log(rss / n) + p log(m)`` with ``m = n / kappa``, ``p`` the number of free parameters
+            (lower is better).
+        """
         n = self.residuals.size / self.kappa
         return float(n * np.log(self.rss / self.residuals.size) + len(self.names) * np.log(n))
 
     def to_dict(self) -> dict[str, Any]:
+        """The fit as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            Keys ``estimates`` (name to :meth:`Estimate.to_dict`), ``fixed_from_datasheet``, ``correlation``
+            (``names`` and ``matrix``), ``condition_number``, ``autocorrelation_factor``, ``residual_rms``,
+            ``notes``.
+        """
         est = {k: v.to_dict() for k, v in self.estimates().items()}
         return {
             "estimates": est,
@@ -115,8 +214,22 @@ class OEFit:
 
 
 def autocorrelation_factor(r: NDArray[np.float64], max_lag: int = 2000) -> float:
-    """``kappa = 1 + 2 sum rho_k`` of a residual sequence, summed over the initial positive run of ``rho_k``
-    (>= 1).
+    """The integrated autocorrelation ``kappa = 1 + 2 sum rho_k`` of a residual sequence (>= 1).
+
+    The sum runs over the initial positive run of the autocorrelation ``rho_k``; ``n / kappa`` is the effective
+    number of independent samples.
+
+    Parameters
+    ----------
+    r : array_like, shape (n,)
+        The residuals.
+    max_lag : int
+        Largest lag summed.
+
+    Returns
+    -------
+    float
+        ``kappa``: 1 for white residuals; 1 also when ``r`` is constant.
 
     Examples
     --------
@@ -173,9 +286,31 @@ def fit_output_error(
     method: str = "output error",
     segments: Sequence[int] | None = None,
 ) -> OEFit:
-    """Fit ``params`` so that ``resid(values)`` (weighted sim - recorded) is least; fix from the datasheet any
-    parameter that the data cannot separate; intervals by a residual block bootstrap within each of
-    ``segments`` (the lengths of the recordings whose residuals ``resid`` concatenates; default one).
+    """Output-error least squares of ``params``, fixing at the datasheet what the data cannot separate.
+
+    ``resid(values)`` (weighted simulated minus recorded) is minimised by :func:`scipy.optimize.least_squares`.
+    While two estimates correlate beyond ``|r| > 0.99`` or the column-scaled Jacobian's condition number
+    exceeds 1e5, one parameter of the group that has a datasheet value is fixed there and the fit repeated.
+    Intervals come from a residual block bootstrap within each recording (:mod:`furutalab.ident.uncertainty`).
+
+    Parameters
+    ----------
+    resid : callable
+        ``resid(values) -> ndarray``: the weighted residuals for a dict of parameter values (free and fixed).
+    params : sequence of Param
+        The free parameters.
+    fixed : dict of str to float, optional
+        Values passed to ``resid`` but not fitted.
+    method : str
+        Name of the fit, carried into the estimates.
+    segments : sequence of int, optional
+        Lengths of the recordings whose residuals ``resid`` concatenates, so each is bootstrapped on its own;
+        default one recording.
+
+    Returns
+    -------
+    OEFit
+        The estimates, draws, diagnostics and notes on what was fixed.
 
     Examples
     --------
@@ -249,9 +384,28 @@ def propagate(
     *,
     step: float = 1e-4,
 ) -> OEFit:
-    """``fit`` with the uncertainty of quantities it held fixed carried into its draws: ``nuisance`` maps each
-    fixed name to draws of it (as many as ``fit.draws`` has rows, paired row by row); the fit's parameters move
-    with them by the linearisation ``dx = -J_x^+ J_n dn`` of ``resid`` (finite differences, relative ``step``)."""
+    """Carry the uncertainty of quantities a fit held fixed into its draws.
+
+    The fit's parameters move with the nuisance draws by the linearisation ``dx = -J_x^+ J_n dn`` of
+    ``resid`` (finite differences), kept inside their physical bounds.
+
+    Parameters
+    ----------
+    fit : OEFit
+        The fit, whose ``fixed`` holds every name of ``nuisance``.
+    resid : callable
+        The residual function the fit minimised (``resid(values) -> ndarray``).
+    nuisance : dict of str to ndarray
+        Draws of each fixed quantity, each shape ``(n_boot,)`` (as many as ``fit.draws`` has rows, paired row
+        by row).
+    step : float
+        Relative finite-difference step.
+
+    Returns
+    -------
+    OEFit
+        ``fit`` with the shifted draws and their covariance; the point estimates are unchanged.
+    """
     point = {**fit.fixed, **dict(zip(fit.names, fit.x.tolist(), strict=True))}
     r0 = resid(point)
 
