@@ -41,7 +41,6 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 PENDING = {
     # ident/ (#29)
     "furutalab.ident.realfits",
-    "furutalab.ident.replay",
 }
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)

@@ -47,21 +47,76 @@ COUNT = 2 * np.pi / COUNTS
 
 @dataclass(frozen=True)
 class Window:
-    """The stretch of a recording that a fit and a replay use: samples ``i0 .. i1 - 1``."""
+    """The stretch of a recording that a fit and a replay use: samples ``i0 .. i1 - 1``.
+
+    Attributes
+    ----------
+    i0 : int
+        First sample.
+    i1 : int
+        One past the last sample.
+    """
 
     i0: int
     i1: int
 
     def t(self, rec: QuarcRecording) -> NDArray[np.float64]:
+        """The window's time axis, from 0.
+
+        Parameters
+        ----------
+        rec : QuarcRecording
+            The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+
+        Returns
+        -------
+        ndarray, shape (i1 - i0,)
+            Time since sample ``i0`` [s].
+        """
         return rec.t[self.i0 : self.i1] - rec.t[self.i0]
 
     def take(self, rec: QuarcRecording, name: str) -> NDArray[np.float64]:
+        """One channel of a recording over the window.
+
+        Parameters
+        ----------
+        rec : QuarcRecording
+            The recording.
+        name : str
+            The channel (a key of ``rec.data``, e.g. ``"theta"``).
+
+        Returns
+        -------
+        ndarray, shape (i1 - i0,)
+            Its samples, in SI units.
+        """
         return rec.data[name][self.i0 : self.i1]
 
 
 def peaks(x: NDArray[np.float64], band: float = 1.5 * COUNT) -> NDArray[np.intp]:
-    """Index of the largest |x| in each swing: the stretches between sign changes of x, where a sign change
-    needs |x| past ``band`` (so that encoder steps near zero do not split a swing)."""
+    """Index of the largest ``|x|`` in each swing of an oscillation about 0.
+
+    A swing is a stretch between sign changes of ``x``, where a sign change needs ``|x|`` past ``band`` (so that
+    encoder steps near zero do not split a swing).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,)
+        The signal, centred on its rest [rad].
+    band : float
+        Dead band around 0 [same unit as ``x``]; default 1.5 encoder counts.
+
+    Returns
+    -------
+    ndarray of int
+        One sample index per swing, in order (empty when ``x`` never leaves the band).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> peaks(np.sin(np.linspace(0, 4 * np.pi, 400)), band=0.1).size
+    4
+    """
     side = np.where(x > band, 1, np.where(x < -band, -1, 0))
     nz = np.nonzero(side)[0]
     if nz.size == 0:
@@ -143,7 +198,27 @@ def _pulse_window(rec: QuarcRecording) -> Window:
 
 
 def release(rec: QuarcRecording) -> Window:
-    """The stretch of a recording to fit: from the release (or the pulse) to the end of the motion."""
+    """The stretch of a recording to fit: from the release (or the pulse) to the end of the motion.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+
+    Returns
+    -------
+    Window
+        Free oscillation: from the release (the largest swing of the decaying envelope) to the last swing
+        larger than 4 encoder counts. Cable return: from the last sample held at the largest angle to the end.
+        Voltage pulse: from the sample before the voltage first exceeds 0.1 V to the end.
+
+    Raises
+    ------
+    ParameterError
+        When no release is found (a free oscillation with fewer than two swings past 4 counts or fewer than 4
+        swings after the release; a cable return that never comes back 10 counts or lasts under 1 s after the
+        release; a pulse whose voltage is zero throughout).
+    """
     return {"free-oscillation": _free_window, "cable-return": _cable_window, "voltage-pulse": _pulse_window}[rec.kind](
         rec
     )
@@ -154,17 +229,50 @@ MAX_LAG = 5
 
 
 def motor_regression(rec: QuarcRecording, lag: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The design ``[I(k), theta'(k)]`` and the voltage ``V(k - lag)`` that it answers."""
+    """The design ``[I(k), theta'(k)]`` and the voltage ``V(k - lag)`` that it answers.
+
+    The regression ``V(k - lag) = R_m I(k) + k_m theta'(k)`` of a voltage pulse (:func:`motor_lag`).
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A voltage-pulse recording (channels ``Vm``, ``Im``, ``theta_dot``).
+    lag : int
+        Input-to-output lag [samples], ``>= 0``.
+
+    Returns
+    -------
+    A : ndarray, shape (N - lag, 2)
+        Columns current [A] and arm rate [rad/s] from sample ``lag`` on.
+    V : ndarray, shape (N - lag,)
+        Voltage [V] up to sample ``N - lag - 1``.
+    """
     V, I, w = rec.data["Vm"], rec.data["Im"], rec.data["theta_dot"]
     n = V.size - lag
     return np.column_stack([I[lag:], w[lag:]]), V[:n]
 
 
 def motor_lag(rec: QuarcRecording, max_lag: int = MAX_LAG) -> tuple[int, dict[int, float]]:
-    """The input-to-output lag of a voltage pulse [samples]: the ``lag`` for which ``V(k - lag) = R_m I(k) +
-    k_m theta'(k)`` leaves the least residual RMS [V], and that RMS for every lag tried (0 .. ``max_lag``).
-    A sampled current answers the voltage written one sample earlier (the amplifier's output is held for a
-    sample), so a rig read and written in the same loop shows a lag of one."""
+    """The input-to-output lag of a voltage pulse [samples], by least squares over the lags tried.
+
+    The ``lag`` for which ``V(k - lag) = R_m I(k) + k_m theta'(k)`` leaves the least residual RMS. A sampled
+    current answers the voltage written one sample earlier (the amplifier's output is held for a sample), so a
+    rig read and written in the same loop shows a lag of one.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A voltage-pulse recording (channels ``Vm``, ``Im``, ``theta_dot``).
+    max_lag : int
+        Largest lag tried [samples].
+
+    Returns
+    -------
+    lag : int
+        The best lag [samples].
+    rms : dict of int to float
+        Residual RMS [V] for every lag ``0 .. max_lag``.
+    """
     rms = {}
     for lag in range(max_lag + 1):
         A, V = motor_regression(rec, lag)
@@ -174,9 +282,24 @@ def motor_lag(rec: QuarcRecording, max_lag: int = MAX_LAG) -> tuple[int, dict[in
 
 
 def input_volts(rec: QuarcRecording, w: Window) -> NDArray[np.float64] | None:
-    """The recorded voltage over window ``w`` (None for a recording without input). It drives the simulated
-    rig as recorded: the simulator holds sample ``k``'s input over the step to ``k + 1`` and reports the
-    current at ``k + 1``, which is the one-sample lag :func:`motor_lag` finds in the recordings."""
+    """The recorded voltage over window ``w``, the input of a replay (None for a recording without input).
+
+    It drives the simulated rig as recorded: the simulator holds sample ``k``'s input over the step to ``k + 1``
+    and reports the current at ``k + 1``, which is the one-sample lag :func:`motor_lag` finds in the
+    recordings.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    w : Window
+        The samples used (:func:`release`).
+
+    Returns
+    -------
+    ndarray, shape (w.i1 - w.i0,), or None
+        ``Vm`` [V] for a voltage pulse, else None.
+    """
     return w.take(rec, "Vm") if rec.kind == "voltage-pulse" else None
 
 
@@ -195,7 +318,28 @@ def _plant(kind: str, rig: Rig) -> Rig:
 def simulate_kind(
     kind: str, rig: Rig, t_final: float, dt: float, x0: Any, volts: NDArray[np.float64] | None = None
 ) -> Any:
-    """Simulate one experiment kind on ``rig`` (the table above); returns the :class:`SimResult`."""
+    """Simulate one experiment kind on ``rig`` (the module's table: plant, input and start per kind).
+
+    Parameters
+    ----------
+    kind : {"free-oscillation", "cable-return", "voltage-pulse"}
+        The experiment, which sets the plant (arm locked, amplifier disabled, or voltage amplifier).
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`).
+    t_final : float
+        Length of the simulation [s].
+    dt : float
+        Sample time [s].
+    x0 : tuple of float
+        Start state ``(theta, phi, theta_dot, phi_dot)`` [rad, rad, rad/s, rad/s], ``phi = pi`` hanging.
+    volts : ndarray, optional
+        Motor voltage per sample [V] (converted to the current command ``V K_t / R_a``); None: no input.
+
+    Returns
+    -------
+    SimResult
+        The :func:`furutalab.sim.simulate.simulate` result.
+    """
     from furutalab.control.controllers import playback
     from furutalab.plant.rig import min_substeps
     from furutalab.sim.simulate import Scenario, simulate
@@ -211,8 +355,25 @@ def simulate_kind(
 
 
 def simulate_window(rec: QuarcRecording, rig: Rig, w: Window, x0: Any) -> dict[str, NDArray[np.float64]]:
-    """The simulated counterparts of ``rec``'s channels over window ``w`` on ``rig``, from state ``x0``, with
-    the recorded input (:func:`input_volts`)."""
+    """Simulate ``rec``'s channels over window ``w`` on ``rig`` from ``x0``, with the recorded input.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`).
+    w : Window
+        The samples used (:func:`release`).
+    x0 : tuple of float
+        Start state ``(theta, phi, theta_dot, phi_dot)`` [rad, rad, rad/s, rad/s], ``phi = pi`` hanging.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Each shape ``(w.i1 - w.i0,)``: ``alpha`` [rad] from the hanging rest (free oscillation), or ``theta``
+        [rad] and, for a voltage pulse, ``Im`` [A]; angles without encoder rounding.
+    """
     t = w.t(rec)
     r = simulate_kind(rec.kind, rig, float(t[-1]), rec.dt, x0, input_volts(rec, w))
     return {k: v[: t.size] for k, v in channels(rec.kind, r, _plant(rec.kind, rig).hardware).items()}
@@ -226,7 +387,19 @@ def start_state(rec: QuarcRecording, w: Window) -> tuple[float, float, float, fl
 
 
 def fit_percent(y: NDArray[np.float64], y_hat: NDArray[np.float64]) -> float:
-    """``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` [%] (100: a perfect fit; 0: no better than the mean).
+    """The fit ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` [%] (100: a perfect fit; 0: no better than the mean).
+
+    Parameters
+    ----------
+    y : ndarray, shape (N,)
+        Recorded channel.
+    y_hat : ndarray, shape (N,)
+        Simulated channel.
+
+    Returns
+    -------
+    float
+        The fit [%]; NaN when ``y`` is constant.
 
     Examples
     --------
@@ -242,7 +415,25 @@ def fit_percent(y: NDArray[np.float64], y_hat: NDArray[np.float64]) -> float:
 
 @dataclass(frozen=True)
 class Replay:
-    """A recording replayed in the simulator: the recorded and simulated channels, and their scores."""
+    """A recording replayed in the simulator: the recorded and simulated channels, and their scores.
+
+    Attributes
+    ----------
+    kind : str
+        The experiment kind.
+    rig_name : str
+        Name of the rig it was replayed on, for reports.
+    t : ndarray, shape (N,)
+        Time over the window, from 0 [s].
+    recorded : dict of str to ndarray
+        Recorded channels over the window (``alpha``; ``theta``; or ``theta`` and ``Im``), SI units.
+    simulated : dict of str to ndarray
+        The simulated counterparts, same keys and shapes.
+    fit : dict of str to float
+        :func:`fit_percent` per channel [%].
+    rmse : dict of str to float
+        Root-mean-square error per channel [rad or A].
+    """
 
     kind: str
     rig_name: str
@@ -253,6 +444,13 @@ class Replay:
     rmse: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> str:
+        """A text summary: one line per channel with its fit [%] and RMSE.
+
+        Returns
+        -------
+        str
+            The summary.
+        """
         rows = [f"{self.kind} replayed on {self.rig_name}:"]
         for k in self.recorded:
             unit = "A" if k == "Im" else "rad"
@@ -260,6 +458,13 @@ class Replay:
         return "\n".join(rows)
 
     def to_dict(self) -> dict[str, Any]:
+        """The scores as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``rig``, ``fit_percent`` and ``rmse`` (the last two by channel).
+        """
         return {"kind": self.kind, "rig": self.rig_name, "fit_percent": self.fit, "rmse": self.rmse}
 
 
@@ -274,11 +479,28 @@ def channels(kind: str, r: Any, hw: RigParams) -> dict[str, NDArray[np.float64]]
 
 
 def fitted_start(rec: QuarcRecording, rig: Rig, w: Window) -> tuple[tuple[float, ...], float]:
-    """The start state that best replays ``rec`` on ``rig`` over ``w``, and the pendulum encoder's offset from
-    the hanging rest [rad] (0 for the arm's recordings): output error over the start alone, within the counts
-    the encoder hides (a free oscillation's angle within two counts, its rate within two counts per sample,
-    the offset within three counts; a cable return's angle within a count, its rate within 0.5 rad/s). A
-    voltage pulse starts at rest."""
+    """The start state that best replays ``rec`` on ``rig`` over ``w``, by output error over the start alone.
+
+    The search stays within what the encoder hides: a free oscillation's angle within two counts, its rate
+    within two counts per sample, the offset within three counts; a cable return's angle within a count, its
+    rate within 0.5 rad/s. A voltage pulse starts at rest.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`).
+    w : Window
+        The samples used (:func:`release`).
+
+    Returns
+    -------
+    x0 : tuple of float
+        Start state ``(theta, phi, theta_dot, phi_dot)`` [rad, rad, rad/s, rad/s].
+    offset : float
+        The pendulum encoder's offset from the hanging rest [rad] (0 for the arm's recordings).
+    """
     from furutalab.ident.oe import Param, fit_output_error
 
     if rec.kind == "voltage-pulse":
@@ -314,9 +536,30 @@ def fitted_start(rec: QuarcRecording, rig: Rig, w: Window) -> tuple[tuple[float,
 def replay(
     rec: QuarcRecording, rig: Rig, *, rig_name: str = "rig", window: Window | None = None, start: str = "fitted"
 ) -> Replay:
-    """Replay ``rec`` on ``rig`` with the recorded input from the start state fitted to the recording
-    (``start="fitted"``, :func:`fitted_start`) or from its raw first sample (``"recorded"``); score every
-    channel.
+    """Replay ``rec`` on ``rig`` with the recorded input and score every channel.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    rig : Rig
+        The simulated rig (:class:`furutalab.plant.rig.Rig`).
+    rig_name : str
+        Name of the rig, for reports.
+    window : Window, optional
+        The samples replayed; by default :func:`release`.
+    start : {"fitted", "recorded"}
+        Start from the state fitted to the recording (:func:`fitted_start`) or from its raw first sample.
+
+    Returns
+    -------
+    Replay
+        Recorded and simulated channels over the window with their fit [%] and RMSE.
+
+    Raises
+    ------
+    ParameterError
+        When ``start`` is neither ``"fitted"`` nor ``"recorded"``, or :func:`release` finds no release.
 
     Examples
     --------
