@@ -38,10 +38,7 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 # Modules still owned by other engineers' open branches (issues #25-#31): documented by their owners, then
 # removed from here by the lead after merging. A module listed here must still have an undocumented object
 # (test_pending_modules_still_have_gaps): once it passes, its entry must go.
-PENDING = {
-    # ident/ (#29)
-    "furutalab.ident.realfits",
-}
+PENDING: set[str] = set()
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
 CODES = {"GL08", "SS01", "GL06", "RT01", "YD01", "SS06"}

@@ -86,9 +86,37 @@ START_NAMES = ("alpha_offset", "alpha_start", "rate_start", "theta_start")
 
 @dataclass(frozen=True)
 class KindFit:
-    """The fit of one recording (or of the arm from two): its output-error parts, the model chosen and the
-    held-out fit % of each candidate, the motor's regression, the physical splits, the values a preset takes
-    and where each came from, the consistency checks and the validation of every recording."""
+    """The fit of one recording (or of the arm from two): parts, model chosen, splits, preset values, checks.
+
+    Attributes
+    ----------
+    kind : str
+        The experiment kind (``"free-oscillation"``, ``"cable-return"``, ``"voltage-pulse"``), or ``"arm"``
+        for the arm fitted from a cable return and a voltage pulse together.
+    path : str
+        The recording's file (or files).
+    parts : dict of str to OEFit
+        The output-error fits by name (e.g. ``"free oscillation"``, ``"cable return"``).
+    model : str
+        The model chosen, e.g. ``"viscous bearing friction"``.
+    scores : dict of str to float
+        Held-out fit [%] of each candidate model (empty when no choice was made).
+    extra : dict of str to Estimate
+        The motor's regression (``R_m`` [Ohm], ``k_m`` [V s/rad]) when fitted.
+    derived : dict of str to Estimate
+        The physical splits with datasheet values (e.g. ``G``, ``J_pen`` [kg m^2], ``b_p``, ``T_pen``).
+    preset : dict of str to float
+        The values a rig preset takes from this fit, by :class:`~furutalab.plant.rig.Rig` field.
+    provenance : dict of str to str
+        Where each preset value came from, one sentence each.
+    checks : dict
+        Consistency checks, e.g. the ratios a cable return and a voltage pulse share, compared, and the
+        cross-recording fit %.
+    validation : dict of str to dict
+        Per recording kind, :func:`validate_fit`'s result.
+    auxiliary : dict of str to OEFit
+        Fits made only for a check (not part of the identified model).
+    """
 
     kind: str
     path: str
@@ -105,28 +133,61 @@ class KindFit:
     auxiliary: dict[str, OEFit] = field(default_factory=dict)
 
     def values(self) -> dict[str, float]:
-        """The values a rig preset takes from this fit."""
+        """The values a rig preset takes from this fit.
+
+        Returns
+        -------
+        dict of str to float
+            A copy of ``preset``.
+        """
         return dict(self.preset)
 
     def unidentified(self) -> tuple[str, ...]:
-        """Names fixed at their datasheet values because a recording could not separate them."""
+        """Names fixed at their datasheet values because a recording could not separate them.
+
+        Returns
+        -------
+        tuple of str
+            Over all parts, in order.
+        """
         return tuple(n for f in self.parts.values() for n in f.unidentified)
 
     def identified(self) -> dict[str, Estimate]:
-        """What the recordings identify: the fitted combinations (without the start states) and the motor."""
+        """What the recordings identify: the fitted combinations (without the start states) and the motor.
+
+        Returns
+        -------
+        dict of str to Estimate
+            The parts' estimates except :data:`START_NAMES`, and ``extra``.
+        """
         out = {}
         for f in self.parts.values():
             out.update({k: e for k, e in f.estimates().items() if k not in START_NAMES})
         return {**out, **self.extra}
 
     def estimates(self) -> dict[str, Estimate]:
-        """Every estimate: the identified combinations, the start states, the motor and the splits."""
+        """Every estimate: the identified combinations, the start states, the motor and the splits.
+
+        Returns
+        -------
+        dict of str to Estimate
+            The parts' estimates, ``extra`` and ``derived`` (later ones win on a shared name).
+        """
         out: dict[str, Estimate] = {}
         for f in self.parts.values():
             out.update(f.estimates())
         return {**out, **self.extra, **self.derived}
 
     def to_dict(self) -> dict[str, Any]:
+        """The fit as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``file``, ``model``, ``held_out_fit_percent``, ``parts``, ``auxiliary`` (each
+            :meth:`OEFit.to_dict`), ``motor``, ``derived`` (each :meth:`Estimate.to_dict`), ``checks``,
+            ``validation``.
+        """
         return {
             "kind": self.kind,
             "file": self.path,
@@ -142,7 +203,18 @@ class KindFit:
 
 
 def point(f: OEFit) -> dict[str, float]:
-    """A fit's values, free and fixed, by name."""
+    """A fit's values, free and fixed, by name.
+
+    Parameters
+    ----------
+    f : OEFit
+        The fit.
+
+    Returns
+    -------
+    dict of str to float
+        Every parameter's value (the fixed ones as fixed).
+    """
     return {**f.fixed, **dict(zip(f.names, f.x.tolist(), strict=True))}
 
 
@@ -156,8 +228,25 @@ def predictor(
     x0: Callable[[dict[str, float]], tuple[float, ...]],
     to_rig: Callable[[dict[str, float]], dict[str, float]],
 ) -> Predict:
-    """``predict(values, window)``: the simulated channels of ``rec`` over ``window`` on ``base`` with the
-    rig values ``to_rig(values)``, from ``x0(values)`` (the pendulum angle shifted by ``alpha_offset``)."""
+    """Build ``predict(values, window)``: the simulated channels of ``rec`` over ``window`` on ``base``.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    base : Rig
+        The rig the values are applied to (:func:`furutalab.plant.rig.apply_values`).
+    x0 : callable
+        ``x0(values)``: the start state ``(theta, phi, theta_dot, phi_dot)`` [rad, rad, rad/s, rad/s].
+    to_rig : callable
+        ``to_rig(values)``: the rig values (by :class:`~furutalab.plant.rig.Rig` field) of a fit's values.
+
+    Returns
+    -------
+    callable
+        ``predict(values, window) -> {channel: ndarray}`` (:func:`furutalab.ident.replay.simulate_window`), the
+        pendulum angle ``alpha`` shifted by ``values["alpha_offset"]`` when present.
+    """
 
     def predict(v: dict[str, float], w: Window) -> dict[str, NDArray[np.float64]]:
         sim = simulate_window(rec, apply(base, to_rig(v)), w, x0(v))
@@ -171,7 +260,25 @@ def predictor(
 def weighted(
     rec: QuarcRecording, predict: Predict, channels: dict[str, float], w: Window
 ) -> Callable[[dict[str, float]], NDArray[np.float64]]:
-    """The residual ``(simulated - recorded) / weight`` of each channel over ``w``, concatenated."""
+    """The residual ``(simulated - recorded) / weight`` of each channel over ``w``, concatenated.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    predict : callable
+        ``predict(values, window) -> {channel: ndarray}``, the simulated channels (:func:`predictor`).
+    channels : dict of str to float
+        The channels fitted and their weights (e.g. ``{"theta": COUNT}``, one encoder count [rad]).
+    w : Window
+        The samples used (:func:`furutalab.ident.replay.release`).
+
+    Returns
+    -------
+    callable
+        ``resid(values) -> ndarray`` of shape ``(len(channels) * (w.i1 - w.i0),)``, for
+        :func:`~furutalab.ident.oe.fit_output_error`.
+    """
     y = {k: w.take(rec, k) for k in channels}
 
     def resid(v: dict[str, float]) -> NDArray[np.float64]:
@@ -182,7 +289,20 @@ def weighted(
 
 
 def first_part(w: Window, share: float = HELD_OUT_SPLIT) -> Window:
-    """The first ``share`` of a window (the estimation data; the rest is held out)."""
+    """The first ``share`` of a window (the estimation data; the rest is held out).
+
+    Parameters
+    ----------
+    w : Window
+        The whole window.
+    share : float
+        Fraction of its samples kept (at least 16 samples).
+
+    Returns
+    -------
+    Window
+        From ``w.i0``, ``max(share * len, 16)`` samples.
+    """
     return Window(w.i0, w.i0 + max(int(share * (w.i1 - w.i0)), 16))
 
 
@@ -202,11 +322,46 @@ def select(
     *,
     held_out: bool = True,
 ) -> tuple[str, OEFit, OEFit, dict[str, float]]:
-    """Fit each candidate model ``{name: (parameter lists to start from, fixed values)}`` to the first part of
-    ``w``, score it by its fit % on the held-out rest (the first channel; the least held-out squared error wins,
-    which ranks as the fit % does and stays defined when the rest never moves); refit the best to all of ``w``.
-    Returns the name, the full fit, the first part's fit and every candidate's held-out fit %. Without
-    ``held_out`` (one candidate only), the full fit alone, which is also returned as the first part's."""
+    """Choose among candidate models by their held-out fit, and refit the best to the whole window.
+
+    Each candidate is fitted to the first part of ``w`` (:func:`first_part`) and scored by its fit % on the
+    held-out rest of the first channel; the least held-out squared error wins (it ranks as the fit % does and
+    stays defined when the rest never moves). The best is refitted to all of ``w`` from the first part's fit
+    and from each of its starts, keeping the least residual.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    predict : callable
+        ``predict(values, window) -> {channel: ndarray}``, the simulated channels (:func:`predictor`).
+    channels : dict of str to float
+        The channels fitted and their weights; the first is scored.
+    candidates : dict of str to (list of list of Param, dict of str to float)
+        Per model name, the parameter lists to start from and the values held fixed.
+    w : Window
+        The samples used (:func:`furutalab.ident.replay.release`).
+    method : str
+        Name of the fit, carried into the estimates (the model name is appended).
+    held_out : bool
+        False: fit one candidate to the whole window only (no choice, no held-out score).
+
+    Returns
+    -------
+    name : str
+        The model chosen.
+    full : OEFit
+        Its fit to the whole window.
+    first : OEFit
+        Its fit to the first part (``full`` again without ``held_out``).
+    scores : dict of str to float
+        Every candidate's held-out fit [%] (empty without ``held_out``).
+
+    Raises
+    ------
+    ParameterError
+        When ``held_out`` is False and there is more than one candidate.
+    """
     if not held_out:
         if len(candidates) != 1:
             raise ParameterError(f"choosing among {sorted(candidates)} needs held-out data")
@@ -247,8 +402,33 @@ def validate_fit(
     channel: str,
     u: NDArray[np.float64] | None = None,
 ) -> dict[str, Any]:
-    """In-sample and held-out fit % of ``channel`` over ``w``, the Ljung-Box whiteness test of the in-sample
-    residuals, and their cross-correlation with the input ``u`` (over ``w``) when there is one."""
+    """Validate a fit: in-sample and held-out fit %, residual whiteness and input cross-correlation.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    predict : callable
+        ``predict(values, window) -> {channel: ndarray}``, the simulated channels (:func:`predictor`).
+    full : OEFit
+        The fit to the whole window (scored in sample).
+    half : OEFit
+        The fit to its first part (scored on the held-out rest).
+    w : Window
+        The samples used (:func:`furutalab.ident.replay.release`).
+    channel : str
+        The channel scored.
+    u : ndarray, shape (w.i1 - w.i0,), optional
+        The input over ``w``, for the cross-correlation test.
+
+    Returns
+    -------
+    dict
+        ``channel``, ``fit_in_sample`` and ``fit_held_out`` [%], ``held_out_from_s`` (start of the held-out
+        part [s] from the window's start), ``ljung_box`` (:func:`furutalab.ident.validation.ljung_box` of the
+        in-sample residuals), ``residual_rms`` [channel unit], and ``input_xcorr``
+        (:func:`furutalab.ident.validation.cross_correlation`) when ``u`` is given.
+    """
     y = w.take(rec, channel)
     sim = predict(point(full), w)[channel]
     cut = first_part(w).i1 - w.i0
@@ -285,7 +465,29 @@ def _swing_start(rec: QuarcRecording, base: Rig) -> tuple[float, float, float, f
 
 
 def free_oscillation_recording(t: NDArray[np.float64], alpha: NDArray[np.float64], path: str = "") -> QuarcRecording:
-    """A free oscillation from arrays: time [s] and the pendulum angle from the hanging rest [rad]."""
+    """A free oscillation from arrays: time [s] and the pendulum angle from the hanging rest [rad].
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Time [s].
+    alpha : array_like, shape (N,)
+        Pendulum angle from the hanging rest [rad].
+    path : str
+        Name to report it by (default ``"free oscillation"``).
+
+    Returns
+    -------
+    QuarcRecording
+        Of kind ``"free-oscillation"`` with the channel ``alpha`` (time kept as given).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rec = free_oscillation_recording(np.arange(100) * 2e-3, np.zeros(100))
+    >>> rec.kind, round(rec.dt, 6)
+    ('free-oscillation', 0.002)
+    """
     return QuarcRecording(
         "free-oscillation", path or "free oscillation", np.asarray(t, float), {"alpha": np.asarray(alpha, float)}
     )
@@ -329,10 +531,38 @@ def fit_pendulum(
     tolerance: Tolerance = QUBE_TOLERANCE,
     validate: bool = True,
 ) -> KindFit:
-    """Fit a free oscillation (arm held): ``mgl/G`` [1/s^2] and the bearing friction ``b_p/G`` [1/s],
-    ``T_pen/G`` [1/s^2]; ``friction`` is one of :data:`FRICTION_MODELS` or ``"auto"`` (the best held-out fit).
-    The splits ``J_pen`` [kg m^2], ``b_p`` [N m s/rad], ``T_pen`` [N m] use ``base``'s ``m``, ``l``, ``g`` with
-    ``tolerance``. ``validate=False`` (a given ``friction`` only) skips the held-out fit and the validation."""
+    """Fit a free oscillation (arm held): ``mgl/G`` [1/s^2] and the bearing friction over ``G``.
+
+    Output error through the simulated rig, with the release state and the encoder's rest offset fitted
+    alongside. The splits ``J_pen`` [kg m^2], ``b_p`` [N m s/rad], ``T_pen`` [N m] use ``base``'s ``m``,
+    ``l``, ``g`` with ``tolerance``.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A ``"free-oscillation"`` recording.
+    base : Rig
+        The rig whose datasheet ``m``, ``l``, ``g`` split the ratios, and the rest of the model.
+    friction : str
+        One of :data:`FRICTION_MODELS` (viscous ``b_p/G`` [1/s], dry ``T_pen/G`` [1/s^2], or both), or
+        ``"auto"``: the best held-out fit.
+    tolerance : Tolerance
+        95 % tolerances of the datasheet ``m``, ``l``, ``g``, carried into the splits' intervals.
+    validate : bool
+        False (with a given ``friction`` only): skip the held-out fit and the validation.
+
+    Returns
+    -------
+    KindFit
+        One part ``"free oscillation"``; ``derived`` holds ``G``, ``J_pen`` and the friction splits;
+        ``preset`` holds ``J_pen``, ``b_p``, ``T_pen``.
+
+    Raises
+    ------
+    ParameterError
+        When ``rec`` is not a free oscillation, ``friction`` is unknown, no release is found, or
+        ``validate=False`` with ``friction="auto"``.
+    """
     if rec.kind != "free-oscillation":
         raise ParameterError(f"fit_pendulum needs a free-oscillation recording, got {rec.kind!r}")
     if friction not in (*FRICTION_MODELS, "auto"):
@@ -390,8 +620,23 @@ def fit_pendulum(
 
 # ------------------------------------------------------------------------------------ cable return
 def release_params(rec: QuarcRecording, w: Window) -> list[Param]:
-    """The arm's angle and speed at the window's first sample: the encoder hides the first count of motion,
-    so the release happened up to a few samples earlier and the arm may already move."""
+    """The start parameters of a cable return: the arm's angle and speed at the window's first sample.
+
+    The encoder hides the first count of motion, so the release happened up to a few samples earlier and the
+    arm may already move.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    w : Window
+        The samples used (:func:`furutalab.ident.replay.release`).
+
+    Returns
+    -------
+    list of Param
+        ``theta_start`` within one count of the recorded angle [rad], ``rate_start`` within 0.5 rad/s.
+    """
     th0 = float(rec.data["theta"][w.i0])
     return [
         Param("theta_start", th0, th0 - COUNT, th0 + COUNT, unit="rad"),
@@ -400,13 +645,39 @@ def release_params(rec: QuarcRecording, w: Window) -> list[Param]:
 
 
 def release_state(v: dict[str, float]) -> tuple[float, ...]:
-    """The rig state at a cable return's release."""
+    """The rig state at a cable return's release.
+
+    Parameters
+    ----------
+    v : dict of str to float
+        The fit's values, with ``theta_start`` [rad] and ``rate_start`` [rad/s].
+
+    Returns
+    -------
+    tuple of float
+        ``(theta, phi, theta_dot, phi_dot)``, the pendulum hanging at rest (``phi = pi``).
+    """
     return (v["theta_start"], np.pi, v["rate_start"], 0.0)
 
 
 def arm_to_rig(p: PendulumParams) -> Callable[[dict[str, float]], dict[str, float]]:
-    """The rig values of an arm fit: the ratios to the total arm inertia ``E`` (``v["E"]``, or ``p.E``) times
-    ``E``, ``J_arm = E - m R^2``, and the motor's ``R_m``, ``k_m`` when given."""
+    """The map from an arm fit's values to rig values, with ``p``'s inertia when the fit has no ``E``.
+
+    The ratios to the total arm inertia ``E`` (``v["E"]``, or ``p.E``) are multiplied by ``E``;
+    ``J_arm = E - m R^2``; the motor's ``R_m``, ``k_m`` are passed on when given.
+
+    Parameters
+    ----------
+    p : PendulumParams
+        The parameters supplying ``E``, ``m`` and ``R``.
+
+    Returns
+    -------
+    callable
+        ``f(values) -> dict`` with ``k_cable`` [N m/rad], ``theta_rest`` [rad], ``c`` [N m s/rad], ``J_arm``
+        [kg m^2], ``T_arm`` [N m] (and ``v_arm`` [rad/s] for the tanh and Coulomb laws), and ``R_m``, ``k_m``
+        when in ``values``.
+    """
 
     def f(v: dict[str, float]) -> dict[str, float]:
         E = v.get("E", p.E)
@@ -460,11 +731,35 @@ def _cable_laws(w0: float, w: Window, rec: QuarcRecording, rest: float) -> dict[
 
 
 def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validate: bool = True) -> KindFit:
-    """Fit a cable return (motor unpowered): the cable's ``k/E`` [1/s^2] and ``theta_rest`` [rad], and the arm
-    friction over the total arm inertia ``E`` in one of :data:`ARM_FRICTION_MODELS` (``"auto"``: the best
-    held-out fit). The recording sees only these ratios; the preset's ``k_cable``, ``c``, ``T_arm`` use
-    ``base``'s ``E`` (a voltage pulse identifies it, :func:`furutalab.ident.pulsefits.fit_arm`).
-    ``validate=False`` (a given ``friction`` only) skips the held-out fit and the validation."""
+    """Fit a cable return (motor unpowered): the cable's ``k/E`` and rest angle, and the arm friction over ``E``.
+
+    The recording sees only the ratios to the total arm inertia ``E``; the preset's ``k_cable``, ``c``,
+    ``T_arm`` use ``base``'s ``E`` (a voltage pulse identifies it, :func:`furutalab.ident.pulsefits.fit_arm`).
+    The rest angle's draws are widened by the encoder's resolution (:func:`resolution_limited`).
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A ``"cable-return"`` recording.
+    base : Rig
+        The rig supplying ``E`` and the rest of the model.
+    friction : str
+        One of :data:`ARM_FRICTION_MODELS`, or ``"auto"``: the best held-out fit.
+    validate : bool
+        False (with a given ``friction`` only): skip the held-out fit and the validation.
+
+    Returns
+    -------
+    KindFit
+        One part ``"cable return"`` (``k/E`` [1/s^2], ``theta_rest`` [rad], the friction ratios and the
+        release state); ``preset`` holds ``k_cable``, ``theta_rest``, ``c``, ``T_arm`` (and ``v_arm``).
+
+    Raises
+    ------
+    ParameterError
+        When ``rec`` is not a cable return, ``friction`` is unknown, no release is found, or
+        ``validate=False`` with ``friction="auto"``.
+    """
     if rec.kind != "cable-return":
         raise ParameterError(f"fit_cable needs a cable-return recording, got {rec.kind!r}")
     if friction not in (*ARM_FRICTION_MODELS, "auto"):
@@ -532,11 +827,28 @@ def resolution_limited(f: OEFit, name: str, step: float = COUNT, seed: int = 4) 
 
 # ------------------------------------------------------------------------------------ motor
 def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estimate]:
-    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m(k - lag) = R_m I_m(k) + k_m theta'(k)`` over the
-    whole pulse recording (linear least squares on the aligned pair; ``lag`` from :func:`motor_lag` when None),
-    with 95 % intervals from a residual block bootstrap (:mod:`furutalab.ident.uncertainty`), both positive.
-    The inductive drop ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample
-    time.
+    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m(k - lag) = R_m I_m(k) + k_m theta'(k)``.
+
+    Linear least squares on the aligned pair over the whole pulse recording, with 95 % intervals from a
+    residual block bootstrap (:mod:`furutalab.ident.uncertainty`), both positive. The inductive drop
+    ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample time.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A ``"voltage-pulse"`` recording (channels ``Vm``, ``Im``, ``theta_dot``).
+    lag : int, optional
+        Input-to-output lag [samples]; by default :func:`furutalab.ident.replay.motor_lag`'s.
+
+    Returns
+    -------
+    dict of str to Estimate
+        ``R_m`` [Ohm] and ``k_m`` [V s/rad].
+
+    Raises
+    ------
+    ParameterError
+        When ``rec`` is not a voltage pulse.
 
     Examples
     --------
