@@ -35,9 +35,9 @@ import furutalab
 numpydoc_validate = pytest.importorskip("numpydoc.validate", reason="numpydoc is in the test extra")
 from numpydoc.docscrape import get_doc_object  # noqa: E402
 
-# Modules still owned by other engineers' open branches (issues #25-#31): documented by their owners, then
-# removed from here by the lead after merging. A module listed here must still have an undocumented object
-# (test_pending_modules_still_have_gaps): once it passes, its entry must go.
+# Modules allowed to have undocumented public objects for a while (none now: every public module is checked). A
+# module listed here must still have an undocumented object (test_pending_modules_still_have_gaps): once it
+# passes, its entry must go.
 PENDING: set[str] = set()
 
 #: numpydoc's codes this test enforces (the parameter checks are done here, to exempt private fields)
