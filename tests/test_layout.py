@@ -105,6 +105,30 @@ def test_the_c_export_uses_the_declared_registers():
     assert defines and {k: int(v) for k, v in defines.items()} == {k: getattr(blocks, k) for k in defines}
 
 
+
+def test_the_c_template_reads_block_parameters_through_the_layouts():
+    """No fixed parameter offset is a literal in the C template: the swing-up, plant, OFSMC header, friction
+    compensator, torque limit, sensor filter and velocity PI fields are rendered from their layouts (only the
+    design-sized state feedback and table compute theirs from the block's sizes)."""
+    import furutalab.codegen
+
+    text = (Path(furutalab.codegen.__file__).parent / "templates" / "furuta_ctrl.c.j2").read_text()
+    literal = re.findall(r"P\((?:q|p0) \+ \d+\)", text)
+    assert not literal, literal
+    assert "{{ sw.a_brake }}" in text and "{{ of.rho0 }}" in text and "{{ pl.J_arm }}" in text
+
+
+def test_the_rendered_swing_up_reads_its_fields_where_declared(tmp_path, paper):
+    """In the C of a swing-up controller, the braking curve reads theta_max and a_brake at the offsets
+    blocks.SWING declares (relative to the end of its plant vector)."""
+    from furutalab.codegen.c import export_c
+    from furutalab.control.swingup import build_swingup
+
+    export_c(build_swingup("lq", paper, shipped=False), tmp_path)
+    c = (tmp_path / "furuta_ctrl.c").read_text()
+    q = blocks.SWING.offset("a_brake") - PLANT.size, blocks.SWING.offset("theta_max") - PLANT.size
+    assert f"P(q + {q[0]}) * fmax_(P(q + {q[1]}) - th" in c
+
 def test_plant_vector_fills_the_declared_fields(paper):
     fr = ArmFriction("karnopp", T_c=0.1, T_s=0.15, v_stick=2e-3)
     f = PLANT.unpack(plant_vector(paper, fr))

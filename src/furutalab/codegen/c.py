@@ -34,16 +34,24 @@ from furutalab.control.blocks import (
     BLK_SWING,
     BLK_TABLE,
     BLK_VEL_PI,
+    FC,
+    LPF,
     OF_EXT,
     OF_M,
     OF_NW,
     OF_P,
+    OFSMC_HEAD,
     OFSMC_MATRICES,
+    SAT,
+    SWING,
+    SWING_FIELDS,
     n_registers,
     ofsmc_layout,
+    vel_pi_layout,
 )
 from furutalab.control.controllers import BuiltinController
 from furutalab.errors import ParameterError
+from furutalab.plant.layouts import PLANT
 from furutalab.plant.model import PLANT_SIZE
 
 __all__ = ["ExportResult", "export_c", "cost", "dob_sizes", "compile_shared", "CompiledController", "PRECISIONS"]
@@ -270,6 +278,23 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
+def _template_offsets() -> dict[str, dict[str, int]]:
+    """The fixed parameter offsets the C template reads, by block, from the blocks' declared layouts
+    (:mod:`furutalab.control.blocks`, docs/compiled.md): the swing-up's fields relative to the end of its plant
+    vector, the plant's, the OFSMC header's, the friction compensator's, the torque limit's, the sensor filter's
+    and the velocity PI loop's."""
+    vel = vel_pi_layout(1)
+    return {
+        "sw": {n: SWING.offset(n) - PLANT.size for n in SWING_FIELDS},
+        "pl": {n: PLANT.offset(n) for n in PLANT.names},
+        "of": {n: OFSMC_HEAD.offset(n) for n in OFSMC_HEAD.names},
+        "fc": {n: FC.offset(n) for n in FC.names},
+        "sat": {n: SAT.offset(n) for n in SAT.names},
+        "lpf": {n: LPF.offset(n) for n in LPF.names},
+        "vel": {n: vel.offset(n) for n in vel.names},
+    }
+
+
 def _render(
     c: BuiltinController, precision: str, provenance: dict[str, Any], command: str, prefix: str
 ) -> tuple[str, str]:
@@ -320,6 +345,7 @@ def _render(
         "npar_d": max(int(dpar.size), 1),
         "nst_d": max(int(dst.size), 1),
         "plant_size": PLANT_SIZE,
+        **_template_offsets(),
         "apex_band": repr(float(APEX_BAND)),
         "calls": calls,
         "of_offsets": offsets,
