@@ -372,7 +372,7 @@ def _safety_trips(rig, b):
 
 
 def test_evaluate_fails_a_run_the_safety_layers_envelope_would_trip():
-    """A barrier braking twice as hard as it can, from 0.88 of the range: the arm turns inside its range (the
+    """A barrier braking twice as hard as it can, from 0.86 of the range: the arm turns inside its range (the
     angle criterion passes every run), but so fast near the limit that the safety layer trips."""
     from dataclasses import replace
 
@@ -380,7 +380,7 @@ def test_evaluate_fails_a_run_the_safety_layers_envelope_would_trip():
 
     rig = Rig.preset("qube-servo-3-identified")
     d = load_design(_shipped("qube-servo-3-identified"))
-    sw = replace(d.swing, theta_max=0.88 * arm_range(rig, DEFAULT_ARM_RANGE), a_brake=2.0 * d.swing.a_brake)
+    sw = replace(d.swing, theta_max=0.86 * arm_range(rig, DEFAULT_ARM_RANGE), a_brake=2.0 * d.swing.a_brake)
     task = Task(runs=4, t_final=3.0)
     ctrl = build_swingup("lq", rig.params, rig=rig.hardware, swing=sw, shipped=False)
     b = simulate_batch(task.plants(rig), ctrl, task.scenario(rig), x0=task.starts(), record_every=1)

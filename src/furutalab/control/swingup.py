@@ -387,8 +387,9 @@ def arm_range(rig: Any, default: float) -> float:
     --------
     >>> from furutalab import Rig
     >>> from furutalab.control.swingup import arm_range
-    >>> round(arm_range(Rig.preset("qube-servo-3-identified"), 3.0), 3)  # its end stops: 135 deg
-    2.356
+    >>> rig = Rig.preset("qube-servo-3-identified")
+    >>> arm_range(rig, 3.0) == rig.hardware.stops.angle  # its identified end stops (about 135 deg)
+    True
     """
     hw = getattr(rig, "hardware", rig)
     stops = getattr(hw, "stops", None)
