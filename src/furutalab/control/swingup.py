@@ -14,7 +14,7 @@ switch; the balance law is seeded at the catch from the filter's rates, and the 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ from furutalab.control.blocks import (
     pack_swing,
 )
 from furutalab.control.controllers import Block, BuiltinController, build, lpf_block
-from furutalab.control.tuned import BalanceDesign, parse_balance, preset_name, shipped_design
+from furutalab.control.tuned import BalanceDesign, parse_balance, parse_table, preset_name, shipped_design
 from furutalab.errors import ParameterError
 from furutalab.plant.model import plant_vector
 from furutalab.plant.params import PendulumParams
@@ -443,13 +443,7 @@ def parse_swing(table: Any, where: str) -> SwingUpDesign:
     ParameterError
         One line naming ``where`` for a table that is not one, or an unknown field.
     """
-    names = {f.name for f in fields(SwingUpDesign)}
-    if not isinstance(table, dict) or set(table) - names:
-        raise ParameterError(
-            f"{where}: [swingup] must hold fields of SwingUpDesign {sorted(names)}, "
-            f"got {sorted(table) if isinstance(table, dict) else table!r}"
-        )
-    return SwingUpDesign(**{k: float(v) for k, v in table.items()})
+    return parse_table(SwingUpDesign, table, where, "swingup")
 
 
 def build_swingup(

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -23,7 +23,9 @@ from furutalab._io import read_toml
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
 
-__all__ = ["BalanceDesign", "DESIGNS_DIR", "preset_name", "shipped_design", "parse_balance"]
+__all__ = ["BalanceDesign", "DESIGNS_DIR", "preset_name", "shipped_design", "parse_balance", "parse_table"]
+
+T = TypeVar("T")
 
 #: where the shipped tuned designs live: ``RIG--CONTROLLER.toml``
 DESIGNS_DIR = Path(__file__).resolve().parent.parent / "data" / "designs"
@@ -125,13 +127,46 @@ def parse_balance(table: Any, where: str) -> BalanceDesign:
     ParameterError
         One line naming ``where`` for a table that is not one, or an unknown field.
     """
-    names = {f.name for f in fields(BalanceDesign)}
+    return parse_table(BalanceDesign, table, where, "balance")
+
+
+def parse_table(kind: type[T], table: Any, where: str, section: str) -> T:
+    """A table of a design file as the dataclass ``kind`` of numeric fields (``[balance]``, ``[swingup]``).
+
+    Parameters
+    ----------
+    kind : type
+        A dataclass whose fields are all floats.
+    table : dict
+        The table (field names to numbers).
+    where : str
+        What to name in an error (the file).
+    section : str
+        The table's name, for the error.
+
+    Returns
+    -------
+    kind
+        The design.
+
+    Raises
+    ------
+    ParameterError
+        One line naming ``where`` for a table that is not one, or an unknown field.
+
+    Examples
+    --------
+    >>> from furutalab.control.tuned import BalanceDesign, parse_table
+    >>> parse_table(BalanceDesign, {}, "x.toml", "balance") == BalanceDesign()
+    True
+    """
+    names = {f.name for f in fields(kind)}  # type: ignore[arg-type]
     if not isinstance(table, dict) or set(table) - names:
         raise ParameterError(
-            f"{where}: [balance] must hold fields of BalanceDesign {sorted(names)}, "
+            f"{where}: [{section}] must hold fields of {kind.__name__} {sorted(names)}, "
             f"got {sorted(table) if isinstance(table, dict) else table!r}"
         )
-    return BalanceDesign(**{k: float(v) for k, v in table.items()})
+    return kind(**{k: float(v) for k, v in table.items()})
 
 
 def preset_name(params: Any, hardware: Any) -> str | None:
