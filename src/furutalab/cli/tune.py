@@ -28,13 +28,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
             raise UsageError(f"{flag} must be an integer in [{lo}, {hi}], got {value}")
     if not 0.5 <= args.t_final <= 60.0:
         raise UsageError(f"--t-final must be in [0.5, 60] s, got {args.t_final}")
+    k = round(args.dt * 1000)
+    if not (1 <= k <= 20 and abs(k - args.dt * 1000) < 1e-9):
+        raise UsageError(f"--dt must be a whole number of milliseconds in [0.001, 0.02] s, got {args.dt}")
+    if abs(round(args.t_final / args.dt) * args.dt - args.t_final) > 1e-9 * args.t_final:
+        raise UsageError(f"--t-final must be a whole number of --dt samples ({args.dt} s), got {args.t_final}")
     from furutalab._io import check_file_target
 
     check_file_target("--out", args.out)
     base = _base_design(args)
     if not all(abs(v) <= 4.0 for v in args.also_from):
         raise UsageError(f"--also-from must be angles in [-4, 4] rad, got {args.also_from}")
-    task = Task(runs=args.runs, t_final=args.t_final, extra_starts=tuple(args.also_from))
+    task = Task(runs=args.runs, t_final=args.t_final, extra_starts=tuple(args.also_from), dt=args.dt)
     d = tune(args.rig, args.controller, what=args.tune, base=base, seed=args.seed, generations=args.generations,
              popsize=args.popsize, task=task, progress=not args.no_progress)  # fmt: skip
     if base is not None:
@@ -97,5 +102,8 @@ def add_parsers(sub: Any) -> None:
     pt.add_argument("--t-final", type=float, default=6.0, help="run length of an evaluation [s]")
     pt.add_argument("--also-from", type=float, nargs="*", default=[],
                     help="swing-up: also start runs from these pendulum angles [rad] (e.g. 3.0916 = pi - 0.05)")
+    pt.add_argument("--dt", type=float, default=1e-3,
+                    help="the controller's sample time [s], whole milliseconds up to 0.02 (default 0.001; 0.01 for "
+                         "an agent at 100 Hz): the design is tuned for that rate")  # fmt: skip
     pt.add_argument("--no-progress", action="store_true")
     pt.set_defaults(func=cmd_tune)

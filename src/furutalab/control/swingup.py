@@ -406,13 +406,13 @@ def _swing_block(sw: SwingUpDesign, p: PendulumParams, dt: float, lim: float, b_
 
 
 def _sources(balance: str, params: PendulumParams, hw: Any, swing: SwingUpDesign | None,
-             bal: BalanceDesign | None, shipped: bool) -> tuple[Any, Any, str, str]:  # fmt: skip
+             bal: BalanceDesign | None, shipped: bool, dt: float = 1e-3) -> tuple[Any, Any, str, str]:  # fmt: skip
     """The swing-up and balance designs ``build_swingup`` uses, and where each came from."""
     src, bsrc = ("given" if swing is not None else "design rule"), ("given" if bal is not None else "design rule")
     if swing is not None or bal is not None or not shipped:
         return swing, bal, src, bsrc
     name = preset_name(params, hw)
-    found = None if name is None else shipped_design(name, balance)
+    found = None if name is None else shipped_design(name, balance, dt)
     if found is None:
         return None, None, src, bsrc
     path, data = found
@@ -475,8 +475,9 @@ def build_swingup(
     swing : SwingUpDesign, optional
         The swing-up gains and catch region. Without it (and without ``balance_design``), on a rig preset
         (``params`` and ``rig`` exactly a preset's) with a shipped tuned design
-        (:func:`furutalab.control.tuned.shipped_design`) and ``shipped`` True, that design is used, its balance
-        law's parameters too when it was tuned for ``balance``; else the rule :func:`design`.
+        (:func:`furutalab.control.tuned.shipped_design`, the one tuned for ``dt`` if shipped) and ``shipped``
+        True, that design is used, its balance law's parameters too when it was tuned for ``balance``; else the
+        rule :func:`design`.
     dt : float
         Sample time [s].
     balance_design : BalanceDesign, optional
@@ -494,7 +495,7 @@ def build_swingup(
 
     """
     hw = getattr(rig, "hardware", rig)
-    swing, balance_design, source, bal_source = _sources(balance, params, hw, swing, balance_design, shipped)
+    swing, balance_design, source, bal_source = _sources(balance, params, hw, swing, balance_design, shipped, dt)
     lim_bal = hw.torque_limit if hw is not None else 4.0
     opts = {} if balance_design is None else balance_design.options(lim_bal)
     bal = build(balance, params, dt=dt, rig=rig, **opts)

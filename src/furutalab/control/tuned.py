@@ -7,8 +7,9 @@ DOB's Q filter of Eq. (32), ``(alpha, beta)``. :meth:`BalanceDesign.options` tur
 of :func:`furutalab.control.controllers.build`.
 
 The shipped designs (made by ``furutalab tune``, each with its provenance) are the files
-``furutalab/data/designs/RIG--CONTROLLER.toml``; :func:`shipped_design` finds the one for a rig preset, which
-:func:`furutalab.control.swingup.build_swingup` uses when it is given no swing-up design.
+``furutalab/data/designs/RIG--CONTROLLER.toml`` (tuned at 1 kHz) and ``RIG--CONTROLLER--RATEhz.toml`` (tuned for
+another sample time, ``furutalab tune --dt``); :func:`shipped_design` finds the one for a rig preset and a sample
+time, which :func:`furutalab.control.swingup.build_swingup` uses when it is given no swing-up design.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from furutalab._io import read_toml
 from furutalab._validate import real_scalar
 from furutalab.errors import ParameterError
 
-__all__ = ["BalanceDesign", "DESIGNS_DIR", "preset_name", "shipped_design", "parse_balance", "parse_table"]
+__all__ = ["BalanceDesign", "DESIGNS_DIR", "preset_name", "shipped_design", "design_file_name", "parse_balance",
+           "parse_table"]
 
 T = TypeVar("T")
 
@@ -203,8 +205,8 @@ def preset_name(params: Any, hardware: Any) -> str | None:
     return None
 
 
-def shipped_design(rig: str, controller: str) -> tuple[Path, dict[str, Any]] | None:
-    """The shipped tuned design for the rig preset ``rig`` behind ``controller``.
+def design_file_name(rig: str, controller: str, dt: float = 1e-3) -> str:
+    """The name of a shipped design file.
 
     Parameters
     ----------
@@ -212,12 +214,43 @@ def shipped_design(rig: str, controller: str) -> tuple[Path, dict[str, Any]] | N
         The rig preset's name.
     controller : str
         The balance law.
+    dt : float
+        The sample time it was tuned for [s].
+
+    Returns
+    -------
+    str
+        ``RIG--CONTROLLER.toml`` for 1 ms (the default rate), else ``RIG--CONTROLLER--RATEhz.toml``.
+
+    Examples
+    --------
+    >>> from furutalab.control.tuned import design_file_name
+    >>> design_file_name("qube-servo-3", "lq"), design_file_name("qube-servo-3", "lq", 0.01)
+    ('qube-servo-3--lq.toml', 'qube-servo-3--lq--100hz.toml')
+    """
+    if abs(dt - 1e-3) < 1e-12:
+        return f"{rig}--{controller}.toml"
+    return f"{rig}--{controller}--{round(1.0 / dt, 3):g}hz.toml"
+
+
+def shipped_design(rig: str, controller: str, dt: float = 1e-3) -> tuple[Path, dict[str, Any]] | None:
+    """The shipped tuned design for the rig preset ``rig`` behind ``controller`` at the sample time ``dt``.
+
+    Parameters
+    ----------
+    rig : str
+        The rig preset's name.
+    controller : str
+        The balance law.
+    dt : float
+        The controller's sample time [s]: a design tuned for that rate (:func:`design_file_name`) is preferred.
 
     Returns
     -------
     (Path, dict) or None
-        The file ``RIG--CONTROLLER.toml``, else the rig's ``RIG--lq.toml`` (a swing-up tuned behind LQ), with
-        its parsed TOML; None if the rig has neither.
+        The first file found of: the design for ``controller`` tuned at ``dt``, the rig's swing-up tuned behind LQ
+        at ``dt``, then the same two tuned at 1 ms (``RIG--CONTROLLER.toml``, ``RIG--lq.toml``), with its parsed
+        TOML; None if the rig has none.
 
     Examples
     --------
@@ -225,9 +258,13 @@ def shipped_design(rig: str, controller: str) -> tuple[Path, dict[str, Any]] | N
     >>> path, data = shipped_design("qube-servo-3", "ofsmc")
     >>> path.name, data["design"]["controller"]
     ('qube-servo-3--lq.toml', 'lq')
+    >>> shipped_design("paper-rig", "lq", dt=0.01)[0].name  # no 100 Hz design for the paper rig: its 1 kHz one
+    'paper-rig--lq.toml'
     """
-    for k in dict.fromkeys((controller, "lq")):
-        path = DESIGNS_DIR / f"{rig}--{k}.toml"
-        if path.is_file():
-            return path, read_toml(path, "design file")
+    rates = dict.fromkeys((dt, 1e-3))
+    for step in rates:
+        for k in dict.fromkeys((controller, "lq")):
+            path = DESIGNS_DIR / design_file_name(rig, k, step)
+            if path.is_file():
+                return path, read_toml(path, "design file")
     return None

@@ -59,42 +59,54 @@ class LQPolicy:
         return np.array([np.clip(u, -self.limit, self.limit) * self.scale], dtype=np.float32)
 
 
-def shipped_swing(rig: str, controller: str) -> Any:
-    """The swing-up design shipped for ``rig`` and ``controller``, or None.
+def shipped_swing(rig: str, controller: str, dt: float = 1e-3) -> tuple[Any, Any, str | None]:
+    """The swing-up design shipped for ``rig``, ``controller`` and the sample time ``dt``.
 
-    Found by :func:`furutalab.control.tuned.shipped_design` (``furutalab/data/designs/RIG--CONTROLLER.toml``,
-    else the rig's ``--lq`` file); None: the design rule of :func:`furutalab.control.swingup.design` applies.
+    Found by :func:`furutalab.control.tuned.shipped_design`: the design tuned at ``dt``
+    (``furutalab/data/designs/RIG--CONTROLLER--RATEhz.toml``, made by ``furutalab tune --dt``), else the rig's
+    ``--lq`` file at that rate, else the same two tuned at 1 kHz; none: the design rule of
+    :func:`furutalab.control.swingup.design` applies.
 
     Parameters
     ----------
     rig : str
         A rig preset (``"qube-servo-3"``, ...).
     controller : str
-        The balance controller (``"lq"``, ``"ofsmc_do"``, ...).
+        The balance law (``"lq"``, ``"ofsmc_do"``, ...).
+    dt : float
+        The agent's sample time [s].
 
     Returns
     -------
-    SwingUpDesign or None
-        The tuned gains (docs/tuning.md).
+    swing : SwingUpDesign or None
+        The tuned swing-up gains and catch region (docs/tuning.md).
+    balance : BalanceDesign or None
+        The file's tuned balance law when it was tuned for ``controller`` (else None: its design rules).
+    name : str or None
+        The file's name.
 
     Examples
     --------
     >>> from furutalab.control.tuned import DESIGNS_DIR
     >>> from furutalab.tune.design_file import load_design
-    >>> sw = shipped_swing("qube-servo-3", "ofsmc")  # the rig's lq file: no ofsmc file is shipped
-    >>> sw == load_design(DESIGNS_DIR / "qube-servo-3--lq.toml").swing
-    True
-    >>> shipped_swing("no-such-rig", "lq") is None
-    True
+    >>> sw, bal, name = shipped_swing("qube-servo-3", "ofsmc", dt=0.001)  # no ofsmc file: the rig's lq file
+    >>> name, sw == load_design(DESIGNS_DIR / name).swing, bal
+    ('qube-servo-3--lq.toml', True, None)
+    >>> shipped_swing("qube-servo-3", "lq", dt=0.01)[2]  # tuned for an agent at 100 Hz
+    'qube-servo-3--lq--100hz.toml'
+    >>> shipped_swing("no-such-rig", "lq")
+    (None, None, None)
     """
     from furutalab.control.swingup import parse_swing
-    from furutalab.control.tuned import shipped_design
+    from furutalab.control.tuned import parse_balance, shipped_design
 
-    found = shipped_design(rig, controller)
+    found = shipped_design(rig, controller, dt)
     if found is None:
-        return None
+        return None, None, None
     path, data = found
-    return parse_swing(data.get("swingup"), str(path))
+    own = data.get("design", {}).get("controller") == controller and "balance" in data
+    bal = parse_balance(data["balance"], str(path)) if own else None
+    return parse_swing(data.get("swingup"), str(path)), bal, path.name
 
 
 def _rig_program(ctrl: Any, dt: float) -> Any:
@@ -139,13 +151,17 @@ class ControllerPolicy:
         e = getattr(env, "unwrapped", env)
         dt = e.physics_steps_per_step * 1e-3
         p, rig = e.b.base, e.b.rig
+        self.design: str | None = None
         if rig is None:
             self.ctrl = build_swingup(name, p, dt=dt) if swingup else build(name, p, dt=dt, torque_limit=e.limit)
         else:
             hw = rig.hardware
             hw = hw.replace(delay_samples=round(hw.delay_samples / e.physics_steps_per_step))
-            sw = shipped_swing(e.b.rig_name, name) if swingup else None
-            c = build_swingup(name, p, rig=hw, swing=sw, dt=dt) if swingup else build(name, p, dt=dt, rig=hw)
+            if swingup:
+                sw, bal, self.design = shipped_swing(e.b.rig_name, name, dt)
+                c = build_swingup(name, p, rig=hw, swing=sw, dt=dt, balance_design=bal)
+            else:
+                c = build(name, p, dt=dt, rig=hw)
             self.ctrl = _rig_program(c, dt)
         self.full = self.ctrl.sensor == "full-state"
         self.dt, self.limit = dt, e.limit

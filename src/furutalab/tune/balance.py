@@ -24,9 +24,9 @@ import numpy as np
 
 from furutalab.control.tuned import BalanceDesign
 from furutalab.errors import DesignError
-from furutalab.plant.rig import Rig, min_substeps
+from furutalab.plant.rig import Rig
 from furutalab.sim.metrics import wrap_angle
-from furutalab.sim.simulate import Scenario, simulate_batch
+from furutalab.sim.simulate import simulate_batch
 
 __all__ = ["balance_space", "decode_balance", "encode_balance", "evaluate_balance", "stability_degree",
            "balance_task", "box_vertices", "SIGMA_REQUIRED", "W_CERT", "INVALID"]  # fmt: skip
@@ -165,10 +165,11 @@ def stability_degree(params: Any, ctrl: Any, hardware: Any) -> float:
     return float(np.max(np.log(np.maximum(np.abs(z), 1e-300)))) / ctrl.dt
 
 
-def _build(rig: Rig, controller: str, b: BalanceDesign) -> Any:
+def _build(rig: Rig, controller: str, b: BalanceDesign, dt: float = 1e-3, hardware: Any = None) -> Any:
     from furutalab.control.controllers import build
 
-    return build(controller, rig.params, rig=rig.hardware, **b.options(rig.hardware.torque_limit))
+    hw = rig.hardware if hardware is None else hardware
+    return build(controller, rig.params, dt=dt, rig=hw, **b.options(hw.torque_limit))
 
 
 def evaluate_balance(rig: Rig, controller: str, b: BalanceDesign, task: Any, plants: list[Rig] | None = None,
@@ -184,7 +185,8 @@ def evaluate_balance(rig: Rig, controller: str, b: BalanceDesign, task: Any, pla
     b : BalanceDesign
         The candidate.
     task : Task
-        Its ``phi0``, runs, length, spread and seed (:class:`~furutalab.tune.objective.Task`).
+        Its ``phi0``, runs, length, spread, seed and sample time ``dt`` (:class:`~furutalab.tune.objective.Task`;
+        the controller is designed and certified at ``dt`` with the delay of ``task.hardware(rig)``).
     plants : list of Rig, optional
         The perturbed rigs of the runs (default ``task.plants(rig)``).
     cert_plants : list of Rig, optional
@@ -198,18 +200,16 @@ def evaluate_balance(rig: Rig, controller: str, b: BalanceDesign, task: Any, pla
     """
     plants = task.plants(rig) if plants is None else plants
     cert = box_vertices(rig, task.spread) if cert_plants is None else cert_plants
+    hw = task.hardware(rig)  # the computation delay in whole samples of the task's dt
     try:
-        ctrl = _build(rig, controller, b)
-        s_nom = stability_degree(rig.params, ctrl, rig.hardware)
+        ctrl = _build(rig, controller, b, task.dt, hw)
+        s_nom = stability_degree(rig.params, ctrl, hw)
     except DesignError:
         return {"total": INVALID, "sigma_nominal": float("nan")}
     if not s_nom < 0.0:
         return {"total": INVALID, "sigma_nominal": s_nom}
-    sig = np.array([stability_degree(q.params, ctrl, rig.hardware) for q in cert])
-    sub = max(min_substeps(rig.hardware, 1e-3), 5)
-    sc = Scenario(x0=(0.0, task.phi0, 0.0, 0.0), t_final=task.t_final, substeps=sub, fall_angle=None,
-                  seed=task.seed)  # fmt: skip
-    res = simulate_batch(plants, ctrl, sc, record_every=10)
+    sig = np.array([stability_degree(q.params, ctrl, hw) for q in cert])
+    res = simulate_batch(plants, ctrl, task.scenario(rig), record_every=max(1, round(0.01 / task.dt)))
     last = res.t >= task.t_final - 1.0
     phi = np.abs(wrap_angle(res.x[:, last, 1]))
     ok = np.all(phi < UPRIGHT_BAND, axis=1) & np.array([s == "ok" for s in res.status])

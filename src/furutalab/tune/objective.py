@@ -21,12 +21,14 @@ from typing import Any
 
 import numpy as np
 
+from furutalab._validate import real_scalar
 from furutalab.control.swingup import ARM_MARGIN, DEFAULT_ARM_RANGE, arm_range, build_swingup
-from furutalab.plant.rig import Rig, min_substeps
+from furutalab.errors import ParameterError
+from furutalab.plant.rig import Rig, RigParams, min_substeps
 from furutalab.sim.metrics import ENVELOPE_MARGIN, arm_decel, past_envelope, wrap_angle
 from furutalab.sim.simulate import Scenario, simulate_batch
 
-__all__ = ["Task", "evaluate", "envelope_tripped", "W_FAIL", "W_ARM"]
+__all__ = ["Task", "evaluate", "envelope_tripped", "W_FAIL", "W_ARM", "RIG_PERIOD"]
 
 #: weight of a failed run [chosen: one failure costs more than any catch time]
 W_FAIL = 10.0
@@ -34,6 +36,11 @@ W_FAIL = 10.0
 W_ARM = 10.0
 #: a run is balanced when |wrap(phi)| stays below this over its last second [rad]
 UPRIGHT_BAND = 0.1
+#: the period a rig's computation delay is counted in (``RigParams.delay_samples`` at 1 kHz) [s]
+RIG_PERIOD = 1e-3
+#: RK4 sub-steps per ``RIG_PERIOD`` at the least (the plant step is at most 0.2 ms at any control period, and at
+#: most the actuator's time constant: :func:`~furutalab.plant.rig.min_substeps`)
+SUBSTEPS_PER_PERIOD = 5
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,26 @@ class Task:
         Seed of the parameter draws and of the noise.
     extra_starts : tuple of float
         More start angles [rad]: the runs take ``(phi0, *extra_starts)`` in turn.
+    dt : float
+        The controller's sample time [s], a whole number of :data:`RIG_PERIOD` (1 ms, the rate the shipped
+        designs were tuned at; 0.01 for an agent acting at 100 Hz, docs/tuning.md). The rig's computation delay
+        is then rounded to whole samples (:meth:`hardware`), as ``envs.policies.ControllerPolicy`` does.
+
+    Raises
+    ------
+    ParameterError
+        A ``dt`` that is not a whole number of milliseconds in [1, 20] ms, or a ``t_final`` that is not a whole
+        number of samples.
+
+    Examples
+    --------
+    >>> from furutalab import Rig
+    >>> from furutalab.tune.objective import Task
+    >>> t = Task(dt=0.01)
+    >>> t.scenario(Rig.preset("qube-servo-3")).substeps  # the RK4 step within the motor's L/R, as at 1 ms
+    66
+    >>> t.hardware(Rig.preset("qube-servo-3")).delay_samples  # 1 ms of delay: 0 samples of 10 ms
+    0
     """
 
     runs: int = 8
@@ -62,6 +89,35 @@ class Task:
     spread: float = 0.1
     seed: int = 0
     extra_starts: tuple[float, ...] = ()
+    dt: float = RIG_PERIOD
+
+    def __post_init__(self) -> None:
+        dt = real_scalar("Task.dt", self.dt, positive=True)
+        k = round(dt / RIG_PERIOD)
+        if not (1 <= k <= 20 and abs(k * RIG_PERIOD - dt) < 1e-12):
+            raise ParameterError(f"Task.dt must be a whole number of milliseconds in [0.001, 0.02] s, got {dt}")
+        n = round(self.t_final / dt)
+        if n < 1 or abs(n * dt - self.t_final) > 1e-9 * max(self.t_final, 1.0):
+            raise ParameterError(f"Task.t_final must be a whole number of samples of dt = {dt} s, got {self.t_final}")
+
+    def hardware(self, rig: Rig) -> RigParams:
+        """The rig's hardware at the task's sample time.
+
+        Parameters
+        ----------
+        rig : Rig
+            The rig.
+
+        Returns
+        -------
+        RigParams
+            Its hardware, the computation delay (``delay_samples`` periods of :data:`RIG_PERIOD`) rounded to whole
+            samples of ``dt`` (unchanged at 1 ms).
+        """
+        hw = rig.hardware
+        if self.dt == RIG_PERIOD:
+            return hw
+        return hw.replace(delay_samples=round(hw.delay_samples * RIG_PERIOD / self.dt))
 
     def starts(self) -> np.ndarray:
         """The start states of the runs.
@@ -85,9 +141,10 @@ class Task:
         Returns
         -------
         list of Rig
-            One per run.
+            One per run (with :meth:`hardware`).
         """
-        return [Rig(rig.params.perturb(self.seed * 100003 + i, self.spread), rig.hardware, rig.payload)
+        hw = self.hardware(rig)
+        return [Rig(rig.params.perturb(self.seed * 100003 + i, self.spread), hw, rig.payload)
                 for i in range(self.runs)]  # fmt: skip
 
     def scenario(self, rig: Rig) -> Scenario:
@@ -101,11 +158,12 @@ class Task:
         Returns
         -------
         Scenario
-            ``t_final`` s from ``phi0``, no fall status, the task's seed.
+            ``t_final`` s from ``phi0`` at the sample time ``dt``, no fall status, the task's seed.
         """
-        sub = max(min_substeps(rig.hardware, 1e-3), 5)
-        return Scenario(x0=(0.0, self.phi0, 0.0, 0.0), t_final=self.t_final, substeps=sub, fall_angle=None,
-                        seed=self.seed)  # fmt: skip
+        periods = round(self.dt / RIG_PERIOD)
+        sub = max(min_substeps(rig.hardware, self.dt), SUBSTEPS_PER_PERIOD * periods)
+        return Scenario(x0=(0.0, self.phi0, 0.0, 0.0), t_final=self.t_final, dt=self.dt, substeps=sub,
+                        fall_angle=None, seed=self.seed)  # fmt: skip
 
 
 def envelope_tripped(rig: Rig, x: np.ndarray) -> np.ndarray:
@@ -168,7 +226,8 @@ def evaluate(rig: Rig, controller: str, swing: Any, task: Task, plants: list[Rig
         ``success``, ``catch_time_s``, ``arm_excursion`` (of the range), ``u_rms_nm``, ``envelope_trips`` (the
         fraction of runs :func:`envelope_tripped`) and ``total``.
     """
-    ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=swing, balance_design=balance, shipped=False)
+    ctrl = build_swingup(controller, rig.params, rig=task.hardware(rig), swing=swing, dt=task.dt,
+                         balance_design=balance, shipped=False)  # fmt: skip
     sc = task.scenario(rig)
     b = simulate_batch(task.plants(rig) if plants is None else plants, ctrl, sc, x0=task.starts(), record_every=1)
     last = b.t >= task.t_final - 1.0

@@ -158,7 +158,8 @@ def tune(
         scipy's ``popsize``: ``(generations + 1) * popsize * dimensions`` evaluations per search, each a batch
         of ``task.runs`` runs.
     task : Task, optional
-        The runs of an evaluation (default :class:`~furutalab.tune.objective.Task`).
+        The runs of an evaluation (default :class:`~furutalab.tune.objective.Task`), with the controller's sample
+        time ``task.dt`` (1 ms by default; the design is for that rate).
     progress : bool
         Show a progress bar.
 
@@ -242,6 +243,7 @@ def tune(
         "phi0_rad": tk.phi0,
         **({"extra_starts_rad": ", ".join(repr(v) for v in tk.extra_starts)} if tk.extra_starts else {}),
         "parameter_spread": tk.spread,
+        "dt_s": tk.dt,
     }
     if what != "balance":
         provenance["search_space"] = "; ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in SPACE)
