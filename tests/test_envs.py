@@ -56,44 +56,77 @@ def _turns_and_return(env, policy, seed=0):
     return total, turns, term
 
 
-#: every rig the environments offer, with the agent rate the reference swing-up needs there (the QUBE-Servo's
-#: tuned swing-up loses the arm after the catch at 100 Hz: ControllerPolicy's docstring)
-PRESETS = [(None, 100), ("paper-rig", 100), ("qube-servo-2", 200), ("qube-servo-3", 200),
-           ("qube-servo-3-identified", 200)]  # fmt: skip
+#: every rig the environments offer (None: the nominal plant)
+PRESETS = [None, "paper-rig", "qube-servo-2", "qube-servo-3", "qube-servo-3-identified"]
 
 
 def test_the_presets_listed_are_every_rig_the_environments_offer():
     from furutalab.catalog import rig_names
 
-    assert sorted(r for r, _ in PRESETS if r) == sorted(rig_names())
+    assert sorted(r for r in PRESETS if r) == sorted(rig_names())
 
 
-@pytest.mark.parametrize(("rig", "rate"), PRESETS)
+@pytest.mark.parametrize("rig", PRESETS)
 @pytest.mark.parametrize("env_id", ["furutalab/SwingUp-v2", "furutalab/SwingUpBalance-v2"])
-def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig, rate):
-    steps = round(gym.spec(env_id).max_episode_steps * rate / 100)
-    env = gym.make(env_id, rig=rig, agent_rate_hz=rate, max_episode_steps=steps)
+def test_a_spinning_policy_scores_below_the_reference_swing_up(env_id, rig):
+    """At the env's default agent rate (100 Hz)."""
+    env = gym.make(env_id, rig=rig)
     spin, turns, term = _turns_and_return(env, SpinningPolicy(env))
     assert turns > 5 and not term  # it spins for the whole episode, within the arm's range
     ref = [episode_return(env, ControllerPolicy(env, "lq", swingup=True), s)[0] for s in range(3)]
     assert spin < min(ref), (spin, ref)
 
 
-@pytest.mark.parametrize(("rig", "rate"), PRESETS)
-def test_the_reference_swing_up_policy_swings_up_and_balances_on_every_preset(rig, rate):
-    env = gym.make("furutalab/SwingUpBalance-v2", rig=rig, agent_rate_hz=rate, max_episode_steps=20 * rate)
-    pol = ControllerPolicy(env, "lq", swingup=True)
-    for seed in range(2):
-        obs, _ = env.reset(seed=seed)
-        pol.reset()
-        upright, done, info = 0, False, {}
-        while not done:
-            obs, _r, term, trunc, info = env.step(pol(obs))
-            x = env.unwrapped.state
-            upright += abs(np.angle(np.exp(1j * x[1]))) < 0.2 and abs(x[3]) < 2.0
-            done = term or trunc
+def _upright_fraction(env, pol, seed):
+    obs, _ = env.reset(seed=seed)
+    pol.reset()
+    upright, n, done, info, term = 0, 0, False, {}, False
+    while not done:
+        obs, _r, term, trunc, info = env.step(pol(obs))
+        x = env.unwrapped.state
+        upright += abs(np.angle(np.exp(1j * x[1]))) < 0.2 and abs(x[3]) < 2.0
+        n += 1
+        done = term or trunc
+    return upright / n, term, info
+
+
+#: swing-up + OFSMC/DO on the QUBE-Servo 2 at 100 Hz: the catch is lost again and again on some seeds (seed 2 is
+#: upright 6 % of the time), the catch supervisor's braking limit (docs/envs.md, "Reference policies")
+_Q2_OFSMC = pytest.mark.xfail(strict=True, reason="the QUBE-Servo 2's catch behind OFSMC/DO at 100 Hz (docs/envs.md)")
+
+
+@pytest.mark.parametrize(
+    ("rig", "balance"),
+    [(r, "lq") for r in PRESETS]
+    + [pytest.param(r, "ofsmc_do", marks=_Q2_OFSMC) if r == "qube-servo-2" else (r, "ofsmc_do") for r in PRESETS],
+)
+def test_the_reference_swing_up_policy_swings_up_and_balances_on_every_preset_at_the_default_rate(rig, balance):
+    """The policy acts at the env's default 100 Hz like any agent (on the QUBEs its swing-up tuned for that rate,
+    ``furutalab tune --dt 0.01``); four seeds: every one stays in the arm's range, ends upright and still, and is
+    upright (``|phi| < 0.2``, ``|phi'| < 2``) over half of the 20 s (a lost catch is swung up again), and over
+    75 % on average."""
+    env = gym.make("furutalab/SwingUpBalance-v2", rig=rig)
+    assert env.unwrapped.physics_steps_per_step == 10
+    pol = ControllerPolicy(env, balance, swingup=True)
+    ups = []
+    for seed in range(4):
+        up, term, info = _upright_fraction(env, pol, seed)
         assert not term and info["is_success"], (seed, info["termination"])  # within the arm's range throughout
-        assert upright > 0.8 * 20 * rate, (seed, upright)  # swung up within 4 s of the 20 s and held
+        assert up > 0.5, (seed, up)
+        ups.append(up)
+    assert np.mean(ups) > 0.75, ups
+
+
+@pytest.mark.parametrize("rig", ["qube-servo-2", "qube-servo-3", "qube-servo-3-identified"])
+def test_the_qube_reference_swing_up_uses_the_design_tuned_for_the_agent_rate(rig):
+    from furutalab.control.tuned import DESIGNS_DIR
+    from furutalab.tune.design_file import load_design
+
+    for rate, name in ((100, f"{rig}--lq--100hz.toml"), (1000, f"{rig}--lq.toml")):
+        env = gym.make("furutalab/SwingUp-v2", rig=rig, agent_rate_hz=rate)
+        pol = ControllerPolicy(env, "lq", swingup=True)
+        assert pol.design == name
+        assert load_design(DESIGNS_DIR / name).provenance.get("dt_s", 1e-3) == pytest.approx(1.0 / rate)
 
 
 def test_every_reward_per_step_is_in_0_1_and_success_pays_the_rest_of_the_horizon():

@@ -128,11 +128,11 @@ class ControllerPolicy:
     On the nominal plant: the full-state design on the nominal model with the environment's torque limit, fed the
     observed state. On a rig (``rig=...``): the library's design for that rig (:func:`furutalab.control.
     controllers.build` with the rig, its actuator, torque limit and computation delay in whole agent samples;
-    the swing-up with the rig's shipped tuned design, :func:`shipped_swing`), without its own sensor filter:
-    the observation is the rig's filtered state. The tuned swing-up designs were tuned at 1 kHz: on the
-    QUBE-Servo presets the swing-up and catch need an agent rate of at least 200 Hz (at 100 Hz the arm leaves its
-    range after the catch; docs/envs.md). The pendulum angle is unwrapped across steps, as an encoder counts it;
-    call :meth:`reset` at the start of every episode.
+    the swing-up with the rig's shipped design tuned for the agent's sample time if there is one, else the one
+    tuned at 1 kHz, and the file's tuned balance law when it was tuned for ``name``: :func:`shipped_swing`),
+    without its own sensor filter: the observation is the rig's filtered state. It acts at the agent's rate like
+    any agent (docs/envs.md, "Reference policies"). The pendulum angle is unwrapped across steps, as an encoder
+    counts it; call :meth:`reset` at the start of every episode.
 
     Parameters
     ----------
@@ -142,6 +142,11 @@ class ControllerPolicy:
         The balance controller (:data:`furutalab.control.controllers.CONTROLLER_NAMES`).
     swingup : bool
         Behind the swing-up supervisor (from the hanging position).
+
+    Attributes
+    ----------
+    design : str or None
+        The shipped design file the swing-up took (None: the design rule, or no swing-up).
     """
 
     def __init__(self, env: Any, name: str = "ofsmc_do", *, swingup: bool = False) -> None:

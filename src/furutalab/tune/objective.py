@@ -38,8 +38,8 @@ W_ARM = 10.0
 UPRIGHT_BAND = 0.1
 #: the period a rig's computation delay is counted in (``RigParams.delay_samples`` at 1 kHz) [s]
 RIG_PERIOD = 1e-3
-#: RK4 sub-steps per ``RIG_PERIOD`` at the least (the plant step is at most 0.2 ms at any control period, and at
-#: most the actuator's time constant: :func:`~furutalab.plant.rig.min_substeps`)
+#: RK4 sub-steps per ``RIG_PERIOD`` at the least (the plant step is at most 0.2 ms, and at most the actuator's time
+#: constant: :func:`~furutalab.plant.rig.min_substeps`; the same step at every sample time)
 SUBSTEPS_PER_PERIOD = 5
 
 
@@ -77,8 +77,8 @@ class Task:
     >>> from furutalab import Rig
     >>> from furutalab.tune.objective import Task
     >>> t = Task(dt=0.01)
-    >>> t.scenario(Rig.preset("qube-servo-3")).substeps  # the RK4 step within the motor's L/R, as at 1 ms
-    66
+    >>> t.scenario(Rig.preset("qube-servo-3")).substeps  # the plant's RK4 step as at 1 ms (7 sub-steps)
+    70
     >>> t.hardware(Rig.preset("qube-servo-3")).delay_samples  # 1 ms of delay: 0 samples of 10 ms
     0
     """
@@ -160,8 +160,8 @@ class Task:
         Scenario
             ``t_final`` s from ``phi0`` at the sample time ``dt``, no fall status, the task's seed.
         """
-        periods = round(self.dt / RIG_PERIOD)
-        sub = max(min_substeps(rig.hardware, self.dt), SUBSTEPS_PER_PERIOD * periods)
+        periods = round(self.dt / RIG_PERIOD)  # the plant step of the 1 ms tuning at every sample time
+        sub = periods * max(min_substeps(rig.hardware, RIG_PERIOD), SUBSTEPS_PER_PERIOD)
         return Scenario(x0=(0.0, self.phi0, 0.0, 0.0), t_final=self.t_final, dt=self.dt, substeps=sub,
                         fall_angle=None, seed=self.seed)  # fmt: skip
 
