@@ -61,7 +61,7 @@ def test_excite_for_writes_the_signal(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "expected 95 % half-widths" in text
     rows = [r for r in out.read_text().splitlines() if not r.startswith("#")]
-    assert rows[0] == "t,Vm" and len(rows) == 1 + 2232
+    assert rows[0] == "t,Vm" and len(rows) == 1 + 4464  # the arm default: 8.928 s at 2 ms
 
 
 @pytest.mark.parametrize(

@@ -102,11 +102,50 @@ def add_validate(sub: Any) -> None:
     pv.set_defaults(func=cmd_validate)
 
 
+def cmd_identify_excitation(args: argparse.Namespace) -> int:
+    """``furutalab identify --excitation EXC.csv --recorded REC.csv``: fit a recording of a designed excitation."""
+    from furutalab._io import staged_files
+    from furutalab.ident.checks import check_recording
+    from furutalab.ident.excitefit import FIT_TARGETS, check_excitation_recording, fit_excitation, read_excitation
+    from furutalab.ident.quarc import read_quarc
+    from furutalab.ident.report import identification_report
+    from furutalab.plant.rig import Rig
+
+    if not args.recorded:
+        raise UsageError("--excitation needs --recorded REC.csv: the QUARC recording of it (t,Vm,Im,theta_dot,theta)")
+    if args.quarc or args.example or args.data or args.staircase_data or args.free_data:
+        raise UsageError(
+            "--excitation cannot be combined with --quarc, --example, --data, --staircase-data or --free-data"
+        )
+    for flag, path in (("--excitation", args.excitation), ("--recorded", args.recorded)):
+        if not Path(path).is_file():
+            raise UsageError(f"{flag}: no such file {path!r}")
+    target, dt, volts = read_excitation(args.excitation)
+    if target not in FIT_TARGETS:
+        raise UsageError(
+            f"--excitation was designed --for {target}; a voltage recording identifies {list(FIT_TARGETS)}"
+        )
+    base = Rig.preset(args.rig or "qube-servo-3")
+    rec = read_quarc(args.recorded, "voltage-pulse", unit=args.unit)
+    check_recording(rec, base)
+    check_excitation_recording(rec, volts, dt)
+    fit = fit_excitation(rec, base, target, friction=args.arm_friction)
+    print(identification_report({"designed excitation": fit}))
+    with staged_files() as st:
+        st.write_text(Path(args.out) / "identification.json", json.dumps(fit.to_dict(), indent=2))
+    print("\n".join(f"wrote {p}" for p in st.committed))
+    return 0
+
+
 def cmd_identify(args: argparse.Namespace) -> int:
     from furutalab import ident
     from furutalab.plant.rig import Rig
     from furutalab.viz.plots import plot_identification
 
+    if args.excitation or args.recorded:
+        if not args.excitation:
+            raise UsageError("--recorded needs --excitation EXC.csv: the file furutalab excite --for wrote")
+        return cmd_identify_excitation(args)
     if args.quarc or args.example:
         if args.data or args.staircase_data or args.free_data:
             raise UsageError("--quarc/--example cannot be combined with --data, --staircase-data or --free-data")
@@ -177,10 +216,11 @@ def cmd_excite_design(args: argparse.Namespace) -> int:
     """``furutalab excite --rig R --for arm|motor|pendulum --out F``: the D-optimal voltage multisine."""
     import numpy as np
 
-    from furutalab._io import atomic_write_text
-    from furutalab.ident.design import design_excitation, expected_widths
+    from furutalab.ident.design import DURATION, design_excitation, expected_widths
+    from furutalab.ident.excitefit import write_excitation
     from furutalab.plant.rig import Rig
 
+    args.duration = DURATION[args.target] if args.duration is None else args.duration
     for flag in ("duration", "arm_range"):
         v = getattr(args, flag)
         if not (np.isfinite(v) and v > 0):
@@ -197,23 +237,21 @@ def cmd_excite_design(args: argparse.Namespace) -> int:
     exc = design_excitation(
         rig, args.target, duration=args.duration, dt=args.dt, v_max=args.v_max, arm_range=args.arm_range
     )
-    t = np.arange(exc.volts.size) * exc.dt
-    lines = ["# furutalab excite --for " + args.target, f"# rig = {args.rig}", f"# dt = {exc.dt:.9g}"]
-    on = exc.amplitudes > 1e-6
-    lines += [
-        f"# line_hz = {f:.6g}, amplitude_v = {a:.6g}" for f, a in zip(exc.freqs[on], exc.amplitudes[on], strict=True)
-    ]
-    lines.append("t,Vm")
-    lines += [f"{ti:.6f},{vi:.6f}" for ti, vi in zip(t, exc.volts, strict=True)]
+    path = write_excitation(args.out, exc, args.rig)
     print(
-        f"wrote {atomic_write_text(args.out, chr(10).join(lines) + chr(10))}: {exc.volts.size} samples, "
-        f"peak {np.max(np.abs(exc.volts)):.3g} V, {int(np.sum(exc.amplitudes > 1e-6))} lines"
+        f"wrote {path}: {exc.volts.size} samples, peak {np.max(np.abs(exc.volts)):.3g} V, "
+        f"{int(np.sum(exc.amplitudes > 1e-6))} lines"
     )
     w = expected_widths(rig, exc.volts, exc.dt, args.target)
     print(
         "expected 95 % half-widths on the simulated rig (white sensor noise; relative): "
         + ", ".join(f"{k} {100 * v:.3g} %" for k, v in w.items())
     )
+    if args.target != "pendulum":
+        print(
+            f"play it open loop from rest, record t,Vm,Im,theta_dot,theta, then: furutalab identify --excitation "
+            f"{path} --recorded REC.csv --rig {args.rig}"
+        )
     return 0
 
 
@@ -294,6 +332,17 @@ def add_parsers(sub: Any) -> None:
         choices=rig_names(),
         help="simulated rig to identify (default paper-rig; qube-servo-3 with --quarc)",
     )
+    pid.add_argument(
+        "--excitation", help="an excitation written by furutalab excite --for (with --recorded: identify from it)"
+    )
+    pid.add_argument("--recorded", help="with --excitation: the QUARC recording of it (t,Vm,Im,theta_dot,theta)")
+    pid.add_argument(
+        "--arm-friction",
+        default="viscous",
+        choices=["viscous", "coulomb+viscous"],
+        help="with --excitation: the arm friction law fitted",
+    )
+    pid.add_argument("--unit", choices=["deg", "rad"], help="with --excitation: unit of the recorded angle")
     pid.add_argument("--seed", type=int, default=0)
     pid.add_argument("--kind", default="log", choices=["lin", "log"], help="TSP group delay")
     pid.add_argument("--actuator-lag", type=float, help="known actuator lag [s] (overrides the file)")
@@ -318,7 +367,9 @@ def add_parsers(sub: Any) -> None:
         help="a D-optimal voltage multisine for what this recording should identify (a voltage-driven --rig); "
         "writes t,Vm",
     )
-    pex.add_argument("--duration", type=float, default=4.464, help="with --for: the record length [s]")
+    pex.add_argument(
+        "--duration", type=float, help="with --for: the record length [s] (default 8.928 for the arm, else 4.464)"
+    )
     pex.add_argument("--v-max", type=float, help="with --for: the voltage peak [V] (default 0.7 x the supply)")
     pex.add_argument("--arm-range", type=float, default=1.2, help="with --for: the arm's largest excursion [rad]")
     pex.set_defaults(func=cmd_excite)

@@ -11,7 +11,13 @@ small-signal friction, the back-EMF): for a steady multisine the information is 
 with ``S_k`` the sensitivities of the measured channels' frequency responses to the logarithms of the
 parameters at ``f_k`` (finite differences), ``W`` the channels' inverse noise variances (an encoder count's
 rounding ``COUNT^2 / 12``; the current sensor's :data:`~furutalab.ident.synthetic.CURRENT_NOISE`) and ``N``
-the samples. ``log det F`` is concave in the lines' powers ``a_k^2 / 2``, and so are the mean-square limits on
+the samples. The fit of such a recording (:mod:`furutalab.ident.excitefit`) estimates the other experiment's
+parameters too (:data:`NUISANCE`: the motor's for an arm design, the arm's for a motor design), so the design
+is Ds-optimal: it maximises ``log det`` of the targets' information once those are estimated, the Schur
+complement ``F_tt - F_tn F_nn^-1 F_nt``. Designs whose recording does not log the pendulum leave out the lines
+near its natural frequency (:data:`PENDULUM_GAP`): a swinging pendulum the fit cannot see makes its cost rough.
+``log det`` of the Schur complement is concave in the lines' powers ``a_k^2 / 2``, and so are the mean-square
+limits on
 the voltage, ``sum a_k^2 / 2 <= (V_max / CREST)^2``, and on the arm's excursion from the cable's rest,
 ``sum a_k^2 |H_theta(f_k)|^2 / 2 <= (arm_range / CREST)^2``: a convex problem, solved by
 :func:`scipy.optimize.minimize` (SLSQP). The signal, with Schroeder phases, is then scaled so that its voltage
@@ -38,6 +44,8 @@ from furutalab.plant.rig import Rig, apply_values
 
 __all__ = [
     "TARGETS",
+    "NUISANCE",
+    "DURATION",
     "Excitation",
     "combinations",
     "rig_with",
@@ -53,6 +61,15 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "motor": (("R_m", "k_m"), ("theta", "Im")),
     "pendulum": (("mgl/G", "b_p/G"), ("theta", "alpha")),
 }
+#: what the same recording's fit estimates alongside the targets (a Ds-optimal design: the targets' information
+#: is the Schur complement ``F_tt - F_tn F_nn^-1 F_nt`` left once these are estimated too)
+NUISANCE: dict[str, tuple[str, ...]] = {"arm": ("R_m", "k_m"), "motor": ("E", "k/E", "c/E"), "pendulum": ()}
+#: the default record length per target [s]: the shipped pulse's 4.464 s for the motor, twice it for the arm
+#: (its friction needs it; still less than the 14.2 s of cable return and pulse flight the shipped arm fit uses)
+DURATION = {"arm": 8.928, "motor": 4.464, "pendulum": 4.464}
+#: the designs for an unlogged pendulum leave out lines within this share of its natural frequency (a swinging
+#: pendulum the fit cannot see makes the output-error fit's cost rough)
+PENDULUM_GAP = 0.3
 #: the crest factor (peak / rms) the power budget assumes for a Schroeder-phased multisine
 CREST = 1.8
 #: channel noise standard deviations: encoder rounding, the current sensor
@@ -173,7 +190,9 @@ def frequency_responses(rig: Rig, f: NDArray[np.float64]) -> dict[str, NDArray[n
     return {"theta": X[:, 0], "alpha": X[:, 1], "Im": (1.0 - hw.K_b * X[:, 2]) / hw.R_a}
 
 
-def line_information(rig: Rig, target: str, f: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+def line_information(
+    rig: Rig, target: str, f: NDArray[np.float64], n: int, *, nuisance: bool = False
+) -> NDArray[np.float64]:
     """Per line, the Fisher information of a unit-amplitude sine on the target's log-parameters.
 
     Parameters
@@ -186,6 +205,8 @@ def line_information(rig: Rig, target: str, f: NDArray[np.float64], n: int) -> N
         The lines [Hz].
     n : int
         Samples in the record.
+    nuisance : bool
+        Also over the :data:`NUISANCE` parameters, after the targets' (``p`` counts both).
 
     Returns
     -------
@@ -193,6 +214,7 @@ def line_information(rig: Rig, target: str, f: NDArray[np.float64], n: int) -> N
         ``(len(f), p, p)``.
     """
     names, chans = TARGETS[target]
+    names = names + NUISANCE[target] if nuisance else names
     v0 = combinations(rig)
     H0 = frequency_responses(rig, f)
     out = np.zeros((f.size, len(names), len(names)))
@@ -209,7 +231,7 @@ def design_excitation(
     rig: Rig,
     target: str,
     *,
-    duration: float = 4.464,
+    duration: float | None = None,
     dt: float = 0.002,
     band: tuple[float, float] = (0.1, 10.0),
     lines: int = 24,
@@ -224,8 +246,8 @@ def design_excitation(
         The rig (a voltage-driven one: its linearisation and amplifier).
     target : str
         A key of :data:`TARGETS`.
-    duration : float
-        The record length [s] (one period of the multisine; default the shipped pulse's).
+    duration : float, optional
+        The record length [s] (one period of the multisine; default :data:`DURATION` of the target).
     dt : float
         Sample time [s].
     band : tuple of float
@@ -251,7 +273,7 @@ def design_excitation(
     --------
     >>> exc = design_excitation(Rig.preset("qube-servo-3-identified"), "arm", lines=12)
     >>> bool(np.max(np.abs(exc.volts)) <= 7.0 + 1e-9), exc.volts.size
-    (True, 2232)
+    (True, 4464)
     """
     if target not in TARGETS:
         raise ParameterError(f"target must be one of {sorted(TARGETS)}, got {target!r}")
@@ -260,6 +282,7 @@ def design_excitation(
             f"the excitation design needs a voltage-driven rig, got actuator {rig.hardware.actuator!r}"
         )
     v_max = 0.7 * rig.hardware.V_s if v_max is None else v_max
+    duration = DURATION[target] if duration is None else duration
     if not (v_max > 0 and arm_range > 0 and duration > 0 and 0 < dt < duration and 0 < band[0] < band[1]):
         raise ParameterError(
             f"v_max, arm_range, duration, dt and the band must be positive (band rising, dt < duration), got "
@@ -269,14 +292,19 @@ def design_excitation(
     f0 = 1.0 / (n * dt)
     k = np.unique(np.round(np.geomspace(max(band[0] / f0, 1), band[1] / f0, lines)).astype(int))
     f = k * f0
-    Fk = line_information(rig, target, f, n)
+    if "alpha" not in TARGETS[target][1]:  # the pendulum is not logged: keep its resonance quiet
+        f_pen = float(np.sqrt(combinations(rig)["mgl/G"])) / (2 * np.pi)
+        f = f[(f < (1 - PENDULUM_GAP) * f_pen) | (f > f_pen / (1 - PENDULUM_GAP))]
+    Fk = line_information(rig, target, f, n, nuisance=True)
     gain = np.abs(frequency_responses(rig, f)["theta"])
-    p = Fk.shape[1]
-    scale = float(np.trace(Fk.sum(axis=0))) / p
+    p = len(TARGETS[target][0])
+    d = np.sqrt(np.maximum(np.diag(Fk.sum(axis=0)), 1e-300))
+    Fn = Fk / np.outer(d, d)  # each parameter scaled to unit information at unit power on every line
 
-    def neg_logdet(q: NDArray[np.float64]) -> float:  # q: each line's power a_k^2 / 2
-        F = np.einsum("k,kij->ij", 2 * q, Fk) / scale + 1e-9 * np.eye(p)
-        sign, ld = np.linalg.slogdet(F)
+    def neg_logdet(q: NDArray[np.float64]) -> float:  # q: each line's power a_k^2 / 2; the targets' Schur part
+        F = np.einsum("k,kij->ij", 2 * q, Fn) + 1e-9 * np.eye(d.size)
+        S = F[:p, :p] - F[:p, p:] @ np.linalg.solve(F[p:, p:], F[p:, :p]) if d.size > p else F
+        sign, ld = np.linalg.slogdet(S)
         return float(-ld) if sign > 0 else 1e12
 
     # mean-square limits (convex in the powers), the peaks then met by scaling: Schroeder phases keep the crest
@@ -298,7 +326,7 @@ def design_excitation(
     )
     volts, a = volts * k_scale, a * k_scale
     info = {"v_max": v_max, "arm_range": arm_range, "band_hz": list(band), "optimiser": str(res.message)}
-    ld = -neg_logdet(a**2 / 2) + p * np.log(scale)
+    ld = -neg_logdet(a**2 / 2) + 2 * float(np.sum(np.log(d[:p])))
     return Excitation(target, dt, volts, f, a, float(ld), info)
 
 
@@ -308,7 +336,8 @@ def expected_widths(
     """The 95 % interval half-widths, relative to the values, that a recording of ``volts`` on ``rig`` gives.
 
     The Fisher information from the simulated rig's sensitivities (finite differences of the log-parameters,
-    with its stops, cable and friction), the channels' noise of :data:`NOISE`, independent samples.
+    with its stops, cable and friction), the channels' noise of :data:`NOISE`, independent samples; the
+    :data:`NUISANCE` parameters estimated alongside.
 
     Parameters
     ----------
@@ -331,6 +360,7 @@ def expected_widths(
     from furutalab.ident.replay import channels, simulate_kind
 
     names, chans = TARGETS[target]
+    everything = names + NUISANCE[target]
     i0, i1 = window or (0, volts.size)
     x0 = (rig.hardware.cable.rest if rig.hardware.cable is not None else 0.0, np.pi, 0.0, 0.0)
 
@@ -346,7 +376,7 @@ def expected_widths(
     S = np.column_stack(
         [
             np.concatenate([(run(rig_with(rig, {nm: v0[nm] * np.exp(h)}))[c] - y0[c]) / h / NOISE[c] for c in chans])
-            for nm in names
+            for nm in everything
         ]
     )
     cov = np.linalg.pinv(S.T @ S)
