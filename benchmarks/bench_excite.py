@@ -1,48 +1,53 @@
-"""The D-optimal excitation against the shipped pulse, on the simulated QUBE-Servo 3 (issue 29, item 6).
+"""The designed excitations against the shipped kind of experiment, end to end on the simulated QUBE-Servo 3
+(issue 29, item 6).
 
-For each target the designed multisine (:func:`furutalab.ident.design.design_excitation`, the shipped pulse's
-duration and sample time) and the shipped 7 V pulse are both played on the simulated rig
-(:func:`furutalab.ident.synthetic.coverage_truth`), and the 95 % half-widths that a fit of the target's
-combinations would get are computed the same way for both (:func:`furutalab.ident.design.expected_widths`:
-finite-difference sensitivities of the simulated channels, white sensor noise). The pulse is scored twice: over
-its flight (what the identification fits for ``E``) and over the whole recording (the impact and the swings
-after it included, with the stop taken as known: a bound that favours the pulse). Prints the widths and the
-ratios shipped / designed.
+Each design (:func:`furutalab.ident.design.design_excitation`, made on the ``qube-servo-3-identified`` preset,
+not on the truth) is recorded on the simulated rig with the real-rig effects
+(:func:`furutalab.ident.excitefit.simulate_excitation`: cable, end stops, back-EMF and inductance, friction,
+2048-count encoder, current noise) and fitted (:func:`furutalab.ident.excitefit.fit_excitation`); the shipped
+kind of experiment (free oscillation, cable return, 7 V pulse into the stop) is recorded on the same rig with
+the same seeds and identified by the shipped pipeline (:func:`furutalab.ident.coverage.score_seed`). Printed
+side by side per target quantity: the median 95 % half-widths (relative to the truth), their ratio, and how
+many seeds' intervals cover the simulated truth. Then the expected half-widths of the design from sensitivities
+alone (white sensor noise, :func:`furutalab.ident.design.expected_widths`) for comparison.
 
-Run:  nice -n 10 .venv/bin/python benchmarks/bench_excite.py
+Run:  nice -n 10 .venv/bin/python benchmarks/bench_excite.py [N_SEEDS] [WORKERS]
 """
 
 from __future__ import annotations
 
+import sys
+import time
+
 import numpy as np
 
-from furutalab.data import qube_servo_3
 from furutalab.ident.design import design_excitation, expected_widths
-from furutalab.ident.pulsefits import flight_window
-from furutalab.ident.quarc import read_quarc
+from furutalab.ident.excitefit import compare_experiments, comparison_table
 from furutalab.ident.synthetic import coverage_truth
+from furutalab.plant.rig import Rig
 
 
 def main() -> None:
-    rig = coverage_truth()
-    pulse = read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse")
-    fw = flight_window(pulse)[0]
-    print(f"expected 95 % half-widths (relative), {pulse.t.size} samples at {pulse.dt:g} s each signal")
-    print(
-        f"  {'target':7s} {'parameter':9s} {'designed':>10s} {'pulse flight':>12s} {'pulse whole':>12s}"
-        f" {'ratio flight':>12s} {'ratio whole':>12s}"
-    )
-    for target in ("arm", "motor"):
-        exc = design_excitation(rig, target, duration=pulse.t.size * pulse.dt, dt=pulse.dt)
-        d = expected_widths(rig, exc.volts, exc.dt, target)
-        f = expected_widths(rig, pulse.data["Vm"], pulse.dt, target, window=(fw.i0, fw.i1))
-        w = expected_widths(rig, pulse.data["Vm"], pulse.dt, target)
-        for k in d:
-            print(
-                f"  {target:7s} {k:9s} {d[k]:10.3g} {f[k]:12.3g} {w[k]:12.3g} {f[k] / d[k]:12.3g} {w[k] / d[k]:12.3g}"
-            )
-        lines = ", ".join(f"{fi:.3g} Hz {a:.2g} V" for fi, a in zip(exc.freqs, exc.amplitudes, strict=True) if a > 1e-6)
-        print(f"  {target}: peak {np.max(np.abs(exc.volts)):.3g} V; lines {lines}")
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10
+    workers = int(sys.argv[2]) if len(sys.argv) > 2 else 2
+    base = Rig.preset("qube-servo-3-identified")
+    designs = [design_excitation(base, t) for t in ("arm", "motor")]
+    for exc in designs:
+        on = exc.amplitudes > 1e-6
+        lines = ", ".join(f"{f:.3g} Hz {a:.2g} V" for f, a in zip(exc.freqs[on], exc.amplitudes[on], strict=True))
+        print(f"{exc.target}: {exc.volts.size * exc.dt:.3f} s, peak {np.max(np.abs(exc.volts)):.3g} V; lines {lines}")
+    t0 = time.perf_counter()
+    res = compare_experiments(designs, range(n), workers=workers)
+    took = time.perf_counter() - t0
+    print(f"\nend to end over {n} seeds (95 % half-widths relative to the truth, medians; {took:.0f} s):")
+    print(comparison_table(res))
+    truth = coverage_truth()
+    for exc in designs:
+        w = expected_widths(truth, exc.volts, exc.dt, exc.target)
+        print(
+            f"  {exc.target} expected from sensitivities (white noise): "
+            + ", ".join(f"{k} {100 * v:.3g} %" for k, v in w.items())
+        )
 
 
 if __name__ == "__main__":

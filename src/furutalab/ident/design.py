@@ -65,7 +65,7 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 #: is the Schur complement ``F_tt - F_tn F_nn^-1 F_nt`` left once these are estimated too)
 NUISANCE: dict[str, tuple[str, ...]] = {"arm": ("R_m", "k_m"), "motor": ("E", "k/E", "c/E"), "pendulum": ()}
 #: the default record length per target [s]: the shipped pulse's 4.464 s for the motor, twice it for the arm
-#: (its friction needs it; still less than the 14.2 s of cable return and pulse flight the shipped arm fit uses)
+#: (its friction needs it; the shipped arm experiments record 20.5 s: a 16 s cable return and the pulse)
 DURATION = {"arm": 8.928, "motor": 4.464, "pendulum": 4.464}
 #: the designs for an unlogged pendulum leave out lines within this share of its natural frequency (a swinging
 #: pendulum the fit cannot see makes the output-error fit's cost rough)

@@ -145,8 +145,9 @@ def read_excitation(path: str | Path) -> tuple[str, float, NDArray[np.float64]]:
 
 
 def check_excitation_recording(rec: QuarcRecording, volts: NDArray[np.float64], dt: float) -> None:
-    """Refuse a recording that is not of the excitation ``volts``: another sample time, fewer samples, or a
-    logged voltage that is not the designed one.
+    """Refuse a recording that is not of the excitation ``volts``.
+
+    Another sample time, fewer samples, or a logged voltage that is not the designed one.
 
     Parameters
     ----------
