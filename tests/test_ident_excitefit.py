@@ -126,3 +126,22 @@ def test_identify_excitation_refuses_bad_input(tmp_path, capsys, rig, extra, msg
     assert main(argv) != 0
     err = capsys.readouterr().err
     assert msg in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_a_coulomb_arm_friction_is_chosen_and_fitted(rig):
+    # a rig whose arm has dry friction besides the viscous (a smoothed sign, T_arm = 2 E): the held-out choice
+    # takes the Coulomb + viscous law and its interval covers the truth; viscous alone cannot reach the noise
+    from furutalab.ident.excitefit import fit_excitation
+    from furutalab.plant.rig import apply_values
+
+    truth = apply_values(rig, {"T_arm": 2.0 * rig.params.E, "v_arm": 0.05})
+    exc = design_excitation(rig, "arm", duration=2.0)
+    rec = simulate_excitation(truth, exc.volts, exc.dt, seed=1)
+    fit = fit_excitation(rec, rig, "arm", friction="auto")
+    assert "coulomb+viscous arm friction" in fit.model
+    assert fit.scores["coulomb+viscous"] > fit.scores["viscous"]
+    est = fit.parts["designed excitation"].estimates()
+    for name, true in (("T_arm/E", 2.0), ("c/E", rig.params.c / rig.params.E)):
+        lo, hi = est[name].ci95
+        assert lo < true < hi, (name, lo, true, hi)

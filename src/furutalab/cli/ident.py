@@ -338,9 +338,9 @@ def add_parsers(sub: Any) -> None:
     pid.add_argument("--recorded", help="with --excitation: the QUARC recording of it (t,Vm,Im,theta_dot,theta)")
     pid.add_argument(
         "--arm-friction",
-        default="viscous",
-        choices=["viscous", "coulomb+viscous"],
-        help="with --excitation: the arm friction law fitted",
+        default="auto",
+        choices=["auto", "viscous", "coulomb+viscous"],
+        help="with --excitation: the arm friction law fitted (auto: the better held-out fit)",
     )
     pid.add_argument("--unit", choices=["deg", "rad"], help="with --excitation: unit of the recorded angle")
     pid.add_argument("--seed", type=int, default=0)

@@ -331,7 +331,8 @@ def fit_excitation(
         What the excitation was designed for, one of :data:`FIT_TARGETS`; the fit is the same, the target
         names the quantities it was designed to narrow (in ``KindFit.model``).
     friction : str
-        The arm friction law, one of :data:`EXCITATION_FRICTION`.
+        The arm friction law, one of :data:`EXCITATION_FRICTION`, or ``"auto"`` (with ``validate``): each
+        fitted to the first half and the one with the least held-out error on the second kept.
     validate : bool
         Also fit the first half and score the held-out rest (:func:`~furutalab.ident.realfits.validate_fit`);
         ``False`` skips it (half the time).
@@ -361,8 +362,10 @@ def fit_excitation(
     """
     if target not in FIT_TARGETS:
         raise ParameterError(f"target must be one of {list(FIT_TARGETS)} for a voltage recording, got {target!r}")
-    if friction not in EXCITATION_FRICTION:
-        raise ParameterError(f"friction must be one of {list(EXCITATION_FRICTION)}, got {friction!r}")
+    if friction not in (*EXCITATION_FRICTION, "auto") or (friction == "auto" and not validate):
+        raise ParameterError(
+            f"friction must be one of {list(EXCITATION_FRICTION)}, or 'auto' (with validate), got {friction!r}"
+        )
     missing = sorted({"Vm", "Im", "theta"} - set(rec.data))
     if missing:
         raise ParameterError(f"{rec.path!r}: a designed-excitation recording needs columns {missing}")
@@ -370,8 +373,11 @@ def fit_excitation(
     w = Window(0, rec.t.size)
     predict = predictor(rec, base, lambda v: (v["theta_start"], np.pi, 0.0, 0.0), arm_to_rig(base.params))
     weights = {"theta": float(NOISE["theta"]), "Im": float(NOISE["Im"])}
-    cands: dict[str, tuple[list[list[Param]], dict[str, float]]] = {friction: ([_params(rec, base, friction)], {})}
-    _, full, first, _ = select(rec, predict, weights, cands, w, "designed excitation, output error", held_out=validate)
+    laws = EXCITATION_FRICTION if friction == "auto" else (friction,)
+    cands: dict[str, tuple[list[list[Param]], dict[str, float]]] = {f: ([_params(rec, base, f)], {}) for f in laws}
+    best, full, first, scores = select(
+        rec, predict, weights, cands, w, "designed excitation, output error", held_out=validate
+    )
     full = encoder_rounding_floor(full, weighted(rec, predict, weights, w), predict(point(full), w)["theta"], weights)
     values = arm_to_rig(base.params)(point(full))
     src = rec.path.rsplit("/", 1)[-1]
@@ -381,7 +387,8 @@ def fit_excitation(
         "designed-excitation",
         rec.path,
         {"designed excitation": full},
-        f"linear cable spring, {friction} arm friction, R-L motor (designed for {', '.join(TARGETS[target][0])})",
+        f"linear cable spring, {best} arm friction, R-L motor (designed for {', '.join(TARGETS[target][0])})",
+        scores,
         preset=values,
         provenance=prov,
         validation={"designed-excitation": val} if val is not None else {},
