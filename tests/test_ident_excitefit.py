@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -58,7 +60,13 @@ def test_bad_excitation_files_are_refused(tmp_path, text, msg):
 def test_a_recording_of_another_signal_is_refused(rig):
     exc = design_excitation(rig, "arm", duration=1.0)
     rec = simulate_excitation(rig, exc.volts, exc.dt, seed=0)
-    check_excitation_recording(rec, exc.volts, exc.dt)  # its own: accepted
+    assert check_excitation_recording(rec, exc.volts, exc.dt).t.size == rec.t.size  # its own: accepted
+    # logged from 0.3 s before the excitation started (the arm at rest): cut at the excitation's first sample
+    k = 150
+    pad = {c: np.concatenate([np.full(k, col[0] if c == "theta" else 0.0), col]) for c, col in rec.data.items()}
+    early = dataclasses.replace(rec, t=np.arange(k + rec.t.size) * exc.dt, data=pad)
+    cut = check_excitation_recording(early, exc.volts, exc.dt)
+    assert cut.t.size == rec.t.size and np.array_equal(cut.data["theta"], rec.data["theta"]) and cut.t[0] == 0.0
     with pytest.raises(ParameterError, match="differs from the excitation"):
         check_excitation_recording(rec, -exc.volts, exc.dt)
     with pytest.raises(ParameterError, match="designed for dt"):

@@ -128,7 +128,7 @@ def cmd_identify_excitation(args: argparse.Namespace) -> int:
     base = Rig.preset(args.rig or "qube-servo-3")
     rec = read_quarc(args.recorded, "voltage-pulse", unit=args.unit)
     check_recording(rec, base)
-    check_excitation_recording(rec, volts, dt)
+    rec = check_excitation_recording(rec, volts, dt)
     fit = fit_excitation(rec, base, target, friction=args.arm_friction)
     print(identification_report({"designed excitation": fit}))
     with staged_files() as st:

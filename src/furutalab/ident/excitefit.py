@@ -144,10 +144,12 @@ def read_excitation(path: str | Path) -> tuple[str, float, NDArray[np.float64]]:
     return target, dt, a[:, 1]
 
 
-def check_excitation_recording(rec: QuarcRecording, volts: NDArray[np.float64], dt: float) -> None:
-    """Refuse a recording that is not of the excitation ``volts``.
+def check_excitation_recording(rec: QuarcRecording, volts: NDArray[np.float64], dt: float) -> QuarcRecording:
+    """The recording from the excitation's first sample on, or a refusal if it is not of the excitation ``volts``.
 
-    Another sample time, fewer samples, or a logged voltage that is not the designed one.
+    The log may start before the excitation (the arm at rest, the voltage zero): the first sample from which the
+    logged voltage follows the designed one within :data:`VOLTAGE_TOLERANCE` is found, and the recording is cut
+    there. Refused: another sample time, too few samples, or no sample from which the voltage is the designed one.
 
     Parameters
     ----------
@@ -157,6 +159,11 @@ def check_excitation_recording(rec: QuarcRecording, volts: NDArray[np.float64], 
         The designed voltage [V].
     dt : float
         Its sample time [s].
+
+    Returns
+    -------
+    QuarcRecording
+        ``rec`` from the excitation's first sample (time from 0 there) to its end.
 
     Raises
     ------
@@ -168,16 +175,21 @@ def check_excitation_recording(rec: QuarcRecording, volts: NDArray[np.float64], 
             f"{rec.path!r}: recorded at dt = {rec.dt:g} s, but the excitation was designed for dt = {dt:g} s; "
             "play it at its own rate"
         )
-    if rec.t.size < volts.size:
-        raise ParameterError(
-            f"{rec.path!r}: {rec.t.size} samples, but the excitation has {volts.size}: record all of it"
-        )
-    err = float(np.max(np.abs(rec.data["Vm"][: volts.size] - volts)))
-    if err > VOLTAGE_TOLERANCE:
-        raise ParameterError(
-            f"{rec.path!r}: column 'Vm' differs from the excitation's voltage by up to {err:.3g} V (allowed "
-            f"{VOLTAGE_TOLERANCE:g} V): is this the recording of that excitation, started at its first sample?"
-        )
+    n = volts.size
+    if rec.t.size < n:
+        raise ParameterError(f"{rec.path!r}: {rec.t.size} samples, but the excitation has {n}: record all of it")
+    v = rec.data["Vm"]
+    starts = np.nonzero(np.abs(v[: v.size - n + 1] - volts[0]) <= VOLTAGE_TOLERANCE)[0]
+    quiet = np.abs(v) <= VOLTAGE_TOLERANCE
+    for k in starts:
+        if np.all(quiet[:k]) and np.max(np.abs(v[k : k + n] - volts)) <= VOLTAGE_TOLERANCE:
+            data = {c: col[k:].copy() for c, col in rec.data.items()}
+            return dataclasses.replace(rec, t=rec.t[k:] - rec.t[k], data=data)
+    err = float(np.max(np.abs(v[:n] - volts)))
+    raise ParameterError(
+        f"{rec.path!r}: column 'Vm' differs from the excitation's voltage by up to {err:.3g} V (allowed "
+        f"{VOLTAGE_TOLERANCE:g} V) from every start at rest: is this the recording of that excitation?"
+    )
 
 
 def simulate_excitation(truth: Rig, volts: NDArray[np.float64], dt: float, seed: int) -> QuarcRecording:
