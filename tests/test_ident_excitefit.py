@@ -10,7 +10,7 @@ import pytest
 
 from furutalab.cli import main
 from furutalab.errors import ParameterError
-from furutalab.ident.design import design_excitation
+from furutalab.ident.design import TARGETS, design_excitation
 from furutalab.ident.excitefit import (
     check_excitation_recording,
     compare_experiments,
@@ -84,7 +84,8 @@ def test_designed_excitations_give_intervals_three_times_narrower_that_cover_the
     res = compare_experiments(designs, seeds, workers=2)
     misses = 0
     for target, tab in res.items():
-        for name, row in tab.items():
+        for name in TARGETS[target][0]:  # the quantities the design is for (the pendulum rows are not)
+            row = tab[name]
             assert row["ratio"] >= 3.0, (target, name, row["ratio"])
             misses += len(seeds) - sum(row["designed"]["covers"])
     # 5 quantities x 3 seeds of honest 95 % intervals miss more than 2 times with probability 3.6 %

@@ -49,6 +49,7 @@ __all__ = [
     "Excitation",
     "combinations",
     "rig_with",
+    "physical_values",
     "frequency_responses",
     "line_information",
     "design_excitation",
@@ -154,15 +155,43 @@ def rig_with(rig: Rig, values: dict[str, float]) -> Rig:
     Rig
         The rig with the physical values that give them (its ``m``, ``l``, ``R``, ``g`` kept).
     """
+    return apply_values(rig, physical_values(rig, values))
+
+
+def physical_values(rig: Rig, values: dict[str, float]) -> dict[str, float]:
+    """The rig values (by :class:`~furutalab.plant.rig.Rig` field) that give some combinations of
+    :func:`combinations` on ``rig`` (the others kept).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig (its ``m``, ``l``, ``R``, ``g`` split the combinations).
+    values : dict of str to float
+        Combinations to set.
+
+    Returns
+    -------
+    dict of str to float
+        ``J_arm``, ``c``, ``J_pen``, ``b_p``, ``R_m``, ``k_m`` and, with a cable (or ``k/E`` given), ``k_cable``
+        and ``theta_rest`` (the rig's, or ``values["theta_rest"]``).
+
+    Examples
+    --------
+    >>> rig = Rig.preset("qube-servo-3-identified")
+    >>> v = physical_values(rig, {"E": 2 * rig.params.E})
+    >>> round(v["k_cable"] / rig.hardware.cable.stiffness, 6)
+    2.0
+    """
     p, hw = rig.params, rig.hardware
     v = {**combinations(rig), **values}
     G = p.m * p.g * p.l / v["mgl/G"]
     E = v["E"]
     out = {"J_arm": E - p.m * p.R**2, "c": v["c/E"] * E, "J_pen": G - p.m * p.l**2, "b_p": v["b_p/G"] * G}
     out.update({"R_m": v["R_m"], "k_m": v["k_m"]})
-    if hw.cable is not None:
-        out.update({"k_cable": v["k/E"] * E, "theta_rest": hw.cable.rest})
-    return apply_values(rig, out)
+    if hw.cable is not None or "k/E" in values:
+        rest = values.get("theta_rest", hw.cable.rest if hw.cable is not None else 0.0)
+        out.update({"k_cable": v["k/E"] * E, "theta_rest": rest})
+    return out
 
 
 def frequency_responses(rig: Rig, f: NDArray[np.float64]) -> dict[str, NDArray[np.complex128]]:

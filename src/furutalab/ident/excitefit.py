@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from furutalab.errors import ParameterError
-from furutalab.ident.design import NOISE, TARGETS, Excitation, combinations
-from furutalab.ident.oe import OEFit, Param
+from furutalab.ident.design import NOISE, TARGETS, Excitation, combinations, physical_values
+from furutalab.ident.oe import OEFit, Param, fit_output_error
 from furutalab.ident.quarc import QuarcRecording
 from furutalab.ident.realfits import KindFit, arm_to_rig, point, predictor, select, validate_fit, weighted
 from furutalab.ident.replay import COUNT, Window
@@ -56,6 +56,11 @@ FIT_TARGETS = ("arm", "motor")
 EXCITATION_FRICTION = ("viscous", "coulomb+viscous")
 #: the first line of an excitation file, followed by the target
 HEADER = "# furutalab excite --for "
+#: quantities a design's fit identifies beside its targets, scored too by :func:`compare_experiments`: the
+#: pendulum, which the arm design swings through the arm (the shipped kind takes it from the free oscillation)
+ALSO_SCORED = {"arm": ("mgl/G", "b_p/G")}
+#: the length of the first fit, which starts the fit to the whole recording [s]
+START_SECONDS = 1.5
 #: how far the recorded voltage may stray from the designed one [V] (a QUARC export keeps six digits)
 VOLTAGE_TOLERANCE = 0.05
 
@@ -226,9 +231,13 @@ def simulate_excitation(truth: Rig, volts: NDArray[np.float64], dt: float, seed:
 
 
 def _params(rec: QuarcRecording, base: Rig, friction: str) -> list[Param]:
-    """The fit's parameters, started from ``base`` (a rig without a cable: from a 0.5 Hz cable)."""
+    """The fit's parameters, started from ``base`` (a rig without a cable: from a 0.5 Hz cable) and the motor's
+    aligned electrical equation (:func:`~furutalab.ident.realfits.fit_motor`)."""
+    from furutalab.ident.realfits import fit_motor
+
     v = combinations(base)
     p, hw = base.params, base.hardware
+    motor = {k: e.value for k, e in fit_motor(rec).items()}
     k0 = v["k/E"] if v["k/E"] > 0 else (2 * np.pi * 0.5) ** 2
     rest = hw.cable.rest if hw.cable is not None else float(np.mean(rec.data["theta"]))
     th0 = float(rec.data["theta"][0])
@@ -238,13 +247,30 @@ def _params(rec: QuarcRecording, base: Rig, friction: str) -> list[Param]:
         Param("k/E", k0, 0.01 * k0, 100 * k0, unit="1/s^2", physical=pos),
         Param("theta_rest", rest, rest - 0.3, rest + 0.3, unit="rad"),
         Param("c/E", v["c/E"], 0.0, 100 * v["c/E"] + 50.0, unit="1/s", physical=pos),
-        Param("R_m", hw.R_a, 0.2 * hw.R_a, 5 * hw.R_a, unit="Ohm", physical=pos),
-        Param("k_m", hw.K_t, 0.2 * hw.K_t, 5 * hw.K_t, unit="V s/rad", physical=pos),
+        Param("R_m", motor["R_m"], 0.2 * hw.R_a, 5 * hw.R_a, unit="Ohm", physical=pos),
+        Param("k_m", motor["k_m"], 0.2 * hw.K_t, 5 * hw.K_t, unit="V s/rad", physical=pos),
         Param("theta_start", th0, th0 - COUNT, th0 + COUNT, unit="rad"),
     ]
     if friction == "coulomb+viscous":
         out.append(Param("T_arm/E", 1.0, 0.0, 1e3, unit="1/s^2", physical=pos))
+    w2, bG = v["mgl/G"], v["b_p/G"]
+    out += [  # the unlogged pendulum, seen through the arm: fixed at base's values where the data cannot separate it
+        Param("mgl/G", w2, 0.5 * w2, 2 * w2, datasheet=w2, unit="1/s^2", physical=pos),
+        Param("b_p/G", bG, 0.0, 100 * bG + 1.0, datasheet=bG, unit="1/s", physical=pos),
+    ]
     return out
+
+
+def _to_rig(base: Rig) -> Callable[[dict[str, float]], dict[str, float]]:
+    """The rig values of the fit's values: the arm's (:func:`~furutalab.ident.realfits.arm_to_rig`) and the
+    pendulum's ``J_pen``, ``b_p`` (:func:`~furutalab.ident.design.physical_values`, ``base``'s ``m``, ``l``)."""
+    arm = arm_to_rig(base.params)
+
+    def f(v: dict[str, float]) -> dict[str, float]:
+        pend = physical_values(base, {k: v[k] for k in ("mgl/G", "b_p/G")})
+        return {**arm(v), "J_pen": pend["J_pen"], "b_p": pend["b_p"]}
+
+    return f
 
 
 def encoder_rounding_floor(
@@ -321,6 +347,20 @@ def encoder_rounding_floor(
     return dataclasses.replace(fit, draws=draws, cov=np.atleast_2d(np.cov(draws.T)), notes=notes)
 
 
+def _significant(fit: OEFit, name: str) -> bool:
+    """Whether ``name``'s 95 % interval excludes zero (a Coulomb term the data need)."""
+    return name in fit.names and fit.estimates()[name].ci95[0] > 0.0
+
+
+def _started(rec: QuarcRecording, predict: Any, weights: dict[str, float], params: list[Param]) -> list[Param]:
+    """``params`` started from a fit to the recording's first :data:`START_SECONDS` (a long recording's cost has
+    minima a start far from the truth falls into; its first second or two has fewer)."""
+    n0 = min(rec.t.size, int(round(START_SECONDS / rec.dt)))
+    pre = fit_output_error(weighted(rec, predict, weights, Window(0, n0)), params, method="start")
+    v = point(pre)
+    return [dataclasses.replace(q, start=float(np.clip(v[q.name], q.lower, q.upper))) for q in params]
+
+
 def fit_excitation(
     rec: QuarcRecording,
     base: Rig,
@@ -344,7 +384,8 @@ def fit_excitation(
         names the quantities it was designed to narrow (in ``KindFit.model``).
     friction : str
         The arm friction law, one of :data:`EXCITATION_FRICTION`, or ``"auto"`` (with ``validate``): each
-        fitted to the first half and the one with the least held-out error on the second kept.
+        fitted to the first half and the one with the least held-out error on the second kept, the Coulomb
+        term only if its interval excludes zero.
     validate : bool
         Also fit the first half and score the held-out rest (:func:`~furutalab.ident.realfits.validate_fit`);
         ``False`` skips it (half the time).
@@ -383,15 +424,19 @@ def fit_excitation(
         raise ParameterError(f"{rec.path!r}: a designed-excitation recording needs columns {missing}")
     rec = dataclasses.replace(rec, kind="voltage-pulse")
     w = Window(0, rec.t.size)
-    predict = predictor(rec, base, lambda v: (v["theta_start"], np.pi, 0.0, 0.0), arm_to_rig(base.params))
+    predict = predictor(rec, base, lambda v: (v["theta_start"], np.pi, 0.0, 0.0), _to_rig(base))
     weights = {"theta": float(NOISE["theta"]), "Im": float(NOISE["Im"])}
     laws = EXCITATION_FRICTION if friction == "auto" else (friction,)
-    cands: dict[str, tuple[list[list[Param]], dict[str, float]]] = {f: ([_params(rec, base, f)], {}) for f in laws}
-    best, full, first, scores = select(
-        rec, predict, weights, cands, w, "designed excitation, output error", held_out=validate
-    )
+    cands: dict[str, tuple[list[list[Param]], dict[str, float]]] = {
+        f: ([_started(rec, predict, weights, _params(rec, base, f))], {}) for f in laws
+    }
+    how = "designed excitation, output error"
+    with np.errstate(over="ignore", invalid="ignore"):  # a law fitted at a bound: its draws stay at the bound
+        best, full, first, scores = select(rec, predict, weights, cands, w, how, held_out=validate)
+        if best == "coulomb+viscous" and friction == "auto" and not _significant(full, "T_arm/E"):
+            best, full, first, _ = select(rec, predict, weights, {"viscous": cands["viscous"]}, w, how)
     full = encoder_rounding_floor(full, weighted(rec, predict, weights, w), predict(point(full), w)["theta"], weights)
-    values = arm_to_rig(base.params)(point(full))
+    values = _to_rig(base)(point(full))
     src = rec.path.rsplit("/", 1)[-1]
     prov = {k: f"identified from {src} (designed excitation, output error on theta and Im)" for k in values}
     val = validate_fit(rec, predict, full, first, w, "theta", w.take(rec, "Vm")) if validate else None
@@ -445,9 +490,9 @@ def compare_experiments(
     Returns
     -------
     dict
-        Per target, per target quantity: ``truth``, ``designed`` and ``shipped`` (each a dict with
-        ``half_widths``, one relative 95 % half-width per seed, and ``covers``, one bool per seed), and
-        ``ratio``: the median shipped half-width over the median designed one.
+        Per target, per target quantity (and those of :data:`ALSO_SCORED`): ``truth``, ``designed`` and
+        ``shipped`` (each a dict with ``half_widths``, one relative 95 % half-width per seed, and ``covers``,
+        one bool per seed), and ``ratio``: the median shipped half-width over the median designed one.
     """
     from furutalab.ident.coverage import truth_values
     from furutalab.ident.synthetic import coverage_truth
@@ -466,7 +511,7 @@ def compare_experiments(
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for exc in designs:
         tab = out.setdefault(exc.target, {})
-        for n in TARGETS[exc.target][0]:
+        for n in TARGETS[exc.target][0] + ALSO_SCORED.get(exc.target, ()):
             row: dict[str, Any] = {"truth": tv[n]}
             for kind in ("designed", "shipped"):
                 got = [r[exc.target if kind == "designed" else "shipped"][n] for r in runs]
