@@ -33,14 +33,19 @@ def test_design_beats_a_flat_multisine_within_the_same_limits(arm):
     # an independent baseline: every line at the same amplitude, scaled to the same arm-range limit
     from furutalab.ident.design import frequency_responses, line_information
 
+    # on the criterion designed for: log det of the targets' information once the nuisance is estimated
     rig, exc = arm
     n = exc.volts.size
-    Fk = line_information(rig, "arm", exc.freqs, n)
+    Fk = line_information(rig, "arm", exc.freqs, n, nuisance=True)
+    p = 3  # E, k/E, c/E first
+
+    def ds(a):
+        F = np.einsum("k,kij->ij", a**2, Fk)
+        return np.linalg.slogdet(F[:p, :p] - F[:p, p:] @ np.linalg.solve(F[p:, p:], F[p:, :p]))[1]
+
     gain = np.abs(frequency_responses(rig, exc.freqs)["theta"])
     flat = np.full(exc.freqs.size, min(exc.info["arm_range"] / gain.sum(), exc.info["v_max"] / exc.freqs.size))
-    ld_flat = np.linalg.slogdet(np.einsum("k,kij->ij", flat**2, Fk))[1]
-    ld_opt = np.linalg.slogdet(np.einsum("k,kij->ij", exc.amplitudes**2, Fk))[1]
-    assert ld_opt > ld_flat + 1.0
+    assert ds(exc.amplitudes) > ds(flat) + 1.0
 
 
 def test_design_narrows_the_arm_intervals_against_the_shipped_pulse_flight(arm):

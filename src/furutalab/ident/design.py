@@ -45,6 +45,7 @@ from furutalab.plant.rig import Rig, apply_values
 __all__ = [
     "TARGETS",
     "NUISANCE",
+    "PENDULUM_NUISANCE",
     "DURATION",
     "Excitation",
     "combinations",
@@ -65,6 +66,11 @@ TARGETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 #: what the same recording's fit estimates alongside the targets (a Ds-optimal design: the targets' information
 #: is the Schur complement ``F_tt - F_tn F_nn^-1 F_nt`` left once these are estimated too)
 NUISANCE: dict[str, tuple[str, ...]] = {"arm": ("R_m", "k_m"), "motor": ("E", "k/E", "c/E"), "pendulum": ()}
+#: what the fit of a recording without the pendulum's angle estimates besides (:mod:`furutalab.ident.excitefit`):
+#: the design takes the pendulum as known (the free oscillation measures it better), :func:`expected_widths`
+#: does not (a Ds design with it as nuisance too gave 203x on E but only 3.7x on c/E and 3.3x on R_m, against
+#: 112x, 3.9x and 3.5x without, end to end over 10 seeds)
+PENDULUM_NUISANCE = ("mgl/G", "b_p/G")
 #: the default record length per target [s]: the shipped pulse's 4.464 s for the motor, twice it for the arm
 #: (its friction needs it; the shipped arm experiments record 20.5 s: a 16 s cable return and the pulse)
 DURATION = {"arm": 8.928, "motor": 4.464, "pendulum": 4.464}
@@ -366,7 +372,8 @@ def expected_widths(
 
     The Fisher information from the simulated rig's sensitivities (finite differences of the log-parameters,
     with its stops, cable and friction), the channels' noise of :data:`NOISE`, independent samples; the
-    :data:`NUISANCE` parameters estimated alongside.
+    :data:`NUISANCE` parameters estimated alongside, and :data:`PENDULUM_NUISANCE` for a recording without
+    the pendulum's angle.
 
     Parameters
     ----------
@@ -389,7 +396,7 @@ def expected_widths(
     from furutalab.ident.replay import channels, simulate_kind
 
     names, chans = TARGETS[target]
-    everything = names + NUISANCE[target]
+    everything = names + NUISANCE[target] + (PENDULUM_NUISANCE if "alpha" not in chans else ())
     i0, i1 = window or (0, volts.size)
     x0 = (rig.hardware.cable.rest if rig.hardware.cable is not None else 0.0, np.pi, 0.0, 0.0)
 
