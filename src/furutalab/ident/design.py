@@ -165,8 +165,9 @@ def rig_with(rig: Rig, values: dict[str, float]) -> Rig:
 
 
 def physical_values(rig: Rig, values: dict[str, float]) -> dict[str, float]:
-    """The rig values (by :class:`~furutalab.plant.rig.Rig` field) that give some combinations of
-    :func:`combinations` on ``rig`` (the others kept).
+    """The rig values (by :class:`~furutalab.plant.rig.Rig` field) that give some combinations on ``rig``.
+
+    The combinations of :func:`combinations` not in ``values`` are kept.
 
     Parameters
     ----------
