@@ -10,13 +10,18 @@ everything such a recording sees, on the encoder angle and the motor current tog
   arm friction over ``E`` (viscous ``c/E`` [1/s], optionally with a Coulomb term ``T_arm/E`` [1/s^2]);
 * the motor: ``R_m`` [Ohm] and ``k_m`` [V s/rad] (the current answers ``(V - k_m theta') / R_m`` through the
   inductance, and the torque ``k_m I_m`` drives the arm);
+* the unlogged pendulum's ``m g l/G`` [1/s^2] and ``b_p/G`` [1/s], seen through the arm (above its resonance
+  the arm's inertia is ``E - F^2/G``);
 * the arm's start angle (within a count of the first reading; the arm starts at rest).
 
-The channels are weighted by the sensors' noise (:data:`furutalab.ident.design.NOISE`), the intervals are the
-fit's residual block bootstrap (:mod:`furutalab.ident.uncertainty`) and lie inside each quantity's physical
-bounds. :func:`compare_experiments` scores a design end to end on a simulated rig: the designed recording's
-intervals against those the shipped recordings' kind of experiment (a cable return and a voltage pulse into
-the stop) gives on the same simulated rig with the same seeds, and whether each covers the simulated truth.
+The channels are weighted by the sensors' noise (:data:`furutalab.ident.design.NOISE`); the fit starts from a
+fit of the first :data:`START_SECONDS` and the motor's electrical equation. The intervals are the fit's residual
+block bootstrap (:mod:`furutalab.ident.uncertainty`), widened where the encoder's rounding alone spreads an
+estimate more (:func:`encoder_rounding_floor`), inside each quantity's physical bounds.
+
+:func:`compare_experiments` scores a design end to end on a simulated rig: the designed recording's intervals
+against those the shipped recordings' kind of experiment (a cable return and a voltage pulse into the stop)
+gives on the same simulated rig with the same seeds, and whether each covers the simulated truth.
 """
 
 from __future__ import annotations
