@@ -6,10 +6,13 @@
 3. ``identify``: :func:`~furutalab.ident.qube.identify_qube` on them (block-bootstrap intervals, held-out
    validation); the check: each recording's in-sample fit and held-out fit at least :data:`MIN_FIT` and
    :data:`MIN_HELD_OUT` per cent.
+   The identified rig is written as a rig file, ``03-identify/rig.json`` (:mod:`furutalab.plant.rig_file`),
+   which the later steps, the tuner and the campaign read by its path.
 4. ``tune``: :func:`~furutalab.tune.search.tune` of the swing-up on the identified rig, and the campaign's
    uncertainty radius (:func:`~furutalab.campaign.analysis.uncertainty_radius`) of the balance law over
-   J_arm, J_pen, c, b_p; the check: the radius covers the identified intervals' relative half-widths and, for
-   values the recordings did not identify, :data:`DATASHEET_TOLERANCE`.
+   J_arm, J_pen, c, b_p; the check: the radius covers the relative errors the intervals allow (:func:`needed`):
+   each identified value's interval half-width, a ratio to the arm inertia ``E`` (``c/E``) combined with E's
+   datasheet tolerance, and :data:`DATASHEET_TOLERANCE` for values the recordings do not identify.
 5. ``run``: balance from a hand-raised start, then swing-up + balance for ``seconds``; the check: no trip, and the
    swing-up caught and held for :data:`HOLD_S` s (or to the end of a shorter run).
 6. ``export``: :func:`~furutalab.codegen.export_c` and its test vectors, checked on the host
@@ -29,11 +32,11 @@ from typing import Any
 import numpy as np
 
 from furutalab.bringup.device import RigLink, catch_summary, quarc_file, record
-from furutalab.bringup.rigs import identified_rig
+from furutalab.bringup.rigs import RIG_FILE, identified_rig, rig_file, write_identified
 from furutalab.bringup.steps import Step, run_steps
 
-__all__ = ["Budget", "BUDGETS", "bringup", "steps", "MIN_FIT", "MIN_HELD_OUT", "DATASHEET_TOLERANCE", "HOLD_S",
-           "IDENTIFIED_NAME"]  # fmt: skip
+__all__ = ["Budget", "BUDGETS", "bringup", "steps", "needed", "identified_rig", "MIN_FIT", "MIN_HELD_OUT",
+           "DATASHEET_TOLERANCE", "HOLD_S"]  # fmt: skip
 
 #: the identification's check: in-sample and held-out fit % of every recording at least these [chosen]
 MIN_FIT, MIN_HELD_OUT = 90.0, 25.0
@@ -41,8 +44,6 @@ MIN_FIT, MIN_HELD_OUT = 90.0, 25.0
 DATASHEET_TOLERANCE = 0.25
 #: the swing-up must hold the pendulum this long after the catch [s]
 HOLD_S = 10.0
-#: the preset name the identified rig takes while it is tuned and certified
-IDENTIFIED_NAME = "bringup-identified"
 #: the parameters of the robustness radius
 RADIUS_PARAMS = ("J_arm", "J_pen", "c", "b_p")
 
@@ -149,6 +150,7 @@ def _identify(base: str) -> Any:
         res = identify_qube(files, Rig.preset(base))
         save_identification(res, folder / "identification.json")
         save_identification(res, folder / "preset.json", preset=True)
+        write_identified(folder, base, res.values, res.provenance)
         atomic_write_text(folder / "identification.txt", identification_report(res.fits) + "\n")
         scores = {k: v for f in res.fits.values() for k, v in f.validation.items()}
         validation = {k: {"fit_in_sample": v["fit_in_sample"], "fit_held_out": v["fit_held_out"],
@@ -167,22 +169,54 @@ def _identify(base: str) -> Any:
 
 
 # ------------------------------------------------------------------------------------ 4. tune
-def _needed(identified: dict[str, Any], rig: Any) -> dict[str, float]:
-    """The relative error each radius parameter must be certified for."""
-    iv = identified["intervals"]
+def _half_width(iv: dict[str, float]) -> float:
+    return max(iv["hi"] - iv["value"], iv["value"] - iv["lo"]) / abs(iv["value"])
+
+
+def needed(identified: dict[str, Any], rig: Any) -> dict[str, float]:
+    """The relative error each parameter of the robustness radius must be certified for.
+
+    A value the recordings identify: its interval's relative half-width. The arm damping ``c`` is identified as
+    the ratio ``c/E`` to the arm inertia ``E = J_arm + m R^2``, whose ``J_arm`` is the datasheet's: its error is
+    that of ``c/E`` and that of ``E`` together, ``(1 + r_c/E) (1 + r_E) - 1`` with ``r_E`` the
+    :data:`DATASHEET_TOLERANCE` of ``J_arm`` as a share of ``E``. A value not identified:
+    :data:`DATASHEET_TOLERANCE`.
+
+    Parameters
+    ----------
+    identified : dict
+        The identify step's result (``values``, ``intervals``).
+    rig : Rig
+        The identified rig.
+
+    Returns
+    -------
+    dict of str to float
+        Parameter (of ``J_arm``, ``J_pen``, ``c``, ``b_p``, those not zero) -> relative error [-].
+
+    Examples
+    --------
+    >>> from furutalab.plant.rig import Rig
+    >>> rig = Rig.preset("paper-rig")
+    >>> iv = {"J_pen": {"value": 1.5e-3, "lo": 1.47e-3, "hi": 1.52e-3}, "c/E": {"value": 1.0, "lo": 0.9, "hi": 1.1}}
+    >>> r = needed({"values": {"J_pen": 1.5e-3, "c": 0.126}, "intervals": iv}, rig)
+    >>> {k: round(v, 3) for k, v in r.items()}
+    {'J_arm': 0.25, 'J_pen': 0.02, 'c': 0.345, 'b_p': 0.25}
+    """
+    iv, values, p = identified["intervals"], identified["values"], rig.params
     out = {}
     for k in RADIUS_PARAMS:
-        v = getattr(rig.params, k)
-        if k in iv and k in identified["values"] and v != 0:
-            out[k] = max(abs(iv[k]["hi"] - v), abs(v - iv[k]["lo"])) / abs(v)
-        elif v != 0:
-            out[k] = DATASHEET_TOLERANCE
+        if getattr(p, k) == 0:
+            continue
+        out[k] = _half_width(iv[k]) if k in iv and k in values else DATASHEET_TOLERANCE
+    if "c" in out and "c/E" in iv and "c" in values:
+        r_e = DATASHEET_TOLERANCE * p.J_arm / p.E
+        out["c"] = (1 + _half_width(iv["c/E"])) * (1 + r_e) - 1
     return out
 
 
-def _tune(base: str, controller: str, budget: Budget, seed: int) -> Any:
+def _tune(controller: str, budget: Budget, seed: int) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
-        from furutalab.bringup.rigs import registered
         from furutalab.campaign.analysis import uncertainty_radius
         from furutalab.plant.rig import min_substeps
         from furutalab.tune.design_file import save_design
@@ -190,23 +224,23 @@ def _tune(base: str, controller: str, budget: Budget, seed: int) -> Any:
         from furutalab.tune.search import tune
 
         ident = done["identify"]["result"]
-        rig = identified_rig(base, ident["values"])
-        needed = _needed(ident, rig)
-        with registered(IDENTIFIED_NAME, rig) as name:
-            d = tune(name, controller, seed=seed, generations=budget.generations, popsize=budget.popsize,
-                     task=Task(runs=budget.runs, spread=budget.spread), progress=False)  # fmt: skip
-            save_design(d, folder / "design.toml")
-            spec = {"name": "bringup-margin", "plant": name, "t_final": 3.0, "controllers": [controller],
-                    "initial": {"phi": {"uniform": [-0.1, 0.1]}, "phi_dot": {"uniform": [-0.3, 0.3]}},
-                    "uncertainty": {k: {"relative": 0.5} for k in needed}, "seed": seed, "samples": 1,
-                    "substeps": max(4, min_substeps(rig.hardware, 1e-3))}  # fmt: skip
-            rad = uncertainty_radius(spec, 0, target=budget.radius_target, samples=budget.radius_samples)
+        path = str(rig_file(done))  # the tuner and the campaign read the identified rig from its file
+        rig = identified_rig(done)
+        need = needed(ident, rig)
+        d = tune(path, controller, seed=seed, generations=budget.generations, popsize=budget.popsize,
+                 task=Task(runs=budget.runs, spread=budget.spread), progress=False)  # fmt: skip
+        save_design(d, folder / "design.toml")
+        spec = {"name": "bringup-margin", "plant": path, "t_final": 3.0, "controllers": [controller],
+                "initial": {"phi": {"uniform": [-0.1, 0.1]}, "phi_dot": {"uniform": [-0.3, 0.3]}},
+                "uncertainty": {k: {"relative": 0.5} for k in need}, "seed": seed, "samples": 1,
+                "substeps": max(4, min_substeps(rig.hardware, 1e-3))}  # fmt: skip
+        rad = uncertainty_radius(spec, 0, target=budget.radius_target, samples=budget.radius_samples)
         r = float(rad["radius"])
-        worst = max(needed.values())
+        worst = max(need.values())
         out = {"swing": d.swing.__dict__ if d.swing else None, "objective": d.objective, "radius": r,
-               "radius_statement": rad["statement"], "needed": needed, "certified": r >= worst}  # fmt: skip
+               "radius_statement": rad["statement"], "needed": need, "certified": r >= worst}  # fmt: skip
         if r < worst:
-            k = max(needed, key=needed.__getitem__)
+            k = max(need, key=need.__getitem__)
             return {
                 **out,
                 "ok": False,
@@ -237,14 +271,14 @@ def _summary(res: Any, log: Path) -> dict[str, Any]:
             "stale_periods": s["stale_periods"], **catch_summary(c["t"][:-1], c["phi"][:-1])}  # fmt: skip
 
 
-def _run(rig_dev: RigLink, base: str, controller: str, seconds: float, device_kw: dict[str, Any]) -> Any:
+def _run(rig_dev: RigLink, controller: str, seconds: float) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         from furutalab.control.controllers import build
         from furutalab.control.swingup import build_swingup
         from furutalab.hw.loop import run_loop
         from furutalab.hw.safety import SafetyConfig, arm_decel
 
-        rig = identified_rig(base, done["identify"]["result"]["values"])
+        rig = identified_rig(done)
         dt, lim = 1e-3, rig_dev.torque_limit
         decel = arm_decel(rig.params, lim)
         bal = build(controller, rig.params, rig=rig.hardware, dt=dt, torque_limit=lim)
@@ -274,18 +308,17 @@ def _run(rig_dev: RigLink, base: str, controller: str, seconds: float, device_kw
         return {**out, "line": f"balance held; swing-up caught at {s['catch_time_s']:.2f} s, held {s['held_s']:.1f} "
                 f"s; jitter p99 {s['jitter_p99_us']:.0f} us, misses {s['misses']}"}  # fmt: skip
 
-    del device_kw
     return run
 
 
 # ------------------------------------------------------------------------------------ 6. export
-def _export(base: str, controller: str, vectors: int) -> Any:
+def _export(controller: str, vectors: int) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         from furutalab.codegen import export_c, pil
         from furutalab.codegen.c import CompiledController, compile_shared
         from furutalab.control.swingup import build_swingup
 
-        rig = identified_rig(base, done["identify"]["result"]["values"])
+        rig = identified_rig(done)
         ctrl = build_swingup(controller, rig.params, rig=rig.hardware, swing=_swing_design(done["tune"]["result"]),
                              dt=1e-3)  # fmt: skip
         c_dir = folder / "c"
@@ -368,10 +401,10 @@ def steps(rig: RigLink, *, base: str, controller: str = "lq", seconds: float = 2
     return [
         Step("connect", _connect(rig), dev),
         Step("record", _record(rig, free_s, cable_s), {**dev, "free_s": free_s, "cable_s": cable_s}),
-        Step("identify", _identify(base), {"base": base}),
-        Step("tune", _tune(base, controller, b, seed), {"controller": controller, "budget": b.__dict__, "seed": seed}),
-        Step("run", _run(rig, base, controller, seconds, {}), {**dev, "seconds": seconds}),
-        Step("export", _export(base, controller, vectors), {"vectors": vectors}),
+        Step("identify", _identify(base), {"base": base, "rig_file": RIG_FILE}),
+        Step("tune", _tune(controller, b, seed), {"controller": controller, "budget": b.__dict__, "seed": seed}),
+        Step("run", _run(rig, controller, seconds), {**dev, "seconds": seconds}),
+        Step("export", _export(controller, vectors), {"vectors": vectors}),
         Step("report", _report(meta), meta),
     ]
 

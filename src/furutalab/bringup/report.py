@@ -43,7 +43,7 @@ def figures(done: dict[str, Any], base: str) -> dict[str, str]:
     from furutalab.viz.plots import plot_replays
 
     out: dict[str, str] = {}
-    rigs = {base: Rig.preset(base), "identified": identified_rig(base, done["identify"]["result"]["values"])}
+    rigs = {base: Rig.preset(base), "identified": identified_rig(done)}
     rec = done["record"]["folder"]
     with tempfile.TemporaryDirectory(prefix="furutalab-bringup-") as tmp:
         for kind, name in (("free-oscillation", "free_oscillation.csv"), ("cable-return", "cable_return.csv")):

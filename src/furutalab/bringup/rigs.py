@@ -1,82 +1,86 @@
-"""The identified rig under a preset name, for the commands that take rigs by name (docs/bringup.md).
+"""The identified rig of a bring-up, kept as a rig file (docs/bringup.md, "The identified rig as a file").
 
-The tuner (:func:`furutalab.tune.search.tune`), the campaigns (:mod:`furutalab.campaign`) and the design files
-(:mod:`furutalab.tune.design_file`) name their rig by preset. :func:`registered` makes an identified rig a preset
-for the duration of a block (added to :data:`furutalab.plant.rig.RIG_PRESETS` and to the catalogue's names), and
-removes it after, so nothing outside the block sees it.
+The identify step writes ``03-identify/rig.json`` (:func:`write_identified`, a rig file of
+:mod:`furutalab.plant.rig_file`); the later steps read it back (:func:`identified_rig`) and hand its path to the
+tuner (:func:`furutalab.tune.search.tune`), the design file and the campaign spec, which all take a rig file
+where they take a preset's name. ``furutalab tune --rig``, ``furutalab run --rig`` and a campaign's ``plant``
+take the same file.
 """
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
-from furutalab.errors import ParameterError
+__all__ = ["write_identified", "identified_rig", "rig_file", "RIG_FILE"]
 
-__all__ = ["registered", "identified_rig"]
+#: the identified rig's file in the identify step's folder
+RIG_FILE = "rig.json"
 
 
-def identified_rig(base: str, values: dict[str, float]) -> Any:
-    """The datasheet preset ``base`` with the identified ``values`` put in (:func:`~furutalab.plant.rig.apply_values`).
+def write_identified(folder: Path, base: str, values: dict[str, float], provenance: dict[str, str]) -> Path:
+    """Write the datasheet preset ``base`` with the identified ``values`` put in as ``folder/rig.json``.
 
     Parameters
     ----------
+    folder : path
+        The identify step's folder.
     base : str
-        A rig preset's name.
+        The datasheet preset's name.
     values : dict
-        Identified values by preset field name (:data:`furutalab.ident.qube.FIELDS`).
+        The identified values by preset field name (:data:`furutalab.ident.qube.FIELDS`).
+    provenance : dict
+        Where each value came from.
+
+    Returns
+    -------
+    Path
+        The rig file: the whole rig (``rig``), and ``base``, ``values`` and ``provenance`` beside it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from furutalab.plant.rig_file import load_rig
+    >>> p = write_identified(Path(tempfile.mkdtemp()), "qube-servo-3", {"J_pen": 4e-5}, {"J_pen": "a test"})
+    >>> load_rig(p).params.J_pen
+    4e-05
+    """
+    from furutalab.plant.rig import Rig, apply_values
+    from furutalab.plant.rig_file import save_rig
+
+    rig = apply_values(Rig.preset(base), values)
+    return save_rig(rig, Path(folder) / RIG_FILE, base=base, values=values, provenance=provenance)
+
+
+def rig_file(done: dict[str, Any]) -> Path:
+    """The identified rig's file of a bring-up whose identify step is done.
+
+    Parameters
+    ----------
+    done : dict
+        The steps done (:func:`furutalab.bringup.steps.run_steps`).
+
+    Returns
+    -------
+    Path
+        ``03-identify/rig.json`` (absolute).
+    """
+    return (Path(done["identify"]["folder"]) / RIG_FILE).resolve()
+
+
+def identified_rig(done: dict[str, Any]) -> Any:
+    """The identified rig of a bring-up, read from its rig file (:func:`rig_file`).
+
+    Parameters
+    ----------
+    done : dict
+        The steps done.
 
     Returns
     -------
     Rig
-        The identified rig.
-
-    Examples
-    --------
-    >>> identified_rig("qube-servo-3", {"J_pen": 4e-5}).params.J_pen
-    4e-05
+        The rig.
     """
-    from furutalab.plant.rig import Rig, apply_values
+    from furutalab.plant.rig_file import load_rig
 
-    return apply_values(Rig.preset(base), values)
-
-
-@contextlib.contextmanager
-def registered(name: str, rig: Any) -> Iterator[str]:
-    """Within the block, ``Rig.preset(name)`` is ``rig`` and ``name`` is one of the rig names.
-
-    Parameters
-    ----------
-    name : str
-        A name no preset has.
-    rig : Rig
-        The rig it names.
-
-    Yields
-    ------
-    str
-        ``name``.
-
-    Examples
-    --------
-    >>> from furutalab.plant.rig import Rig, rig_names
-    >>> with registered("my-rig", Rig.preset("qube-servo-3")) as name:
-    ...     name in rig_names() and Rig.preset(name) == Rig.preset("qube-servo-3")
-    True
-    >>> "my-rig" in rig_names()
-    False
-    """
-    from furutalab import catalog
-    from furutalab.plant import rig as rigs
-
-    if name in catalog.rig_names():
-        raise ParameterError(f"rig name {name!r} is taken by a preset; choose another")
-    names: tuple[str, ...] = catalog.RIG_NAMES
-    catalog.RIG_NAMES = (*names, name)  # type: ignore[assignment]
-    rigs.RIG_PRESETS[name] = rig
-    try:
-        yield name
-    finally:
-        rigs.RIG_PRESETS.pop(name, None)
-        catalog.RIG_NAMES = names  # type: ignore[assignment]
+    return load_rig(rig_file(done), "the identified rig")

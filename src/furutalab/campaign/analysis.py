@@ -344,17 +344,18 @@ def _first(v: dict[str, Any]) -> float:
 
 def _radius_params(spec: Spec) -> list[str]:
     from furutalab.plant.params import PendulumParams
-    from furutalab.plant.rig import Rig
+    from furutalab.plant.rig_file import load_rig
 
-    base = PendulumParams.preset("paper") if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant).params
+    nominal = spec.plant in ("nominal", "linear")
+    base = PendulumParams.preset("paper") if nominal else load_rig(spec.plant, "plant").params
     names = [k for k in PARAMS if k in spec.uncertainty] or list(PARAMS)
     return [k for k in names if getattr(base, k) != 0.0]  # a relative error of a zero parameter changes nothing
 
 
 def _noisy(spec: Spec) -> bool:
-    from furutalab.plant.rig import Rig
+    from furutalab.plant.rig_file import load_rig
 
-    return spec.plant not in ("nominal", "linear") and Rig.preset(spec.plant).hardware.noise_std > 0.0
+    return spec.plant not in ("nominal", "linear") and load_rig(spec.plant, "plant").hardware.noise_std > 0.0
 
 
 def _trials(spec: Spec, idx: int, errors: np.ndarray, starts: np.ndarray, groups: np.ndarray, first: int) -> np.ndarray:

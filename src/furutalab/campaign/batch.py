@@ -53,14 +53,14 @@ def _controller(spec_json: str, index: int) -> Any:
     from furutalab.control.controllers import build
     from furutalab.control.tuned import parse_balance
     from furutalab.plant.params import PendulumParams
-    from furutalab.plant.rig import Rig
+    from furutalab.plant.rig_file import load_rig
 
     spec = parse_spec(json.loads(spec_json))
     c = spec.controllers[index]
     if spec.plant in ("nominal", "linear"):
         ctrl = build(c["name"], PendulumParams.preset("paper"), dt=spec.dt, torque_limit=c.get("torque_limit"))
     else:
-        rig = Rig.preset(spec.plant)
+        rig = load_rig(spec.plant, "plant")
         opts = {}
         if "balance" in c:  # a tuned balance law (a design file's, docs/tuning.md)
             opts = parse_balance(c["balance"], c["design"]).options(c.get("torque_limit", rig.hardware.torque_limit))
@@ -118,8 +118,9 @@ def _plants(spec: Spec, t_c: float | None, errors: np.ndarray) -> tuple[list[Any
     from furutalab.plant.friction import ArmFriction
     from furutalab.plant.params import PendulumParams
     from furutalab.plant.rig import Rig
+    from furutalab.plant.rig_file import load_rig
 
-    rig = None if spec.plant in ("nominal", "linear") else Rig.preset(spec.plant)
+    rig = None if spec.plant in ("nominal", "linear") else load_rig(spec.plant, "plant")
     base = PendulumParams.preset("paper") if rig is None else rig.params
     hw, friction = (None if rig is None else rig.hardware), None
     if t_c is not None:

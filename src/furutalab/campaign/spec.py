@@ -138,7 +138,9 @@ class Spec:
         ``torque_limit`` is set) and the optional ``torque_limit`` [N m], ``saturation`` (false or a limit [N m]),
         ``design`` and ``balance``.
     plant : str
-        ``"nominal"`` (the paper's nonlinear model), ``"linear"`` (Eq. 2 about upright) or a rig preset's name.
+        ``"nominal"`` (the paper's nonlinear model), ``"linear"`` (Eq. 2 about upright), a rig preset's name or a
+        rig file's path (:func:`furutalab.plant.rig_file.load_rig`; :func:`load_spec` reads a relative path from
+        the spec's folder).
     t_final : float
         The length of every run [s], a whole number of samples ``dt``.
     dt : float
@@ -272,11 +274,18 @@ def _friction(raw: Any, plant: str) -> None:
 
 def _plant(data: dict[str, Any]) -> str:
     from furutalab.plant.rig import rig_names
+    from furutalab.plant.rig_file import is_rig_file, load_rig
 
     plant = data.get("plant", "nominal")
-    if plant not in ("nominal", "linear") and plant not in rig_names():
-        raise _fail(f"plant must be 'nominal', 'linear' (Eq. 2 about upright) or a rig preset {rig_names()}, "
-                    f"got {plant!r}")  # fmt: skip
+    if not isinstance(plant, str) or (plant not in ("nominal", "linear") and plant not in rig_names()
+                                      and not is_rig_file(plant)):  # fmt: skip
+        raise _fail(f"plant must be 'nominal', 'linear' (Eq. 2 about upright), a rig preset {rig_names()} or a rig "
+                    f"file (.json), got {plant!r}")  # fmt: skip
+    if is_rig_file(plant):
+        try:
+            load_rig(plant, "plant")
+        except ParameterError as e:
+            raise _fail(str(e)) from None
     if plant == "linear" and data.get("uncertainty"):
         raise _fail("the linear plant takes no parameter uncertainty (it is the nominal linearisation)")
     return plant
@@ -454,8 +463,12 @@ def load_spec(path: str | Path, design: str | Path | None = None) -> Spec:
         The validated spec.
     """
     from furutalab._io import read_toml
+    from furutalab.plant.rig_file import is_rig_file
 
     data = read_toml(path, "campaign spec")
+    plant = data.get("plant")
+    if isinstance(plant, str) and is_rig_file(plant) and not Path(plant).is_absolute():  # relative to the spec
+        data = {**data, "plant": str(Path(path).resolve().parent / plant)}
     raw = data.get("controllers")
     if isinstance(raw, list) and (design is not None or any(isinstance(c, dict) and "design" in c for c in raw)):
         entries = [{"name": c} if isinstance(c, str) else c for c in raw]

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from furutalab.errors import UsageError
+from furutalab.errors import ParameterError, UsageError
 
 __all__ = ["add_parsers"]
 
@@ -59,19 +59,22 @@ def _device(spec: str, rig: Any, dt: float, x0: Any, args: argparse.Namespace) -
 
 
 def _rig_for(args: argparse.Namespace) -> Any:
-    from furutalab.plant.rig import Rig, rig_names
+    from furutalab.plant.rig_file import load_rig, rig_label
 
     name = args.rig
+    what = "--rig"
     if args.device.startswith("sim:"):
+        what = "--device sim:" if args.device.split(":", 1)[1] else what
         name = args.device.split(":", 1)[1] or name
     elif args.device.split(":")[0] == "qube3":
         name = name or "qube-servo-3-identified"
     elif args.device.split(":")[0] == "qube2":
         name = name or "qube-servo-2"
     name = name or "paper-rig"
-    if name not in rig_names():
-        raise UsageError(f"rig preset must be one of {rig_names()}, got {name!r}")
-    return name, Rig.preset(name)
+    try:  # a preset or a rig file (furutalab.plant.rig_file)
+        return rig_label(name), load_rig(name, what)
+    except ParameterError as e:
+        raise UsageError(str(e)) from None
 
 
 def _homing(args: argparse.Namespace) -> Any:
@@ -225,7 +228,8 @@ def add_parsers(sub: Any) -> None:
     pr.add_argument("--device", default="sim",
                     help="sim[:PRESET] (default), serial:PORT, qube2[:KEY=VALUE,...], qube3[:KEY=VALUE,...] (keys: id, "
                          "clock=hardware|host, counts, signs, and the HIL channels; docs/hardware.md)")  # fmt: skip
-    pr.add_argument("--rig", choices=rig_names(), help="the rig the controller is designed for (default: the device's)")
+    pr.add_argument("--rig", metavar="PRESET-OR-FILE", help=f"the rig the controller is designed for, a preset "
+                    f"({', '.join(rig_names())}) or a rig file (.json) (default: the device's)")  # fmt: skip
     pr.add_argument("--controller", default="ofsmc_do", choices=CONTROLLER_NAMES)
     pr.add_argument("--swingup", action="store_true", help="start hanging and swing up (falls hand back to swing-up)")
     pr.add_argument("--design", help="a tuned design file (furutalab tune --out) for the device's rig")

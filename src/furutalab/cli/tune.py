@@ -6,7 +6,7 @@ import argparse
 from dataclasses import replace
 from typing import Any
 
-from furutalab.errors import UsageError
+from furutalab.errors import ParameterError, UsageError
 
 __all__ = ["add_parsers"]
 
@@ -29,7 +29,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if not 0.5 <= args.t_final <= 60.0:
         raise UsageError(f"--t-final must be in [0.5, 60] s, got {args.t_final}")
     from furutalab._io import check_file_target
+    from furutalab.plant.rig_file import load_rig, rig_label
 
+    try:  # a preset or a rig file, checked before any work
+        load_rig(args.rig, "--rig")
+    except ParameterError as e:
+        raise UsageError(str(e)) from None
+    args.rig = rig_label(args.rig)
     check_file_target("--out", args.out)
     base = _base_design(args)
     if not all(abs(v) <= 4.0 for v in args.also_from):
@@ -83,7 +89,9 @@ def add_parsers(sub: Any) -> None:
     from furutalab.catalog import CONTROLLER_NAMES, rig_names
 
     pt = sub.add_parser("tune", help="tune a controller's swing-up for a rig (differential evolution)")
-    pt.add_argument("--rig", required=True, choices=rig_names())
+    pt.add_argument("--rig", required=True, metavar="PRESET-OR-FILE",
+                    help=f"a rig preset ({', '.join(rig_names())}) or a rig file (.json: identification.json of "
+                    "furutalab identify --out, or a bring-up's 03-identify/rig.json)")  # fmt: skip
     pt.add_argument("--controller", default="lq", choices=CONTROLLER_NAMES, help="the balance law")
     pt.add_argument("--swingup", action="store_true", help="the design swings up (needed to tune the swing-up)")
     pt.add_argument("--tune", default="swingup", choices=("swingup", "balance", "both"),

@@ -29,7 +29,7 @@ class Design:
     Parameters
     ----------
     rig : str
-        The rig preset.
+        The rig: a preset's name or the absolute path of a rig file (:mod:`furutalab.plant.rig_file`).
     controller : str
         The balance law.
     swing : SwingUpDesign, optional
@@ -50,16 +50,16 @@ class Design:
     balance: BalanceDesign | None = None
 
     def rig_model(self) -> Any:
-        """The rig preset named by the design.
+        """The rig named by the design (a preset, or read from its rig file).
 
         Returns
         -------
         Rig
-            ``Rig.preset(self.rig)``.
+            ``load_rig(self.rig)`` (:func:`~furutalab.plant.rig_file.load_rig`).
         """
-        from furutalab.plant.rig import Rig
+        from furutalab.plant.rig_file import load_rig
 
-        return Rig.preset(self.rig)
+        return load_rig(self.rig, "the design's rig")
 
     def build(self, dt: float = 1e-3, torque_limit: float | None = None) -> Any:
         """The runtime controller for the design's rig, built on its nominal parameters.
@@ -174,13 +174,15 @@ def load_design(path: str | Path) -> Design:
     """
     from furutalab.control.controllers import CONTROLLER_NAMES
     from furutalab.plant.rig import rig_names
+    from furutalab.plant.rig_file import is_rig_file
 
     data = read_toml(path, "design file")
     head = data.get("design")
     if not isinstance(head, dict) or not {"rig", "controller", "swingup"} <= set(head):
         raise ParameterError(f"design file {str(path)!r} needs a [design] table with rig, controller and swingup")
-    if head["rig"] not in rig_names():
-        raise ParameterError(f"design file {str(path)!r}: rig must be one of {rig_names()}, got {head['rig']!r}")
+    if not isinstance(head["rig"], str) or not (head["rig"] in rig_names() or is_rig_file(head["rig"])):
+        raise ParameterError(f"design file {str(path)!r}: rig must be one of {rig_names()} or a rig file (.json), "
+                             f"got {head['rig']!r}")  # fmt: skip
     if head["controller"] not in CONTROLLER_NAMES:
         raise ParameterError(
             f"design file {str(path)!r}: controller must be one of {CONTROLLER_NAMES}, got {head['controller']!r}"

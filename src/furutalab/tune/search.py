@@ -10,6 +10,7 @@ The untuned design is one member of the first population, so the result is never
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from furutalab.control.swingup import SwingUpDesign, actuator_limit, design, gua
 from furutalab.control.tuned import BalanceDesign
 from furutalab.errors import ParameterError
 from furutalab.plant.rig import Rig
+from furutalab.plant.rig_file import load_rig, rig_label
 from furutalab.tune.design_file import Design
 from furutalab.tune.objective import Task, evaluate
 
@@ -123,7 +125,7 @@ def _search(f: Any, space: Any, x0: np.ndarray, seed: int, gens: int, pop: int, 
 
 
 def tune(
-    rig_name: str,
+    rig_name: str | Path,
     controller: str,
     *,
     what: str = "swingup",
@@ -134,14 +136,15 @@ def tune(
     task: Task | None = None,
     progress: bool = True,
 ) -> Design:
-    """Tune ``controller`` on the rig preset ``rig_name`` by differential evolution.
+    """Tune ``controller`` on the rig ``rig_name`` (a preset or a rig file) by differential evolution.
 
     Reproducible for a seed (the optimiser's and the task's draws both come from it).
 
     Parameters
     ----------
-    rig_name : str
-        The rig preset.
+    rig_name : str or Path
+        The rig: a preset's name or a rig file (:func:`~furutalab.plant.rig_file.load_rig`; the design names a
+        file by its absolute path).
     controller : str
         The balance law.
     what : {"swingup", "balance", "both"}
@@ -180,6 +183,8 @@ def tune(
         raise ParameterError(f"controller must be one of {CONTROLLER_NAMES}, got {controller!r}")
     if what not in WHAT:
         raise ParameterError(f"what must be one of {WHAT}, got {what!r}")
+    rig = load_rig(rig_name, "rig")
+    rig_name = rig_label(rig_name)
     if base is not None and (base.rig, base.controller) != (rig_name, controller):
         raise ParameterError(
             f"base must be a design for rig {rig_name!r} and controller {controller!r}, "
@@ -188,7 +193,6 @@ def tune(
     s = integer("seed", seed, minimum=0)
     gens = integer("generations", generations, minimum=1)
     pop = integer("popsize", popsize, minimum=2)
-    rig = Rig.preset(rig_name)
     tk = Task(seed=s) if task is None else replace(task, seed=s)
     plants = tk.plants(rig)
     swing_rule, _ = _base(rig)
