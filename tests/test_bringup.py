@@ -198,3 +198,24 @@ def test_bringup_of_an_emulated_unknown_qube_end_to_end(tmp_path):
     assert "data:image/png;base64," in page and "<script" not in page
     assert main(argv) == 0  # resumed: every step is done already
     assert all(v["skipped"] for v in json.loads((out / "summary.json").read_text()).values())
+
+
+# ------------------------------------------------------------------------------------ identification's bootstrap
+def test_a_parameter_driven_next_to_its_bound_is_drawn_without_overflow():
+    """The identify step's numpy 'overflow encountered in exp': a Coulomb candidate fitted to a rig without
+    Coulomb friction ends a hair above 0, where the residual barely moves with its log coordinate; the bootstrap's
+    step there was unbounded. It is now perturbed linearly (clipped at 0), and the others are unchanged."""
+    from furutalab.ident.uncertainty import bootstrap_draws
+
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(400, 2))
+    r = rng.normal(scale=0.01, size=400)
+    x = np.array([2.0, 4e-7])  # the second parameter, >= 0, at 4e-7: its log coordinate moves r by ~1e-6
+    bounds = [(0.0, np.inf), (0.0, np.inf)]
+    with np.errstate(over="raise", invalid="raise"):
+        draws = bootstrap_draws(J, r, x, bounds)
+    assert np.all(np.isfinite(draws)) and np.all(draws[:, 1] >= 0.0)
+    lin = -(r[None, :] @ np.linalg.pinv(J).T)  # the linear step's size: the draws of x[1] stay that close to it
+    assert np.max(draws[:, 1]) < 4e-7 + 50 * np.max(np.abs(lin)) + 0.01
+    far = bootstrap_draws(J, r, np.array([2.0, 3.0]), bounds)  # away from the bound: log coordinates as before
+    assert np.all(far > 0) and np.std(far[:, 1]) > 0

@@ -239,6 +239,12 @@ def _tune(controller: str, budget: Budget, seed: int) -> Any:
         worst = max(need.values())
         out = {"swing": d.swing.__dict__ if d.swing else None, "objective": d.objective, "radius": r,
                "radius_statement": rad["statement"], "needed": need, "certified": r >= worst}  # fmt: skip
+        if r == 0.0:
+            other = "ofsmc_do" if controller != "ofsmc_do" else "lq"
+            return {**out, "ok": False, "check": f"the {controller} balance law fails on the identified rig itself, "
+                    f"with no parameter error ({rad['statement'].split(': ', 1)[-1]}): narrower intervals cannot "
+                    f"help; try --controller {other} (a disturbance observer takes out arm torques the balance "
+                    "design does not model, such as the encoder cable's spring)"}  # fmt: skip
         if r < worst:
             k = max(need, key=need.__getitem__)
             return {

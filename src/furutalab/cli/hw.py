@@ -64,7 +64,7 @@ def _rig_for(args: argparse.Namespace) -> Any:
     name = args.rig
     what = "--rig"
     if args.device.startswith("sim:"):
-        what = "--device sim:" if args.device.split(":", 1)[1] else what
+        what = "--device" if args.device.split(":", 1)[1] else what
         name = args.device.split(":", 1)[1] or name
     elif args.device.split(":")[0] == "qube3":
         name = name or "qube-servo-3-identified"

@@ -225,7 +225,11 @@ def bootstrap_draws(
         ``(n_boot, p)`` draws inside ``bounds``.
     """
     u, d = to_free(np.asarray(x, float), bounds)
-    at_bound = np.abs(d) < 1e-9 * np.maximum(np.abs(x), 1e-300)
+    # at a bound, or so near one that the residual barely moves with its free coordinate (a 100 % change of it
+    # moves the residual under a millionth of what the most sensitive one's does; the step there is unbounded
+    # and exp overflows): perturbed linearly [the 1e-6 is chosen]
+    sens = np.linalg.norm(J * d, axis=0)
+    at_bound = (np.abs(d) < 1e-9 * np.maximum(np.abs(x), 1e-300)) | (sens <= 1e-6 * sens.max())
     scale = np.where(at_bound, 1.0, d)
     Ju = J * scale
     rs = block_resample(r, segments or [r.size], n_boot, np.random.default_rng(seed))
