@@ -219,3 +219,40 @@ def test_a_parameter_driven_next_to_its_bound_is_drawn_without_overflow():
     assert np.max(draws[:, 1]) < 4e-7 + 50 * np.max(np.abs(lin)) + 0.01
     far = bootstrap_draws(J, r, np.array([2.0, 3.0]), bounds)  # away from the bound: log coordinates as before
     assert np.all(far > 0) and np.std(far[:, 1]) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.realtime
+def test_bringup_of_an_emulated_unknown_paper_rig_with_ofsmc_do(tmp_path):
+    """paper-rig seed 1: lq stops at the tune step, saying that it fails on the identified rig itself (the cable
+    it does not model); ofsmc_do, resumed in the same folder (connect, record and identify skipped), completes:
+    the pendulum's intervals contain the hidden truth, the swing-up holds 10 s in real time, the export passes.
+    The arm's intervals (k/E, theta_rest, c/E) are biased by the rig's stiction and are reported by the
+    benchmark, not asserted here. A run a busy machine trips on a watchdog is resumed once."""
+    from furutalab.hw.unknown_rig import draw_rig, truth_values
+    from furutalab.plant.rig_file import load_rig
+
+    out = tmp_path / "paper"
+    argv = ["bringup", "--device", "emulated:1:paper-rig", "--out", str(out), "--yes", "--budget", "small",
+            "--seconds", "15"]  # fmt: skip
+    assert main([*argv, "--controller", "lq"]) == 1
+    tune = json.loads((out / "04-tune" / "step.json").read_text())
+    assert not tune["ok"] and tune["result"]["radius"] == 0.0
+    assert "fails on the identified rig itself" in tune["result"]["check"] and "ofsmc_do" in tune["result"]["check"]
+    argv += ["--controller", "ofsmc_do"]
+    if main(argv) != 0:
+        failed = json.loads((out / "05-run" / "step.json").read_text())
+        assert not failed["ok"] and "watchdog" in failed["result"]["check"], failed["result"]
+        assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert all(summary[k]["skipped"] for k in ("connect", "record", "identify"))
+    truth = truth_values(draw_rig(1, "paper-rig"))
+    iv = summary["identify"]["result"]["intervals"]
+    for k in ("J_pen", "b_p", "G", "b_p/G"):
+        assert iv[k]["lo"] <= truth[k] <= iv[k]["hi"], (k, iv[k], truth[k])
+    rig = load_rig(out / "03-identify" / "rig.json")
+    assert rig.hardware.cable is not None and rig.params.J_pen == summary["identify"]["result"]["values"]["J_pen"]
+    assert summary["tune"]["result"]["certified"]
+    run = summary["run"]["result"]["swingup"]
+    assert run["trip"] is None and run["held_s"] >= 10.0 - 1e-9 and np.isfinite(run["catch_time_s"])
+    assert summary["export"]["result"]["pass"]

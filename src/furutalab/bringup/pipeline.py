@@ -3,7 +3,7 @@
 1. ``connect``: the start-up check (encoders answer, pendulum hanging still, arm in range) and a sign check (a
    short positive torque pulse must turn the arm towards positive theta), through :func:`~furutalab.hw.loop.run_loop`.
 2. ``record``: the free oscillation (arm held) and the cable return (motor off), written as QUARC recordings.
-3. ``identify``: :func:`~furutalab.ident.qube.identify_qube` on them (block-bootstrap intervals, held-out
+3. ``identify``: :func:`~furutalab.ident.qube.identify_recordings` on them (block-bootstrap intervals, held-out
    validation); the check: each recording's in-sample fit and held-out fit at least :data:`MIN_FIT` and
    :data:`MIN_HELD_OUT` per cent.
    The identified rig is written as a rig file, ``03-identify/rig.json`` (:mod:`furutalab.plant.rig_file`),
@@ -141,13 +141,15 @@ def _intervals(res: Any) -> dict[str, dict[str, float]]:
 def _identify(base: str) -> Any:
     def run(folder: Path, done: dict[str, Any]) -> dict[str, Any]:
         from furutalab._io import atomic_write_text
-        from furutalab.ident.qube import identify_qube, save_identification
+        from furutalab.ident.quarc import read_quarc
+        from furutalab.ident.qube import identify_recordings, save_identification
         from furutalab.ident.report import identification_report
         from furutalab.plant.rig import Rig
 
         rec = done["record"]["folder"]
         files = {"free-oscillation": rec / "free_oscillation.csv", "cable-return": rec / "cable_return.csv"}
-        res = identify_qube(files, Rig.preset(base))
+        # the record step wrote rad (the unit is not guessed from a QUBE's 2048-count steps)
+        res = identify_recordings({k: read_quarc(f, k, unit="rad") for k, f in files.items()}, Rig.preset(base))
         save_identification(res, folder / "identification.json")
         save_identification(res, folder / "preset.json", preset=True)
         write_identified(folder, base, res.values, res.provenance)
