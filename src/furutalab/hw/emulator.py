@@ -82,7 +82,8 @@ class RigEmulator:
     counts : (int, int)
         The encoders' counts per revolution.
     lockstep : bool
-        One period per command received (deterministic, for tests); False: the firmware's own clock.
+        One period per command received (deterministic, for tests); False: the firmware's own clock (after a
+        stall of its process it simulates the periods it missed and sends only the present period's sample).
     watchdog_s : float
         The firmware's watchdog: no valid command this long [s] disables the amplifier.
     faults : Faults, optional
@@ -331,4 +332,8 @@ class RigEmulator:
                 t_next += self.dt
             if not self.held:
                 self.sim.read()  # one period with the command now held
-            self._send_sample()
+            # a stalled emulator catches up on the periods it missed without sending their samples: a real rig's
+            # physics does not stall, so the host sees the arm where it is now, not a burst of past samples that
+            # reads as a several-fold speed
+            if self.lockstep or time.perf_counter() < t_next:
+                self._send_sample()
