@@ -1,11 +1,11 @@
 """Coverage of the identification's 95 % intervals on the simulated QUBE-Servo 3 with its real effects on
 (issue 29, item 6; docs/identification.md, "Coverage on the simulated rig").
 
-The 200-seed table is benchmarks/bench_ident_coverage.py; here 40 seeds. With ``n`` seeds an interval of true
-coverage ``q`` covers Binomial(n, q) of them; the test accepts the counts that some ``q`` in the asked 90-98 %
-produces with 99 % probability: at least the 0.5 % quantile of Binomial(n, 0.90), at most the 99.5 % quantile
-of Binomial(n, 0.98). For 40 seeds that is 30..40: 40 seeds cannot tell 98 % from 100 % (0.98^40 = 45 %), so
-over-coverage is the benchmark's to show.
+The 200-seed table is benchmarks/bench_ident_coverage.py; the slow test here runs the first 40 seeds (about two
+minutes on two cores). An exact 95 % interval covers the truth in Binomial(n, 0.95) of n seeds, and
+``binomial_band(n)`` is the central 99 % of that count: for 40 seeds, 34 to 40. The test asserts every quantity
+inside it. 40 seeds cannot show over-coverage (an interval of true coverage 98 % covers all 40 in 45 % of
+draws), so the benchmark's 200 seeds, whose band is 181 to 197, is where the upper end is checked.
 """
 
 from __future__ import annotations
@@ -63,12 +63,71 @@ def test_summarise_counts_covering_intervals():
     assert (r["n"], r["hits"]) == (2, 1)
 
 
+def test_rounding_draws_have_the_sawtooth_covariance():
+    # over a uniform grid offset, the rounding errors of two angles d steps apart covary as 1/12 - f(1-f)/2,
+    # f = d mod 1 (the autocovariance of a unit sawtooth)
+    from furutalab.ident.uncertainty import rounding_draws
+
+    x = np.array([0.0, 0.25, 0.5, 3.7, 10.0])
+    e = rounding_draws(x, 1.0, 200000, np.random.default_rng(0))
+    f = np.mod(x - x[0], 1.0)
+    expected = 1 / 12 - f * (1 - f) / 2
+    np.testing.assert_allclose(np.mean(e * e[:, :1], axis=0), expected, atol=2e-3)
+
+
+def test_block_bootstrap_of_an_encoder_matches_the_scatter_over_encoder_offsets():
+    # a slowly decaying swing read by an encoder whose count boundaries sit at a random offset: the fit's
+    # scatter over many offsets is what the bootstrap of one recording should reproduce
+    from furutalab.ident.oe import Param, fit_output_error
+    from furutalab.ident.uncertainty import Rounded
+
+    t = np.arange(3000) * 0.004
+
+    def model(v):
+        return 40.0 * np.exp(-v["s"] * t) * np.cos(v["w"] * t)  # in counts
+
+    true = {"s": 0.1, "w": 11.0}
+    est, sd = [], []
+    for seed in range(30):
+        y = quantise(model(true) * COUNT, np.random.default_rng(seed).random()) / COUNT
+        f = fit_output_error(
+            lambda v, y=y: model(v) - y,
+            [Param("s", 0.12, 0.0, 1.0), Param("w", 11.01, 10.0, 12.0)],
+            rounded=[Rounded(y, 1.0)],
+        )
+        est.append(f.x)
+        sd.append(np.sqrt(np.diag(f.cov)))
+    ratio = np.mean(sd, axis=0) / np.std(est, axis=0)
+    assert np.all((0.7 < ratio) & (ratio < 1.4)), ratio  # 30 offsets: the scatter's own error is about 13 %
+
+
+def test_cable_return_fit_is_unbiased_on_a_clean_recording():
+    # noise-free and unrounded: the release instant fitted, k/E and c/E come out at the truth (fitting from the
+    # first sample the encoder shows moving, with the pendulum at rest, gave k/E +0.2 %)
+    from dataclasses import replace
+
+    from furutalab.ident.realfits import fit_cable
+    from furutalab.ident.replay import channels, simulate_kind
+
+    truth = coverage_truth()
+    rec = synthetic_recordings(truth, 0)["cable-return"]
+    hold, i0 = float(rec.data["theta"][0]), 3000
+    r = simulate_kind("cable-return", truth, (rec.t.size - i0 - 1) * rec.dt, rec.dt, (hold, np.pi, 0.0, 0.0))
+    th = np.concatenate([np.full(i0, hold), channels("cable-return", r, truth.hardware)["theta"]])
+    clean = replace(rec, data={"theta": th})
+    f = fit_cable(clean, truth, friction="viscous", validate=False).parts["cable return"]
+    p, k = truth.params, truth.hardware.cable.stiffness
+    assert f.value("k/E") == pytest.approx(k / p.E, rel=2e-4)
+    assert f.value("c/E") == pytest.approx(p.c / p.E, rel=2e-4)
+
+
 @pytest.mark.slow
 def test_interval_coverage_on_the_simulated_qube_servo_3():
     res = coverage(range(SEEDS), workers=2)
-    lo, hi = binomial_band(SEEDS, level=0.90)[0], binomial_band(SEEDS, level=0.98)[1]
-    assert (lo, hi) == (30, 40)
+    lo, hi = binomial_band(SEEDS)
+    assert (lo, hi) == (34, 40)  # the central 99 % of Binomial(40, 0.95)
     # every quantity the recordings identify, and the splits
     assert {"mgl/G", "b_p/G", "J_pen", "k/E", "c/E", "theta_rest", "E", "J_arm", "R_m", "k_m"} <= set(res)
+    assert {"k_stop", "restitution", "k_cable", "c", "G", "b_p"} <= set(res)
     bad = {k: f"{r['hits']}/{r['n']}" for k, r in res.items() if not (r["n"] == SEEDS and lo <= r["hits"] <= hi)}
     assert not bad, f"coverage outside {lo}..{hi} of {SEEDS}: {bad}"

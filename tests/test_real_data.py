@@ -104,7 +104,8 @@ def test_motor_lag_is_one_sample_on_the_shipped_pulse():
     lag, rms = motor_lag(rec)
     assert lag == 1 and rms[1] < rms[0] / 5  # aligned, the electrical residual drops about tenfold
     est, unaligned = fit_motor(rec), fit_motor(rec, lag=0)
-    assert est["R_m"].residual_rms == pytest.approx(rms[1])
+    # the current's residual, which fit_motor regresses on the voltage and the rate, drops tenfold there too
+    assert est["R_m"].residual_rms < unaligned["R_m"].residual_rms / 5
     # the misaligned fit's R_m lies outside the aligned fit's interval: the lag biased it
     assert not est["R_m"].ci95[0] <= unaligned["R_m"].value <= est["R_m"].ci95[1]
 
@@ -116,11 +117,12 @@ def test_motor_fit_recovers_a_known_lagged_motor():
     rng = np.random.default_rng(3)
     n, dt = 1500, 0.002
     V = np.where((np.arange(n) // 200) % 2 == 0, 6.0, -3.0) + 0.3 * rng.standard_normal(n)
-    w = np.convolve(rng.standard_normal(n), np.ones(20) / 4, "same") * 10
+    theta = np.cumsum(np.convolve(rng.standard_normal(n), np.ones(20) / 4, "same") * 10) * dt  # the arm angle
+    w = np.gradient(theta, dt)  # its rate, which the back-EMF answers
     Vd = np.concatenate([[0.0, 0.0], V[:-2]])
     noise = np.convolve(rng.standard_normal(n), np.ones(5) / 5, "same") * 0.004
     I = (Vd - 0.05 * w) / 7.2 + noise
-    rec = QuarcRecording("voltage-pulse", "sim", np.arange(n) * dt, {"Vm": V, "Im": I, "theta_dot": w, "theta": w})
+    rec = QuarcRecording("voltage-pulse", "sim", np.arange(n) * dt, {"Vm": V, "Im": I, "theta_dot": w, "theta": theta})
     assert motor_lag(rec)[0] == 2
     est = fit_motor(rec)
     for name, true in (("R_m", 7.2), ("k_m", 0.05)):

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from furutalab.ident.fits import Estimate
-from furutalab.ident.uncertainty import bootstrap_draws, interval, shift_draws
+from furutalab.ident.uncertainty import Rounded, bootstrap_draws, interval, shift_draws
 
 __all__ = ["Param", "OEFit", "fit_output_error", "autocorrelation_factor", "propagate"]
 
@@ -285,6 +285,7 @@ def fit_output_error(
     fixed: dict[str, float] | None = None,
     method: str = "output error",
     segments: Sequence[int] | None = None,
+    rounded: Sequence[Rounded | None] | None = None,
 ) -> OEFit:
     """Output-error least squares of ``params``, fixing at the datasheet what the data cannot separate.
 
@@ -304,8 +305,11 @@ def fit_output_error(
     method : str
         Name of the fit, carried into the estimates.
     segments : sequence of int, optional
-        Lengths of the recordings whose residuals ``resid`` concatenates, so each is bootstrapped on its own;
-        default one recording.
+        Lengths of the recordings (or channels) whose residuals ``resid`` concatenates, so each is
+        bootstrapped on its own; default one recording.
+    rounded : sequence of (Rounded or None), optional
+        Per segment, its recorded samples when they are an encoder's rounded readings, whose rounding is
+        redrawn rather than resampled (:func:`furutalab.ident.uncertainty.block_resample`).
 
     Returns
     -------
@@ -360,7 +364,7 @@ def fit_output_error(
         fixed[free[k].name] = float(free[k].datasheet)  # type: ignore[arg-type]
         dropped.append(free[k].name)
         free.pop(k)
-    draws = bootstrap_draws(res.jac, res.fun, res.x, [p.physical for p in free], segments)
+    draws = bootstrap_draws(res.jac, res.fun, res.x, [p.physical for p in free], segments, rounded=rounded)
     return OEFit(
         tuple(p.name for p in free),
         res.x.copy(),

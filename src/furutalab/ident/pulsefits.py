@@ -12,13 +12,15 @@ The cable return identifies the cable and the arm friction as ratios to the tota
 4. cross-recording prediction: the pulse flight predicted with the cable return's ratios (and the pulse-alone
    ``E``), the cable return predicted with the pulse-alone ratios;
 5. the end-stop contact (stiffness, restitution) from the contact alone, since the pendulum, which is not
-   logged, whips round after the impact;
+   logged, whips round after the impact, with the uncertainty of ``E``, the ratios and the motor carried into
+   its draws (the rebound depends on them: on the simulated rig the restitution's error follows ``E``'s);
 6. the splits ``J_arm = E - m R^2``, ``k_cable = (k/E) E`` ... with the datasheet's ``m``, ``R``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -36,10 +38,11 @@ from furutalab.ident.realfits import (
     arm_to_rig,
     fit_cable,
     fit_motor,
+    noise_segments,
     point,
     predictor,
     release,
-    release_state,
+    release_predictor,
     select,
     validate_fit,
     weighted,
@@ -47,6 +50,7 @@ from furutalab.ident.realfits import (
 from furutalab.ident.replay import COUNT, Window, fit_percent, simulate_kind, start_state
 from furutalab.ident.replay import channels as sim_channels
 from furutalab.ident.splits import QUBE_TOLERANCE, Tolerance, datasheet_draws, derive
+from furutalab.ident.uncertainty import Rounded
 from furutalab.ident.validation import consistency
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import Rig
@@ -84,40 +88,43 @@ def flight_window(rec: QuarcRecording) -> tuple[Window, int, int]:
     return Window(0, i_on), i_on, i_pk
 
 
-def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:
+def _contact_fit(
+    rec: QuarcRecording, base: Rig, arm: dict[str, float], i_on: int, i_end: int
+) -> tuple[OEFit, Callable[[dict[str, float]], NDArray[np.float64]]]:
     """The end-stop contact alone, on the whole rig (arm, pendulum, motor at the recorded voltage, cable,
-    friction), from the recorded angle and speed just before the stop into the stop and back out.
+    friction), from the recorded angle and speed just before the stop into the stop and back out; and its
+    residual, which also takes the arm's values ``arm`` (``E``, the ratios, the motor), so that their
+    uncertainty can be carried into the contact's (:func:`~furutalab.ident.oe.propagate`).
 
     The pendulum, which is not logged, is started where the rig's own flight from rest puts it at the contact
     (an impulsive contact would see only the arm's effective inertia ``E - F^2/G``; the QUBE's lasts several
     samples, over which the pendulum's coupling and the back-EMF braking matter: without them the stiffness
     came out 3.5 times low on the simulated rig)."""
-    p = rig.params
-    J_eff = p.E - p.F**2 / p.G
     th = rec.data["theta"]
     t = rec.t[i_on:i_end] - rec.t[i_on]
     v0 = float((th[i_on] - th[i_on - 3]) / (rec.t[i_on] - rec.t[i_on - 3]))
-    free = Rig(p, rig.hardware.replace(stops=None), rig.payload)
-    fl = simulate_kind(
-        "voltage-pulse",
-        free,
-        float(rec.t[i_on] - rec.t[0]),
-        rec.dt,
-        start_state(rec, Window(0, 1)),
-        rec.data["Vm"][: i_on + 1],
-    )
-    phi_on, phid_on = float(fl.x[i_on, 1]), float(fl.x[i_on, 3])
     volts = rec.data["Vm"][i_on:i_end]
     y = Window(i_on, i_end).take(rec, "theta")
     peak = float(np.max(y))
+    to_rig = arm_to_rig(base.params)
+
+    @functools.lru_cache(maxsize=16)
+    def flight(key: tuple[tuple[str, float], ...]) -> tuple[Rig, float, float]:
+        rig = apply(base, to_rig(dict(key)))
+        free = Rig(rig.params, rig.hardware.replace(stops=None), rig.payload)
+        x0 = start_state(rec, Window(0, 1))
+        fl = simulate_kind("voltage-pulse", free, float(rec.t[i_on] - rec.t[0]), rec.dt, x0, rec.data["Vm"][: i_on + 1])
+        return free, float(fl.x[i_on, 1]), float(fl.x[i_on, 3])
 
     def resid(v: dict[str, float]) -> NDArray[np.float64]:
+        free, phi_on, phid_on = flight(tuple((k, float(v.get(k, x))) for k, x in sorted(arm.items())))
         hw = free.hardware.replace(stops=EndStops(v["stop_angle"], v["k_stop"], v["restitution"]))
         x0 = (v["theta_on"], phi_on, v["v_on"], phid_on)
-        r = simulate_kind("voltage-pulse", Rig(p, hw), float(t[-1]), rec.dt, x0, volts)
+        r = simulate_kind("voltage-pulse", Rig(free.params, hw), float(t[-1]), rec.dt, x0, volts)
         return (sim_channels("voltage-pulse", r, hw)["theta"][: t.size] - y) / COUNT
 
-    k0 = J_eff * (v0 / COUNT) ** 2 / 16
+    p = flight(tuple(sorted(arm.items())))[0].params
+    k0 = (p.E - p.F**2 / p.G) * (v0 / COUNT) ** 2 / 16
     pos = (0.0, np.inf)
     params = [
         Param("stop_angle", peak - 4 * COUNT, peak - 20 * COUNT, peak, 0.75 * np.pi, "rad", (0.0, np.pi)),
@@ -126,7 +133,15 @@ def _contact_fit(rec: QuarcRecording, rig: Rig, i_on: int, i_end: int) -> OEFit:
         Param("theta_on", float(y[0]), float(y[0]) - COUNT, float(y[0]) + COUNT, unit="rad"),
         Param("v_on", v0, 0.5 * v0, 1.5 * v0, unit="rad/s", physical=pos),
     ]
-    return fit_output_error(resid, params, method="end-stop contact, output error (whole rig)")
+    fit = fit_output_error(
+        resid,
+        params,
+        fixed=dict(arm),
+        method="end-stop contact, output error (whole rig)",
+        segments=[y.size],
+        rounded=[Rounded(y / COUNT, 1.0)],
+    )
+    return fit, resid
 
 
 def _base_ratios(rig: Rig) -> dict[str, float]:
@@ -195,14 +210,23 @@ def _pulse_fits(
         nuis.update({k: cable.draw(k) for k in cable.names if k not in START_NAMES})
     resid = weighted(rec, predict, channels, flight)
     full = propagate(full, resid, nuis)
-    shared = [k for k in ("k/E", "c/E", "c_arm/E", "T_arm/E") if cable is not None and k in cable.names]
+    # the ratios both recordings fit, except one the cable return pinned to a bound (no spread to compare)
+    names = ("k/E", "c/E", "c_arm/E", "T_arm/E")
+    shared = [k for k in names if cable is not None and k in cable.names and np.ptp(cable.draw(k)) > 0]
     alone_params = [dataclasses.replace(par, start=full.value("E"))]
     for k in shared:
         alone_params.append(Param(k, ratios[k], 0.0, 100 * ratios[k] + 1e-9, physical=(0.0, np.inf)))
+    seg, rnd = noise_segments(rec, channels, flight)
     alone = fit_output_error(
-        resid, alone_params, fixed={k: v for k, v in fixed.items() if k not in shared}, method="pulse flight alone"
+        resid,
+        alone_params,
+        fixed={k: v for k, v in fixed.items() if k not in shared},
+        method="pulse flight alone",
+        segments=seg,
+        rounded=rnd,
     )
-    return motor, first, full, alone, predict, {"ratios": ratios, "shared": shared, "flight": flight}
+    info = {"ratios": ratios, "shared": shared, "flight": flight, "nuisance": nuis}
+    return motor, first, full, alone, predict, info
 
 
 def fit_pulse(
@@ -239,9 +263,11 @@ def fit_pulse(
     motor, first, full, alone, predict, info = _pulse_fits(rec, base, part)
     flight = info["flight"]
     _, i_on, i_pk = flight_window(rec)
-    values = arm_to_rig(base.params)({**info["ratios"], **{k: e.value for k, e in motor.items()}, "E": full.value("E")})
-    found = apply(base, values)
-    contact = _contact_fit(rec, found, max(i_on - 2, 3), min(i_pk + 25, rec.t.size))
+    arm = {**info["ratios"], **{k: e.value for k, e in motor.items()}, "E": full.value("E")}
+    values = arm_to_rig(base.params)(arm)
+    contact, contact_resid = _contact_fit(rec, base, arm, max(i_on - 2, 3), min(i_pk + 25, rec.t.size))
+    nuisance = {k: d for k, d in {**info["nuisance"], "E": full.draw("E")}.items() if k in arm}
+    contact = propagate(contact, contact_resid, nuisance)  # the arm's uncertainty carried into the contact's
     values.update({n: contact.value(n) for n in ("stop_angle", "k_stop", "restitution")})
     ratios = {k: (v, np.full(full.draws.shape[0], v)) for k, v in info["ratios"].items() if k not in START_NAMES}
     if part is not None:
@@ -291,7 +317,7 @@ def _cross(cable_rec: QuarcRecording, base: Rig, cable: KindFit, pulse_rec: Quar
     th = pred(v, flight)["theta"]
     out = {"cable return -> pulse flight": fit_percent(flight.take(pulse_rec, "theta"), th)}
     w = release(cable_rec)
-    pc = predictor(cable_rec, base, release_state, arm_to_rig(base.params))
+    pc = release_predictor(cable_rec, base, arm_to_rig(base.params))
     v = {**point(cab), **{k: alone.value(k) for k in alone.names if k != "E"}}
     out["pulse flight -> cable return"] = fit_percent(w.take(cable_rec, "theta"), pc(v, w)["theta"])
     return out

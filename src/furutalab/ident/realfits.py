@@ -37,14 +37,14 @@ from furutalab.ident.replay import (
     Window,
     fit_percent,
     motor_lag,
-    motor_regression,
     peaks,
     release,
     rest_angle,
+    simulate_kind,
     simulate_window,
 )
 from furutalab.ident.splits import QUBE_TOLERANCE, Tolerance, datasheet_draws, derive
-from furutalab.ident.uncertainty import bootstrap_draws, interval
+from furutalab.ident.uncertainty import Rounded, bootstrap_draws, interval
 from furutalab.ident.validation import cross_correlation, ljung_box
 from furutalab.plant.params import PendulumParams
 from furutalab.plant.rig import Rig
@@ -56,17 +56,19 @@ __all__ = [
     "fit_pendulum",
     "fit_cable",
     "fit_motor",
+    "current_regression",
     "motor_lag",
     "apply",
     "point",
     "predictor",
     "weighted",
+    "noise_segments",
     "select",
     "validate_fit",
     "first_part",
     "release_params",
     "release_state",
-    "resolution_limited",
+    "release_predictor",
     "arm_to_rig",
     "FRICTION_MODELS",
     "ARM_FRICTION_MODELS",
@@ -78,10 +80,14 @@ FRICTION_MODELS = ("viscous", "coulomb", "both")
 ARM_FRICTION_MODELS = ("tanh", "viscous", "coulomb+viscous")
 #: velocity scale of the smoothed sign of the Coulomb + viscous arm law [rad/s]
 V_SIGN = 0.05
+#: relative difference of held-out errors below which two candidate models tie (the fits' convergence)
+TIE = 1e-6
 #: the share of a recording that the model choice fits; the rest is held out
 HELD_OUT_SPLIT = 0.5
 #: the names a fit uses for the start state, not physical parameters
-START_NAMES = ("alpha_offset", "alpha_start", "rate_start", "theta_start")
+START_NAMES = ("alpha_offset", "alpha_start", "rate_start", "theta_start", "release_delay")
+#: the longest a cable return's arm may have moved, unseen within its held count, before the window [s]
+MAX_RELEASE_DELAY = 0.1
 
 
 @dataclass(frozen=True)
@@ -288,6 +294,33 @@ def weighted(
     return resid
 
 
+def noise_segments(
+    rec: QuarcRecording, channels: dict[str, float], w: Window
+) -> tuple[list[int], list[Rounded | None]]:
+    """The segments of :func:`weighted`'s residual, one per channel, and the encoder readings among them.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        The recording (:func:`~furutalab.ident.quarc.read_quarc`).
+    channels : dict of str to float
+        The channels fitted and their weights.
+    w : Window
+        The samples used.
+
+    Returns
+    -------
+    segments : list of int
+        Each channel's length in the residual.
+    rounded : list of (Rounded or None)
+        For an angle (``alpha``, ``theta``), its recorded samples and one encoder count over the weight, for
+        :func:`~furutalab.ident.oe.fit_output_error`'s bootstrap; None for another channel.
+    """
+    n = w.i1 - w.i0
+    rounded = [Rounded(w.take(rec, k) / s, COUNT / s) if k in ("alpha", "theta") else None for k, s in channels.items()]
+    return [n] * len(channels), rounded
+
+
 def first_part(w: Window, share: float = HELD_OUT_SPLIT) -> Window:
     """The first ``share`` of a window (the estimation data; the rest is held out).
 
@@ -367,7 +400,11 @@ def select(
             raise ParameterError(f"choosing among {sorted(candidates)} needs held-out data")
         name, (starts, fixed) = next(iter(candidates.items()))
         resid = weighted(rec, predict, channels, w)
-        fits = [fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({name})") for ps in starts]
+        seg, rnd = noise_segments(rec, channels, w)
+        fits = [
+            fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({name})", segments=seg, rounded=rnd)
+            for ps in starts
+        ]
         full = min(fits, key=lambda f: f.rss)
         return name, full, full, {}
     est = first_part(w)
@@ -377,16 +414,24 @@ def select(
     halves, scores, errors = {}, {}, {}
     for name, (starts, fixed) in candidates.items():
         m = f"{method} ({name})"
-        fits = [fit_output_error(weighted(rec, predict, channels, est), ps, fixed=fixed, method=m) for ps in starts]
+        seg, rnd = noise_segments(rec, channels, est)
+        r_est = weighted(rec, predict, channels, est)
+        fits = [fit_output_error(r_est, ps, fixed=fixed, method=m, segments=seg, rounded=rnd) for ps in starts]
         halves[name] = min(fits, key=lambda f: f.rss)
         sim = predict(point(halves[name]), w)[main]
         scores[name] = fit_percent(y[cut:], sim[cut:])
         errors[name] = float(np.sum((y[cut:] - sim[cut:]) ** 2))
-    best = min(errors, key=errors.__getitem__)  # the fit % ranks alike, and stays defined on a still rest
+    # the least held-out error (the fit % ranks alike, and stays defined on a still rest); errors equal to the
+    # fits' convergence (TIE) are a tie, won by the candidate with fewer parameters (a richer law whose extra
+    # term fits to zero is the simpler one)
+    least = min(errors.values())
+    tied = [k for k, e in errors.items() if e <= least * (1 + TIE) + 1e-300]
+    best = min(tied, key=lambda k: (len(candidates[k][0][0]), errors[k]))
     starts, fixed = candidates[best]
     resid = weighted(rec, predict, channels, w)
+    seg, rnd = noise_segments(rec, channels, w)
     fulls = [  # from the first part's fit and from every start: the whole recording may have several minima
-        fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({best})")
+        fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({best})", segments=seg, rounded=rnd)
         for ps in (_started(starts[0], halves[best]), *starts)
     ]
     full = min(fulls, key=lambda f: f.rss)
@@ -620,10 +665,11 @@ def fit_pendulum(
 
 # ------------------------------------------------------------------------------------ cable return
 def release_params(rec: QuarcRecording, w: Window) -> list[Param]:
-    """The start parameters of a cable return: the arm's angle and speed at the window's first sample.
+    """The start parameters of a cable return: the held angle and the release instant.
 
-    The encoder hides the first count of motion, so the release happened up to a few samples earlier and the
-    arm may already move.
+    The arm is held and let go; the encoder shows it moving only once it has left its count, so the release
+    happened some samples before the window's first sample (the last one still at the held count), by when the
+    pendulum has been set swinging; a hand may also push as it lets go.
 
     Parameters
     ----------
@@ -635,12 +681,15 @@ def release_params(rec: QuarcRecording, w: Window) -> list[Param]:
     Returns
     -------
     list of Param
-        ``theta_start`` within one count of the recorded angle [rad], ``rate_start`` within 0.5 rad/s.
+        ``theta_start``, the held angle, within one count of the recorded one [rad]; ``rate_start``, the arm's
+        speed as it is let go, within 0.5 rad/s [rad/s]; ``release_delay``, the time from the release to the
+        window's first sample, 0 to :data:`MAX_RELEASE_DELAY` [s].
     """
     th0 = float(rec.data["theta"][w.i0])
     return [
         Param("theta_start", th0, th0 - COUNT, th0 + COUNT, unit="rad"),
         Param("rate_start", 0.0, -0.5, 0.5, unit="rad/s"),
+        Param("release_delay", 2 * rec.dt, 0.0, MAX_RELEASE_DELAY, unit="s"),
     ]
 
 
@@ -650,14 +699,48 @@ def release_state(v: dict[str, float]) -> tuple[float, ...]:
     Parameters
     ----------
     v : dict of str to float
-        The fit's values, with ``theta_start`` [rad] and ``rate_start`` [rad/s].
+        The fit's values, with ``theta_start`` [rad] and ``rate_start`` [rad/s] (default 0: held still).
 
     Returns
     -------
     tuple of float
         ``(theta, phi, theta_dot, phi_dot)``, the pendulum hanging at rest (``phi = pi``).
     """
-    return (v["theta_start"], np.pi, v["rate_start"], 0.0)
+    return (v["theta_start"], np.pi, v.get("rate_start", 0.0), 0.0)
+
+
+def release_predictor(
+    rec: QuarcRecording, base: Rig, to_rig: Callable[[dict[str, float]], dict[str, float]]
+) -> Predict:
+    """:func:`predictor` for a cable return released ``release_delay`` before the window's first sample.
+
+    The rig is simulated from the held state (:func:`release_state`) over the delay, which sets the pendulum
+    swinging as the arm accelerates, and from there over the window.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A cable return.
+    base : Rig
+        The rig the values are applied to.
+    to_rig : callable
+        ``to_rig(values)``: the rig values of a fit's values.
+
+    Returns
+    -------
+    callable
+        ``predict(values, window) -> {"theta": ndarray}``.
+    """
+
+    def predict(v: dict[str, float], w: Window) -> dict[str, NDArray[np.float64]]:
+        rig = apply(base, to_rig(v))
+        x0 = release_state(v)
+        d = float(v.get("release_delay", 0.0))
+        if d > 0:
+            x0 = tuple(float(q) for q in simulate_kind(rec.kind, rig, d, d, x0).x[-1])
+        return simulate_window(rec, rig, w, x0)
+
+    return predict
 
 
 def arm_to_rig(p: PendulumParams) -> Callable[[dict[str, float]], dict[str, float]]:
@@ -735,7 +818,8 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validat
 
     The recording sees only the ratios to the total arm inertia ``E``; the preset's ``k_cable``, ``c``,
     ``T_arm`` use ``base``'s ``E`` (a voltage pulse identifies it, :func:`furutalab.ident.pulsefits.fit_arm`).
-    The rest angle's draws are widened by the encoder's resolution (:func:`resolution_limited`).
+    The release instant is fitted (:func:`release_predictor`): the encoder shows the arm moving only once it
+    has left its count, by when the pendulum has already been set swinging.
 
     Parameters
     ----------
@@ -771,11 +855,10 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validat
     tq = float(w.t(rec)[cross[0]]) if cross.size else 0.3  # a quarter period to the first crossing of the rest
     laws = _cable_laws(np.pi / (2 * tq), w, rec, rest)
     cands = laws if friction == "auto" else {friction: laws[friction]}
-    predict = predictor(rec, base, release_state, arm_to_rig(base.params))
+    predict = release_predictor(rec, base, arm_to_rig(base.params))
     best, full, first, scores = select(
         rec, predict, {"theta": COUNT}, cands, w, "cable return, output error", held_out=validate
     )
-    full = resolution_limited(full, "theta_rest")
     values = arm_to_rig(base.params)(point(full))
     values.pop("J_arm")
     src = rec.path.rsplit("/", 1)[-1]
@@ -793,57 +876,63 @@ def fit_cable(rec: QuarcRecording, base: Rig, *, friction: str = "auto", validat
     )
 
 
-def resolution_limited(f: OEFit, name: str, step: float = COUNT, seed: int = 4) -> OEFit:
-    """``f`` with an encoder's resolution added to the draws of ``name``, a still angle.
-
-    An arm that settles stays on one count, and where in the count it rests is not in the data: the rounding
-    error of a still angle is one fixed number, not the random error the block bootstrap resamples (on the
-    simulated rig the bootstrap interval of the rest angle, a fifth of a count wide, covered the truth in half
-    the seeds). The draws get an independent uniform error of one count, ``U(-step/2, step/2)``.
-
-    Parameters
-    ----------
-    f : OEFit
-        The fit.
-    name : str
-        The free parameter that is a still angle [rad].
-    step : float
-        The encoder's count [rad].
-    seed : int
-        Random seed.
-
-    Returns
-    -------
-    OEFit
-        The fit with the widened draws (and their covariance).
-    """
-    if name not in f.names:
-        return f
-    i = f.names.index(name)
-    draws = f.draws.copy()
-    draws[:, i] += np.random.default_rng(seed).uniform(-step / 2, step / 2, draws.shape[0])
-    return dataclasses.replace(f, draws=draws, cov=np.atleast_2d(np.cov(draws.T)))
-
-
 # ------------------------------------------------------------------------------------ motor
-def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estimate]:
-    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``V_m(k - lag) = R_m I_m(k) + k_m theta'(k)``.
+def current_regression(rec: QuarcRecording, lag: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The design ``[V(k - lag), -theta'(k)]`` and the current ``I(k)`` that answers it.
 
-    Linear least squares on the aligned pair over the whole pulse recording, with 95 % intervals from a
-    residual block bootstrap (:mod:`furutalab.ident.uncertainty`), both positive. The inductive drop
-    ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample time.
+    The electrical equation solved for the current, ``I(k) = V(k - lag) / R_m - (k_m / R_m) theta'(k)``: the
+    regressors are the commanded voltage, which is exact, and the arm's rate from the encoder by central
+    differences (no lag; the QUARC rate ``theta_dot`` lags the motion through its filter), so the current
+    sensor's noise is in the response, where least squares expects it, and does not bias the fit towards
+    zero as it does when the noisy current is a regressor.
 
     Parameters
     ----------
     rec : QuarcRecording
-        A ``"voltage-pulse"`` recording (channels ``Vm``, ``Im``, ``theta_dot``).
+        A voltage-pulse recording (channels ``Vm``, ``Im``, ``theta``).
+    lag : int
+        Input-to-output lag [samples], ``>= 0``.
+
+    Returns
+    -------
+    A : ndarray, shape (N - lag, 2)
+        Columns voltage [V] up to sample ``N - lag - 1`` and minus the arm rate [rad/s] from sample ``lag`` on.
+    I : ndarray, shape (N - lag,)
+        Current [A] from sample ``lag`` on.
+
+    Examples
+    --------
+    >>> from furutalab.data import qube_servo_3
+    >>> from furutalab.ident.quarc import read_quarc
+    >>> A, I = current_regression(read_quarc(qube_servo_3("voltage-pulse"), "voltage-pulse"), 1)
+    >>> A.shape, I.shape
+    ((2231, 2), (2231,))
+    """
+    V, I = rec.data["Vm"], rec.data["Im"]
+    w = np.gradient(rec.data["theta"], rec.t)
+    n = V.size - lag
+    return np.column_stack([V[:n], -w[lag:]]), I[lag:]
+
+
+def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estimate]:
+    """``R_m`` [Ohm] and ``k_m`` [V s/rad = N m/A] from ``I_m(k) = (V_m(k - lag) - k_m theta'(k)) / R_m``.
+
+    Linear least squares of :func:`current_regression` on the aligned pair over the whole pulse recording,
+    for ``1/R_m`` and ``k_m/R_m``, with 95 % intervals from a residual block bootstrap
+    (:mod:`furutalab.ident.uncertainty`) mapped draw by draw to ``R_m`` and ``k_m``, both positive. The
+    inductive drop ``L_m dI/dt`` is left out: ``L_m / R_m`` is about 0.15 ms, far below the 2 ms sample time.
+
+    Parameters
+    ----------
+    rec : QuarcRecording
+        A ``"voltage-pulse"`` recording (channels ``Vm``, ``Im``, ``theta``).
     lag : int, optional
         Input-to-output lag [samples]; by default :func:`furutalab.ident.replay.motor_lag`'s.
 
     Returns
     -------
     dict of str to Estimate
-        ``R_m`` [Ohm] and ``k_m`` [V s/rad].
+        ``R_m`` [Ohm] and ``k_m`` [V s/rad]; their ``residual_rms`` is the current's [A].
 
     Raises
     ------
@@ -862,10 +951,11 @@ def fit_motor(rec: QuarcRecording, *, lag: int | None = None) -> dict[str, Estim
         raise ParameterError(f"fit_motor needs a voltage-pulse recording, got {rec.kind!r}")
     if lag is None:
         lag = motor_lag(rec)[0]
-    A, V = motor_regression(rec, lag)
-    x, *_ = np.linalg.lstsq(A, V, rcond=None)
-    r = A @ x - V
-    draws = bootstrap_draws(A, r, np.asarray(x, np.float64), [(0.0, np.inf)] * 2)
+    A, current = current_regression(rec, lag)
+    x, *_ = np.linalg.lstsq(A, current, rcond=None)
+    r = A @ x - current
+    d = bootstrap_draws(A, r, np.asarray(x, np.float64), [(0.0, np.inf)] * 2)
     rms = float(np.sqrt(np.mean(r**2)))
-    how = f"V(k-{lag}) = R I(k) + k w(k), block bootstrap"
-    return {n: Estimate(n, float(x[i]), interval(draws[:, i]), how, rms) for i, n in enumerate(("R_m", "k_m"))}
+    how = f"I(k) = (V(k-{lag}) - k w(k)) / R, w from the encoder; block bootstrap"
+    vals = {"R_m": (1 / x[0], 1 / d[:, 0]), "k_m": (x[1] / x[0], d[:, 1] / d[:, 0])}
+    return {n: Estimate(n, float(v), interval(dr), how, rms) for n, (v, dr) in vals.items()}
