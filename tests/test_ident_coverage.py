@@ -2,10 +2,12 @@
 (issue 29, item 6; docs/identification.md, "Coverage on the simulated rig").
 
 The 200-seed table is benchmarks/bench_ident_coverage.py; the slow test here runs the first 40 seeds (about two
-minutes on two cores). An exact 95 % interval covers the truth in Binomial(n, 0.95) of n seeds, and
-``binomial_band(n)`` is the central 99 % of that count: for 40 seeds, 34 to 40. The test asserts every quantity
-inside it. 40 seeds cannot show over-coverage (an interval of true coverage 98 % covers all 40 in 45 % of
-draws), so the benchmark's 200 seeds, whose band is 181 to 197, is where the upper end is checked.
+minutes on two cores). An interval of true coverage ``q`` covers the truth in Binomial(n, q) of n seeds; the
+issue asks for ``q`` in 90-98 %, so the test accepts the counts that some such ``q`` gives with 99 %
+probability: from the 0.5 % quantile of Binomial(n, 0.90) to the 99.5 % quantile of Binomial(n, 0.98), both
+from ``binomial_band``. For 40 seeds that is 30 to 40 of 40. 40 seeds cannot show over-coverage (an interval
+of true coverage 98 % covers all 40 in 45 % of draws), so the benchmark's 200 seeds (181 to 197 for an exact
+95 % interval) is where the upper end is checked.
 """
 
 from __future__ import annotations
@@ -124,8 +126,8 @@ def test_cable_return_fit_is_unbiased_on_a_clean_recording():
 @pytest.mark.slow
 def test_interval_coverage_on_the_simulated_qube_servo_3():
     res = coverage(range(SEEDS), workers=2)
-    lo, hi = binomial_band(SEEDS)
-    assert (lo, hi) == (34, 40)  # the central 99 % of Binomial(40, 0.95)
+    lo, hi = binomial_band(SEEDS, level=0.90)[0], binomial_band(SEEDS, level=0.98)[1]
+    assert (lo, hi) == (30, 40)  # what a true coverage in 90-98 % gives 40 seeds with 99 % probability
     # every quantity the recordings identify, and the splits
     assert {"mgl/G", "b_p/G", "J_pen", "k/E", "c/E", "theta_rest", "E", "J_arm", "R_m", "k_m"} <= set(res)
     assert {"k_stop", "restitution", "k_cable", "c", "G", "b_p"} <= set(res)
