@@ -6,7 +6,8 @@ recorded again on the positional engine after the swing-up block itself changed 
 own kernels, and the catch waits for the arm's rate to be inside the braking curve), and the two cases of the
 identified QUBE-Servo 3 after its preset was identified again (its end-stop contact), each before the bundles
 were merged. Those two were recorded once more after the preset's third identification (issue 29's motor and
-cable-return fits), this time on the bundled engine, whose other cases still give the positional engine's bits. The loops' arithmetic was not to change with the way their arguments are passed, so every case must give
+cable-return fits), this time on the bundled engine, whose other cases still give the positional engine's bits.
+The loops' arithmetic was not to change with the way their arguments are passed, so every case must give
 exactly those bits: states, measurements, torques, every logged signal and the status. A different numba or CPU
 may round differently (fast math lets LLVM contract into FMA where it sees fit), so there the comparison is
 skipped with the reason.

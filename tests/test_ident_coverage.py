@@ -100,7 +100,7 @@ def test_block_bootstrap_of_an_encoder_matches_the_scatter_over_encoder_offsets(
         est.append(f.x)
         sd.append(np.sqrt(np.diag(f.cov)))
     ratio = np.mean(sd, axis=0) / np.std(est, axis=0)
-    assert np.all((0.7 < ratio) & (ratio < 1.4)), ratio  # 30 offsets: the scatter's own error is about 13 %
+    assert np.all((ratio > 0.7) & (ratio < 1.4)), ratio  # 30 offsets: the scatter's own error is about 13 %
 
 
 def test_cable_return_fit_is_unbiased_on_a_clean_recording():
