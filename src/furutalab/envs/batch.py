@@ -10,22 +10,28 @@ from typing import Any
 import numpy as np
 
 from furutalab.envs import kernels as kn
+from furutalab.envs.choice import KernelChoice, threads_usable
 from furutalab.envs.tasks import TASKS, Task
 from furutalab.errors import ParameterError
 from furutalab.plant.params import PendulumParams
 from furutalab.sim.soa import LANES, N_W
 
-__all__ = ["TASK_CODES", "Batch", "PARALLEL_MIN", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate"]
+__all__ = [
+    "TASK_CODES", "Batch", "AUTO_MIN_WORK", "RIG_COST", "DR_FIELDS", "THETA_MAX", "PHYS_DT", "SUBSTEPS", "check_rate",
+]  # fmt: skip
 
 THETA_MAX = 0.75 * np.pi
 PHYS_DT = 1e-3
 SUBSTEPS = 4
-#: fewest environments stepped over the cores by default. ``benchmarks/bench_envs.py`` measures the serial against
-#: the parallel kernel by batch size: on the 2 shared cores of the development machine the parallel kernel was
-#: slower at every size measured (16 to 4096 environments: its threads wait for each other when other processes
-#: hold the cores), so by default only batches beyond those measured go parallel; ``parallel=True`` forces it.
-PARALLEL_MIN = 8192
-#: rig environments per call of the compiled range kernel (and per task of the parallel kernel)
+#: the work of one rig environment's physics period relative to a nominal one's (``benchmarks/bench_envs.py``:
+#: about 770 against 70 ns on one core)
+RIG_COST = 11
+#: the least work per step (environments x physics periods x :data:`RIG_COST` on a rig) of a batch with
+#: ``parallel=None`` that measures the parallel kernel against the serial one and keeps the faster
+#: (:class:`furutalab.envs.choice.KernelChoice`); smaller batches, and every single environment, step serially.
+#: 1024 is about 100 nominal or 10 rig environments at 100 Hz, where two idle cores begin to pay.
+AUTO_MIN_WORK = 1024
+#: rig environments per call of the compiled range kernel (and per task of the parallel kernel), at most
 RIG_CHUNK = 64
 
 
@@ -123,7 +129,15 @@ class Batch:
         The step [agent steps] at which SwingUp's success bonus and every task's ``is_success`` count; default
         the task's horizon at the agent rate (the registry's ``max_episode_steps`` at the default rate).
     parallel : bool, optional
-        Step over the cores; None: from :data:`PARALLEL_MIN` environments on.
+        Step over the cores; None: the faster of the serial and the parallel kernel, measured while stepping, for
+        batches of at least :data:`AUTO_MIN_WORK` (the results are the same bits either way).
+
+    Attributes
+    ----------
+    parallel : bool
+        Whether the parallel kernel is in use.
+    choice : KernelChoice or None
+        The measured choice (``parallel=None`` and a batch large enough), else None.
     """
 
     def __init__(self, task: str, n: int, *, rig: str | None = None, agent_rate_hz: float | None = None,
@@ -136,7 +150,7 @@ class Batch:
         self.task = TASKS[task]
         self.code = TASK_CODES[task]
         self.n = n
-        self.parallel = n >= PARALLEL_MIN if parallel is None else bool(parallel)
+        self.parallel = bool(parallel)
         self.rig_name = rig
         self.base, self.rig = _base(rig)
         self.limit = 4.0 if self.rig is None else float(self.rig.hardware.torque_limit)
@@ -157,8 +171,21 @@ class Batch:
         self.params: list[PendulumParams] = [self.base] * n
         self._nan = np.full((n, 4), np.nan)
         self.WS = np.zeros(((n + LANES - 1) // LANES, N_W, LANES))
+        self.chunk = min(RIG_CHUNK, -(-n // 16))  # 16 tasks for the parallel kernel from 16 rig environments on
         if self.rig is not None:
             self._rig_arrays()
+        self.choice = self._choice() if parallel is None else None
+
+    def _choice(self) -> KernelChoice | None:
+        import numba
+
+        threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+        work = self.n * self.nphys * (1 if self.rig is None else RIG_COST)
+        if work < AUTO_MIN_WORK or threads < 2 or not threads_usable():
+            return None
+        if self.rig is None:
+            return KernelChoice(kn.step_nominal, kn.step_nominal_parallel)
+        return KernelChoice(kn.step_rig, kn.step_rig_parallel)
 
     def _rig_arrays(self) -> None:
         from furutalab.control.blocks import n_registers
@@ -277,14 +304,20 @@ class Batch:
         live : ndarray of bool, shape (n,)
             The environments to step.
         """
-        par = self.parallel
         if self.rig is None:
-            fn = kn.step_nominal_parallel if par else kn.step_nominal
-            fn(live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, self.code, THETA_MAX,
-               self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.WS)  # fmt: skip
+            args: tuple[Any, ...] = (
+                live, self.X, self.U, self.PV, PHYS_DT, SUBSTEPS, self.nphys, self.limit, self.ACT, self.code,
+                THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, self.WS)  # fmt: skip
+            kernels = (kn.step_nominal, kn.step_nominal_parallel)
+        else:
+            f = self.filt
+            args = (live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, PHYS_DT, self.nsub, self.nphys,
+                    self.limit, self.ACT, self.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS,
+                    f.codes, f.par, f.poff, self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y,
+                    self.chunk)  # fmt: skip
+            kernels = (kn.step_rig, kn.step_rig_parallel)
+        if self.choice is None:
+            kernels[self.parallel](*args)
             return
-        f = self.filt
-        fn = kn.step_rig_parallel if par else kn.step_rig
-        fn(live, self.XR, self.PEND, self.X, self.U, self.PV, self.RV, PHYS_DT, self.nsub, self.nphys, self.limit,
-           self.ACT, self.code, THETA_MAX, self.horizon, self.SEN, self.CNT, self.OUT, self.OBS, f.codes, f.par, f.poff,
-           self.ST, f.soff, self.SIG, f.goff, self.REG, self.Y, RIG_CHUNK)  # fmt: skip
+        self.choice(float(np.count_nonzero(live)), *args)
+        self.parallel = bool(self.choice.choice)

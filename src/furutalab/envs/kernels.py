@@ -2,9 +2,10 @@
 environments in one call (docs/envs.md, "Rewards" and "Threading").
 
 Every kernel takes the whole batch and a mask; a single environment is a batch of one. Each step kernel exists
-twice, serial (``kernel``) and parallel (``parallel_kernel``) over the same inline body: the environments choose
-the serial one below :data:`furutalab.envs.batch.PARALLEL_MIN` environments, so a single environment never
-starts numba's thread pool (which stalls single environments and is not safe across ``fork``).
+twice, serial (``kernel``) and parallel (``parallel_kernel``) over the same inline body, so both give the same
+bits: a batch measures one against the other (:class:`furutalab.envs.choice.KernelChoice`) from
+:data:`furutalab.envs.batch.AUTO_MIN_WORK` on, and smaller batches and a single environment never start numba's
+thread pool (which stalls single environments and is not safe across ``fork``).
 
 Per-environment arrays (``n`` rows): ``CNT[i] = [key, episode, step, physics step]`` (int64; ``key`` seeds the
 counter-based random numbers of :func:`furutalab.plant.rig.normal_pair`), ``SEN[i]`` the observation's extra

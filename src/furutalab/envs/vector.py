@@ -78,7 +78,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
     rig, agent_rate_hz, normalize_actions, domain_randomization
         As for :class:`~furutalab.envs.core.FurutaEnv`.
     parallel : bool, optional
-        Step over the cores; None: from :data:`~furutalab.envs.batch.PARALLEL_MIN` environments on.
+        Step over the cores; None: the faster kernel, measured while stepping (:class:`~furutalab.envs.batch.Batch`).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100.0}

@@ -1,0 +1,153 @@
+"""The measured choice between a batch's serial and parallel kernel (docs/envs.md, "Threading").
+
+The two step kernels of a batch compute the same bits (each environment's arithmetic is the same whichever thread
+runs it), so which one runs is a matter of speed only, and the speed depends on what else holds the cores: on idle
+cores two threads step a large batch nearly twice as fast, while another CPU-bound process makes the parallel
+kernel's threads wait for each other (it then lost at every batch size measured). :class:`KernelChoice` therefore
+times both kernels on the batch's own calls and keeps the faster, measuring again every few seconds.
+
+A process forked from one whose numba threads had started keeps to the serial kernel (numba's OpenMP threads are
+not safe across ``fork``); the fork is seen if this module was imported before it (it is, by any batch).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["KernelChoice", "threads_usable"]
+
+#: timed calls of each kernel per measurement
+PROBES = 3
+#: seconds between two measurements
+RECHECK_S = 5.0
+#: how much faster (per environment stepped) the parallel kernel must be to be chosen: it takes twice the CPU time
+GAIN = 1.1
+
+_inherited = [False]
+
+
+def _numba_threads_started() -> bool:
+    numba = sys.modules.get("numba")
+    if numba is None:
+        return False
+    try:
+        numba.threading_layer()
+    except ValueError:  # "Threading layer is not initialized."
+        return False
+    return True
+
+
+def _after_fork_in_child() -> None:
+    _inherited[0] = _inherited[0] or _numba_threads_started()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def threads_usable() -> bool:
+    """Whether this process may start numba's threads: not a child forked after they had started.
+
+    Returns
+    -------
+    bool
+        False in a process forked from one that had started numba's threads.
+
+    Examples
+    --------
+    >>> threads_usable()
+    True
+    """
+    return not _inherited[0]
+
+
+class KernelChoice:
+    """Call the faster of two kernels that compute the same results, measured on the calls themselves.
+
+    Each measurement starts with an untimed call of the kernel not in use (waking its threads; the first one also
+    of the other, which loads it), then alternates ``probes`` timed calls of each, and keeps the kernel with the
+    smaller median time per unit of work (the parallel one only if it is ``gain`` times faster). The first call
+    starts a measurement, and so does the first call ``recheck_s`` seconds after the last one ended.
+
+    Parameters
+    ----------
+    serial, parallel : callable
+        The kernels, called with the same arguments.
+    probes : int
+        Timed calls of each kernel per measurement.
+    recheck_s : float
+        Seconds between measurements.
+    gain : float
+        The speed-up the parallel kernel needs to be chosen.
+    clock : callable
+        The clock [s].
+
+    Attributes
+    ----------
+    choice : int
+        The kernel in use: 0 serial, 1 parallel.
+    calls : list of int
+        Calls of each kernel so far.
+
+    Examples
+    --------
+    >>> ch = KernelChoice(lambda x: x.append("s"), lambda x: x.append("p"), probes=1)
+    >>> out = []
+    >>> for _ in range(4):
+    ...     ch(1.0, out)
+    >>> len(out), ch.calls[0] + ch.calls[1]
+    (4, 4)
+    """
+
+    def __init__(self, serial: Callable[..., Any], parallel: Callable[..., Any], *, probes: int = PROBES,
+                 recheck_s: float = RECHECK_S, gain: float = GAIN,
+                 clock: Callable[[], float] = time.perf_counter) -> None:  # fmt: skip
+        self.kernels = (serial, parallel)
+        self.probes, self.recheck_s, self.gain, self.clock = int(probes), float(recheck_s), float(gain), clock
+        self.choice = 0
+        self.calls = [0, 0]
+        self._plan: list[tuple[int, bool]] = []
+        self._times: tuple[list[float], list[float]] = ([], [])
+        self._next = -math.inf
+
+    @property
+    def measuring(self) -> bool:
+        """Whether a measurement is under way."""
+        return bool(self._plan)
+
+    def _start(self) -> None:
+        cold = [k for k in (0, 1) if k != self.choice or not self.calls[k]]
+        self._plan = [(k, False) for k in cold] + [(k, True) for _ in range(self.probes) for k in (0, 1)]
+        self._times = ([], [])
+
+    def _decide(self) -> None:
+        med = [sorted(t)[len(t) // 2] for t in self._times]
+        self.choice = 1 if med[1] * self.gain < med[0] else 0
+        self._next = self.clock() + self.recheck_s
+
+    def __call__(self, work: float, *args: Any) -> None:
+        """Run the kernel in use (or the next of a measurement) on ``args``.
+
+        Parameters
+        ----------
+        work : float
+            The call's work (e.g. the environments stepped), to compare calls of different sizes.
+        *args
+            The kernel's arguments.
+        """
+        if _inherited[0]:  # forked after numba's threads started: serial from now on
+            self._plan, self.choice, self._next = [], 0, math.inf
+        elif not self._plan and self.clock() >= self._next:
+            self._start()
+        k, timed = self._plan.pop(0) if self._plan else (self.choice, False)
+        t0 = self.clock()
+        self.kernels[k](*args)
+        if timed:
+            self._times[k].append((self.clock() - t0) / max(work, 1.0))
+            if not self._plan:
+                self._decide()
+        self.calls[k] += 1
