@@ -18,25 +18,26 @@ from furutalab.errors import DimensionError, ParameterError
 
 __all__ = ["FurutaVectorEnv"]
 
-_CAUSES = np.array(CAUSES, dtype=object)
+#: the termination causes by code, and None (the entry of an environment not stepped) after them
+_CAUSES = np.array((*CAUSES, None), dtype=object)
 
 
 def _masked(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """``values`` (a fresh array: it may be returned) where ``mask``, zeros (None for objects) elsewhere."""
+    """``values`` (a fresh array: it may be returned, or changed) where ``mask``, zeros (None for objects)
+    elsewhere; the fewer rows written the better (boolean indexing costs per row)."""
     if mask.all():
         return values
-    if values.dtype == object:
-        out = values.copy()
-        out[~mask] = None
+    if values.dtype != object and 2 * np.count_nonzero(mask) < mask.size:
+        out = np.zeros_like(values)
+        out[mask] = values[mask]
         return out
-    out = np.zeros_like(values)
-    out[mask] = values[mask]
-    return out
+    values[~mask] = None if values.dtype == object else 0
+    return values
 
 
 def _restrict(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """A vector ``info`` of one level (keys and their ``_key`` masks) restricted to the environments of ``mask``."""
-    return {k: (v & mask if k.startswith("_") else _masked(v, mask)) for k, v in info.items()}
+    return {k: (v & mask if k.startswith("_") else _masked(v.copy(), mask)) for k, v in info.items()}
 
 
 def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
@@ -47,9 +48,14 @@ def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             out[k] = a[k] | b[k]
         elif isinstance(a[k], dict):
             out[k] = _merge(a[k], b[k])
-        else:
+        else:  # b's entries where b's mask, a's elsewhere: write the fewer rows
             mb = b[f"_{k}"]
-            out[k] = np.where(mb.reshape(-1, *([1] * (a[k].ndim - 1))), b[k], a[k])
+            if 2 * np.count_nonzero(mb) < mb.size:
+                out[k] = a[k].copy()
+                out[k][mb] = b[k][mb]
+            else:
+                out[k] = b[k].copy()
+                out[k][~mb] = a[k][~mb]
     return out
 
 
@@ -238,17 +244,18 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
             raise ResetNeededError("call reset() before step()")
         b = self.b
         self._actions(actions)
-        resets = self._autoreset.copy()
+        resets = self._autoreset  # replaced, not changed, below
+        any_reset = bool(resets.any())
         info: dict[str, Any] = {}
-        if resets.any():
+        if any_reset:
             info = self._reset_envs(resets, None)
+            b.U[resets] = 0.0
         live = ~resets
-        b.U[resets] = 0.0
         b.step(live)
         obs = b.OBS.copy()
         cause = b.OUT[:, 1].astype(np.int64)
         rew = b.OUT[:, 0].copy()
-        if resets.any():
+        if any_reset:
             cause[resets], rew[resets] = 0, 0.0
         term = cause != 0
         trunc = live & (b.CNT[:, C_K] >= self.max_episode_steps) & ~term
@@ -269,7 +276,7 @@ class FurutaVectorEnv(gymnasium.vector.VectorEnv):
 
     def _step_info(self, live: np.ndarray, cause: np.ndarray) -> dict[str, Any]:
         b = self.b
-        term = _masked(_CAUSES[cause], live)
+        term = _CAUSES[np.where(live, cause, len(CAUSES))]
         return {
             "state": _masked(b.X.copy(), live), "_state": live.copy(),
             "is_success": (b.OUT[:, 2] > 0.5) & live, "_is_success": live.copy(),
