@@ -70,9 +70,11 @@ class _Clock:
         return self.t
 
     def kernel(self, cost):
+        """A kernel that takes ``cost[0]`` seconds of the clock."""
+
         def run(log):
-            self.t += cost
-            log.append(cost)
+            self.t += cost[0]
+            log.append(cost[0])
 
         return run
 
@@ -82,7 +84,7 @@ def test_the_choice_keeps_the_faster_kernel(serial_s, parallel_s, expect):
     """On a simulated clock: the faster kernel is kept (the parallel one only when 10 % faster), after one
     untimed call of each and three timed calls each; it is measured again after recheck_s."""
     clock = _Clock()
-    ch = KernelChoice(clock.kernel(serial_s), clock.kernel(parallel_s), probes=3, recheck_s=100.0, clock=clock)
+    ch = KernelChoice(clock.kernel([serial_s]), clock.kernel([parallel_s]), probes=3, recheck_s=100.0, clock=clock)
     log: list[float] = []
     for _ in range(8):
         ch(1.0, log)
@@ -95,9 +97,30 @@ def test_the_choice_keeps_the_faster_kernel(serial_s, parallel_s, expect):
     assert ch.measuring and ch.calls[1 - expect] == 5  # the untimed call of the kernel not in use
 
 
+def test_the_choice_measures_again_when_the_kernel_in_use_slows_down():
+    """Other processes take the cores: the parallel kernel in use slows to 3 s a call, the serial one stays at 2 s;
+    after the watched calls (and the least gap) it is measured again and the serial kernel is chosen."""
+    clock = _Clock()
+    par = [1.0]
+    ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=3, recheck_s=1e6, min_gap_s=10.0, watch=5,
+                      clock=clock)  # fmt: skip
+    for _ in range(8):
+        ch(1.0, [])
+    assert ch.choice == 1 and ch.measured == [2.0, 1.0]
+    par[0] = 3.0
+    for _ in range(5):  # the watched calls, 15 s: past the least gap
+        ch(1.0, [])
+    assert not ch.measuring and ch.calls == [4, 9]
+    ch(1.0, [])  # due: the untimed call of the serial kernel starts the measurement
+    assert ch.measuring and ch.calls == [5, 9]
+    for _ in range(6):
+        ch(1.0, [])
+    assert ch.choice == 0 and ch.measured == [2.0, 3.0]
+
+
 def test_the_choice_compares_per_unit_of_work():
     clock = _Clock()
-    ch = KernelChoice(clock.kernel(1.0), clock.kernel(1.0), probes=1, clock=clock)
+    ch = KernelChoice(clock.kernel([1.0]), clock.kernel([1.0]), probes=1, clock=clock)
     for work in (1.0, 1.0, 1.0, 3.0):  # the parallel kernel's timed call stepped three times the work
         ch(work, [])
     assert ch.choice == 1

@@ -22,9 +22,13 @@ from typing import Any
 __all__ = ["KernelChoice", "threads_usable"]
 
 #: timed calls of each kernel per measurement
-PROBES = 3
+PROBES = 5
 #: seconds between two measurements
 RECHECK_S = 5.0
+#: the least seconds between two measurements when the kernel in use slows down
+MIN_GAP_S = 0.5
+#: calls of the kernel in use whose median is watched
+WATCH = 5
 #: how much faster (per environment stepped) the parallel kernel must be to be chosen: it takes twice the CPU time
 GAIN = 1.1
 
@@ -68,10 +72,12 @@ def threads_usable() -> bool:
 class KernelChoice:
     """Call the faster of two kernels that compute the same results, measured on the calls themselves.
 
-    Each measurement starts with an untimed call of the kernel not in use (waking its threads; the first one also
-    of the other, which loads it), then alternates ``probes`` timed calls of each, and keeps the kernel with the
-    smaller median time per unit of work (the parallel one only if it is ``gain`` times faster). The first call
-    starts a measurement, and so does the first call ``recheck_s`` seconds after the last one ended.
+    A measurement starts with an untimed call of the kernel not in use (waking its threads; the first measurement
+    also calls the other untimed, which loads it), then alternates ``probes`` timed calls of each, and keeps the
+    kernel with the smaller median time per unit of work (the parallel one only if it is ``gain`` times faster).
+    The first call starts a measurement, and so does the first call ``recheck_s`` seconds after the last one ended;
+    and, ``min_gap_s`` after it at the earliest, the call at which the median of the last ``watch`` calls of the
+    kernel in use no longer beats the other's measured median (other processes took the cores).
 
     Parameters
     ----------
@@ -81,6 +87,10 @@ class KernelChoice:
         Timed calls of each kernel per measurement.
     recheck_s : float
         Seconds between measurements.
+    min_gap_s : float
+        The least seconds between measurements.
+    watch : int
+        The calls of the kernel in use whose median is compared.
     gain : float
         The speed-up the parallel kernel needs to be chosen.
     clock : callable
@@ -92,6 +102,8 @@ class KernelChoice:
         The kernel in use: 0 serial, 1 parallel.
     calls : list of int
         Calls of each kernel so far.
+    measured : list of float
+        The median time per unit of work of each kernel [s] at the last measurement (inf before).
 
     Examples
     --------
@@ -104,20 +116,36 @@ class KernelChoice:
     """
 
     def __init__(self, serial: Callable[..., Any], parallel: Callable[..., Any], *, probes: int = PROBES,
-                 recheck_s: float = RECHECK_S, gain: float = GAIN,
+                 recheck_s: float = RECHECK_S, min_gap_s: float = MIN_GAP_S, watch: int = WATCH, gain: float = GAIN,
                  clock: Callable[[], float] = time.perf_counter) -> None:  # fmt: skip
         self.kernels = (serial, parallel)
-        self.probes, self.recheck_s, self.gain, self.clock = int(probes), float(recheck_s), float(gain), clock
+        self.probes, self.watch, self.gain, self.clock = int(probes), int(watch), float(gain), clock
+        self.recheck_s, self.min_gap_s = float(recheck_s), float(min_gap_s)
         self.choice = 0
         self.calls = [0, 0]
+        self.measured = [math.inf, math.inf]
         self._plan: list[tuple[int, bool]] = []
         self._times: tuple[list[float], list[float]] = ([], [])
-        self._next = -math.inf
+        self._recent: list[float] = []
+        self._last = self._next = -math.inf
 
     @property
     def measuring(self) -> bool:
         """Whether a measurement is under way."""
         return bool(self._plan)
+
+    def _wins(self, t: list[float]) -> int:
+        """The kernel chosen for the median times per unit of work ``t`` (serial, parallel)."""
+        return 1 if t[1] * self.gain < t[0] else 0
+
+    def _due(self, now: float) -> bool:
+        if now >= self._next:
+            return True
+        if len(self._recent) < self.watch or now < self._last + self.min_gap_s:
+            return False
+        t = list(self.measured)
+        t[self.choice] = _median(self._recent)
+        return self._wins(t) != self.choice
 
     def _start(self) -> None:
         cold = [k for k in (0, 1) if k != self.choice or not self.calls[k]]
@@ -125,9 +153,11 @@ class KernelChoice:
         self._times = ([], [])
 
     def _decide(self) -> None:
-        med = [sorted(t)[len(t) // 2] for t in self._times]
-        self.choice = 1 if med[1] * self.gain < med[0] else 0
-        self._next = self.clock() + self.recheck_s
+        self.measured = [_median(t) for t in self._times]
+        self.choice = self._wins(self.measured)
+        self._recent = []
+        self._last = self.clock()
+        self._next = self._last + self.recheck_s
 
     def __call__(self, work: float, *args: Any) -> None:
         """Run the kernel in use (or the next of a measurement) on ``args``.
@@ -139,15 +169,23 @@ class KernelChoice:
         *args
             The kernel's arguments.
         """
+        t0 = self.clock()
         if _inherited[0]:  # forked after numba's threads started: serial from now on
-            self._plan, self.choice, self._next = [], 0, math.inf
-        elif not self._plan and self.clock() >= self._next:
+            self._plan, self.choice, self._next, self._last = [], 0, math.inf, math.inf
+        elif not self._plan and self._due(t0):
             self._start()
         k, timed = self._plan.pop(0) if self._plan else (self.choice, False)
         t0 = self.clock()
         self.kernels[k](*args)
+        dt = (self.clock() - t0) / max(work, 1.0)
+        self.calls[k] += 1
         if timed:
-            self._times[k].append((self.clock() - t0) / max(work, 1.0))
+            self._times[k].append(dt)
             if not self._plan:
                 self._decide()
-        self.calls[k] += 1
+        elif not self._plan and k == self.choice:
+            self._recent = [*self._recent[1 - self.watch :], dt] if self.watch > 1 else [dt]
+
+
+def _median(t: list[float]) -> float:
+    return sorted(t)[len(t) // 2]
