@@ -5,6 +5,7 @@ started."""
 
 import os
 
+import numba
 import numpy as np
 import pytest
 
@@ -17,6 +18,9 @@ from furutalab.envs.batch import AUTO_MIN_WORK, RIG_COST  # noqa: E402
 from furutalab.envs.choice import KernelChoice, threads_usable  # noqa: E402
 from furutalab.envs.core import FurutaEnv  # noqa: E402
 from furutalab.envs.vector import FurutaVectorEnv  # noqa: E402
+
+#: numba may start more than one thread (a one-core machine measures nothing)
+THREADS = numba.config.NUMBA_NUM_THREADS >= 2
 
 
 def _run(env, actions):
@@ -34,7 +38,7 @@ def test_the_kernel_choice_does_not_change_the_results(rig, n):
     dr = {"obs_noise": (0.0, 0.01)}
     actions = np.random.default_rng(0).uniform(-1, 1, (60, n, 1)).astype(np.float32)
     auto = FurutaVectorEnv("Balance", n, rig=rig, domain_randomization=dr)
-    assert auto.b.choice is not None  # large enough to measure
+    assert (auto.b.choice is not None) == THREADS  # large enough to measure
     pair = (kn.step_nominal, kn.step_nominal_parallel) if rig is None else (kn.step_rig, kn.step_rig_parallel)
     auto.b.choice = KernelChoice(*pair, probes=1, recheck_s=0.0)  # measuring all the time
     runs = [_run(auto, actions)]
@@ -52,8 +56,9 @@ def test_single_environments_and_small_batches_stay_serial():
     assert gym.make("furutalab/Balance-v2", rig="paper-rig").unwrapped.b.choice is None
     small = -(-AUTO_MIN_WORK // 10) - 1  # environments at 100 Hz just below the least work
     assert FurutaVectorEnv("Balance", small).b.choice is None
-    assert FurutaVectorEnv("Balance", small + 1).b.choice is not None
-    assert FurutaVectorEnv("Balance", -(-AUTO_MIN_WORK // (10 * RIG_COST)), rig="paper-rig").b.choice is not None
+    assert (FurutaVectorEnv("Balance", small + 1).b.choice is not None) == THREADS
+    rig = FurutaVectorEnv("Balance", -(-AUTO_MIN_WORK // (10 * RIG_COST)), rig="paper-rig")
+    assert (rig.b.choice is not None) == THREADS
     assert FurutaVectorEnv("Balance", 4096, parallel=False).b.choice is None  # forced either way: no measuring
     env = FurutaEnv("Balance")
     env.reset(seed=0)
@@ -126,6 +131,7 @@ def test_the_choice_compares_per_unit_of_work():
     assert ch.choice == 1
 
 
+@pytest.mark.skipif(not THREADS, reason="numba runs one thread here: no batch measures")
 def test_a_process_forked_after_numba_threads_started_stays_serial():
     big = FurutaVectorEnv("Balance", 256, parallel=True)
     big.reset(seed=0)
