@@ -6,8 +6,8 @@ environments); the paper rig's native vector env; and the serial against the par
 nominal plant and the paper rig, beside the default (``parallel=None``: the batch measures the two kernels on its
 own calls and keeps the faster, ``furutalab.envs.choice.KernelChoice``; each native line says which kernel the
 default ran). furutalab's agent step is 10 physics steps of 1 ms (agent at 100 Hz), so its physics steps/s are ten
-times its agent steps/s. Every rate starts after 10 untimed steps (for the default native env: its first
-measurement of the two kernels, which also loads the parallel one).
+times its agent steps/s. Every rate starts after 15 untimed steps (for the default native env: its first
+measurement of the two kernels, 12 calls, which also loads the parallel one).
 
 Each line gives the wall-clock rate and the rate per CPU-second of the process (``time.process_time``: all its
 threads). On a machine shared with other CPU-bound processes the wall-clock rates fall with the load and the
@@ -35,7 +35,7 @@ def rate(env: Any, seconds: float = 1.0, n: int = 1) -> tuple[float, float]:
     per CPU-second of the process."""
     env.reset(seed=0)
     a = env.action_space.sample() * 0
-    for _ in range(10):
+    for _ in range(15):
         env.step(a)
     steps, t0, c0 = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - t0 < seconds:
