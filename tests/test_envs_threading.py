@@ -104,20 +104,20 @@ def test_the_choice_keeps_the_faster_kernel(serial_s, parallel_s, expect):
 
 def test_the_choice_measures_again_when_the_kernel_in_use_slows_down():
     """Other processes take the cores: the parallel kernel in use slows to 3 s a call, the serial one stays at 2 s;
-    after the watched calls (and the least gap) it is measured again and the serial kernel is chosen."""
+    the watched calls see it, and the kernels are measured again once the least gap has passed (four times the
+    last measurement's 12 s), and the serial kernel is chosen."""
     clock = _Clock()
     par = [1.0]
-    ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=3, recheck_s=1e6, min_gap_s=10.0, watch=5,
+    ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=3, recheck_s=1e6, min_gap_s=1.0, watch=5,
                       clock=clock)  # fmt: skip
     for _ in range(8):
         ch(1.0, [])
-    assert ch.choice == 1 and ch.measured == [2.0, 1.0]
+    assert ch.choice == 1 and ch.measured == [2.0, 1.0] and clock.t == 12.0
     par[0] = 3.0
-    for _ in range(5):  # the watched calls, 15 s: past the least gap
+    while not ch.measuring:
+        start = clock.t
         ch(1.0, [])
-    assert not ch.measuring and ch.calls == [4, 9]
-    ch(1.0, [])  # due: the untimed call of the serial kernel starts the measurement
-    assert ch.measuring and ch.calls == [5, 9]
+    assert start == 60.0 and ch.calls == [5, 20]  # 12 + 4 x 12 s; the untimed call of the serial kernel
     for _ in range(6):
         ch(1.0, [])
     assert ch.choice == 0 and ch.measured == [2.0, 3.0]

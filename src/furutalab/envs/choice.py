@@ -25,8 +25,10 @@ __all__ = ["KernelChoice", "threads_usable"]
 PROBES = 5
 #: seconds between two measurements
 RECHECK_S = 5.0
-#: the least seconds between two measurements when the kernel in use slows down
-MIN_GAP_S = 0.5
+#: the least seconds between two measurements when the kernel in use slows down, and at least this many times as
+#: long as the last measurement took (which bounds the time spent measuring to a fifth)
+MIN_GAP_S = 0.05
+GAP_FACTOR = 4.0
 #: calls of the kernel in use whose median is watched
 WATCH = 5
 #: how much faster (per environment stepped) the parallel kernel must be to be chosen: it takes twice the CPU time
@@ -76,8 +78,9 @@ class KernelChoice:
     also calls the other untimed, which loads it), then alternates ``probes`` timed calls of each, and keeps the
     kernel with the smaller median time per unit of work (the parallel one only if it is ``gain`` times faster).
     The first call starts a measurement, and so does the first call ``recheck_s`` seconds after the last one ended;
-    and, ``min_gap_s`` after it at the earliest, the call at which the median of the last ``watch`` calls of the
-    kernel in use no longer beats the other's measured median (other processes took the cores).
+    and the call at which the median of the last ``watch`` calls of the kernel in use no longer beats the other's
+    measured median (other processes took the cores), ``min_gap_s`` and :data:`GAP_FACTOR` times the last
+    measurement's duration after it at the earliest.
 
     Parameters
     ----------
@@ -128,6 +131,7 @@ class KernelChoice:
         self._times: tuple[list[float], list[float]] = ([], [])
         self._recent: list[float] = []
         self._last = self._next = -math.inf
+        self._began = self._gap = 0.0
 
     @property
     def measuring(self) -> bool:
@@ -141,13 +145,14 @@ class KernelChoice:
     def _due(self, now: float) -> bool:
         if now >= self._next:
             return True
-        if len(self._recent) < self.watch or now < self._last + self.min_gap_s:
+        if len(self._recent) < self.watch or now < self._last + self._gap:
             return False
         t = list(self.measured)
         t[self.choice] = _median(self._recent)
         return self._wins(t) != self.choice
 
-    def _start(self) -> None:
+    def _start(self, now: float) -> None:
+        self._began = now
         cold = [k for k in (0, 1) if k != self.choice or not self.calls[k]]
         self._plan = [(k, False) for k in cold] + [(k, True) for _ in range(self.probes) for k in (0, 1)]
         self._times = ([], [])
@@ -157,6 +162,7 @@ class KernelChoice:
         self.choice = self._wins(self.measured)
         self._recent = []
         self._last = self.clock()
+        self._gap = max(self.min_gap_s, GAP_FACTOR * (self._last - self._began))
         self._next = self._last + self.recheck_s
 
     def __call__(self, work: float, *args: Any) -> None:
@@ -173,7 +179,7 @@ class KernelChoice:
         if _inherited[0]:  # forked after numba's threads started: serial from now on
             self._plan, self.choice, self._next, self._last = [], 0, math.inf, math.inf
         elif not self._plan and self._due(t0):
-            self._start()
+            self._start(t0)
         k, timed = self._plan.pop(0) if self._plan else (self.choice, False)
         t0 = self.clock()
         self.kernels[k](*args)
