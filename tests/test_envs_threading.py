@@ -102,25 +102,67 @@ def test_the_choice_keeps_the_faster_kernel(serial_s, parallel_s, expect):
     assert ch.measuring and ch.calls[1 - expect] == 5  # the untimed call of the kernel not in use
 
 
-def test_the_choice_measures_again_when_the_kernel_in_use_slows_down():
+def _until_measuring(ch):
+    """Call ``ch`` until a measurement starts; the clock at that call's start."""
+    while True:
+        start = ch.clock.t
+        ch(1.0, [])
+        if ch.measuring:
+            return start
+
+
+def _finish(ch):
+    """Call ``ch`` until the measurement under way (or starting) has ended."""
+    ch(1.0, [])
+    while ch.measuring:
+        ch(1.0, [])
+
+
+def test_the_choice_measures_again_when_the_parallel_kernel_slows_down():
     """Other processes take the cores: the parallel kernel in use slows to 3 s a call, the serial one stays at 2 s;
-    the watched calls see it, and the kernels are measured again once the least gap has passed (four times the
-    last measurement's 12 s), and the serial kernel is chosen."""
+    the watched calls see it, the kernels are measured again once the least gap has passed (four times the first
+    measurement's 6 s) and the serial kernel is chosen; that doubles the time to the next measurement (30 to
+    60 s), and a parallel choice that lasts until a measurement resets it."""
     clock = _Clock()
     par = [1.0]
-    ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=3, recheck_s=1e6, min_gap_s=1.0, watch=5,
+    ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=1, recheck_s=30.0, min_gap_s=1.0, watch=5,
                       clock=clock)  # fmt: skip
-    for _ in range(8):
-        ch(1.0, [])
-    assert ch.choice == 1 and ch.measured == [2.0, 1.0] and clock.t == 12.0
+    _finish(ch)
+    assert ch.choice == 1 and ch.measured == [2.0, 1.0] and clock.t == 6.0
     par[0] = 3.0
-    while not ch.measuring:
-        start = clock.t
-        ch(1.0, [])
-    assert start == 60.0 and ch.calls == [5, 20]  # 12 + 4 x 12 s; the untimed call of the serial kernel
-    for _ in range(6):
-        ch(1.0, [])
+    assert _until_measuring(ch) == 6.0 + 4 * 6.0 and ch.calls == [3, 10]  # before the periodic one at 36 s
+    _finish(ch)
     assert ch.choice == 0 and ch.measured == [2.0, 3.0]
+    end = clock.t
+    par[0] = 1.0
+    start = _until_measuring(ch)  # the serial kernel in use is not watched: the next measurement is periodic
+    assert end + 60.0 <= start < end + 62.0
+    _finish(ch)
+    assert ch.choice == 1
+    end = clock.t
+    start = _until_measuring(ch)
+    assert end + 60.0 <= start < end + 61.0  # still doubled: no measurement confirmed the parallel choice yet
+    _finish(ch)
+    end = clock.t
+    assert ch.choice == 1 and end + 30.0 <= _until_measuring(ch) < end + 31.0  # confirmed: back to 30 s
+
+
+def test_the_parallel_kernel_needs_its_second_slowest_call_to_win():
+    """Three timed calls of each; one slow parallel call (stalled threads) is tolerated, two are not."""
+    for costs, expect in (([1.0, 1.0, 5.0], 1), ([1.0, 5.0, 5.0], 0)):
+        clock = _Clock()
+        cost = [1.0]
+        seq = iter([1.0] + costs)  # the untimed call, then the timed ones
+        ch = KernelChoice(clock.kernel([2.0]), clock.kernel(cost), probes=3, clock=clock)
+
+        def par(log, cost=cost, seq=seq, clock=clock):
+            cost[0] = next(seq)
+            clock.kernel(cost)(log)
+
+        ch.kernels = (ch.kernels[0], par)
+        for _ in range(8):
+            ch(1.0, [])
+        assert ch.choice == expect
 
 
 def test_the_choice_compares_per_unit_of_work():

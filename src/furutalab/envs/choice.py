@@ -23,13 +23,15 @@ __all__ = ["KernelChoice", "threads_usable"]
 
 #: timed calls of each kernel per measurement
 PROBES = 5
-#: seconds between two measurements
+#: seconds between two measurements, at first; doubled (up to :data:`MAX_RECHECK_S`) each time the parallel kernel
+#: chosen slowed down before the next one
 RECHECK_S = 5.0
-#: the least seconds between two measurements when the kernel in use slows down, and at least this many times as
-#: long as the last measurement took (which bounds the time spent measuring to a fifth)
+MAX_RECHECK_S = 60.0
+#: the least seconds between two measurements when the parallel kernel in use slows down, and at least this many
+#: times as long as the last measurement took (which bounds the time spent measuring to a fifth)
 MIN_GAP_S = 0.05
 GAP_FACTOR = 4.0
-#: calls of the kernel in use whose median is watched
+#: calls of the parallel kernel in use whose median is watched
 WATCH = 5
 #: how much faster (per environment stepped) the parallel kernel must be to be chosen: it takes twice the CPU time
 GAIN = 1.1
@@ -76,11 +78,14 @@ class KernelChoice:
 
     A measurement starts with an untimed call of the kernel not in use (waking its threads; the first measurement
     also calls the other untimed, which loads it), then alternates ``probes`` timed calls of each, and keeps the
-    kernel with the smaller median time per unit of work (the parallel one only if it is ``gain`` times faster).
-    The first call starts a measurement, and so does the first call ``recheck_s`` seconds after the last one ended;
-    and the call at which the median of the last ``watch`` calls of the kernel in use no longer beats the other's
-    measured median (other processes took the cores), ``min_gap_s`` and :data:`GAP_FACTOR` times the last
-    measurement's duration after it at the earliest.
+    parallel kernel only if even its second slowest call per unit of work beats the serial kernel's median ``gain``
+    times (its threads stall whenever another process takes a core, so under changing load its fast calls are not
+    enough). The first call starts a measurement, and so does the first call ``recheck_s`` seconds after the last
+    one ended. While the parallel kernel is in use, the median of its last ``watch`` calls is compared with the
+    serial kernel's measured median, and once it no longer beats it, the kernels are measured again (at the
+    earliest ``min_gap_s`` and :data:`GAP_FACTOR` times the last measurement's duration after it); a parallel
+    choice undone that way doubles the time to the next measurement, up to :data:`MAX_RECHECK_S`, and one that
+    lasts until the next measurement resets it.
 
     Parameters
     ----------
@@ -89,7 +94,7 @@ class KernelChoice:
     probes : int
         Timed calls of each kernel per measurement.
     recheck_s : float
-        Seconds between measurements.
+        Seconds between measurements, at first.
     min_gap_s : float
         The least seconds between measurements.
     watch : int
@@ -106,7 +111,8 @@ class KernelChoice:
     calls : list of int
         Calls of each kernel so far.
     measured : list of float
-        The median time per unit of work of each kernel [s] at the last measurement (inf before).
+        The time per unit of work [s] of each kernel at the last measurement (the serial kernel's median, the
+        parallel kernel's second slowest; inf before).
 
     Examples
     --------
@@ -132,24 +138,25 @@ class KernelChoice:
         self._recent: list[float] = []
         self._last = self._next = -math.inf
         self._began = self._gap = 0.0
+        self._wait, self._early = self.recheck_s, False
 
     @property
     def measuring(self) -> bool:
         """Whether a measurement is under way."""
         return bool(self._plan)
 
-    def _wins(self, t: list[float]) -> int:
-        """The kernel chosen for the median times per unit of work ``t`` (serial, parallel)."""
-        return 1 if t[1] * self.gain < t[0] else 0
+    def _wins(self, serial: float, parallel: float) -> int:
+        """The kernel chosen for these times per unit of work."""
+        return 1 if parallel * self.gain < serial else 0
 
     def _due(self, now: float) -> bool:
         if now >= self._next:
+            self._early = False
             return True
-        if len(self._recent) < self.watch or now < self._last + self._gap:
+        if self.choice == 0 or len(self._recent) < self.watch or now < self._last + self._gap:
             return False
-        t = list(self.measured)
-        t[self.choice] = _median(self._recent)
-        return self._wins(t) != self.choice
+        self._early = self._wins(self.measured[0], _median(self._recent)) == 0
+        return self._early
 
     def _start(self, now: float) -> None:
         self._began = now
@@ -158,12 +165,17 @@ class KernelChoice:
         self._times = ([], [])
 
     def _decide(self) -> None:
-        self.measured = [_median(t) for t in self._times]
-        self.choice = self._wins(self.measured)
+        par = sorted(self._times[1])
+        self.measured = [_median(self._times[0]), par[-2] if len(par) > 1 else par[0]]
+        was, self.choice = self.choice, self._wins(*self.measured)
+        if self._early and self.choice == 0:
+            self._wait = min(2.0 * self._wait, max(MAX_RECHECK_S, self.recheck_s))
+        elif not self._early and was == 1:
+            self._wait = self.recheck_s
         self._recent = []
         self._last = self.clock()
         self._gap = max(self.min_gap_s, GAP_FACTOR * (self._last - self._began))
-        self._next = self._last + self.recheck_s
+        self._next = self._last + self._wait
 
     def __call__(self, work: float, *args: Any) -> None:
         """Run the kernel in use (or the next of a measurement) on ``args``.
@@ -189,7 +201,7 @@ class KernelChoice:
             self._times[k].append(dt)
             if not self._plan:
                 self._decide()
-        elif not self._plan and k == self.choice:
+        elif not self._plan and k == self.choice == 1:
             self._recent = [*self._recent[1 - self.watch :], dt] if self.watch > 1 else [dt]
 
 
