@@ -61,10 +61,11 @@ class Meter:
 
 def rates(envs: list[tuple[Any, int]], seconds: float = 1.0, rounds: int = 5) -> list[tuple[float, float]]:
     """Agent steps per second, wall clock and per CPU-second, of each ``(env, n)`` over about ``seconds`` each, in
-    ``rounds`` interleaved windows (so that a load that changes meanwhile falls on all of them alike)."""
+    ``rounds`` interleaved windows, each round in another order (so that a load that changes meanwhile falls on all of
+    them alike)."""
     meters = [Meter(env, n) for env, n in envs]
-    for _ in range(rounds):
-        for m in meters:
+    for r in range(rounds):
+        for m in meters[r % len(meters) :] + meters[: r % len(meters)]:  # each round in another order
             m.run(seconds / rounds)
     return [(m.steps / m.wall, m.steps / max(m.cpu, 1e-9)) for m in meters]
 
