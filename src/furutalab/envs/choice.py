@@ -3,8 +3,9 @@
 The two step kernels of a batch compute the same bits (each environment's arithmetic is the same whichever thread
 runs it), so which one runs is a matter of speed only, and the speed depends on what else holds the cores: on idle
 cores two threads step a large batch nearly twice as fast, while another CPU-bound process makes the parallel
-kernel's threads wait for each other (it then lost at every batch size measured). :class:`KernelChoice` therefore
-times both kernels on the batch's own calls and keeps the faster, measuring again every few seconds.
+kernel's threads wait for each other (it then lost at most batch sizes measured, by up to a factor 100).
+:class:`KernelChoice` therefore times both kernels on the batch's own calls and keeps the faster, measuring again
+every few seconds.
 
 A process forked from one whose numba threads had started keeps to the serial kernel (numba's OpenMP threads are
 not safe across ``fork``); the fork is seen if this module was imported before it (it is, by any batch).
