@@ -89,7 +89,8 @@ def test_the_choice_keeps_the_faster_kernel(serial_s, parallel_s, expect):
     """On a simulated clock: the faster kernel is kept (the parallel one only when 10 % faster), after one
     untimed call of each and three timed calls each; it is measured again after recheck_s."""
     clock = _Clock()
-    ch = KernelChoice(clock.kernel([serial_s]), clock.kernel([parallel_s]), probes=3, recheck_s=100.0, clock=clock)
+    ch = KernelChoice(clock.kernel([serial_s]), clock.kernel([parallel_s]), probes=3, recheck_s=100.0, clock=clock,
+                      cpu_clock=clock)  # fmt: skip
     log: list[float] = []
     for _ in range(8):
         ch(1.0, log)
@@ -126,7 +127,7 @@ def test_the_choice_measures_again_when_the_parallel_kernel_slows_down():
     clock = _Clock()
     par = [1.0]
     ch = KernelChoice(clock.kernel([2.0]), clock.kernel(par), probes=1, recheck_s=30.0, min_gap_s=1.0, watch=5,
-                      clock=clock)  # fmt: skip
+                      clock=clock, cpu_clock=clock)  # fmt: skip
     _finish(ch)
     assert ch.choice == 1 and ch.measured == [2.0, 1.0] and clock.t == 6.0
     par[0] = 3.0
@@ -153,7 +154,7 @@ def test_the_parallel_kernel_needs_its_second_slowest_call_to_win():
         clock = _Clock()
         cost = [1.0]
         seq = iter([1.0] + costs)  # the untimed call, then the timed ones
-        ch = KernelChoice(clock.kernel([2.0]), clock.kernel(cost), probes=3, clock=clock)
+        ch = KernelChoice(clock.kernel([2.0]), clock.kernel(cost), probes=3, clock=clock, cpu_clock=clock)
 
         def par(log, cost=cost, seq=seq, clock=clock):
             cost[0] = next(seq)
@@ -167,7 +168,7 @@ def test_the_parallel_kernel_needs_its_second_slowest_call_to_win():
 
 def test_the_choice_compares_per_unit_of_work():
     clock = _Clock()
-    ch = KernelChoice(clock.kernel([1.0]), clock.kernel([1.0]), probes=1, clock=clock)
+    ch = KernelChoice(clock.kernel([1.0]), clock.kernel([1.0]), probes=1, clock=clock, cpu_clock=clock)
     for work in (1.0, 1.0, 1.0, 3.0):  # the parallel kernel's timed call stepped three times the work
         ch(work, [])
     assert ch.choice == 1

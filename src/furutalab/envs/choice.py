@@ -78,15 +78,16 @@ class KernelChoice:
     """Call the faster of two kernels that compute the same results, measured on the calls themselves.
 
     A measurement starts with an untimed call of the kernel not in use (waking its threads; the first measurement
-    also calls the other untimed, which loads it), then alternates ``probes`` timed calls of each, and keeps the
-    parallel kernel only if even its second slowest call per unit of work beats the serial kernel's median ``gain``
-    times (its threads stall whenever another process takes a core, so under changing load its fast calls are not
-    enough). The first call starts a measurement, and so does the first call ``recheck_s`` seconds after the last
-    one ended. While the parallel kernel is in use, the median of its last ``watch`` calls is compared with the
-    serial kernel's measured median, and once it no longer beats it, the kernels are measured again (at the
-    earliest ``min_gap_s`` and :data:`GAP_FACTOR` times the last measurement's duration after it); a parallel
-    choice undone that way doubles the time to the next measurement, up to :data:`MAX_RECHECK_S`, and one that
-    lasts until the next measurement resets it.
+    also calls the other untimed, which loads it), then alternates ``probes`` timed calls of each (the serial
+    kernel in CPU time, the parallel one in wall-clock time), and keeps the parallel kernel only if even its second
+    slowest call per unit of work beats the serial kernel's median ``gain`` times (its threads stall whenever
+    another process takes a core, so under changing load its fast calls are not enough). The first call starts a
+    measurement, and so does the first call ``recheck_s`` seconds after the last one ended. While the parallel
+    kernel is in use, the median of its last ``watch`` calls is compared with the serial kernel's measured median,
+    and once it no longer beats it, the kernels are measured again (at the earliest ``min_gap_s`` and
+    :data:`GAP_FACTOR` times the last measurement's duration after it); a parallel choice undone that way doubles
+    the time to the next measurement, up to :data:`MAX_RECHECK_S`, and one that lasts until the next measurement
+    resets it.
 
     Parameters
     ----------
@@ -103,7 +104,10 @@ class KernelChoice:
     gain : float
         The speed-up the parallel kernel needs to be chosen.
     clock : callable
-        The clock [s].
+        The wall clock [s], which times the parallel kernel.
+    cpu_clock : callable
+        The calling thread's CPU time [s], which times the serial kernel: what it takes when it is not preempted,
+        so that a load that preempts it does not make the parallel kernel look faster than it is.
 
     Attributes
     ----------
@@ -127,9 +131,11 @@ class KernelChoice:
 
     def __init__(self, serial: Callable[..., Any], parallel: Callable[..., Any], *, probes: int = PROBES,
                  recheck_s: float = RECHECK_S, min_gap_s: float = MIN_GAP_S, watch: int = WATCH, gain: float = GAIN,
-                 clock: Callable[[], float] = time.perf_counter) -> None:  # fmt: skip
+                 clock: Callable[[], float] = time.perf_counter,
+                 cpu_clock: Callable[[], float] = time.thread_time) -> None:  # fmt: skip
         self.kernels = (serial, parallel)
         self.probes, self.watch, self.gain, self.clock = int(probes), int(watch), float(gain), clock
+        self._clocks = (cpu_clock, clock)
         self.recheck_s, self.min_gap_s = float(recheck_s), float(min_gap_s)
         self.choice = 0
         self.calls = [0, 0]
@@ -194,9 +200,10 @@ class KernelChoice:
         elif not self._plan and self._due(t0):
             self._start(t0)
         k, timed = self._plan.pop(0) if self._plan else (self.choice, False)
-        t0 = self.clock()
+        clock = self._clocks[k]
+        t0 = clock()
         self.kernels[k](*args)
-        dt = (self.clock() - t0) / max(work, 1.0)
+        dt = (clock() - t0) / max(work, 1.0)
         self.calls[k] += 1
         if timed:
             self._times[k].append(dt)
