@@ -6,7 +6,8 @@ recorded again on the positional engine after the swing-up block itself changed 
 own kernels, and the catch waits for the arm's rate to be inside the braking curve), and the two cases of the
 identified QUBE-Servo 3 after its preset was identified again (its end-stop contact), each before the bundles
 were merged. Those two were recorded once more after the preset's third identification (issue 29's motor and
-cable-return fits), this time on the bundled engine, whose other cases still give the positional engine's bits.
+cable-return fits) and once more after its fourth (a friction law whose Coulomb term fits to zero counts as the
+viscous law), both times on the bundled engine, whose other cases still give the positional engine's bits.
 The loops' arithmetic was not to change with the way their arguments are passed, so every case must give
 exactly those bits: states, measurements, torques, every logged signal and the status. A different numba or CPU
 may round differently (fast math lets LLVM contract into FMA where it sees fit), so there the comparison is
@@ -133,11 +134,11 @@ EXPECTED: dict[str, str] = {
     "simulate paper rig lq": "ed0dbecbee170f708db00662",
     "simulate paper rig ofsmc_do": "d2d66ef4ae0201054d930a2c",
     "simulate paper rig water tip": "1e758875268297f49c3c2946",
-    "simulate qube-3 identified": "3a0324ab9a22ea7c4c7dcee6",
+    "simulate qube-3 identified": "9ce1f53988dc6635cb578faf",
     "simulate qube-2 swing-up": "e0cca86ab1ca013229591b64",
     "batch nominal karnopp (run_batch)": "b71bdb2174eea3bbc6696435",
     "batch linear lq (run_batch)": "a670311bf0ea2115464ba682",
-    "batch qube-3 identified (run_rig_batch)": "377454c9af47facf68e2b013",
+    "batch qube-3 identified (run_rig_batch)": "4c4690b80b47f8c27c32ecee",
     "batch paper rig water tip (run_rig_batch)": "87c8b587e8b076bf74320adc",
 }
 

@@ -7,7 +7,7 @@ import pytest
 
 from furutalab.cli import main
 from furutalab.data import qube_servo_3
-from furutalab.ident.design import design_excitation, expected_widths
+from furutalab.ident.design import DURATION, design_excitation, expected_widths
 from furutalab.ident.pulsefits import flight_window
 from furutalab.ident.quarc import read_quarc
 from furutalab.ident.replay import simulate_kind
@@ -66,7 +66,7 @@ def test_excite_for_writes_the_signal(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "expected 95 % half-widths" in text
     rows = [r for r in out.read_text().splitlines() if not r.startswith("#")]
-    assert rows[0] == "t,Vm" and len(rows) == 1 + 4464  # the arm default: 8.928 s at 2 ms
+    assert rows[0] == "t,Vm" and len(rows) == 1 + round(DURATION["arm"] / 0.002)  # the arm default at 2 ms
 
 
 @pytest.mark.parametrize(

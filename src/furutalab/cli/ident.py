@@ -368,7 +368,7 @@ def add_parsers(sub: Any) -> None:
         "writes t,Vm",
     )
     pex.add_argument(
-        "--duration", type=float, help="with --for: the record length [s] (default 8.928 for the arm, else 4.464)"
+        "--duration", type=float, help="with --for: the record length [s] (default 44.64 for the arm, else 4.464)"
     )
     pex.add_argument("--v-max", type=float, help="with --for: the voltage peak [V] (default 0.7 x the supply)")
     pex.add_argument("--arm-range", type=float, default=1.2, help="with --for: the arm's largest excursion [rad]")

@@ -71,9 +71,11 @@ NUISANCE: dict[str, tuple[str, ...]] = {"arm": ("R_m", "k_m"), "motor": ("E", "k
 #: does not (a Ds design with it as nuisance too gave 203x on E but only 3.7x on c/E and 3.3x on R_m, against
 #: 112x, 3.9x and 3.5x without, end to end over 10 seeds)
 PENDULUM_NUISANCE = ("mgl/G", "b_p/G")
-#: the default record length per target [s]: the shipped pulse's 4.464 s for the motor, twice it for the arm
-#: (its friction needs it; the shipped arm experiments record 20.5 s: a 16 s cable return and the pulse)
-DURATION = {"arm": 8.928, "motor": 4.464, "pendulum": 4.464}
+#: the default record length per target [s]: the shipped pulse's 4.464 s for the motor, ten times it for the arm.
+#: The arm's friction needs it: once the cable return is fitted from its release, its free decay measures c/E
+#: to about 0.07 %, and a multisine inside the arm range beats that 3x only from about 36 s on (0.046 % at
+#: 8.9 s, 0.026 % at 26.8 s, 0.019 % at 44.6 s from sensitivities; the shipped arm experiments record 20.5 s)
+DURATION = {"arm": 44.64, "motor": 4.464, "pendulum": 4.464}
 #: the designs for an unlogged pendulum leave out lines within this share of its natural frequency (a swinging
 #: pendulum the fit cannot see makes the output-error fit's cost rough)
 PENDULUM_GAP = 0.3

@@ -51,13 +51,14 @@ class Estimate:
         Returns
         -------
         dict
-            Keys ``estimate``, ``ci95`` (a two-element list), ``method``, ``residual_rms``, ``true``.
+            Keys ``estimate``, ``ci95`` (a two-element list), ``method``, ``residual_rms`` (None for a derived
+            quantity, which has no residuals of its own: JSON has no NaN), ``true``.
         """
         return {
             "estimate": self.value,
             "ci95": list(self.ci95),
             "method": self.method,
-            "residual_rms": self.residual_rms,
+            "residual_rms": self.residual_rms if np.isfinite(self.residual_rms) else None,
             "true": self.true,
         }
 

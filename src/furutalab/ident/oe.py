@@ -423,4 +423,8 @@ def propagate(
     S = -np.linalg.pinv(Jx) @ Jn
     dn = np.column_stack([nuisance[n] - point[n] for n in names])
     draws = shift_draws(fit.draws, fit.x, dn @ S.T, fit.physical)
-    return dataclasses.replace(fit, draws=draws, cov=np.atleast_2d(np.cov(draws.T)))
+    with np.errstate(over="ignore", invalid="ignore"):  # draws over hundreds of decades: a variance past float
+        cov = np.atleast_2d(np.cov(draws.T))
+    # an entry past float range keeps the fit's linearised value (the interval comes from the draws either way)
+    cov = np.where(np.isfinite(cov), cov, np.atleast_2d(fit.cov))
+    return dataclasses.replace(fit, draws=draws, cov=cov)

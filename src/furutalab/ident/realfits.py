@@ -345,6 +345,125 @@ def _started(params: Sequence[Param], f: OEFit) -> list[Param]:
     return [dataclasses.replace(q, start=float(np.clip(v.get(q.name, q.start), q.lower, q.upper))) for q in params]
 
 
+def pinned_extra(
+    name: str, fits: dict[str, OEFit], candidates: dict[str, tuple[list[list[Param]], dict[str, float]]]
+) -> bool:
+    """Whether a candidate's extra term, one the simplest candidate lacks, ends on its lower bound.
+
+    Such a law is the simpler one with a term fitted to nothing; its interval for that term would be a point
+    (the residuals do not move it), so :func:`select` does not count it as a candidate.
+
+    Parameters
+    ----------
+    name : str
+        The candidate.
+    fits : dict of str to OEFit
+        Every candidate's fit.
+    candidates : dict of str to (list of list of Param, dict of str to float)
+        As :func:`select` takes them.
+
+    Returns
+    -------
+    bool
+        True when a parameter the simplest candidate does not have sits within 1e-9 of its range above its lower
+        bound.
+
+    Examples
+    --------
+    >>> from furutalab.ident.oe import OEFit, Param
+    >>> p, q = Param("a", 1.0, 0.0, 2.0), Param("b", 1.0, 0.0, 2.0)
+    >>> import numpy as np
+    >>> def fit(names, x):
+    ...     return OEFit(names, np.array(x), np.eye(len(x)), np.zeros(3), 1.0, 1.0)
+    >>> fits = {"one": fit(("a",), [1.0]), "two": fit(("a", "b"), [1.0, 1e-14])}
+    >>> pinned_extra("two", fits, {"one": ([[p]], {}), "two": ([[p, q]], {})})
+    True
+    >>> pinned_extra("one", fits, {"one": ([[p]], {}), "two": ([[p, q]], {})})
+    False
+    """
+    base = {p.name for p in min(candidates.values(), key=lambda c: len(c[0][0]))[0][0]}
+    value = dict(zip(fits[name].names, fits[name].x, strict=True))
+    return any(
+        p.name not in base and p.name in value and value[p.name] <= p.lower + 1e-9 * (p.upper - p.lower)
+        for p in candidates[name][0][0]
+    )
+
+
+def best_candidate(
+    errors: dict[str, float],
+    candidates: dict[str, tuple[list[list[Param]], dict[str, float]]],
+    fits: dict[str, OEFit],
+) -> str:
+    """The candidate with the least held-out error, a tie going to the one with fewer parameters.
+
+    Errors equal within the fits' convergence (:data:`TIE`) tie; a candidate whose extra term fits to its bound
+    (:func:`pinned_extra`) is left out unless none is left.
+
+    Parameters
+    ----------
+    errors : dict of str to float
+        Held-out squared error per candidate.
+    candidates : dict of str to (list of list of Param, dict of str to float)
+        As :func:`select` takes them.
+    fits : dict of str to OEFit
+        Every candidate's fit to the first part.
+
+    Returns
+    -------
+    str
+        The candidate chosen.
+
+    Examples
+    --------
+    >>> from furutalab.ident.oe import Param
+    >>> p, q = Param("a", 1.0, 0.0, 2.0), Param("b", 1.0, 0.0, 2.0)
+    >>> best_candidate({"one": 1.0, "two": 1.0 + 1e-9}, {"one": ([[p]], {}), "two": ([[p, q]], {})}, {})
+    'one'
+    """
+    eligible = {k: e for k, e in errors.items() if k not in fits or not pinned_extra(k, fits, candidates)} or errors
+    least = min(eligible.values())
+    tied = [k for k, e in eligible.items() if e <= least * (1 + TIE) + 1e-300]
+    return min(tied, key=lambda k: (len(candidates[k][0][0]), eligible[k]))
+
+
+def refit_whole(
+    rec: QuarcRecording,
+    predict: Predict,
+    channels: dict[str, float],
+    w: Window,
+    method: str,
+    name: str,
+    candidate: tuple[list[list[Param]], dict[str, float]],
+    half: OEFit,
+) -> OEFit:
+    """Refit a chosen candidate to the whole window, from its first part's fit and from each of its starts.
+
+    Parameters
+    ----------
+    rec, predict, channels, w, method
+        As :func:`select` takes them.
+    name : str
+        The candidate's name.
+    candidate : (list of list of Param, dict of str to float)
+        Its starts and fixed values.
+    half : OEFit
+        Its fit to the first part.
+
+    Returns
+    -------
+    OEFit
+        The refit with the least residual (the whole recording may have several minima).
+    """
+    starts, fixed = candidate
+    resid = weighted(rec, predict, channels, w)
+    seg, rnd = noise_segments(rec, channels, w)
+    fulls = [
+        fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({name})", segments=seg, rounded=rnd)
+        for ps in (_started(starts[0], half), *starts)
+    ]
+    return min(fulls, key=lambda f: f.rss)
+
+
 def select(
     rec: QuarcRecording,
     predict: Predict,
@@ -424,17 +543,13 @@ def select(
     # the least held-out error (the fit % ranks alike, and stays defined on a still rest); errors equal to the
     # fits' convergence (TIE) are a tie, won by the candidate with fewer parameters (a richer law whose extra
     # term fits to zero is the simpler one)
-    least = min(errors.values())
-    tied = [k for k, e in errors.items() if e <= least * (1 + TIE) + 1e-300]
-    best = min(tied, key=lambda k: (len(candidates[k][0][0]), errors[k]))
-    starts, fixed = candidates[best]
-    resid = weighted(rec, predict, channels, w)
-    seg, rnd = noise_segments(rec, channels, w)
-    fulls = [  # from the first part's fit and from every start: the whole recording may have several minima
-        fit_output_error(resid, ps, fixed=fixed, method=f"{method} ({best})", segments=seg, rounded=rnd)
-        for ps in (_started(starts[0], halves[best]), *starts)
-    ]
-    full = min(fulls, key=lambda f: f.rss)
+    remaining = dict(errors)
+    while True:
+        best = best_candidate(remaining, candidates, halves)
+        full = refit_whole(rec, predict, channels, w, method, best, candidates[best], halves[best])
+        if len(remaining) == 1 or not pinned_extra(best, {best: full}, candidates):
+            break
+        del remaining[best]  # its extra term fits to nothing on the whole recording: the simpler law it is
     return best, full, halves[best], scores
 
 
