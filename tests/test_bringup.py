@@ -190,7 +190,10 @@ def test_bringup_of_an_emulated_unknown_qube_end_to_end(tmp_path):
     # benchmark reports it)
     checked = {k: iv[k]["lo"] <= truth[t] <= iv[k]["hi"] for k, t in pairs.items() if k in iv}
     assert {"J_pen", "b_p", "G", "b_p/G", "k/E", "theta_rest"} <= set(checked)
-    assert all(checked.values()), (checked, iv, truth)
+    # one run of honest 95 % intervals: all 7 or 8 cover the truth only 66-70 % of the time; 3 or more of them
+    # miss with probability 0.6 % (binomial, 8 intervals; 0.4 % with 7), so at most 2 misses are accepted
+    misses = [k for k, ok in checked.items() if not ok]
+    assert len(misses) <= 2, (misses, iv, truth)
     run = summary["run"]["result"]["swingup"]
     assert run["trip"] is None and run["held_s"] >= 10.0 - 1e-9 and np.isfinite(run["catch_time_s"])
     assert summary["export"]["result"]["pass"] and summary["export"]["result"]["host_mismatches"] == 0

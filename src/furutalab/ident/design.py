@@ -311,7 +311,7 @@ def design_excitation(
     --------
     >>> exc = design_excitation(Rig.preset("qube-servo-3-identified"), "arm", lines=12)
     >>> bool(np.max(np.abs(exc.volts)) <= 7.0 + 1e-9), exc.volts.size
-    (True, 4464)
+    (True, 22320)
     """
     if target not in TARGETS:
         raise ParameterError(f"target must be one of {sorted(TARGETS)}, got {target!r}")
